@@ -1,0 +1,30 @@
+# `make demo` runs the planner's built-in demo; `make test` runs lint, types and the whole suite.
+# Both create (or reuse) a local virtual environment in .venv and install what they need.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: demo test lint figures clean
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e ".[test]"
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/flatpush demo
+
+figures: $(STAMP)
+	$(BIN)/flatpush figures -o flatpush-figures/
+
+lint: $(STAMP)
+	$(BIN)/ruff check src tests bench
+	$(BIN)/mypy
+
+test: lint
+	MPLBACKEND=Agg $(BIN)/python -m pytest -q src tests
+
+clean:
+	rm -rf $(VENV) flatpush-figures flatpush-demo .pytest_cache .mypy_cache .ruff_cache

@@ -1,0 +1,77 @@
+"""Input checks shared by the public entry points.
+
+Each ``check_*`` validates one value, raises :class:`InvalidInputError` with a message that
+names the parameter and what was expected, and returns the cleaned value.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+from numpy.typing import NDArray
+
+from .errors import InvalidInputError
+
+
+def _is_real_scalar(value: object) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+
+
+def check_finite(name: str, value: object) -> float:
+    """Return ``value`` as a float, which must be a finite real number."""
+    if not _is_real_scalar(value):
+        raise InvalidInputError(f"{name}: expected a finite number, got {value!r}")
+    out = float(value)  # type: ignore[arg-type]
+    if not math.isfinite(out):
+        raise InvalidInputError(f"{name}: expected a finite number, got {out!r}")
+    return out
+
+
+def check_positive(name: str, value: object) -> float:
+    """Return ``value`` as a float, which must be finite and > 0."""
+    if not _is_real_scalar(value) or not math.isfinite(float(value)):  # type: ignore[arg-type]
+        raise InvalidInputError(f"{name}: expected a finite number > 0, got {value!r}")
+    out = float(value)  # type: ignore[arg-type]
+    if out <= 0.0:
+        raise InvalidInputError(f"{name}: expected a finite number > 0, got {out!r}")
+    return out
+
+
+def check_nonnegative(name: str, value: object) -> float:
+    """Return ``value`` as a float, which must be finite and >= 0."""
+    if not _is_real_scalar(value) or not math.isfinite(float(value)):  # type: ignore[arg-type]
+        raise InvalidInputError(f"{name}: expected a finite number >= 0, got {value!r}")
+    out = float(value)  # type: ignore[arg-type]
+    if out < 0.0:
+        raise InvalidInputError(f"{name}: expected a finite number >= 0, got {out!r}")
+    return out
+
+
+def check_int(name: str, value: object, minimum: int) -> int:
+    """Return ``value`` as an int, which must be an integer >= ``minimum``."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise InvalidInputError(f"{name}: expected an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def check_array(
+    name: str, value: npt.ArrayLike, last_dim: int | None = None, min_rows: int = 0
+) -> NDArray[np.float64]:
+    """Return ``value`` as a finite float array, optionally with a fixed last dimension."""
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"{name}: expected an array of numbers, got {value!r}") from exc
+    if last_dim is not None and (arr.ndim == 0 or arr.shape[-1] != last_dim):
+        raise InvalidInputError(
+            f"{name}: expected an array whose last axis has length {last_dim}, got shape {arr.shape}"
+        )
+    if arr.ndim > 0 and min_rows and arr.shape[0] < min_rows:
+        raise InvalidInputError(
+            f"{name}: expected at least {min_rows} entries along the first axis, got {arr.shape[0]}"
+        )
+    if not np.all(np.isfinite(arr)):
+        raise InvalidInputError(f"{name}: expected finite numbers, got non-finite values")
+    return arr

@@ -1,0 +1,261 @@
+"""The quasi-static slider-pusher with frictionless contact (paper eq. (dk)).
+
+State ``(x_s, y_s, theta_s, c)``: slider centroid [m], slider heading [rad] and contact
+offset along the pushed face [m]. Inputs ``(v_t, v_n)``: the pusher's velocity in the
+slider's body frame, tangential and normal to the face [m/s]. The heading is the angle of
+the body y-axis (the direction of pushing) measured like the paper: a slider at heading
+``theta`` moves along ``(-sin theta, cos theta)``. The conventional x-axis heading is
+``theta + pi/2`` (:func:`heading_to_x_axis`).
+
+The pusher is a disk of radius r driven as a unicycle along its own body y-axis:
+``(xdot_p, ydot_p) = v_p (-sin theta_p, cos theta_p)``, ``thetadot_p = omega_p``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+import numpy.typing as npt
+from numpy.typing import NDArray
+
+from ._validate import check_array, check_nonnegative, check_positive
+from .errors import InvalidInputError
+from .geometry import beta_limit_surface, beta_uniform
+
+__all__ = ["BetaModel", "SliderPusher", "dk_rates", "heading_from_x_axis", "heading_to_x_axis"]
+
+BetaModel = Literal["uniform", "limit_surface", "given"]
+
+
+def dk_rates(
+    theta: Any,
+    c: Any,
+    v_t: Any,
+    v_n: Any,
+    beta: float,
+    alpha: float,
+    sin: Callable[[Any], Any] = np.sin,
+    cos: Callable[[Any], Any] = np.cos,
+) -> tuple[Any, Any, Any, Any]:
+    """Right-hand side of eq. (dk), component-wise, for numpy arrays or CasADi symbols.
+
+    Parameters
+    ----------
+    theta, c, v_t, v_n : array_like or casadi symbol
+        Slider heading [rad], contact offset [m], tangential and normal input [m/s].
+    beta, alpha : float
+        Geometric factor [m] and ``b/2 + r`` [m].
+    sin, cos : callable
+        The backend's functions (``numpy.sin`` or ``casadi.sin``).
+
+    Returns
+    -------
+    tuple
+        ``(xdot_s, ydot_s, thetadot_s, cdot)``.
+    """
+    b2 = beta * beta
+    k = v_n / (b2 + c * c)
+    return (-b2 * k * sin(theta), b2 * k * cos(theta), c * k, v_t - alpha * c * k)
+
+
+def heading_to_x_axis(theta: npt.ArrayLike) -> NDArray[np.float64]:
+    """Convert a flatpush heading (body y-axis) to the conventional body x-axis heading."""
+    return np.asarray(theta, dtype=np.float64) + 0.5 * np.pi
+
+
+def heading_from_x_axis(heading: npt.ArrayLike) -> NDArray[np.float64]:
+    """Convert a conventional body x-axis heading to a flatpush heading (body y-axis)."""
+    return np.asarray(heading, dtype=np.float64) - 0.5 * np.pi
+
+
+@dataclass(frozen=True, init=False)
+class SliderPusher:
+    """Parameters of a rectangular slider pushed by a disk, and the model's maps.
+
+    Parameters
+    ----------
+    width : float
+        Slider width a [m]: the length of the pushed face; contact needs ``|c| <= a/2``.
+    length : float
+        Slider length b [m], along the direction of pushing.
+    pusher_radius : float
+        Radius r of the pusher disk [m], >= 0.
+    beta : {'uniform', 'limit_surface'} or float
+        Geometric factor: ``'uniform'`` is beta_1 (least work, uniform pressure),
+        ``'limit_surface'`` is beta_2 (ellipsoidal limit surface, uniform pressure), and a
+        positive number is used as given (e.g. from
+        :func:`flatpush.pressure.beta_from_pressure`).
+
+    Attributes
+    ----------
+    beta : float
+        The geometric factor [m].
+    beta_model : str
+        ``'uniform'``, ``'limit_surface'`` or ``'given'``.
+
+    Examples
+    --------
+    >>> m = SliderPusher(1.0, 1.0, 0.2, beta="uniform")
+    >>> round(m.alpha, 3), round(m.beta, 4)
+    (0.7, 0.4082)
+    """
+
+    width: float
+    length: float
+    pusher_radius: float
+    beta: float
+    beta_model: BetaModel
+
+    def __init__(
+        self, width: float, length: float, pusher_radius: float, beta: str | float = "uniform"
+    ) -> None:
+        a = check_positive("width", width)
+        b = check_positive("length", length)
+        r = check_nonnegative("pusher_radius", pusher_radius)
+        model: BetaModel
+        if isinstance(beta, str):
+            if beta == "uniform":
+                value, model = beta_uniform(a, b), "uniform"
+            elif beta == "limit_surface":
+                value, model = beta_limit_surface(a, b), "limit_surface"
+            else:
+                raise InvalidInputError(
+                    f"beta: expected 'uniform', 'limit_surface' or a number > 0, got {beta!r}"
+                )
+        else:
+            value, model = check_positive("beta", beta), "given"
+        object.__setattr__(self, "width", a)
+        object.__setattr__(self, "length", b)
+        object.__setattr__(self, "pusher_radius", r)
+        object.__setattr__(self, "beta", value)
+        object.__setattr__(self, "beta_model", model)
+
+    @property
+    def alpha(self) -> float:
+        """Distance from the centroid to the pusher's centre along the body y-axis, b/2 + r [m]."""
+        return 0.5 * self.length + self.pusher_radius
+
+    @property
+    def contact_limit(self) -> float:
+        """Largest contact offset that keeps contact, a/2 [m]."""
+        return 0.5 * self.width
+
+    @property
+    def max_curvature(self) -> float:
+        """Largest curvature of the slider path that keeps ``|c| <= a/2``, a / (2 beta^2) [1/m]."""
+        return self.width / (2.0 * self.beta**2)
+
+    def dynamics(self, state: npt.ArrayLike, inputs: npt.ArrayLike) -> NDArray[np.float64]:
+        """Eq. (dk): the state rate for given states and inputs.
+
+        Parameters
+        ----------
+        state : array_like, shape (..., 4)
+            ``(x_s, y_s, theta_s, c)`` [m, m, rad, m].
+        inputs : array_like, shape (..., 2)
+            ``(v_t, v_n)`` [m/s].
+
+        Returns
+        -------
+        ndarray, shape (..., 4)
+            ``(xdot_s, ydot_s, thetadot_s, cdot)``.
+
+        Examples
+        --------
+        >>> m = SliderPusher(1.0, 1.0, 0.2)
+        >>> m.dynamics([0, 0, 0, 0], [0, 1]).tolist()
+        [-0.0, 1.0, 0.0, 0.0]
+        """
+        x = check_array("state", state, last_dim=4)
+        u = check_array("inputs", inputs, last_dim=2)
+        rates = dk_rates(x[..., 2], x[..., 3], u[..., 0], u[..., 1], self.beta, self.alpha)
+        return np.stack(np.broadcast_arrays(*rates), axis=-1)
+
+    def pusher_position(self, state: npt.ArrayLike) -> NDArray[np.float64]:
+        """Pusher centre ``p_s + R(theta_s) (c, -alpha)`` for states of shape (..., >=4) [m]."""
+        x = np.asarray(state, dtype=np.float64)
+        th, c = x[..., 2], x[..., 3]
+        xp = x[..., 0] + self.alpha * np.sin(th) + c * np.cos(th)
+        yp = x[..., 1] - self.alpha * np.cos(th) + c * np.sin(th)
+        return np.stack([xp, yp], axis=-1)
+
+    def pusher_heading(self, state: npt.ArrayLike, inputs: npt.ArrayLike) -> NDArray[np.float64]:
+        """Pusher heading ``theta_s + atan2(-v_t, v_n)`` [rad], shape (...)."""
+        x = np.asarray(state, dtype=np.float64)
+        u = np.asarray(inputs, dtype=np.float64)
+        return x[..., 2] + np.arctan2(-u[..., 0], u[..., 1])
+
+    def pusher_inputs(
+        self, state: npt.ArrayLike, inputs: npt.ArrayLike, input_rates: npt.ArrayLike
+    ) -> NDArray[np.float64]:
+        """Unicycle inputs ``(v_p, omega_p)`` of the pusher from ``(v_t, v_n)`` and their rates.
+
+        ``v_p = sqrt(v_t^2 + v_n^2)`` (the pusher moves forward while it pushes, v_n >= 0) and
+        ``omega_p = thetadot_s + (v_t vdot_n - v_n vdot_t) / (v_t^2 + v_n^2)``.
+
+        Parameters
+        ----------
+        state : array_like, shape (..., 4)
+        inputs : array_like, shape (..., 2)
+            ``(v_t, v_n)`` [m/s].
+        input_rates : array_like, shape (..., 2)
+            ``(vdot_t, vdot_n)`` [m/s^2].
+
+        Returns
+        -------
+        ndarray, shape (..., 2)
+            ``(v_p, omega_p)`` [m/s, rad/s]; omega_p is 0 where the pusher is at rest.
+        """
+        x = np.asarray(state, dtype=np.float64)
+        u = np.asarray(inputs, dtype=np.float64)
+        du = np.asarray(input_rates, dtype=np.float64)
+        vt, vn = u[..., 0], u[..., 1]
+        speed2 = vt * vt + vn * vn
+        thetadot = x[..., 3] * vn / (self.beta**2 + x[..., 3] ** 2)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            turn = np.where(speed2 > 0, (vt * du[..., 1] - vn * du[..., 0]) / speed2, 0.0)
+        return np.stack([np.sqrt(speed2), thetadot + turn], axis=-1)
+
+    def contact_inputs(
+        self, state: npt.ArrayLike, pusher_heading: npt.ArrayLike, pusher_speed: npt.ArrayLike
+    ) -> NDArray[np.float64]:
+        """``(v_t, v_n)`` from the pusher's heading and forward speed: the inverse map.
+
+        ``v_t = -v_p sin(theta_p - theta_s)``, ``v_n = v_p cos(theta_p - theta_s)``.
+
+        Returns
+        -------
+        ndarray, shape (..., 2)
+            ``(v_t, v_n)`` [m/s].
+        """
+        x = np.asarray(state, dtype=np.float64)
+        phi = np.asarray(pusher_heading, dtype=np.float64) - x[..., 2]
+        vp = np.asarray(pusher_speed, dtype=np.float64)
+        return np.stack([-vp * np.sin(phi), vp * np.cos(phi)], axis=-1)
+
+    def pusher_driven_dynamics(
+        self, state: npt.ArrayLike, pusher_inputs: npt.ArrayLike
+    ) -> NDArray[np.float64]:
+        """Eq. (dk) driven by the pusher's unicycle inputs.
+
+        Parameters
+        ----------
+        state : array_like, shape (..., 5)
+            ``(x_s, y_s, theta_s, c, theta_p)``.
+        pusher_inputs : array_like, shape (..., 2)
+            ``(v_p, omega_p)`` [m/s, rad/s].
+
+        Returns
+        -------
+        ndarray, shape (..., 5)
+            The state rate.
+        """
+        x = check_array("state", state, last_dim=5)
+        up = check_array("pusher_inputs", pusher_inputs, last_dim=2)
+        phi = x[..., 4] - x[..., 2]
+        vt, vn = -up[..., 0] * np.sin(phi), up[..., 0] * np.cos(phi)
+        rates = dk_rates(x[..., 2], x[..., 3], vt, vn, self.beta, self.alpha)
+        return np.stack(np.broadcast_arrays(*rates, up[..., 1]), axis=-1)

@@ -1,0 +1,142 @@
+"""Sampled trajectories of slider and pusher: the common output of every step."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path as FilePath
+
+import numpy as np
+import numpy.typing as npt
+from numpy.typing import NDArray
+
+from ._validate import check_array, check_int
+from .errors import InvalidInputError
+from .flatness import INPUT_NAMES, STATE_NAMES, states_inputs_along_path
+from .model import SliderPusher
+from .paths import FlatPath
+from .timing import TimeLaw
+
+__all__ = ["CSV_COLUMNS", "Trajectory", "trajectory_from_path"]
+
+CSV_COLUMNS = ("t", *STATE_NAMES, *INPUT_NAMES)
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """States and inputs of slider and pusher sampled at times ``t``.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n,)
+        Times [s], increasing.
+    states : ndarray, shape (n, 7)
+        ``x_s, y_s, theta_s, c, x_p, y_p, theta_p`` [m, m, rad, m, m, m, rad]; angles are
+        unwrapped along the trajectory.
+    inputs : ndarray, shape (n, 4)
+        ``v_t, v_n, v_p, omega_p`` [m/s, m/s, m/s, rad/s].
+    tau : ndarray, shape (n,), optional
+        Path coordinate of each sample, when made from a path.
+    """
+
+    t: NDArray[np.float64]
+    states: NDArray[np.float64]
+    inputs: NDArray[np.float64]
+    tau: NDArray[np.float64] | None = None
+
+    def __post_init__(self) -> None:
+        t = check_array("t", self.t)
+        n = t.shape[0] if t.ndim == 1 else -1
+        if n < 1 or np.any(np.diff(t) < 0):
+            raise InvalidInputError("t: expected a non-empty 1-D array of non-decreasing times")
+        if np.shape(self.states) != (n, 7) or np.shape(self.inputs) != (n, 4):
+            raise InvalidInputError(
+                f"states, inputs: expected shapes ({n}, 7) and ({n}, 4), got "
+                f"{np.shape(self.states)} and {np.shape(self.inputs)}"
+            )
+
+    @property
+    def T(self) -> float:
+        """Duration [s]."""
+        return float(self.t[-1] - self.t[0])
+
+    def __getattr__(self, name: str) -> NDArray[np.float64]:
+        if name in STATE_NAMES:
+            return self.states[:, STATE_NAMES.index(name)]
+        if name in INPUT_NAMES:
+            return self.inputs[:, INPUT_NAMES.index(name)]
+        raise AttributeError(name)
+
+    @property
+    def slider_states(self) -> NDArray[np.float64]:
+        """``(x_s, y_s, theta_s, c)``, shape (n, 4): the state of eq. (dk)."""
+        return self.states[:, :4]
+
+    @property
+    def contact_inputs(self) -> NDArray[np.float64]:
+        """``(v_t, v_n)``, shape (n, 2): the inputs of eq. (dk)."""
+        return self.inputs[:, :2]
+
+    @property
+    def pusher_inputs(self) -> NDArray[np.float64]:
+        """``(v_p, omega_p)``, shape (n, 2): the pusher's unicycle inputs."""
+        return self.inputs[:, 2:]
+
+    def as_array(self) -> NDArray[np.float64]:
+        """All columns of :data:`CSV_COLUMNS`, shape (n, 12)."""
+        return np.column_stack([self.t, self.states, self.inputs])
+
+    def to_csv(self, path: str | FilePath) -> None:
+        """Write the trajectory with the header ``t,x_s,y_s,...,omega_p``."""
+        from .io import write_trajectory_csv
+
+        write_trajectory_csv(self, path)
+
+
+def trajectory_from_path(
+    model: SliderPusher,
+    path: FlatPath,
+    timing: TimeLaw,
+    n: int = 501,
+    t: npt.ArrayLike | None = None,
+) -> Trajectory:
+    """Sample every state and input along a flat path under a time law.
+
+    Parameters
+    ----------
+    model : SliderPusher
+    path : FlatPath
+    timing : TimeLaw
+        ``tau(t)`` on ``[0, T]``.
+    n : int
+        Number of equidistant samples on ``[0, T]`` (ignored when ``t`` is given).
+    t : array_like, shape (m,), optional
+        Sample times [s] in ``[0, T]``.
+
+    Returns
+    -------
+    Trajectory
+
+    Examples
+    --------
+    >>> from flatpush import SliderPusher
+    >>> from flatpush.paths import example_path
+    >>> from flatpush.timing import path_time
+    >>> m = SliderPusher(1.0, 1.0, 0.2)
+    >>> p = example_path(1)
+    >>> traj = trajectory_from_path(m, p, path_time(p), n=101)
+    >>> traj.states.shape, round(float(traj.c.max()), 4)
+    ((101, 7), 0.3333)
+    """
+    if t is None:
+        times = np.linspace(0.0, timing.T, check_int("n", n, 2))
+    else:
+        times = check_array("t", t)
+        if times.ndim != 1 or np.any(np.diff(times) < 0):
+            raise InvalidInputError("t: expected a 1-D array of non-decreasing times")
+        if times.size and (times[0] < -1e-12 or times[-1] > timing.T * (1 + 1e-12) + 1e-12):
+            raise InvalidInputError(f"t: expected times in [0, {timing.T:.6g}]")
+    tau = timing.tau(times)
+    states, inputs = states_inputs_along_path(model, path.derivatives(tau), timing.tau_dot(times))
+    states[:, 2] = np.unwrap(states[:, 2])
+    states[:, 6] = np.unwrap(states[:, 6])
+    return Trajectory(times, states, inputs, tau)

@@ -1,0 +1,64 @@
+"""Shared fixtures of the core test suite: the paper's Example 1 setting and exact inputs.
+
+The paper's examples use a = b = 1, r = 0.2 and T = 20 s. ``exact_inputs`` builds input
+callables that evaluate the flat maps at the requested time (no sampling, no hold), which
+is what open-loop round trips need: pushing is unstable, so sampled inputs would hide
+errors in the maps behind interpolation errors.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+from numpy.typing import NDArray
+
+import flatpush as fp
+from flatpush.flatness import states_inputs_along_path
+from flatpush.paths import FlatPath
+from flatpush.timing import TimeLaw
+
+WIDTH, LENGTH, RADIUS, T_EXAMPLE = 1.0, 1.0, 0.2, 20.0
+BETAS = ("uniform", "limit_surface")
+
+
+@pytest.fixture(params=BETAS)
+def beta_name(request: pytest.FixtureRequest) -> str:
+    """Both geometric factors of the paper, by name."""
+    return request.param
+
+
+@pytest.fixture
+def square_model(beta_name: str) -> fp.SliderPusher:
+    """The slider-pusher of Example 1 (a = b = 1, r = 0.2) under each beta."""
+    return fp.SliderPusher(WIDTH, LENGTH, RADIUS, beta=beta_name)
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    """A fresh, seeded generator per test (no shared module-level state)."""
+    return np.random.default_rng(20240611)
+
+
+@pytest.fixture
+def exact_inputs() -> Callable[..., Callable[[float], NDArray[np.float64]]]:
+    """Factory: ``exact_inputs(model, path, law, which)`` returns ``u(t)``.
+
+    ``which='contact'`` gives ``(v_t, v_n)``, ``which='pusher'`` gives ``(v_p, omega_p)``,
+    both from :func:`flatpush.flatness.states_inputs_along_path` at ``tau(t)``.
+    """
+
+    def make(
+        model: fp.SliderPusher, path: FlatPath, law: TimeLaw, which: str = "contact"
+    ) -> Callable[[float], NDArray[np.float64]]:
+        cols = {"contact": slice(0, 2), "pusher": slice(2, 4)}[which]
+
+        def u(t: float) -> NDArray[np.float64]:
+            ts = np.array([t], dtype=np.float64)
+            _, inputs = states_inputs_along_path(model, path.derivatives(law.tau(ts)), law.tau_dot(ts))
+            return inputs[0, cols]
+
+        return u
+
+    return make

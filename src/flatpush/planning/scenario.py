@@ -1,0 +1,710 @@
+"""The scenario file of the planner: slider, pusher, start and goal, obstacles.
+
+A scenario is a YAML (or JSON) mapping::
+
+    slider: {width: 1.0, length: 1.0, beta: uniform}   # beta: uniform | limit_surface | number > 0
+    pusher: {radius: 0.2, max_speed: 20.0, max_turn_rate: 5.0}  # optional: max_accel, max_angular_accel
+    start: {x: 0.0, y: 0.0}            # optional: heading [rad]
+    goal: {x: 8.0, y: 8.0, heading: 0.0}
+    clearance: 0.01                    # optional, default 0.01 [m]
+    obstacles:                         # optional, default []: polygons as [x, y] vertex lists
+      - [[2.0, 2.5], [4.5, 2.5], [4.5, 4.0], [2.0, 4.0]]
+    workspace: {xmin: -2, xmax: 10, ymin: -2, ymax: 10}   # optional
+
+Units are metres, seconds and radians. ``heading`` is the slider's heading theta_s as in
+the paper: the direction of the body y-axis, which is the direction of pushing, so a
+slider at heading ``theta`` moves along ``(-sin theta, cos theta)`` (heading 0 pushes
+towards +y). It is the conventional x-axis heading minus pi/2
+(:func:`flatpush.model.heading_from_x_axis`). A missing heading leaves it free for the
+planner.
+
+Optional keys may also be given as ``null``, which means the same as leaving them out.
+Obstacles may be convex or not, in either orientation, and may repeat the first vertex at
+the end (the duplicate is dropped); they must be simple polygons with non-zero area.
+Whether the start or goal collides with an obstacle is not checked here: that is
+infeasibility, which the planner reports.
+
+Every problem raises :class:`~flatpush.errors.InvalidInputError` with a one-line message
+that names the field by its path (``slider.width``, ``obstacles[1][0]``) and says what
+was expected, e.g. ``slider.width: expected a number > 0, got -1.0``.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import os
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import shapely
+import yaml
+from numpy.typing import NDArray
+
+from .._validate import _is_real_scalar
+from ..errors import InvalidInputError
+from ..model import SliderPusher
+
+__all__ = [
+    "BETA_NAMES",
+    "Pose",
+    "PusherLimits",
+    "Scenario",
+    "SliderSpec",
+    "Workspace",
+    "default_scenario",
+    "load_scenario",
+    "parse_scenario",
+]
+
+BETA_NAMES = ("uniform", "limit_surface")
+"""The named geometric factors accepted for ``slider.beta``."""
+
+DEFAULT_CLEARANCE = 0.01
+"""Clearance [m] used when a scenario gives none."""
+
+_DEFAULT_SOURCE = "<scenario>"
+
+_TOP_REQUIRED = ("slider", "pusher", "start", "goal")
+_TOP_OPTIONAL = ("clearance", "obstacles", "workspace")
+_SLIDER_KEYS = (("width", "length"), ("beta",))
+_PUSHER_KEYS = (("radius", "max_speed", "max_turn_rate"), ("max_accel", "max_angular_accel"))
+_POSE_KEYS = (("x", "y"), ("heading",))
+_WORKSPACE_KEYS = (("xmin", "xmax", "ymin", "ymax"), ())
+_SUFFIXES = (".yaml", ".yml", ".json")
+
+
+# --------------------------------------------------------------------------------------
+# value checks: each names the field by its path and returns the cleaned value
+# --------------------------------------------------------------------------------------
+
+
+def _show(value: object, limit: int = 60) -> str:
+    """A short, one-line rendering of an offending value, in the file's terms."""
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return f"{str(value).lower()} (a boolean)"
+    if isinstance(value, Mapping):
+        text = f"a mapping {dict(value)!r}"
+    else:
+        text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _number(path: str, value: object, bound: str = "", finite_hint: str = "") -> float:
+    """Return ``value`` as a finite float; ``bound`` is ``''``, ``'> 0'`` or ``'>= 0'``."""
+    want = f" {bound}" if bound else finite_hint
+    if not _is_real_scalar(value):
+        raise InvalidInputError(f"{path}: expected a number{want}, got {_show(value)}")
+    out = float(value)  # type: ignore[arg-type]
+    if not math.isfinite(out):
+        raise InvalidInputError(f"{path}: expected a finite number{want}, got {out!r}")
+    if (bound == "> 0" and out <= 0.0) or (bound == ">= 0" and out < 0.0):
+        raise InvalidInputError(f"{path}: expected a number{want}, got {out!r}")
+    return out
+
+
+def _optional_positive(path: str, value: object) -> float | None:
+    return None if value is None else _number(path, value, "> 0")
+
+
+def _beta(path: str, value: object) -> str | float:
+    if isinstance(value, str) and value in BETA_NAMES:
+        return value
+    if _is_real_scalar(value) and math.isfinite(float(value)) and float(value) > 0.0:  # type: ignore[arg-type]
+        return float(value)  # type: ignore[arg-type]
+    shown = repr(float(value)) if _is_real_scalar(value) else _show(value)  # type: ignore[arg-type]
+    raise InvalidInputError(f"{path}: expected 'uniform', 'limit_surface' or a number > 0, got {shown}")
+
+
+def _section(path: str, value: object, keys: tuple[tuple[str, ...], tuple[str, ...]]) -> Mapping[str, Any]:
+    """Check that ``value`` is a mapping with all required and no unknown keys."""
+    required, optional = keys
+    allowed = (*required, *optional)
+    if not isinstance(value, Mapping):
+        raise InvalidInputError(
+            f"{path}: expected a mapping with keys {', '.join(allowed)}, got {_show(value)}"
+        )
+    for key in value:
+        if key not in allowed:
+            raise InvalidInputError(f"{path}.{key}: unknown key (expected one of: {', '.join(allowed)})")
+    for key in required:
+        if key not in value:
+            raise InvalidInputError(f"{path}.{key}: missing required key")
+    return value
+
+
+def _polygon(path: str, value: object) -> NDArray[np.float64]:
+    """Check one obstacle and return its vertices as a read-only (n, 2) array.
+
+    A closing vertex equal to the first is dropped; the polygon must have at least three
+    vertices, no repeated consecutive vertices, non-zero area and no self-intersections.
+    """
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
+        raise InvalidInputError(f"{path}: expected a list of [x, y] vertices, got {_show(value)}")
+    rows: list[tuple[float, float]] = []
+    for j, vertex in enumerate(value):
+        if isinstance(vertex, np.ndarray):
+            vertex = vertex.tolist()
+        if (
+            isinstance(vertex, (str, bytes))
+            or not isinstance(vertex, Sequence)
+            or len(vertex) != 2
+            or not all(_is_real_scalar(v) and math.isfinite(float(v)) for v in vertex)
+        ):
+            raise InvalidInputError(
+                f"{path}[{j}]: expected a pair [x, y] of finite numbers, got {_show(vertex)}"
+            )
+        rows.append((float(vertex[0]), float(vertex[1])))
+    closed = len(rows) >= 2 and rows[0] == rows[-1]
+    if closed:
+        rows.pop()
+    n = len(rows)
+    if n < 3:
+        note = " (after dropping the closing vertex)" if closed else ""
+        raise InvalidInputError(f"{path}: expected at least 3 vertices, got {n}{note}")
+    verts = np.array(rows, dtype=np.float64)
+    for j in range(n):
+        k = j + 1 if j + 1 < n else 0
+        if rows[j] == rows[k]:
+            x, y = rows[j]  # k == 0 only if the input was closed, so [j + 1] is the input index
+            raise InvalidInputError(
+                f"{path}: vertices [{j}] and [{j + 1}] coincide at ({x:.6g}, {y:.6g}); "
+                "expected distinct consecutive vertices"
+            )
+    centred = verts - verts.mean(axis=0)
+    sing = np.linalg.svd(centred, compute_uv=False)
+    if sing[1] <= 1e-9 * sing[0]:
+        raise InvalidInputError(
+            f"{path}: degenerate polygon: all {n} vertices are collinear (zero area); "
+            "expected a polygon with non-zero area"
+        )
+    reason = shapely.is_valid_reason(shapely.Polygon(verts))
+    if reason != "Valid Geometry":
+        match = re.match(r"^(?:Ring )?Self-intersection\[(\S+) (\S+)\]", reason)
+        if match:
+            x, y = float(match.group(1)), float(match.group(2))
+            raise InvalidInputError(f"{path}: polygon is self-intersecting at ({x:.6g}, {y:.6g})")
+        raise InvalidInputError(f"{path}: invalid polygon ({reason}); expected a simple polygon")
+    verts.setflags(write=False)
+    return verts
+
+
+# --------------------------------------------------------------------------------------
+# the data
+# --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SliderSpec:
+    """The slider: a rectangle of width a (the pushed face) and length b.
+
+    Parameters
+    ----------
+    width : float
+        Slider width a [m], > 0.
+    length : float
+        Slider length b [m] along the direction of pushing, > 0.
+    beta : {'uniform', 'limit_surface'} or float
+        Geometric factor (see :class:`flatpush.model.SliderPusher`), default ``'uniform'``.
+
+    Examples
+    --------
+    >>> SliderSpec(1, 1)
+    SliderSpec(width=1.0, length=1.0, beta='uniform')
+    """
+
+    width: float
+    length: float
+    beta: str | float = "uniform"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "width", _number("slider.width", self.width, "> 0"))
+        object.__setattr__(self, "length", _number("slider.length", self.length, "> 0"))
+        object.__setattr__(self, "beta", _beta("slider.beta", self.beta))
+
+
+@dataclass(frozen=True)
+class PusherLimits:
+    """The pusher disk and the limits on its unicycle motion.
+
+    Parameters
+    ----------
+    radius : float
+        Radius r of the disk [m], >= 0 (0 is a point pusher).
+    max_speed : float
+        Bound on the pusher speed ``|v_p|`` [m/s], > 0.
+    max_turn_rate : float
+        Bound on the pusher turn rate ``|omega_p|`` [rad/s], > 0.
+    max_accel : float or None
+        Bound on ``|dv_p/dt|`` [m/s^2], > 0; None for no bound.
+    max_angular_accel : float or None
+        Bound on ``|domega_p/dt|`` [rad/s^2], > 0; None for no bound.
+
+    Examples
+    --------
+    >>> PusherLimits(0.2, 20, 5).max_accel is None
+    True
+    """
+
+    radius: float
+    max_speed: float
+    max_turn_rate: float
+    max_accel: float | None = None
+    max_angular_accel: float | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "radius", _number("pusher.radius", self.radius, ">= 0"))
+        object.__setattr__(self, "max_speed", _number("pusher.max_speed", self.max_speed, "> 0"))
+        object.__setattr__(self, "max_turn_rate", _number("pusher.max_turn_rate", self.max_turn_rate, "> 0"))
+        object.__setattr__(self, "max_accel", _optional_positive("pusher.max_accel", self.max_accel))
+        object.__setattr__(
+            self,
+            "max_angular_accel",
+            _optional_positive("pusher.max_angular_accel", self.max_angular_accel),
+        )
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A slider position [m] and, optionally, its heading theta_s [rad].
+
+    The heading is the direction of the slider's body y-axis (the direction of pushing),
+    as in the paper: at heading ``theta`` the slider moves along ``(-sin theta, cos theta)``.
+    None leaves the heading free.
+
+    Examples
+    --------
+    >>> Pose(8, 8)
+    Pose(x=8.0, y=8.0, heading=None)
+    """
+
+    x: float
+    y: float
+    heading: float | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "x", _number("x", self.x))
+        object.__setattr__(self, "y", _number("y", self.y))
+        if self.heading is not None:
+            object.__setattr__(self, "heading", _number("heading", self.heading, finite_hint=" (radians)"))
+
+    @property
+    def position(self) -> NDArray[np.float64]:
+        """``(x, y)`` as an array of shape (2,) [m]."""
+        return np.array([self.x, self.y], dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class Workspace:
+    """The axis-aligned rectangle ``[xmin, xmax] x [ymin, ymax]`` [m] the slider stays in.
+
+    Examples
+    --------
+    >>> Workspace(-2, 10, -2, 10).contains(0.0, 10.0)
+    True
+    """
+
+    xmin: float
+    xmax: float
+    ymin: float
+    ymax: float
+
+    def __post_init__(self) -> None:
+        for name in ("xmin", "xmax", "ymin", "ymax"):
+            object.__setattr__(self, name, _number(f"workspace.{name}", getattr(self, name)))
+        if not self.xmin < self.xmax:
+            raise InvalidInputError(
+                f"workspace.xmax: expected a number > xmin = {self.xmin!r}, got {self.xmax!r}"
+            )
+        if not self.ymin < self.ymax:
+            raise InvalidInputError(
+                f"workspace.ymax: expected a number > ymin = {self.ymin!r}, got {self.ymax!r}"
+            )
+
+    def contains(self, x: float, y: float) -> bool:
+        """Whether the point ``(x, y)`` lies in the rectangle, boundary included."""
+        return self.xmin <= x <= self.xmax and self.ymin <= y <= self.ymax
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """A planning problem: which slider and pusher, from where to where, around what.
+
+    Build one with :func:`parse_scenario`, :func:`load_scenario` or
+    :func:`default_scenario`; constructing it directly validates the same way.
+    Two scenarios compare equal when every field but :attr:`raw` does (obstacle vertices
+    exactly).
+
+    Parameters
+    ----------
+    slider : SliderSpec
+        Slider width, length and geometric factor.
+    pusher : PusherLimits
+        Pusher radius and motion limits.
+    start, goal : Pose
+        Slider positions [m] and optional headings [rad] (body y-axis, as in the paper).
+    obstacles : tuple of ndarray, each of shape (n_i, 2)
+        Polygon vertices [m] as given (closing duplicate dropped), read-only, n_i >= 3.
+    clearance : float
+        Least distance [m] to keep between the slider and every obstacle, >= 0.
+    workspace : Workspace or None
+        Rectangle that contains start and goal; None for the unbounded plane.
+    raw : mapping
+        The mapping the scenario was parsed from (for plan records); for a scenario built
+        directly, its :meth:`to_dict`.
+
+    Examples
+    --------
+    >>> s = Scenario(SliderSpec(1, 1), PusherLimits(0.2, 20, 5), Pose(0, 0), Pose(8, 8))
+    >>> s.clearance, len(s.obstacles), round(s.model().alpha, 3)
+    (0.01, 0, 0.7)
+    """
+
+    slider: SliderSpec
+    pusher: PusherLimits
+    start: Pose
+    goal: Pose
+    obstacles: tuple[NDArray[np.float64], ...] = ()
+    clearance: float = DEFAULT_CLEARANCE
+    workspace: Workspace | None = None
+    raw: Mapping[str, Any] = field(default_factory=dict, repr=False)
+
+    def __post_init__(self) -> None:
+        for name, kind in (("slider", SliderSpec), ("pusher", PusherLimits), ("start", Pose), ("goal", Pose)):
+            if not isinstance(getattr(self, name), kind):
+                raise InvalidInputError(
+                    f"{name}: expected a {kind.__name__}, got {_show(getattr(self, name))}"
+                )
+        if self.workspace is not None and not isinstance(self.workspace, Workspace):
+            raise InvalidInputError(f"workspace: expected a Workspace or None, got {_show(self.workspace)}")
+        object.__setattr__(self, "clearance", _number("clearance", self.clearance, ">= 0"))
+        obstacles = self.obstacles
+        if isinstance(obstacles, (str, bytes)) or not isinstance(obstacles, (Sequence, np.ndarray)):
+            raise InvalidInputError(f"obstacles: expected a list of polygons, got {_show(obstacles)}")
+        object.__setattr__(
+            self, "obstacles", tuple(_polygon(f"obstacles[{i}]", poly) for i, poly in enumerate(obstacles))
+        )
+        ws = self.workspace
+        if ws is not None:
+            for name in ("start", "goal"):
+                pose: Pose = getattr(self, name)
+                if not ws.contains(pose.x, pose.y):
+                    raise InvalidInputError(
+                        f"{name}: expected a point inside the workspace (x in [{ws.xmin:g}, {ws.xmax:g}], "
+                        f"y in [{ws.ymin:g}, {ws.ymax:g}]), got ({pose.x:g}, {pose.y:g})"
+                    )
+        if not self.raw:
+            object.__setattr__(self, "raw", self.to_dict())
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Scenario):
+            return NotImplemented
+        return (
+            self.slider == other.slider
+            and self.pusher == other.pusher
+            and self.start == other.start
+            and self.goal == other.goal
+            and self.clearance == other.clearance
+            and self.workspace == other.workspace
+            and len(self.obstacles) == len(other.obstacles)
+            and all(np.array_equal(p, q) for p, q in zip(self.obstacles, other.obstacles, strict=True))
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def model(self) -> SliderPusher:
+        """The slider-pusher model ``SliderPusher(width, length, radius, beta)``.
+
+        Examples
+        --------
+        >>> round(default_scenario().model().beta, 4)
+        0.4082
+        """
+        return SliderPusher(self.slider.width, self.slider.length, self.pusher.radius, self.slider.beta)
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-serialisable mapping in the scenario schema; parsing it gives an equal scenario.
+
+        Optional entries that are unset (headings, acceleration limits, workspace) are
+        left out.
+
+        Examples
+        --------
+        >>> d = default_scenario().to_dict()
+        >>> d["start"], d["pusher"]
+        ({'x': 0.0, 'y': 0.0}, {'radius': 0.2, 'max_speed': 20.0, 'max_turn_rate': 5.0})
+        >>> parse_scenario(d) == default_scenario()
+        True
+        """
+
+        def pose(p: Pose) -> dict[str, float]:
+            out = {"x": p.x, "y": p.y}
+            if p.heading is not None:
+                out["heading"] = p.heading
+            return out
+
+        pusher: dict[str, float] = {
+            "radius": self.pusher.radius,
+            "max_speed": self.pusher.max_speed,
+            "max_turn_rate": self.pusher.max_turn_rate,
+        }
+        if self.pusher.max_accel is not None:
+            pusher["max_accel"] = self.pusher.max_accel
+        if self.pusher.max_angular_accel is not None:
+            pusher["max_angular_accel"] = self.pusher.max_angular_accel
+        out: dict[str, Any] = {
+            "slider": {"width": self.slider.width, "length": self.slider.length, "beta": self.slider.beta},
+            "pusher": pusher,
+            "start": pose(self.start),
+            "goal": pose(self.goal),
+            "clearance": self.clearance,
+            "obstacles": [poly.tolist() for poly in self.obstacles],
+        }
+        if self.workspace is not None:
+            ws = self.workspace
+            out["workspace"] = {"xmin": ws.xmin, "xmax": ws.xmax, "ymin": ws.ymin, "ymax": ws.ymax}
+        return out
+
+
+# --------------------------------------------------------------------------------------
+# parsing and loading
+# --------------------------------------------------------------------------------------
+
+
+def _pose(path: str, value: object) -> Pose:
+    sec = _section(path, value, _POSE_KEYS)
+    x = _number(f"{path}.x", sec["x"])
+    y = _number(f"{path}.y", sec["y"])
+    heading = sec.get("heading")
+    if heading is not None:
+        heading = _number(f"{path}.heading", heading, finite_hint=" (radians)")
+    return Pose(x, y, heading)
+
+
+def _build(data: object) -> Scenario:
+    allowed = (*_TOP_REQUIRED, *_TOP_OPTIONAL)
+    if not isinstance(data, Mapping):
+        raise InvalidInputError(
+            f"expected a mapping with keys {', '.join(allowed)} at top level, got {_show(data)}"
+        )
+    for key in data:
+        if key not in allowed:
+            raise InvalidInputError(
+                f"unknown key {key!r} at top level (expected one of: {', '.join(allowed)})"
+            )
+    for key in _TOP_REQUIRED:
+        if key not in data:
+            raise InvalidInputError(f"{key}: missing required section")
+    slider = _section("slider", data["slider"], _SLIDER_KEYS)
+    beta = slider.get("beta")
+    slider_spec = SliderSpec(slider["width"], slider["length"], "uniform" if beta is None else beta)
+    pusher = _section("pusher", data["pusher"], _PUSHER_KEYS)
+    pusher_limits = PusherLimits(
+        pusher["radius"],
+        pusher["max_speed"],
+        pusher["max_turn_rate"],
+        pusher.get("max_accel"),
+        pusher.get("max_angular_accel"),
+    )
+    start = _pose("start", data["start"])
+    goal = _pose("goal", data["goal"])
+    clearance = data.get("clearance")
+    clearance = DEFAULT_CLEARANCE if clearance is None else clearance
+    obstacles = data.get("obstacles")
+    obstacles = [] if obstacles is None else obstacles
+    if isinstance(obstacles, (str, bytes)) or not isinstance(obstacles, Sequence):
+        raise InvalidInputError(f"obstacles: expected a list of polygons, got {_show(obstacles)}")
+    workspace = data.get("workspace")
+    if workspace is not None:
+        ws = _section("workspace", workspace, _WORKSPACE_KEYS)
+        workspace = Workspace(ws["xmin"], ws["xmax"], ws["ymin"], ws["ymax"])
+    return Scenario(
+        slider=slider_spec,
+        pusher=pusher_limits,
+        start=start,
+        goal=goal,
+        obstacles=tuple(obstacles),
+        clearance=clearance,
+        workspace=workspace,
+        raw=copy.deepcopy(dict(data)),
+    )
+
+
+def parse_scenario(data: Mapping[str, Any], source: str = _DEFAULT_SOURCE) -> Scenario:
+    """Validate a scenario mapping (as read from YAML or JSON) and build the :class:`Scenario`.
+
+    Parameters
+    ----------
+    data : mapping
+        The scenario in the schema of this module's docstring.
+    source : str
+        Where ``data`` came from (a file name); when given, error messages start with
+        ``"<source>: "``.
+
+    Returns
+    -------
+    Scenario
+        With :attr:`Scenario.raw` a deep copy of ``data``.
+
+    Raises
+    ------
+    InvalidInputError
+        If a field is missing, unknown, of the wrong type or out of range; the one-line
+        message names the field by its path (e.g. ``obstacles[1][0]``).
+
+    Examples
+    --------
+    >>> s = parse_scenario({
+    ...     "slider": {"width": 1.0, "length": 1.0, "beta": "uniform"},
+    ...     "pusher": {"radius": 0.2, "max_speed": 20.0, "max_turn_rate": 5.0},
+    ...     "start": {"x": 0, "y": 0}, "goal": {"x": 8, "y": 8, "heading": 0.0},
+    ...     "obstacles": [[[2, 2.5], [4.5, 2.5], [4.5, 4], [2, 4], [2, 2.5]]],
+    ... })
+    >>> s.goal, s.obstacles[0].shape, s.clearance
+    (Pose(x=8.0, y=8.0, heading=0.0), (4, 2), 0.01)
+    >>> parse_scenario({"slider": {"width": -1.0, "length": 1.0}})
+    Traceback (most recent call last):
+        ...
+    flatpush.errors.InvalidInputError: pusher: missing required section
+    """
+    try:
+        return _build(data)
+    except InvalidInputError as exc:
+        if source == _DEFAULT_SOURCE:
+            raise
+        raise InvalidInputError(f"{source}: {exc}") from None
+
+
+class _ScenarioLoader(yaml.SafeLoader):
+    """Safe YAML loader that reads ``1e3`` as a float (YAML 1.2) and rejects duplicate keys."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        seen: set[Any] = set()
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                continue
+            key = self.construct_object(key_node, deep=True)
+            try:
+                duplicate = key in seen
+                seen.add(key)
+            except TypeError:  # unhashable key: SafeLoader reports it below
+                continue
+            if duplicate:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"found duplicate key {key!r}", key_node.start_mark
+                )
+        return super().construct_mapping(node, deep=deep)
+
+
+_ScenarioLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^(?:[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+|[-+]?\.[0-9_]+(?:[eE][-+]?[0-9]+)?)$"),
+    list("-+0123456789."),
+)
+
+
+def _json_object(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise InvalidInputError(f"duplicate key {key!r}")
+        out[key] = value
+    return out
+
+
+def _parse_text(text: str, source: str, fmt: str) -> Scenario:
+    """Parse the scenario in ``text`` (``fmt`` is ``'json'`` or ``'yaml'``)."""
+    data: object
+    if fmt == "json":
+        try:
+            data = json.loads(text, object_pairs_hook=_json_object)
+        except json.JSONDecodeError as exc:
+            raise InvalidInputError(
+                f"{source}: invalid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}"
+            ) from None
+        except InvalidInputError as exc:
+            raise InvalidInputError(f"{source}: invalid JSON: {exc}") from None
+    else:
+        try:
+            data = yaml.load(text, Loader=_ScenarioLoader)  # a SafeLoader subclass: safe
+        except yaml.MarkedYAMLError as exc:
+            mark = exc.problem_mark or exc.context_mark
+            where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+            problem = "; ".join(p for p in (exc.context, exc.problem) if p) or "syntax error"
+            raise InvalidInputError(f"{source}: invalid YAML{where}: {problem}") from None
+        except yaml.YAMLError as exc:
+            message = " ".join(str(exc).split())
+            raise InvalidInputError(f"{source}: invalid YAML: {message}") from None
+    if data is None:
+        raise InvalidInputError(f"{source}: expected a scenario mapping, got an empty document")
+    return parse_scenario(data, source=source)  # type: ignore[arg-type]
+
+
+def load_scenario(path: str | os.PathLike[str]) -> Scenario:
+    """Read and validate a scenario file (``.yaml``, ``.yml`` or ``.json``).
+
+    Parameters
+    ----------
+    path : str or path-like
+        The scenario file. ``.json`` files are read with :mod:`json` (for exact error
+        positions), the others with a safe YAML loader.
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    InvalidInputError
+        If the file is missing, unreadable or not valid YAML/JSON, or the scenario is
+        invalid; the message starts with the file name.
+
+    Examples
+    --------
+    >>> load_scenario("no/such/file.yaml")
+    Traceback (most recent call last):
+        ...
+    flatpush.errors.InvalidInputError: no/such/file.yaml: no such scenario file
+    """
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if suffix not in _SUFFIXES:
+        raise InvalidInputError(
+            f"{p}: expected a scenario file ending in {', '.join(_SUFFIXES)}, got {suffix or 'no suffix'!r}"
+        )
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InvalidInputError(f"{p}: no such scenario file") from None
+    except UnicodeDecodeError:
+        raise InvalidInputError(f"{p}: cannot read the scenario file (not UTF-8 text)") from None
+    except OSError as exc:
+        raise InvalidInputError(f"{p}: cannot read the scenario file ({exc.strerror or exc})") from None
+    return _parse_text(text, str(p), "json" if suffix == ".json" else "yaml")
+
+
+def default_scenario() -> Scenario:
+    """The built-in scenario (package data ``flatpush/data/default.yaml``).
+
+    It mirrors the paper's experiment: a = b = 1 m, r = 0.2 m, ``|v_p| <= 20`` m/s,
+    ``|omega_p| <= 5`` rad/s, uniform-pressure beta, from (0, 0) to (8, 8) past four
+    polygons (two of them non-convex) that block the straight line.
+
+    Examples
+    --------
+    >>> s = default_scenario()
+    >>> (s.start.x, s.start.y), (s.goal.x, s.goal.y), len(s.obstacles)
+    ((0.0, 0.0), (8.0, 8.0), 4)
+    """
+    resource = resources.files("flatpush").joinpath("data").joinpath("default.yaml")
+    return _parse_text(resource.read_text(encoding="utf-8"), "flatpush/data/default.yaml", "yaml")

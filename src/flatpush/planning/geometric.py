@@ -1,0 +1,387 @@
+"""Step 1: the shortest collision-free flat B-spline path (paper section 4.3.1), CasADi/IPOPT.
+
+Decision variables are the control points of a clamped degree-5 B-spline zeta(tau),
+tau in [0, 1], so every path derivative on the grid is a constant matrix times the control
+points. The slider heading and contact follow from the flat maps (``cos theta = y'/|zeta'|``,
+``sin theta = -x'/|zeta'|``, ``c = beta^2 kappa``), which gives the slider corners and the
+pusher centre as smooth functions of the control points.
+
+Collision avoidance uses one separating line per (grid point, convex obstacle piece) pair:
+``n . v >= b`` for the piece's vertices, ``n . w <= b - clearance`` for the slider's corners
+and ``n . p <= b - r - clearance`` for the pusher centre, at the grid point and at the next
+one (so the hull of two consecutive poses is separated, not only the samples), with
+``||n|| <= 1`` (the gap is then at least the clearance). Only pairs near the path are
+constrained; :mod:`flatpush.planning.verify` re-checks every obstacle afterwards and the
+planner adds pairs where needed. ``|c| <= a/2`` is the curvature bound of ERRATA 6.
+
+The objective is the path length plus the paper's regularisation ``gamma int |zeta'|^2``
+(normalised by a reference length), evaluated by the trapezoidal rule on the grid.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+import numpy.typing as npt
+import shapely
+from numpy.typing import NDArray
+from scipy.interpolate import BSpline
+from scipy.ndimage import minimum_filter1d
+from scipy.sparse import csc_matrix
+
+from ..model import SliderPusher
+from ..paths import BSplinePath, clamped_uniform_knots
+from .obstacles import Obstacles
+
+__all__ = ["GeometricOptions", "GeometricProblem", "GeometricResult", "basis_matrices", "solve_geometric"]
+
+DEGREE = 5
+
+
+@dataclass(frozen=True)
+class GeometricOptions:
+    """Settings of the geometric step.
+
+    Attributes
+    ----------
+    n_grid : int
+        Grid intervals on tau in [0, 1] where constraints are imposed.
+    gamma : float
+        Weight of the regularisation ``int |zeta'|^2 / L_ref`` (the paper's 0.1).
+    contact_margin : float
+        Fraction of a/2 kept free in the optimiser's contact bound (verification uses a/2).
+    clearance_margin : float
+        Added to the clearance in the optimiser [m], for the motion between grid points.
+    activation_distance : float
+        Pairs (grid point, obstacle piece) closer than this in the initial guess are
+        constrained [m].
+    max_iter : int
+        IPOPT iteration limit.
+    """
+
+    n_grid: int = 80
+    gamma: float = 0.1
+    contact_margin: float = 0.02
+    clearance_margin: float = 0.0
+    activation_distance: float = 1.0
+    max_iter: int = 1500
+
+
+@dataclass(frozen=True, eq=False)
+class GeometricResult:
+    """Outcome of the geometric step.
+
+    Attributes
+    ----------
+    success : bool
+    status : str
+        IPOPT's return status.
+    message : str
+    path : BSplinePath
+        The optimised path (the last iterate when unsuccessful).
+    length : float
+        Its arc length [m].
+    iterations : int
+    wall_time : float
+        Seconds, construction included.
+    n_variables, n_constraints, n_pairs : int
+        Size of the NLP and number of separating lines.
+    """
+
+    success: bool
+    status: str
+    message: str
+    path: BSplinePath
+    length: float
+    iterations: int
+    wall_time: float
+    n_variables: int
+    n_constraints: int
+    n_pairs: int
+    pairs: NDArray[np.intp] = field(repr=False)
+
+
+def basis_matrices(
+    knots: NDArray[np.float64], n_control: int, tau: NDArray[np.float64], orders: int = 3
+) -> list[NDArray[np.float64]]:
+    """Matrices ``M_k`` with ``zeta^(k)(tau_j) = M_k[j] @ P`` for k = 0..orders-1."""
+    eye = np.eye(n_control)
+    spl = BSpline(knots, eye, DEGREE)
+    mats = []
+    for k in range(orders):
+        d = spl.derivative(k) if k else spl
+        m = d(tau)
+        mats.append(np.asarray(m, dtype=np.float64))
+    return mats
+
+
+def _body_points(model: SliderPusher) -> NDArray[np.float64]:
+    a, b = 0.5 * model.width, 0.5 * model.length
+    return np.array([[-a, -b], [a, -b], [a, b], [-a, b]])
+
+
+@dataclass(eq=False)
+class GeometricProblem:
+    """The step-1 NLP for one route, built once and re-solved as pairs are added."""
+
+    model: SliderPusher
+    start: tuple[float, float, float | None]
+    goal: tuple[float, float, float | None]
+    obstacles: Obstacles
+    clearance: float
+    workspace: tuple[float, float, float, float] | None
+    n_control: int
+    options: GeometricOptions = field(default_factory=GeometricOptions)
+
+    def __post_init__(self) -> None:
+        self.knots = clamped_uniform_knots(self.n_control, DEGREE)
+        self.tau = np.linspace(0.0, 1.0, self.options.n_grid + 1)
+        self.basis = basis_matrices(self.knots, self.n_control, self.tau)
+
+    # ---- geometry of the footprint on the grid, numerically (for activation and warm starts)
+    def footprint(
+        self, control_points: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Slider corners (N+1, 4, 2) and pusher centres (N+1, 2) on the grid."""
+        z, d1, d2 = (m @ control_points for m in self.basis)
+        s = np.hypot(d1[:, 0], d1[:, 1])
+        cos_t, sin_t = d1[:, 1] / s, -d1[:, 0] / s
+        c = self.model.beta**2 * (d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]) / s**3
+        body = _body_points(self.model)
+        rot = np.stack([np.stack([cos_t, -sin_t], -1), np.stack([sin_t, cos_t], -1)], -2)
+        corners = np.einsum("nij,kj->nki", rot, body) + z[:, None, :]
+        pusher = z + np.einsum("nij,nj->ni", rot, np.stack([c, np.full_like(c, -self.model.alpha)], -1))
+        return corners, pusher
+
+    def near_pairs(
+        self, control_points: NDArray[np.float64], distance: float, window: int = 0
+    ) -> NDArray[np.intp]:
+        """(grid index, piece index) pairs whose footprint lies within ``distance`` of the piece.
+
+        With ``window > 0`` a pair is kept when any footprint within ``window`` grid points
+        is that close, which covers the drift of the parametrisation during the solve.
+        """
+        if not self.obstacles.pieces:
+            return np.empty((0, 2), dtype=np.intp)
+        corners, pusher = self.footprint(control_points)
+        pts = np.concatenate([corners, pusher[:, None, :]], axis=1)
+        hulls = shapely.convex_hull(shapely.multipoints(pts))
+        pieces = np.array([shapely.Polygon(p.vertices) for p in self.obstacles.pieces], dtype=object)
+        d = shapely.distance(hulls[:, None], pieces[None, :]) - self.model.pusher_radius
+        if window > 0:
+            d = minimum_filter1d(d, size=2 * window + 1, axis=0, mode="nearest")
+        j, o = np.nonzero(d < distance)
+        return np.column_stack([j, o]).astype(np.intp)
+
+    def _hyperplanes(
+        self, control_points: NDArray[np.float64], pairs: NDArray[np.intp]
+    ) -> NDArray[np.float64]:
+        """Initial separating lines from the nearest points of footprint and piece."""
+        if pairs.shape[0] == 0:
+            return np.zeros((0, 3))
+        corners, pusher = self.footprint(control_points)
+        pts = np.concatenate([corners, pusher[:, None, :]], axis=1)[pairs[:, 0]]
+        hulls = shapely.convex_hull(shapely.multipoints(pts))
+        pieces = np.array(
+            [shapely.Polygon(self.obstacles.pieces[o].vertices) for o in pairs[:, 1]], dtype=object
+        )
+        ends = shapely.get_coordinates(shapely.shortest_line(hulls, pieces)).reshape(-1, 2, 2)
+        a, b = ends[:, 0], ends[:, 1]
+        n = b - a
+        touching = np.linalg.norm(n, axis=1) < 1e-9
+        if np.any(touching):
+            centre_piece = shapely.get_coordinates(shapely.centroid(pieces[touching]))
+            centre_foot = pts[touching].mean(axis=1)
+            n[touching] = centre_piece - centre_foot
+        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+        off = np.einsum("ij,ij->i", n, 0.5 * (a + b))
+        return np.column_stack([n, off])
+
+    def solve(
+        self,
+        initial_control_points: npt.ArrayLike,
+        pairs: NDArray[np.intp],
+        hyperplanes: NDArray[np.float64] | None = None,
+        reference_length: float | None = None,
+    ) -> tuple[GeometricResult, NDArray[np.float64]]:
+        """Solve the NLP from an initial guess; returns the result and the hyperplanes found."""
+        t0 = time.perf_counter()
+        model, opts = self.model, self.options
+        P0 = np.asarray(initial_control_points, dtype=np.float64)
+        n = self.n_control
+        n_pairs = pairs.shape[0]
+        H0 = self._hyperplanes(P0, pairs) if hyperplanes is None else hyperplanes
+        length0 = float(reference_length or np.sum(np.linalg.norm(np.diff(P0, axis=0), axis=1)))
+
+        P = ca.SX.sym("P", n, 2)
+        H = ca.SX.sym("H", n_pairs, 3)
+        # lifted: zeta, zeta', zeta'' at the grid points are variables tied to P linearly, so
+        # every nonlinear expression depends on one grid point's six numbers only
+        n_pts = self.tau.size
+        Z = ca.SX.sym("Z", n_pts, 6)
+        z, d1, d2 = Z[:, 0:2], Z[:, 2:4], Z[:, 4:6]
+        Bs = [ca.DM(csc_matrix(np.where(np.abs(m) > 1e-14, m, 0.0))) for m in self.basis]
+        s2 = d1[:, 0] ** 2 + d1[:, 1] ** 2
+        s = ca.sqrt(s2)
+        cos_t, sin_t = d1[:, 1] / s, -d1[:, 0] / s
+        cross = d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]
+        c = model.beta**2 * cross / (s2 * s)
+        body = _body_points(model)
+        px = [z[:, 0] + cos_t * qx - sin_t * qy for qx, qy in body]
+        py = [z[:, 1] + sin_t * qx + cos_t * qy for qx, qy in body]
+        pus_x = z[:, 0] + cos_t * c + sin_t * model.alpha
+        pus_y = z[:, 1] + sin_t * c - cos_t * model.alpha
+
+        g: list[ca.SX] = []
+        lbg: list[NDArray[np.float64]] = []
+        ubg: list[NDArray[np.float64]] = []
+
+        def add(expr: ca.SX, lo: float | NDArray[np.float64], hi: float | NDArray[np.float64]) -> None:
+            size = expr.numel()
+            g.append(ca.vec(expr))
+            lbg.append(np.broadcast_to(np.asarray(lo, dtype=np.float64), (size,)).copy())
+            ubg.append(np.broadcast_to(np.asarray(hi, dtype=np.float64), (size,)).copy())
+
+        for k, Bk in enumerate(Bs):
+            add(Z[:, 2 * k : 2 * k + 2] - Bk @ P, 0.0, 0.0)
+        # end points and headings
+        add(P[0, :].T - ca.DM([self.start[0], self.start[1]]), 0.0, 0.0)
+        add(P[n - 1, :].T - ca.DM([self.goal[0], self.goal[1]]), 0.0, 0.0)
+        for idx, other, pose, sign in ((1, 0, self.start, 1.0), (n - 2, n - 1, self.goal, -1.0)):
+            if pose[2] is None:
+                continue
+            e = np.array([-np.sin(pose[2]), np.cos(pose[2])])
+            d = sign * (P[idx, :] - P[other, :])
+            add(d[0] * e[1] - d[1] * e[0], 0.0, 0.0)
+            add(d[0] * e[0] + d[1] * e[1], 1e-3 * length0, np.inf)
+        # a regular parametrisation and the contact bound |c| <= a/2 (ERRATA 6)
+        add(s2, (0.25 * length0) ** 2, (2.5 * length0) ** 2)
+        cmax = model.contact_limit * (1.0 - opts.contact_margin)
+        add(c, -cmax, cmax)
+        # workspace
+        if self.workspace is not None:
+            xmin, xmax, ymin, ymax = self.workspace
+            m = self.clearance + opts.clearance_margin
+            r = model.pusher_radius
+            for cx, cy in zip(px, py, strict=True):
+                add(cx, xmin + m, xmax - m)
+                add(cy, ymin + m, ymax - m)
+            add(pus_x, xmin + m + r, xmax - m - r)
+            add(pus_y, ymin + m + r, ymax - m - r)
+        # separating lines
+        if n_pairs:
+            clr = self.clearance + opts.clearance_margin
+            nx, ny, off = H[:, 0], H[:, 1], H[:, 2]
+            add(nx**2 + ny**2, -np.inf, 1.0)
+            for piece_id in np.unique(pairs[:, 1]):
+                rows = np.flatnonzero(pairs[:, 1] == piece_id)
+                verts = self.obstacles.pieces[piece_id].vertices
+                sel = list(rows)
+                for vx, vy in verts:
+                    add(nx[sel] * vx + ny[sel] * vy - off[sel], 0.0, np.inf)
+            last = self.options.n_grid
+            for shift in (0, 1):
+                jj = np.minimum(pairs[:, 0] + shift, last)
+                if shift and np.all(jj == pairs[:, 0]):
+                    continue
+                idx = list(jj)
+                for cx, cy in zip(px, py, strict=True):
+                    add(off - nx * cx[idx] - ny * cy[idx], clr, np.inf)
+                add(off - nx * pus_x[idx] - ny * pus_y[idx], clr + model.pusher_radius, np.inf)
+
+        w = np.full(self.tau.size, self.tau[1] - self.tau[0])
+        w[[0, -1]] *= 0.5
+        wdm = ca.DM(w)
+        objective = ca.dot(wdm, s) + opts.gamma * ca.dot(wdm, s2) / length0
+        x = ca.veccat(P, H, Z)
+        gg = ca.vertcat(*g)
+        nlp = {"x": x, "f": objective, "g": gg}
+        tb = time.perf_counter()
+        solver = ca.nlpsol(
+            "geometric",
+            "ipopt",
+            nlp,
+            {
+                "print_time": False,
+                "ipopt.print_level": 0,
+                "ipopt.sb": "yes",
+                "ipopt.max_iter": opts.max_iter,
+                "ipopt.tol": 1e-8,
+                "ipopt.acceptable_tol": 1e-6,
+                "ipopt.acceptable_iter": 10,
+                "ipopt.mu_strategy": "adaptive",
+            },
+        )
+
+        Z0 = np.hstack([m @ P0 for m in self.basis])
+        x0 = np.concatenate([P0.ravel(order="F"), H0.ravel(order="F"), Z0.ravel(order="F")])
+        sol = solver(x0=x0, lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
+        stats = solver.stats()
+        xs = np.asarray(sol["x"]).ravel()
+        P_opt = xs[: 2 * n].reshape((n, 2), order="F")
+        H_opt = xs[2 * n : 2 * n + 3 * n_pairs].reshape((n_pairs, 3), order="F")
+        path = BSplinePath(self.knots, P_opt, DEGREE)
+        status = str(stats.get("return_status", "unknown"))
+        ok = bool(stats.get("success", False)) or status == "Solved_To_Acceptable_Level"
+        result = GeometricResult(
+            success=ok,
+            status=status,
+            message="shortest path found" if ok else f"IPOPT stopped: {status}",
+            path=path,
+            length=path.length,
+            iterations=int(stats.get("iter_count", 0)),
+            wall_time=time.perf_counter() - t0,
+            n_variables=int(x.numel()),
+            n_constraints=int(gg.numel()),
+            n_pairs=n_pairs,
+            pairs=pairs,
+        )
+        return result, H_opt
+
+
+def solve_geometric(
+    problem: GeometricProblem, initial_control_points: npt.ArrayLike, max_rounds: int = 4
+) -> GeometricResult:
+    """Solve ``problem`` from an initial guess, adding separating lines where the path went.
+
+    Pairs are activated near the initial guess (within a window of grid points); after each
+    solve, pieces that came near the new path are added and the NLP is solved again from
+    the last iterate, until no pair is missing.
+    """
+    opts = problem.options
+    P = np.asarray(initial_control_points, dtype=np.float64)
+    window = max(2, opts.n_grid // 10)
+    pairs = problem.near_pairs(P, opts.activation_distance, window)
+    length0 = float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1)))
+    hyper: NDArray[np.float64] | None = None
+    total_time, total_iter = 0.0, 0
+    result: GeometricResult | None = None
+    for _ in range(max_rounds):
+        result, H = problem.solve(P, pairs, hyper, reference_length=length0)
+        total_time += result.wall_time
+        total_iter += result.iterations
+        P = result.path.control_points
+        near = problem.near_pairs(P, 0.5 * opts.activation_distance, 1)
+        known = {tuple(p) for p in pairs.tolist()}
+        extra = np.array([p for p in near.tolist() if tuple(p) not in known], dtype=np.intp).reshape(-1, 2)
+        if extra.shape[0] == 0:
+            break
+        hyper = np.vstack([H, problem._hyperplanes(P, extra)])
+        pairs = np.vstack([pairs, extra])
+    assert result is not None
+    return GeometricResult(
+        result.success,
+        result.status,
+        result.message,
+        result.path,
+        result.length,
+        total_iter,
+        total_time,
+        result.n_variables,
+        result.n_constraints,
+        result.n_pairs,
+        result.pairs,
+    )

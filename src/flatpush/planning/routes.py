@@ -1,0 +1,227 @@
+"""Candidate routes for the initial guess: shortest paths in a visibility graph.
+
+The obstacles are inflated by the half-width of the slider (plus clearance and a margin for
+turning), merged, and the shortest polylines from start to goal among them are found with
+Dijkstra's algorithm (scipy) and Yen's k-shortest-paths. Routes that pass the same
+obstacles on the same sides are one homotopy class; only the best route of each class is
+kept, so the planner's fallbacks explore different ways around the obstacles.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import shapely
+from numpy.typing import NDArray
+from scipy.sparse.csgraph import dijkstra
+from shapely.geometry import LineString, Point, Polygon, box
+
+__all__ = ["Route", "homotopy_signature", "visibility_routes"]
+
+
+@dataclass(frozen=True, eq=False)
+class Route:
+    """A polyline from start to goal, shape (m, 2) [m], with its length and homotopy class."""
+
+    points: NDArray[np.float64]
+    length: float
+    signature: tuple[int, ...]
+    inflation: float
+
+
+def homotopy_signature(points: npt.ArrayLike, anchors: NDArray[np.float64]) -> tuple[int, ...]:
+    """Parity of crossings of the polyline with an upward ray from each anchor point.
+
+    Two routes with the same end points and the same signature pass every obstacle (one
+    anchor inside each) on the same side.
+    """
+    p = np.asarray(points, dtype=np.float64)
+    a, b = p[:-1], p[1:]
+    out = []
+    for ax, ay in anchors:
+        lo, hi = np.minimum(a[:, 0], b[:, 0]), np.maximum(a[:, 0], b[:, 0])
+        spans = (lo <= ax) & (ax < hi)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            w = (ax - a[:, 0]) / (b[:, 0] - a[:, 0])
+        y = a[:, 1] + w * (b[:, 1] - a[:, 1])
+        out.append(int(np.count_nonzero(spans & (y > ay)) % 2))
+    return tuple(out)
+
+
+def _visibility(nodes: NDArray[np.float64], free: object, endpoints_free: object) -> NDArray[np.float64]:
+    n = nodes.shape[0]
+    i, j = np.triu_indices(n, 1)
+    segs = shapely.linestrings(np.stack([nodes[i], nodes[j]], axis=1))
+    ok = np.asarray(shapely.covers(free, segs))
+    # edges at the start and goal (nodes 0, 1) are checked against a thinner inflation
+    at_end = (i < 2) | (j < 2)
+    if np.any(at_end):
+        ok[at_end] = np.asarray(shapely.covers(endpoints_free, segs[at_end]))
+    weight = np.full((n, n), np.inf)
+    d = np.linalg.norm(nodes[i] - nodes[j], axis=1)
+    weight[i[ok], j[ok]] = d[ok]
+    weight[j[ok], i[ok]] = d[ok]
+    return weight
+
+
+def _shortest(weight: NDArray[np.float64], src: int, dst: int) -> list[int] | None:
+    w = np.where(np.isfinite(weight), weight, 0.0)
+    dist, pred = dijkstra(w, directed=True, indices=src, return_predecessors=True)
+    if not np.isfinite(dist[dst]):
+        return None
+    path = [dst]
+    while path[-1] != src:
+        path.append(int(pred[path[-1]]))
+    return path[::-1]
+
+
+def _cost(weight: NDArray[np.float64], path: list[int]) -> float:
+    return float(sum(weight[a, b] for a, b in zip(path[:-1], path[1:], strict=True)))
+
+
+def _yen(weight: NDArray[np.float64], k: int) -> list[list[int]]:
+    first = _shortest(weight, 0, 1)
+    if first is None:
+        return []
+    found = [first]
+    pending: list[tuple[float, list[int]]] = []
+    while len(found) < k:
+        last = found[-1]
+        for s in range(len(last) - 1):
+            root = last[: s + 1]
+            w = weight.copy()
+            for p in found:
+                if p[: s + 1] == root and len(p) > s + 1:
+                    w[p[s], p[s + 1]] = np.inf
+            for node in root[:-1]:
+                w[node, :] = np.inf
+                w[:, node] = np.inf
+            spur = _shortest(w, root[-1], 1)
+            if spur is None:
+                continue
+            cand = root[:-1] + spur
+            if all(cand != q for _, q in pending) and cand not in found:
+                pending.append((_cost(weight, cand), cand))
+        if not pending:
+            break
+        pending.sort(key=lambda item: item[0])
+        found.append(pending.pop(0)[1])
+    return found
+
+
+def visibility_routes(
+    start: npt.ArrayLike,
+    goal: npt.ArrayLike,
+    polygons: tuple[Polygon, ...],
+    inflation: float,
+    endpoint_inflation: float,
+    workspace: tuple[float, float, float, float] | None,
+    max_routes: int = 3,
+    k_paths: int = 12,
+) -> list[Route]:
+    """Shortest routes from start to goal in distinct homotopy classes.
+
+    Parameters
+    ----------
+    start, goal : array_like, shape (2,)
+        End points [m].
+    polygons : tuple of Polygon
+        The obstacles as given.
+    inflation : float
+        Distance by which the obstacles are grown (and the workspace shrunk) [m].
+    endpoint_inflation : float
+        Thinner inflation used for the edges that leave the start or reach the goal, so that
+        a start close to an obstacle still connects [m].
+    workspace : (xmin, xmax, ymin, ymax) or None
+    max_routes : int
+        Number of homotopy classes to return at most.
+    k_paths : int
+        Number of shortest paths enumerated to find them.
+
+    Returns
+    -------
+    list of Route
+        Sorted by length; empty when no route exists at this inflation.
+    """
+    s = np.asarray(start, dtype=np.float64)
+    g = np.asarray(goal, dtype=np.float64)
+    grown = shapely.union_all([p.buffer(inflation, join_style="mitre", mitre_limit=1.5) for p in polygons])
+    thin = shapely.union_all(
+        [p.buffer(endpoint_inflation, join_style="mitre", mitre_limit=1.5) for p in polygons]
+    )
+    if workspace is None:
+        pts = np.vstack([s, g] + [np.asarray(p.exterior.coords) for p in polygons])
+        lo, hi = pts.min(0), pts.max(0)
+        span = float(np.max(hi - lo)) + 4.0 * inflation + 1.0
+        region: Polygon = box(lo[0] - span, lo[1] - span, hi[0] + span, hi[1] + span)
+        inner, inner_thin = region, region
+    else:
+        region = box(workspace[0], workspace[2], workspace[1], workspace[3])
+        inner = region.buffer(-inflation, join_style="mitre")
+        inner_thin = region.buffer(-endpoint_inflation, join_style="mitre")
+    free = inner.difference(grown).buffer(1e-9)
+    free_thin = inner_thin.difference(thin).buffer(1e-9)
+    shapely.prepare(free)
+    shapely.prepare(free_thin)
+    if not (free_thin.covers(Point(s)) and free_thin.covers(Point(g))):
+        return []
+    corners = []
+    for part in shapely.get_parts(grown):
+        ring = np.asarray(part.exterior.coords)[:-1]
+        corners.append(ring)
+    if workspace is not None and not inner.is_empty:
+        for part in shapely.get_parts(inner):
+            corners.append(np.asarray(part.exterior.coords)[:-1])
+    nodes = np.vstack([s, g, *corners]) if corners else np.vstack([s, g])
+    keep = np.asarray(shapely.covers(free_thin, shapely.points(nodes)))
+    keep[:2] = True
+    nodes = nodes[keep]
+    weight = _visibility(nodes, free, free_thin)
+    anchors = np.array([np.asarray(p.representative_point().coords)[0] for p in polygons]).reshape(-1, 2)
+    routes: list[Route] = []
+    seen: set[tuple[int, ...]] = set()
+    for path in _yen(weight, k_paths):
+        pts = nodes[path]
+        sig = homotopy_signature(pts, anchors)
+        if sig in seen:
+            continue
+        seen.add(sig)
+        routes.append(Route(pts, float(LineString(pts).length), sig, inflation))
+        if len(routes) >= max_routes:
+            break
+    return routes
+
+
+def control_points_from_route(points: npt.ArrayLike, n_control: int, degree: int = 5) -> NDArray[np.float64]:
+    """Control points of a clamped B-spline on [0, 1] fitted to a polyline by least squares.
+
+    The polyline is resampled by arc length, so tau is close to a normalised arc length; the
+    fit rounds the corners. The end control points are the polyline's end points.
+
+    Parameters
+    ----------
+    points : array_like, shape (m, 2)
+    n_control : int
+    degree : int
+
+    Returns
+    -------
+    ndarray, shape (n_control, 2)
+    """
+    from scipy.interpolate import make_lsq_spline
+
+    from ..paths import clamped_uniform_knots
+
+    p = np.asarray(points, dtype=np.float64)
+    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    keep = np.concatenate([[True], seg > 1e-12])
+    p = p[keep]
+    cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+    u = np.linspace(0.0, 1.0, 20 * n_control)
+    samples = np.column_stack([np.interp(u * cum[-1], cum, p[:, k]) for k in range(2)])
+    knots = clamped_uniform_knots(n_control, degree)
+    ctrl = np.asarray(make_lsq_spline(u, samples, knots, k=degree).c, dtype=np.float64)
+    ctrl[0], ctrl[-1] = p[0], p[-1]
+    return ctrl

@@ -293,6 +293,7 @@ def figure_example1_paths(n_snapshots: int = 10) -> Figure:
     """
     model, paths, trajs = _example1()
     fig, axes = plotting.new_figure(3, 2, figsize=(11.0, 13.0))
+    any_loss = False
     for k, (path, traj) in enumerate(zip(paths, trajs, strict=True)):
         color = _PATH_COLORS[k]
         closed = bool(np.allclose(traj.states[0, :2], traj.states[-1, :2]))
@@ -306,7 +307,9 @@ def figure_example1_paths(n_snapshots: int = 10) -> Figure:
             color=color,
             pusher_color=_PUSHER_COLOR,
         )
-        ax_th.set_title(rf"$\zeta_{k + 1}$: theory (flat outputs)" + "\n", fontsize="medium")
+        ax_th.set_title(
+            rf"$\zeta_{k + 1}$: theory" + "\nstates from the flat maps, no simulation", fontsize="medium"
+        )
         res = simulate(
             model,
             traj.slider_states[0],
@@ -328,6 +331,7 @@ def figure_example1_paths(n_snapshots: int = 10) -> Figure:
         if res.success:
             note = f"contact kept; end-point drift {drift:.2f} m"
         else:
+            any_loss = True
             end = res.states[-1]
             ax_sim.plot(end[0], end[1], "X", color="k", markersize=9, zorder=6)
             note = f"contact lost at t = {res.t_end:.2f} s"
@@ -345,12 +349,10 @@ def figure_example1_paths(n_snapshots: int = 10) -> Figure:
             ax.set_xlim(lo[0], hi[0])
             ax.set_ylim(lo[1], hi[1])
             ax.set_aspect("equal", adjustable="box")
-    handles, labels = _body_legend(
-        [
-            plotting.legend_handle("flat path (theory)", color="0.5", linestyle="--"),
-            plotting.legend_handle("contact lost", marker="X", linestyle="none"),
-        ]
-    )
+    extra = [plotting.legend_handle("flat path (theory)", color="0.5", linestyle="--")]
+    if any_loss:
+        extra.append(plotting.legend_handle("contact lost", marker="X", linestyle="none"))
+    handles, labels = _body_legend(extra)
     fig.legend(handles, labels, loc="outside lower center", ncols=3, fontsize="small")
     fig.suptitle(
         f"Example 1: a = b = {EXAMPLE1_MODEL[0]:g} m, r = {EXAMPLE1_MODEL[2]:g} m, T = {EXAMPLE1_T:g} s, "

@@ -89,6 +89,8 @@ class GeometricResult:
         Seconds, construction included.
     n_variables, n_constraints, n_pairs : int
         Size of the NLP and number of separating lines.
+    n_grid : int
+        Grid intervals on which the constraints were imposed.
     """
 
     success: bool
@@ -101,6 +103,7 @@ class GeometricResult:
     n_variables: int
     n_constraints: int
     n_pairs: int
+    n_grid: int
     pairs: NDArray[np.intp] = field(repr=False)
 
 
@@ -138,7 +141,12 @@ class GeometricProblem:
 
     def __post_init__(self) -> None:
         self.knots = clamped_uniform_knots(self.n_control, DEGREE)
-        self.tau = np.linspace(0.0, 1.0, self.options.n_grid + 1)
+        # uniform, with the first and last two cells split in four: the curvature of a
+        # clamped spline changes fastest next to its end points
+        uniform = np.linspace(0.0, 1.0, self.options.n_grid + 1)
+        h = uniform[1]
+        ends = np.concatenate([np.arange(1, 8) * h / 4, 1.0 - np.arange(1, 8) * h / 4])
+        self.tau = np.union1d(uniform, ends)
         self.basis = basis_matrices(self.knots, self.n_control, self.tau)
 
     # ---- geometry of the footprint on the grid, numerically (for activation and warm starts)
@@ -282,7 +290,7 @@ class GeometricProblem:
                 sel = list(rows)
                 for vx, vy in verts:
                     add(nx[sel] * vx + ny[sel] * vy - off[sel], 0.0, np.inf)
-            last = self.options.n_grid
+            last = self.tau.size - 1
             for shift in (0, 1):
                 jj = np.minimum(pairs[:, 0] + shift, last)
                 if shift and np.all(jj == pairs[:, 0]):
@@ -292,14 +300,14 @@ class GeometricProblem:
                     add(off - nx * cx[idx] - ny * cy[idx], clr, np.inf)
                 add(off - nx * pus_x[idx] - ny * pus_y[idx], clr + model.pusher_radius, np.inf)
 
-        w = np.full(self.tau.size, self.tau[1] - self.tau[0])
-        w[[0, -1]] *= 0.5
+        dt = np.diff(self.tau)
+        w = np.concatenate([[0.0], dt]) * 0.5 + np.concatenate([dt, [0.0]]) * 0.5
         wdm = ca.DM(w)
         objective = ca.dot(wdm, s) + opts.gamma * ca.dot(wdm, s2) / length0
         x = ca.veccat(P, H, Z)
         gg = ca.vertcat(*g)
         nlp = {"x": x, "f": objective, "g": gg}
-        tb = time.perf_counter()
+        time.perf_counter()
         solver = ca.nlpsol(
             "geometric",
             "ipopt",
@@ -312,7 +320,8 @@ class GeometricProblem:
                 "ipopt.tol": 1e-8,
                 "ipopt.acceptable_tol": 1e-6,
                 "ipopt.acceptable_iter": 10,
-                "ipopt.mu_strategy": "adaptive",
+                "ipopt.mu_strategy": "monotone",
+                "ipopt.mu_init": 1e-4,
             },
         )
 
@@ -337,6 +346,7 @@ class GeometricProblem:
             n_variables=int(x.numel()),
             n_constraints=int(gg.numel()),
             n_pairs=n_pairs,
+            n_grid=self.tau.size - 1,
             pairs=pairs,
         )
         return result, H_opt
@@ -383,5 +393,6 @@ def solve_geometric(
         result.n_variables,
         result.n_constraints,
         result.n_pairs,
+        result.n_grid,
         result.pairs,
     )

@@ -100,7 +100,7 @@ class Obstacles:
         """Distance from a shapely geometry (or an array of them) to every obstacle, shape (..., n)."""
         geoms = np.asarray(geometry, dtype=object)
         if not self.polygons:
-            return np.empty(geoms.shape + (0,))
+            return np.empty((*geoms.shape, 0))
         return np.asarray(
             shapely.distance(geoms[..., None], np.asarray(self.polygons, dtype=object)), dtype=np.float64
         )

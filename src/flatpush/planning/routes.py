@@ -9,6 +9,7 @@ kept, so the planner's fallbacks explore different ways around the obstacles.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,7 +79,7 @@ def _shortest(weight: NDArray[np.float64], src: int, dst: int) -> list[int] | No
 
 
 def _cost(weight: NDArray[np.float64], path: list[int]) -> float:
-    return float(sum(weight[a, b] for a, b in zip(path[:-1], path[1:], strict=True)))
+    return float(sum(weight[a, b] for a, b in itertools.pairwise(path)))
 
 
 def _yen(weight: NDArray[np.float64], k: int) -> list[list[int]]:

@@ -1,0 +1,481 @@
+"""The two-step planner: shortest collision-free flat path, then its fastest timing.
+
+``plan(scenario)`` runs, in order:
+
+1. feasibility checks of the start and goal poses (clear messages when a pose collides);
+2. candidate routes: visibility graphs of the obstacles inflated by the slider's inscribed
+   radius (the least any route needs) and by its full reach (room to turn), grouped by
+   homotopy class (:mod:`flatpush.planning.routes`);
+3. step 1 on the candidates, shortest first, until no remaining class can beat the best
+   path found (:mod:`flatpush.planning.geometric`);
+4. step 2, the time-optimal timing under the pusher's limits
+   (:mod:`flatpush.planning.timeopt`), scaled down uniformly if the fine check finds a
+   limit exceeded between grid nodes (all inputs scale with ``tau_dot``);
+5. verification on grids ten times finer than the solvers' (:mod:`flatpush.planning.verify`);
+   where the geometry fails, step 1 is solved again with a larger margin.
+
+The result is a :class:`Plan`; ``success`` is True only when verification passed.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+
+from ..flatness import states_inputs_along_path
+from ..geometry import slider_outline
+from ..model import SliderPusher
+from ..paths import BSplinePath
+from ..timing import PiecewiseZTimeLaw, piecewise_z
+from ..trajectory import Trajectory, trajectory_from_path
+from .geometric import GeometricOptions, GeometricProblem, GeometricResult, solve_geometric
+from .obstacles import Obstacles
+from .routes import Route, control_points_from_route, visibility_routes
+from .scenario import Pose, Scenario
+from .timeopt import TimingLimits, TimingResult, check_timing, optimal_timing
+from .verify import VerificationReport, verify
+
+__all__ = ["Plan", "PlannerOptions", "plan"]
+
+Progress = Callable[[str], None]
+
+
+@dataclass(frozen=True)
+class PlannerOptions:
+    """Settings of the planner.
+
+    Attributes
+    ----------
+    n_grid : int
+        Grid intervals of step 1 (the geometry is verified on 10x as many samples).
+    n_timing : int
+        Grid cells of step 2 (the limits are verified on 10x as many time samples).
+    max_candidates : int
+        Homotopy classes tried at most in step 1.
+    n_samples : int
+        Rows of the output trajectory (>= 500).
+    max_repairs : int
+        Re-solves of step 1 with larger margins when verification of the geometry fails.
+    """
+
+    n_grid: int = 80
+    n_timing: int = 1000
+    max_candidates: int = 3
+    n_samples: int = 1001
+    max_repairs: int = 3
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """The result of :func:`plan`.
+
+    Attributes
+    ----------
+    success : bool
+        True when both steps succeeded and verification passed.
+    status : str
+        ``'success'``, ``'infeasible_start'``, ``'infeasible_goal'``, ``'no_route'``,
+        ``'geometric_failed'``, ``'timing_failed'`` or ``'verification_failed'``.
+    message : str
+    T : float
+        Duration [s] (``inf`` without a timing).
+    trajectory : Trajectory or None
+        Every state and input sampled uniformly in time on [0, T].
+    path : BSplinePath or None
+        The step-1 path, tau in [0, 1].
+    initial_path : BSplinePath or None
+        The initial guess of the chosen candidate.
+    geometric : GeometricResult or None
+    timing : TimingResult or None
+    time_law : PiecewiseZTimeLaw or None
+        The time law of the trajectory (after any uniform scaling of step 2).
+    verification : VerificationReport or None
+    scenario : Scenario
+    stats : dict
+        Wall times of each step [s], candidate routes, solver statistics.
+    """
+
+    success: bool
+    status: str
+    message: str
+    T: float
+    scenario: Scenario
+    trajectory: Trajectory | None = None
+    path: BSplinePath | None = None
+    initial_path: BSplinePath | None = None
+    geometric: GeometricResult | None = None
+    timing: TimingResult | None = None
+    time_law: PiecewiseZTimeLaw | None = None
+    verification: VerificationReport | None = None
+    stats: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def path_length(self) -> float:
+        """Arc length of the slider's path [m] (``nan`` without a path)."""
+        return self.path.length if self.path is not None else float("nan")
+
+    def raise_if_failed(self) -> Plan:
+        """Return ``self`` on success, else raise :class:`~flatpush.errors.InfeasibleError`."""
+        from ..errors import InfeasibleError
+
+        if not self.success:
+            raise InfeasibleError(f"{self.status}: {self.message}")
+        return self
+
+
+def _footprint_points(model: SliderPusher, x: float, y: float, heading: NDArray[np.float64]) -> Any:
+    """Slider rectangles and pusher disks (contact at the face centre) for several headings."""
+    corners = slider_outline(
+        np.full_like(heading, x), np.full_like(heading, y), heading, model.width, model.length
+    )
+    sliders = shapely.polygons(corners)
+    pusher = np.column_stack([x + model.alpha * np.sin(heading), y - model.alpha * np.cos(heading)])
+    disks = shapely.buffer(shapely.points(pusher), max(model.pusher_radius, 1e-9), quad_segs=16)
+    return sliders, disks
+
+
+def _pose_problem(name: str, pose: Pose, scenario: Scenario, model: SliderPusher) -> str | None:
+    """Why a start or goal pose is infeasible, or None."""
+    point = shapely.Point(pose.x, pose.y)
+    for i, vertices in enumerate(scenario.obstacles):
+        if shapely.Polygon(vertices).covers(point):
+            return f"{name} is inside obstacle {i}"
+    headings = np.array([pose.heading]) if pose.heading is not None else np.linspace(-np.pi, np.pi, 73)[:-1]
+    sliders, disks = _footprint_points(model, pose.x, pose.y, headings)
+    free = np.ones(headings.size, dtype=bool)
+    blocking = -1
+    for i, vertices in enumerate(scenario.obstacles):
+        obstacle = shapely.Polygon(vertices)
+        d = np.minimum(shapely.distance(sliders, obstacle), shapely.distance(disks, obstacle))
+        hit = d < scenario.clearance
+        if np.any(hit & free) and blocking < 0:
+            blocking = i
+        free &= ~hit
+    if scenario.workspace is not None:
+        w = scenario.workspace
+        box = shapely.box(w.xmin, w.ymin, w.xmax, w.ymax).buffer(-scenario.clearance, join_style="mitre")
+        inside = np.asarray(shapely.covers(box, sliders)) & np.asarray(shapely.covers(box, disks))
+        if not np.any(free & inside) and np.any(free):
+            return f"{name} pose does not fit inside the workspace"
+        free &= inside
+    if not np.any(free):
+        which = f"obstacle {blocking}" if blocking >= 0 else "the workspace boundary"
+        if pose.heading is None:
+            return f"{name} pose collides with {which} for every heading"
+        return f"{name} pose collides with {which}"
+    return None
+
+
+@dataclass(frozen=True, eq=False)
+class _Candidate:
+    signature: tuple[int, ...]
+    bound: float  # route length at the inscribed-radius inflation: about a lower bound
+    guess: Route  # the route with the most room, used as initial guess
+
+
+def _candidates(scenario: Scenario, model: SliderPusher, options: PlannerOptions) -> list[_Candidate]:
+    clr = scenario.clearance
+    inscribed = 0.5 * min(model.width, model.length) + clr
+    reach = max(float(np.hypot(0.5 * model.width, 0.5 * model.length)), model.alpha + model.pusher_radius)
+    levels = [reach + clr, 0.5 * (reach + inscribed) + clr, inscribed]
+    ws = (
+        None
+        if scenario.workspace is None
+        else (
+            scenario.workspace.xmin,
+            scenario.workspace.xmax,
+            scenario.workspace.ymin,
+            scenario.workspace.ymax,
+        )
+    )
+    polygons = tuple(shapely.Polygon(v) for v in scenario.obstacles)
+    best: dict[tuple[int, ...], _Candidate] = {}
+    for level in levels:
+        for route in visibility_routes(
+            scenario.start.position,
+            scenario.goal.position,
+            polygons,
+            level,
+            0.5 * inscribed,
+            ws,
+            max_routes=options.max_candidates + 1,
+        ):
+            old = best.get(route.signature)
+            if old is None:
+                best[route.signature] = _Candidate(route.signature, route.length, route)
+            else:  # smaller inflation: a tighter bound, keep the roomier guess
+                best[route.signature] = _Candidate(route.signature, min(old.bound, route.length), old.guess)
+    return sorted(best.values(), key=lambda c: c.bound)
+
+
+def _with_heading_leads(route: Route, scenario: Scenario, model: SliderPusher) -> NDArray[np.float64]:
+    """Route points with short straight leads along given start and goal headings."""
+    pts = route.points
+    lead = max(model.length, 2.0 * model.beta**2 / model.width)
+    out = [pts[0]]
+    if scenario.start.heading is not None:
+        h = scenario.start.heading
+        out.append(pts[0] + lead * np.array([-np.sin(h), np.cos(h)]))
+    out.extend(pts[1:-1])
+    if scenario.goal.heading is not None:
+        h = scenario.goal.heading
+        out.append(pts[-1] - lead * np.array([-np.sin(h), np.cos(h)]))
+    out.append(pts[-1])
+    return np.array(out)
+
+
+def _solve_candidate(
+    scenario: Scenario,
+    model: SliderPusher,
+    obstacles: Obstacles,
+    candidate: _Candidate,
+    options: PlannerOptions,
+    margin: float = 0.0,
+    n_grid: int | None = None,
+    warm: NDArray[np.float64] | None = None,
+) -> tuple[GeometricResult, BSplinePath]:
+    points = _with_heading_leads(candidate.guess, scenario, model)
+    n_control = int(np.clip(6 + 2 * (points.shape[0] - 2), 8, 24))
+    initial = control_points_from_route(points, n_control)
+    ws = (
+        None
+        if scenario.workspace is None
+        else (
+            scenario.workspace.xmin,
+            scenario.workspace.xmax,
+            scenario.workspace.ymin,
+            scenario.workspace.ymax,
+        )
+    )
+    problem = GeometricProblem(
+        model,
+        (scenario.start.x, scenario.start.y, scenario.start.heading),
+        (scenario.goal.x, scenario.goal.y, scenario.goal.heading),
+        obstacles,
+        scenario.clearance,
+        ws,
+        n_control,
+        GeometricOptions(
+            n_grid=n_grid or max(options.n_grid, 6 * n_control),
+            clearance_margin=margin,
+            activation_distance=max(1.0, 2.0 * max(model.width, model.length)),
+        ),
+    )
+    result = solve_geometric(problem, initial if warm is None else warm)
+    return result, BSplinePath(problem.knots, initial, 5)
+
+
+def _timed(
+    scenario: Scenario, model: SliderPusher, path: BSplinePath, options: PlannerOptions
+) -> tuple[TimingResult, PiecewiseZTimeLaw | None, float]:
+    p = scenario.pusher
+    limits = TimingLimits(p.max_speed, p.max_turn_rate, p.max_accel, p.max_angular_accel)
+    result = optimal_timing(model, path, limits, n_grid=options.n_timing)
+    if not result.success or result.time_law is None:
+        return result, None, 1.0
+    # the limits hold at the nodes; between them they may be exceeded by O(h^2). Every input
+    # is linear in tau_dot and every acceleration linear in (z, z'), so scaling z by 1/w^2
+    # divides every velocity ratio by w and every acceleration ratio by w^2: with w the
+    # worst ratio found between the nodes, the limits hold there too, for a time w times
+    # longer. The samples include those of the verification (uniform in time; the scaling
+    # maps them onto the same tau).
+    worst = check_timing(model, path, limits, result, refine=40, rtol=0.0).worst
+    n = 10 * options.n_timing + 1
+    t = np.linspace(0.0, result.time_law.T, n)
+    _, inputs = states_inputs_along_path(
+        model, path.derivatives(result.time_law.tau(t)), result.time_law.tau_dot(t)
+    )
+    worst = max(
+        worst,
+        float(np.max(np.abs(inputs[:, 2]))) / p.max_speed,
+        float(np.max(np.abs(inputs[:, 3]))) / p.max_turn_rate,
+    )
+    if worst <= 1.0:
+        return result, result.time_law, 1.0
+    scale = worst * (1.0 + 1e-9)
+    return result, piecewise_z(result.grid, result.z / scale**2), scale
+
+
+def plan(scenario: Scenario, options: PlannerOptions | None = None, progress: Progress | None = None) -> Plan:
+    """Plan the fastest collision-free push of a scenario (two-step method).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        From :func:`flatpush.load_scenario` or :func:`flatpush.planning.scenario.parse_scenario`.
+    options : PlannerOptions, optional
+    progress : callable, optional
+        Called with one line of text at each stage.
+
+    Returns
+    -------
+    Plan
+        Never None; ``success`` is False with a status and a message naming the step that
+        failed and why.
+    """
+    opts = options or PlannerOptions()
+    say = progress or (lambda _msg: None)
+    t_start = time.perf_counter()
+    model = scenario.model()
+    stats: dict[str, Any] = {}
+
+    def fail(status: str, message: str, **extra: Any) -> Plan:
+        stats["wall_time_total"] = time.perf_counter() - t_start
+        return Plan(False, status, message, float("inf"), scenario, stats=stats, **extra)
+
+    for name, pose, status in (
+        ("start", scenario.start, "infeasible_start"),
+        ("goal", scenario.goal, "infeasible_goal"),
+    ):
+        problem = _pose_problem(name, pose, scenario, model)
+        if problem is not None:
+            return fail(status, problem)
+
+    t0 = time.perf_counter()
+    candidates = _candidates(scenario, model, opts)
+    stats["wall_time_routes"] = time.perf_counter() - t0
+    stats["candidates"] = [{"bound": c.bound, "guess_length": c.guess.length} for c in candidates]
+    if not candidates:
+        return fail("no_route", "no route is wide enough for the slider between start and goal")
+    say(
+        f"routes: {len(candidates)} homotopy class(es), shortest bound {candidates[0].bound:.3f} m ({stats['wall_time_routes']:.2f} s)"
+    )
+
+    obstacles = Obstacles.from_vertices(list(scenario.obstacles))
+    t0 = time.perf_counter()
+    best: tuple[GeometricResult, BSplinePath, _Candidate] | None = None
+    tried: list[dict[str, Any]] = []
+    for k, cand in enumerate(candidates[: opts.max_candidates]):
+        if best is not None and cand.bound >= best[0].length:
+            break
+        result, initial = _solve_candidate(scenario, model, obstacles, cand, opts)
+        tried.append(
+            {
+                "candidate": k,
+                "status": result.status,
+                "length": result.length,
+                "iterations": result.iterations,
+                "wall_time": result.wall_time,
+            }
+        )
+        say(
+            f"step 1 (geometric), candidate {k + 1}: {result.status}, length {result.length:.3f} m, {result.iterations} iterations ({result.wall_time:.2f} s)"
+        )
+        if result.success and (best is None or result.length < best[0].length):
+            best = (result, initial, cand)
+    stats["geometric_candidates"] = tried
+    if best is None:
+        stats["wall_time_geometric"] = time.perf_counter() - t0
+        statuses = ", ".join(t["status"] for t in tried)
+        return fail("geometric_failed", f"step 1 (geometric) failed on every candidate route ({statuses})")
+    geo, initial, cand = best
+
+    report: VerificationReport | None = None
+    for repair in range(opts.max_repairs + 1):
+        stats["wall_time_geometric"] = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        timing, law, scale = _timed(scenario, model, geo.path, opts)
+        stats["wall_time_timing"] = time.perf_counter() - t1
+        stats["timing_scale"] = scale
+        if law is None:
+            return fail(
+                "timing_failed",
+                f"step 2 (timing) failed: {timing.message}",
+                path=geo.path,
+                initial_path=initial,
+                geometric=geo,
+                timing=timing,
+            )
+        say(f"step 2 (timing): {timing.method}, T = {law.T:.4f} s ({stats['wall_time_timing']:.2f} s)")
+        t2 = time.perf_counter()
+        report = verify(
+            scenario,
+            geo.path,
+            law,
+            10 * geo.n_grid + 1,
+            10 * opts.n_timing + 1,
+        )
+        stats["wall_time_verification"] = time.perf_counter() - t2
+        geometry_failures = [c for c in report.failures if "clearance" in c.name or "contact" in c.name]
+        if report.ok or not geometry_failures or repair == opts.max_repairs:
+            break
+        deficit = (
+            max(c.limit - c.worst for c in geometry_failures if c.kind == "min")
+            if any(c.kind == "min" for c in geometry_failures)
+            else 0.0
+        )
+        margin = 2.0 * deficit + 1e-3 * max(model.width, model.length)
+        say(
+            f"verification: {geometry_failures[0].name} off by {geometry_failures[0].limit - geometry_failures[0].worst:.2e}; re-solving step 1 with margin {margin:.2e} m"
+        )
+        t0 = time.perf_counter()
+        geo, _ = _solve_candidate(
+            scenario,
+            model,
+            obstacles,
+            cand,
+            opts,
+            margin=margin * (repair + 1),
+            n_grid=int(opts.n_grid * (1.5 + repair)),
+            warm=None,
+        )
+        if not geo.success:
+            return fail(
+                "geometric_failed",
+                f"step 1 (geometric) failed while repairing a verification failure: {geo.status}",
+            )
+    assert report is not None and law is not None
+    stats["geometric"] = {
+        "status": geo.status,
+        "iterations": geo.iterations,
+        "wall_time": geo.wall_time,
+        "n_variables": geo.n_variables,
+        "n_constraints": geo.n_constraints,
+        "n_pairs": geo.n_pairs,
+    }
+    stats["timing"] = {
+        "status": timing.status,
+        "method": timing.method,
+        "wall_time": timing.wall_time,
+        "n_cells": timing.n_cells,
+        "scale": scale,
+    }
+    trajectory = trajectory_from_path(model, geo.path, law, n=max(opts.n_samples, 501))
+    stats["wall_time_total"] = time.perf_counter() - t_start
+    common = dict(
+        trajectory=trajectory,
+        path=geo.path,
+        initial_path=initial,
+        geometric=geo,
+        timing=timing,
+        time_law=law,
+        verification=report,
+        stats=stats,
+    )
+    if not report.ok:
+        worst = report.failures[0]
+        return Plan(
+            False,
+            "verification_failed",
+            f"verification failed: {worst.name} = {worst.worst:.6g} against limit {worst.limit:.6g}",
+            law.T,
+            scenario,
+            **common,
+        )
+    say(
+        f"verification: {len(report.checks)} checks passed on {report.n_geometry_samples} path and {report.n_time_samples} time samples ({stats['wall_time_verification']:.2f} s)"
+    )
+    return Plan(
+        True,
+        "success",
+        f"planned a push of {geo.path.length:.3f} m in T = {law.T:.4f} s",
+        law.T,
+        scenario,
+        **common,
+    )

@@ -1,0 +1,198 @@
+"""Independent verification of a planned push on a fine grid.
+
+Everything is recomputed from the path and the time law through the flat maps, and the
+geometry is checked with shapely on the slider's polygon and the pusher's disk, against
+every obstacle (not only those the optimiser constrained). Nothing here reads the solvers'
+own bookkeeping.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+
+from ..flatness import INPUT_NAMES, states_inputs_along_path
+from ..geometry import slider_outline
+from ..model import SliderPusher
+from ..paths import FlatPath
+from ..timing import TimeLaw
+from .scenario import Scenario
+
+__all__ = ["Check", "VerificationReport", "verify"]
+
+RTOL = 1e-6
+
+
+@dataclass(frozen=True)
+class Check:
+    """One verified quantity: its worst value against its limit.
+
+    Attributes
+    ----------
+    name : str
+    worst : float
+        The worst value found (a minimum for lower bounds, a maximum for upper bounds).
+    limit : float
+    kind : {'min', 'max'}
+        Whether ``worst`` must stay above (``'min'``) or below (``'max'``) ``limit``.
+    ok : bool
+        Within the limit up to a relative tolerance of 1e-6.
+    at : float
+        Time [s] (or path coordinate, for geometry) of the worst value.
+    detail : str
+    """
+
+    name: str
+    worst: float
+    limit: float
+    kind: str
+    ok: bool
+    at: float
+    detail: str = ""
+
+
+@dataclass(frozen=True)
+class VerificationReport:
+    """All checks of a plan, with the grid sizes used."""
+
+    ok: bool
+    checks: tuple[Check, ...]
+    n_geometry_samples: int
+    n_time_samples: int
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-serialisable form."""
+        return {
+            "ok": self.ok,
+            "n_geometry_samples": self.n_geometry_samples,
+            "n_time_samples": self.n_time_samples,
+            "rtol": RTOL,
+            "checks": [asdict(c) for c in self.checks],
+        }
+
+    @property
+    def failures(self) -> tuple[Check, ...]:
+        """The checks that failed."""
+        return tuple(c for c in self.checks if not c.ok)
+
+
+def _check(
+    name: str,
+    values: NDArray[np.float64],
+    where: NDArray[np.float64],
+    limit: float,
+    kind: str,
+    scale: float,
+    detail: str = "",
+) -> Check:
+    if kind == "max":
+        k = int(np.argmax(values))
+        ok = bool(values[k] <= limit + RTOL * scale)
+    else:
+        k = int(np.argmin(values))
+        ok = bool(values[k] >= limit - RTOL * scale)
+    return Check(name, float(values[k]), float(limit), kind, ok, float(where[k]), detail)
+
+
+def geometry_checks(model: SliderPusher, scenario: Scenario, path: FlatPath, n: int) -> list[Check]:
+    """Clearance of slider and pusher to every obstacle and the workspace, and ``|c| <= a/2``."""
+    lo, hi = path.domain
+    tau = np.linspace(lo, hi, n)
+    states, _ = states_inputs_along_path(model, path.derivatives(tau), np.zeros_like(tau))
+    x, y, th, c = states[:, 0], states[:, 1], states[:, 2], states[:, 3]
+    pusher = states[:, 4:6]
+    scale = max(model.width, model.length)
+    checks = [_check("contact |c|", np.abs(c), tau, model.contact_limit, "max", model.contact_limit)]
+    corners = slider_outline(x, y, th, model.width, model.length)
+    sliders = shapely.polygons(corners)
+    disks = shapely.points(pusher)
+    r = model.pusher_radius
+    clr = scenario.clearance
+    for i, vertices in enumerate(scenario.obstacles):
+        obstacle = shapely.Polygon(vertices)
+        d_slider = np.asarray(shapely.distance(sliders, obstacle), dtype=np.float64)
+        d_pusher = np.asarray(shapely.distance(disks, obstacle), dtype=np.float64) - r
+        checks.append(_check(f"obstacle {i}: slider clearance", d_slider, tau, clr, "min", scale))
+        checks.append(_check(f"obstacle {i}: pusher clearance", d_pusher, tau, clr, "min", scale))
+    if scenario.workspace is not None:
+        w = scenario.workspace
+        margin = np.minimum.reduce(
+            [
+                corners[..., 0].min(1) - w.xmin,
+                w.xmax - corners[..., 0].max(1),
+                corners[..., 1].min(1) - w.ymin,
+                w.ymax - corners[..., 1].max(1),
+                pusher[:, 0] - r - w.xmin,
+                w.xmax - pusher[:, 0] - r,
+                pusher[:, 1] - r - w.ymin,
+                w.ymax - pusher[:, 1] - r,
+            ]
+        )
+        checks.append(_check("workspace clearance", margin, tau, clr, "min", scale))
+    return checks
+
+
+def timing_checks(
+    model: SliderPusher, scenario: Scenario, path: FlatPath, law: TimeLaw, n: int
+) -> list[Check]:
+    """Pusher limits along the timed trajectory, sampled uniformly in time.
+
+    Velocities come from the flat maps at each sample; accelerations are central finite
+    differences of those velocities over the fine time grid.
+    """
+    t = np.linspace(0.0, law.T, n)
+    tau = law.tau(t)
+    _, inputs = states_inputs_along_path(model, path.derivatives(tau), law.tau_dot(t))
+    lim = scenario.pusher
+    v_p, w_p, v_n = (inputs[:, INPUT_NAMES.index(k)] for k in ("v_p", "omega_p", "v_n"))
+    checks = [
+        _check("pusher speed |v_p|", np.abs(v_p), t, lim.max_speed, "max", lim.max_speed),
+        _check("pusher turn rate |omega_p|", np.abs(w_p), t, lim.max_turn_rate, "max", lim.max_turn_rate),
+        _check("pushing v_n >= 0", v_n, t, 0.0, "min", lim.max_speed),
+        _check("at rest at the start", np.abs(v_p[:1]), t[:1], 0.0, "max", lim.max_speed),
+        _check("at rest at the end", np.abs(v_p[-1:]), t[-1:], 0.0, "max", lim.max_speed),
+    ]
+    mid = 0.5 * (t[1:] + t[:-1])
+    if lim.max_accel is not None:
+        acc = np.abs(np.diff(v_p) / np.diff(t))
+        checks.append(_check("pusher acceleration |dv_p/dt|", acc, mid, lim.max_accel, "max", lim.max_accel))
+    if lim.max_angular_accel is not None:
+        acc = np.abs(np.diff(w_p) / np.diff(t))
+        checks.append(
+            _check(
+                "pusher angular acceleration |domega_p/dt|",
+                acc,
+                mid,
+                lim.max_angular_accel,
+                "max",
+                lim.max_angular_accel,
+            )
+        )
+    return checks
+
+
+def verify(
+    scenario: Scenario, path: FlatPath, law: TimeLaw, n_geometry: int, n_time: int
+) -> VerificationReport:
+    """Check a plan: geometry on ``n_geometry`` path samples, limits on ``n_time`` time samples."""
+    model = scenario.model()
+    checks = geometry_checks(model, scenario, path, n_geometry) + timing_checks(
+        model, scenario, path, law, n_time
+    )
+    # the end points
+    lo, hi = path.domain
+    ends = path(np.array([lo, hi]))
+    goal_err = float(np.hypot(*(ends[1] - scenario.goal.position)))
+    start_err = float(np.hypot(*(ends[0] - scenario.start.position)))
+    scale = max(model.width, model.length)
+    checks.append(Check("start position error", start_err, 0.0, "max", start_err <= 1e-6 * scale, lo))
+    checks.append(Check("goal position error", goal_err, 0.0, "max", goal_err <= 1e-6 * scale, hi))
+    for name, pose, tau in (("start", scenario.start, lo), ("goal", scenario.goal, hi)):
+        if pose.heading is not None:
+            err = float(abs(np.angle(np.exp(1j * (path.heading(tau) - pose.heading)))))
+            checks.append(Check(f"{name} heading error", err, 0.0, "max", err <= 1e-6, tau))
+    return VerificationReport(all(c.ok for c in checks), tuple(checks), n_geometry, n_time)

@@ -402,11 +402,6 @@ def test_example_table(number: int, beta: str) -> None:
 # --- documented contract of the angle range ----------------------------------------------
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: states_inputs_from_flat/along_path document angles in (-pi, pi], but theta_p = "
-    "theta_s + atan2(-v_t, v_n) is not wrapped and reaches -3.83 on example path 1",
-)
 def test_theta_p_in_documented_range() -> None:
     m = fp.SliderPusher(1.0, 1.0, 0.2)
     p = example_path(1)

@@ -65,12 +65,6 @@ def test_round_trip_pusher_inputs(square_model: fp.SliderPusher, exact_inputs) -
     assert_allclose(res.states[:, 4], ref.theta_p, atol=1e-6)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: a rollout that starts at rest (v_n(0) = 0, e.g. any trapezoidal or time-optimal law "
-    "with z_0 = 0) stops at t = 0 with status 'separation': solve_ivp fires an event whose value "
-    "leaves 0 upwards (g <= 0 -> g_new >= 0), and one that reaches 0 at the end",
-)
 def test_round_trip_starting_and_ending_at_rest(exact_inputs) -> None:  # type: ignore[no-untyped-def]
     """A time law of the planner's kind, z = tau_dot^2 piecewise linear with z_0 = z_K = 0: the
     push starts and ends at rest (ERRATA 10)."""
@@ -255,11 +249,6 @@ def test_white_noise_is_piecewise_constant() -> None:
 # --- output times ---------------------------------------------------------------------------
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: _rollout calls sol.sol(sel) with an empty selection when a cell (noise/zoh) "
-    "holds no output time, and scipy's OdeSolution raises ValueError",
-)
 def test_noise_cells_without_output_times(ellipse_reference) -> None:  # type: ignore[no-untyped-def]
     m, ref = ellipse_reference
     # 101 output times over 20 s (every 0.2 s) but 250 noise cells of 0.08 s: the paper's setting
@@ -275,10 +264,6 @@ def test_noise_cells_without_output_times(ellipse_reference) -> None:  # type: i
     assert res.t.size == 101
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: an event before the first requested output time leaves sol.sol([]) to raise ValueError",
-)
 def test_event_before_first_output_time() -> None:
     m = fp.SliderPusher(1.0, 1.0, 0.2)
     res = fp.simulate(m, [0, 0, 0, 0.0], lambda t: [1.0, 0.2], (0.0, 5.0), t_eval=[1.0, 2.0])

@@ -331,11 +331,6 @@ def test_valid_edge_values_are_accepted() -> None:
     states_inputs_from_flat(M, d)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: states_inputs_along_path documents tau_dot >= 0 but accepts negative values and "
-    "returns a negative pusher speed v_p (a pusher cannot pull)",
-)
 def test_negative_tau_dot_rejected() -> None:
     with pytest.raises(fp.InvalidInputError, match=r"^tau_dot: expected values >= 0"):
         states_inputs_along_path(M, P.derivatives(np.array([1.0, 2.0])), np.array([1.0, -1.0]))

@@ -19,6 +19,7 @@ from .flatness import (
 from .geometry import beta_limit_surface, beta_uniform
 from .model import SliderPusher
 from .paths import BSplinePath, FlatPath, TrigonometricPath, example_path, figure_eight_path
+from .planning import Plan, PlannerOptions, Scenario, load_scenario, plan
 from .pressure import beta_from_points, beta_from_pressure, maxent_pressure
 from .simulate import InputSignal, SimulationResult, simulate, simulate_pusher
 from .timing import (
@@ -43,6 +44,9 @@ __all__ = [
     "InfeasibleError",
     "InputSignal",
     "InvalidInputError",
+    "Plan",
+    "PlannerOptions",
+    "Scenario",
     "SimulationResult",
     "SliderPusher",
     "SolverError",
@@ -59,9 +63,11 @@ __all__ = [
     "example_path",
     "figure_eight_path",
     "flat_from_states",
+    "load_scenario",
     "maxent_pressure",
     "path_time",
     "piecewise_z",
+    "plan",
     "simulate",
     "simulate_pusher",
     "speed_profile",

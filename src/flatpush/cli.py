@@ -6,8 +6,9 @@ command is a pair of functions, ``_add_<name>(subparsers)`` registering its opti
 command is one more pair and one more entry.
 
 Exit codes: 0 on success, 2 for invalid input (including usage errors; the message is
-printed as ``error: <message>`` on stderr, without a traceback), 1 for any other flatpush
-error or a file that cannot be written.
+printed as ``error: <message>`` on stderr, without a traceback, and nothing is written),
+3 when no feasible plan exists (the message says which step failed and why), 1 for any
+other flatpush error or a file that cannot be written.
 """
 
 from __future__ import annotations
@@ -15,12 +16,17 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable, Sequence
-from typing import NoReturn
+from pathlib import Path
+from typing import TYPE_CHECKING, NoReturn
 
 from . import __version__
 from .errors import FlatpushError, InvalidInputError
 
-__all__ = ["COMMANDS", "build_parser", "cmd_figures", "main"]
+if TYPE_CHECKING:
+    from .planning.planner import Plan
+    from .planning.scenario import Scenario
+
+__all__ = ["COMMANDS", "build_parser", "cmd_demo", "cmd_figures", "cmd_plan", "main", "write_plan_outputs"]
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -72,8 +78,110 @@ def _add_figures(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     parser.set_defaults(func=cmd_figures)
 
 
+EXIT_INFEASIBLE = 3
+
+
+def write_plan_outputs(plan: Plan, outdir: str | Path, animate: bool = False) -> list[Path]:
+    """Write ``trajectory.csv``, ``plan.json``, ``plan.png``, ``profiles.png`` (and ``plan.gif``).
+
+    Parameters
+    ----------
+    plan : Plan
+        A successful plan.
+    outdir : str or Path
+        Created if missing.
+    animate : bool
+        Also write the animation ``plan.gif``.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    from .io import write_plan_json
+    from .plotting import animate_plan, plot_plan, plot_plan_profiles, save_figure
+
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    assert plan.trajectory is not None
+    written = [out / "trajectory.csv", out / "plan.json"]
+    plan.trajectory.to_csv(written[0])
+    write_plan_json(plan, written[1])
+    ax = plot_plan(plan)
+    written.append(save_figure(ax.get_figure(), out / "plan.png"))  # type: ignore[arg-type]
+    written.append(save_figure(plot_plan_profiles(plan), out / "profiles.png"))
+    if animate:
+        written.append(animate_plan(plan, out / "plan.gif"))
+    return written
+
+
+def _run_plan(scenario: Scenario, output: str, animate: bool, refine: bool = False) -> int:
+    from .planning.planner import plan
+
+    def progress(line: str) -> None:
+        print(line, flush=True)
+
+    result = plan(scenario, progress=progress)
+    if not result.success:
+        print(f"error: no feasible plan ({result.status}): {result.message}", file=sys.stderr)
+        return EXIT_INFEASIBLE
+    for path in write_plan_outputs(result, output, animate):
+        print(f"wrote {path}")
+    print(result.message)
+    return EXIT_OK
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    """Plan the push of a scenario file and write its outputs."""
+    from .planning.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    print(f"scenario {args.scenario}: {len(scenario.obstacles)} obstacle(s)", flush=True)
+    return _run_plan(scenario, args.output, args.animate)
+
+
+def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
+    parser = subparsers.add_parser(
+        "plan",
+        help="plan the fastest collision-free push of a scenario file",
+        description="Two-step planning (shortest flat path, then its fastest timing) with verification. "
+        "Exit codes: 0 success, 2 invalid scenario, 3 no feasible plan.",
+    )
+    parser.add_argument("scenario", metavar="SCENARIO", help="scenario file (.yaml, .yml or .json)")
+    parser.add_argument("-o", "--output", metavar="DIR", required=True, help="output directory")
+    parser.add_argument("--animate", action="store_true", help="also write plan.gif")
+    parser.set_defaults(func=cmd_plan)
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    """Plan the built-in default scenario and write every output, animation included."""
+    from .planning.scenario import default_scenario
+
+    print(
+        "built-in scenario after the paper's experiment: (0, 0) -> (8, 8), a = b = 1 m, r = 0.2 m", flush=True
+    )
+    return _run_plan(default_scenario(), args.output, animate=True)
+
+
+def _add_demo(subparsers: argparse._SubParsersAction[_Parser]) -> None:
+    parser = subparsers.add_parser(
+        "demo",
+        help="plan the built-in default scenario and write every output",
+        description="Plan the built-in scenario (after the paper's experiment) and write the trajectory, "
+        "plan.json, the plots and the animation.",
+    )
+    parser.add_argument(
+        "-o",
+        "--output",
+        metavar="DIR",
+        default="flatpush-demo",
+        help="output directory (default: %(default)s)",
+    )
+    parser.set_defaults(func=cmd_demo)
+
+
 #: Registrars of the subcommands, in the order ``--help`` lists them.
-COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [_add_figures]
+COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [_add_plan, _add_demo, _add_figures]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -126,6 +126,7 @@ def _stack(
     expr: dict[str, Any], tau_dot: NDArray[np.float64] | float = 1.0
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     states = np.stack(np.broadcast_arrays(*(expr[k] for k in STATE_NAMES)), axis=-1)
+    states[..., 6] = np.arctan2(np.sin(states[..., 6]), np.cos(states[..., 6]))
     inputs = np.stack(np.broadcast_arrays(*(expr[k] for k in INPUT_NAMES)), axis=-1)
     inputs = inputs * np.asarray(tau_dot)[..., None]
     return states, inputs
@@ -192,6 +193,10 @@ def states_inputs_along_path(
     """
     d = _check_derivs("path_derivs", path_derivs)
     rate = check_array("tau_dot", tau_dot)
+    if np.any(rate < 0):
+        raise InvalidInputError(
+            f"tau_dot: expected values >= 0 (the pusher cannot pull), got {float(rate.min())!r}"
+        )
     _check_speed("path", np.hypot(d[1, ..., 0], d[1, ..., 1]))
     expr = flat_expressions([(d[k, ..., 0], d[k, ..., 1]) for k in range(5)], model.beta, model.alpha)
     return _stack(expr, rate)
@@ -205,7 +210,7 @@ def time_derivatives_from_path(path_derivs: npt.ArrayLike, tau_derivs: npt.Array
     path_derivs : array_like, shape (5, ..., 2)
         zeta and its derivatives with respect to tau.
     tau_derivs : array_like, shape (4, ...)
-        ``tau dot, tau ddot, tau dddot, tau dddddot``.
+        ``tau dot, tau ddot, tau dddot, tau ddddot``.
 
     Returns
     -------

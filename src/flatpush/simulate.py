@@ -5,7 +5,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -20,6 +20,7 @@ from .trajectory import Trajectory
 __all__ = ["InputSignal", "SimulationResult", "simulate", "simulate_pusher", "white_noise"]
 
 Hold = Literal["linear", "zoh"]
+_SEPARATION_TOL = 1e-12  # v_n may touch 0 (at rest) without losing contact
 Status = Literal["completed", "contact_edge", "separation"]
 
 
@@ -121,6 +122,13 @@ class SimulationResult:
 InputLike = InputSignal | Callable[[float], npt.ArrayLike]
 
 
+def _dense(sol: Any, times: NDArray[np.float64], dim: int) -> NDArray[np.float64]:
+    """The dense output at ``times`` (possibly none), shape (len(times), dim)."""
+    if times.size == 0:
+        return np.empty((0, dim))
+    return np.asarray(sol.sol(times), dtype=np.float64).T.reshape(-1, dim)
+
+
 def _rollout(
     rhs: Callable[[float, NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]],
     x0: NDArray[np.float64],
@@ -137,6 +145,7 @@ def _rollout(
     edges = np.unique(np.concatenate([[t0, t1], breaks[(breaks > t0) & (breaks < t1)]]))
     for ev in events:
         ev.terminal = True  # type: ignore[attr-defined]
+        ev.direction = -1  # type: ignore[attr-defined]  # only a crossing into the lost side counts
     ts: list[NDArray[np.float64]] = []
     xs: list[NDArray[np.float64]] = []
     x = x0
@@ -156,10 +165,10 @@ def _rollout(
             te = float(sol.t_events[i][0])
             sel = sel[sel <= te]
             ts += [sel, np.array([te])]
-            xs += [sol.sol(sel).T.reshape(-1, x.size), sol.y_events[i][:1]]
+            xs += [_dense(sol, sel, x.size), sol.y_events[i][:1]]
             return np.concatenate(ts), np.concatenate(xs), labels[i], te
         ts.append(sel)
-        xs.append(sol.sol(sel).T.reshape(-1, x.size))
+        xs.append(_dense(sol, sel, x.size))
         x = sol.y[:, -1]
     ts.append(np.array([t1]))
     xs.append(x[None, :])
@@ -259,7 +268,7 @@ def simulate(
     def rhs(t: float, y: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
         return model.dynamics(y, u)
 
-    events = [lambda t, y: a2 - abs(y[3]), lambda t, y: signal(t)[1]]
+    events = [lambda t, y: a2 - abs(y[3]), lambda t, y: signal(t)[1] + _SEPARATION_TOL]
     return _finish(model, x, signal, span, breaks, events, rhs, t_eval, rtol, atol, 4)
 
 
@@ -298,7 +307,7 @@ def simulate_pusher(
 
     events = [
         lambda t, y: a2 - abs(y[3]),
-        lambda t, y: signal(t)[0] * np.cos(y[4] - y[2]),
+        lambda t, y: signal(t)[0] * np.cos(y[4] - y[2]) + _SEPARATION_TOL,
     ]
     return _finish(model, np.append(x, float(th)), signal, span, breaks, events, rhs, t_eval, rtol, atol, 5)
 

@@ -2,6 +2,15 @@
 
 from __future__ import annotations
 
-from .scenario import Scenario, load_scenario, parse_scenario
+from .planner import Plan, PlannerOptions, plan
+from .scenario import Scenario, default_scenario, load_scenario, parse_scenario
 
-__all__ = ["Scenario", "load_scenario", "parse_scenario"]
+__all__ = [
+    "Plan",
+    "PlannerOptions",
+    "Scenario",
+    "default_scenario",
+    "load_scenario",
+    "parse_scenario",
+    "plan",
+]

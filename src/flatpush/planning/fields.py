@@ -1,0 +1,77 @@
+"""Random obstacle fields for benchmarks and tests (fixed seeds, reproducible)."""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+
+from .scenario import Scenario, parse_scenario
+
+__all__ = ["random_field"]
+
+
+def random_field(n_obstacles: int, seed: int, spacing: float = 4.2) -> Scenario:
+    """A square workspace with ``n_obstacles`` random convex polygons between start and goal.
+
+    The slider is the paper's (a = b = 1 m, r = 0.2 m, |v_p| < 20 m/s, |omega_p| < 5 rad/s).
+    Polygons are convex hulls of 6 random points in disks of radius 0.5-1.3 m, placed by
+    rejection so that every two are at least 2.2 m apart (more than the 1.8 m a slider and
+    its pusher sweep) and the start and goal stay 2.5 m clear: a route always exists. The
+    workspace side grows with ``sqrt(n_obstacles)`` to keep the density comparable.
+
+    Parameters
+    ----------
+    n_obstacles : int
+        Number of polygons, >= 0.
+    seed : int
+        Seed of ``numpy.random.default_rng``.
+    spacing : float
+        Workspace side per square root of the obstacle count [m].
+
+    Returns
+    -------
+    Scenario
+
+    Examples
+    --------
+    >>> len(random_field(8, seed=1).obstacles)
+    8
+    """
+    rng = np.random.default_rng(seed)
+    side = spacing * np.sqrt(max(n_obstacles, 1)) + 6.0
+    start, goal = np.array([1.5, 1.5]), np.array([side - 1.5, side - 1.5])
+    placed: list[shapely.Polygon] = []
+    attempts = 0
+    while len(placed) < n_obstacles and attempts < 20000:
+        attempts += 1
+        centre = rng.uniform(1.0, side - 1.0, 2)
+        radius = rng.uniform(0.5, 1.3)
+        angle = rng.uniform(0.0, 2 * np.pi, 6)
+        rad = radius * np.sqrt(rng.uniform(0.3, 1.0, 6))
+        pts = centre + np.column_stack([rad * np.cos(angle), rad * np.sin(angle)])
+        poly = shapely.convex_hull(shapely.multipoints(pts))
+        if not isinstance(poly, shapely.Polygon) or poly.area < 0.2:
+            continue
+        if min(poly.distance(shapely.Point(start)), poly.distance(shapely.Point(goal))) < 2.5:
+            continue
+        if (
+            poly.bounds[0] < 0.3
+            or poly.bounds[1] < 0.3
+            or poly.bounds[2] > side - 0.3
+            or poly.bounds[3] > side - 0.3
+        ):
+            continue
+        if any(poly.distance(q) < 2.2 for q in placed):
+            continue
+        placed.append(poly)
+    obstacles = [np.round(np.asarray(p.exterior.coords)[:-1], 4).tolist() for p in placed]
+    data = {
+        "slider": {"width": 1.0, "length": 1.0, "beta": "uniform"},
+        "pusher": {"radius": 0.2, "max_speed": 20.0, "max_turn_rate": 5.0},
+        "start": {"x": float(start[0]), "y": float(start[1])},
+        "goal": {"x": float(goal[0]), "y": float(goal[1])},
+        "clearance": 0.01,
+        "workspace": {"xmin": 0.0, "xmax": float(side), "ymin": 0.0, "ymax": float(side)},
+        "obstacles": obstacles,
+    }
+    return parse_scenario(data)

@@ -264,7 +264,7 @@ def _solve_candidate(
         GeometricOptions(
             n_grid=n_grid or max(options.n_grid, 6 * n_control),
             clearance_margin=margin,
-            activation_distance=max(1.0, 2.0 * max(model.width, model.length)),
+            activation_distance=max(model.width, model.length),
         ),
     )
     result = solve_geometric(problem, initial if warm is None else warm)
@@ -277,6 +277,8 @@ def _timed(
     p = scenario.pusher
     limits = TimingLimits(p.max_speed, p.max_turn_rate, p.max_accel, p.max_angular_accel)
     result = optimal_timing(model, path, limits, n_grid=options.n_timing)
+    if result.success and not result.certified:  # greedy TOPP-RA not provably optimal here
+        result = optimal_timing(model, path, limits, n_grid=options.n_timing, polish=True)
     if not result.success or result.time_law is None:
         return result, None, 1.0
     # the limits hold at the nodes; between them they may be exceeded by O(h^2). Every input

@@ -11,9 +11,10 @@ import numpy as np
 from .errors import InvalidInputError
 
 if TYPE_CHECKING:
+    from .planning.planner import Plan
     from .trajectory import Trajectory
 
-__all__ = ["read_trajectory_csv", "write_trajectory_csv"]
+__all__ = ["plan_to_dict", "read_plan_json", "read_trajectory_csv", "write_plan_json", "write_trajectory_csv"]
 
 
 def write_trajectory_csv(trajectory: Trajectory, path: str | FilePath) -> None:

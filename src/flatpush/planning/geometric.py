@@ -287,7 +287,7 @@ class GeometricProblem:
             for piece_id in np.unique(pairs[:, 1]):
                 rows = np.flatnonzero(pairs[:, 1] == piece_id)
                 verts = self.obstacles.pieces[piece_id].vertices
-                sel = list(rows)
+                sel = rows.tolist()
                 for vx, vy in verts:
                     add(nx[sel] * vx + ny[sel] * vy - off[sel], 0.0, np.inf)
             last = self.tau.size - 1
@@ -295,7 +295,7 @@ class GeometricProblem:
                 jj = np.minimum(pairs[:, 0] + shift, last)
                 if shift and np.all(jj == pairs[:, 0]):
                     continue
-                idx = list(jj)
+                idx = jj.tolist()
                 for cx, cy in zip(px, py, strict=True):
                     add(off - nx * cx[idx] - ny * cy[idx], clr, np.inf)
                 add(off - nx * pus_x[idx] - ny * pus_y[idx], clr + model.pusher_radius, np.inf)

@@ -378,13 +378,12 @@ def plan(scenario: Scenario, options: PlannerOptions | None = None, progress: Pr
         return fail("geometric_failed", f"step 1 (geometric) failed on every candidate route ({statuses})")
     geo, initial, cand = best
 
-    report: VerificationReport | None = None
+    report, law, timing, scale = None, None, None, 1.0
     for repair in range(opts.max_repairs + 1):
         stats["wall_time_geometric"] = time.perf_counter() - t0
         t1 = time.perf_counter()
         timing, law, scale = _timed(scenario, model, geo.path, opts)
         stats["wall_time_timing"] = time.perf_counter() - t1
-        stats["timing_scale"] = scale
         if law is None:
             return fail(
                 "timing_failed",
@@ -396,43 +395,27 @@ def plan(scenario: Scenario, options: PlannerOptions | None = None, progress: Pr
             )
         say(f"step 2 (timing): {timing.method}, T = {law.T:.4f} s ({stats['wall_time_timing']:.2f} s)")
         t2 = time.perf_counter()
-        report = verify(
-            scenario,
-            geo.path,
-            law,
-            10 * geo.n_grid + 1,
-            10 * opts.n_timing + 1,
-        )
+        report = verify(scenario, geo.path, law, 10 * geo.n_grid + 1, 10 * opts.n_timing + 1)
         stats["wall_time_verification"] = time.perf_counter() - t2
-        geometry_failures = [c for c in report.failures if "clearance" in c.name or "contact" in c.name]
-        if report.ok or not geometry_failures or repair == opts.max_repairs:
+        misses = [c for c in report.failures if "clearance" in c.name or "contact" in c.name]
+        if report.ok or not misses or repair == opts.max_repairs:
             break
-        deficit = (
-            max(c.limit - c.worst for c in geometry_failures if c.kind == "min")
-            if any(c.kind == "min" for c in geometry_failures)
-            else 0.0
-        )
-        margin = 2.0 * deficit + 1e-3 * max(model.width, model.length)
+        # the geometry failed between grid points: re-solve on a finer grid with a margin
+        deficit = max((c.limit - c.worst for c in misses if c.kind == "min"), default=0.0)
+        margin = (repair + 1) * (2.0 * deficit + 1e-3 * max(model.width, model.length))
         say(
-            f"verification: {geometry_failures[0].name} off by {geometry_failures[0].limit - geometry_failures[0].worst:.2e}; re-solving step 1 with margin {margin:.2e} m"
+            f"verification: {misses[0].name} missed ({misses[0].worst:.4g} vs {misses[0].limit:.4g}); re-solving step 1 with margin {margin:.2e} m"
         )
         t0 = time.perf_counter()
         geo, _ = _solve_candidate(
-            scenario,
-            model,
-            obstacles,
-            cand,
-            opts,
-            margin=margin * (repair + 1),
-            n_grid=int(opts.n_grid * (1.5 + repair)),
-            warm=None,
+            scenario, model, obstacles, cand, opts, margin=margin, n_grid=int(opts.n_grid * (1.5 + repair))
         )
         if not geo.success:
             return fail(
                 "geometric_failed",
                 f"step 1 (geometric) failed while repairing a verification failure: {geo.status}",
             )
-    assert report is not None and law is not None
+    assert report is not None and law is not None and timing is not None
     stats["geometric"] = {
         "status": geo.status,
         "iterations": geo.iterations,
@@ -440,17 +423,33 @@ def plan(scenario: Scenario, options: PlannerOptions | None = None, progress: Pr
         "n_variables": geo.n_variables,
         "n_constraints": geo.n_constraints,
         "n_pairs": geo.n_pairs,
+        "n_grid": geo.n_grid,
     }
     stats["timing"] = {
         "status": timing.status,
         "method": timing.method,
         "wall_time": timing.wall_time,
         "n_cells": timing.n_cells,
-        "scale": scale,
+        "scale_between_nodes": scale,
     }
     trajectory = trajectory_from_path(model, geo.path, law, n=max(opts.n_samples, 501))
     stats["wall_time_total"] = time.perf_counter() - t_start
-    common = dict(
+    if report.ok:
+        status, message = "success", f"planned a push of {geo.path.length:.3f} m in T = {law.T:.4f} s"
+        say(
+            f"verification: {len(report.checks)} checks passed on {report.n_geometry_samples} path and "
+            f"{report.n_time_samples} time samples ({stats['wall_time_verification']:.2f} s)"
+        )
+    else:
+        worst = report.failures[0]
+        status = "verification_failed"
+        message = f"verification failed: {worst.name} = {worst.worst:.6g} against limit {worst.limit:.6g}"
+    return Plan(
+        report.ok,
+        status,
+        message,
+        law.T,
+        scenario,
         trajectory=trajectory,
         path=geo.path,
         initial_path=initial,
@@ -459,25 +458,4 @@ def plan(scenario: Scenario, options: PlannerOptions | None = None, progress: Pr
         time_law=law,
         verification=report,
         stats=stats,
-    )
-    if not report.ok:
-        worst = report.failures[0]
-        return Plan(
-            False,
-            "verification_failed",
-            f"verification failed: {worst.name} = {worst.worst:.6g} against limit {worst.limit:.6g}",
-            law.T,
-            scenario,
-            **common,
-        )
-    say(
-        f"verification: {len(report.checks)} checks passed on {report.n_geometry_samples} path and {report.n_time_samples} time samples ({stats['wall_time_verification']:.2f} s)"
-    )
-    return Plan(
-        True,
-        "success",
-        f"planned a push of {geo.path.length:.3f} m in T = {law.T:.4f} s",
-        law.T,
-        scenario,
-        **common,
     )

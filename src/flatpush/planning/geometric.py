@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -208,30 +209,44 @@ class GeometricProblem:
         off = np.einsum("ij,ij->i", n, 0.5 * (a + b))
         return np.column_stack([n, off])
 
-    def solve(
+    def build(
         self,
         initial_control_points: npt.ArrayLike,
         pairs: NDArray[np.intp],
         hyperplanes: NDArray[np.float64] | None = None,
-        reference_length: float | None = None,
-    ) -> tuple[GeometricResult, NDArray[np.float64]]:
-        """Solve the NLP from an initial guess; returns the result and the hyperplanes found."""
-        t0 = time.perf_counter()
+        orders: int = 3,
+    ) -> GeometricNLP:
+        """The constraints of step 1 as CasADi expressions, with an initial point.
+
+        Parameters
+        ----------
+        initial_control_points : array_like, shape (n_control, 2)
+        pairs : ndarray of int, shape (m, 2)
+            (grid index, piece index) pairs that get a separating line.
+        hyperplanes : ndarray, shape (m, 3), optional
+            Initial ``(n_x, n_y, b)`` of the lines; from nearest points by default.
+        orders : int
+            Path derivatives lifted at the grid points: 3 (zeta, zeta', zeta'') for the
+            geometry, 5 to also express the inputs (for the joint refinement).
+
+        Returns
+        -------
+        GeometricNLP
+        """
         model, opts = self.model, self.options
         P0 = np.asarray(initial_control_points, dtype=np.float64)
-        n = self.n_control
-        n_pairs = pairs.shape[0]
+        n, n_pairs, n_pts = self.n_control, pairs.shape[0], self.tau.size
         H0 = self._hyperplanes(P0, pairs) if hyperplanes is None else hyperplanes
-        length0 = float(reference_length or np.sum(np.linalg.norm(np.diff(P0, axis=0), axis=1)))
+        length0 = float(np.sum(np.linalg.norm(np.diff(P0, axis=0), axis=1)))
+        basis = self.basis if orders <= len(self.basis) else basis_matrices(self.knots, n, self.tau, orders)
 
         P = ca.SX.sym("P", n, 2)
         H = ca.SX.sym("H", n_pairs, 3)
-        # lifted: zeta, zeta', zeta'' at the grid points are variables tied to P linearly, so
-        # every nonlinear expression depends on one grid point's six numbers only
-        n_pts = self.tau.size
-        Z = ca.SX.sym("Z", n_pts, 6)
-        z, d1, d2 = Z[:, 0:2], Z[:, 2:4], Z[:, 4:6]
-        Bs = [ca.DM(csc_matrix(np.where(np.abs(m) > 1e-14, m, 0.0))) for m in self.basis]
+        # lifted: zeta and its tau-derivatives at the grid points are variables tied to P
+        # linearly, so every nonlinear expression depends on one grid point's numbers only
+        Z = ca.SX.sym("Z", n_pts, 2 * orders)
+        derivs = [Z[:, 2 * k : 2 * k + 2] for k in range(orders)]
+        z, d1, d2 = derivs[:3]
         s2 = d1[:, 0] ** 2 + d1[:, 1] ** 2
         s = ca.sqrt(s2)
         cos_t, sin_t = d1[:, 1] / s, -d1[:, 0] / s
@@ -253,8 +268,9 @@ class GeometricProblem:
             lbg.append(np.broadcast_to(np.asarray(lo, dtype=np.float64), (size,)).copy())
             ubg.append(np.broadcast_to(np.asarray(hi, dtype=np.float64), (size,)).copy())
 
-        for k, Bk in enumerate(Bs):
-            add(Z[:, 2 * k : 2 * k + 2] - Bk @ P, 0.0, 0.0)
+        for k, Bk in enumerate(basis[:orders]):
+            dense = np.where(np.abs(Bk) > 1e-14, Bk, 0.0)
+            add(derivs[k] - ca.DM(csc_matrix(dense)) @ P, 0.0, 0.0)
         # end points and headings
         add(P[0, :].T - ca.DM([self.start[0], self.start[1]]), 0.0, 0.0)
         add(P[n - 1, :].T - ca.DM([self.goal[0], self.goal[1]]), 0.0, 0.0)
@@ -285,12 +301,10 @@ class GeometricProblem:
             nx, ny, off = H[:, 0], H[:, 1], H[:, 2]
             add(nx**2 + ny**2, -np.inf, 1.0)
             for piece_id in np.unique(pairs[:, 1]):
-                rows = np.flatnonzero(pairs[:, 1] == piece_id)
-                verts = self.obstacles.pieces[piece_id].vertices
-                sel = rows.tolist()
-                for vx, vy in verts:
+                sel = np.flatnonzero(pairs[:, 1] == piece_id).tolist()
+                for vx, vy in self.obstacles.pieces[piece_id].vertices:
                     add(nx[sel] * vx + ny[sel] * vy - off[sel], 0.0, np.inf)
-            last = self.tau.size - 1
+            last = n_pts - 1
             for shift in (0, 1):
                 jj = np.minimum(pairs[:, 0] + shift, last)
                 if shift and np.all(jj == pairs[:, 0]):
@@ -301,37 +315,42 @@ class GeometricProblem:
                 add(off - nx * pus_x[idx] - ny * pus_y[idx], clr + model.pusher_radius, np.inf)
 
         dt = np.diff(self.tau)
-        w = np.concatenate([[0.0], dt]) * 0.5 + np.concatenate([dt, [0.0]]) * 0.5
-        wdm = ca.DM(w)
-        objective = ca.dot(wdm, s) + opts.gamma * ca.dot(wdm, s2) / length0
-        x = ca.veccat(P, H, Z)
-        gg = ca.vertcat(*g)
-        nlp = {"x": x, "f": objective, "g": gg}
-        time.perf_counter()
+        weights = ca.DM(0.5 * (np.concatenate([[0.0], dt]) + np.concatenate([dt, [0.0]])))
+        length = ca.dot(weights, s)
+        regularisation = opts.gamma * ca.dot(weights, s2) / length0
+        Z0 = np.hstack([m @ P0 for m in basis[:orders]])
+        x0 = np.concatenate([P0.ravel(order="F"), H0.ravel(order="F"), Z0.ravel(order="F")])
+        return GeometricNLP(
+            x=ca.veccat(P, H, Z),
+            g=ca.vertcat(*g),
+            lbg=np.concatenate(lbg),
+            ubg=np.concatenate(ubg),
+            x0=x0,
+            length=length,
+            regularisation=regularisation,
+            derivs=derivs,
+            n_control=n,
+            n_pairs=n_pairs,
+        )
+
+    def solve(
+        self,
+        initial_control_points: npt.ArrayLike,
+        pairs: NDArray[np.intp],
+        hyperplanes: NDArray[np.float64] | None = None,
+    ) -> tuple[GeometricResult, NDArray[np.float64]]:
+        """Solve the NLP from an initial guess; returns the result and the lines found."""
+        t0 = time.perf_counter()
+        nlp = self.build(initial_control_points, pairs, hyperplanes)
         solver = ca.nlpsol(
             "geometric",
             "ipopt",
-            nlp,
-            {
-                "print_time": False,
-                "ipopt.print_level": 0,
-                "ipopt.sb": "yes",
-                "ipopt.max_iter": opts.max_iter,
-                "ipopt.tol": 1e-8,
-                "ipopt.acceptable_tol": 1e-6,
-                "ipopt.acceptable_iter": 10,
-                "ipopt.mu_strategy": "monotone",
-                "ipopt.mu_init": 1e-4,
-            },
+            {"x": nlp.x, "f": nlp.length + nlp.regularisation, "g": nlp.g},
+            ipopt_options(self.options.max_iter),
         )
-
-        Z0 = np.hstack([m @ P0 for m in self.basis])
-        x0 = np.concatenate([P0.ravel(order="F"), H0.ravel(order="F"), Z0.ravel(order="F")])
-        sol = solver(x0=x0, lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
+        sol = solver(x0=nlp.x0, lbg=nlp.lbg, ubg=nlp.ubg)
         stats = solver.stats()
-        xs = np.asarray(sol["x"]).ravel()
-        P_opt = xs[: 2 * n].reshape((n, 2), order="F")
-        H_opt = xs[2 * n : 2 * n + 3 * n_pairs].reshape((n_pairs, 3), order="F")
+        P_opt, H_opt = nlp.unpack(np.asarray(sol["x"]).ravel())
         path = BSplinePath(self.knots, P_opt, DEGREE)
         status = str(stats.get("return_status", "unknown"))
         ok = bool(stats.get("success", False)) or status == "Solved_To_Acceptable_Level"
@@ -343,13 +362,70 @@ class GeometricProblem:
             length=path.length,
             iterations=int(stats.get("iter_count", 0)),
             wall_time=time.perf_counter() - t0,
-            n_variables=int(x.numel()),
-            n_constraints=int(gg.numel()),
-            n_pairs=n_pairs,
+            n_variables=int(nlp.x.numel()),
+            n_constraints=int(nlp.g.numel()),
+            n_pairs=nlp.n_pairs,
             n_grid=self.tau.size - 1,
             pairs=pairs,
         )
         return result, H_opt
+
+
+def ipopt_options(max_iter: int) -> dict[str, Any]:
+    """IPOPT settings of the planner's NLPs.
+
+    The initial guesses are close to feasible, so the barrier starts small (monotone
+    ``mu``, from 1e-4): an adaptive or large initial barrier first pushes the iterate far
+    from the guess and costs many more iterations.
+    """
+    return {
+        "print_time": False,
+        "ipopt.print_level": 0,
+        "ipopt.sb": "yes",
+        "ipopt.max_iter": max_iter,
+        "ipopt.tol": 1e-8,
+        "ipopt.acceptable_tol": 1e-6,
+        "ipopt.acceptable_iter": 10,
+        "ipopt.mu_strategy": "monotone",
+        "ipopt.mu_init": 1e-4,
+    }
+
+
+@dataclass(frozen=True, eq=False)
+class GeometricNLP:
+    """Variables, constraints and objective terms of step 1, as CasADi expressions.
+
+    Attributes
+    ----------
+    x : casadi.SX
+        All variables: control points (column-major), separating lines, lifted derivatives.
+    g : casadi.SX
+        Constraints, with bounds ``lbg <= g <= ubg``.
+    lbg, ubg : ndarray
+    x0 : ndarray
+        Initial point.
+    length, regularisation : casadi.SX
+        The path length (trapezoidal rule) and the paper's ``gamma int |zeta'|^2`` term.
+    derivs : list of casadi.SX, each shape (n_grid + 1, 2)
+        zeta and its tau-derivatives at the grid points.
+    n_control, n_pairs : int
+    """
+
+    x: ca.SX
+    g: ca.SX
+    lbg: NDArray[np.float64]
+    ubg: NDArray[np.float64]
+    x0: NDArray[np.float64]
+    length: ca.SX
+    regularisation: ca.SX
+    derivs: list[ca.SX]
+    n_control: int
+    n_pairs: int
+
+    def unpack(self, xs: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Control points (n_control, 2) and lines (n_pairs, 3) from a vector of variables."""
+        n, m = self.n_control, self.n_pairs
+        return xs[: 2 * n].reshape((n, 2), order="F"), xs[2 * n : 2 * n + 3 * m].reshape((m, 3), order="F")
 
 
 def solve_geometric(
@@ -365,12 +441,11 @@ def solve_geometric(
     P = np.asarray(initial_control_points, dtype=np.float64)
     window = max(2, opts.n_grid // 10)
     pairs = problem.near_pairs(P, opts.activation_distance, window)
-    length0 = float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1)))
     hyper: NDArray[np.float64] | None = None
     total_time, total_iter = 0.0, 0
     result: GeometricResult | None = None
     for _ in range(max_rounds):
-        result, H = problem.solve(P, pairs, hyper, reference_length=length0)
+        result, H = problem.solve(P, pairs, hyper)
         total_time += result.wall_time
         total_iter += result.iterations
         P = result.path.control_points

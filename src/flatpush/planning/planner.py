@@ -36,6 +36,7 @@ from ..timing import PiecewiseZTimeLaw, piecewise_z
 from ..trajectory import Trajectory, trajectory_from_path
 from .geometric import GeometricOptions, GeometricProblem, GeometricResult, solve_geometric
 from .obstacles import Obstacles
+from .refine import refine_path
 from .routes import Route, control_points_from_route, visibility_routes
 from .scenario import Pose, Scenario
 from .timeopt import TimingLimits, TimingResult, check_timing, optimal_timing
@@ -184,16 +185,7 @@ def _candidates(scenario: Scenario, model: SliderPusher, options: PlannerOptions
     inscribed = 0.5 * min(model.width, model.length) + clr
     reach = max(float(np.hypot(0.5 * model.width, 0.5 * model.length)), model.alpha + model.pusher_radius)
     levels = [reach + clr, 0.5 * (reach + inscribed) + clr, inscribed]
-    ws = (
-        None
-        if scenario.workspace is None
-        else (
-            scenario.workspace.xmin,
-            scenario.workspace.xmax,
-            scenario.workspace.ymin,
-            scenario.workspace.ymax,
-        )
-    )
+    ws = None if scenario.workspace is None else scenario.workspace.bounds
     polygons = tuple(shapely.Polygon(v) for v in scenario.obstacles)
     best: dict[tuple[int, ...], _Candidate] = {}
     for level in levels:
@@ -230,6 +222,32 @@ def _with_heading_leads(route: Route, scenario: Scenario, model: SliderPusher) -
     return np.array(out)
 
 
+def _problem(
+    scenario: Scenario,
+    model: SliderPusher,
+    obstacles: Obstacles,
+    n_control: int,
+    options: PlannerOptions,
+    margin: float = 0.0,
+    n_grid: int | None = None,
+) -> GeometricProblem:
+    """The step-1 problem of a scenario for a spline with ``n_control`` control points."""
+    return GeometricProblem(
+        model,
+        (scenario.start.x, scenario.start.y, scenario.start.heading),
+        (scenario.goal.x, scenario.goal.y, scenario.goal.heading),
+        obstacles,
+        scenario.clearance,
+        None if scenario.workspace is None else scenario.workspace.bounds,
+        n_control,
+        GeometricOptions(
+            n_grid=n_grid or max(options.n_grid, 6 * n_control),
+            clearance_margin=margin,
+            activation_distance=max(model.width, model.length),
+        ),
+    )
+
+
 def _solve_candidate(
     scenario: Scenario,
     model: SliderPusher,
@@ -238,37 +256,14 @@ def _solve_candidate(
     options: PlannerOptions,
     margin: float = 0.0,
     n_grid: int | None = None,
-    warm: NDArray[np.float64] | None = None,
-) -> tuple[GeometricResult, BSplinePath]:
+) -> tuple[GeometricResult, BSplinePath, GeometricProblem]:
+    """Step 1 from a candidate route: the result, the initial guess and the problem."""
     points = _with_heading_leads(candidate.guess, scenario, model)
     n_control = int(np.clip(6 + 2 * (points.shape[0] - 2), 8, 24))
     initial = control_points_from_route(points, n_control)
-    ws = (
-        None
-        if scenario.workspace is None
-        else (
-            scenario.workspace.xmin,
-            scenario.workspace.xmax,
-            scenario.workspace.ymin,
-            scenario.workspace.ymax,
-        )
-    )
-    problem = GeometricProblem(
-        model,
-        (scenario.start.x, scenario.start.y, scenario.start.heading),
-        (scenario.goal.x, scenario.goal.y, scenario.goal.heading),
-        obstacles,
-        scenario.clearance,
-        ws,
-        n_control,
-        GeometricOptions(
-            n_grid=n_grid or max(options.n_grid, 6 * n_control),
-            clearance_margin=margin,
-            activation_distance=max(model.width, model.length),
-        ),
-    )
-    result = solve_geometric(problem, initial if warm is None else warm)
-    return result, BSplinePath(problem.knots, initial, 5)
+    problem = _problem(scenario, model, obstacles, n_control, options, margin, n_grid)
+    result = solve_geometric(problem, initial)
+    return result, BSplinePath(problem.knots, initial, 5), problem
 
 
 def _timed(
@@ -304,7 +299,57 @@ def _timed(
     return result, piecewise_z(result.grid, result.z / scale**2), scale
 
 
-def plan(scenario: Scenario, options: PlannerOptions | None = None, progress: Progress | None = None) -> Plan:
+def _refined(
+    scenario: Scenario,
+    model: SliderPusher,
+    problem: GeometricProblem,
+    geo: GeometricResult,
+    law: PiecewiseZTimeLaw,
+    timing: TimingResult,
+    report: VerificationReport,
+    opts: PlannerOptions,
+    stats: dict[str, Any],
+    say: Progress,
+) -> tuple[BSplinePath, PiecewiseZTimeLaw, TimingResult, VerificationReport]:
+    """The joint refinement of a verified two-step plan; the faster verified plan wins."""
+    p = scenario.pusher
+    limits = TimingLimits(p.max_speed, p.max_turn_rate, p.max_accel, p.max_angular_accel)
+    t0 = time.perf_counter()
+    ref = refine_path(problem, geo.path, geo.pairs, law, limits)
+    info: dict[str, Any] = {
+        "status": ref.status,
+        "iterations": ref.iterations,
+        "wall_time_nlp": ref.wall_time,
+        "T_two_step": law.T,
+        "T_estimate": ref.T_estimate,
+        "used": False,
+    }
+    stats["refine"] = info
+    best = (geo.path, law, timing, report)
+    if ref.success:
+        timing2, law2, _ = _timed(scenario, model, ref.path, opts)
+        if law2 is not None:
+            report2 = verify(scenario, ref.path, law2, 10 * geo.n_grid + 1, 10 * opts.n_timing + 1)
+            info["T_refined"] = law2.T
+            info["verified"] = report2.ok
+            if report2.ok and law2.T < law.T:
+                best = (ref.path, law2, timing2, report2)
+                info["used"] = True
+    info["T_two_step_over_T_refined"] = law.T / best[1].T
+    info["wall_time"] = time.perf_counter() - t0
+    say(
+        f"refinement: {ref.status}, T = {best[1].T:.4f} s (two-step {law.T:.4f} s, ratio "
+        f"{info['T_two_step_over_T_refined']:.4f}) ({info['wall_time']:.2f} s)"
+    )
+    return best
+
+
+def plan(
+    scenario: Scenario,
+    options: PlannerOptions | None = None,
+    progress: Progress | None = None,
+    refine: bool = False,
+) -> Plan:
     """Plan the fastest collision-free push of a scenario (two-step method).
 
     Parameters
@@ -314,6 +359,14 @@ def plan(scenario: Scenario, options: PlannerOptions | None = None, progress: Pr
     options : PlannerOptions, optional
     progress : callable, optional
         Called with one line of text at each stage.
+    refine : bool
+        After the two-step plan, optimise path and timing jointly for minimum time
+        (:mod:`flatpush.planning.refine`); the refined plan is re-timed exactly, verified,
+        and kept only if it is faster. ``stats['refine']`` reports ``T_two_step / T_refined``.
+    refine : bool
+        After the two-step plan, optimise path and timing jointly for minimum time
+        (:mod:`flatpush.planning.refine`); the refined plan is re-timed exactly, verified,
+        and kept only if it is faster. ``stats['refine']`` reports ``T_two_step / T_refined``.
 
     Returns
     -------
@@ -335,9 +388,9 @@ def plan(scenario: Scenario, options: PlannerOptions | None = None, progress: Pr
         ("start", scenario.start, "infeasible_start"),
         ("goal", scenario.goal, "infeasible_goal"),
     ):
-        problem = _pose_problem(name, pose, scenario, model)
-        if problem is not None:
-            return fail(status, problem)
+        why = _pose_problem(name, pose, scenario, model)
+        if why is not None:
+            return fail(status, why)
 
     t0 = time.perf_counter()
     candidates = _candidates(scenario, model, opts)
@@ -351,12 +404,12 @@ def plan(scenario: Scenario, options: PlannerOptions | None = None, progress: Pr
 
     obstacles = Obstacles.from_vertices(list(scenario.obstacles))
     t0 = time.perf_counter()
-    best: tuple[GeometricResult, BSplinePath, _Candidate] | None = None
+    best: tuple[GeometricResult, BSplinePath, _Candidate, GeometricProblem] | None = None
     tried: list[dict[str, Any]] = []
     for k, cand in enumerate(candidates[: opts.max_candidates]):
         if best is not None and cand.bound >= best[0].length:
             break
-        result, initial = _solve_candidate(scenario, model, obstacles, cand, opts)
+        result, initial, problem = _solve_candidate(scenario, model, obstacles, cand, opts)
         tried.append(
             {
                 "candidate": k,
@@ -370,13 +423,13 @@ def plan(scenario: Scenario, options: PlannerOptions | None = None, progress: Pr
             f"step 1 (geometric), candidate {k + 1}: {result.status}, length {result.length:.3f} m, {result.iterations} iterations ({result.wall_time:.2f} s)"
         )
         if result.success and (best is None or result.length < best[0].length):
-            best = (result, initial, cand)
+            best = (result, initial, cand, problem)
     stats["geometric_candidates"] = tried
     if best is None:
         stats["wall_time_geometric"] = time.perf_counter() - t0
         statuses = ", ".join(t["status"] for t in tried)
         return fail("geometric_failed", f"step 1 (geometric) failed on every candidate route ({statuses})")
-    geo, initial, cand = best
+    geo, initial, cand, problem = best
 
     report, law, timing, scale = None, None, None, 1.0
     for repair in range(opts.max_repairs + 1):
@@ -407,7 +460,7 @@ def plan(scenario: Scenario, options: PlannerOptions | None = None, progress: Pr
             f"verification: {misses[0].name} missed ({misses[0].worst:.4g} vs {misses[0].limit:.4g}); re-solving step 1 with margin {margin:.2e} m"
         )
         t0 = time.perf_counter()
-        geo, _ = _solve_candidate(
+        geo, _, problem = _solve_candidate(
             scenario, model, obstacles, cand, opts, margin=margin, n_grid=int(opts.n_grid * (1.5 + repair))
         )
         if not geo.success:
@@ -432,10 +485,15 @@ def plan(scenario: Scenario, options: PlannerOptions | None = None, progress: Pr
         "n_cells": timing.n_cells,
         "scale_between_nodes": scale,
     }
-    trajectory = trajectory_from_path(model, geo.path, law, n=max(opts.n_samples, 501))
+    path = geo.path
+    if refine and report.ok:
+        path, law, timing, report = _refined(
+            scenario, model, problem, geo, law, timing, report, opts, stats, say
+        )
+    trajectory = trajectory_from_path(model, path, law, n=max(opts.n_samples, 501))
     stats["wall_time_total"] = time.perf_counter() - t_start
     if report.ok:
-        status, message = "success", f"planned a push of {geo.path.length:.3f} m in T = {law.T:.4f} s"
+        status, message = "success", f"planned a push of {path.length:.3f} m in T = {law.T:.4f} s"
         say(
             f"verification: {len(report.checks)} checks passed on {report.n_geometry_samples} path and "
             f"{report.n_time_samples} time samples ({stats['wall_time_verification']:.2f} s)"
@@ -451,7 +509,7 @@ def plan(scenario: Scenario, options: PlannerOptions | None = None, progress: Pr
         law.T,
         scenario,
         trajectory=trajectory,
-        path=geo.path,
+        path=path,
         initial_path=initial,
         geometric=geo,
         timing=timing,

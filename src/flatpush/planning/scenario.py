@@ -335,6 +335,11 @@ class Workspace:
         """Whether the point ``(x, y)`` lies in the rectangle, boundary included."""
         return self.xmin <= x <= self.xmax and self.ymin <= y <= self.ymax
 
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """``(xmin, xmax, ymin, ymax)`` [m]."""
+        return (self.xmin, self.xmax, self.ymin, self.ymax)
+
 
 @dataclass(frozen=True, eq=False)
 class Scenario:

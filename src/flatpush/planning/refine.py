@@ -1,0 +1,139 @@
+"""Joint refinement of path and timing for minimum time, beyond the two-step method.
+
+The two-step method minimises length first and time second; once the turn-rate limit binds,
+a slightly longer path with gentler turns can be faster. :func:`refine_path` starts from
+the two-step solution and minimises the duration over the B-spline control points and the
+path rate ``w = tau_dot`` at the step-1 grid points together, with every step-1 constraint
+(collisions, ``|c| <= a/2``, workspace, end poses) and the pusher's limits expressed through
+the flat maps: ``v_p = w v_p_geo``, ``omega_p = w omega_geo`` (ERRATA 4), and accelerations
+as differences between grid points over the cell time ``2 h / (w_k + w_{k+1})`` (the same
+cell time that makes ``T = sum 2 h / (w_k + w_{k+1})`` exact for piecewise-linear ``z``).
+
+The timing found here only shapes the path: the planner times the refined path again with
+the exact step 2 and verifies it, and keeps whichever of the two plans is faster.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from ..flatness import flat_expressions
+from ..paths import BSplinePath
+from ..timing import PiecewiseZTimeLaw
+from .geometric import DEGREE, GeometricProblem, ipopt_options
+from .timeopt import TimingLimits
+
+__all__ = ["RefineResult", "refine_path"]
+
+
+@dataclass(frozen=True, eq=False)
+class RefineResult:
+    """Outcome of the joint refinement.
+
+    Attributes
+    ----------
+    success : bool
+    status : str
+        IPOPT's return status.
+    path : BSplinePath
+        The refined path (the last iterate when unsuccessful).
+    T_estimate : float
+        The duration on the refinement grid [s] (the planner re-times the path exactly).
+    iterations : int
+    wall_time : float
+    """
+
+    success: bool
+    status: str
+    path: BSplinePath
+    T_estimate: float
+    iterations: int
+    wall_time: float
+
+
+def refine_path(
+    problem: GeometricProblem,
+    path: BSplinePath,
+    pairs: NDArray[np.intp],
+    law: PiecewiseZTimeLaw,
+    limits: TimingLimits,
+    max_iter: int = 3000,
+) -> RefineResult:
+    """Minimise the duration over path and timing jointly, from a two-step plan.
+
+    Parameters
+    ----------
+    problem : GeometricProblem
+        The step-1 problem the path was solved on (same knots and grid).
+    path : BSplinePath
+        The two-step path (its control points start the refinement).
+    pairs : ndarray of int, shape (m, 2)
+        The separating-line pairs of step 1.
+    law : PiecewiseZTimeLaw
+        The two-step timing (it starts the path rate).
+    limits : TimingLimits
+    max_iter : int
+        IPOPT iteration limit.
+
+    Returns
+    -------
+    RefineResult
+    """
+    t0 = time.perf_counter()
+    model = problem.model
+    nlp = problem.build(path.control_points, pairs, orders=5)
+    d = nlp.derivs
+    expr = flat_expressions([(dk[:, 0], dk[:, 1]) for dk in d], model.beta, model.alpha, ops=ca)
+    v_geo, w_geo = expr["v_p"], expr["omega_p"]
+    tau = problem.tau
+    n_pts = tau.size
+    h = ca.DM(np.diff(tau))
+    W = ca.SX.sym("w", n_pts)
+    pair_sum = W[:-1] + W[1:]
+    duration = ca.sum1(2.0 * h / pair_sum)
+    g = [nlp.g, W * v_geo, W * w_geo]
+    lbg = [nlp.lbg, np.zeros(n_pts), np.full(n_pts, -limits.max_turn_rate)]
+    ubg = [nlp.ubg, np.full(n_pts, limits.max_speed), np.full(n_pts, limits.max_turn_rate)]
+    for value, bound in ((W * v_geo, limits.max_accel), (W * w_geo, limits.max_angular_accel)):
+        if bound is not None:
+            g.append((value[1:] - value[:-1]) * pair_sum / (2.0 * h))
+            lbg.append(np.full(n_pts - 1, -bound))
+            ubg.append(np.full(n_pts - 1, bound))
+    x = ca.vertcat(nlp.x, W)
+    lbx = np.concatenate([np.full(nlp.x.numel(), -np.inf), np.zeros(n_pts)])
+    ubx = np.concatenate([np.full(nlp.x.numel(), np.inf), np.full(n_pts, np.inf)])
+    ubx[-n_pts] = ubx[-1] = 0.0  # at rest at both ends
+    w0 = np.sqrt(np.interp(tau, law.grid, law.z))
+    solver = ca.nlpsol(
+        "refine",
+        "ipopt",
+        {"x": x, "f": duration + 1e-3 * nlp.regularisation, "g": ca.vertcat(*g)},
+        ipopt_options(max_iter),
+    )
+    sol = solver(
+        x0=np.concatenate([nlp.x0, w0]),
+        lbx=lbx,
+        ubx=ubx,
+        lbg=np.concatenate(lbg),
+        ubg=np.concatenate(ubg),
+    )
+    stats = solver.stats()
+    xs = np.asarray(sol["x"]).ravel()
+    P, _ = nlp.unpack(xs)
+    w = xs[-n_pts:]
+    status = str(stats.get("return_status", "unknown"))
+    ok = bool(stats.get("success", False)) or status == "Solved_To_Acceptable_Level"
+    T_est = float(np.sum(2.0 * np.diff(tau) / np.maximum(w[:-1] + w[1:], 1e-300)))
+    return RefineResult(
+        ok,
+        status,
+        BSplinePath(problem.knots, P, DEGREE),
+        T_est,
+        int(stats.get("iter_count", 0)),
+        time.perf_counter() - t0,
+    )

@@ -121,7 +121,7 @@ def _run_plan(scenario: Scenario, output: str, animate: bool, refine: bool = Fal
     def progress(line: str) -> None:
         print(line, flush=True)
 
-    result = plan(scenario, progress=progress)
+    result = plan(scenario, progress=progress, refine=refine)
     if not result.success:
         print(f"error: no feasible plan ({result.status}): {result.message}", file=sys.stderr)
         return EXIT_INFEASIBLE
@@ -137,7 +137,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario)
     print(f"scenario {args.scenario}: {len(scenario.obstacles)} obstacle(s)", flush=True)
-    return _run_plan(scenario, args.output, args.animate)
+    return _run_plan(scenario, args.output, args.animate, args.refine)
 
 
 def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
@@ -150,6 +150,11 @@ def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     parser.add_argument("scenario", metavar="SCENARIO", help="scenario file (.yaml, .yml or .json)")
     parser.add_argument("-o", "--output", metavar="DIR", required=True, help="output directory")
     parser.add_argument("--animate", action="store_true", help="also write plan.gif")
+    parser.add_argument(
+        "--refine",
+        action="store_true",
+        help="optimise path and timing jointly after the two-step plan (slower; kept only if faster)",
+    )
     parser.set_defaults(func=cmd_plan)
 
 

@@ -4,6 +4,8 @@ matplotlib is imported inside the functions, so ``import flatpush`` stays light 
 backend is chosen at import time (set ``MPLBACKEND=Agg`` or call ``matplotlib.use`` before
 plotting on a headless machine). Each helper draws on the Axes it is given, or on the
 current Axes when ``ax`` is None, and returns that Axes; none of them calls ``plt.show()``.
+The drawings of a whole plan (:func:`plot_plan`, :func:`plot_plan_profiles`,
+:func:`animate_plan`) make a figure of their own, without pyplot, when given none.
 
 Units follow the rest of flatpush: lengths in metres, angles in radians, times in seconds.
 Shapes are drawn to scale: the slider as its rectangle ``a x b`` at the pose
@@ -21,7 +23,7 @@ import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
-from ._validate import check_int
+from ._validate import _is_real_scalar, check_int
 from .errors import InvalidInputError
 from .flatness import INPUT_NAMES, STATE_NAMES
 from .geometry import slider_outline
@@ -34,11 +36,15 @@ if TYPE_CHECKING:
     from matplotlib.typing import LineStyleType
 
     from .paths import FlatPath
+    from .planning.planner import Plan
     from .trajectory import Trajectory
 
 __all__ = [
+    "ANIMATION_SPAN",
     "LIMIT_COLOR",
+    "OBSTACLE_GID",
     "QUANTITY_LABELS",
+    "animate_plan",
     "draw_flat_path",
     "draw_polygons",
     "draw_pusher",
@@ -46,6 +52,8 @@ __all__ = [
     "draw_snapshots",
     "legend_handle",
     "new_figure",
+    "plot_plan",
+    "plot_plan_profiles",
     "plot_pressure",
     "plot_profiles",
     "profile_axes",
@@ -901,3 +909,583 @@ def plot_pressure(
     if colorbar:
         _figure_of(ax).colorbar(image, ax=ax, label=r"$\rho / (F/A)$ [-]")
     return ax
+
+
+# --------------------------------------------------------------------------------------
+# plans of flatpush.planning: the scene, the profiles and an animation
+# --------------------------------------------------------------------------------------
+
+_SLIDER_COLOR = "C0"
+_PUSHER_COLOR = "C3"
+_INITIAL_COLOR = "0.45"
+_START_COLOR = "tab:green"
+_GOAL_COLOR = "tab:purple"
+_WORKSPACE_COLOR = "0.2"
+#: gid of the obstacle collection drawn by :func:`plot_plan` and :func:`animate_plan`.
+OBSTACLE_GID = "flatpush-obstacles"
+#: Default playback span of :func:`animate_plan` [s]: plans shorter or longer are rescaled.
+ANIMATION_SPAN = (4.0, 8.0)
+
+
+def _plan_trajectory(plan: Plan, who: str) -> Trajectory:
+    if plan.trajectory is None:
+        raise InvalidInputError(
+            f"{who}: expected a plan with a trajectory, got one with status {plan.status!r} ({plan.message})"
+        )
+    return plan.trajectory
+
+
+def _heading_vector(heading: float) -> NDArray[np.float64]:
+    # the paper's heading: the body y-axis, (-sin theta, cos theta)
+    return np.array([-np.sin(heading), np.cos(heading)])
+
+
+def _draw_scene(ax: Axes, plan: Plan, model: SliderPusher, *, numbers: bool = True) -> None:
+    """Obstacles (numbered by index), workspace boundary, start and goal with their headings."""
+    from matplotlib.patches import Rectangle
+
+    scenario = plan.scenario
+    if scenario.obstacles:
+        before = len(ax.collections)
+        draw_polygons(
+            scenario.obstacles,
+            ax,
+            facecolor="0.72",
+            edgecolor="0.25",
+            label="obstacle (number: its index)" if numbers else "obstacle",
+            zorder=1.0,
+        )
+        for coll in ax.collections[before:]:
+            coll.set_gid(OBSTACLE_GID)
+        if numbers:
+            import shapely
+            from shapely.ops import polylabel
+
+            for i, vertices in enumerate(scenario.obstacles):
+                poly = shapely.Polygon(vertices)
+                spot = poly.centroid
+                if not poly.contains(spot):  # e.g. an L-shape: the pole of inaccessibility
+                    spot = polylabel(poly, tolerance=1e-3 * max(poly.length, 1e-9))
+                ax.text(
+                    spot.x,
+                    spot.y,
+                    str(i),
+                    ha="center",
+                    va="center",
+                    fontsize="small",
+                    fontweight="bold",
+                    color="0.15",
+                    zorder=1.1,
+                )
+    ws = scenario.workspace
+    if ws is not None:
+        ax.add_patch(
+            Rectangle(
+                (ws.xmin, ws.ymin),
+                ws.xmax - ws.xmin,
+                ws.ymax - ws.ymin,
+                fill=False,
+                edgecolor=_WORKSPACE_COLOR,
+                linestyle="-.",
+                linewidth=1.2,
+                label="workspace boundary",
+                zorder=1.0,
+            )
+        )
+    reach = max(model.width, model.length)
+    for name, pose, color, marker in (
+        ("start", scenario.start, _START_COLOR, "o"),
+        ("goal", scenario.goal, _GOAL_COLOR, "*"),
+    ):
+        note = "heading free" if pose.heading is None else "arrow: fixed heading"
+        ax.plot(
+            pose.x,
+            pose.y,
+            marker=marker,
+            markersize=11 if marker == "*" else 8,
+            linestyle="none",
+            color=color,
+            markeredgecolor="k",
+            markeredgewidth=0.6,
+            label=f"{name} ({note})",
+            zorder=6.0,
+        )
+        if pose.heading is not None:
+            tip = pose.position + reach * _heading_vector(pose.heading)
+            ax.annotate(
+                "",
+                xy=(float(tip[0]), float(tip[1])),
+                xytext=(pose.x, pose.y),
+                arrowprops={
+                    "arrowstyle": "-|>",
+                    "color": color,
+                    "linewidth": 1.8,
+                    "shrinkA": 0,
+                    "shrinkB": 0,
+                },
+                zorder=6.0,
+            )
+            ax.update_datalim([tip])
+
+
+def _scene_limits(
+    plan: Plan, model: SliderPusher, margin: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Lower-left and upper-right corners [m] of everything a plan drawing shows."""
+    scenario = plan.scenario
+    pts = [scenario.start.position[None, :], scenario.goal.position[None, :]]
+    for pose in (scenario.start, scenario.goal):  # heading arrows, as drawn by _draw_scene
+        if pose.heading is not None:
+            tip = pose.position + max(model.width, model.length) * _heading_vector(pose.heading)
+            pts.append(tip[None, :])
+    pts.extend(np.asarray(v, dtype=np.float64) for v in scenario.obstacles)
+    ws = scenario.workspace
+    if ws is not None:
+        pts.append(np.array([[ws.xmin, ws.ymin], [ws.xmax, ws.ymax]]))
+    reach = max(float(np.hypot(0.5 * model.width, 0.5 * model.length)), model.alpha + model.pusher_radius)
+    if plan.trajectory is not None:
+        xy = plan.trajectory.states[:, :2]
+        pts.extend([xy - reach, xy + reach])
+    for path in (plan.path, plan.initial_path):
+        if path is not None:
+            pts.append(path(np.linspace(*path.domain, 200)))
+    allpts = np.concatenate(pts)
+    return allpts.min(axis=0) - margin, allpts.max(axis=0) + margin
+
+
+def _default_snapshot_count(plan: Plan, model: SliderPusher) -> int:
+    length = plan.path_length
+    if not np.isfinite(length):
+        return 8
+    return int(np.clip(round(length / (1.2 * max(model.width, model.length))), 6, 24))
+
+
+def plot_plan(plan: Plan, ax: Axes | None = None, *, n_snapshots: int | None = None) -> Axes:
+    """Draw a plan in the plane, after the paper's Fig. flatPathOpt.
+
+    Shows the obstacles (filled, numbered by their index in ``scenario.obstacles``, as in
+    the planner's messages), the workspace boundary if any, start and goal (with an arrow
+    along a fixed heading), the initial guess of step 1 (dashed), the shortest path of
+    step 1, which the slider's centroid follows, and the path of the pusher's centre
+    (dotted). The slider rectangle and the pusher disk are drawn to scale at times
+    equidistant on ``[0, T]`` (earlier ones lighter), so their spacing shows the timing of
+    step 2: close together where the push is slow.
+
+    Parameters
+    ----------
+    plan : Plan
+        From :func:`flatpush.planning.planner.plan`. A failed plan is drawn with whatever
+        it holds (at least the scenario) and its status in the title.
+    ax : matplotlib Axes, optional
+        Target. By default a new figure (without pyplot) sized to the scene, so that
+        repeated calls do not draw over each other; get it with ``ax.get_figure()``.
+    n_snapshots : int, optional
+        Number of body snapshots; by default about one per 1.2 slider lengths of path,
+        between 6 and 24.
+
+    Returns
+    -------
+    Axes
+        Equal aspect, axes in metres, legend outside on the right.
+
+    Examples
+    --------
+    >>> from flatpush.planning.planner import Plan
+    >>> from flatpush.planning.scenario import default_scenario
+    >>> failed = Plan(False, "no_route", "no route", float("inf"), default_scenario())
+    >>> ax = plot_plan(failed)
+    >>> len([c for c in ax.collections if c.get_gid() == OBSTACLE_GID][0].get_paths())
+    4
+    """
+    model = plan.scenario.model()
+    if ax is None:
+        lo, hi = _scene_limits(plan, model, 0.3)
+        w, h = np.maximum(hi - lo, 1e-6)
+        side = 6.5 if w >= h else 7.5
+        ax_w, ax_h = (side, side * h / w) if w >= h else (side * w / h, side)
+        _, axes = new_figure(
+            1, 1, figsize=(float(np.clip(ax_w, 2.5, 9.0)) + 3.8, float(np.clip(ax_h, 2.5, 9.0)) + 1.3)
+        )
+        ax = axes[0, 0]
+    _draw_scene(ax, plan, model)
+    if plan.initial_path is not None:
+        draw_flat_path(
+            plan.initial_path,
+            ax,
+            color=_INITIAL_COLOR,
+            linestyle="--",
+            linewidth=1.1,
+            label="initial guess (start of step 1)",
+        )
+    if plan.path is not None:
+        draw_flat_path(
+            plan.path,
+            ax,
+            color=_SLIDER_COLOR,
+            linestyle="-",
+            linewidth=1.6,
+            label="shortest path = slider centroid (step 1)",
+            zorder=2.6,
+        )
+    handles, labels = ax.get_legend_handles_labels()
+    subtitle = ""
+    traj = plan.trajectory
+    if traj is not None:
+        ax.plot(
+            traj.x_p,
+            traj.y_p,
+            color=_PUSHER_COLOR,
+            linestyle=":",
+            linewidth=1.3,
+            label="pusher centre path",
+            zorder=2.6,
+        )
+        k = (
+            check_int("n_snapshots", n_snapshots, 1)
+            if n_snapshots is not None
+            else _default_snapshot_count(plan, model)
+        )
+        idx = snapshot_indices(traj.t, k)
+        alpha = np.linspace(0.35, 1.0, idx.size) if idx.size > 1 else np.ones(1)
+        draw_slider(model, traj.states[idx], ax, color=_SLIDER_COLOR, alpha=alpha)
+        draw_pusher(model, traj.states[idx], ax, headings=traj.theta_p[idx], color=_PUSHER_COLOR, alpha=alpha)
+        handles, labels = ax.get_legend_handles_labels()
+        for handle, text in (
+            legend_handle(
+                f"slider to scale, {idx.size} times equidistant\n(later = darker; closer = slower)",
+                color=_SLIDER_COLOR,
+                fill=_rgba(_SLIDER_COLOR, 0.2, 1)[0],
+            ),
+            legend_handle(
+                "pusher disk to scale,\nradius along its heading",
+                color=_PUSHER_COLOR,
+                marker="o",
+                linestyle="none",
+            ),
+        ):
+            handles.append(handle)
+            labels.append(text)
+        dt = traj.T / (idx.size - 1) if idx.size > 1 else 0.0
+        subtitle = f"\n{idx.size} snapshots equidistant in time, every {dt:.3g} s"
+    if plan.success:
+        title = f"Plan: T = {plan.T:.4g} s, path length {plan.path_length:.3f} m"
+    else:
+        message = plan.message if len(plan.message) <= 70 else plan.message[:67] + "..."
+        title = f"Plan failed ({plan.status}): {message}"
+        if np.isfinite(plan.T):
+            title += f"\nT = {plan.T:.4g} s, path length {plan.path_length:.3f} m"
+    ax.set_title(title + subtitle, fontsize="medium")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.grid(True, alpha=0.3)
+    _equal_aspect(ax)
+    ax.legend(
+        handles, labels, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize="small"
+    )
+    return ax
+
+
+def _peak_note(ax: Axes, text: str) -> None:
+    # above the panel, where it cannot hide the curve running along a limit
+    ax.set_title(text, loc="right", fontsize="x-small", pad=2.0)
+
+
+def _abs_peak(name: str, unit: str, values: NDArray[np.float64], bound: float | None) -> str:
+    peak = float(np.max(np.abs(values)))
+    if bound is None:
+        return f"max |{name}| = {peak:.4g} {unit} (no limit)"
+    return f"max |{name}| = {peak:.4g} {unit} = {100.0 * peak / bound:.1f} % of {bound:g}"
+
+
+def plot_plan_profiles(plan: Plan, fig: Figure | None = None) -> Figure:
+    """States, inputs and pusher accelerations of a plan against time, with the limits.
+
+    Left column: theta_s, c (bound ``|c| <= a/2``) and theta_p. Middle column: v_t, v_n
+    (``v_n >= 0``, the slider is pushed, never pulled), v_p (``|v_p| <=`` max_speed) and
+    omega_p (``|omega_p| <=`` max_turn_rate). When the scenario bounds the pusher's
+    accelerations (max_accel or max_angular_accel), a right column shows dv_p/dt and
+    domega_p/dt, the finite differences (:func:`numpy.gradient`) of the sampled v_p and
+    omega_p, with those bounds. Limits are dashed red lines; each limited panel notes the
+    peak as a fraction of its bound.
+
+    Parameters
+    ----------
+    plan : Plan
+        A plan with a trajectory.
+    fig : matplotlib Figure, optional
+        An empty figure to draw into; by default a new one (without pyplot).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        With 7 Axes, or 9 with the acceleration panels.
+
+    Raises
+    ------
+    InvalidInputError
+        If the plan has no trajectory.
+
+    Examples
+    --------
+    >>> from flatpush.planning.planner import Plan
+    >>> from flatpush.planning.scenario import default_scenario
+    >>> plot_plan_profiles(Plan(False, "no_route", "no route", float("inf"), default_scenario()))
+    Traceback (most recent call last):
+        ...
+    flatpush.errors.InvalidInputError: plot_plan_profiles: expected a plan with a trajectory, got one with status 'no_route' (no route)
+    """
+    traj = _plan_trajectory(plan, "plot_plan_profiles")
+    model = plan.scenario.model()
+    pusher = plan.scenario.pusher
+    accel = pusher.max_accel is not None or pusher.max_angular_accel is not None
+    states, inputs = ("theta_s", "c", "theta_p"), INPUT_NAMES
+    if fig is None:
+        fig, _ = new_figure(0, figsize=(15.0 if accel else 11.0, 8.0))
+    if accel:
+        left, right = np.asarray(fig.subfigures(1, 2, width_ratios=[2.0, 1.0]), dtype=object).ravel()
+        axes = profile_axes(left, states, inputs)
+    else:
+        axes = profile_axes(fig, states, inputs)
+    limits: dict[str, LimitSpec] = {
+        "v_p": pusher.max_speed,
+        "omega_p": pusher.max_turn_rate,
+        "v_n": (0.0, None),
+    }
+    plot_profiles(traj, model, limits, axes, states=states, inputs=inputs, color="C0")
+    legend = axes[states[0]].get_legend()
+    if legend is not None:  # a lone "limit" entry on an unlimited panel: the title explains the dashes
+        legend.remove()
+    _peak_note(axes["c"], _abs_peak("c", "m", traj.c, model.contact_limit))
+    _peak_note(axes["v_p"], _abs_peak("v_p", "m/s", traj.v_p, pusher.max_speed))
+    _peak_note(axes["omega_p"], _abs_peak("ω_p", "rad/s", traj.omega_p, pusher.max_turn_rate))
+    _peak_note(axes["v_n"], f"min v_n = {float(np.min(traj.v_n)):.3g} m/s (limit ≥ 0)")
+    span = (float(traj.t[0]), float(traj.t[-1]))
+    for ax in axes.values():
+        ax.set_xlim(*span)
+    if accel:
+        # rows aligned with the inputs column; the two panels take the top two rows
+        grid = right.add_gridspec(len(inputs), 1)
+        ax_dv = right.add_subplot(grid[0, 0])
+        ax_dw = right.add_subplot(grid[1, 0], sharex=ax_dv)
+        right.suptitle("pusher accelerations (finite differences)")
+        t = traj.t
+        for ax, values, bound, text, unit in (
+            (ax_dv, np.gradient(traj.v_p, t), pusher.max_accel, r"$\dot v_p$", "m/s²"),
+            (ax_dw, np.gradient(traj.omega_p, t), pusher.max_angular_accel, r"$\dot\omega_p$", "rad/s²"),
+        ):
+            ax.plot(t, values, color="C0", linewidth=1.4)
+            ax.set_ylabel(f"{text} [{unit}]")
+            ax.grid(True, alpha=0.3)
+            ax.set_xlim(*span)
+            if bound is not None:
+                for level in (-bound, bound):
+                    ax.axhline(level, color=LIMIT_COLOR, linestyle="--", linewidth=1.0, gid=_LIMIT_GID)
+            name = "dv_p/dt" if ax is ax_dv else "dω_p/dt"
+            _peak_note(ax, _abs_peak(name, unit, values, bound))
+        ax_dv.tick_params(labelbottom=False)
+        ax_dw.set_xlabel("t [s]")
+        right.text(
+            0.08,
+            0.42,
+            f"Finite differences (numpy.gradient) of v_p and ω_p\n"
+            f"at the {t.size} samples of the trajectory (Δt = {traj.T / max(t.size - 1, 1):.3g} s).\n"
+            "The planner bounds them on its timing grid;\n"
+            "jumps mark switches between active limits.",
+            fontsize="small",
+            va="top",
+            color="0.25",
+        )
+    bounds = [
+        f"|v_p| ≤ {pusher.max_speed:g} m/s",
+        f"|ω_p| ≤ {pusher.max_turn_rate:g} rad/s",
+        f"|c| ≤ a/2 = {model.contact_limit:g} m",
+        "v_n ≥ 0",
+    ]
+    if pusher.max_accel is not None:
+        bounds.append(f"|dv_p/dt| ≤ {pusher.max_accel:g} m/s²")
+    if pusher.max_angular_accel is not None:
+        bounds.append(f"|dω_p/dt| ≤ {pusher.max_angular_accel:g} rad/s²")
+    status = "" if plan.success else f" [{plan.status}]"
+    fig.suptitle(
+        f"Plan profiles{status}: T = {plan.T:.4g} s, path length {plan.path_length:.3f} m\n"
+        f"dashed red: limits ({', '.join(bounds)})"
+    )
+    return fig
+
+
+def animate_plan(
+    plan: Plan,
+    path: str | Path,
+    fps: int = 20,
+    duration: float | None = None,
+    *,
+    dpi: int = 80,
+    max_frames: int = 120,
+) -> Path:
+    """Write a GIF of the push: slider and pusher, to scale, moving along the plan.
+
+    Obstacles, workspace, start and goal are drawn as in :func:`plot_plan`, with the
+    planned path faint and the path travelled so far solid (the pusher's dotted). The
+    title carries a clock, ``t = 0.53 s / T = 0.90 s``, and the playback speed.
+
+    Plans lasting between 4 and 8 s (:data:`ANIMATION_SPAN`) play in real time; shorter
+    ones are slowed down to 4 s, longer ones sped up to 8 s, unless ``duration`` is given.
+    The last frame is held for about half a second before the GIF loops.
+
+    Parameters
+    ----------
+    plan : Plan
+        A plan with a trajectory.
+    path : str or Path
+        Output file, ending in ``.gif``; its directory must exist.
+    fps : int
+        Wanted frame rate [1/s], at most 50; lowered when ``max_frames`` would be
+        exceeded. GIF frame delays are whole centiseconds, so the rate shown is
+        ``100 / floor(100 / fps)`` (20 stays 20, 14 becomes 14.3); the playback speed
+        in the title is computed from the delays actually written.
+    duration : float, optional
+        Playback time of the motion [s], > 0 (e.g. ``plan.T`` for real time).
+    dpi : int
+        Resolution of the frames [dots per inch]; the figure is about 5 inches wide.
+    max_frames : int
+        Most frames rendered, hold included (>= 4); bounds file size and writing time.
+
+    Returns
+    -------
+    Path
+        The GIF written.
+
+    Raises
+    ------
+    InvalidInputError
+        If the plan has no trajectory, or an argument is out of range.
+
+    Notes
+    -----
+    Frames are rendered offscreen with the Agg canvas and collected by
+    :class:`matplotlib.animation.PillowWriter`; no pyplot state is touched.
+
+    Examples
+    --------
+    >>> from flatpush.planning.planner import Plan
+    >>> from flatpush.planning.scenario import default_scenario
+    >>> animate_plan(Plan(False, "no_route", "no route", float("inf"), default_scenario()), "x.gif")
+    Traceback (most recent call last):
+        ...
+    flatpush.errors.InvalidInputError: animate_plan: expected a plan with a trajectory, got one with status 'no_route' (no route)
+    """
+    import math
+
+    from matplotlib.animation import PillowWriter
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    traj = _plan_trajectory(plan, "animate_plan")
+    out = Path(path)
+    if out.suffix.lower() != ".gif":
+        raise InvalidInputError(f"path: expected a file name ending in .gif, got {str(out)!r}")
+    rate = check_int("fps", fps, 1)
+    dots = check_int("dpi", dpi, 10)
+    budget = check_int("max_frames", max_frames, 4)
+    T = traj.T
+    if duration is None:
+        play = float(np.clip(T, *ANIMATION_SPAN)) if T > 0 else ANIMATION_SPAN[0]
+    else:
+        play = float(duration) if _is_real_scalar(duration) else float("nan")
+        if not (math.isfinite(play) and play > 0):
+            raise InvalidInputError(f"duration: expected a number of seconds > 0, got {duration!r}")
+    # PillowWriter gives each frame int(1000 / fps) ms and the GIF stores whole centiseconds
+    hold_s = 0.5
+    used = max(1, min(rate, 50, int((budget - 1) / (play + hold_s))))
+    delay = (1000 // used) // 10  # frame delay [cs]
+    n_hold = max(1, round(100.0 * hold_s / delay))
+    n_motion = max(2, min(budget - n_hold, round(100.0 * play / delay) + 1))
+    shown = (n_motion - 1) * delay / 100.0  # playback time of the motion [s]
+    speed = T / shown if shown > 0 else 1.0
+    times = np.linspace(float(traj.t[0]), float(traj.t[-1]), n_motion)
+    cols = [np.interp(times, traj.t, traj.states[:, j]) for j in range(traj.states.shape[1])]
+    frames = np.column_stack(cols)
+    if abs(speed - 1.0) < 0.02:
+        pace = "real time (1×)"
+    elif speed < 1.0:
+        pace = f"slow motion: {speed:.2g}× real time"
+    else:
+        pace = f"fast forward: {speed:.2g}× real time"
+
+    model = plan.scenario.model()
+    lo, hi = _scene_limits(plan, model, 0.3)
+    w, h = np.maximum(hi - lo, 1e-6)
+    side = 5.0 if w >= h else 5.5
+    size = (side, max(2.5, side * h / w)) if w >= h else (max(3.5, side * w / h), side)
+    fig = Figure(figsize=(size[0], size[1] + 0.6), dpi=dots, layout="constrained")
+    ax = fig.add_subplot()
+    _draw_scene(ax, plan, model, numbers=True)
+    xs, ys = traj.x_s, traj.y_s
+    ax.plot(xs, ys, color="0.6", linestyle="--", linewidth=0.9, zorder=1.5)
+    (trail,) = ax.plot([], [], color=_SLIDER_COLOR, linewidth=1.6, zorder=2.5)
+    (pusher_trail,) = ax.plot([], [], color=_PUSHER_COLOR, linestyle=":", linewidth=1.2, zorder=2.5)
+    # the bodies: draw_slider adds (outline, front mark), draw_pusher adds (disk, heading)
+    first = len(ax.collections)
+    draw_slider(model, frames[:1], ax, color=_SLIDER_COLOR, fill=0.3, zorder=3.0)
+    draw_pusher(model, frames[:1], ax, headings=frames[:1, 6], color=_PUSHER_COLOR, zorder=3.5)
+    outline, front, disk, heading = ax.collections[first : first + 4]
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.grid(True, alpha=0.3)
+    ax.tick_params(labelsize="small")
+    title = ax.set_title("", fontsize="small", family="monospace")
+    # the clock: a figure text put where the title was laid out (an Axes title would move
+    # once the axis is hidden for the frames)
+    clock = fig.text(0.5, 1.0, "", ha="center", va="bottom", fontsize="small", family="monospace")
+
+    corners = slider_outline(frames[:, 0], frames[:, 1], frames[:, 2], model.width, model.length)
+    heads = np.column_stack([-np.sin(frames[:, 2]), np.cos(frames[:, 2])])
+    fronts = frames[:, :2] + 0.5 * model.length * heads
+    centres = model.pusher_position(frames[:, :4])
+    reach = model.pusher_radius if model.pusher_radius > 0 else 0.1 * model.length
+    tips = centres + reach * np.column_stack([-np.sin(frames[:, 6]), np.cos(frames[:, 6])])
+    k_trail = np.searchsorted(traj.t, times, side="right")
+
+    def update(i: int) -> None:
+        outline.set_verts([corners[i]])  # type: ignore[attr-defined]
+        front.set_segments([np.stack([frames[i, :2], fronts[i]])])  # type: ignore[attr-defined]
+        disk.set_offsets(centres[i : i + 1])
+        heading.set_segments([np.stack([centres[i], tips[i]])])  # type: ignore[attr-defined]
+        k = int(k_trail[i])
+        trail.set_data(np.append(xs[:k], frames[i, 0]), np.append(ys[:k], frames[i, 1]))
+        pusher_trail.set_data(np.append(traj.x_p[:k], centres[i, 0]), np.append(traj.y_p[:k], centres[i, 1]))
+        text = f"t = {times[i] - times[0]:5.2f} s / T = {T:.2f} s\n{pace}"
+        title.set_text(text)
+        clock.set_text(text)
+
+    update(n_motion - 1)  # the widest clock text, for the layout
+    # freeze the layout so that the changing title cannot move the axes between frames
+    fig.draw_without_rendering()
+    fig.set_layout_engine(None)  # None, not "none": savefig then draws each frame once
+    spot = fig.transFigure.inverted().transform(title.get_window_extent().p0)
+    clock.set_y(float(spot[1]))
+    clock.set_x(float(ax.get_position().x0 + 0.5 * ax.get_position().width))
+    # render the static scene once and show it as a figure image behind the moving bodies:
+    # each frame then draws a few artists instead of the whole scene with its ticks
+    moving = {trail, pusher_trail, outline, front, disk, heading}
+    for artist in (*moving, clock, title):
+        artist.set_visible(False)
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    background = np.array(canvas.buffer_rgba())
+    for artist in ax.get_children():
+        artist.set_visible(artist in moving)
+    fig.figimage(background, xo=0, yo=0, origin="upper", zorder=-1.0)
+    clock.set_visible(True)
+    update(0)
+    writer = PillowWriter(fps=used)
+    with writer.saving(fig, str(out), dpi=dots):
+        for i in range(n_motion):
+            update(i)
+            writer.grab_frame()
+        for _ in range(n_hold):
+            writer.grab_frame()
+    return out

@@ -297,7 +297,9 @@ class GeometricProblem:
             add(pus_y, ymin + m + r, ymax - m - r)
         # separating lines
         if n_pairs:
-            clr = self.clearance + opts.clearance_margin
+            # a positive gap keeps the lines from degenerating (n = 0, b = 0 satisfies every
+            # separation constraint when the gap is zero)
+            clr = self.clearance + opts.clearance_margin + 1e-3 * min(model.width, model.length)
             nx, ny, off = H[:, 0], H[:, 1], H[:, 2]
             add(nx**2 + ny**2, -np.inf, 1.0)
             for piece_id in np.unique(pairs[:, 1]):
@@ -434,33 +436,49 @@ def solve_geometric(
     """Solve ``problem`` from an initial guess, adding separating lines where the path went.
 
     Pairs are activated near the initial guess (within a window of grid points); after each
-    solve, pieces that came near the new path are added and the NLP is solved again from
-    the last iterate, until no pair is missing.
+    solve, pieces that came near the new path are added and the NLP is solved again, from
+    the last iterate, or from the initial guess where the path went through a piece that
+    had no separating line there (a penetrating iterate gives no useful line), until no
+    pair is missing. If pairs are still missing after ``max_rounds``, the result is marked
+    unsuccessful.
     """
     opts = problem.options
-    P = np.asarray(initial_control_points, dtype=np.float64)
+    P_init = np.asarray(initial_control_points, dtype=np.float64)
+    P = P_init
     window = max(2, opts.n_grid // 10)
     pairs = problem.near_pairs(P, opts.activation_distance, window)
     hyper: NDArray[np.float64] | None = None
     total_time, total_iter = 0.0, 0
     result: GeometricResult | None = None
+    missing = 0
     for _ in range(max_rounds):
         result, H = problem.solve(P, pairs, hyper)
         total_time += result.wall_time
         total_iter += result.iterations
-        P = result.path.control_points
-        near = problem.near_pairs(P, 0.5 * opts.activation_distance, 1)
         known = {tuple(p) for p in pairs.tolist()}
-        extra = np.array([p for p in near.tolist() if tuple(p) not in known], dtype=np.intp).reshape(-1, 2)
-        if extra.shape[0] == 0:
+
+        def unknown(candidates: NDArray[np.intp], known: set[tuple[int, ...]] = known) -> NDArray[np.intp]:
+            rows = [p for p in candidates.tolist() if tuple(p) not in known]
+            return np.array(rows, dtype=np.intp).reshape(-1, 2)
+
+        current = result.path.control_points
+        extra = unknown(problem.near_pairs(current, 0.5 * opts.activation_distance, 1))
+        missing = extra.shape[0]
+        if missing == 0:
             break
-        hyper = np.vstack([H, problem._hyperplanes(P, extra)])
         pairs = np.vstack([pairs, extra])
+        if unknown(problem.near_pairs(current, 1e-9)).shape[0]:
+            P, hyper = P_init, None  # went through an unconstrained piece: start again
+        else:
+            P, hyper = current, np.vstack([H, problem._hyperplanes(current, extra)])
     assert result is not None
+    success = result.success and missing == 0
     return GeometricResult(
-        result.success,
-        result.status,
-        result.message,
+        success,
+        result.status if missing == 0 else "Separating_Lines_Missing",
+        result.message
+        if missing == 0
+        else f"the path still came near {missing} unconstrained piece(s) after {max_rounds} rounds",
         result.path,
         result.length,
         total_iter,

@@ -40,7 +40,7 @@ from .refine import refine_path
 from .routes import Route, control_points_from_route, visibility_routes
 from .scenario import Pose, Scenario
 from .timeopt import TimingLimits, TimingResult, check_timing, optimal_timing
-from .verify import VerificationReport, verify
+from .verify import VerificationReport, signed_distance, verify
 
 __all__ = ["Plan", "PlannerOptions", "plan"]
 
@@ -153,7 +153,7 @@ def _pose_problem(name: str, pose: Pose, scenario: Scenario, model: SliderPusher
     blocking = -1
     for i, vertices in enumerate(scenario.obstacles):
         obstacle = shapely.Polygon(vertices)
-        d = np.minimum(shapely.distance(sliders, obstacle), shapely.distance(disks, obstacle))
+        d = np.minimum(signed_distance(sliders, obstacle), signed_distance(disks, obstacle))
         hit = d < scenario.clearance
         if np.any(hit & free) and blocking < 0:
             blocking = i
@@ -206,20 +206,60 @@ def _candidates(scenario: Scenario, model: SliderPusher, options: PlannerOptions
     return sorted(best.values(), key=lambda c: c.bound)
 
 
+def _turn_arc(
+    point: NDArray[np.float64], direction: NDArray[np.float64], target: NDArray[np.float64], radius: float
+) -> list[NDArray[np.float64]]:
+    """Points of a circular arc of ``radius`` leaving ``point`` along ``direction`` and
+    turning towards ``target`` until it heads there (within 45 degrees); none when the
+    target is already ahead."""
+    out: list[NDArray[np.float64]] = []
+    d = direction / np.linalg.norm(direction)
+    to = target - point
+    side = 1.0 if d[0] * to[1] - d[1] * to[0] >= 0 else -1.0  # turn left when the target is left
+    centre = point + side * radius * np.array([-d[1], d[0]])
+    p = point.copy()
+    if np.dot(d, to) >= 0.0:  # the target is ahead: the spline fit rounds such a bend
+        return out
+    for _ in range(6):  # 30 degree steps, at most half a turn
+        to = target - p
+        if np.dot(d, to) >= np.cos(np.pi / 4) * np.linalg.norm(to):
+            break
+        rot = np.array(
+            [
+                [np.cos(side * np.pi / 6), -np.sin(side * np.pi / 6)],
+                [np.sin(side * np.pi / 6), np.cos(side * np.pi / 6)],
+            ]
+        )
+        p = centre + rot @ (p - centre)
+        d = rot @ d
+        out.append(p)
+    return out
+
+
 def _with_heading_leads(route: Route, scenario: Scenario, model: SliderPusher) -> NDArray[np.float64]:
-    """Route points with short straight leads along given start and goal headings."""
+    """Route points with leads along given start and goal headings.
+
+    A short straight lead leaves the start along its heading (and reaches the goal along
+    its heading); where the route then turns back (by more than 90 degrees), an arc of 1.5 times
+    the minimum turning radius turns it around first, so the initial guess never reverses.
+    """
     pts = route.points
-    lead = max(model.length, 2.0 * model.beta**2 / model.width)
-    out = [pts[0]]
+    radius = 1.5 * 2.0 * model.beta**2 / model.width  # 1.5 x the minimum turning radius
+    lead = max(0.5 * model.length, 2.0 * model.beta**2 / model.width)
+    head: list[NDArray[np.float64]] = [pts[0]]
+    tail: list[NDArray[np.float64]] = [pts[-1]]
+    inner = list(pts[1:-1])
     if scenario.start.heading is not None:
-        h = scenario.start.heading
-        out.append(pts[0] + lead * np.array([-np.sin(h), np.cos(h)]))
-    out.extend(pts[1:-1])
+        e = np.array([-np.sin(scenario.start.heading), np.cos(scenario.start.heading)])
+        head.append(pts[0] + lead * e)
+        nxt = inner[0] if inner else pts[-1]
+        head.extend(_turn_arc(head[-1], e, nxt, radius))
     if scenario.goal.heading is not None:
-        h = scenario.goal.heading
-        out.append(pts[-1] - lead * np.array([-np.sin(h), np.cos(h)]))
-    out.append(pts[-1])
-    return np.array(out)
+        e = np.array([-np.sin(scenario.goal.heading), np.cos(scenario.goal.heading)])
+        tail.append(pts[-1] - lead * e)
+        prev = inner[-1] if inner else head[-1]
+        tail.extend(_turn_arc(tail[-1], -e, prev, radius))
+    return np.array(head + inner + tail[::-1])
 
 
 def _problem(

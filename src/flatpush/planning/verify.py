@@ -22,7 +22,7 @@ from ..paths import FlatPath
 from ..timing import TimeLaw
 from .scenario import Scenario
 
-__all__ = ["Check", "VerificationReport", "verify"]
+__all__ = ["Check", "VerificationReport", "signed_distance", "verify"]
 
 RTOL = 1e-6
 
@@ -98,6 +98,23 @@ def _check(
     return Check(name, float(values[k]), float(limit), kind, ok, float(where[k]), detail)
 
 
+def signed_distance(geometries: object, obstacle: shapely.Polygon) -> NDArray[np.float64]:
+    """Distance to ``obstacle``, negative where a geometry's interior overlaps it.
+
+    shapely's distance is 0 for overlapping shapes, which would pass a zero clearance; an
+    overlap counts here as minus the square root of the overlapping area (a point inside
+    the obstacle as minus its distance to the boundary).
+    """
+    geoms = np.asarray(geometries, dtype=object)
+    d = np.asarray(shapely.distance(geoms, obstacle), dtype=np.float64)
+    inside = np.asarray(shapely.intersects(geoms, obstacle)) & ~np.asarray(shapely.touches(geoms, obstacle))
+    if np.any(inside):
+        area = np.asarray(shapely.area(shapely.intersection(geoms[inside], obstacle)), dtype=np.float64)
+        depth = np.asarray(shapely.distance(geoms[inside], obstacle.exterior), dtype=np.float64)
+        d[inside] = -np.where(area > 0, np.sqrt(area), np.maximum(depth, 1e-300))
+    return d
+
+
 def geometry_checks(model: SliderPusher, scenario: Scenario, path: FlatPath, n: int) -> list[Check]:
     """Clearance of slider and pusher to every obstacle and the workspace, and ``|c| <= a/2``."""
     lo, hi = path.domain
@@ -114,8 +131,8 @@ def geometry_checks(model: SliderPusher, scenario: Scenario, path: FlatPath, n: 
     clr = scenario.clearance
     for i, vertices in enumerate(scenario.obstacles):
         obstacle = shapely.Polygon(vertices)
-        d_slider = np.asarray(shapely.distance(sliders, obstacle), dtype=np.float64)
-        d_pusher = np.asarray(shapely.distance(disks, obstacle), dtype=np.float64) - r
+        d_slider = signed_distance(sliders, obstacle)
+        d_pusher = signed_distance(disks, obstacle) - r
         checks.append(_check(f"obstacle {i}: slider clearance", d_slider, tau, clr, "min", scale))
         checks.append(_check(f"obstacle {i}: pusher clearance", d_pusher, tau, clr, "min", scale))
     if scenario.workspace is not None:

@@ -1,0 +1,315 @@
+"""The command line (cli.py): ``flatpush plan`` and ``flatpush demo``, outputs and exit codes.
+
+Most runs go through :func:`flatpush.cli.main` in-process; one real subprocess run of the
+installed console script checks that its exit code reaches the shell. Exit codes: 0 on
+success, 2 for an invalid scenario (nothing written, not even the output directory), 3 when
+no feasible plan exists (nothing written either).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import shapely
+import yaml
+from scipy.interpolate import BSpline
+
+from flatpush.cli import main
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
+CSV_HEADER = "t,x_s,y_s,theta_s,c,x_p,y_p,theta_p,v_t,v_n,v_p,omega_p"
+OUTPUTS = ("trajectory.csv", "plan.json", "plan.png", "profiles.png")
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def _run(argv: list[str]) -> tuple[int, str, str]:
+    """``main(argv)`` with its stdout and stderr captured (works in module-scoped fixtures)."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(argv)
+    return code, out.getvalue(), err.getvalue()
+
+
+def _csv(path: Path) -> tuple[str, np.ndarray]:
+    with open(path, encoding="utf-8") as fh:
+        header = fh.readline().rstrip("\n")
+    return header, np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+
+
+def _without_wall_times(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _without_wall_times(v) for k, v in value.items() if not str(k).startswith("wall_time")}
+    if isinstance(value, list):
+        return [_without_wall_times(v) for v in value]
+    return value
+
+
+def _assert_clean_error(code: int, err: str, expected_code: int, *needles: str) -> None:
+    assert code == expected_code, err
+    assert err.startswith("error: ") or "\nerror: " in err, err
+    assert "Traceback" not in err
+    for needle in needles:
+        assert needle in err, (needle, err)
+
+
+@pytest.fixture(scope="module")
+def two_blocks(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    """``flatpush plan two-blocks.yaml -o A --animate`` and the same without --animate into B."""
+    root = tmp_path_factory.mktemp("cli")
+    scenario = SCENARIOS / "two-blocks.yaml"
+    code, out, err = _run(["plan", str(scenario), "-o", str(root / "a"), "--animate"])
+    code_b, _, err_b = _run(["plan", str(scenario), "-o", str(root / "b")])
+    return {
+        "scenario": scenario,
+        "dir": root / "a",
+        "code": code,
+        "out": out,
+        "err": err,
+        "dir_b": root / "b",
+        "code_b": code_b,
+        "err_b": err_b,
+    }
+
+
+# --- a successful plan -----------------------------------------------------------------------
+
+
+def test_plan_exits_0_and_reports_every_step(two_blocks: dict[str, Any]) -> None:
+    assert two_blocks["code"] == 0, two_blocks["err"]
+    assert two_blocks["err"] == ""
+    out = two_blocks["out"]
+    for step in ("routes:", "step 1 (geometric)", "step 2 (timing)", "verification:"):
+        assert step in out, (step, out)
+    for name in (*OUTPUTS, "plan.gif"):
+        assert f"wrote {two_blocks['dir'] / name}" in out
+    assert "planned a push of" in out
+
+
+def test_plan_writes_all_five_files(two_blocks: dict[str, Any]) -> None:
+    d = two_blocks["dir"]
+    assert sorted(p.name for p in d.iterdir()) == sorted((*OUTPUTS, "plan.gif"))
+    for name in ("plan.png", "profiles.png"):
+        data = (d / name).read_bytes()
+        assert data.startswith(PNG) and len(data) > 1000, name
+    gif = (d / "plan.gif").read_bytes()
+    assert gif[:6] in (b"GIF87a", b"GIF89a") and len(gif) > 1000
+    # without --animate: no animation
+    assert two_blocks["code_b"] == 0, two_blocks["err_b"]
+    assert sorted(p.name for p in two_blocks["dir_b"].iterdir()) == sorted(OUTPUTS)
+
+
+def test_trajectory_csv_has_the_header_and_spans_0_to_T(two_blocks: dict[str, Any]) -> None:
+    header, rows = _csv(two_blocks["dir"] / "trajectory.csv")
+    assert header == CSV_HEADER
+    assert rows.shape[0] >= 500 and rows.shape[1] == 12
+    assert np.all(np.isfinite(rows))
+    t = rows[:, 0]
+    assert t[0] == 0.0
+    assert np.all(np.diff(t) > 0)
+    doc = json.loads((two_blocks["dir"] / "plan.json").read_text(encoding="utf-8"))
+    assert t[-1] == pytest.approx(doc["T"], rel=1e-9)
+    # at rest at both ends, from start to goal
+    v_p = rows[:, 10]
+    assert v_p[0] == 0.0 and abs(v_p[-1]) < 1e-9
+    sc = yaml.safe_load(two_blocks["scenario"].read_text(encoding="utf-8"))
+    np.testing.assert_allclose(rows[0, 1:3], [sc["start"]["x"], sc["start"]["y"]], atol=1e-9)
+    np.testing.assert_allclose(rows[-1, 1:3], [sc["goal"]["x"], sc["goal"]["y"]], atol=1e-9)
+
+
+def test_plan_json_has_the_listed_contents(two_blocks: dict[str, Any]) -> None:
+    doc = json.loads((two_blocks["dir"] / "plan.json").read_text(encoding="utf-8"))
+    for key in ("status", "T", "path_length", "spline", "steps", "verification", "scenario"):
+        assert key in doc, key
+    assert doc["status"] == "success" and doc["success"] is True
+    assert doc["T"] > 0 and doc["path_length"] > 0
+    # the spline
+    spline = doc["spline"]
+    k, knots, ctrl = spline["degree"], np.array(spline["knots"]), np.array(spline["control_points"])
+    assert k == 5 and ctrl.ndim == 2 and ctrl.shape[1] == 2
+    assert knots.size == ctrl.shape[0] + k + 1 and np.all(np.diff(knots) >= 0)
+    # solver statistics and wall time of each step
+    steps = doc["steps"]
+    for step in ("routes", "geometric", "timing", "verification", "total"):
+        assert steps[f"wall_time_{step}"] >= 0.0, step
+    assert steps["wall_time_total"] >= steps["wall_time_geometric"]
+    assert steps["geometric"]["iterations"] >= 1 and isinstance(steps["geometric"]["status"], str)
+    assert isinstance(steps["timing"]["status"], str) and isinstance(steps["timing"]["method"], str)
+    # the verification report
+    report = doc["verification"]
+    assert report["ok"] is True and report["checks"]
+    assert all(c["ok"] for c in report["checks"])
+    assert {"name", "worst", "limit"} <= set(report["checks"][0])
+    # the scenario as read
+    assert doc["scenario"] == yaml.safe_load(two_blocks["scenario"].read_text(encoding="utf-8"))
+
+
+def test_plan_json_spline_is_the_trajectorys_path(two_blocks: dict[str, Any]) -> None:
+    """Rebuilt with scipy from plan.json alone, the spline runs through every CSV position."""
+    doc = json.loads((two_blocks["dir"] / "plan.json").read_text(encoding="utf-8"))
+    _, rows = _csv(two_blocks["dir"] / "trajectory.csv")
+    spline = doc["spline"]
+    bs = BSpline(np.array(spline["knots"]), np.array(spline["control_points"]), spline["degree"])
+    lo, hi = spline.get("domain", [0.0, 1.0])
+    dense = bs(np.linspace(lo, hi, 40001))
+    np.testing.assert_allclose(dense[0], rows[0, 1:3], atol=1e-9)
+    np.testing.assert_allclose(dense[-1], rows[-1, 1:3], atol=1e-9)
+    length = float(np.sum(np.hypot(*np.diff(dense, axis=0).T)))
+    assert length == pytest.approx(doc["path_length"], rel=1e-6)
+    d = shapely.distance(shapely.LineString(dense), shapely.points(rows[:, 1:3]))
+    assert np.max(d) < 1e-6 * length
+
+
+def test_same_inputs_give_the_same_outputs(two_blocks: dict[str, Any]) -> None:
+    a, b = two_blocks["dir"], two_blocks["dir_b"]
+    assert (a / "trajectory.csv").read_bytes() == (b / "trajectory.csv").read_bytes()
+    doc_a = json.loads((a / "plan.json").read_text(encoding="utf-8"))
+    doc_b = json.loads((b / "plan.json").read_text(encoding="utf-8"))
+    assert _without_wall_times(doc_a) == _without_wall_times(doc_b)
+
+
+def test_json_scenario(tmp_path: Path) -> None:
+    data = {
+        "slider": {"width": 1.0, "length": 1.0, "beta": "limit_surface"},
+        "pusher": {"radius": 0.2, "max_speed": 5.0, "max_turn_rate": 3.0},
+        "start": {"x": 0.0, "y": 0.0, "heading": -1.5707963267948966},
+        "goal": {"x": 7.0, "y": 0.5},
+        "clearance": 0.05,
+        "obstacles": [[[3.0, -1.0], [4.0, -1.0], [4.0, 1.5], [3.0, 1.5]]],
+    }
+    src = tmp_path / "scenario.json"
+    src.write_text(json.dumps(data), encoding="utf-8")
+    out = tmp_path / "out"
+    code, stdout, err = _run(["plan", str(src), "-o", str(out)])
+    assert code == 0, err
+    assert "step 2 (timing)" in stdout
+    assert sorted(p.name for p in out.iterdir()) == sorted(OUTPUTS)
+    doc = json.loads((out / "plan.json").read_text(encoding="utf-8"))
+    assert doc["status"] == "success" and doc["scenario"] == data
+    header, rows = _csv(out / "trajectory.csv")
+    assert header == CSV_HEADER and rows.shape[0] >= 500
+    assert rows[-1, 0] == pytest.approx(doc["T"], rel=1e-9)
+
+
+def test_demo_writes_everything(tmp_path: Path) -> None:
+    out = tmp_path / "demo"
+    code, stdout, err = _run(["demo", "-o", str(out)])
+    assert code == 0, err
+    assert "built-in scenario" in stdout and f"wrote {out / 'plan.gif'}" in stdout
+    assert sorted(p.name for p in out.iterdir()) == sorted((*OUTPUTS, "plan.gif"))
+    assert (out / "plan.gif").read_bytes()[:4] == b"GIF8"
+    doc = json.loads((out / "plan.json").read_text(encoding="utf-8"))
+    assert doc["status"] == "success"
+    assert (doc["scenario"]["start"], doc["scenario"]["goal"]) == ({"x": 0.0, "y": 0.0}, {"x": 8.0, "y": 8.0})
+    header, rows = _csv(out / "trajectory.csv")
+    assert header == CSV_HEADER and rows.shape[0] >= 500
+
+
+# --- invalid scenarios: exit 2, a message naming the field, nothing written --------------------
+
+
+def test_invalid_width_exits_2_and_writes_nothing(tmp_path: Path) -> None:
+    out = tmp_path / "out" / "nested"
+    code, stdout, err = _run(["plan", str(SCENARIOS / "bad-width.yaml"), "-o", str(out)])
+    _assert_clean_error(code, err, 2, "slider.width", "expected", "bad-width.yaml")
+    assert not out.exists() and not out.parent.exists()
+    assert stdout == ""
+
+
+def test_missing_scenario_file_exits_2(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    code, _, err = _run(["plan", str(tmp_path / "no-such.yaml"), "-o", str(out)])
+    _assert_clean_error(code, err, 2, "no-such.yaml", "no such scenario file")
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("where", "needle"),
+    [(None, "unknown key 'colour' at top level"), ("slider", "slider.colour: unknown key")],
+)
+def test_unknown_key_exits_2_naming_it(tmp_path: Path, where: str | None, needle: str) -> None:
+    data = yaml.safe_load((SCENARIOS / "two-blocks.yaml").read_text(encoding="utf-8"))
+    (data if where is None else data[where])["colour"] = "red"
+    src = tmp_path / "scenario.yaml"
+    src.write_text(yaml.safe_dump(data), encoding="utf-8")
+    out = tmp_path / "out"
+    code, _, err = _run(["plan", str(src), "-o", str(out)])
+    _assert_clean_error(code, err, 2, needle, "expected one of")
+    assert not out.exists()
+
+
+def test_invalid_json_exits_2(tmp_path: Path) -> None:
+    src = tmp_path / "scenario.json"
+    src.write_text('{"slider": {"width": 1.0,', encoding="utf-8")
+    out = tmp_path / "out"
+    code, _, err = _run(["plan", str(src), "-o", str(out)])
+    _assert_clean_error(code, err, 2, "scenario.json", "invalid JSON at line 1")
+    assert not out.exists()
+
+
+def test_usage_errors_exit_2(tmp_path: Path) -> None:
+    code, _, err = _run(["plan", str(SCENARIOS / "two-blocks.yaml")])  # no -o
+    assert code == 2 and "-o/--output" in err and "Traceback" not in err
+    code, _, err = _run(["no-such-command"])
+    assert code == 2 and "Traceback" not in err
+    code, out, _ = _run(["plan", "--help"])
+    assert code == 0 and "SCENARIO" in out
+
+
+# --- no feasible plan: exit 3, the failed step and why, nothing written ------------------------
+
+
+def test_goal_in_obstacle_exits_3_and_writes_nothing(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    code, _, err = _run(["plan", str(SCENARIOS / "goal-in-obstacle.yaml"), "-o", str(out)])
+    _assert_clean_error(code, err, 3, "goal is inside obstacle 0", "infeasible_goal")
+    assert not out.exists()
+
+
+def test_no_route_exits_3(tmp_path: Path) -> None:
+    data = yaml.safe_load((SCENARIOS / "two-blocks.yaml").read_text(encoding="utf-8"))
+    data["start"], data["goal"] = {"x": 0.0, "y": 0.0}, {"x": 0.0, "y": 10.0}
+    data["workspace"] = {"xmin": -4.0, "xmax": 4.0, "ymin": -2.0, "ymax": 12.0}
+    data["obstacles"] = [[[-4, 4], [-0.25, 4], [-0.25, 5], [-4, 5]], [[0.25, 4], [4, 4], [4, 5], [0.25, 5]]]
+    src = tmp_path / "wall.yaml"
+    src.write_text(yaml.safe_dump(data), encoding="utf-8")
+    out = tmp_path / "out"
+    code, _, err = _run(["plan", str(src), "-o", str(out)])
+    _assert_clean_error(code, err, 3, "no_route", "no route is wide enough for the slider")
+    assert not out.exists()
+
+
+def _console_script() -> str:
+    script = Path(sys.executable).with_name("flatpush")
+    if script.exists():
+        return str(script)
+    found = shutil.which("flatpush")
+    if found is None:
+        pytest.skip("the flatpush console script is not installed")
+    return found
+
+
+def test_console_script_exit_code(tmp_path: Path) -> None:
+    """One real process: the installed ``flatpush`` script passes exit code 3 to the shell."""
+    out = tmp_path / "out"
+    proc = subprocess.run(
+        [_console_script(), "plan", str(SCENARIOS / "goal-in-obstacle.yaml"), "-o", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, "MPLBACKEND": "Agg"},
+        check=False,
+    )
+    assert proc.returncode == 3, proc.stderr
+    assert "goal is inside obstacle 0" in proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert not out.exists()

@@ -355,7 +355,7 @@ def _refined(
     p = scenario.pusher
     limits = TimingLimits(p.max_speed, p.max_turn_rate, p.max_accel, p.max_angular_accel)
     t0 = time.perf_counter()
-    ref = refine_path(problem, geo.path, geo.pairs, law, limits)
+    ref = refine_path(problem, geo.path, law, limits)
     info: dict[str, Any] = {
         "status": ref.status,
         "iterations": ref.iterations,

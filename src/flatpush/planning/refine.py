@@ -16,7 +16,7 @@ the exact step 2 and verifies it, and keeps whichever of the two plans is faster
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import casadi as ca
 import numpy as np
@@ -59,9 +59,9 @@ class RefineResult:
 def refine_path(
     problem: GeometricProblem,
     path: BSplinePath,
-    pairs: NDArray[np.intp],
     law: PiecewiseZTimeLaw,
     limits: TimingLimits,
+    grid_factor: int = 1,
     max_iter: int = 3000,
 ) -> RefineResult:
     """Minimise the duration over path and timing jointly, from a two-step plan.
@@ -72,11 +72,13 @@ def refine_path(
         The step-1 problem the path was solved on (same knots and grid).
     path : BSplinePath
         The two-step path (its control points start the refinement).
-    pairs : ndarray of int, shape (m, 2)
-        The separating-line pairs of step 1.
     law : PiecewiseZTimeLaw
         The two-step timing (it starts the path rate).
     limits : TimingLimits
+    grid_factor : int
+        The refinement grid is this many times finer than step 1's; the limits hold at its
+        nodes only, and a minimum-time path otherwise hides peaks of the turn rate between
+        them.
     max_iter : int
         IPOPT iteration limit.
 
@@ -85,7 +87,11 @@ def refine_path(
     RefineResult
     """
     t0 = time.perf_counter()
+    opts = replace(problem.options, n_grid=grid_factor * problem.options.n_grid)
+    problem = replace(problem, options=opts)
     model = problem.model
+    window = max(2, opts.n_grid // 10)
+    pairs = problem.near_pairs(path.control_points, opts.activation_distance, window)
     nlp = problem.build(path.control_points, pairs, orders=5)
     d = nlp.derivs
     expr = flat_expressions([(dk[:, 0], dk[:, 1]) for dk in d], model.beta, model.alpha, ops=ca)

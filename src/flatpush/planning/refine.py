@@ -20,7 +20,6 @@ from dataclasses import dataclass, replace
 
 import casadi as ca
 import numpy as np
-from numpy.typing import NDArray
 
 from ..flatness import flat_expressions
 from ..paths import BSplinePath

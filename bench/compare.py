@@ -1,0 +1,453 @@
+"""flatpush side by side with the peers a user would pick instead, in one run, on the same scenarios.
+
+Peers (``bench/peers/``):
+
+* **direct transcription** of the full minimum-time problem (CasADi + IPOPT multiple shooting,
+  states, inputs and T at once) from the planner's own initial guess, against the whole plan;
+* **toppra** for step 2 on the planner's step-1 path, against flatpush's step 2;
+* **SLSQP** (scipy, the stand-in for the paper's fmincon) for step 1 on flatpush's own NLP,
+  against flatpush's IPOPT step 1, both on the candidate route the planner chose.
+
+Every result is checked the same way: flatpush, toppra and SLSQP (after flatpush's step 2)
+with :func:`flatpush.planning.verify.verify`, the direct transcription with the independent
+dense check of :mod:`bench.peers.check` (which flatpush's trajectories also pass). Wall times
+are medians over ``--repeats`` runs, the methods interleaved in each repeat (the machine is
+shared: ratios measured in the same run are what count); SLSQP runs once (it is slow).
+
+Writes ``bench/results/compare.md`` (the tables), ``bench/results/scaling_obstacles.png`` and
+``bench/results/scaling_grid.png``; prints the same tables.
+
+Run: ``.venv/bin/python bench/compare.py [--repeats 3] [--quick] [--no-slsqp]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import os
+import platform
+import statistics
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+if __package__ in (None, ""):  # run as a script: make ``bench`` importable
+    sys.path.insert(0, str(ROOT))
+
+from bench.peers.check import check_plan  # noqa: E402
+from bench.peers.common import Candidate, candidates, timing_limits  # noqa: E402
+from bench.peers.direct import DirectOptions, DirectResult, solve_direct  # noqa: E402
+from bench.peers.slsqp_peer import solve_slsqp_rounds  # noqa: E402
+from bench.peers.toppra_peer import solve_toppra  # noqa: E402
+from flatpush.planning import planner as planner_module  # noqa: E402
+from flatpush.planning.fields import random_field  # noqa: E402
+from flatpush.planning.geometric import solve_geometric  # noqa: E402
+from flatpush.planning.planner import Plan, PlannerOptions, plan  # noqa: E402
+from flatpush.planning.scenario import Scenario, default_scenario, load_scenario  # noqa: E402
+from flatpush.planning.timeopt import optimal_timing  # noqa: E402
+from flatpush.planning.verify import verify  # noqa: E402
+
+EXAMPLES = ROOT / "examples" / "scenarios"
+RESULTS = ROOT / "bench" / "results"
+FIELD_SIZES = (2, 4, 8, 16, 32)
+GRID_SIZES = (40, 80, 160, 320)
+HAS_REFINE = "refine" in inspect.signature(plan).parameters
+
+
+def scenarios(quick: bool = False) -> list[tuple[str, Scenario]]:
+    """The example scenarios, the default one, and random fields (seed = obstacle count)."""
+    out = [("default", default_scenario())]
+    for name in ("two-blocks",) if quick else ("two-blocks", "slalom", "accel-limits"):
+        out.append((name, load_scenario(EXAMPLES / f"{name}.yaml")))
+    for n in (2, 4) if quick else FIELD_SIZES:
+        out.append((f"random-{n}", random_field(n, seed=n)))
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# measurements
+
+
+@dataclass
+class Runs:
+    """Wall times of repeated runs of one method and the last result."""
+
+    times: list[float] = field(default_factory=list)
+    result: Any = None
+
+    @property
+    def median(self) -> float:
+        return statistics.median(self.times) if self.times else float("nan")
+
+    def run(self, fn: Callable[[], Any]) -> Any:
+        t0 = time.perf_counter()
+        self.result = fn()
+        self.times.append(time.perf_counter() - t0)
+        return self.result
+
+
+def flatpush_step2(scenario: Scenario, path: Any, n_cells: int) -> Any:
+    """flatpush's step 2 as the planner calls it (TOPP-RA, polished where not certified)."""
+    model, limits = scenario.model(), timing_limits(scenario)
+    result = optimal_timing(model, path, limits, n_grid=n_cells)
+    if result.success and not result.certified:
+        result = optimal_timing(model, path, limits, n_grid=n_cells, polish=True)
+    return result
+
+
+def chosen_candidate(p: Plan, cands: list[Candidate]) -> Candidate | None:
+    """The candidate whose initial spline is the plan's initial path."""
+    if p.initial_path is None:
+        return None
+    for c in cands:
+        if c.control_points.shape == p.initial_path.control_points.shape and np.allclose(
+            c.control_points, p.initial_path.control_points
+        ):
+            return c
+    return None
+
+
+def timed_and_verified(
+    scenario: Scenario, path: Any, n_grid: int, opts: PlannerOptions
+) -> tuple[bool, float]:
+    """The planner's step 2 and verification on a step-1 path: (verified, T)."""
+    model = scenario.model()
+    _, law, _ = planner_module._timed(scenario, model, path, opts)
+    if law is None:
+        return False, float("inf")
+    report = verify(scenario, path, law, 10 * n_grid + 1, 10 * opts.n_timing + 1)
+    return report.ok, law.T
+
+
+@dataclass
+class Row:
+    """Everything measured on one scenario."""
+
+    name: str
+    n_obstacles: int
+    flat: Runs = field(default_factory=Runs)
+    refined: Runs = field(default_factory=Runs)
+    direct: Runs = field(default_factory=Runs)
+    step1_ipopt: Runs = field(default_factory=Runs)
+    step1_slsqp: Runs = field(default_factory=Runs)
+    step2_flat: Runs = field(default_factory=Runs)
+    step2_toppra: Runs = field(default_factory=Runs)
+    flat_ok: bool = False
+    refined_ok: bool = False
+    slsqp_ok: bool = False
+    slsqp_T: float = float("nan")
+    ipopt_length: float = float("nan")
+
+
+def measure(
+    name: str, sc: Scenario, repeats: int, slsqp: bool, slsqp_limit: float, say: Callable[[str], None]
+) -> Row:
+    row = Row(name, len(sc.obstacles))
+    opts = PlannerOptions()
+    for _ in range(repeats):
+        p = row.flat.run(lambda: plan(sc))
+        if HAS_REFINE:
+            row.refined.run(lambda: plan(sc, refine=True))  # type: ignore[call-arg]
+        row.direct.run(lambda: solve_direct(sc))
+    p = row.flat.result
+    row.flat_ok = bool(p.success and check_plan(p).ok)
+    if HAS_REFINE:
+        r = row.refined.result
+        row.refined_ok = bool(r.success and r.trajectory is not None and check_plan(r).ok)
+    d: DirectResult = row.direct.result
+    say(
+        f"  flatpush {p.status} T={p.T:.4f} ({row.flat.median:.2f} s); direct {d.status}"
+        f"{'' if d.success else ' FAILED ' + d.message} T={d.T:.4f} ({row.direct.median:.2f} s)"
+    )
+    if p.path is None or p.geometric is None:
+        return row
+    # step 2 on the plan's path: flatpush against toppra
+    n_geo = 10 * p.geometric.n_grid + 1
+    for _ in range(max(repeats, 5)):
+        row.step2_flat.run(lambda: flatpush_step2(sc, p.path, opts.n_timing))
+        res = solve_toppra(sc, p.path, opts.n_timing, n_geo)
+        row.step2_toppra.times.append(res.wall_time)  # toppra's solve, not the verification
+        row.step2_toppra.result = res
+    # step 1 on the chosen candidate: IPOPT against SLSQP
+    cand = chosen_candidate(p, candidates(sc, opts))
+    if cand is None:
+        return row
+    for _ in range(repeats):
+        g = row.step1_ipopt.run(lambda: solve_geometric(cand.problem, cand.control_points))
+    row.ipopt_length = g.length
+    if slsqp:
+        s = row.step1_slsqp.run(
+            lambda: solve_slsqp_rounds(cand.problem, cand.control_points, time_limit=slsqp_limit)
+        )
+        if s.success:
+            row.slsqp_ok, row.slsqp_T = timed_and_verified(sc, s.path, cand.n_grid, opts)
+        say(
+            f"  step 1: IPOPT {row.step1_ipopt.median:.2f} s, SLSQP {s.status} {row.step1_slsqp.median:.1f} s"
+        )
+    return row
+
+
+def grid_scaling(
+    sc: Scenario, sizes: tuple[int, ...], repeats: int, say: Callable[[str], None]
+) -> list[dict[str, Any]]:
+    """Wall time of flatpush and of the direct transcription against the grid size."""
+    out = []
+    for n in sizes:
+        flat, direct = Runs(), Runs()
+        for _ in range(repeats):
+            flat.run(lambda: plan(sc, PlannerOptions(n_grid=n)))  # noqa: B023
+            direct.run(lambda: solve_direct(sc, DirectOptions(n_intervals=n)))  # noqa: B023
+        p, d = flat.result, direct.result
+        out.append(
+            {
+                "n": n,
+                "flat_grid": p.geometric.n_grid if p.geometric is not None else n,
+                "flat_time": flat.median,
+                "flat_T": p.T,
+                "flat_ok": p.success,
+                "direct_grid": d.n_intervals,
+                "direct_time": direct.median,
+                "direct_T": d.T,
+                "direct_ok": d.success,
+            }
+        )
+        say(
+            f"  grid {n}: flatpush {flat.median:.2f} s (T={p.T:.4f}), direct {direct.median:.2f} s (T={d.T:.4f})"
+        )
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# output
+
+
+def _f(x: float, digits: int = 4) -> str:
+    return "-" if x is None or not np.isfinite(x) else f"{x:.{digits}g}"
+
+
+def _yes(ok: bool) -> str:
+    return "yes" if ok else "**no**"
+
+
+def _ratio(a: float, b: float) -> str:
+    return "-" if not (np.isfinite(a) and np.isfinite(b)) or b == 0 else f"{a / b:.3g}"
+
+
+def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats: int) -> str:
+    lines = [
+        f"Measured by `bench/compare.py --repeats {repeats}` on {platform.machine()} "
+        f"({os.cpu_count()} cores, shared), Python {platform.python_version()}, "
+        f"{time.strftime('%Y-%m-%d')}. Wall times are medians of {repeats} interleaved runs "
+        "(SLSQP: one run); ratios are flatpush / peer, so a wall-time ratio below 1 means "
+        "flatpush is faster and a T ratio above 1 means flatpush's push is slower.",
+        "",
+        "### Whole plan: flatpush (two steps) against direct transcription",
+        "",
+    ]
+    head = "| scenario | obstacles | flatpush ok | direct ok | flatpush wall [s] | direct wall [s] | wall ratio | flatpush T [s] | direct T [s] | T ratio | flatpush L [m] | direct L [m] |"
+    if HAS_REFINE:
+        head += " refined ok | refined wall [s] | refined T [s] | T two-step / refined | T refined / direct |"
+    lines += [head, "|" + "---|" * (head.count("|") - 1)]
+    for r in rows:
+        p, d = r.flat.result, r.direct.result
+        cells = [
+            r.name,
+            str(r.n_obstacles),
+            _yes(r.flat_ok),
+            _yes(d.success),
+            _f(r.flat.median, 3),
+            _f(r.direct.median, 3),
+            _ratio(r.flat.median, r.direct.median),
+            _f(p.T, 5),
+            _f(d.T, 5),
+            _ratio(p.T, d.T),
+            _f(p.path_length, 5),
+            _f(d.path_length, 5),
+        ]
+        if HAS_REFINE:
+            q = r.refined.result
+            cells += [
+                _yes(r.refined_ok),
+                _f(r.refined.median, 3),
+                _f(q.T, 5),
+                _ratio(p.T, q.T),
+                _ratio(q.T, d.T),
+            ]
+        lines.append("| " + " | ".join(cells) + " |")
+    n_ok = sum(r.flat_ok for r in rows), sum(r.direct.result.success for r in rows)
+    lines += ["", f"Success: flatpush {n_ok[0]}/{len(rows)}, direct transcription {n_ok[1]}/{len(rows)}.", ""]
+
+    lines += [
+        "### Step 2 on the planner's path: flatpush against toppra (1000 cells)",
+        "",
+        "| scenario | flatpush ok | toppra ok | flatpush [ms] | toppra [ms] | toppra + joint path [ms] | time ratio | flatpush T [s] | toppra T [s] | T ratio - 1 | T verified flatpush / toppra |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        if r.step2_flat.result is None:
+            continue
+        a, b = r.step2_flat.result, r.step2_toppra.result
+        lines.append(
+            "| "
+            + " | ".join(
+                [
+                    r.name,
+                    _yes(bool(a.success)),
+                    _yes(bool(b.success)),
+                    _f(1e3 * r.step2_flat.median, 3),
+                    _f(1e3 * r.step2_toppra.median, 3),
+                    _f(1e3 * b.wall_time_with_path, 3),
+                    _ratio(r.step2_flat.median, r.step2_toppra.median),
+                    _f(a.T, 7),
+                    _f(b.T, 7),
+                    f"{a.T / b.T - 1:+.1e}" if np.isfinite(b.T) else "-",
+                    _ratio(r.flat.result.T, b.T_verified),
+                ]
+            )
+            + " |"
+        )
+    lines.append("")
+
+    if any(r.step1_slsqp.times for r in rows):
+        lines += [
+            "### Step 1 on the chosen candidate: IPOPT (flatpush) against SLSQP (scipy, for fmincon)",
+            "",
+            "| scenario | SLSQP ok (verified) | IPOPT [s] | SLSQP [s] | time ratio | IPOPT L [m] | SLSQP L [m] | SLSQP iterations | T after step 2, SLSQP path [s] |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
+        for r in rows:
+            if not r.step1_slsqp.times:
+                continue
+            s = r.step1_slsqp.result
+            lines.append(
+                "| "
+                + " | ".join(
+                    [
+                        r.name,
+                        _yes(r.slsqp_ok) + ("" if s.success else f" ({s.status[:40]})"),
+                        _f(r.step1_ipopt.median, 3),
+                        _f(r.step1_slsqp.median, 3),
+                        _ratio(r.step1_ipopt.median, r.step1_slsqp.median),
+                        _f(r.ipopt_length, 6),
+                        _f(s.length, 6),
+                        str(s.iterations),
+                        _f(r.slsqp_T, 5),
+                    ]
+                )
+                + " |"
+            )
+        lines.append("")
+
+    fields = [r for r in rows if r.name.startswith("random-")]
+    lines += [
+        "### Wall time against the number of obstacles (random fields)",
+        "",
+        "| obstacles | flatpush [s] | direct [s] | IPOPT step 1 [s] | SLSQP step 1 [s] |",
+        "|---|---|---|---|---|",
+    ]
+    for r in fields:
+        lines.append(
+            f"| {r.n_obstacles} | {_f(r.flat.median, 3)} | {_f(r.direct.median, 3)} | "
+            f"{_f(r.step1_ipopt.median, 3)} | {_f(r.step1_slsqp.median, 3)} |"
+        )
+    lines += [
+        "",
+        f"### Wall time against the grid size ({grid_name})",
+        "",
+        "| requested grid | flatpush step-1 grid | flatpush [s] | flatpush T [s] | direct intervals | direct [s] | direct T [s] | wall ratio |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for g in grid:
+        lines.append(
+            f"| {g['n']} | {g['flat_grid']} | {_f(g['flat_time'], 3)} | {_f(g['flat_T'], 5)}"
+            f"{'' if g['flat_ok'] else ' (failed)'} | {g['direct_grid']} | {_f(g['direct_time'], 3)} | "
+            f"{_f(g['direct_T'], 5)}{'' if g['direct_ok'] else ' (failed)'} | "
+            f"{_ratio(g['flat_time'], g['direct_time'])} |"
+        )
+    lines.append("")
+    return "\n".join(lines)
+
+
+def plots(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fields = [r for r in rows if r.name.startswith("random-")]
+    n = [r.n_obstacles for r in fields]
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    series = [
+        ("flatpush plan (two steps)", [r.flat.median for r in fields], "o-"),
+        ("direct transcription (IPOPT)", [r.direct.median for r in fields], "s-"),
+        ("flatpush step 1 (IPOPT)", [r.step1_ipopt.median for r in fields], "o--"),
+        ("step 1 with SLSQP", [r.step1_slsqp.median for r in fields], "^:"),
+    ]
+    for label, values, style in series:
+        if np.any(np.isfinite(values)):
+            ax.plot(n, values, style, label=label)
+    ax.set_xscale("log", base=2)
+    ax.set_yscale("log")
+    ax.set_xlabel("obstacles in the random field")
+    ax.set_ylabel("wall time [s] (median)")
+    ax.set_title("Wall time against the number of obstacles")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "scaling_obstacles.png", dpi=120)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    ax.plot([g["flat_grid"] for g in grid], [g["flat_time"] for g in grid], "o-", label="flatpush plan")
+    ax.plot(
+        [g["direct_grid"] for g in grid], [g["direct_time"] for g in grid], "s-", label="direct transcription"
+    )
+    ax.set_xscale("log", base=2)
+    ax.set_yscale("log")
+    ax.set_xlabel("grid intervals (flatpush step 1; direct: shooting intervals)")
+    ax.set_ylabel("wall time [s] (median)")
+    ax.set_title(f"Wall time against the grid size ({grid_name})")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "scaling_grid.png", dpi=120)
+    plt.close(fig)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--quick", action="store_true", help="few scenarios and grids (a smoke run)")
+    parser.add_argument("--no-slsqp", action="store_true", help="skip the (slow) SLSQP peer")
+    parser.add_argument("--slsqp-time-limit", type=float, default=600.0, help="seconds per SLSQP step 1")
+    parser.add_argument("--output", type=Path, default=RESULTS, help="directory of the results")
+    args = parser.parse_args()
+    out: Path = args.output
+    out.mkdir(parents=True, exist_ok=True)
+
+    def say(msg: str) -> None:
+        print(msg, flush=True)
+
+    say(f"refine keyword in plan(): {HAS_REFINE}")
+    rows = []
+    for name, sc in scenarios(args.quick):
+        say(f"{name}:")
+        rows.append(measure(name, sc, args.repeats, not args.no_slsqp, args.slsqp_time_limit, say))
+    grid_name = "default scenario"
+    say(f"grid sizes, {grid_name}:")
+    grid = grid_scaling(default_scenario(), GRID_SIZES[:2] if args.quick else GRID_SIZES, args.repeats, say)
+    text = tables(rows, grid, grid_name, args.repeats)
+    (out / "compare.md").write_text(text + "\n")
+    plots(rows, grid, grid_name, out)
+    print()
+    print(text)
+
+
+if __name__ == "__main__":
+    main()

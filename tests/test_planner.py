@@ -30,6 +30,7 @@ import flatpush as fp
 from flatpush.flatness import states_inputs_along_path
 from flatpush.io import plan_to_dict
 from flatpush.planning.fields import random_field
+from flatpush.planning.routes import visibility_routes
 from flatpush.planning.scenario import default_scenario, parse_scenario
 from flatpush.simulate import InputSignal
 
@@ -446,7 +447,23 @@ def _wall_with_gap(gap: float) -> fp.Scenario:
     ],
 )
 def test_passage_narrower_than_the_slider_has_no_route(gap: float) -> None:
-    plan = fp.plan(_wall_with_gap(gap))  # the slider is 1 m x 1 m
+    scenario = _wall_with_gap(gap)  # the slider is 1 m x 1 m
+    # first the routes at the least inflation any route needs (half the slider's smaller side
+    # plus the clearance; end edges at half that, as the planner does): there must be none.
+    # Checked before planning so that a failure costs no step-1 solves.
+    model = scenario.model()
+    inscribed = 0.5 * min(model.width, model.length) + scenario.clearance
+    assert scenario.workspace is not None
+    routes = visibility_routes(
+        scenario.start.position,
+        scenario.goal.position,
+        tuple(shapely.Polygon(v) for v in scenario.obstacles),
+        inscribed,
+        0.5 * inscribed,
+        scenario.workspace.bounds,
+    )
+    assert routes == [], [r.points.tolist() for r in routes]
+    plan = fp.plan(scenario)
     _assert_failed(plan, "no_route", "no route is wide enough for the slider")
 
 

@@ -292,22 +292,7 @@ def _dense_worst(plan: fp.Plan, column: int, limit: float) -> float:
     return worst
 
 
-_BETWEEN_SAMPLES_BUG = (
-    "BUG: |omega_p| exceeds max_turn_rate by ~4e-5 (relative) near t = 5.102 s, between the "
-    "verification's 10001 time samples and the 40 samples per cell of check_timing that set "
-    "the planner's uniform scaling (a sharp peak of omega_p, curvature ~6e5 per unit tau^2)"
-)
-
-
-@pytest.mark.parametrize(
-    "name",
-    [
-        pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=_BETWEEN_SAMPLES_BUG))
-        if n == "slalom"
-        else n
-        for n in NAMES
-    ],
-)
+@pytest.mark.parametrize("name", NAMES)
 def test_velocity_limits_hold_between_samples(planned: Callable[[str], fp.Plan], name: str) -> None:
     """(c), densely: the exact inputs at 20001 times, refined around the peaks."""
     plan = planned(name)
@@ -430,22 +415,7 @@ def _wall_with_gap(gap: float) -> fp.Scenario:
     )
 
 
-@pytest.mark.parametrize(
-    "gap",
-    [
-        0.5,
-        pytest.param(
-            0.9,
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="BUG: routes.visibility_routes checks edges leaving the start or reaching the "
-                "goal against the thin endpoint inflation (a quarter of the slider) along their whole "
-                "length, so the straight edge through a 0.9 m gap is accepted; step 1 then fails "
-                "('geometric_failed', Infeasible_Problem_Detected) instead of 'no_route'",
-            ),
-        ),
-    ],
-)
+@pytest.mark.parametrize("gap", [0.5, 0.9])
 def test_passage_narrower_than_the_slider_has_no_route(gap: float) -> None:
     scenario = _wall_with_gap(gap)  # the slider is 1 m x 1 m
     # first the routes at the least inflation any route needs (half the slider's smaller side
@@ -493,12 +463,6 @@ def test_same_scenario_gives_the_same_plan(planned: Callable[[str], fp.Plan], tm
         assert step in text, (step, lines)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AttributeError,
-    reason="BUG: plan() does not validate its argument (DESIGN: validate at public entry points); "
-    "a mapping fails with AttributeError: 'dict' object has no attribute 'model'",
-)
 def test_plan_rejects_what_is_not_a_scenario() -> None:
     with pytest.raises(fp.InvalidInputError, match="scenario: expected a Scenario"):
         fp.plan(FEASIBLE["two-blocks"]().raw)  # type: ignore[arg-type]

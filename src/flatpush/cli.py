@@ -213,7 +213,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        0 on success, 2 for invalid input, 1 for other failures.
+        0 on success, 2 for invalid input, 3 when no feasible plan exists, 1 for other failures.
 
     Examples
     --------

@@ -457,10 +457,6 @@ def plan(
         After the two-step plan, optimise path and timing jointly for minimum time
         (:mod:`flatpush.planning.refine`); the refined plan is re-timed exactly, verified,
         and kept only if it is faster. ``stats['refine']`` reports ``T_two_step / T_refined``.
-    refine : bool
-        After the two-step plan, optimise path and timing jointly for minimum time
-        (:mod:`flatpush.planning.refine`); the refined plan is re-timed exactly, verified,
-        and kept only if it is faster. ``stats['refine']`` reports ``T_two_step / T_refined``.
 
     Returns
     -------

@@ -51,15 +51,21 @@ def homotopy_signature(points: npt.ArrayLike, anchors: NDArray[np.float64]) -> t
     return tuple(out)
 
 
-def _visibility(nodes: NDArray[np.float64], free: object, endpoints_free: object) -> NDArray[np.float64]:
+def _visibility(
+    nodes: NDArray[np.float64], free: object, endpoints_free: object, near: float
+) -> NDArray[np.float64]:
     n = nodes.shape[0]
     i, j = np.triu_indices(n, 1)
     segs = shapely.linestrings(np.stack([nodes[i], nodes[j]], axis=1))
     ok = np.asarray(shapely.covers(free, segs))
-    # edges at the start and goal (nodes 0, 1) are checked against a thinner inflation
-    at_end = (i < 2) | (j < 2)
-    if np.any(at_end):
-        ok[at_end] = np.asarray(shapely.covers(endpoints_free, segs[at_end]))
+    # edges at the start and goal (nodes 0, 1) may use the thinner inflation within ``near``
+    # of that end point only; beyond it they need the full one
+    at_end = np.flatnonzero((i < 2) | (j < 2))
+    if at_end.size:
+        ends = shapely.buffer(shapely.points(nodes[i[at_end]]), near)
+        rest = shapely.difference(segs[at_end], ends)
+        far = np.asarray(shapely.is_empty(rest)) | np.asarray(shapely.covers(free, rest))
+        ok[at_end] = np.asarray(shapely.covers(endpoints_free, segs[at_end])) & far
     weight = np.full((n, n), np.inf)
     d = np.linalg.norm(nodes[i] - nodes[j], axis=1)
     weight[i[ok], j[ok]] = d[ok]
@@ -179,7 +185,7 @@ def visibility_routes(
     keep = np.asarray(shapely.covers(free_thin, shapely.points(nodes)))
     keep[:2] = True
     nodes = nodes[keep]
-    weight = _visibility(nodes, free, free_thin)
+    weight = _visibility(nodes, free, free_thin, 2.0 * inflation)
     anchors = np.array([np.asarray(p.representative_point().coords)[0] for p in polygons]).reshape(-1, 2)
     routes: list[Route] = []
     seen: set[tuple[int, ...]] = set()

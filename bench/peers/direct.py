@@ -24,8 +24,9 @@ It starts from the planner's own initial guess: the candidate routes and initial
 speed chosen to respect the pusher's limits (the constant-speed timing), inputs from the same
 maps. Candidates are tried in the planner's order with the planner's stopping rule, and a
 solution that fails the check between nodes is re-solved with the planner's margins (the
-same repair loop); one whose shooting defect exceeds 1e-4 of the slider's size is re-solved
-with twice the RK4 steps per interval (what a user would do next). Success is decided by :func:`bench.peers.check.check_samples` on a dense
+same repair loop); one whose shooting defect exceeds 1e-4 of the slider's size, or whose
+controls integrated open loop miss the goal by more than 1e-3 of it, is re-solved with twice
+the RK4 steps per interval (what a user would do next). Success is decided by :func:`bench.peers.check.check_samples` on a dense
 RK4 integration (16 steps per interval) of each interval.
 """
 
@@ -241,16 +242,35 @@ def dense_samples(
     return {"t": tt, "states": st, "inputs": inputs, "accelerations": acc}, defect
 
 
+def open_loop_end(model: SliderPusher, result: DirectResult, steps: int = 16) -> NDArray[np.float64]:
+    """The state reached by the controls from the start state alone (RK4, ``steps`` per interval).
+
+    Pushing amplifies errors, so this drifts further from the goal than any single interval's
+    defect suggests (measured: about 300 times the largest defect).
+    """
+    n = result.controls.shape[0]
+    roll = _rk4_function(model, result.accel, steps).mapaccum(n)
+    ends = roll(result.states[0], result.controls.T, result.T / n)
+    return np.asarray(ends[:, -1]).ravel()
+
+
 def check_direct(scenario: Scenario, result: DirectResult, steps: int = 16) -> VerificationReport:
     """The dense check of a transcription's solution (see :func:`bench.peers.check.check_samples`).
 
-    Adds the shooting defect (between each interval's fine RK4 integration and the next node),
-    which must stay below 1e-4 of the slider's size.
+    The constraints are checked on each interval's fine integration (``steps`` RK4 steps) from
+    its node. Two checks of the integration are added: the shooting defect (the end of each
+    interval's fine integration against the next node) below 1e-4 of the slider's size, and the
+    open-loop goal error (the controls integrated from the start state alone) below 1e-3 of it.
     """
     model = scenario.model()
     samples, defect = dense_samples(model, result, steps)
     scale = max(model.width, model.length)
-    extra = (Check("integration defect", defect, 1e-4 * scale, "max", defect <= 1e-4 * scale, 0.0),)
+    end = open_loop_end(model, result, steps)
+    drift = float(np.hypot(end[0] - scenario.goal.x, end[1] - scenario.goal.y))
+    extra = (
+        Check("integration defect", defect, 1e-4 * scale, "max", defect <= 1e-4 * scale, 0.0),
+        Check("open-loop goal error", drift, 1e-3 * scale, "max", drift <= 1e-3 * scale, result.T),
+    )
     acc = samples["accelerations"] if result.accel else None
     return check_samples(scenario, samples["t"], samples["states"], samples["inputs"], acc, extra=extra)
 
@@ -545,7 +565,7 @@ def solve_direct(
     margin, n, substeps = 0.0, res.n_intervals, opts.substeps
     for repair in range(opts.max_repairs):
         misses = [c for c in report.failures if "clearance" in c.name or "contact" in c.name]
-        inaccurate = any(c.name == "integration defect" for c in report.failures)
+        inaccurate = any(c.name in ("integration defect", "open-loop goal error") for c in report.failures)
         if report.ok or not (misses or inaccurate):
             break
         if misses:  # the planner's repair: a margin and a finer grid

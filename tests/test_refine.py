@@ -1,0 +1,67 @@
+"""plan(..., refine=True): never slower than the two-step plan, and verified independently."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+
+import flatpush as fp
+from flatpush.geometry import slider_outline
+
+SCENARIOS = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
+
+
+@pytest.fixture(scope="module")
+def plans() -> tuple[fp.Plan, fp.Plan]:
+    scenario = fp.load_scenario(SCENARIOS / "two-blocks.yaml")
+    return fp.plan(scenario), fp.plan(scenario, refine=True)
+
+
+def test_refined_is_no_slower_and_reports_the_ratio(plans: tuple[fp.Plan, fp.Plan]) -> None:
+    two_step, refined = plans
+    assert two_step.success and refined.success
+    info = refined.stats["refine"]
+    assert info["T_two_step"] == pytest.approx(two_step.T, rel=1e-9)
+    assert refined.T <= two_step.T * (1 + 1e-12)
+    assert info["T_two_step_over_T_refined"] == pytest.approx(two_step.T / refined.T, rel=1e-9)
+    assert refined.verification is not None and refined.verification.ok
+
+
+def test_refined_plan_is_collision_free_and_within_limits(plans: tuple[fp.Plan, fp.Plan]) -> None:
+    _, refined = plans
+    sc, traj = refined.scenario, refined.trajectory
+    assert traj is not None
+    m = sc.model()
+    sliders = shapely.polygons(slider_outline(traj.x_s, traj.y_s, traj.theta_s, m.width, m.length))
+    pushers = shapely.points(np.column_stack([traj.x_p, traj.y_p]))
+    for vertices in sc.obstacles:
+        obstacle = shapely.Polygon(vertices)
+        assert not np.any(shapely.intersects(sliders, obstacle))
+        assert np.min(shapely.distance(sliders, obstacle)) >= sc.clearance * (1 - 1e-6)
+        assert np.min(shapely.distance(pushers, obstacle)) - m.pusher_radius >= sc.clearance * (1 - 1e-6)
+    lim = sc.pusher
+    assert np.max(np.abs(traj.v_p)) <= lim.max_speed * (1 + 1e-6)
+    assert np.max(np.abs(traj.omega_p)) <= lim.max_turn_rate * (1 + 1e-6)
+    assert np.min(traj.v_n) >= -1e-9
+    assert np.max(np.abs(traj.c)) <= m.contact_limit * (1 + 1e-6)
+    np.testing.assert_allclose(traj.states[-1, :2], sc.goal.position, atol=1e-9)
+
+
+def test_refined_inputs_reproduce_the_states(plans: tuple[fp.Plan, fp.Plan]) -> None:
+    _, refined = plans
+    traj = refined.trajectory
+    assert traj is not None
+    res = fp.simulate(
+        refined.scenario.model(),
+        traj.slider_states[0],
+        fp.InputSignal.contact_from(traj),
+        t_eval=traj.t,
+        rtol=1e-8,
+        atol=1e-10,
+    )
+    assert res.success
+    err = np.max(np.linalg.norm(res.states[:, :2] - traj.states[:, :2], axis=1))
+    assert err <= 5e-3 * refined.path_length

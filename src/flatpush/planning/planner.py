@@ -29,18 +29,17 @@ import shapely
 from numpy.typing import NDArray
 
 from ..errors import InvalidInputError
-from ..flatness import states_inputs_along_path
 from ..geometry import slider_outline
 from ..model import SliderPusher
 from ..paths import BSplinePath
-from ..timing import PiecewiseZTimeLaw, piecewise_z
+from ..timing import PiecewiseZTimeLaw
 from ..trajectory import Trajectory, trajectory_from_path
 from .geometric import GeometricOptions, GeometricProblem, GeometricResult, solve_geometric
 from .obstacles import Obstacles
 from .refine import refine_path
 from .routes import Route, control_points_from_route, visibility_routes
 from .scenario import Pose, Scenario
-from .timeopt import TimingLimits, TimingResult, optimal_timing, unit_rate_inputs
+from .timeopt import TimingLimits, TimingResult, fastest_timing
 from .verify import VerificationReport, signed_distance, verify
 
 __all__ = ["Plan", "PlannerOptions", "plan"]
@@ -307,90 +306,12 @@ def _solve_candidate(
     return result, BSplinePath(problem.knots, initial, 5), problem
 
 
-def _limit_ratios(
-    model: SliderPusher,
-    path: BSplinePath,
-    limits: TimingLimits,
-    grid: NDArray[np.float64],
-    z: NDArray[np.float64],
-    tau: NDArray[np.float64],
-) -> NDArray[np.float64]:
-    """The largest ratio |value| / limit over every limited quantity at path points ``tau``.
-
-    ``z`` is linear in tau between grid nodes and ``tau_ddot = z'/2`` constant on each cell,
-    so velocities are ``sqrt(z) u_geo`` and accelerations ``tau_ddot u_geo + z du_geo``
-    exactly, as executed by the time law.
-    """
-    if limits.has_accel_limits:
-        u, du = unit_rate_inputs(model, path, tau)
-    else:
-        u = states_inputs_along_path(model, path.derivatives(tau), np.ones_like(tau))[1]
-    zt = np.interp(tau, grid, z)
-    root = np.sqrt(zt)
-    ratios = [np.abs(root * u[:, 2]) / limits.max_speed, np.abs(root * u[:, 3]) / limits.max_turn_rate]
-    if limits.has_accel_limits:
-        k = np.clip(np.searchsorted(grid, tau, side="right") - 1, 0, grid.size - 2)
-        tau_ddot = 0.5 * (z[k + 1] - z[k]) / (grid[k + 1] - grid[k])
-        for col, bound in ((2, limits.max_accel), (3, limits.max_angular_accel)):
-            if bound is not None:
-                ratios.append(np.abs(tau_ddot * u[:, col] + zt * du[:, col]) / bound)
-    return np.max(ratios, axis=0)
-
-
-def _peak_ratio(
-    model: SliderPusher,
-    path: BSplinePath,
-    limits: TimingLimits,
-    grid: NDArray[np.float64],
-    z: NDArray[np.float64],
-) -> float:
-    """The supremum of the limit ratios between the nodes of a timing, to about 1e-9.
-
-    Each cell is sampled at 16 points; around the best samples of the cells that come
-    within 1e-3 of the worst, a vectorised golden-section search closes in on the peak
-    (a sharp peak of omega_p between samples would otherwise go unseen).
-    """
-    cells = grid.size - 1
-    frac = np.linspace(0.0, 1.0, 17)
-    tau = (grid[:-1, None] + np.diff(grid)[:, None] * frac[None, :]).ravel()
-    r = _limit_ratios(model, path, limits, grid, z, tau).reshape(cells, frac.size)
-    best = r.max(axis=1)
-    worst = float(best.max())
-    pick = np.flatnonzero(best >= worst - 1e-3)
-    j = r[pick].argmax(axis=1)
-    step = np.diff(grid)[pick] / 16.0
-    lo = np.maximum(tau.reshape(cells, -1)[pick, j] - step, grid[pick])
-    hi = np.minimum(tau.reshape(cells, -1)[pick, j] + step, grid[pick + 1])
-    g = 0.5 * (np.sqrt(5.0) - 1.0)
-    for _ in range(30):  # the bracket shrinks to 1e-6 of a sample spacing
-        a, b = hi - g * (hi - lo), lo + g * (hi - lo)
-        fa = _limit_ratios(model, path, limits, grid, z, a)
-        fb = _limit_ratios(model, path, limits, grid, z, b)
-        lo, hi = np.where(fa > fb, lo, a), np.where(fa > fb, b, hi)
-        worst = max(worst, float(fa.max()), float(fb.max()))
-    return worst
-
-
 def _timed(
     scenario: Scenario, model: SliderPusher, path: BSplinePath, options: PlannerOptions
 ) -> tuple[TimingResult, PiecewiseZTimeLaw | None, float]:
     p = scenario.pusher
     limits = TimingLimits(p.max_speed, p.max_turn_rate, p.max_accel, p.max_angular_accel)
-    result = optimal_timing(model, path, limits, n_grid=options.n_timing)
-    if result.success and not result.certified:  # greedy TOPP-RA not provably optimal here
-        result = optimal_timing(model, path, limits, n_grid=options.n_timing, polish=True)
-    if not result.success or result.time_law is None:
-        return result, None, 1.0
-    # the limits hold at the nodes; between them they may be exceeded by O(h^2). Every input
-    # is linear in tau_dot and every acceleration linear in (z, z'), so scaling z by 1/w^2
-    # divides every velocity ratio by w and every acceleration ratio by w^2: with w the
-    # largest ratio found between the nodes, the limits hold there too, for a time w times
-    # longer.
-    worst = _peak_ratio(model, path, limits, result.grid, result.z)
-    if worst <= 1.0:
-        return result, result.time_law, 1.0
-    scale = worst * (1.0 + 1e-9)
-    return result, piecewise_z(result.grid, result.z / scale**2), scale
+    return fastest_timing(model, path, limits, options.n_timing)
 
 
 def _refined(

@@ -40,9 +40,9 @@ ROOT = Path(__file__).resolve().parent.parent
 if __package__ in (None, ""):  # run as a script: make ``bench`` importable
     sys.path.insert(0, str(ROOT))
 
-from bench.peers.check import check_plan  # noqa: E402
+from bench.peers.check import check_plan, plan_open_loop_error  # noqa: E402
 from bench.peers.common import Candidate, candidates, timing_limits  # noqa: E402
-from bench.peers.direct import DirectOptions, DirectResult, solve_direct  # noqa: E402
+from bench.peers.direct import DirectOptions, DirectResult, open_loop_error, solve_direct  # noqa: E402
 from bench.peers.slsqp_peer import solve_slsqp_rounds  # noqa: E402
 from bench.peers.toppra_peer import solve_toppra  # noqa: E402
 from flatpush.planning import planner as planner_module  # noqa: E402
@@ -57,7 +57,7 @@ EXAMPLES = ROOT / "examples" / "scenarios"
 RESULTS = ROOT / "bench" / "results"
 FIELD_SIZES = (2, 4, 8, 16, 32)
 GRID_SIZES = (40, 80, 160, 320)
-HAS_REFINE = "refine" in inspect.signature(plan).parameters
+HAS_REFINE = "refine" in inspect.signature(plan).parameters  # the lead's joint refinement, when present
 
 
 def scenarios(quick: bool = False) -> list[tuple[str, Scenario]]:
@@ -143,6 +143,8 @@ class Row:
     slsqp_ok: bool = False
     slsqp_T: float = float("nan")
     ipopt_length: float = float("nan")
+    flat_drift: float = float("nan")
+    direct_drift: float = float("nan")
 
 
 def measure(
@@ -161,6 +163,10 @@ def measure(
         r = row.refined.result
         row.refined_ok = bool(r.success and r.trajectory is not None and check_plan(r).ok)
     d: DirectResult = row.direct.result
+    if p.success:
+        row.flat_drift = plan_open_loop_error(p)
+    if d.success:
+        row.direct_drift = open_loop_error(sc, d)
     say(
         f"  flatpush {p.status} T={p.T:.4f} ({row.flat.median:.2f} s); direct {d.status}"
         f"{'' if d.success else ' FAILED ' + d.message} T={d.T:.4f} ({row.direct.median:.2f} s)"
@@ -235,6 +241,15 @@ def _yes(ok: bool) -> str:
     return "yes" if ok else "**no**"
 
 
+def slope(x: list[float], y: list[float]) -> float:
+    """Exponent k of a least-squares fit y ~ x^k on a log-log scale (nan with < 2 points)."""
+    xs, ys = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    keep = np.isfinite(xs) & np.isfinite(ys) & (xs > 0) & (ys > 0)
+    if keep.sum() < 2:
+        return float("nan")
+    return float(np.polyfit(np.log(xs[keep]), np.log(ys[keep]), 1)[0])
+
+
 def _ratio(a: float, b: float) -> str:
     return "-" if not (np.isfinite(a) and np.isfinite(b)) or b == 0 else f"{a / b:.3g}"
 
@@ -282,6 +297,17 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
         lines.append("| " + " | ".join(cells) + " |")
     n_ok = sum(r.flat_ok for r in rows), sum(r.direct.result.success for r in rows)
     lines += ["", f"Success: flatpush {n_ok[0]}/{len(rows)}, direct transcription {n_ok[1]}/{len(rows)}.", ""]
+    lines += [
+        "Open-loop replay (not part of success): distance from the goal of each method's pusher",
+        "inputs integrated from the start state alone (flatpush: solve_ivp at rtol 1e-10 on the",
+        "exact inputs; direct: RK4 with 16 steps per interval on its piecewise-constant inputs).",
+        "Pushing amplifies every error along the way, so these measure accuracy times instability.",
+        "",
+        "| scenario | flatpush [m] | direct [m] |",
+        "|---|---|---|",
+    ]
+    lines += [f"| {r.name} | {r.flat_drift:.1e} | {r.direct_drift:.1e} |" for r in rows]
+    lines.append("")
 
     lines += [
         "### Step 2 on the planner's path: flatpush against toppra (1000 cells)",
@@ -356,6 +382,12 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
             f"| {r.n_obstacles} | {_f(r.flat.median, 3)} | {_f(r.direct.median, 3)} | "
             f"{_f(r.step1_ipopt.median, 3)} | {_f(r.step1_slsqp.median, 3)} |"
         )
+    n = [r.n_obstacles for r in fields]
+    fits = [
+        slope(n, [getattr(r, k).median for r in fields])
+        for k in ("flat", "direct", "step1_ipopt", "step1_slsqp")
+    ]
+    lines.append("| fitted exponent k (wall ~ n^k) | " + " | ".join(_f(k, 2) for k in fits) + " |")
     lines += [
         "",
         f"### Wall time against the grid size ({grid_name})",
@@ -370,7 +402,13 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
             f"{_f(g['direct_T'], 5)}{'' if g['direct_ok'] else ' (failed)'} | "
             f"{_ratio(g['flat_time'], g['direct_time'])} |"
         )
-    lines.append("")
+    k_flat = slope([g["flat_grid"] for g in grid], [g["flat_time"] for g in grid])
+    k_direct = slope([g["direct_grid"] for g in grid], [g["direct_time"] for g in grid])
+    lines += [
+        "",
+        f"Fitted exponents (wall ~ grid^k): flatpush k = {_f(k_flat, 2)}, direct k = {_f(k_direct, 2)}.",
+        "",
+    ]
     return "\n".join(lines)
 
 
@@ -427,7 +465,10 @@ def main() -> None:
     parser.add_argument("--no-slsqp", action="store_true", help="skip the (slow) SLSQP peer")
     parser.add_argument("--slsqp-time-limit", type=float, default=600.0, help="seconds per SLSQP step 1")
     parser.add_argument("--output", type=Path, default=RESULTS, help="directory of the results")
+    parser.add_argument("--no-refine", action="store_true", help="skip plan(..., refine=True)")
     args = parser.parse_args()
+    global HAS_REFINE
+    HAS_REFINE = HAS_REFINE and not args.no_refine
     out: Path = args.output
     out.mkdir(parents=True, exist_ok=True)
 

@@ -65,7 +65,8 @@ def _clearances(sc: Scenario, x: np.ndarray, y: np.ndarray, th: np.ndarray, push
 @pytest.fixture(scope="module", params=[False, True], ids=["velocity", "accel"])
 def direct(request: pytest.FixtureRequest) -> tuple[Scenario, DirectResult]:
     sc = _scenario(accel=request.param)
-    return sc, solve_direct(sc, DirectOptions(n_intervals=30), COARSE)
+    # two RK4 steps per interval: with one, the controls replayed open loop drift 1.5 mm here
+    return sc, solve_direct(sc, DirectOptions(n_intervals=30, substeps=2), COARSE)
 
 
 def test_direct_transcription_satisfies_the_constraints(direct: tuple[Scenario, DirectResult]) -> None:

@@ -21,7 +21,7 @@ from flatpush.geometry import slider_outline
 from flatpush.planning.scenario import Scenario
 from flatpush.planning.verify import RTOL, Check, VerificationReport
 
-__all__ = ["check_plan", "check_samples"]
+__all__ = ["check_plan", "check_samples", "plan_open_loop_error"]
 
 
 def _check(
@@ -136,3 +136,26 @@ def check_plan(plan: object) -> VerificationReport:
     """:func:`check_samples` on a :class:`flatpush.planning.planner.Plan`'s trajectory."""
     traj = plan.trajectory  # type: ignore[attr-defined]
     return check_samples(plan.scenario, traj.t, traj.states, traj.inputs)  # type: ignore[attr-defined]
+
+
+def plan_open_loop_error(plan: object) -> float:
+    """Distance from the goal [m] of a plan's pusher inputs replayed open loop (solve_ivp, 1e-10).
+
+    The inputs ``(v_p, omega_p)`` are evaluated exactly at each time the integrator asks for
+    (flat maps at ``tau(t)``), from the plan's initial state and pusher heading.
+    """
+    from flatpush.flatness import states_inputs_along_path
+    from flatpush.simulate import simulate_pusher
+
+    sc, path, law = plan.scenario, plan.path, plan.time_law  # type: ignore[attr-defined]
+    model = sc.model()
+
+    def inputs(t: float) -> NDArray[np.float64]:
+        ts = np.array([t])
+        _, u = states_inputs_along_path(model, path.derivatives(law.tau(ts)), law.tau_dot(ts))
+        return u[0, 2:4]
+
+    first = plan.trajectory.states[0]  # type: ignore[attr-defined]
+    result = simulate_pusher(model, first[:4], float(first[6]), inputs, (0.0, law.T))
+    end = result.states[-1]
+    return float(np.hypot(end[0] - sc.goal.x, end[1] - sc.goal.y))

@@ -24,9 +24,8 @@ It starts from the planner's own initial guess: the candidate routes and initial
 speed chosen to respect the pusher's limits (the constant-speed timing), inputs from the same
 maps. Candidates are tried in the planner's order with the planner's stopping rule, and a
 solution that fails the check between nodes is re-solved with the planner's margins (the
-same repair loop); one whose shooting defect exceeds 1e-4 of the slider's size, or whose
-controls integrated open loop miss the goal by more than 1e-3 of it, is re-solved with twice
-the RK4 steps per interval (what a user would do next). Success is decided by :func:`bench.peers.check.check_samples` on a dense
+same repair loop); one whose shooting defect exceeds 1e-4 of the slider's size is re-solved
+with twice the RK4 steps per interval (what a user would do next). Success is decided by :func:`bench.peers.check.check_samples` on a dense
 RK4 integration (16 steps per interval) of each interval.
 """
 
@@ -60,7 +59,7 @@ from .common import (
     workspace_tuple,
 )
 
-__all__ = ["DirectOptions", "DirectResult", "solve_direct"]
+__all__ = ["DirectOptions", "DirectResult", "check_direct", "open_loop_error", "solve_direct"]
 
 
 @dataclass(frozen=True)
@@ -246,7 +245,7 @@ def open_loop_end(model: SliderPusher, result: DirectResult, steps: int = 16) ->
     """The state reached by the controls from the start state alone (RK4, ``steps`` per interval).
 
     Pushing amplifies errors, so this drifts further from the goal than any single interval's
-    defect suggests (measured: about 300 times the largest defect).
+    defect suggests (measured: 300 to 10^4 times the largest defect).
     """
     n = result.controls.shape[0]
     roll = _rk4_function(model, result.accel, steps).mapaccum(n)
@@ -258,21 +257,24 @@ def check_direct(scenario: Scenario, result: DirectResult, steps: int = 16) -> V
     """The dense check of a transcription's solution (see :func:`bench.peers.check.check_samples`).
 
     The constraints are checked on each interval's fine integration (``steps`` RK4 steps) from
-    its node. Two checks of the integration are added: the shooting defect (the end of each
-    interval's fine integration against the next node) below 1e-4 of the slider's size, and the
-    open-loop goal error (the controls integrated from the start state alone) below 1e-3 of it.
+    its node, and the shooting defect (the end of each interval's fine integration against the
+    next node) must stay below 1e-4 of the slider's size: the states are then a trajectory of
+    eq. (dk) as closely as the check can tell, as a flat plan's are by construction. The
+    open-loop goal error (:func:`open_loop_end`) is reported, not checked: open-loop pushing
+    amplifies any error, flatpush's included (``bench/compare.py`` reports both).
     """
     model = scenario.model()
     samples, defect = dense_samples(model, result, steps)
     scale = max(model.width, model.length)
-    end = open_loop_end(model, result, steps)
-    drift = float(np.hypot(end[0] - scenario.goal.x, end[1] - scenario.goal.y))
-    extra = (
-        Check("integration defect", defect, 1e-4 * scale, "max", defect <= 1e-4 * scale, 0.0),
-        Check("open-loop goal error", drift, 1e-3 * scale, "max", drift <= 1e-3 * scale, result.T),
-    )
+    extra = (Check("integration defect", defect, 1e-4 * scale, "max", defect <= 1e-4 * scale, 0.0),)
     acc = samples["accelerations"] if result.accel else None
     return check_samples(scenario, samples["t"], samples["states"], samples["inputs"], acc, extra=extra)
+
+
+def open_loop_error(scenario: Scenario, result: DirectResult, steps: int = 16) -> float:
+    """Distance from the goal of the controls integrated open loop from the start [m]."""
+    end = open_loop_end(scenario.model(), result, steps)
+    return float(np.hypot(end[0] - scenario.goal.x, end[1] - scenario.goal.y))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -565,7 +567,7 @@ def solve_direct(
     margin, n, substeps = 0.0, res.n_intervals, opts.substeps
     for repair in range(opts.max_repairs):
         misses = [c for c in report.failures if "clearance" in c.name or "contact" in c.name]
-        inaccurate = any(c.name in ("integration defect", "open-loop goal error") for c in report.failures)
+        inaccurate = any(c.name == "integration defect" for c in report.failures)
         if report.ok or not (misses or inaccurate):
             break
         if misses:  # the planner's repair: a margin and a finer grid

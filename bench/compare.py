@@ -45,12 +45,11 @@ from bench.peers.common import Candidate, candidates, timing_limits  # noqa: E40
 from bench.peers.direct import DirectOptions, DirectResult, open_loop_error, solve_direct  # noqa: E402
 from bench.peers.slsqp_peer import solve_slsqp_rounds  # noqa: E402
 from bench.peers.toppra_peer import solve_toppra  # noqa: E402
-from flatpush.planning import planner as planner_module  # noqa: E402
 from flatpush.planning.fields import random_field  # noqa: E402
 from flatpush.planning.geometric import solve_geometric  # noqa: E402
 from flatpush.planning.planner import Plan, PlannerOptions, plan  # noqa: E402
 from flatpush.planning.scenario import Scenario, default_scenario, load_scenario  # noqa: E402
-from flatpush.planning.timeopt import optimal_timing  # noqa: E402
+from flatpush.planning.timeopt import fastest_timing, optimal_timing  # noqa: E402
 from flatpush.planning.verify import verify  # noqa: E402
 
 EXAMPLES = ROOT / "examples" / "scenarios"
@@ -116,9 +115,8 @@ def chosen_candidate(p: Plan, cands: list[Candidate]) -> Candidate | None:
 def timed_and_verified(
     scenario: Scenario, path: Any, n_grid: int, opts: PlannerOptions
 ) -> tuple[bool, float]:
-    """The planner's step 2 and verification on a step-1 path: (verified, T)."""
-    model = scenario.model()
-    _, law, _ = planner_module._timed(scenario, model, path, opts)
+    """The planner's step 2 (``timeopt.fastest_timing``) and verification on a step-1 path."""
+    _, law, _ = fastest_timing(scenario.model(), path, timing_limits(scenario), opts.n_timing)
     if law is None:
         return False, float("inf")
     report = verify(scenario, path, law, 10 * n_grid + 1, 10 * opts.n_timing + 1)

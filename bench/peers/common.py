@@ -4,7 +4,8 @@ The peers start from exactly the planner's initial guess: the candidate routes o
 ``flatpush.planning.planner._candidates`` (visibility graphs, one route per homotopy class,
 shortest bound first), with the heading leads of ``_with_heading_leads`` and the least-squares
 B-spline fit of ``control_points_from_route``, on the grid size the planner picks for that
-candidate. The sizing rules below copy ``planner._solve_candidate`` (it builds them inline).
+candidate (``planner._problem``). The number of control points copies
+``planner._solve_candidate``, which computes it inline.
 """
 
 from __future__ import annotations
@@ -18,9 +19,9 @@ from scipy.ndimage import minimum_filter1d
 
 from flatpush.model import SliderPusher
 from flatpush.paths import BSplinePath
-from flatpush.planning.geometric import DEGREE, GeometricOptions, GeometricProblem
+from flatpush.planning.geometric import DEGREE, GeometricProblem
 from flatpush.planning.obstacles import Obstacles
-from flatpush.planning.planner import PlannerOptions, _candidates, _with_heading_leads
+from flatpush.planning.planner import PlannerOptions, _candidates, _problem, _with_heading_leads
 from flatpush.planning.routes import control_points_from_route
 from flatpush.planning.scenario import Scenario
 from flatpush.planning.timeopt import TimingLimits
@@ -65,8 +66,7 @@ class Candidate:
 
 def workspace_tuple(scenario: Scenario) -> tuple[float, float, float, float] | None:
     """``(xmin, xmax, ymin, ymax)`` of the scenario's workspace, or None."""
-    w = scenario.workspace
-    return None if w is None else (w.xmin, w.xmax, w.ymin, w.ymax)
+    return None if scenario.workspace is None else scenario.workspace.bounds
 
 
 def timing_limits(scenario: Scenario) -> TimingLimits:
@@ -83,19 +83,13 @@ def candidates(scenario: Scenario, options: PlannerOptions | None = None) -> lis
     out = []
     for cand in _candidates(scenario, model, opts)[: opts.max_candidates]:
         points = _with_heading_leads(cand.guess, scenario, model)
-        n_control = int(np.clip(6 + 2 * (points.shape[0] - 2), 8, 24))
-        n_grid = max(opts.n_grid, 6 * n_control)
-        problem = GeometricProblem(
-            model,
-            (scenario.start.x, scenario.start.y, scenario.start.heading),
-            (scenario.goal.x, scenario.goal.y, scenario.goal.heading),
-            obstacles,
-            scenario.clearance,
-            workspace_tuple(scenario),
-            n_control,
-            GeometricOptions(n_grid=n_grid, activation_distance=max(model.width, model.length)),
+        n_control = int(np.clip(6 + 2 * (points.shape[0] - 2), 8, 24))  # as planner._solve_candidate
+        problem = _problem(scenario, model, obstacles, n_control, opts)
+        out.append(
+            Candidate(
+                cand.bound, control_points_from_route(points, n_control), problem.options.n_grid, problem
+            )
         )
-        out.append(Candidate(cand.bound, control_points_from_route(points, n_control), n_grid, problem))
     return out
 
 

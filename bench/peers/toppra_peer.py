@@ -29,7 +29,7 @@ from flatpush.flatness import states_inputs_along_path
 from flatpush.model import SliderPusher
 from flatpush.paths import FlatPath
 from flatpush.planning.scenario import Scenario
-from flatpush.planning.timeopt import TimingLimits, check_timing
+from flatpush.planning.timeopt import TimingLimits, peak_limit_ratio
 from flatpush.planning.verify import VerificationReport, verify
 from flatpush.timing import PiecewiseZTimeLaw, piecewise_z
 
@@ -107,21 +107,15 @@ def _parameterize(
 
 
 def scale_between_nodes(
-    model: SliderPusher, path: FlatPath, limits: TimingLimits, law: PiecewiseZTimeLaw, n_time: int
+    model: SliderPusher, path: FlatPath, limits: TimingLimits, law: PiecewiseZTimeLaw
 ) -> tuple[PiecewiseZTimeLaw, float]:
-    """The planner's post-processing of a timing: slow it uniformly where limits are exceeded
-    between the nodes (inputs scale with ``tau_dot``, accelerations with its square).
+    """The planner's post-processing of a node-wise timing (as in ``timeopt.fastest_timing``):
+    slow it uniformly by the largest limit ratio between the nodes (inputs scale with
+    ``tau_dot``, accelerations with its square).
 
     Returns the scaled law and the factor (1 if nothing was exceeded).
     """
-    worst = check_timing(model, path, limits, law, refine=40, rtol=0.0).worst
-    t = np.linspace(0.0, law.T, n_time)
-    _, inputs = states_inputs_along_path(model, path.derivatives(law.tau(t)), law.tau_dot(t))
-    worst = max(
-        worst,
-        float(np.max(np.abs(inputs[:, 2]))) / limits.max_speed,
-        float(np.max(np.abs(inputs[:, 3]))) / limits.max_turn_rate,
-    )
+    worst = peak_limit_ratio(model, path, limits, law.grid, law.z)
     if worst <= 1.0:
         return law, 1.0
     scale = worst * (1.0 + 1e-9)
@@ -155,6 +149,6 @@ def solve_toppra(
     if not ok or not np.all(denom > 0):
         return ToppraResult(False, status, np.inf, np.inf, t2 - t1, t2 - t0, grid, sd**2, None, None)
     T = float(np.sum(2.0 * np.diff(grid) / denom))
-    law, _ = scale_between_nodes(model, path, limits, piecewise_z(grid, sd**2), 10 * n_cells + 1)
+    law, _ = scale_between_nodes(model, path, limits, piecewise_z(grid, sd**2))
     report = verify(scenario, path, law, n_geometry, 10 * n_cells + 1)
     return ToppraResult(report.ok, status, T, law.T, t2 - t1, t2 - t0, grid, sd**2, law, report)

@@ -299,7 +299,9 @@ def _solve_candidate(
 ) -> tuple[GeometricResult, BSplinePath, GeometricProblem]:
     """Step 1 from a candidate route: the result, the initial guess and the problem."""
     points = _with_heading_leads(candidate.guess, scenario, model)
-    n_control = int(np.clip(6 + 2 * (points.shape[0] - 2), 8, 24))
+    # few control points: the shortest path with many hugs the obstacles in tight turns that
+    # the turn-rate limit then makes slow; one more per route vertex is enough to get round
+    n_control = int(np.clip(6 + (points.shape[0] - 2), 8, 16))
     initial = control_points_from_route(points, n_control)
     problem = _problem(scenario, model, obstacles, n_control, options, margin, n_grid)
     result = solve_geometric(problem, initial)

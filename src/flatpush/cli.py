@@ -26,7 +26,16 @@ if TYPE_CHECKING:
     from .planning.planner import Plan
     from .planning.scenario import Scenario
 
-__all__ = ["COMMANDS", "build_parser", "cmd_demo", "cmd_figures", "cmd_plan", "main", "write_plan_outputs"]
+__all__ = [
+    "COMMANDS",
+    "build_parser",
+    "cmd_demo",
+    "cmd_execute",
+    "cmd_figures",
+    "cmd_plan",
+    "main",
+    "write_plan_outputs",
+]
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -185,8 +194,163 @@ def _add_demo(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     parser.set_defaults(func=cmd_demo)
 
 
+def cmd_execute(args: argparse.Namespace) -> int:
+    """Plan (or read a plan), execute it in a simulator with and without feedback, write the record."""
+    from .execution import CONTROLLER_NAMES, ModelSimulator, execute, write_execution
+    from .execution.reference import Reference, load_plan_dir
+    from .model import SliderPusher
+    from .plotting import plot_execution, save_figure
+
+    if args.controller not in CONTROLLER_NAMES:
+        raise InvalidInputError(
+            f"--controller: expected one of {', '.join(CONTROLLER_NAMES)}, got {args.controller!r}"
+        )
+    for flag, value in (("--noise", args.noise), ("--rate", args.rate), ("--time-scale", args.time_scale)):
+        if not value == value or value < 0 or (flag != "--noise" and value <= 0):
+            bound = ">= 0" if flag == "--noise" else "> 0"
+            raise InvalidInputError(f"{flag}: expected a number {bound}, got {value!r}")
+    if args.time_scale > 1.0:
+        raise InvalidInputError(f"--time-scale: expected a number in (0, 1], got {args.time_scale!r}")
+    if args.seed is not None and args.seed < 0:
+        raise InvalidInputError(f"--seed: expected an integer >= 0, got {args.seed!r}")
+    if args.true_beta is not None and args.sim != "model":
+        raise InvalidInputError("--true-beta: only applies to --sim model")
+    if (args.scenario is None) == (args.plan is None):
+        raise InvalidInputError("SCENARIO: expected a scenario file or --plan DIR (exactly one)")
+    if args.plan is not None:
+        reference, scenario = load_plan_dir(args.plan)
+        print(f"plan {args.plan}: T = {reference.T:.4g} s, path length {reference.length:.4g} m", flush=True)
+    else:
+        from .planning.planner import plan
+        from .planning.scenario import load_scenario
+
+        scenario = load_scenario(args.scenario)
+        result = plan(scenario)
+        if not result.success:
+            print(f"error: no feasible plan ({result.status}): {result.message}", file=sys.stderr)
+            return EXIT_INFEASIBLE
+        reference = Reference.from_plan(result)
+        print(
+            f"planned {args.scenario}: T = {reference.T:.4g} s, path length {reference.length:.4g} m",
+            flush=True,
+        )
+
+    model = reference.model
+    if args.sim == "mujoco":
+        try:
+            from .execution.mujoco_sim import MujocoSimulator
+        except ImportError as exc:
+            print(f"error: --sim mujoco: the MuJoCo backend is not available ({exc})", file=sys.stderr)
+            return EXIT_FAILURE
+
+        def simulator() -> object:
+            return MujocoSimulator(scenario)
+    else:
+        beta: str | float | None = args.true_beta
+        if beta is not None and beta not in ("uniform", "limit_surface"):
+            try:
+                beta = float(beta)
+            except ValueError:
+                raise InvalidInputError(
+                    f"--true-beta: expected 'uniform', 'limit_surface' or a number > 0, got {beta!r}"
+                ) from None
+        true_model = (
+            model if beta is None else SliderPusher(model.width, model.length, model.pusher_radius, beta)
+        )
+
+        def simulator() -> object:
+            return ModelSimulator(true_model)
+
+    settings = {
+        "simulator": args.sim,
+        "rate": args.rate,
+        "input_noise": args.noise,
+        "seed": args.seed,
+        "time_scale": args.time_scale,
+        "plan_T": reference.T,
+        "beta_plan": model.beta,
+        "beta_true": None if args.sim != "model" else true_model.beta,
+    }
+    common = {"rate": args.rate, "input_noise": args.noise, "seed": args.seed, "time_scale": args.time_scale}
+    runs = []
+    if args.controller != "open_loop":
+        runs.append(execute(reference, "open_loop", simulator(), **common))  # type: ignore[arg-type]
+    main_run = execute(reference, args.controller, simulator(), **common)  # type: ignore[arg-type]
+    runs.append(main_run)
+    extra: dict[str, object] = {"settings": settings}
+    if len(runs) == 2:
+        extra["open_loop"] = runs[0].metrics.to_dict()
+    written = write_execution(main_run, args.output, extra)
+    fig = plot_execution(runs, scenario.obstacles, title=f"{args.controller} vs open loop ({args.sim})")
+    written.append(save_figure(fig, Path(args.output) / "execution.png"))
+    for path in written:
+        print(f"wrote {path}")
+    for run in runs:
+        m = run.metrics
+        print(
+            f"{run.controller}: final position error {m.final_position_error:.4g} m, heading error "
+            f"{m.final_heading_error:.4g} rad, max path deviation {m.max_deviation:.4g} m, "
+            f"{m.contact_losses} contact loss(es), {m.limit_violations} limit violation(s), {m.duration:.4g} s"
+        )
+    return EXIT_OK
+
+
+def _add_execute(subparsers: argparse._SubParsersAction[_Parser]) -> None:
+    from .execution import CONTROLLER_NAMES
+
+    parser = subparsers.add_parser(
+        "execute",
+        help="execute a plan in a simulator, with feedback, against open loop",
+        description="Plan SCENARIO (or read a plan with --plan DIR), execute it with the chosen controller "
+        "and open loop under the same input noise, and write execution.csv, execution.json and "
+        "execution.png. Controllers: " + ", ".join(CONTROLLER_NAMES) + ". Exit codes: 0 success, "
+        "2 invalid input, 3 no feasible plan, 1 other failures (e.g. no MuJoCo).",
+    )
+    parser.add_argument(
+        "scenario", metavar="SCENARIO", nargs="?", help="scenario file (.yaml, .yml or .json)"
+    )
+    parser.add_argument("-o", "--output", metavar="DIR", required=True, help="output directory")
+    parser.add_argument("--plan", metavar="DIR", help="execute the plan saved by 'flatpush plan -o DIR'")
+    parser.add_argument(
+        "--controller", metavar="NAME", default="flatness", help="controller (default: %(default)s)"
+    )
+    parser.add_argument(
+        "--sim", choices=("model", "mujoco"), default="model", help="simulator (default: %(default)s)"
+    )
+    parser.add_argument(
+        "--noise",
+        metavar="SIGMA",
+        type=float,
+        default=0.0,
+        help="std. dev. of the noise on v_p [m/s] and omega_p [rad/s] per control period (default: 0)",
+    )
+    parser.add_argument("--seed", metavar="N", type=int, default=None, help="seed of the noise")
+    parser.add_argument(
+        "--rate", metavar="HZ", type=float, default=50.0, help="measurement and control rate (default: 50)"
+    )
+    parser.add_argument(
+        "--time-scale",
+        metavar="S",
+        type=float,
+        default=1.0,
+        help="run the plan slower by this factor in (0, 1] (default: 1, as planned)",
+    )
+    parser.add_argument(
+        "--true-beta",
+        metavar="BETA",
+        default=None,
+        help="beta of the simulated slider (uniform, limit_surface or a number; default: the plan's)",
+    )
+    parser.set_defaults(func=cmd_execute)
+
+
 #: Registrars of the subcommands, in the order ``--help`` lists them.
-COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [_add_plan, _add_demo, _add_figures]
+COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
+    _add_plan,
+    _add_demo,
+    _add_figures,
+    _add_execute,
+]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,7 +1,52 @@
-"""Execution of planned pushes: simulators, feedback controllers and the run loop."""
+"""Execution of planned pushes: simulators, feedback controllers, the run loop, metrics.
+
+>>> from flatpush.planning import plan, load_scenario  # doctest: +SKIP
+>>> from flatpush.execution import Reference, execute  # doctest: +SKIP
+>>> ref = Reference.from_plan(plan(load_scenario("examples/scenarios/two-blocks.yaml")))  # doctest: +SKIP
+>>> run = execute(ref, "flatness", input_noise=0.05, seed=1)  # doctest: +SKIP
+>>> run.metrics.final_position_error  # doctest: +SKIP
+"""
 
 from __future__ import annotations
 
 from .base import ModelSimulator, PushSimulator, body_coordinates
+from .controllers import (
+    CONTROLLER_NAMES,
+    Controller,
+    FlatnessController,
+    FlatnessGains,
+    InputLimits,
+    LQRWeights,
+    Measurement,
+    OpenLoop,
+    TVLQRController,
+    make_controller,
+)
+from .execute import EXECUTION_CSV_COLUMNS, Execution, execute, write_execution
+from .metrics import ExecutionMetrics, execution_metrics
+from .reference import Reference, ScaledTimeLaw, wrap_angle
 
-__all__ = ["ModelSimulator", "PushSimulator", "body_coordinates"]
+__all__ = [
+    "CONTROLLER_NAMES",
+    "EXECUTION_CSV_COLUMNS",
+    "Controller",
+    "Execution",
+    "ExecutionMetrics",
+    "FlatnessController",
+    "FlatnessGains",
+    "InputLimits",
+    "LQRWeights",
+    "Measurement",
+    "ModelSimulator",
+    "OpenLoop",
+    "PushSimulator",
+    "Reference",
+    "ScaledTimeLaw",
+    "TVLQRController",
+    "body_coordinates",
+    "execute",
+    "execution_metrics",
+    "make_controller",
+    "wrap_angle",
+    "write_execution",
+]

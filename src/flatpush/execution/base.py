@@ -26,6 +26,7 @@ detached pusher.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -36,7 +37,7 @@ from scipy.integrate import solve_ivp
 
 from .._validate import check_array, check_finite, check_positive
 from ..errors import InvalidInputError
-from ..model import SliderPusher
+from ..model import SliderPusher, dk_rates
 
 __all__ = [
     "ModelSimulator",
@@ -240,8 +241,15 @@ class ModelSimulator:
             self._detach()
             return 0.0
 
+        beta, alpha, v_p, omega_p = m.beta, m.alpha, float(u[0]), float(u[1])
+
         def rhs(t: float, y: NDArray[np.float64]) -> NDArray[np.float64]:
-            return m.pusher_driven_dynamics(y, u)
+            # SliderPusher.pusher_driven_dynamics on one state, without its per-call checks
+            phi = y[4] - y[2]
+            rates = dk_rates(
+                y[2], y[3], -v_p * math.sin(phi), v_p * math.cos(phi), beta, alpha, math.sin, math.cos
+            )
+            return np.array([*rates, omega_p])
 
         def edge(t: float, y: NDArray[np.float64]) -> float:
             return m.contact_limit - abs(y[3])

@@ -239,6 +239,8 @@ class FlatnessGains:
     end_tolerance : float
         The execution ends when the clock has run out and the slider is within this
         distance of the path's end [m].
+    max_travel : float or None
+        Largest slider travel per control period, in slider lengths (None: no bound).
     """
 
     lateral: float = 1.0
@@ -250,6 +252,7 @@ class FlatnessGains:
     contact_margin: float = 0.85
     phase_scale: float = 0.2
     end_tolerance: float = 1e-3
+    max_travel: float | None = None
 
     def __post_init__(self) -> None:
         for name in (
@@ -369,11 +372,14 @@ class FlatnessController(Controller):
         if self.clock >= ref.T - 1e-9:  # the plan is over: reach its end in finite time
             catch_up = min(math.sqrt(self.max_decel * abs(lag)), g.step_fraction * abs(lag) / dt)
         u_des = max(0.0, u_ff + math.copysign(catch_up, lag))
+        if g.max_travel is not None:  # the slider moves at most this far per control period
+            u_des = min(u_des, g.max_travel * m.length / dt)
         # Under a bound on the pusher's angular acceleration the pusher-heading loop is slow
         # (about sqrt(alpha_max / phi_0) per second): the outer loops, in ratio, stay slower.
+        # The sampled contact loop needs k_c u dt < 1 as well (step_fraction).
         scale = 1.0
-        if self.bandwidth < math.inf and u_des > 0.0:
-            scale = min(1.0, self.bandwidth / (g.contact * u_des))
+        if u_des > 0.0:
+            scale = min(1.0, self.bandwidth / (g.contact * u_des), g.step_fraction / (g.contact * u_des * dt))
         k_lat, k_head, k_c = g.lateral * scale, g.heading * scale, g.contact * scale
         # (2) curvature and contact offset; per unit slider speed from here on
         psi = -math.atan(k_lat * d)
@@ -469,7 +475,7 @@ class LQRWeights:
         Factor on the state weights at the final time.
     """
 
-    position: float = 0.01
+    position: float = 0.03
     heading: float = 0.05
     contact: float = 0.2
     pusher_heading: float = 0.5

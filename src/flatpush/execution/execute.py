@@ -123,6 +123,7 @@ def execute(
     input_noise: float = 0.0,
     measurement_noise: Sequence[float] = (0.0, 0.0),
     seed: int | None = None,
+    time_scale: float = 1.0,
     max_duration: float | None = None,
 ) -> Execution:
     """Execute a planned push in a simulator under a controller.
@@ -147,6 +148,11 @@ def execute(
         Standard deviations of the measured slider position [m] and heading [rad].
     seed : int, optional
         Seed of the noise.
+    time_scale : float
+        Run the plan slower by this factor in (0, 1] (:meth:`Reference.retimed`): the same
+        path with every input scaled by it, which leaves feedback a margin of ``1 - scale``
+        on the velocity limits and about ``1 - scale^2`` on the acceleration limits of a
+        time-optimal plan. Applies to every controller, open loop included.
     max_duration : float, optional
         Stop after this time [s] at the latest; by default the controller decides (the
         planned T for open loop and TV-LQR, at most ``2 T + 1 s`` for the re-timing
@@ -170,6 +176,7 @@ def execute(
     """
     if not isinstance(reference, Reference):
         raise InvalidInputError(f"reference: expected a Reference, got {reference!r}")
+    reference = reference.retimed(time_scale)
     ctrl = _controller(controller)
     hz = check_positive("rate", rate)
     sigma = check_nonnegative("input_noise", input_noise)
@@ -233,6 +240,21 @@ def execute(
     )
 
 
+def _jsonable(value: Any) -> Any:
+    """Plain JSON values: numpy scalars and arrays converted, non-finite numbers as null."""
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value) if np.isfinite(value) else None
+    return value
+
+
 def write_execution(
     execution: Execution, directory: str | os.PathLike[str], extra: dict[str, Any] | None = None
 ) -> list[Path]:
@@ -261,8 +283,8 @@ def write_execution(
         comments="",
         fmt="%.10g",
     )
-    doc = {**execution.summary(), **(extra or {})}
+    doc = _jsonable({**execution.summary(), **(extra or {})})
     with open(js, "w", encoding="utf-8") as fh:
-        json.dump(doc, fh, indent=2)
+        json.dump(doc, fh, indent=2, allow_nan=False)
         fh.write("\n")
     return [csv, js]

@@ -31,7 +31,7 @@ if TYPE_CHECKING:
     from ..planning.planner import Plan
     from ..planning.scenario import PusherLimits, Scenario
 
-__all__ = ["Reference", "ScaledTimeLaw", "wrap_angle"]
+__all__ = ["Reference", "ScaledTimeLaw", "load_plan_dir", "wrap_angle"]
 
 
 def wrap_angle(angle: npt.ArrayLike) -> NDArray[np.float64]:
@@ -132,6 +132,7 @@ class Reference:
     curvature_slope: NDArray[np.float64] = field(init=False, repr=False)
     speed: NDArray[np.float64] = field(init=False, repr=False)
     rate: NDArray[np.float64] = field(init=False, repr=False)
+    _retimed: dict[float, Reference] = field(init=False, repr=False, default_factory=dict)
 
     def __post_init__(self) -> None:
         if not isinstance(self.model, SliderPusher):
@@ -181,32 +182,19 @@ class Reference:
     @classmethod
     def from_plan_dir(cls, directory: str | os.PathLike[str], n_table: int = 4001) -> Reference:
         """Read ``plan.json`` from a directory written by ``flatpush plan`` (or the file itself)."""
-        from ..io import read_plan_json
-        from ..planning.scenario import parse_scenario
-
-        where = Path(directory)
-        file = where / "plan.json" if where.is_dir() else where
-        if not file.exists():
-            raise InvalidInputError(f"plan: expected {file} (written by 'flatpush plan -o DIR'), not found")
-        data = read_plan_json(file)
-        if "timing" not in data:
-            raise InvalidInputError(f"{file}: expected a plan.json with a 'timing' (a successful plan)")
-        spline = data["spline"]
-        path = BSplinePath(
-            np.asarray(spline["knots"], dtype=np.float64),
-            np.asarray(spline["control_points"], dtype=np.float64),
-            int(spline["degree"]),
-        )
-        law = piecewise_z(data["timing"]["grid"], data["timing"]["z"])
-        scenario: Scenario = parse_scenario(data["scenario"], source=str(file))
-        return cls(scenario.model(), path, law, scenario.pusher, n_table)
+        return load_plan_dir(directory, n_table)[0]
 
     def retimed(self, time_scale: float) -> Reference:
         """The same path run slower: the time law scaled by ``time_scale`` in (0, 1]."""
-        if time_scale == 1.0:
+        scale = check_positive("time_scale", time_scale)
+        if scale > 1.0:
+            raise InvalidInputError(f"time_scale: expected a number in (0, 1], got {scale!r}")
+        if scale == 1.0:
             return self
-        law = ScaledTimeLaw(self.time_law, time_scale)
-        return Reference(self.model, self.path, law, self.limits, self.n_table)
+        if scale not in self._retimed:  # kept, so that controllers can cache their designs
+            law = ScaledTimeLaw(self.time_law, scale)
+            self._retimed[scale] = Reference(self.model, self.path, law, self.limits, self.n_table)
+        return self._retimed[scale]
 
     # -- evaluation ----------------------------------------------------------------------
     @property
@@ -348,3 +336,44 @@ class Reference:
             gap = rel - w[..., None] * d[None, :, :]
             out[start : start + 256] = np.sqrt(np.min(np.einsum("ijk,ijk->ij", gap, gap), axis=1))
         return out
+
+
+def load_plan_dir(directory: str | os.PathLike[str], n_table: int = 4001) -> tuple[Reference, Scenario]:
+    """The reference and the scenario of a saved plan.
+
+    Parameters
+    ----------
+    directory : str or path
+        A directory written by ``flatpush plan -o DIR`` (holding ``plan.json``), or the
+        ``plan.json`` file itself.
+    n_table : int
+        Samples of the reference tables.
+
+    Returns
+    -------
+    (Reference, Scenario)
+    """
+    from ..io import read_plan_json
+    from ..planning.scenario import parse_scenario
+
+    where = Path(directory)
+    file = where / "plan.json" if where.is_dir() else where
+    if not file.exists():
+        raise InvalidInputError(f"plan: expected {file} (written by 'flatpush plan -o DIR'), not found")
+    data = read_plan_json(file)
+    if not isinstance(data.get("timing"), dict) or not data.get("success", True):
+        raise InvalidInputError(f"{file}: expected the plan.json of a successful plan (with a 'timing')")
+    try:
+        spline = data["spline"]
+        path = BSplinePath(
+            np.asarray(spline["knots"], dtype=np.float64),
+            np.asarray(spline["control_points"], dtype=np.float64),
+            int(spline["degree"]),
+        )
+        law = piecewise_z(data["timing"]["grid"], data["timing"]["z"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise InvalidInputError(
+            f"{file}: expected a plan.json with a spline and a timing, got {exc}"
+        ) from exc
+    scenario = parse_scenario(data["scenario"], source=str(file))
+    return Reference(scenario.model(), path, law, scenario.pusher, n_table), scenario

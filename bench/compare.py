@@ -42,7 +42,7 @@ if __package__ in (None, ""):  # run as a script: make ``bench`` importable
 
 from bench.peers.check import check_plan, plan_open_loop_error  # noqa: E402
 from bench.peers.common import Candidate, candidates, timing_limits  # noqa: E402
-from bench.peers.direct import DirectOptions, DirectResult, open_loop_error, solve_direct  # noqa: E402
+from bench.peers.direct import DirectOptions, DirectResult, flat_path_from, open_loop_error, solve_direct  # noqa: E402
 from bench.peers.slsqp_peer import solve_slsqp_rounds  # noqa: E402
 from bench.peers.toppra_peer import solve_toppra  # noqa: E402
 from flatpush.planning.fields import random_field  # noqa: E402
@@ -142,6 +142,8 @@ class Row:
     slsqp_T: float = float("nan")
     ipopt_length: float = float("nan")
     flat_drift: float = float("nan")
+    cross_T: float = float("nan")
+    cross_ok: bool = False
     direct_drift: float = float("nan")
 
 
@@ -165,6 +167,8 @@ def measure(
         row.flat_drift = plan_open_loop_error(p)
     if d.success:
         row.direct_drift = open_loop_error(sc, d)
+        # the transcription's path as a flat path, timed and verified by flatpush itself
+        row.cross_ok, row.cross_T = timed_and_verified(sc, flat_path_from(sc, d), 200, opts)
     say(
         f"  flatpush {p.status} T={p.T:.4f} ({row.flat.median:.2f} s); direct {d.status}"
         f"{'' if d.success else ' FAILED ' + d.message} T={d.T:.4f} ({row.direct.median:.2f} s)"
@@ -305,6 +309,19 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
         "|---|---|---|",
     ]
     lines += [f"| {r.name} | {r.flat_drift:.1e} | {r.direct_drift:.1e} |" for r in rows]
+    lines += [
+        "",
+        "Cross-check of the transcription's T: its slider path fitted by a degree-5 B-spline",
+        "(60 control points, least squares, ends and headings exact), then timed by flatpush's",
+        "step 2 and verified by flatpush's `verify`. The fit loses some of the path's shape.",
+        "",
+        "| scenario | direct T [s] | flatpush step 2 on the direct path T [s] | verified | flatpush two-step T [s] |",
+        "|---|---|---|---|---|",
+    ]
+    lines += [
+        f"| {r.name} | {_f(r.direct.result.T, 5)} | {_f(r.cross_T, 5)} | {_yes(r.cross_ok)} | {_f(r.flat.result.T, 5)} |"
+        for r in rows
+    ]
     lines.append("")
 
     lines += [

@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 
 from flatpush.flatness import states_inputs_along_path
 from flatpush.model import SliderPusher, dk_rates
+from flatpush.paths import BSplinePath
 from flatpush.planning.geometric import GeometricOptions, ipopt_options
 from flatpush.planning.obstacles import Obstacles
 from flatpush.planning.planner import PlannerOptions
@@ -59,7 +60,14 @@ from .common import (
     workspace_tuple,
 )
 
-__all__ = ["DirectOptions", "DirectResult", "check_direct", "open_loop_error", "solve_direct"]
+__all__ = [
+    "DirectOptions",
+    "DirectResult",
+    "check_direct",
+    "flat_path_from",
+    "open_loop_error",
+    "solve_direct",
+]
 
 
 @dataclass(frozen=True)
@@ -251,6 +259,22 @@ def open_loop_end(model: SliderPusher, result: DirectResult, steps: int = 16) ->
     roll = _rk4_function(model, result.accel, steps).mapaccum(n)
     ends = roll(result.states[0], result.controls.T, result.T / n)
     return np.asarray(ends[:, -1]).ravel()
+
+
+def flat_path_from(scenario: Scenario, result: DirectResult, n_control: int = 60) -> BSplinePath:
+    """A degree-5 B-spline through the transcription's slider positions (least squares on the
+    dense samples against normalised arc length), with the end points and given headings made
+    exact: the transcription's path in flatpush's terms, to time and verify with flatpush."""
+    xy = result.samples["states"][:, :2]
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+    fit = BSplinePath.fit(s / s[-1], xy, n_control)
+    P = fit.control_points.copy()
+    P[0], P[-1] = (scenario.start.x, scenario.start.y), (scenario.goal.x, scenario.goal.y)
+    for k, other, pose in ((1, 0, scenario.start), (-2, -1, scenario.goal)):
+        if pose.heading is not None:  # the tangent at a clamped end is along P[1] - P[0]
+            e = np.array([-np.sin(pose.heading), np.cos(pose.heading)])
+            P[k] = P[other] + np.dot(P[k] - P[other], e) * e
+    return BSplinePath(fit.knots, P, fit.degree)
 
 
 def check_direct(scenario: Scenario, result: DirectResult, steps: int = 16) -> VerificationReport:

@@ -1,0 +1,606 @@
+"""Physics validation of the quasi-static model in MuJoCo.
+
+What it measures
+----------------
+1. **The support grid.** The slider stands on ``n x n`` sprung Coulomb point supports of
+   equal load (:class:`flatpush.execution.mujoco_sim.MujocoSimulator`). For each n: the
+   grid's least-work and limit-surface factors (``beta_from_points``) against the
+   uniform-pressure values, the exact quasi-static factor of Coulomb point supports
+   ``beta(c)`` (:func:`~flatpush.execution.mujoco_sim.coulomb_beta`), and the cost of a
+   MuJoCo step.
+2. **Quasi-static check.** Two pushes, each driven at constant pusher speeds from 0.03 to
+   2 m/s (ramped up and down at ``mu g / 4``, with ``omega_p = kappa_p v_p`` so the pusher's
+   path is the same at every speed): a straight push (c0 = a/10, 2 m) and a curved push
+   (pusher on a circle, starting in the steady state of eq. (dk) with the grid's
+   limit-surface beta, half a turn). MuJoCo's slider is compared with eq. (dk) with the
+   grid's beta of both kinds and with the exact Coulomb counterpart; the error is the
+   largest distance between the slider centroids over the run divided by the pusher's
+   path length. The 2% speed is where that error first exceeds 2% (log-log interpolation).
+3. **Convergence.** The curved push at 0.1 and 0.5 m/s under other time steps (contact time
+   constant held), contact time constants, grids and solver options.
+4. **Scenarios.** Every example scenario that plans is executed open loop and closed loop
+   (flatness controller, and TV-LQR) in MuJoCo and in the quasi-static model, the plan
+   slowed down uniformly (``ScaledTimeLaw``, and the pusher's limits scaled alike) so that
+   its fastest pusher speed is within the quasi-static range found in 2.
+
+Writes ``bench/results/mujoco_study.md``, ``mujoco_study.json``, ``mujoco_quasistatic.png``
+and ``mujoco_scenarios.png``.
+
+Run: ``.venv/bin/python bench/mujoco_study.py [--quick]`` (about 15 minutes; --quick about 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.integrate import solve_ivp
+
+from flatpush.execution.mujoco_sim import MujocoSettings, MujocoSimulator, coulomb_beta, grid_points
+from flatpush.geometry import beta_limit_surface, beta_uniform
+from flatpush.model import SliderPusher, dk_rates
+from flatpush.pressure import beta_from_points
+
+RESULTS = Path(__file__).resolve().parent / "results"
+SLIDER = SliderPusher(1.0, 1.0, 0.2)  # the paper's example geometry (a = b = 1, r = 0.2)
+DT_CTRL = 0.01  # command period of the quasi-static study [s]
+THRESHOLD = 0.02  # "holds within 2% of path length"
+BASE = MujocoSettings()
+
+
+# --------------------------------------------------------------------------------------
+# references: eq. (dk) with a constant beta or with the exact Coulomb beta(c)
+# --------------------------------------------------------------------------------------
+
+
+def grid_betas(settings: MujocoSettings, model: SliderPusher = SLIDER) -> dict[str, Any]:
+    pts = grid_points(model.width, model.length, settings.grid)
+    w = np.ones(len(pts))
+    cs = np.linspace(0.0, 0.5 * model.width, 201)
+    return {
+        "least_work": beta_from_points(pts, w, "least_work"),
+        "limit_surface": beta_from_points(pts, w, "limit_surface"),
+        "coulomb_c": cs,
+        "coulomb_beta": coulomb_beta(pts, w, cs),
+    }
+
+
+def rollout_along_arc(beta: Any, alpha: float, x0: NDArray[np.float64], phi0: float, kappa_p: float, length: float) -> Any:
+    """Eq. (dk) driven by a unit-speed pusher (``omega_p = kappa_p``) over arc length s.
+
+    ``beta`` is a number or a callable beta(c). Returns the dense solution of
+    ``(x_s, y_s, theta_s, c, theta_p)`` as a function of the pusher's arc length.
+    """
+    beta_of = beta if callable(beta) else (lambda c: beta)
+
+    def rhs(_: float, y: NDArray[np.float64]) -> list[float]:
+        phi = y[4] - y[2]
+        rates = dk_rates(y[2], y[3], -math.sin(phi), math.cos(phi), float(beta_of(y[3])), alpha, math.sin, math.cos)
+        return [*rates, kappa_p]
+
+    y0 = [*x0[:3], x0[3], x0[2] + phi0]
+    sol = solve_ivp(rhs, (0.0, length), y0, method="DOP853", rtol=1e-10, atol=1e-12, dense_output=True)
+    return sol.sol
+
+
+@dataclass(frozen=True)
+class Push:
+    """A pusher motion at constant curvature from a given contact, driven at some speed."""
+
+    name: str
+    c0: float
+    phi0: float  # pusher heading relative to the slider at the start [rad]
+    kappa_p: float  # curvature of the pusher's path [1/m]
+    length: float  # pusher path length [m]
+
+
+def straight_push(model: SliderPusher = SLIDER) -> Push:
+    return Push("straight", 0.1 * model.width, 0.0, 0.0, 2.0)
+
+
+def curved_push(beta: float, model: SliderPusher = SLIDER, c0: float = 0.15) -> Push:
+    """Steady turning of eq. (dk) with ``beta``: the slider on a circle of radius beta^2 / c0."""
+    alpha = model.alpha
+    r_slider = beta * beta / c0
+    r_pusher = math.hypot(r_slider + c0, alpha)
+    # cdot = 0: v_t = alpha c v_n / (beta^2 + c^2), phi = atan2(-v_t, v_n)
+    phi0 = math.atan2(-alpha * c0 / (beta * beta + c0 * c0), 1.0)
+    return Push("curved", c0, phi0, 1.0 / r_pusher, math.pi * r_pusher)
+
+
+def speed_profile(v: float, length: float, accel: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Piecewise-constant speeds (one per command period) of a trapezoid covering ``length``."""
+    t_ramp = v / accel
+    d_ramp = 0.5 * v * t_ramp
+    if 2.0 * d_ramp > 0.5 * length:  # keep at least half the push at full speed
+        accel = 4.0 * v * v / length
+        t_ramp, d_ramp = v / accel, 0.25 * length
+    t_total = 2.0 * t_ramp + (length - 2.0 * d_ramp) / v
+    n = math.ceil(t_total / DT_CTRL)
+    tm = (np.arange(n) + 0.5) * DT_CTRL
+    speeds = np.minimum(v, accel * np.minimum(tm, t_total - tm)).clip(0.0)
+    # rescale so that the pusher covers the length exactly
+    speeds *= length / (speeds.sum() * DT_CTRL)
+    return tm, speeds
+
+
+def run_push(push: Push, v: float, settings: MujocoSettings, model: SliderPusher = SLIDER) -> dict[str, Any]:
+    """Drive the push in MuJoCo at speed ``v``; return the sampled slider states."""
+    sim = MujocoSimulator(model, settings=settings)
+    x0 = np.array([0.0, 0.0, 0.0, push.c0])
+    p0 = np.array([*model.pusher_position(x0), push.phi0])
+    sim.reset(x0, p0)
+    _, speeds = speed_profile(v, push.length, 0.25 * settings.floor_friction * 9.81)
+    s = np.concatenate([[0.0], np.cumsum(speeds) * DT_CTRL])
+    states = [sim.state()]
+    detached = 0
+    start = time.perf_counter()
+    for vk in speeds:
+        sim.step(float(vk), float(push.kappa_p * vk), DT_CTRL)
+        states.append(sim.state())
+        detached += sim.contact() is None
+    wall = time.perf_counter() - start
+    sim_time = sim.time
+    return {
+        "s": s,
+        "states": np.array(states),
+        "wall": wall,
+        "sim_time": sim_time,
+        "steps": round(sim_time / settings.timestep),
+        "detached": detached,
+        "samples": len(speeds),
+    }
+
+
+def push_errors(push: Push, run: dict[str, Any], refs: dict[str, Any]) -> dict[str, dict[str, float]]:
+    out = {}
+    for name, sol in refs.items():
+        ref = sol(run["s"]).T
+        pos = np.hypot(run["states"][:, 0] - ref[:, 0], run["states"][:, 1] - ref[:, 1])
+        head = np.abs(run["states"][:, 2] - ref[:, 2])
+        out[name] = {
+            "pos": float(pos.max() / push.length),
+            "final_pos": float(pos[-1] / push.length),
+            "heading": float(head.max()),
+        }
+    return out
+
+
+def references(push: Push, betas: dict[str, Any], model: SliderPusher = SLIDER) -> dict[str, Any]:
+    x0 = np.array([0.0, 0.0, 0.0, push.c0])
+    cs, bc = betas["coulomb_c"], betas["coulomb_beta"]
+
+    def beta_c(c: float) -> float:
+        return float(np.interp(abs(c), cs, bc))
+
+    return {
+        name: rollout_along_arc(beta, model.alpha, x0, push.phi0, push.kappa_p, push.length)
+        for name, beta in (
+            ("beta_least_work", betas["least_work"]),
+            ("beta_limit_surface", betas["limit_surface"]),
+            ("coulomb", beta_c),
+        )
+    }
+
+
+def crossing_speed(speeds: list[float], errors: list[float], level: float = THRESHOLD) -> float | None:
+    """The speed at which the error first exceeds ``level`` (log-log interpolation).
+
+    None when it never does; 0 when the slowest speed already exceeds it.
+    """
+    for k, e in enumerate(errors):
+        if e > level:
+            if k == 0:
+                return 0.0
+            v0, v1, e0, e1 = speeds[k - 1], speeds[k], errors[k - 1], errors[k]
+            f = (math.log(level) - math.log(e0)) / (math.log(e1) - math.log(e0))
+            return math.exp(math.log(v0) + f * (math.log(v1) - math.log(v0)))
+    return None
+
+
+# --------------------------------------------------------------------------------------
+# the study
+# --------------------------------------------------------------------------------------
+
+
+def grid_study(grids: list[int]) -> list[dict[str, Any]]:
+    a, b = SLIDER.width, SLIDER.length
+    b1, b2 = beta_uniform(a, b), beta_limit_surface(a, b)
+    rows = []
+    for n in grids:
+        st = replace(BASE, grid=n)
+        g = grid_betas(st)
+        bc = coulomb_beta(grid_points(a, b, n), np.ones(n * n), [0.0, 0.25 * a, 0.5 * a])
+        sim = MujocoSimulator(SLIDER, settings=st)
+        sim.reset([0, 0, 0, 0.05], [0.05, -SLIDER.alpha, 0])
+        t0 = time.perf_counter()
+        sim.step(0.1, 0.0, 1.0)
+        ms = (time.perf_counter() - t0) / round(1.0 / st.timestep) * 1e3
+        rows.append(
+            {
+                "grid": n,
+                "beta_least_work": g["least_work"],
+                "ratio_least_work": g["least_work"] / b1,
+                "beta_limit_surface": g["limit_surface"],
+                "ratio_limit_surface": g["limit_surface"] / b2,
+                "coulomb_0": float(bc[0]),
+                "coulomb_quarter": float(bc[1]),
+                "coulomb_half": float(bc[2]),
+                "ms_per_step": ms,
+            }
+        )
+        print(f"grid {n}x{n}: beta_lw {g['least_work']:.4f} beta_ls {g['limit_surface']:.4f} {ms:.3f} ms/step")
+    return rows
+
+
+def speed_study(speeds: list[float]) -> dict[str, Any]:
+    betas = grid_betas(BASE)
+    out: dict[str, Any] = {"speeds": speeds, "pushes": {}}
+    for push in (straight_push(), curved_push(betas["limit_surface"])):
+        refs = references(push, betas)
+        rows = []
+        for v in speeds:
+            run = run_push(push, v, BASE)
+            err = push_errors(push, run, refs)
+            rows.append({"speed": v, "errors": err, "wall": run["wall"], "sim_time": run["sim_time"], "detached": run["detached"]})
+            print(
+                f"{push.name} v={v:5.2f}: pos err/L  lw {err['beta_least_work']['pos']:.4f}  "
+                f"ls {err['beta_limit_surface']['pos']:.4f}  coulomb {err['coulomb']['pos']:.4f}  "
+                f"({run['wall']:.1f} s for {run['sim_time']:.1f} s)"
+            )
+            if v == speeds[0]:
+                slow_run = run
+        thresholds = {
+            name: crossing_speed(speeds, [r["errors"][name]["pos"] for r in rows]) for name in refs
+        }
+        s_dense = np.linspace(0.0, push.length, 400)
+        out["pushes"][push.name] = {
+            "push": push.__dict__,
+            "rows": rows,
+            "thresholds": thresholds,
+            "slow_path": slow_run["states"][:, :2].tolist(),
+            "ref_paths": {k: sol(s_dense).T[:, :2].tolist() for k, sol in refs.items()},
+        }
+    out["betas"] = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in betas.items()}
+    return out
+
+
+CONVERGENCE = [
+    ("default: dt 1 ms, tc 4 ms, 7x7, elliptic, sprung", {}),
+    ("dt 2 ms (tc 8 ms)", {"timestep": 2e-3, "contact_timeconst": 8e-3}),
+    ("dt 1 ms (tc 8 ms)", {"timestep": 1e-3, "contact_timeconst": 8e-3}),
+    ("dt 0.5 ms (tc 8 ms)", {"timestep": 5e-4, "contact_timeconst": 8e-3}),
+    ("dt 0.25 ms (tc 8 ms)", {"timestep": 2.5e-4, "contact_timeconst": 8e-3}),
+    ("dt 0.5 ms (tc 2 ms)", {"timestep": 5e-4, "contact_timeconst": 2e-3}),
+    ("tc 16 ms", {"contact_timeconst": 1.6e-2}),
+    ("grid 5x5", {"grid": 5}),
+    ("grid 9x9", {"grid": 9}),
+    ("grid 11x11", {"grid": 11}),
+    ("noslip 20 iterations", {"noslip_iterations": 20}),
+    ("impratio 1", {"impratio": 1.0}),
+    ("tolerance 1e-10", {"tolerance": 1e-10}),
+    ("mocap pusher", {"pusher": "mocap"}),
+    ("box height x2", {"height": 0.04}),
+    ("pyramidal cone", {"cone": "pyramidal"}),
+    ("rigid supports (no legs)", {"support": "rigid"}),
+]
+
+
+def convergence_study(speeds: list[float], quick: bool) -> list[dict[str, Any]]:
+    configs = CONVERGENCE[:4] + CONVERGENCE[-2:] if quick else CONVERGENCE
+    rows = []
+    for label, kw in configs:
+        st = replace(BASE, **kw)
+        betas = grid_betas(st)  # each grid compared with its own betas
+        push = curved_push(grid_betas(BASE)["limit_surface"])  # the same motion for all
+        refs = references(push, betas)
+        row: dict[str, Any] = {"label": label, "settings": kw}
+        for v in speeds:
+            run = run_push(push, v, st)
+            err = push_errors(push, run, refs)
+            row[f"v{v}"] = {
+                "coulomb": err["coulomb"]["pos"],
+                "limit_surface": err["beta_limit_surface"]["pos"],
+                "least_work": err["beta_least_work"]["pos"],
+                "heading_coulomb": err["coulomb"]["heading"],
+                "final_x": float(run["states"][-1, 0]),
+                "final_y": float(run["states"][-1, 1]),
+                "final_theta": float(run["states"][-1, 2]),
+                "ms_per_step": run["wall"] / max(run["steps"], 1) * 1e3,
+            }
+        rows.append(row)
+        print(label, {k: round(v["coulomb"], 5) for k, v in row.items() if k.startswith("v")})
+    return rows
+
+
+# --------------------------------------------------------------------------------------
+# scenarios: open and closed loop
+# --------------------------------------------------------------------------------------
+
+
+def scenario_study(v_max: float, controllers: list[str], names: list[str] | None) -> list[dict[str, Any]]:
+    from flatpush import load_scenario, plan
+    from flatpush.execution.base import ModelSimulator
+    from flatpush.execution.execute import execute
+    from flatpush.execution.reference import Reference, ScaledTimeLaw
+    from flatpush.planning.scenario import PusherLimits
+
+    rows = []
+    scen_dir = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
+    files = sorted(scen_dir.glob("*.yaml"))
+    for file in files:
+        if names and file.stem not in names:
+            continue
+        try:
+            scenario = load_scenario(file)
+        except Exception as exc:  # the invalid example
+            rows.append({"scenario": file.stem, "status": f"not a valid scenario: {exc}"})
+            continue
+        p = plan(scenario)
+        if not p.success or p.trajectory is None or p.time_law is None or p.path is None:
+            rows.append({"scenario": file.stem, "status": f"no plan: {p.status}"})
+            continue
+        vp_peak = float(np.max(p.trajectory.v_p))
+        scale = min(1.0, v_max / vp_peak)
+        lim = scenario.pusher
+        limits = PusherLimits(
+            lim.radius,
+            lim.max_speed * scale,
+            lim.max_turn_rate * scale,
+            None if lim.max_accel is None else lim.max_accel * scale * scale,
+            None if lim.max_angular_accel is None else lim.max_angular_accel * scale * scale,
+        )
+        ref = Reference(scenario.model(), p.path, ScaledTimeLaw(p.time_law, scale), limits)
+        for sim_name in ("model", "mujoco"):
+            for ctrl in controllers:
+                if sim_name == "model" and ctrl == "tvlqr":
+                    continue
+                sim: Any = MujocoSimulator(scenario) if sim_name == "mujoco" else ModelSimulator(scenario.model())
+                t0 = time.perf_counter()
+                run = execute(ref, ctrl, sim)
+                wall = time.perf_counter() - t0
+                m = run.metrics
+                row = {
+                    "scenario": file.stem,
+                    "status": "ok",
+                    "simulator": sim_name,
+                    "controller": ctrl,
+                    "plan_T": p.T,
+                    "plan_vp_peak": vp_peak,
+                    "time_scale": scale,
+                    "T": ref.T,
+                    "length": p.path_length,
+                    "final_position_error": m.final_position_error,
+                    "final_heading_error": m.final_heading_error,
+                    "max_deviation": m.max_deviation,
+                    "rms_deviation": m.rms_deviation,
+                    "contact_losses": m.contact_losses,
+                    "progress": m.progress,
+                    "duration": m.duration,
+                    "obstacle_contacts": sim.obstacle_contacts() if sim_name == "mujoco" else None,
+                    "wall": wall,
+                    "path": run.slider[:, :2].tolist(),
+                    "planned": ref.states[:, :2].tolist(),
+                    "obstacles": [o.tolist() for o in scenario.obstacles],
+                }
+                rows.append(row)
+                print(
+                    f"{file.stem:14s} {sim_name:6s} {ctrl:9s} scale {scale:.4f} T {ref.T:7.1f} s  "
+                    f"final {m.final_position_error:.3f} m  max dev {m.max_deviation:.3f} m  "
+                    f"obstacle contacts {row['obstacle_contacts']}  wall {wall:.1f} s"
+                )
+    return rows
+
+
+# --------------------------------------------------------------------------------------
+# output
+# --------------------------------------------------------------------------------------
+
+
+def _fmt_speed(v: float | None, vmax: float) -> str:
+    if v is None:
+        return f"> {vmax:g} (never above 2%)"
+    if v == 0.0:
+        return "none (above 2% at every speed)"
+    return f"{v:.2f}"
+
+
+def write_markdown(res: dict[str, Any], path: Path) -> None:
+    L: list[str] = []
+    b1, b2 = beta_uniform(1.0, 1.0), beta_limit_surface(1.0, 1.0)
+    L.append("## MuJoCo physics validation (`bench/mujoco_study.py`)\n")
+    L.append(
+        f"Slider a = b = 1 m, r = 0.2 m, mass {BASE.mass} kg, floor friction mu = {BASE.floor_friction}, "
+        f"{BASE.grid}x{BASE.grid} sprung supports, dt = {BASE.timestep * 1e3:g} ms, elliptic cones, "
+        f"MuJoCo {res['mujoco_version']}. Study time {res['wall_total']:.0f} s.\n"
+    )
+    L.append("### Support grid\n")
+    L.append(
+        f"Continuum (uniform pressure): beta_1 = {b1:.4f}, beta_2 = {b2:.4f}. "
+        "`coulomb(c)` is the exact quasi-static beta of the point supports for a push at offset c.\n"
+    )
+    L.append("| grid | beta least-work | / beta_1 | beta limit-surface | / beta_2 | coulomb(0) | coulomb(a/4) | coulomb(a/2) | ms / step |")
+    L.append("|---|---|---|---|---|---|---|---|---|")
+    for r in res["grid"]:
+        L.append(
+            f"| {r['grid']}x{r['grid']} | {r['beta_least_work']:.4f} | {r['ratio_least_work']:.4f} | "
+            f"{r['beta_limit_surface']:.4f} | {r['ratio_limit_surface']:.4f} | {r['coulomb_0']:.4f} | "
+            f"{r['coulomb_quarter']:.4f} | {r['coulomb_half']:.4f} | {r['ms_per_step']:.3f} |"
+        )
+    sp = res["speed"]
+    vmax = max(sp["speeds"])
+    for name, d in sp["pushes"].items():
+        push = d["push"]
+        L.append(f"\n### Quasi-static check: {name} push\n")
+        L.append(
+            f"c0 = {push['c0']:.3f} m, pusher curvature {push['kappa_p']:.4f} 1/m, pusher path {push['length']:.3f} m. "
+            "Largest centroid distance over the run / path length, and largest heading difference [rad].\n"
+        )
+        L.append("| v_p [m/s] | vs dk, beta least-work | vs dk, beta limit-surface | vs exact Coulomb | heading: lw / ls / Coulomb | detached samples | wall [s] |")
+        L.append("|---|---|---|---|---|---|---|")
+        for r in d["rows"]:
+            e = r["errors"]
+            L.append(
+                f"| {r['speed']:g} | {100 * e['beta_least_work']['pos']:.2f}% | {100 * e['beta_limit_surface']['pos']:.2f}% | "
+                f"{100 * e['coulomb']['pos']:.2f}% | {e['beta_least_work']['heading']:.3f} / "
+                f"{e['beta_limit_surface']['heading']:.3f} / {e['coulomb']['heading']:.3f} | {r['detached']} | {r['wall']:.1f} |"
+            )
+        th = d["thresholds"]
+        L.append(
+            f"\nSpeed below which the error stays within 2% of path length: dk least-work "
+            f"{_fmt_speed(th['beta_least_work'], vmax)}, dk limit-surface {_fmt_speed(th['beta_limit_surface'], vmax)}, "
+            f"exact Coulomb {_fmt_speed(th['coulomb'], vmax)} m/s.\n"
+        )
+    L.append("\n### Convergence (curved push)\n")
+    conv = res["convergence"]
+    keys = [k for k in conv[0] if k.startswith("v")]
+    head = " | ".join(f"{k[1:]} m/s: vs Coulomb / vs dk ls / final theta" for k in keys)
+    L.append(f"| settings | {head} | ms / step |")
+    L.append("|---|" + "---|" * len(keys) + "---|")
+    for r in conv:
+        cells = " | ".join(
+            f"{100 * r[k]['coulomb']:.3f}% / {100 * r[k]['limit_surface']:.2f}% / {r[k]['final_theta']:.4f}" for k in keys
+        )
+        L.append(f"| {r['label']} | {cells} | {r[keys[0]]['ms_per_step']:.3f} |")
+    if res.get("scenarios"):
+        L.append("\n### Example scenarios, open and closed loop\n")
+        L.append(
+            f"Plans slowed down uniformly so that the fastest pusher speed is {res['v_scenario']:.2f} m/s "
+            "(the planned speeds are far above the quasi-static range); the controllers' limits are scaled alike.\n"
+        )
+        L.append("| scenario | simulator | controller | time scale | T [s] | final pos err [m] | final heading err [rad] | max dev [m] | rms dev [m] | contact losses | obstacle contacts | wall [s] |")
+        L.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
+        for r in res["scenarios"]:
+            if r["status"] != "ok":
+                L.append(f"| {r['scenario']} | - | - | - | - | {r['status']} | | | | | | |")
+                continue
+            oc = "-" if r["obstacle_contacts"] is None else str(r["obstacle_contacts"])
+            L.append(
+                f"| {r['scenario']} | {r['simulator']} | {r['controller']} | {r['time_scale']:.4f} | {r['T']:.1f} | "
+                f"{r['final_position_error']:.3f} | {r['final_heading_error']:.3f} | {r['max_deviation']:.3f} | "
+                f"{r['rms_deviation']:.3f} | {r['contact_losses']} | {oc} | {r['wall']:.1f} |"
+            )
+    path.write_text("\n".join(L) + "\n")
+
+
+def plot(res: dict[str, Any], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 2, figsize=(11, 9))
+    sp = res["speed"]
+    speeds = sp["speeds"]
+    labels = {"beta_least_work": "eq. (dk), grid beta least-work", "beta_limit_surface": "eq. (dk), grid beta limit-surface", "coulomb": "exact Coulomb beta(c) of the grid"}
+    for ax, (name, d) in zip(axes[0], sp["pushes"].items(), strict=True):
+        for key, lab in labels.items():
+            ax.loglog(speeds, [100 * r["errors"][key]["pos"] for r in d["rows"]], "o-", label=lab)
+        ax.axhline(100 * THRESHOLD, color="k", ls="--", lw=1, label="2% of path length")
+        ax.set_xlabel("pusher speed v_p [m/s]")
+        ax.set_ylabel("max centroid error / path length [%]")
+        ax.set_title(f"{name} push: MuJoCo vs model")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    b = sp["betas"]
+    ax = axes[1, 0]
+    ax.plot(b["coulomb_c"], b["coulomb_beta"], label="exact Coulomb beta(c), 7x7 grid")
+    ax.axhline(b["least_work"], color="C1", ls="--", label=f"grid beta least-work {b['least_work']:.4f}")
+    ax.axhline(b["limit_surface"], color="C2", ls="--", label=f"grid beta limit-surface {b['limit_surface']:.4f}")
+    ax.set_xlabel("contact offset c [m]")
+    ax.set_ylabel("beta [m]")
+    ax.set_title("Which beta does Coulomb friction of the grid give?")
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
+    ax = axes[1, 1]
+    d = sp["pushes"]["curved"]
+    slow = np.array(d["slow_path"])
+    for key, lab in labels.items():
+        ref = np.array(d["ref_paths"][key])
+        ax.plot(ref[:, 0], ref[:, 1], label=lab)
+    ax.plot(slow[:, 0], slow[:, 1], "k:", lw=2, label=f"MuJoCo at {speeds[0]:g} m/s")
+    ax.set_aspect("equal")
+    ax.set_title("curved push: slider centroid paths")
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_scenarios(rows: list[dict[str, Any]], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Polygon
+
+    ok = [r for r in rows if r["status"] == "ok" and r["simulator"] == "mujoco"]
+    names = sorted({r["scenario"] for r in ok})
+    if not names:
+        return
+    fig, axes = plt.subplots(1, len(names), figsize=(5 * len(names), 5), squeeze=False)
+    for ax, name in zip(axes[0], names, strict=True):
+        runs = [r for r in ok if r["scenario"] == name]
+        for poly in runs[0]["obstacles"]:
+            ax.add_patch(Polygon(poly, closed=True, color="0.6"))
+        planned = np.array(runs[0]["planned"])
+        ax.plot(planned[:, 0], planned[:, 1], "k--", lw=1, label="plan")
+        for r in runs:
+            p = np.array(r["path"])
+            ax.plot(p[:, 0], p[:, 1], label=f"MuJoCo, {r['controller']}")
+        ax.set_aspect("equal")
+        ax.set_title(f"{name} (time scale {runs[0]['time_scale']:.3g})")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def main() -> None:
+    import mujoco
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer speeds, grids and settings")
+    ap.add_argument("--skip-scenarios", action="store_true")
+    ap.add_argument("--scenarios", nargs="*", help="only these example scenarios (file stems)")
+    ap.add_argument("--out", type=Path, default=RESULTS)
+    args = ap.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    speeds = [0.1, 0.5, 1.5] if args.quick else [0.03, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0]
+    grids = [3, 5, 7] if args.quick else [3, 5, 7, 9, 11, 15]
+    res: dict[str, Any] = {"mujoco_version": mujoco.__version__, "settings": BASE.__dict__}
+    res["grid"] = grid_study(grids)
+    res["speed"] = speed_study(speeds)
+    res["convergence"] = convergence_study([0.1, 0.5], args.quick)
+    # the quasi-static range for the scenarios: half the smallest speed at which MuJoCo
+    # departs from the exact Coulomb model by 2% (the model-form error of eq. (dk) is
+    # a separate, speed-independent part that feedback must absorb)
+    dyn = [d["thresholds"]["coulomb"] for d in res["speed"]["pushes"].values()]
+    dyn_ok = [v for v in dyn if v]
+    res["v_scenario"] = 0.5 * min(dyn_ok) if dyn_ok else 0.25
+    if not args.skip_scenarios:
+        res["scenarios"] = scenario_study(res["v_scenario"], ["open_loop", "flatness", "tvlqr"], args.scenarios)
+        plot_scenarios(res["scenarios"], args.out / "mujoco_scenarios.png")
+    res["wall_total"] = time.perf_counter() - start
+    write_markdown(res, args.out / "mujoco_study.md")
+    plot(res, args.out / "mujoco_quasistatic.png")
+    slim = {k: v for k, v in res.items() if k != "scenarios"}
+    slim["scenarios"] = [{k: v for k, v in r.items() if k not in ("path", "planned", "obstacles")} for r in res.get("scenarios", [])]
+    for d in slim["speed"]["pushes"].values():
+        d.pop("slow_path", None)
+        d.pop("ref_paths", None)
+    (args.out / "mujoco_study.json").write_text(json.dumps(slim, indent=1, default=float))
+    print(f"wrote {args.out / 'mujoco_study.md'} in {res['wall_total']:.0f} s")
+
+
+if __name__ == "__main__":
+    main()

@@ -185,6 +185,29 @@ class GeometricProblem:
         j, o = np.nonzero(d < distance)
         return np.column_stack([j, o]).astype(np.intp)
 
+    def missing_pairs(
+        self, control_points: NDArray[np.float64], pairs: NDArray[np.intp]
+    ) -> tuple[NDArray[np.intp], bool]:
+        """Pairs near a path that ``pairs`` lacks, and whether the path crosses one of them.
+
+        Returns
+        -------
+        extra : ndarray of int, shape (k, 2)
+            (grid index, piece index) pairs within half the activation distance.
+        crossed : bool
+            Whether a footprint overlaps a piece it had no separating line for (the NLP
+            should then restart from a path that does not).
+        """
+        known = {tuple(p) for p in pairs.tolist()}
+
+        def unknown(candidates: NDArray[np.intp]) -> NDArray[np.intp]:
+            rows = [p for p in candidates.tolist() if tuple(p) not in known]
+            return np.array(rows, dtype=np.intp).reshape(-1, 2)
+
+        extra = unknown(self.near_pairs(control_points, 0.5 * self.options.activation_distance, 1))
+        crossed = bool(extra.shape[0]) and bool(unknown(self.near_pairs(control_points, 1e-9)).shape[0])
+        return extra, crossed
+
     def _hyperplanes(
         self, control_points: NDArray[np.float64], pairs: NDArray[np.intp]
     ) -> NDArray[np.float64]:
@@ -455,21 +478,15 @@ def solve_geometric(
         result, H = problem.solve(P, pairs, hyper)
         total_time += result.wall_time
         total_iter += result.iterations
-        known = {tuple(p) for p in pairs.tolist()}
-
-        def unknown(candidates: NDArray[np.intp], known: set[tuple[int, ...]] = known) -> NDArray[np.intp]:
-            rows = [p for p in candidates.tolist() if tuple(p) not in known]
-            return np.array(rows, dtype=np.intp).reshape(-1, 2)
-
-        current = result.path.control_points
-        extra = unknown(problem.near_pairs(current, 0.5 * opts.activation_distance, 1))
+        extra, crossed = problem.missing_pairs(result.path.control_points, pairs)
         missing = extra.shape[0]
         if missing == 0:
             break
         pairs = np.vstack([pairs, extra])
-        if unknown(problem.near_pairs(current, 1e-9)).shape[0]:
+        if crossed:
             P, hyper = P_init, None  # went through an unconstrained piece: start again
         else:
+            current = result.path.control_points
             P, hyper = current, np.vstack([H, problem._hyperplanes(current, extra)])
     assert result is not None
     success = result.success and missing == 0

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -332,30 +332,45 @@ def _refined(
     p = scenario.pusher
     limits = TimingLimits(p.max_speed, p.max_turn_rate, p.max_accel, p.max_angular_accel)
     t0 = time.perf_counter()
-    ref = refine_path(problem, geo.path, law, limits)
-    info: dict[str, Any] = {
-        "status": ref.status,
-        "iterations": ref.iterations,
-        "wall_time_nlp": ref.wall_time,
-        "T_two_step": law.T,
-        "T_estimate": ref.T_estimate,
-        "used": False,
-    }
+    info: dict[str, Any] = {"T_two_step": law.T, "used": False, "attempts": []}
     stats["refine"] = info
     best = (geo.path, law, timing, report)
-    if ref.success:
+    margin = 0.0
+    for _ in range(1 + opts.max_repairs):
+        ref = refine_path(
+            replace(problem, options=replace(problem.options, clearance_margin=margin)), geo.path, law, limits
+        )
+        attempt: dict[str, Any] = {
+            "status": ref.status,
+            "iterations": ref.iterations,
+            "wall_time_nlp": ref.wall_time,
+            "T_estimate": ref.T_estimate,
+            "clearance_margin": margin,
+        }
+        info["attempts"].append(attempt)
+        if not ref.success:
+            break
         timing2, law2, _ = _timed(scenario, model, ref.path, opts)
-        if law2 is not None:
-            report2 = verify(scenario, ref.path, law2, 10 * geo.n_grid + 1, 10 * opts.n_timing + 1)
-            info["T_refined"] = law2.T
-            info["verified"] = report2.ok
-            if report2.ok and law2.T < law.T:
+        if law2 is None:
+            break
+        report2 = verify(scenario, ref.path, law2, 10 * geo.n_grid + 1, 10 * opts.n_timing + 1)
+        attempt.update(T_refined=law2.T, verified=report2.ok)
+        if report2.ok:
+            if law2.T < law.T:
                 best = (ref.path, law2, timing2, report2)
                 info["used"] = True
+            break
+        # a minimum-time path runs close to the obstacles: where it dips below the clearance
+        # between grid points, solve again with a margin
+        misses = [c for c in report2.failures if c.kind == "min" and "clearance" in c.name]
+        if not misses:
+            break
+        margin += 2.0 * max(c.limit - c.worst for c in misses) + 1e-3 * max(model.width, model.length)
+    info["status"] = info["attempts"][-1]["status"]
     info["T_two_step_over_T_refined"] = law.T / best[1].T
     info["wall_time"] = time.perf_counter() - t0
     say(
-        f"refinement: {ref.status}, T = {best[1].T:.4f} s (two-step {law.T:.4f} s, ratio "
+        f"refinement: {info['status']}, T = {best[1].T:.4f} s (two-step {law.T:.4f} s, ratio "
         f"{info['T_two_step_over_T_refined']:.4f}) ({info['wall_time']:.2f} s)"
     )
     return best

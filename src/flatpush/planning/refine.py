@@ -8,6 +8,10 @@ path rate ``w = tau_dot`` at the step-1 grid points together, with every step-1 
 the flat maps: ``v_p = w v_p_geo``, ``omega_p = w omega_geo`` (ERRATA 4), and accelerations
 as differences between grid points over the cell time ``2 h / (w_k + w_{k+1})`` (the same
 cell time that makes ``T = sum 2 h / (w_k + w_{k+1})`` exact for piecewise-linear ``z``).
+The velocity limits are also imposed at three points inside every cell, with ``z = w^2``
+linear in tau there as in the exact timing; without them the optimum hides turn-rate peaks
+between the nodes. Separating lines are added where the path comes near new obstacle
+pieces, as in step 1.
 
 The timing found here only shapes the path: the planner times the refined path again with
 the exact step 2 and verifies it, and keeps whichever of the two plans is faster.
@@ -17,14 +21,17 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, replace
+from typing import Any
 
 import casadi as ca
 import numpy as np
+from numpy.typing import NDArray
+from scipy.sparse import csc_matrix
 
 from ..flatness import flat_expressions
 from ..paths import BSplinePath
 from ..timing import PiecewiseZTimeLaw
-from .geometric import DEGREE, GeometricProblem, ipopt_options
+from .geometric import DEGREE, GeometricProblem, basis_matrices, ipopt_options
 from .timeopt import TimingLimits
 
 __all__ = ["RefineResult", "refine_path"]
@@ -61,6 +68,7 @@ def refine_path(
     law: PiecewiseZTimeLaw,
     limits: TimingLimits,
     grid_factor: int = 1,
+    n_control: int | None = None,
     max_iter: int = 3000,
 ) -> RefineResult:
     """Minimise the duration over path and timing jointly, from a two-step plan.
@@ -78,6 +86,9 @@ def refine_path(
         The refinement grid is this many times finer than step 1's; the limits hold at its
         nodes only, and a minimum-time path otherwise hides peaks of the turn rate between
         them.
+    n_control : int, optional
+        Control points of the refined spline; by default those of step 1. With more, the
+        two-step path is first refitted (least squares on dense samples) to start from it.
     max_iter : int
         IPOPT iteration limit.
 
@@ -87,17 +98,51 @@ def refine_path(
     """
     t0 = time.perf_counter()
     opts = replace(problem.options, n_grid=grid_factor * problem.options.n_grid)
-    problem = replace(problem, options=opts)
-    model = problem.model
+    n = problem.n_control if n_control is None else n_control
+    problem = replace(problem, options=opts, n_control=n)
+    if n != path.control_points.shape[0]:
+        tau_fit = np.linspace(0.0, 1.0, 40 * n)
+        path = BSplinePath.fit(tau_fit, path(tau_fit), n, DEGREE)
     window = max(2, opts.n_grid // 10)
     pairs = problem.near_pairs(path.control_points, opts.activation_distance, window)
-    nlp = problem.build(path.control_points, pairs, orders=5)
+    start = path.control_points
+    w0 = np.sqrt(np.interp(problem.tau, law.grid, law.z))
+    rounds, iterations = 0, 0
+    while True:
+        rounds += 1
+        P, w, stats = _solve(problem, start, pairs, w0, limits, max_iter)
+        iterations += int(stats.get("iter_count", 0))
+        extra, crossed = problem.missing_pairs(P, pairs)
+        if extra.shape[0] == 0 or rounds == 4:
+            break
+        pairs = np.vstack([pairs, extra])
+        if not crossed:
+            start = P
+    status = str(stats.get("return_status", "unknown"))
+    ok = (bool(stats.get("success", False)) or status == "Solved_To_Acceptable_Level") and extra.shape[0] == 0
+    tau = problem.tau
+    T_est = float(np.sum(2.0 * np.diff(tau) / np.maximum(w[:-1] + w[1:], 1e-300)))
+    return RefineResult(
+        ok, status, BSplinePath(problem.knots, P, DEGREE), T_est, iterations, time.perf_counter() - t0
+    )
+
+
+def _solve(
+    problem: GeometricProblem,
+    control_points: NDArray[np.float64],
+    pairs: NDArray[np.intp],
+    w0: NDArray[np.float64],
+    limits: TimingLimits,
+    max_iter: int,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], dict[str, Any]]:
+    """One joint NLP: control points, path rates and IPOPT's statistics."""
+    model = problem.model
+    nlp = problem.build(control_points, pairs, orders=5)
     d = nlp.derivs
     expr = flat_expressions([(dk[:, 0], dk[:, 1]) for dk in d], model.beta, model.alpha, ops=ca)
     v_geo, w_geo = expr["v_p"], expr["omega_p"]
-    tau = problem.tau
-    n_pts = tau.size
-    h = ca.DM(np.diff(tau))
+    n_pts = problem.tau.size
+    h = ca.DM(np.diff(problem.tau))
     W = ca.SX.sym("w", n_pts)
     pair_sum = W[:-1] + W[1:]
     duration = ca.sum1(2.0 * h / pair_sum)
@@ -109,11 +154,25 @@ def refine_path(
             g.append((value[1:] - value[:-1]) * pair_sum / (2.0 * h))
             lbg.append(np.full(n_pts - 1, -bound))
             ubg.append(np.full(n_pts - 1, bound))
+    # the limits between the nodes too, at three points per cell, where z = w^2 is linear in
+    # tau as in the exact timing: otherwise the optimum hides turn-rate peaks between nodes
+    tau = problem.tau
+    frac = np.array([0.25, 0.5, 0.75])
+    k = np.repeat(np.arange(n_pts - 1), frac.size)
+    f = np.tile(frac, n_pts - 1)
+    inner = tau[k] + f * np.diff(tau)[k]
+    P_sym = ca.reshape(nlp.x[: 2 * nlp.n_control], nlp.n_control, 2)
+    mats = basis_matrices(problem.knots, nlp.n_control, inner, orders=5)
+    between = [ca.DM(csc_matrix(np.where(np.abs(m) > 1e-14, m, 0.0))) @ P_sym for m in mats]
+    ex = flat_expressions([(dk[:, 0], dk[:, 1]) for dk in between], model.beta, model.alpha, ops=ca)
+    z_inner = (1.0 - ca.DM(f)) * W[k.tolist()] ** 2 + ca.DM(f) * W[(k + 1).tolist()] ** 2
+    g += [z_inner * ex["v_p"] ** 2, z_inner * ex["omega_p"] ** 2]
+    lbg += [np.full(inner.size, -np.inf)] * 2
+    ubg += [np.full(inner.size, limits.max_speed**2), np.full(inner.size, limits.max_turn_rate**2)]
     x = ca.vertcat(nlp.x, W)
     lbx = np.concatenate([np.full(nlp.x.numel(), -np.inf), np.zeros(n_pts)])
     ubx = np.concatenate([np.full(nlp.x.numel(), np.inf), np.full(n_pts, np.inf)])
     ubx[-n_pts] = ubx[-1] = 0.0  # at rest at both ends
-    w0 = np.sqrt(np.interp(tau, law.grid, law.z))
     solver = ca.nlpsol(
         "refine",
         "ipopt",
@@ -127,18 +186,6 @@ def refine_path(
         lbg=np.concatenate(lbg),
         ubg=np.concatenate(ubg),
     )
-    stats = solver.stats()
-    xs = np.asarray(sol["x"]).ravel()
-    P, _ = nlp.unpack(xs)
-    w = xs[-n_pts:]
-    status = str(stats.get("return_status", "unknown"))
-    ok = bool(stats.get("success", False)) or status == "Solved_To_Acceptable_Level"
-    T_est = float(np.sum(2.0 * np.diff(tau) / np.maximum(w[:-1] + w[1:], 1e-300)))
-    return RefineResult(
-        ok,
-        status,
-        BSplinePath(problem.knots, P, DEGREE),
-        T_est,
-        int(stats.get("iter_count", 0)),
-        time.perf_counter() - t0,
-    )
+    xs = np.asarray(sol["x"], dtype=np.float64).ravel()
+    control_points, _ = nlp.unpack(xs)
+    return control_points, xs[-n_pts:], solver.stats()

@@ -72,7 +72,9 @@ def grid_betas(settings: MujocoSettings, model: SliderPusher = SLIDER) -> dict[s
     }
 
 
-def rollout_along_arc(beta: Any, alpha: float, x0: NDArray[np.float64], phi0: float, kappa_p: float, length: float) -> Any:
+def rollout_along_arc(
+    beta: Any, alpha: float, x0: NDArray[np.float64], phi0: float, kappa_p: float, length: float
+) -> Any:
     """Eq. (dk) driven by a unit-speed pusher (``omega_p = kappa_p``) over arc length s.
 
     ``beta`` is a number or a callable beta(c). Returns the dense solution of
@@ -82,7 +84,9 @@ def rollout_along_arc(beta: Any, alpha: float, x0: NDArray[np.float64], phi0: fl
 
     def rhs(_: float, y: NDArray[np.float64]) -> list[float]:
         phi = y[4] - y[2]
-        rates = dk_rates(y[2], y[3], -math.sin(phi), math.cos(phi), float(beta_of(y[3])), alpha, math.sin, math.cos)
+        rates = dk_rates(
+            y[2], y[3], -math.sin(phi), math.cos(phi), float(beta_of(y[3])), alpha, math.sin, math.cos
+        )
         return [*rates, kappa_p]
 
     y0 = [*x0[:3], x0[3], x0[2] + phi0]
@@ -236,7 +240,9 @@ def grid_study(grids: list[int]) -> list[dict[str, Any]]:
                 "ms_per_step": ms,
             }
         )
-        print(f"grid {n}x{n}: beta_lw {g['least_work']:.4f} beta_ls {g['limit_surface']:.4f} {ms:.3f} ms/step")
+        print(
+            f"grid {n}x{n}: beta_lw {g['least_work']:.4f} beta_ls {g['limit_surface']:.4f} {ms:.3f} ms/step"
+        )
     return rows
 
 
@@ -249,7 +255,15 @@ def speed_study(speeds: list[float]) -> dict[str, Any]:
         for v in speeds:
             run = run_push(push, v, BASE)
             err = push_errors(push, run, refs)
-            rows.append({"speed": v, "errors": err, "wall": run["wall"], "sim_time": run["sim_time"], "detached": run["detached"]})
+            rows.append(
+                {
+                    "speed": v,
+                    "errors": err,
+                    "wall": run["wall"],
+                    "sim_time": run["sim_time"],
+                    "detached": run["detached"],
+                }
+            )
             print(
                 f"{push.name} v={v:5.2f}: pos err/L  lw {err['beta_least_work']['pos']:.4f}  "
                 f"ls {err['beta_limit_surface']['pos']:.4f}  coulomb {err['coulomb']['pos']:.4f}  "
@@ -257,9 +271,7 @@ def speed_study(speeds: list[float]) -> dict[str, Any]:
             )
             if v == speeds[0]:
                 slow_run = run
-        thresholds = {
-            name: crossing_speed(speeds, [r["errors"][name]["pos"] for r in rows]) for name in refs
-        }
+        thresholds = {name: crossing_speed(speeds, [r["errors"][name]["pos"] for r in rows]) for name in refs}
         s_dense = np.linspace(0.0, push.length, 400)
         out["pushes"][push.name] = {
             "push": push.__dict__,
@@ -362,7 +374,9 @@ def scenario_study(v_max: float, controllers: list[str], names: list[str] | None
             for ctrl in controllers:
                 if sim_name == "model" and ctrl == "tvlqr":
                     continue
-                sim: Any = MujocoSimulator(scenario) if sim_name == "mujoco" else ModelSimulator(scenario.model())
+                sim: Any = (
+                    MujocoSimulator(scenario) if sim_name == "mujoco" else ModelSimulator(scenario.model())
+                )
                 t0 = time.perf_counter()
                 run = execute(ref, ctrl, sim)
                 wall = time.perf_counter() - t0
@@ -426,7 +440,9 @@ def write_markdown(res: dict[str, Any], path: Path) -> None:
         f"Continuum (uniform pressure): beta_1 = {b1:.4f}, beta_2 = {b2:.4f}. "
         "`coulomb(c)` is the exact quasi-static beta of the point supports for a push at offset c.\n"
     )
-    L.append("| grid | beta least-work | / beta_1 | beta limit-surface | / beta_2 | coulomb(0) | coulomb(a/4) | coulomb(a/2) | ms / step |")
+    L.append(
+        "| grid | beta least-work | / beta_1 | beta limit-surface | / beta_2 | coulomb(0) | coulomb(a/4) | coulomb(a/2) | ms / step |"
+    )
     L.append("|---|---|---|---|---|---|---|---|---|")
     for r in res["grid"]:
         L.append(
@@ -443,7 +459,9 @@ def write_markdown(res: dict[str, Any], path: Path) -> None:
             f"c0 = {push['c0']:.3f} m, pusher curvature {push['kappa_p']:.4f} 1/m, pusher path {push['length']:.3f} m. "
             "Largest centroid distance over the run / path length, and largest heading difference [rad].\n"
         )
-        L.append("| v_p [m/s] | vs dk, beta least-work | vs dk, beta limit-surface | vs exact Coulomb | heading: lw / ls / Coulomb | detached samples | wall [s] |")
+        L.append(
+            "| v_p [m/s] | vs dk, beta least-work | vs dk, beta limit-surface | vs exact Coulomb | heading: lw / ls / Coulomb | detached samples | wall [s] |"
+        )
         L.append("|---|---|---|---|---|---|---|")
         for r in d["rows"]:
             e = r["errors"]
@@ -466,7 +484,8 @@ def write_markdown(res: dict[str, Any], path: Path) -> None:
     L.append("|---|" + "---|" * len(keys) + "---|")
     for r in conv:
         cells = " | ".join(
-            f"{100 * r[k]['coulomb']:.3f}% / {100 * r[k]['limit_surface']:.2f}% / {r[k]['final_theta']:.4f}" for k in keys
+            f"{100 * r[k]['coulomb']:.3f}% / {100 * r[k]['limit_surface']:.2f}% / {r[k]['final_theta']:.4f}"
+            for k in keys
         )
         L.append(f"| {r['label']} | {cells} | {r[keys[0]]['ms_per_step']:.3f} |")
     if res.get("scenarios"):
@@ -475,7 +494,9 @@ def write_markdown(res: dict[str, Any], path: Path) -> None:
             f"Plans slowed down uniformly so that the fastest pusher speed is {res['v_scenario']:.2f} m/s "
             "(the planned speeds are far above the quasi-static range); the controllers' limits are scaled alike.\n"
         )
-        L.append("| scenario | simulator | controller | time scale | T [s] | final pos err [m] | final heading err [rad] | max dev [m] | rms dev [m] | contact losses | obstacle contacts | wall [s] |")
+        L.append(
+            "| scenario | simulator | controller | time scale | T [s] | final pos err [m] | final heading err [rad] | max dev [m] | rms dev [m] | contact losses | obstacle contacts | wall [s] |"
+        )
         L.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
         for r in res["scenarios"]:
             if r["status"] != "ok":
@@ -499,7 +520,11 @@ def plot(res: dict[str, Any], path: Path) -> None:
     fig, axes = plt.subplots(2, 2, figsize=(11, 9))
     sp = res["speed"]
     speeds = sp["speeds"]
-    labels = {"beta_least_work": "eq. (dk), grid beta least-work", "beta_limit_surface": "eq. (dk), grid beta limit-surface", "coulomb": "exact Coulomb beta(c) of the grid"}
+    labels = {
+        "beta_least_work": "eq. (dk), grid beta least-work",
+        "beta_limit_surface": "eq. (dk), grid beta limit-surface",
+        "coulomb": "exact Coulomb beta(c) of the grid",
+    }
     for ax, (name, d) in zip(axes[0], sp["pushes"].items(), strict=True):
         for key, lab in labels.items():
             ax.loglog(speeds, [100 * r["errors"][key]["pos"] for r in d["rows"]], "o-", label=lab)
@@ -513,7 +538,9 @@ def plot(res: dict[str, Any], path: Path) -> None:
     ax = axes[1, 0]
     ax.plot(b["coulomb_c"], b["coulomb_beta"], label="exact Coulomb beta(c), 7x7 grid")
     ax.axhline(b["least_work"], color="C1", ls="--", label=f"grid beta least-work {b['least_work']:.4f}")
-    ax.axhline(b["limit_surface"], color="C2", ls="--", label=f"grid beta limit-surface {b['limit_surface']:.4f}")
+    ax.axhline(
+        b["limit_surface"], color="C2", ls="--", label=f"grid beta limit-surface {b['limit_surface']:.4f}"
+    )
     ax.set_xlabel("contact offset c [m]")
     ax.set_ylabel("beta [m]")
     ax.set_title("Which beta does Coulomb friction of the grid give?")
@@ -588,13 +615,18 @@ def main() -> None:
     dyn_ok = [v for v in dyn if v]
     res["v_scenario"] = 0.5 * min(dyn_ok) if dyn_ok else 0.25
     if not args.skip_scenarios:
-        res["scenarios"] = scenario_study(res["v_scenario"], ["open_loop", "flatness", "tvlqr"], args.scenarios)
+        res["scenarios"] = scenario_study(
+            res["v_scenario"], ["open_loop", "flatness", "tvlqr"], args.scenarios
+        )
         plot_scenarios(res["scenarios"], args.out / "mujoco_scenarios.png")
     res["wall_total"] = time.perf_counter() - start
     write_markdown(res, args.out / "mujoco_study.md")
     plot(res, args.out / "mujoco_quasistatic.png")
     slim = {k: v for k, v in res.items() if k != "scenarios"}
-    slim["scenarios"] = [{k: v for k, v in r.items() if k not in ("path", "planned", "obstacles")} for r in res.get("scenarios", [])]
+    slim["scenarios"] = [
+        {k: v for k, v in r.items() if k not in ("path", "planned", "obstacles")}
+        for r in res.get("scenarios", [])
+    ]
     for d in slim["speed"]["pushes"].values():
         d.pop("slow_path", None)
         d.pop("ref_paths", None)

@@ -552,8 +552,19 @@ class MujocoSimulator:
         self._slider_body = self.mj_model.body("slider").id
         self._slider_geom = self.mj_model.geom("slider").id
         self._pusher_geom = self.mj_model.geom("pusher").id
-        self._obstacle_geoms = frozenset(
-            g for g in range(self.mj_model.ngeom) if (self.mj_model.geom(g).name or "").startswith("obstacle")
+        self._obstacle_geoms = np.array(
+            [
+                g
+                for g in range(self.mj_model.ngeom)
+                if (self.mj_model.geom(g).name or "").startswith("obstacle")
+            ],
+            dtype=np.int64,
+        )
+        # the obstacle geoms are built one after another: a range test finds them
+        self._obstacle_range = (
+            (int(self._obstacle_geoms.min()), int(self._obstacle_geoms.max()))
+            if self._obstacle_geoms.size
+            else None
         )
         self._pusher_body = self.mj_model.body("pusher").id
         if base.pusher == "joint":
@@ -696,14 +707,13 @@ class MujocoSimulator:
         pushed face ``y = -b/2``); None when MuJoCo reports no pusher-slider contact.
         """
         d = self.mj_data
-        touching = False
-        for i in range(d.ncon):
-            con = d.contact[i]
-            pair = {int(con.geom1), int(con.geom2)}
-            if pair == {self._slider_geom, self._pusher_geom} and con.dist <= 0.0:
-                touching = True
-                break
-        if not touching:
+        if d.ncon == 0:
+            return None
+        geom = d.contact.geom
+        pair = ((geom[:, 0] == self._slider_geom) & (geom[:, 1] == self._pusher_geom)) | (
+            (geom[:, 0] == self._pusher_geom) & (geom[:, 1] == self._slider_geom)
+        )
+        if not np.any(pair & (d.contact.dist <= 0.0)):
             return None
         return float(self.pusher_in_slider_frame()[0])
 
@@ -765,18 +775,22 @@ class MujocoSimulator:
         return np.concatenate([[self.time], self.slider_pose(), self._pose])
 
     def _count_obstacle_contacts(self) -> None:
-        if not self._obstacle_geoms:
+        if self._obstacle_range is None:
             return
         d = self.mj_data
-        for i in range(d.ncon):
-            con = d.contact[i]
-            g1, g2 = int(con.geom1), int(con.geom2)
-            if (g1 in self._obstacle_geoms or g2 in self._obstacle_geoms) and con.dist <= 0.0:
-                self._contacts += 1
-                if len(self._contact_log) < 1000:
-                    other = g2 if g1 in self._obstacle_geoms else g1
-                    self._contact_log.append((self.time, str(self.mj_model.geom(other).name)))
-                return
+        if d.ncon == 0:
+            return
+        lo, hi = self._obstacle_range
+        geom = d.contact.geom
+        on_obstacle = (geom >= lo) & (geom <= hi)
+        hit = on_obstacle.any(axis=1) & (d.contact.dist <= 0.0)
+        if not hit.any():
+            return
+        self._contacts += 1
+        if len(self._contact_log) < 1000:
+            i = int(np.argmax(hit))
+            other = int(geom[i, 1] if on_obstacle[i, 0] else geom[i, 0])
+            self._contact_log.append((self.time, str(self.mj_model.geom(other).name)))
 
 
 # --------------------------------------------------------------------------------------
@@ -793,7 +807,7 @@ def render_gif(
     size: tuple[int, int] = (640, 480),
     backend: Literal["auto", "mujoco", "matplotlib"] = "auto",
 ) -> RenderResult:
-    """Write a GIF (or MP4 by suffix) of the run recorded by ``sim`` since its last reset.
+    """Write a GIF of the run recorded by ``sim`` since its last reset.
 
     Frames are taken from :meth:`MujocoSimulator.history` at ``fps`` frames per second of
     video, ``speedup`` seconds of simulation per second of video. With ``backend='auto'``
@@ -806,6 +820,8 @@ def render_gif(
         The path, the backend used and the number of frames.
     """
     out = Path(path)
+    if out.suffix.lower() != ".gif":
+        raise InvalidInputError(f"path: expected a .gif file, got {str(out)!r}")
     hist = sim.history()
     if hist.shape[0] < 1:
         raise InvalidInputError("sim: expected a simulator with a recorded run (call reset and step first)")

@@ -135,6 +135,7 @@ class Row:
     step1_ipopt: Runs = field(default_factory=Runs)
     step1_slsqp: Runs = field(default_factory=Runs)
     step2_flat: Runs = field(default_factory=Runs)
+    step2_greedy: Runs = field(default_factory=Runs)
     step2_toppra: Runs = field(default_factory=Runs)
     flat_ok: bool = False
     refined_ok: bool = False
@@ -179,6 +180,9 @@ def measure(
     n_geo = 10 * p.geometric.n_grid + 1
     for _ in range(max(repeats, 5)):
         row.step2_flat.run(lambda: flatpush_step2(sc, p.path, opts.n_timing))
+        row.step2_greedy.run(
+            lambda: optimal_timing(sc.model(), p.path, timing_limits(sc), n_grid=opts.n_timing)
+        )
         res = solve_toppra(sc, p.path, opts.n_timing, n_geo)
         row.step2_toppra.times.append(res.wall_time)  # toppra's solve, not the verification
         row.step2_toppra.result = res
@@ -327,13 +331,17 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
     lines += [
         "### Step 2 on the planner's path: flatpush against toppra (1000 cells)",
         "",
-        "| scenario | flatpush ok | toppra ok | flatpush [ms] | toppra [ms] | toppra + joint path [ms] | time ratio | flatpush T [s] | toppra T [s] | T ratio - 1 | T verified flatpush / toppra |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "flatpush as the planner calls it (TOPP-RA, polished by the barrier method where the greedy",
+        "pass is not certified optimal), and its greedy pass alone (what toppra computes); T is the",
+        "node-wise optimum, 'verified' after the planner's uniform scaling for between-node peaks.",
+        "",
+        "| scenario | flatpush ok | toppra ok | flatpush [ms] | flatpush greedy [ms] | toppra [ms] | toppra + joint path [ms] | time ratio | greedy time ratio | flatpush T [s] | toppra T [s] | T ratio - 1 | greedy T ratio - 1 | T verified flatpush / toppra |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         if r.step2_flat.result is None:
             continue
-        a, b = r.step2_flat.result, r.step2_toppra.result
+        a, b, gr = r.step2_flat.result, r.step2_toppra.result, r.step2_greedy.result
         lines.append(
             "| "
             + " | ".join(
@@ -342,12 +350,15 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
                     _yes(bool(a.success)),
                     _yes(bool(b.success)),
                     _f(1e3 * r.step2_flat.median, 3),
+                    _f(1e3 * r.step2_greedy.median, 3),
                     _f(1e3 * r.step2_toppra.median, 3),
                     _f(1e3 * b.wall_time_with_path, 3),
                     _ratio(r.step2_flat.median, r.step2_toppra.median),
+                    _ratio(r.step2_greedy.median, r.step2_toppra.median),
                     _f(a.T, 7),
                     _f(b.T, 7),
                     f"{a.T / b.T - 1:+.1e}" if np.isfinite(b.T) else "-",
+                    f"{gr.T / b.T - 1:+.1e}" if np.isfinite(b.T) else "-",
                     _ratio(r.flat.result.T, b.T_verified),
                 ]
             )

@@ -209,7 +209,7 @@ def tables(data: dict[str, Any]) -> str:
                         continue
                     cells = [" / ".join(f"{v:.3g}" for v in _stats(rows, m)) for m in METRICS]
                     loss = float(np.median([r["contact_losses"] for r in rows]))
-                    dur = float(np.median([r["duration"] * scale / r["planned_duration"] for r in rows]))
+                    dur = float(np.median([r["duration"] / (r["planned_duration"] * scale) for r in rows]))
                     out.append(
                         f"| {case} | {ctrl} | {scale} | {' | '.join(cells)} | {_fails(rows)}/{len(rows)} "
                         f"| {loss:.0f} | {dur:.2f} |"
@@ -224,7 +224,7 @@ def tables(data: dict[str, Any]) -> str:
             if not rows:
                 continue
             pos, dev = _stats(rows, "final_position_error"), _stats(rows, "max_deviation")
-            dur = float(np.median([r["duration"] * scale / r["planned_duration"] for r in rows]))
+            dur = float(np.median([r["duration"] / (r["planned_duration"] * scale) for r in rows]))
             out.append(
                 f"| {ctrl} | {scale} | {pos[0]:.3g} | {pos[1]:.3g} | {dev[0]:.3g} | {dev[1]:.3g} "
                 f"| {_fails(rows)}/{len(rows)} | {dur:.2f} |"

@@ -52,6 +52,7 @@ RESULTS = Path(__file__).resolve().parent / "results"
 SLIDER = SliderPusher(1.0, 1.0, 0.2)  # the paper's example geometry (a = b = 1, r = 0.2)
 DT_CTRL = 0.01  # command period of the quasi-static study [s]
 THRESHOLD = 0.02  # "holds within 2% of path length"
+GIF_SCENARIO = "two-blocks"  # the closed-loop run rendered to bench/results/mujoco_run.gif
 BASE = MujocoSettings()
 
 
@@ -194,6 +195,21 @@ def references(push: Push, betas: dict[str, Any], model: SliderPusher = SLIDER) 
     }
 
 
+def fit_constant_beta(push: Push, run: dict[str, Any], model: SliderPusher = SLIDER) -> tuple[float, float]:
+    """The constant beta whose eq. (dk) best matches a MuJoCo run (largest centroid error)."""
+    from scipy.optimize import minimize_scalar
+
+    x0 = np.array([0.0, 0.0, 0.0, push.c0])
+
+    def err(beta: float) -> float:
+        sol = rollout_along_arc(beta, model.alpha, x0, push.phi0, push.kappa_p, push.length)
+        ref = sol(run["s"]).T
+        return float(np.hypot(*(run["states"][:, :2] - ref[:, :2]).T).max() / push.length)
+
+    res = minimize_scalar(err, bounds=(0.15, 0.6), method="bounded", options={"xatol": 1e-4})
+    return float(res.x), float(res.fun)
+
+
 def crossing_speed(speeds: list[float], errors: list[float], level: float = THRESHOLD) -> float | None:
     """The speed at which the error first exceeds ``level`` (log-log interpolation).
 
@@ -272,11 +288,15 @@ def speed_study(speeds: list[float]) -> dict[str, Any]:
             if v == speeds[0]:
                 slow_run = run
         thresholds = {name: crossing_speed(speeds, [r["errors"][name]["pos"] for r in rows]) for name in refs}
+        best_beta, best_err = fit_constant_beta(push, slow_run)
+        print(f"{push.name}: best constant beta at {speeds[0]} m/s: {best_beta:.4f} ({100 * best_err:.2f}%)")
         s_dense = np.linspace(0.0, push.length, 400)
         out["pushes"][push.name] = {
             "push": push.__dict__,
             "rows": rows,
             "thresholds": thresholds,
+            "best_beta": best_beta,
+            "best_beta_error": best_err,
             "slow_path": slow_run["states"][:, :2].tolist(),
             "ref_paths": {k: sol(s_dense).T[:, :2].tolist() for k, sol in refs.items()},
         }
@@ -337,7 +357,9 @@ def convergence_study(speeds: list[float], quick: bool) -> list[dict[str, Any]]:
 # --------------------------------------------------------------------------------------
 
 
-def scenario_study(v_max: float, controllers: list[str], names: list[str] | None) -> list[dict[str, Any]]:
+def scenario_study(
+    v_max: float, controllers: list[str], names: list[str] | None, gif: Path | None = None
+) -> list[dict[str, Any]]:
     from flatpush import load_scenario, plan
     from flatpush.execution.base import ModelSimulator
     from flatpush.execution.execute import execute
@@ -404,6 +426,23 @@ def scenario_study(v_max: float, controllers: list[str], names: list[str] | None
                     "planned": ref.states[:, :2].tolist(),
                     "obstacles": [o.tolist() for o in scenario.obstacles],
                 }
+                if (
+                    gif is not None
+                    and sim_name == "mujoco"
+                    and ctrl == "flatness"
+                    and file.stem == GIF_SCENARIO
+                ):
+                    from flatpush.execution.mujoco_sim import render_gif
+
+                    speedup = max(1.0, ref.T / 20.0)  # about 20 s of video
+                    rendered = render_gif(sim, gif, fps=5.0, speedup=speedup, size=(480, 360))
+                    row["gif"] = {
+                        "path": rendered.path.name,
+                        "backend": rendered.backend,
+                        "frames": rendered.frames,
+                        "message": rendered.message,
+                        "scenario": file.stem,
+                    }
                 rows.append(row)
                 print(
                     f"{file.stem:14s} {sim_name:6s} {ctrl:9s} scale {scale:.4f} T {ref.T:7.1f} s  "
@@ -474,7 +513,8 @@ def write_markdown(res: dict[str, Any], path: Path) -> None:
         L.append(
             f"\nSpeed below which the error stays within 2% of path length: dk least-work "
             f"{_fmt_speed(th['beta_least_work'], vmax)}, dk limit-surface {_fmt_speed(th['beta_limit_surface'], vmax)}, "
-            f"exact Coulomb {_fmt_speed(th['coulomb'], vmax)} m/s.\n"
+            f"exact Coulomb {_fmt_speed(th['coulomb'], vmax)} m/s. Best constant beta for MuJoCo's "
+            f"slowest run: {d['best_beta']:.4f} m ({100 * d['best_beta_error']:.2f}% of path length).\n"
         )
     L.append("\n### Convergence (curved push)\n")
     conv = res["convergence"]
@@ -490,6 +530,12 @@ def write_markdown(res: dict[str, Any], path: Path) -> None:
         L.append(f"| {r['label']} | {cells} | {r[keys[0]]['ms_per_step']:.3f} |")
     if res.get("scenarios"):
         L.append("\n### Example scenarios, open and closed loop\n")
+        gifs = [r["gif"] for r in res["scenarios"] if "gif" in r]
+        if gifs:
+            g = gifs[0]
+            L.append(
+                f"Rendered run: `{g['path']}` ({g['scenario']}, flatness controller, {g['frames']} frames, backend {g['backend']}: {g['message']}).\n"
+            )
         L.append(
             f"Plans slowed down uniformly so that the fastest pusher speed is {res['v_scenario']:.2f} m/s "
             "(the planned speeds are far above the quasi-static range); the controllers' limits are scaled alike.\n"

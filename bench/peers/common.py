@@ -2,15 +2,17 @@
 
 The peers start from exactly the planner's initial guess: the candidate routes of
 ``flatpush.planning.planner._candidates`` (visibility graphs, one route per homotopy class,
-shortest bound first), with the heading leads of ``_with_heading_leads`` and the least-squares
-B-spline fit of ``control_points_from_route``, on the grid size the planner picks for that
-candidate (``planner._problem``). The number of control points copies
-``planner._solve_candidate``, which computes it inline.
+shortest bound first), and for each the step-1 problem and initial B-spline that
+``planner._solve_candidate`` builds (heading leads, least-squares fit, number of control
+points, grid size). The planner exposes no function for that last part, so
+:func:`candidates` runs ``_solve_candidate`` with its solver swapped for a recorder.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
+from unittest import mock
 
 import numpy as np
 import shapely
@@ -19,10 +21,10 @@ from scipy.ndimage import minimum_filter1d
 
 from flatpush.model import SliderPusher
 from flatpush.paths import BSplinePath
+from flatpush.planning import planner
 from flatpush.planning.geometric import DEGREE, GeometricProblem
 from flatpush.planning.obstacles import Obstacles
-from flatpush.planning.planner import PlannerOptions, _candidates, _problem, _with_heading_leads
-from flatpush.planning.routes import control_points_from_route
+from flatpush.planning.planner import PlannerOptions
 from flatpush.planning.scenario import Scenario
 from flatpush.planning.timeopt import TimingLimits
 
@@ -75,21 +77,39 @@ def timing_limits(scenario: Scenario) -> TimingLimits:
     return TimingLimits(p.max_speed, p.max_turn_rate, p.max_accel, p.max_angular_accel)
 
 
+class _Captured(Exception):
+    """Raised by the recorder that stands in for step 1's solver in :func:`_planner_start`."""
+
+
+def _planner_start(
+    scenario: Scenario, model: SliderPusher, obstacles: Obstacles, cand: object, opts: PlannerOptions
+) -> tuple[GeometricProblem, NDArray[np.float64]]:
+    """Step 1's problem and initial control points exactly as ``planner._solve_candidate``
+    builds them (its sizing rules change with the planner): its ``solve_geometric`` is replaced
+    by a recorder for the duration of the call, which stops it before any solve."""
+    seen: dict[str, Any] = {}
+
+    def record(problem: GeometricProblem, initial: NDArray[np.float64], *args: Any, **kwargs: Any) -> None:
+        seen["problem"], seen["initial"] = problem, np.array(initial, dtype=np.float64)
+        raise _Captured
+
+    with mock.patch.object(planner, "solve_geometric", record):
+        try:
+            planner._solve_candidate(scenario, model, obstacles, cand, opts)  # type: ignore[arg-type]
+        except _Captured:
+            pass
+    return seen["problem"], seen["initial"]
+
+
 def candidates(scenario: Scenario, options: PlannerOptions | None = None) -> list[Candidate]:
     """The planner's candidate routes, shortest bound first, each with its initial spline."""
     opts = options or PlannerOptions()
     model = scenario.model()
     obstacles = Obstacles.from_vertices(list(scenario.obstacles))
     out = []
-    for cand in _candidates(scenario, model, opts)[: opts.max_candidates]:
-        points = _with_heading_leads(cand.guess, scenario, model)
-        n_control = int(np.clip(6 + 2 * (points.shape[0] - 2), 8, 24))  # as planner._solve_candidate
-        problem = _problem(scenario, model, obstacles, n_control, opts)
-        out.append(
-            Candidate(
-                cand.bound, control_points_from_route(points, n_control), problem.options.n_grid, problem
-            )
-        )
+    for cand in planner._candidates(scenario, model, opts)[: opts.max_candidates]:
+        problem, initial = _planner_start(scenario, model, obstacles, cand, opts)
+        out.append(Candidate(cand.bound, initial, problem.options.n_grid, problem))
     return out
 
 

@@ -638,7 +638,7 @@ def plot_scenarios(rows: list[dict[str, Any]], path: Path) -> None:
 
 
 def main() -> None:
-    import mujoco
+    from importlib.metadata import version
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer speeds, grids and settings")
@@ -650,7 +650,7 @@ def main() -> None:
     start = time.perf_counter()
     speeds = [0.1, 0.5, 1.5] if args.quick else [0.03, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0]
     grids = [3, 5, 7] if args.quick else [3, 5, 7, 9, 11, 15]
-    res: dict[str, Any] = {"mujoco_version": mujoco.__version__, "settings": BASE.__dict__}
+    res: dict[str, Any] = {"mujoco_version": version("mujoco"), "settings": BASE.__dict__}
     res["grid"] = grid_study(grids)
     res["speed"] = speed_study(speeds)
     res["convergence"] = convergence_study([0.1, 0.5], args.quick)
@@ -662,7 +662,7 @@ def main() -> None:
     res["v_scenario"] = 0.5 * min(dyn_ok) if dyn_ok else 0.25
     if not args.skip_scenarios:
         res["scenarios"] = scenario_study(
-            res["v_scenario"], ["open_loop", "flatness", "tvlqr"], args.scenarios
+            res["v_scenario"], ["open_loop", "flatness", "tvlqr"], args.scenarios, args.out / "mujoco_run.gif"
         )
         plot_scenarios(res["scenarios"], args.out / "mujoco_scenarios.png")
     res["wall_total"] = time.perf_counter() - start

@@ -1,28 +1,45 @@
 """Executing pushes in MuJoCo: a rigid-body check of the quasi-static model.
 
-The slider is a thin box on a plane. It touches the floor only through a grid of small
-spheres under its bottom face (``grid x grid`` points at the centres of equal cells, so
-each carries the same share of the weight by symmetry: a discrete, close to uniform
-pressure), with Coulomb friction ``floor_friction`` (condim 3, elliptic cones). The pusher
-is a kinematic vertical cylinder of radius r whose contact with the box is frictionless
-(condim 1). Obstacles are static prisms (convex pieces of the polygons); every physics
-step in which the slider or the pusher touches one is counted.
+The world
+---------
+* **Slider**: a thin box (height 2% of its smaller side) on a free joint, touching the floor
+  only through ``n x n`` small spheres at the centres of equal cells of its bottom face
+  (default 7 x 7): a discrete, nearly uniform pressure. Its least-work and limit-surface
+  factors (:meth:`MujocoSimulator.grid_beta`, i.e. ``beta_from_points`` with equal loads)
+  are within 1% and 1% of the uniform-pressure beta_1 and beta_2 (``beta_1^2`` of a
+  midpoint grid is ``(1 - 1/n^2)`` of the continuum's); 5 x 5 is 2% off, 9 x 9 costs twice
+  as much per step. Coulomb friction ``floor_friction`` with elliptic cones (condim 3;
+  pyramidal cones are anisotropic and bias the turning).
+* **Equal loads by construction**: each sphere sits on a light leg, a vertical slide joint
+  with a preloaded spring (travel a quarter of the box height at the design load), so
+  that each support carries ``mass * g / n^2`` on average. Rigidly attached spheres are
+  statically indeterminate, and MuJoCo's soft contacts lift a sliding body (the
+  elliptic-cone cost trades normal against tangential residual), so the box chatters on
+  a few spheres at a time and the load sharing is far from uniform
+  (``support='rigid'`` keeps that variant for comparison).
+* **Pusher**: a kinematic vertical cylinder of radius r, frictionless against the box
+  (an explicit contact pair with condim 1). It follows commanded unicycle inputs
+  ``(v_p, omega_p)``: its pose is integrated exactly over each :meth:`MujocoSimulator.step`
+  (:func:`unicycle_step`) and imposed at every physics substep. By default
+  (``pusher='joint'``) it is a heavy body on two slide joints and a hinge whose position
+  and velocity are overwritten before each substep, so the contact solver sees its true
+  velocity; ``pusher='mocap'`` uses a mocap body, which the solver treats as static.
+* **Obstacles**: static prisms, one mesh per convex piece of each polygon. Every physics
+  substep in which the slider or the pusher touches one is counted
+  (:meth:`MujocoSimulator.obstacle_contacts`).
 
-The pusher follows commanded unicycle inputs ``(v_p, omega_p)``: its pose is integrated
-exactly over each call of :meth:`MujocoSimulator.step` and imposed at every physics
-substep. It is a body on two slide joints and a hinge whose position and velocity are
-overwritten before each substep (``pusher='joint'``, the default), so the contact solver
-sees the pusher's true velocity; ``pusher='mocap'`` uses a mocap body instead, which the
-solver treats as static between substeps (the slider then lags by a few contact
-penetrations).
+Numerics: Newton solver with a sparse Jacobian (8x faster than dense here), time step
+1 ms, stiff contacts (solref time constant 4 steps, solimp 0.99-0.999), impratio 10. The
+study in ``bench/mujoco_study.py`` shows the results converged in the time step, the
+contact stiffness, the grid and the solver options.
 
-The eq. (dk) counterpart of this slider has the geometric factor of the grid,
-:meth:`MujocoSimulator.grid_beta` (``flatpush.pressure.beta_from_points`` with equal
-weights).
+:func:`coulomb_beta` is the exact quasi-static counterpart of the support grid: eq. (dk)
+with a beta that depends on the contact offset.
 
-``mujoco`` is imported lazily: ``import flatpush`` never needs it. Offscreen rendering
-uses ``MUJOCO_GL=egl`` when no display is set; where no GL context can be made,
-:func:`render_gif` draws the recorded poses with matplotlib instead and says so.
+``mujoco`` is imported lazily: ``import flatpush`` never needs it. MuJoCo fixes its GL
+backend when it is first imported: flatpush chooses ``MUJOCO_GL=egl`` when no display is
+set and nothing else chose first. Where no GL context can be made, :func:`render_gif`
+draws the recorded poses with matplotlib instead and says so.
 
 Headings follow the paper: the slider's and the pusher's body y-axes point along
 ``(-sin theta, cos theta)``; the slider is pushed on its face at body ``y = -b/2``.
@@ -500,15 +517,25 @@ class MujocoSimulator:
     **overrides
         Fields of :class:`MujocoSettings` (e.g. ``grid=5, timestep=5e-4``).
 
+    Attributes
+    ----------
+    model : SliderPusher
+        The simulated slider and pusher (its ``beta`` is not used: the physics decides).
+    settings : MujocoSettings
+    obstacles : tuple of ndarray, shape (n_i, 2)
+    xml : str
+        The MJCF model.
+    mj_model, mj_data : mujoco.MjModel, mujoco.MjData
+
     Examples
     --------
     >>> from flatpush import SliderPusher
-    >>> sim = MujocoSimulator(SliderPusher(1.0, 1.0, 0.2), grid=3)  # doctest: +SKIP
-    >>> sim.reset([0, 0, 0, 0], [0, -0.7, 0])  # doctest: +SKIP
-    >>> for _ in range(100):  # doctest: +SKIP
+    >>> sim = MujocoSimulator(SliderPusher(1.0, 1.0, 0.2), grid=3)
+    >>> sim.reset([0, 0, 0, 0], [0, -0.7, 0])
+    >>> for _ in range(100):  # 1 s at 0.05 m/s, straight through the centre
     ...     sim.step(0.05, 0.0, 0.01)
-    >>> round(float(sim.slider_pose()[1]), 2)  # doctest: +SKIP
-    0.05
+    >>> (sim.slider_pose().round(3) + 0.0).tolist(), abs(round(sim.contact(), 6)), sim.obstacle_contacts()
+    ([0.0, 0.05, 0.0], 0.0, 0)
     """
 
     def __init__(
@@ -530,6 +557,10 @@ class MujocoSimulator:
             ends = [source.start.position[None, :], source.goal.position[None, :]]
         else:
             raise InvalidInputError(f"source: expected a Scenario or a SliderPusher, got {source!r}")
+        if model.pusher_radius <= 0.0:
+            raise InvalidInputError(
+                f"pusher_radius: expected a radius > 0 for the MuJoCo cylinder, got {model.pusher_radius!r}"
+            )
         base = settings if settings is not None else MujocoSettings()
         if overrides:
             unknown = set(overrides) - set(MujocoSettings.__dataclass_fields__)

@@ -132,7 +132,9 @@ def prepare(scenarios: tuple[str, ...], cases: tuple[str, ...]) -> dict[str, dic
     return info
 
 
-def _task(job: tuple[str, str, str, float, int]) -> tuple[tuple[str, str, str, float], list[dict[str, float]]]:
+def _task(
+    job: tuple[str, str, str, float, int],
+) -> tuple[tuple[str, str, str, float], list[dict[str, float]]]:
     name, case, controller, scale, n_seeds = job
     ref, model = _REFERENCES[(name, case)]
     ctrl = None
@@ -149,7 +151,9 @@ def _task(job: tuple[str, str, str, float, int]) -> tuple[tuple[str, str, str, f
 def run_study(n_seeds: int, jobs: int, scenarios: tuple[str, ...], cases: tuple[str, ...]) -> dict[str, Any]:
     """Every scenario x case x controller x time scale, ``n_seeds`` seeds each."""
     info = prepare(scenarios, cases)
-    tasks = [(s, c, k, ts, n_seeds) for s in scenarios for c in cases for k in CONTROLLERS for ts in TIME_SCALES]
+    tasks = [
+        (s, c, k, ts, n_seeds) for s in scenarios for c in cases for k in CONTROLLERS for ts in TIME_SCALES
+    ]
     start = time.perf_counter()
     results: dict[str, list[dict[str, float]]] = {}
     if jobs > 1:
@@ -216,7 +220,9 @@ def tables(data: dict[str, Any]) -> str:
                     )
         out.append("")
     out += ["## Summary over all scenarios and cases", ""]
-    out.append("| controller | scale | median pos | 90th pos | median dev | 90th dev | fail | median T/T_plan |")
+    out.append(
+        "| controller | scale | median pos | 90th pos | median dev | 90th dev | fail | median T/T_plan |"
+    )
     out.append("|---|---|---|---|---|---|---|---|")
     for ctrl in CONTROLLERS:
         for scale in TIME_SCALES:

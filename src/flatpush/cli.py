@@ -312,7 +312,7 @@ def _add_execute(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     parser.add_argument("-o", "--output", metavar="DIR", required=True, help="output directory")
     parser.add_argument("--plan", metavar="DIR", help="execute the plan saved by 'flatpush plan -o DIR'")
     parser.add_argument(
-        "--controller", metavar="NAME", default="flatness", help="controller (default: %(default)s)"
+        "--controller", metavar="NAME", default="tvlqr", help="controller (default: %(default)s)"
     )
     parser.add_argument(
         "--sim", choices=("model", "mujoco"), default="model", help="simulator (default: %(default)s)"
@@ -332,8 +332,8 @@ def _add_execute(subparsers: argparse._SubParsersAction[_Parser]) -> None:
         "--time-scale",
         metavar="S",
         type=float,
-        default=1.0,
-        help="run the plan slower by this factor in (0, 1] (default: 1, as planned)",
+        default=0.8,
+        help="run the plan slower by this factor in (0, 1], a margin for feedback (default: 0.8; 1: as planned)",
     )
     parser.add_argument(
         "--true-beta",

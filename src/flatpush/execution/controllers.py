@@ -240,7 +240,11 @@ class FlatnessGains:
         The execution ends when the clock has run out and the slider is within this
         distance of the path's end [m].
     max_travel : float or None
-        Largest slider travel per control period, in slider lengths (None: no bound).
+        Largest slider travel per control period, in slider lengths (None: no bound). The
+        cascade is designed in continuous time; beyond about 0.15 slider lengths per period
+        its sampled loops need gains too low to hold the path (measured on the fast example
+        plans: 8-30 cm of deviation without the bound, 5-20 mm with it, at 1.6-2.6 times the
+        planned duration).
     """
 
     lateral: float = 1.0
@@ -252,7 +256,7 @@ class FlatnessGains:
     contact_margin: float = 0.85
     phase_scale: float = 0.2
     end_tolerance: float = 1e-3
-    max_travel: float | None = None
+    max_travel: float | None = 0.15
 
     def __post_init__(self) -> None:
         for name in (

@@ -115,7 +115,7 @@ def _controller(controller: str | Controller) -> Controller:
 
 def execute(
     reference: Reference,
-    controller: str | Controller = "flatness",
+    controller: str | Controller = "tvlqr",
     simulator: PushSimulator | None = None,
     *,
     true_model: SliderPusher | None = None,
@@ -123,7 +123,7 @@ def execute(
     input_noise: float = 0.0,
     measurement_noise: Sequence[float] = (0.0, 0.0),
     seed: int | None = None,
-    time_scale: float = 1.0,
+    time_scale: float = 0.8,
     max_duration: float | None = None,
 ) -> Execution:
     """Execute a planned push in a simulator under a controller.
@@ -152,7 +152,9 @@ def execute(
         Run the plan slower by this factor in (0, 1] (:meth:`Reference.retimed`): the same
         path with every input scaled by it, which leaves feedback a margin of ``1 - scale``
         on the velocity limits and about ``1 - scale^2`` on the acceleration limits of a
-        time-optimal plan. Applies to every controller, open loop included.
+        time-optimal plan. Applies to every controller, open loop included. The default 0.8
+        is what TV-LQR needs on the example plans (see ``bench/results/execution_study.md``);
+        1 runs the plan as planned.
     max_duration : float, optional
         Stop after this time [s] at the latest; by default the controller decides (the
         planned T for open loop and TV-LQR, at most ``2 T + 1 s`` for the re-timing
@@ -169,9 +171,9 @@ def execute(
     >>> from flatpush.timing import trapezoidal_speed
     >>> p = example_path(1)
     >>> m = SliderPusher(1.0, 1.0, 0.2)
-    >>> ref = Reference(m, p, trapezoidal_speed(p, 20.0), PusherLimits(0.2, 2.0, 2.0), n_table=801)
-    >>> run = execute(ref, "open_loop", rate=20.0)
-    >>> run.metrics.final_position_error < 0.05
+    >>> ref = Reference(m, p, trapezoidal_speed(p, 20.0), PusherLimits(0.2, 2.0, 2.0), n_table=401)
+    >>> run = execute(ref, "tvlqr", rate=10.0, input_noise=0.05, seed=1)
+    >>> run.metrics.final_position_error < 0.01
     True
     """
     if not isinstance(reference, Reference):

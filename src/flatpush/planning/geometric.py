@@ -139,15 +139,25 @@ class GeometricProblem:
     workspace: tuple[float, float, float, float] | None
     n_control: int
     options: GeometricOptions = field(default_factory=GeometricOptions)
+    knot_vector: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
-        self.knots = clamped_uniform_knots(self.n_control, DEGREE)
-        # uniform, with the first and last two cells split in four: the curvature of a
-        # clamped spline changes fastest next to its end points
+        self.knots: NDArray[np.float64] = (
+            clamped_uniform_knots(self.n_control, DEGREE) if self.knot_vector is None else self.knot_vector
+        )
+        if self.knots.size != self.n_control + DEGREE + 1:
+            raise ValueError("knot_vector: expected n_control + 6 knots")
+        # uniform, with the first and last two cells split in four (the curvature of a
+        # clamped spline changes fastest next to its end points) and every knot span cut
+        # in four (short spans, where the route turns tightly, need grid points too)
         uniform = np.linspace(0.0, 1.0, self.options.n_grid + 1)
         h = uniform[1]
         ends = np.concatenate([np.arange(1, 8) * h / 4, 1.0 - np.arange(1, 8) * h / 4])
-        self.tau = np.union1d(uniform, ends)
+        spans = np.unique(self.knots)
+        cuts = (spans[:-1, None] + np.diff(spans)[:, None] * np.array([0.25, 0.5, 0.75])).ravel()
+        grid = np.union1d(np.union1d(uniform, ends), np.union1d(spans, cuts))
+        keep = np.concatenate([[True], np.diff(grid) > 1e-9])
+        self.tau = grid[keep]
         self.basis = basis_matrices(self.knots, self.n_control, self.tau)
 
     # ---- geometry of the footprint on the grid, numerically (for activation and warm starts)

@@ -37,7 +37,7 @@ from ..trajectory import Trajectory, trajectory_from_path
 from .geometric import GeometricOptions, GeometricProblem, GeometricResult, solve_geometric
 from .obstacles import Obstacles
 from .refine import refine_path
-from .routes import Route, control_points_from_route, visibility_routes
+from .routes import Route, control_points_from_route, knots_from_route, visibility_routes
 from .scenario import Pose, Scenario
 from .timeopt import TimingLimits, TimingResult, fastest_timing
 from .verify import VerificationReport, signed_distance, verify
@@ -236,8 +236,10 @@ def _turn_arc(
     return out
 
 
-def _with_heading_leads(route: Route, scenario: Scenario, model: SliderPusher) -> NDArray[np.float64]:
-    """Route points with leads along given start and goal headings.
+def _with_heading_leads(
+    route: Route, scenario: Scenario, model: SliderPusher
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Route points with leads along given start and goal headings, and which are arc points.
 
     A short straight lead leaves the start along its heading (and reaches the goal along
     its heading); where the route then turns back (by more than 90 degrees), an arc of 1.5 times
@@ -248,18 +250,22 @@ def _with_heading_leads(route: Route, scenario: Scenario, model: SliderPusher) -
     lead = max(0.5 * model.length, 2.0 * model.beta**2 / model.width)
     head: list[NDArray[np.float64]] = [pts[0]]
     tail: list[NDArray[np.float64]] = [pts[-1]]
+    head_arc: list[NDArray[np.float64]] = []
+    tail_arc: list[NDArray[np.float64]] = []
     inner = list(pts[1:-1])
     if scenario.start.heading is not None:
         e = np.array([-np.sin(scenario.start.heading), np.cos(scenario.start.heading)])
         head.append(pts[0] + lead * e)
-        nxt = inner[0] if inner else pts[-1]
-        head.extend(_turn_arc(head[-1], e, nxt, radius))
+        head_arc = _turn_arc(head[-1], e, inner[0] if inner else pts[-1], radius)
     if scenario.goal.heading is not None:
         e = np.array([-np.sin(scenario.goal.heading), np.cos(scenario.goal.heading)])
         tail.append(pts[-1] - lead * e)
-        prev = inner[-1] if inner else head[-1]
-        tail.extend(_turn_arc(tail[-1], -e, prev, radius))
-    return np.array(head + inner + tail[::-1])
+        tail_arc = _turn_arc(tail[-1], -e, inner[-1] if inner else head[-1], radius)
+    points = head + head_arc + inner + tail_arc[::-1] + tail[::-1]
+    arc = np.zeros(len(points), dtype=bool)
+    arc[len(head) : len(head) + len(head_arc)] = True
+    arc[len(points) - len(tail) - len(tail_arc) : len(points) - len(tail)] = True
+    return np.array(points), arc
 
 
 def _problem(
@@ -270,6 +276,7 @@ def _problem(
     options: PlannerOptions,
     margin: float = 0.0,
     n_grid: int | None = None,
+    knots: NDArray[np.float64] | None = None,
 ) -> GeometricProblem:
     """The step-1 problem of a scenario for a spline with ``n_control`` control points."""
     return GeometricProblem(
@@ -285,6 +292,7 @@ def _problem(
             clearance_margin=margin,
             activation_distance=max(model.width, model.length),
         ),
+        knots,
     )
 
 
@@ -297,15 +305,28 @@ def _solve_candidate(
     margin: float = 0.0,
     n_grid: int | None = None,
 ) -> tuple[GeometricResult, BSplinePath, GeometricProblem]:
-    """Step 1 from a candidate route: the result, the initial guess and the problem."""
-    points = _with_heading_leads(candidate.guess, scenario, model)
-    # few control points: the shortest path with many hugs the obstacles in tight turns that
-    # the turn-rate limit then makes slow; one more per route vertex is enough to get round
-    n_control = int(np.clip(6 + (points.shape[0] - 2), 8, 16))
-    initial = control_points_from_route(points, n_control)
-    problem = _problem(scenario, model, obstacles, n_control, options, margin, n_grid)
+    """Step 1 from a candidate route: the result, the initial guess and the problem.
+
+    The spline has uniform knot spans, one more per route vertex (8 to 16 control points),
+    plus a knot at every point of a turn-around arc (:func:`~flatpush.planning.routes.knots_from_route`):
+    uniform knots alone would smooth a tight turn-around away. Few control points overall
+    keep the path smooth: with many, the shortest path hugs the obstacles in tight turns
+    that the turn-rate limit then makes slow.
+    """
+    points, arc = _with_heading_leads(candidate.guess, scenario, model)
+    spans = int(np.clip(1 + (points.shape[0] - 2) - int(arc.sum()), 3, 11))
+    knots = knots_from_route(points, spans, dense=arc)
+    n_control = knots.size - 6
+    initial = control_points_from_route(points, n_control, knots=knots)
+    problem = _problem(scenario, model, obstacles, n_control, options, margin, n_grid, knots)
     result = solve_geometric(problem, initial)
-    return result, BSplinePath(problem.knots, initial, 5), problem
+    return result, BSplinePath(knots, initial, 5), problem
+
+
+def _fine(grid: NDArray[np.float64], factor: int = 10) -> NDArray[np.float64]:
+    """Every cell of a solver grid cut into ``factor``: the verification's path samples."""
+    frac = np.arange(factor) / factor
+    return np.append((grid[:-1, None] + np.diff(grid)[:, None] * frac[None, :]).ravel(), grid[-1])
 
 
 def _timed(
@@ -353,7 +374,7 @@ def _refined(
         timing2, law2, _ = _timed(scenario, model, ref.path, opts)
         if law2 is None:
             break
-        report2 = verify(scenario, ref.path, law2, 10 * geo.n_grid + 1, 10 * opts.n_timing + 1)
+        report2 = verify(scenario, ref.path, law2, _fine(problem.tau), 10 * opts.n_timing + 1)
         attempt.update(T_refined=law2.T, verified=report2.ok)
         if report2.ok:
             if law2.T < law.T:
@@ -482,21 +503,35 @@ def plan(
             )
         say(f"step 2 (timing): {timing.method}, T = {law.T:.4f} s ({stats['wall_time_timing']:.2f} s)")
         t2 = time.perf_counter()
-        report = verify(scenario, geo.path, law, 10 * geo.n_grid + 1, 10 * opts.n_timing + 1)
+        report = verify(scenario, geo.path, law, _fine(problem.tau), 10 * opts.n_timing + 1)
         stats["wall_time_verification"] = time.perf_counter() - t2
         misses = [c for c in report.failures if "clearance" in c.name or "contact" in c.name]
         if report.ok or not misses or repair == opts.max_repairs:
             break
-        # the geometry failed between grid points: re-solve on a finer grid with a margin
-        deficit = max((c.limit - c.worst for c in misses if c.kind == "min"), default=0.0)
-        margin = (repair + 1) * (2.0 * deficit + 1e-3 * max(model.width, model.length))
+        # the geometry failed between grid points: solve again from this path, on a grid
+        # twice as fine, with margins on what was missed
+        clearance = [c for c in misses if c.kind == "min"]
+        contact = [c for c in misses if c.kind == "max"]
+        margin = problem.options.clearance_margin
+        if clearance:
+            margin += 2.0 * max(c.limit - c.worst for c in clearance) + 1e-3 * max(model.width, model.length)
+        contact_margin = problem.options.contact_margin
+        if contact:
+            over = max(c.worst / c.limit - 1.0 for c in contact)
+            contact_margin = min(0.5, contact_margin + 2.0 * over + 0.01)
         say(
-            f"verification: {misses[0].name} missed ({misses[0].worst:.4g} vs {misses[0].limit:.4g}); re-solving step 1 with margin {margin:.2e} m"
+            f"verification: {misses[0].name} missed ({misses[0].worst:.4g} vs {misses[0].limit:.4g}); "
+            f"re-solving step 1 on a finer grid (clearance margin {margin:.2e} m, contact margin {contact_margin:.3f})"
         )
         t0 = time.perf_counter()
-        geo, _, problem = _solve_candidate(
-            scenario, model, obstacles, cand, opts, margin=margin, n_grid=int(opts.n_grid * (1.5 + repair))
+        finer = replace(
+            problem.options,
+            n_grid=2 * problem.options.n_grid,
+            clearance_margin=margin,
+            contact_margin=contact_margin,
         )
+        problem = replace(problem, options=finer)
+        geo = solve_geometric(problem, geo.path.control_points)
         if not geo.success:
             return fail(
                 "geometric_failed",

@@ -19,7 +19,13 @@ from numpy.typing import NDArray
 from scipy.sparse.csgraph import dijkstra
 from shapely.geometry import LineString, Point, Polygon, box
 
-__all__ = ["Route", "homotopy_signature", "visibility_routes"]
+__all__ = [
+    "Route",
+    "control_points_from_route",
+    "homotopy_signature",
+    "knots_from_route",
+    "visibility_routes",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -201,7 +207,45 @@ def visibility_routes(
     return routes
 
 
-def control_points_from_route(points: npt.ArrayLike, n_control: int, degree: int = 5) -> NDArray[np.float64]:
+def knots_from_route(
+    points: npt.ArrayLike, spans: int, dense: npt.ArrayLike | None = None, degree: int = 5
+) -> NDArray[np.float64]:
+    """A clamped knot vector on [0, 1] for a spline that follows a route.
+
+    ``spans`` uniform knot spans, plus a knot at the arc-length fraction of every vertex
+    marked ``dense`` (the points of a tight turn-around, which uniform knots would smooth
+    away). Knots closer than 1e-3 are merged.
+
+    Parameters
+    ----------
+    points : array_like, shape (m, 2)
+        Route vertices [m].
+    spans : int
+        Number of uniform knot spans.
+    dense : array_like of bool, shape (m,), optional
+        Vertices that get a knot of their own.
+    degree : int
+
+    Returns
+    -------
+    ndarray, shape (n_control + degree + 1,)
+    """
+    p = np.asarray(points, dtype=np.float64)
+    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    u = np.concatenate([[0.0], np.cumsum(seg)]) / max(float(np.sum(seg)), 1e-300)
+    inner = list(np.linspace(0.0, 1.0, spans + 1)[1:-1])
+    if dense is not None:
+        inner += list(u[np.asarray(dense, dtype=bool)])
+    merged: list[float] = []
+    for knot in sorted(inner):
+        if 1e-3 < knot < 1.0 - 1e-3 and (not merged or knot - merged[-1] > 1e-3):
+            merged.append(float(knot))
+    return np.concatenate([np.zeros(degree + 1), merged, np.ones(degree + 1)])
+
+
+def control_points_from_route(
+    points: npt.ArrayLike, n_control: int, degree: int = 5, knots: NDArray[np.float64] | None = None
+) -> NDArray[np.float64]:
     """Control points of a clamped B-spline on [0, 1] fitted to a polyline by least squares.
 
     The polyline is resampled by arc length, so tau is close to a normalised arc length; the
@@ -212,6 +256,8 @@ def control_points_from_route(points: npt.ArrayLike, n_control: int, degree: int
     points : array_like, shape (m, 2)
     n_control : int
     degree : int
+    knots : ndarray, optional
+        The knot vector (``n_control + degree + 1`` knots); clamped uniform by default.
 
     Returns
     -------
@@ -226,9 +272,14 @@ def control_points_from_route(points: npt.ArrayLike, n_control: int, degree: int
     keep = np.concatenate([[True], seg > 1e-12])
     p = p[keep]
     cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
-    u = np.linspace(0.0, 1.0, 20 * n_control)
+    if knots is None:
+        knots = clamped_uniform_knots(n_control, degree)
+    spans = np.unique(knots)
+    u = np.union1d(
+        np.linspace(0.0, 1.0, 20 * n_control),
+        (spans[:-1, None] + np.diff(spans)[:, None] * np.linspace(0, 1, 9)[None, :]).ravel(),
+    )
     samples = np.column_stack([np.interp(u * cum[-1], cum, p[:, k]) for k in range(2)])
-    knots = clamped_uniform_knots(n_control, degree)
     ctrl = np.asarray(make_lsq_spline(u, samples, knots, k=degree).c, dtype=np.float64)
     ctrl[0], ctrl[-1] = p[0], p[-1]
     return ctrl

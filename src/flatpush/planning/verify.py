@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 import shapely
 from numpy.typing import NDArray
 
@@ -115,10 +116,11 @@ def signed_distance(geometries: object, obstacle: shapely.Polygon) -> NDArray[np
     return d
 
 
-def geometry_checks(model: SliderPusher, scenario: Scenario, path: FlatPath, n: int) -> list[Check]:
-    """Clearance of slider and pusher to every obstacle and the workspace, and ``|c| <= a/2``."""
-    lo, hi = path.domain
-    tau = np.linspace(lo, hi, n)
+def geometry_checks(
+    model: SliderPusher, scenario: Scenario, path: FlatPath, tau: NDArray[np.float64]
+) -> list[Check]:
+    """Clearance of slider and pusher to every obstacle and the workspace, and ``|c| <= a/2``,
+    at the path coordinates ``tau``."""
     states, _ = states_inputs_along_path(model, path.derivatives(tau), np.zeros_like(tau))
     x, y, th, c = states[:, 0], states[:, 1], states[:, 2], states[:, 3]
     pusher = states[:, 4:6]
@@ -193,23 +195,37 @@ def timing_checks(
 
 
 def verify(
-    scenario: Scenario, path: FlatPath, law: TimeLaw, n_geometry: int, n_time: int
+    scenario: Scenario, path: FlatPath, law: TimeLaw, geometry_samples: int | npt.ArrayLike, n_time: int
 ) -> VerificationReport:
-    """Check a plan: geometry on ``n_geometry`` path samples, limits on ``n_time`` time samples."""
-    model = scenario.model()
-    checks = geometry_checks(model, scenario, path, n_geometry) + timing_checks(
-        model, scenario, path, law, n_time
-    )
-    # the end points
+    """Check a plan: the geometry at path samples, the limits on ``n_time`` time samples.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    path : FlatPath
+    law : TimeLaw
+    geometry_samples : int or array_like
+        Number of equidistant path samples, or the path coordinates themselves (the planner
+        passes its solver grid with every cell cut in ten).
+    n_time : int
+        Number of equidistant time samples on [0, T].
+    """
     lo, hi = path.domain
+    if isinstance(geometry_samples, (int, np.integer)):
+        tau = np.linspace(lo, hi, int(geometry_samples))
+    else:
+        tau = np.asarray(geometry_samples, dtype=np.float64)
+    model = scenario.model()
+    checks = geometry_checks(model, scenario, path, tau) + timing_checks(model, scenario, path, law, n_time)
+    # the end points
     ends = path(np.array([lo, hi]))
     goal_err = float(np.hypot(*(ends[1] - scenario.goal.position)))
     start_err = float(np.hypot(*(ends[0] - scenario.start.position)))
     scale = max(model.width, model.length)
     checks.append(Check("start position error", start_err, 0.0, "max", start_err <= 1e-6 * scale, lo))
     checks.append(Check("goal position error", goal_err, 0.0, "max", goal_err <= 1e-6 * scale, hi))
-    for name, pose, tau in (("start", scenario.start, lo), ("goal", scenario.goal, hi)):
+    for name, pose, at in (("start", scenario.start, lo), ("goal", scenario.goal, hi)):
         if pose.heading is not None:
-            err = float(abs(np.angle(np.exp(1j * (path.heading(tau) - pose.heading)))))
-            checks.append(Check(f"{name} heading error", err, 0.0, "max", err <= 1e-6, tau))
-    return VerificationReport(all(c.ok for c in checks), tuple(checks), n_geometry, n_time)
+            err = float(abs(np.angle(np.exp(1j * (path.heading(at) - pose.heading)))))
+            checks.append(Check(f"{name} heading error", err, 0.0, "max", err <= 1e-6, at))
+    return VerificationReport(all(c.ok for c in checks), tuple(checks), int(tau.size), n_time)

@@ -221,9 +221,9 @@ def test_render_gif_reports_its_backend(tmp_path) -> None:  # type: ignore[no-un
     sim.reset(x0, [*MODEL.pusher_position(x0), 0.0])
     for _ in range(5):
         sim.step(0.1, 0.0, 0.1)
-    drawn = render_gif(sim, tmp_path / "drawn.gif", fps=10, size=(160, 120), backend="matplotlib")
-    assert drawn.backend == "matplotlib" and drawn.path.stat().st_size > 0 and drawn.frames == 6
-    auto = render_gif(sim, tmp_path / "auto.gif", fps=10, size=(160, 120))
+    drawn = render_gif(sim, tmp_path / "drawn.gif", fps=4, size=(160, 120), backend="matplotlib")
+    assert drawn.backend == "matplotlib" and drawn.path.stat().st_size > 0 and drawn.frames == 3
+    auto = render_gif(sim, tmp_path / "auto.gif", fps=4, size=(160, 120))
     assert auto.backend in ("mujoco", "matplotlib") and auto.path.stat().st_size > 0
     with pytest.raises(InvalidInputError, match=r"path: expected a \.gif file"):
         render_gif(sim, tmp_path / "run.mp4", backend="matplotlib")

@@ -375,7 +375,8 @@ def scenario_study(
         try:
             scenario = load_scenario(file)
         except Exception as exc:  # the invalid example
-            rows.append({"scenario": file.stem, "status": f"not a valid scenario: {exc}"})
+            reason = str(exc).split(": ", 1)[-1]  # drop the file path
+            rows.append({"scenario": file.stem, "status": f"not a valid scenario ({reason})"})
             continue
         p = plan(scenario)
         if not p.success or p.trajectory is None or p.time_law is None or p.path is None:
@@ -421,9 +422,12 @@ def scenario_study(
                     "progress": m.progress,
                     "duration": m.duration,
                     "obstacle_contacts": sim.obstacle_contacts() if sim_name == "mujoco" else None,
+                    "obstacle_contact_geoms": sorted({g for _, g in sim.obstacle_contact_log()})
+                    if sim_name == "mujoco"
+                    else [],
                     "wall": wall,
-                    "path": run.slider[:, :2].tolist(),
-                    "planned": ref.states[:, :2].tolist(),
+                    "path": run.slider[::10, :2].tolist(),
+                    "planned": ref.states[::10, :2].tolist(),
                     "obstacles": [o.tolist() for o in scenario.obstacles],
                 }
                 if (
@@ -474,6 +478,26 @@ def write_markdown(res: dict[str, Any], path: Path) -> None:
         f"{BASE.grid}x{BASE.grid} sprung supports, dt = {BASE.timestep * 1e3:g} ms, elliptic cones, "
         f"MuJoCo {res['mujoco_version']}. Study time {res['wall_total']:.0f} s.\n"
     )
+    sp = res["speed"]
+    vmax = max(sp["speeds"])
+    L.append("### Summary\n")
+    for name, d in sp["pushes"].items():
+        slow = d["rows"][0]
+        e = slow["errors"]
+        th = d["thresholds"]
+        quasi = [r for r in d["rows"] if r["errors"]["coulomb"]["pos"] <= THRESHOLD]
+        ls_better = sum(
+            r["errors"]["beta_limit_surface"]["pos"] < r["errors"]["beta_least_work"]["pos"] for r in quasi
+        )
+        L.append(
+            f"* **{name} push**: MuJoCo stays within 2% of path length of the exact Coulomb model of its grid "
+            f"below {_fmt_speed(th['coulomb'], vmax)} m/s ({100 * e['coulomb']['pos']:.2f}% at {slow['speed']:g} m/s). "
+            f"Eq. (dk) with a constant beta misses by {100 * e['beta_limit_surface']['pos']:.1f}% (limit-surface beta) and "
+            f"{100 * e['beta_least_work']['pos']:.1f}% (least-work beta) at {slow['speed']:g} m/s: a model-form error "
+            f"that no speed removes. The limit-surface beta fits better at {ls_better} of the {len(quasi)} speeds "
+            f"in the quasi-static range; the best constant beta is {d['best_beta']:.3f} m."
+        )
+    L.append("")
     L.append("### Support grid\n")
     L.append(
         f"Continuum (uniform pressure): beta_1 = {b1:.4f}, beta_2 = {b2:.4f}. "
@@ -489,8 +513,6 @@ def write_markdown(res: dict[str, Any], path: Path) -> None:
             f"{r['beta_limit_surface']:.4f} | {r['ratio_limit_surface']:.4f} | {r['coulomb_0']:.4f} | "
             f"{r['coulomb_quarter']:.4f} | {r['coulomb_half']:.4f} | {r['ms_per_step']:.3f} |"
         )
-    sp = res["speed"]
-    vmax = max(sp["speeds"])
     for name, d in sp["pushes"].items():
         push = d["push"]
         L.append(f"\n### Quasi-static check: {name} push\n")
@@ -549,6 +571,8 @@ def write_markdown(res: dict[str, Any], path: Path) -> None:
                 L.append(f"| {r['scenario']} | - | - | - | - | {r['status']} | | | | | | |")
                 continue
             oc = "-" if r["obstacle_contacts"] is None else str(r["obstacle_contacts"])
+            if r.get("obstacle_contact_geoms"):
+                oc += f" ({', '.join(r['obstacle_contact_geoms'])})"
             L.append(
                 f"| {r['scenario']} | {r['simulator']} | {r['controller']} | {r['time_scale']:.4f} | {r['T']:.1f} | "
                 f"{r['final_position_error']:.3f} | {r['final_heading_error']:.3f} | {r['max_deviation']:.3f} | "
@@ -582,11 +606,19 @@ def plot(res: dict[str, Any], path: Path) -> None:
         ax.legend(fontsize=8)
     b = sp["betas"]
     ax = axes[1, 0]
-    ax.plot(b["coulomb_c"], b["coulomb_beta"], label="exact Coulomb beta(c), 7x7 grid")
-    ax.axhline(b["least_work"], color="C1", ls="--", label=f"grid beta least-work {b['least_work']:.4f}")
+    ax.plot(b["coulomb_c"], b["coulomb_beta"], color="C2", label="exact Coulomb beta(c), 7x7 grid")
+    ax.axhline(b["least_work"], color="C0", ls="--", label=f"grid beta least-work {b['least_work']:.4f}")
     ax.axhline(
-        b["limit_surface"], color="C2", ls="--", label=f"grid beta limit-surface {b['limit_surface']:.4f}"
+        b["limit_surface"], color="C1", ls="--", label=f"grid beta limit-surface {b['limit_surface']:.4f}"
     )
+    for name, d in sp["pushes"].items():
+        ax.axhline(d["best_beta"], color="0.4", ls=":", lw=1)
+        ax.annotate(
+            f"best constant beta, {name} push: {d['best_beta']:.3f}",
+            (0.005, d["best_beta"]),
+            fontsize=7,
+            va="bottom",
+        )
     ax.set_xlabel("contact offset c [m]")
     ax.set_ylabel("beta [m]")
     ax.set_title("Which beta does Coulomb friction of the grid give?")
@@ -631,10 +663,18 @@ def plot_scenarios(rows: list[dict[str, Any]], path: Path) -> None:
             ax.plot(p[:, 0], p[:, 1], label=f"MuJoCo, {r['controller']}")
         ax.set_aspect("equal")
         ax.set_title(f"{name} (time scale {runs[0]['time_scale']:.3g})")
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=2)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def write_outputs(res: dict[str, Any], out: Path) -> None:
+    (out / "mujoco_study.json").write_text(json.dumps(res, indent=1, default=float))
+    write_markdown(res, out / "mujoco_study.md")
+    plot(res, out / "mujoco_quasistatic.png")
+    if res.get("scenarios"):
+        plot_scenarios(res["scenarios"], out / "mujoco_scenarios.png")
 
 
 def main() -> None:
@@ -644,9 +684,15 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="fewer speeds, grids and settings")
     ap.add_argument("--skip-scenarios", action="store_true")
     ap.add_argument("--scenarios", nargs="*", help="only these example scenarios (file stems)")
+    ap.add_argument(
+        "--replot", action="store_true", help="rewrite the table and plots from mujoco_study.json"
+    )
     ap.add_argument("--out", type=Path, default=RESULTS)
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
+    if args.replot:
+        write_outputs(json.loads((args.out / "mujoco_study.json").read_text()), args.out)
+        return
     start = time.perf_counter()
     speeds = [0.1, 0.5, 1.5] if args.quick else [0.03, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0]
     grids = [3, 5, 7] if args.quick else [3, 5, 7, 9, 11, 15]
@@ -664,19 +710,8 @@ def main() -> None:
         res["scenarios"] = scenario_study(
             res["v_scenario"], ["open_loop", "flatness", "tvlqr"], args.scenarios, args.out / "mujoco_run.gif"
         )
-        plot_scenarios(res["scenarios"], args.out / "mujoco_scenarios.png")
     res["wall_total"] = time.perf_counter() - start
-    write_markdown(res, args.out / "mujoco_study.md")
-    plot(res, args.out / "mujoco_quasistatic.png")
-    slim = {k: v for k, v in res.items() if k != "scenarios"}
-    slim["scenarios"] = [
-        {k: v for k, v in r.items() if k not in ("path", "planned", "obstacles")}
-        for r in res.get("scenarios", [])
-    ]
-    for d in slim["speed"]["pushes"].values():
-        d.pop("slow_path", None)
-        d.pop("ref_paths", None)
-    (args.out / "mujoco_study.json").write_text(json.dumps(slim, indent=1, default=float))
+    write_outputs(res, args.out)
     print(f"wrote {args.out / 'mujoco_study.md'} in {res['wall_total']:.0f} s")
 
 

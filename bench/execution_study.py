@@ -42,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from flatpush.execution import Reference, execute
+from flatpush.execution import Reference, execute, make_controller
 from flatpush.model import SliderPusher
 from flatpush.planning import default_scenario, load_scenario, parse_scenario, plan
 from flatpush.planning.scenario import Scenario
@@ -52,7 +52,7 @@ ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "bench" / "results"
 SCENARIOS = ("two-blocks", "slalom", "accel-limits", "default")
 CASES = ("noise", "beta2", "rim", "feet")
-CONTROLLERS = ("open_loop", "tvlqr", "flatness")
+CONTROLLERS = ("open_loop", "tvlqr", "flatness", "hybrid")
 TIME_SCALES = (1.0, 0.8)
 METRICS = ("final_position_error", "final_heading_error", "max_deviation")
 SIGMA = 0.05
@@ -137,12 +137,9 @@ def _task(
 ) -> tuple[tuple[str, str, str, float], list[dict[str, float]]]:
     name, case, controller, scale, n_seeds = job
     ref, model = _REFERENCES[(name, case)]
-    ctrl = None
+    ctrl = make_controller(controller)  # one instance for every seed: TV-LQR keeps its design
     rows = []
     for seed in range(n_seeds):
-        from flatpush.execution import make_controller
-
-        ctrl = ctrl or make_controller(controller)  # one instance: TV-LQR keeps its design
         run = execute(ref, ctrl, true_model=model, rate=RATE, input_noise=SIGMA, seed=seed, time_scale=scale)
         rows.append(run.metrics.to_dict())
     return (name, case, controller, scale), rows
@@ -249,7 +246,7 @@ def figure(data: dict[str, Any], path: Path) -> Path:
     fig = Figure(figsize=(15, 3.0 * len(scenarios) + 0.8), layout="constrained")
     axes = fig.subplots(len(scenarios), len(METRICS), squeeze=False)
     series = [(c, s) for c in CONTROLLERS for s in TIME_SCALES]
-    colors = {"open_loop": "tab:red", "tvlqr": "tab:orange", "flatness": "tab:blue"}
+    colors = {"open_loop": "tab:red", "tvlqr": "tab:orange", "flatness": "tab:blue", "hybrid": "tab:green"}
     width = 0.8 / len(series)
     rng = np.random.default_rng(0)
     for i, name in enumerate(scenarios):
@@ -288,6 +285,17 @@ def figure(data: dict[str, Any], path: Path) -> Path:
     return path
 
 
+def _rounded(value: Any) -> Any:
+    """Floats to 5 significant digits, for a compact JSON record."""
+    if isinstance(value, dict):
+        return {k: _rounded(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_rounded(v) for v in value]
+    if isinstance(value, float):
+        return float(f"{value:.5g}")
+    return value
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=20)
@@ -302,7 +310,7 @@ def main(argv: list[str] | None = None) -> int:
     print(report)
     (args.output / "execution_study.md").write_text(report, encoding="utf-8")
     with open(args.output / "execution_study.json", "w", encoding="utf-8") as fh:
-        json.dump(data, fh, indent=1)
+        json.dump(_rounded(data), fh, separators=(",", ":"))
     print(f"wrote {figure(data, args.output / 'execution_study.png')}")
     return 0
 

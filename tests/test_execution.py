@@ -17,6 +17,7 @@ from flatpush.execution import (
     CONTROLLER_NAMES,
     FlatnessController,
     FlatnessGains,
+    HybridController,
     InputLimits,
     LQRWeights,
     ModelSimulator,
@@ -202,10 +203,10 @@ def test_input_limits_saturate_and_count() -> None:
 
 
 def test_make_controller_lists_the_names() -> None:
-    assert set(CONTROLLER_NAMES) == {"open_loop", "flatness", "tvlqr"}
+    assert set(CONTROLLER_NAMES) == {"open_loop", "flatness", "tvlqr", "hybrid"}
     assert make_controller("tvlqr").name == "tvlqr"
     with pytest.raises(
-        InvalidInputError, match="controller: expected one of open_loop, flatness, tvlqr, got 'pid'"
+        InvalidInputError, match="controller: expected one of open_loop, flatness, tvlqr, hybrid, got 'pid'"
     ):
         make_controller("pid")
     with pytest.raises(InvalidInputError, match=r"step_fraction: expected a number in \(0, 1\]"):
@@ -214,7 +215,7 @@ def test_make_controller_lists_the_names() -> None:
         LQRWeights(position=-1.0)
 
 
-@pytest.mark.parametrize("controller", ["flatness", "tvlqr"])
+@pytest.mark.parametrize("controller", ["flatness", "tvlqr", "hybrid"])
 def test_closed_loop_beats_open_loop_under_noise(default_ref: Reference, controller: str) -> None:
     """The paper's Example 1 noise (sigma 0.05 on the inputs): feedback by a wide margin."""
     for seed in range(2):
@@ -271,6 +272,19 @@ def test_flatness_controller_retimes_instead_of_saturating(default_ref: Referenc
     assert min(ctrl.clock_rates) < 0.9  # it re-timed somewhere
     assert run.metrics.max_deviation < 0.3 and run.metrics.progress > 0.999
     assert run.metrics.contact_losses == 0
+
+
+def test_hybrid_hands_over_when_tvlqr_loses_the_plan(default_ref: Reference) -> None:
+    """A slider 40 % heavier to turn than planned: TV-LQR drifts, the path follower takes over."""
+    true = SliderPusher(1.0, 1.0, 0.2, 1.4 * default_ref.model.beta)
+    ctrl = HybridController()
+    run = execute(default_ref, ctrl, true_model=true, input_noise=0.05, seed=0)
+    assert ctrl.switched_at is not None and 0.0 < ctrl.switched_at < default_ref.T / 0.8
+    alone = execute(default_ref, "tvlqr", true_model=true, input_noise=0.05, seed=0)
+    assert run.metrics.max_deviation < 0.8 * alone.metrics.max_deviation
+    calm = HybridController()
+    execute(default_ref, calm, input_noise=0.05, seed=0)
+    assert calm.switched_at is None  # no mismatch: TV-LQR all the way
 
 
 def test_tvlqr_design_is_reused(default_ref: Reference) -> None:
@@ -332,7 +346,9 @@ def test_execute_validation(ellipse_ref: Reference) -> None:
         execute(ellipse_ref, "open_loop", measurement_noise=(0.1,))
     with pytest.raises(InvalidInputError, match="seed: expected an integer >= 0"):
         execute(ellipse_ref, "open_loop", seed=-1)
-    with pytest.raises(InvalidInputError, match="controller: expected one of open_loop, flatness, tvlqr"):
+    with pytest.raises(
+        InvalidInputError, match="controller: expected one of open_loop, flatness, tvlqr, hybrid"
+    ):
         execute(ellipse_ref, "mpc")
     with pytest.raises(InvalidInputError, match="reference: expected a Reference"):
         execute("plan", "open_loop")  # type: ignore[arg-type]
@@ -351,7 +367,7 @@ def test_cli_execute_from_a_saved_plan(default_plan: Plan, tmp_path, capsys) -> 
     code = main(["execute", "--plan", str(plan_dir), "-o", str(out), "--noise", "0.05", "--seed", "2"])
     assert code == 0
     doc = json.loads((out / "execution.json").read_text())
-    assert doc["controller"] == "tvlqr" and doc["settings"]["seed"] == 2
+    assert doc["controller"] == "hybrid" and doc["settings"]["seed"] == 2
     assert doc["settings"]["time_scale"] == 0.8
     for key in (
         "final_position_error",
@@ -371,7 +387,10 @@ def test_cli_execute_from_a_saved_plan(default_plan: Plan, tmp_path, capsys) -> 
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--controller", "pid"], "--controller: expected one of open_loop, flatness, tvlqr, got 'pid'"),
+        (
+            ["--controller", "pid"],
+            "--controller: expected one of open_loop, flatness, tvlqr, hybrid, got 'pid'",
+        ),
         (["--noise", "-1"], "--noise: expected a number >= 0"),
         (["--rate", "0"], "--rate: expected a number > 0"),
         (["--time-scale", "2"], r"--time-scale: expected a number in \(0, 1\]"),
@@ -389,6 +408,20 @@ def test_cli_execute_invalid_input(argv: list[str], message: str, tmp_path, caps
 def test_cli_execute_needs_a_scenario_or_a_plan(tmp_path, capsys) -> None:
     assert main(["execute", "-o", str(tmp_path)]) == 2
     assert "SCENARIO: expected a scenario file or --plan DIR" in capsys.readouterr().err
+
+
+def test_cli_execute_checks_the_plan_against_the_scenario(default_plan: Plan, tmp_path, capsys) -> None:
+    write_plan_json(default_plan, tmp_path / "plan.json")
+    argv = [
+        "execute",
+        "examples/scenarios/two-blocks.yaml",
+        "--plan",
+        str(tmp_path),
+        "-o",
+        str(tmp_path / "o"),
+    ]
+    assert main(argv) == 2
+    assert "was made for another scenario" in capsys.readouterr().err
 
 
 def test_cli_execute_without_mujoco(default_plan: Plan, tmp_path, capsys, monkeypatch) -> None:

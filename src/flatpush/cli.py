@@ -215,10 +215,17 @@ def cmd_execute(args: argparse.Namespace) -> int:
         raise InvalidInputError(f"--seed: expected an integer >= 0, got {args.seed!r}")
     if args.true_beta is not None and args.sim != "model":
         raise InvalidInputError("--true-beta: only applies to --sim model")
-    if (args.scenario is None) == (args.plan is None):
-        raise InvalidInputError("SCENARIO: expected a scenario file or --plan DIR (exactly one)")
+    if args.scenario is None and args.plan is None:
+        raise InvalidInputError("SCENARIO: expected a scenario file or --plan DIR")
     if args.plan is not None:
         reference, scenario = load_plan_dir(args.plan)
+        if args.scenario is not None:
+            from .planning.scenario import load_scenario
+
+            if load_scenario(args.scenario) != scenario:
+                raise InvalidInputError(
+                    f"--plan: the plan in {args.plan} was made for another scenario than {args.scenario}"
+                )
         print(f"plan {args.plan}: T = {reference.T:.4g} s, path length {reference.length:.4g} m", flush=True)
     else:
         from .planning.planner import plan
@@ -312,7 +319,7 @@ def _add_execute(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     parser.add_argument("-o", "--output", metavar="DIR", required=True, help="output directory")
     parser.add_argument("--plan", metavar="DIR", help="execute the plan saved by 'flatpush plan -o DIR'")
     parser.add_argument(
-        "--controller", metavar="NAME", default="tvlqr", help="controller (default: %(default)s)"
+        "--controller", metavar="NAME", default="hybrid", help="controller (default: %(default)s)"
     )
     parser.add_argument(
         "--sim", choices=("model", "mujoco"), default="model", help="simulator (default: %(default)s)"

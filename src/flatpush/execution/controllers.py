@@ -1,4 +1,4 @@
-"""Controllers that drive the pusher along a planned push: open loop, flatness-based, TV-LQR.
+"""Controllers that drive the pusher along a planned push: open loop, TV-LQR, flatness, hybrid.
 
 Every controller sees a :class:`Measurement` (the measured slider pose, the pusher's pose
 from odometry, whether the pusher touches the slider) at the control rate and returns the
@@ -9,24 +9,37 @@ over one control period.
 
 * :class:`OpenLoop` replays the plan: the mean of the planned inputs over each control
   period (held constant, so the pusher's heading change per period is exact).
-* :class:`FlatnessController` (``'flatness'``, the default) tracks the flat output
-  ``zeta = (x_s, y_s)`` as a path-following cascade and re-times the plan online. In eq.
-  (dk) the slider moves along its body y-axis at speed ``u = v_n beta^2 / (beta^2 + c^2)``
-  with curvature ``c / beta^2``: a unicycle steered by the contact offset. The cascade is
-  (1) the slider's nearest point on the path, the lateral error ``d`` and heading error
-  ``e_theta``; (2) a path-following law for the curvature, hence ``c_des = beta^2 kappa_des``
-  (clipped inside the face); (3) ``cdot = v_t - alpha thetadot`` gives ``v_t`` for
-  ``c -> c_des``, and ``v_n`` gives the slider speed; (4) ``(v_t, v_n)`` fixes the pusher's
-  heading relative to the slider, ``phi = atan2(-v_t, v_n)``, and ``v_p = |(v_t, v_n)|``;
-  ``omega_p`` turns the pusher to that heading. All gains are per metre of slider travel, so
-  every command is proportional to the slider speed ``u``: where a command would exceed a
-  limit, ``u`` is lowered until it does not, and the plan's clock runs slower by the same
-  factor (the time law re-timed online, which keeps the path and costs only time). The
-  speed is the plan's at the (re-timed) clock plus a correction of the along-track lag.
 * :class:`TVLQRController` (``'tvlqr'``) is time-varying LQR on eq. (dk) driven by the
   pusher, linearised along the plan at the control instants (CasADi Jacobians of
   :func:`flatpush.model.dk_rates`, exact zero-order-hold discretisation, backward discrete
-  Riccati recursion). It tracks the plan in time, as planned, and clips its commands.
+  Riccati recursion, Bryson weights). It tracks the plan in time and clips its commands.
+* :class:`FlatnessController` (``'flatness'``) tracks the flat output ``zeta = (x_s, y_s)``
+  as a path-following cascade and re-times the plan online. In eq. (dk) the slider moves
+  along its body y-axis at speed ``u = v_n beta^2 / (beta^2 + c^2)`` with curvature
+  ``c / beta^2``: a unicycle steered by the contact offset. The cascade is (1) the slider's
+  nearest point on the path, the lateral error ``d`` and heading error ``e_theta``; (2) a
+  path-following law for the curvature, hence ``c_des = beta^2 kappa_des`` (clipped inside
+  the face); (3) ``cdot = v_t - alpha thetadot`` gives ``v_t`` for ``c -> c_des``, and
+  ``v_n`` gives the slider speed; (4) ``(v_t, v_n)`` fixes the pusher's heading relative to
+  the slider, ``phi = atan2(-v_t, v_n)``, and ``v_p = |(v_t, v_n)|``; ``omega_p`` turns the
+  pusher to that heading. All gains are per metre of slider travel, so every command is
+  proportional to the slider speed ``u``: where a command would exceed a limit, ``u`` is
+  lowered until it does not, and the plan's clock runs slower by the same factor (the time
+  law re-timed online: it keeps the path and costs only time).
+* :class:`HybridController` (``'hybrid'``, the default) runs TV-LQR and hands over, once,
+  to the flatness controller when the time-indexed tracking breaks down.
+
+Why the hybrid (``bench/results/execution_study.md``: 4 scenarios x {noise, beta_2, rim
+and feet pressures} x 20 seeds, sigma 0.05, 50 Hz, plan run at time scale 0.8): TV-LQR is
+the most accurate and keeps the planned time (median final error 3.2 mm, 1.25 T), but it
+has no contact bound and no re-timing, so where the slider turns worse than planned and
+the plan hugs a limit it loses the slider (90th percentile 9.2 m, 60/320 runs > 0.1 m).
+The flatness controller keeps the path there (90th percentile 0.125 m, 40/320), but its
+continuous-time cascade needs a bounded travel per control period, which costs time on
+the fast plans (median 2.2 T) and accuracy elsewhere (median 7.7 mm). The hybrid keeps
+both strengths: median 3.2 mm, 90th percentile 0.124 m, 39/320, median 1.28 T. The
+remaining failures are plans that a 30 % heavier-turning slider cannot follow at all
+(curvature beyond ``a / (2 beta^2)``); every controller misses those.
 
 Select one by name with :func:`make_controller` (:data:`CONTROLLER_NAMES`).
 """
@@ -56,6 +69,7 @@ __all__ = [
     "Controller",
     "FlatnessController",
     "FlatnessGains",
+    "HybridController",
     "InputLimits",
     "LQRWeights",
     "Measurement",
@@ -574,10 +588,96 @@ class TVLQRController(Controller):
         return self._saturate(self.u_ref[k] - self.gains[k] @ err)
 
 
+@dataclass(eq=False)
+class HybridController(Controller):
+    """TV-LQR while the plan is trackable in time, then flatness-based path following.
+
+    TV-LQR is the more accurate and the faster of the two where its time-indexed reference
+    stays within reach; where it does not (a slider heavier to turn than planned, a plan
+    that rides an acceleration limit), its errors grow without bound, while the path
+    follower re-times the plan and keeps the path. The hand-over happens once, when the
+    slider is ``position_tolerance`` slider lengths or ``heading_tolerance`` rad away from
+    the reference of the current instant, when the contact nears a corner, or when the plan's time is up with the slider
+    more than ``goal_tolerance`` metres from its goal. (A momentary detachment, e.g. input
+    noise at rest, is no reason: the pusher comes back to the face.)
+
+    Parameters
+    ----------
+    lqr : TVLQRController
+    path_follower : FlatnessController
+    position_tolerance : float
+        In slider lengths.
+    heading_tolerance : float
+        [rad].
+    contact_tolerance : float
+        Hand over when ``|c|`` exceeds this fraction of a/2 (TV-LQR has no contact bound).
+    goal_tolerance : float
+        [m].
+
+    Examples
+    --------
+    >>> HybridController().name
+    'hybrid'
+    """
+
+    name: ClassVar[str] = "hybrid"
+    lqr: TVLQRController = field(default_factory=TVLQRController)
+    path_follower: FlatnessController = field(default_factory=FlatnessController)
+    position_tolerance: float = 0.05
+    heading_tolerance: float = 0.15
+    contact_tolerance: float = 0.95
+    goal_tolerance: float = 0.01
+
+    def start(self, reference: Reference, dt: float) -> None:
+        super().start(reference, dt)
+        self.lqr.start(reference, dt)
+        self.path_follower.start(reference, dt)
+        self.switched_at: float | None = None
+
+    def _should_switch(self, measurement: Measurement) -> bool:
+        ref, pose = self.reference, measurement.slider_pose
+        k = min(int(measurement.t / self.dt + 1e-6), self.lqr.x_ref.shape[0] - 1)
+        x_ref = self.lqr.x_ref[k]
+        c = abs(float(body_coordinates(pose, measurement.pusher_pose[:2])[0]))
+        edge = ref.model.contact_limit
+        if measurement.in_contact and c > self.contact_tolerance * edge:
+            return True  # TV-LQR knows no contact bound: the path follower keeps c inside
+        if measurement.t >= ref.T - 1e-9:
+            return bool(np.hypot(*(pose[:2] - ref.states[-1, :2])) > self.goal_tolerance)
+        far = np.hypot(*(pose[:2] - x_ref[:2])) > self.position_tolerance * ref.model.length
+        return bool(far or abs(float(wrap_angle(pose[2] - x_ref[2]))) > self.heading_tolerance)
+
+    def finished(self, measurement: Measurement) -> bool:
+        if self.switched_at is None and measurement.t >= self.reference.T - 1e-9:
+            if not self._should_switch(measurement):
+                return True
+            self._hand_over(measurement)
+        if self.switched_at is None:
+            return False
+        return self.path_follower.finished(measurement)
+
+    def _hand_over(self, measurement: Measurement) -> None:
+        follower = self.path_follower
+        follower.clock = min(measurement.t, self.reference.T)
+        follower.sigma, _ = self.reference.project(measurement.slider_pose[:2])
+        follower.previous = self.previous.copy()
+        self.switched_at = measurement.t
+
+    def command(self, measurement: Measurement) -> NDArray[np.float64]:
+        if self.switched_at is None and self._should_switch(measurement):
+            self._hand_over(measurement)
+        active: Controller = self.lqr if self.switched_at is None else self.path_follower
+        active.previous = self.previous
+        out = active.command(measurement)
+        self.previous = active.previous
+        return out
+
+
 _CONTROLLERS: dict[str, type[Controller]] = {
     OpenLoop.name: OpenLoop,
     FlatnessController.name: FlatnessController,
     TVLQRController.name: TVLQRController,
+    HybridController.name: HybridController,
 }
 
 #: Names accepted by :func:`make_controller` (and ``flatpush execute --controller``).
@@ -599,7 +699,7 @@ def make_controller(name: str) -> Controller:
     >>> make_controller("pid")
     Traceback (most recent call last):
     ...
-    flatpush.errors.InvalidInputError: controller: expected one of open_loop, flatness, tvlqr, got 'pid'
+    flatpush.errors.InvalidInputError: controller: expected one of open_loop, flatness, tvlqr, hybrid, got 'pid'
     """
     if name not in _CONTROLLERS:
         raise InvalidInputError(f"controller: expected one of {', '.join(CONTROLLER_NAMES)}, got {name!r}")

@@ -115,7 +115,7 @@ def _controller(controller: str | Controller) -> Controller:
 
 def execute(
     reference: Reference,
-    controller: str | Controller = "tvlqr",
+    controller: str | Controller = "hybrid",
     simulator: PushSimulator | None = None,
     *,
     true_model: SliderPusher | None = None,
@@ -153,7 +153,8 @@ def execute(
         path with every input scaled by it, which leaves feedback a margin of ``1 - scale``
         on the velocity limits and about ``1 - scale^2`` on the acceleration limits of a
         time-optimal plan. Applies to every controller, open loop included. The default 0.8
-        is what TV-LQR needs on the example plans (see ``bench/results/execution_study.md``);
+        is what the TV-LQR part of the default controller needs on the example plans
+        (``bench/results/execution_study.md``);
         1 runs the plan as planned.
     max_duration : float, optional
         Stop after this time [s] at the latest; by default the controller decides (the

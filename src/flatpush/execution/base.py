@@ -13,7 +13,9 @@ contact the pusher centre sits at body coordinates ``(c, -alpha)``, ``alpha = b/
 Contact model of :class:`ModelSimulator`
 ----------------------------------------
 While in contact the state ``(x_s, y_s, theta_s, c, theta_p)`` follows eq. (dk) driven by
-the pusher (:meth:`flatpush.model.SliderPusher.pusher_driven_dynamics`). The pusher
+the pusher (:meth:`flatpush.model.SliderPusher.pusher_driven_dynamics`, evaluated through
+the same :func:`flatpush.model.dk_rates` on one state at a time, without the array
+checks; DOP853 per step with terminal events for the two contact conditions). The pusher
 detaches when it starts to move away from the face (``v_n < 0``) or the contact point
 passes a corner (``|c| > a/2``). Detached, the slider stops at once (quasi-static: with no
 pushing force, friction holds it) and the pusher moves freely as a unicycle. With

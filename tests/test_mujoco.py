@@ -225,5 +225,12 @@ def test_render_gif_reports_its_backend(tmp_path) -> None:  # type: ignore[no-un
     assert drawn.backend == "matplotlib" and drawn.path.stat().st_size > 0 and drawn.frames == 3
     auto = render_gif(sim, tmp_path / "auto.gif", fps=4, size=(160, 120))
     assert auto.backend in ("mujoco", "matplotlib") and auto.path.stat().st_size > 0
+    poses = np.column_stack([[0.0, 1.0], np.zeros((2, 3)), [[0.0, -0.7, 0.0], [0.0, -0.7, 0.0]]])
+    given = render_gif(
+        sim, tmp_path / "given.gif", fps=2, size=(160, 120), backend="matplotlib", history=poses
+    )
+    assert given.frames == 3
+    with pytest.raises(InvalidInputError, match=r"history: expected rows \(t, x_s"):
+        render_gif(sim, tmp_path / "bad.gif", history=poses[::-1])
     with pytest.raises(InvalidInputError, match=r"path: expected a \.gif file"):
         render_gif(sim, tmp_path / "run.mp4", backend="matplotlib")

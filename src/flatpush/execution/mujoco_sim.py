@@ -837,13 +837,32 @@ def render_gif(
     speedup: float = 1.0,
     size: tuple[int, int] = (640, 480),
     backend: Literal["auto", "mujoco", "matplotlib"] = "auto",
+    history: npt.ArrayLike | None = None,
 ) -> RenderResult:
-    """Write a GIF of the run recorded by ``sim`` since its last reset.
+    """Write a GIF of the run recorded by ``sim`` since its last reset (or of given poses).
 
-    Frames are taken from :meth:`MujocoSimulator.history` at ``fps`` frames per second of
-    video, ``speedup`` seconds of simulation per second of video. With ``backend='auto'``
-    the MuJoCo scene is rendered offscreen (``mujoco.Renderer``, EGL where there is no
-    display); if no GL context can be made, the poses are drawn with matplotlib.
+    Frames are taken from :meth:`MujocoSimulator.history` (or ``history``) at ``fps`` frames
+    per second of video, ``speedup`` seconds of simulation per second of video. With
+    ``backend='auto'`` the MuJoCo scene is rendered offscreen (``mujoco.Renderer``, EGL
+    where there is no display); if no GL context can be made, the poses are drawn with
+    matplotlib.
+
+    Parameters
+    ----------
+    sim : MujocoSimulator
+        The world to draw (slider, pusher, obstacles) and, by default, the run.
+    path : str or Path
+        A ``.gif`` file.
+    fps, speedup : float
+        Frames per second of video; seconds of simulation per second of video.
+    size : (int, int)
+        Width and height [px] (at most 960 x 720 for MuJoCo's offscreen buffer).
+    backend : {'auto', 'mujoco', 'matplotlib'}
+        ``'mujoco'`` raises instead of falling back.
+    history : array_like, shape (n, 7), optional
+        Rows ``(t, x_s, y_s, theta_s, x_p, y_p, theta_p)`` to draw instead of the recorded
+        run, e.g. an execution record of another simulator
+        (``np.column_stack([run.t, run.slider, run.pusher])``).
 
     Returns
     -------
@@ -853,9 +872,12 @@ def render_gif(
     out = Path(path)
     if out.suffix.lower() != ".gif":
         raise InvalidInputError(f"path: expected a .gif file, got {str(out)!r}")
-    hist = sim.history()
-    if hist.shape[0] < 1:
-        raise InvalidInputError("sim: expected a simulator with a recorded run (call reset and step first)")
+    hist = sim.history() if history is None else check_array("history", history, last_dim=7)
+    if hist.ndim != 2 or hist.shape[0] < 1 or np.any(np.diff(hist[:, 0]) < 0):
+        raise InvalidInputError(
+            "history: expected rows (t, x_s, y_s, theta_s, x_p, y_p, theta_p) with non-decreasing t "
+            "(or a simulator with a recorded run: call reset and step first)"
+        )
     fps = check_positive("fps", fps)
     speedup = check_positive("speedup", speedup)
     t = hist[:, 0]

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import inspect
+import json
 import os
 import platform
 import statistics
@@ -260,9 +261,24 @@ def _ratio(a: float, b: float) -> str:
     return "-" if not (np.isfinite(a) and np.isfinite(b)) or b == 0 else f"{a / b:.3g}"
 
 
+def _revision() -> str:
+    import subprocess
+
+    try:
+        out = subprocess.run(
+            ["git", "-C", str(ROOT), "describe", "--always", "--dirty"],
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        return out.stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
 def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats: int) -> str:
     lines = [
-        f"Measured by `bench/compare.py --repeats {repeats}` on {platform.machine()} "
+        f"Measured by `bench/compare.py --repeats {repeats}` at revision `{_revision()}` on {platform.machine()} "
         f"({os.cpu_count()} cores, shared), Python {platform.python_version()}, "
         f"{time.strftime('%Y-%m-%d')}. Wall times are medians of {repeats} interleaved runs "
         "(SLSQP: one run); ratios are flatpush / peer, so a wall-time ratio below 1 means "
@@ -271,7 +287,7 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
         "### Whole plan: flatpush (two steps) against direct transcription",
         "",
     ]
-    head = "| scenario | obstacles | flatpush ok | direct ok | flatpush wall [s] | direct wall [s] | wall ratio | flatpush T [s] | direct T [s] | T ratio | flatpush L [m] | direct L [m] |"
+    head = "| scenario | obstacles | flatpush ok | direct ok | flatpush wall [s] | direct wall [s] | wall ratio | flatpush T [s] | direct T [s] | T ratio | flatpush L [m] | direct L [m] | direct N x RK4 steps |"
     if HAS_REFINE:
         head += " refined ok | refined wall [s] | refined T [s] | T two-step / refined | T refined / direct |"
     lines += [head, "|" + "---|" * (head.count("|") - 1)]
@@ -290,6 +306,7 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
             _ratio(p.T, d.T),
             _f(p.path_length, 5),
             _f(d.path_length, 5),
+            f"{d.n_intervals} x {d.substeps}",
         ]
         if HAS_REFINE:
             q = r.refined.result
@@ -413,7 +430,11 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
         slope(n, [getattr(r, k).median for r in fields])
         for k in ("flat", "direct", "step1_ipopt", "step1_slsqp")
     ]
-    lines.append("| fitted exponent k (wall ~ n^k) | " + " | ".join(_f(k, 2) for k in fits) + " |")
+    lines.append(
+        "| fitted exponent k (wall ~ n^k; SLSQP: finished runs only) | "
+        + " | ".join(_f(k, 2) for k in fits)
+        + " |"
+    )
     lines += [
         "",
         f"### Wall time against the grid size ({grid_name})",
@@ -436,6 +457,59 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
         "",
     ]
     return "\n".join(lines)
+
+
+def summary(rows: list[Row], grid: list[dict[str, Any]]) -> dict[str, Any]:
+    """The raw numbers of the tables, for later use."""
+
+    def num(x: Any) -> Any:
+        return float(x) if isinstance(x, (int, float, np.floating)) and np.isfinite(x) else None
+
+    out = []
+    for r in rows:
+        p, d = r.flat.result, r.direct.result
+        item: dict[str, Any] = {
+            "scenario": r.name,
+            "obstacles": r.n_obstacles,
+            "flatpush": {"ok": r.flat_ok, "wall": r.flat.times, "T": num(p.T), "L": num(p.path_length)},
+            "direct": {
+                "ok": bool(d.success),
+                "wall": r.direct.times,
+                "T": num(d.T),
+                "L": num(d.path_length),
+                "n_intervals": d.n_intervals,
+                "substeps": d.substeps,
+                "iterations": d.iterations,
+            },
+            "cross_check": {"ok": r.cross_ok, "T": num(r.cross_T)},
+            "open_loop_error": {"flatpush": num(r.flat_drift), "direct": num(r.direct_drift)},
+        }
+        if HAS_REFINE and r.refined.result is not None:
+            item["refined"] = {"ok": r.refined_ok, "wall": r.refined.times, "T": num(r.refined.result.T)}
+        if r.step2_toppra.result is not None:
+            item["step2"] = {
+                "flatpush_wall": r.step2_flat.times,
+                "flatpush_greedy_wall": r.step2_greedy.times,
+                "toppra_wall": r.step2_toppra.times,
+                "flatpush_T": num(r.step2_flat.result.T),
+                "flatpush_greedy_T": num(r.step2_greedy.result.T),
+                "toppra_T": num(r.step2_toppra.result.T),
+                "toppra_ok": bool(r.step2_toppra.result.success),
+            }
+        if r.step1_ipopt.times:
+            item["step1"] = {"ipopt_wall": r.step1_ipopt.times, "ipopt_L": num(r.ipopt_length)}
+        if r.step1_slsqp.result is not None:
+            s = r.step1_slsqp.result
+            item["step1"].update(
+                slsqp_wall=r.step1_slsqp.times,
+                slsqp_L=num(s.length),
+                slsqp_success=bool(s.success),
+                slsqp_iterations=s.iterations,
+                slsqp_verified=r.slsqp_ok,
+                slsqp_T=num(r.slsqp_T),
+            )
+        out.append(item)
+    return {"refine": HAS_REFINE, "scenarios": out, "grid": grid}
 
 
 def plots(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, out: Path) -> None:
@@ -511,6 +585,7 @@ def main() -> None:
     grid = grid_scaling(default_scenario(), GRID_SIZES[:2] if args.quick else GRID_SIZES, args.repeats, say)
     text = tables(rows, grid, grid_name, args.repeats)
     (out / "compare.md").write_text(text + "\n")
+    (out / "compare.json").write_text(json.dumps(summary(rows, grid), indent=1) + "\n")
     plots(rows, grid, grid_name, out)
     print()
     print(text)

@@ -61,6 +61,7 @@ from scipy.linalg import expm
 from .._validate import check_array, check_positive
 from ..errors import InvalidInputError
 from ..model import dk_rates
+from ..planning.timeopt import TimingLimits
 from .base import body_coordinates
 from .reference import Reference, wrap_angle
 
@@ -104,8 +105,11 @@ class Measurement:
 
 
 @dataclass(frozen=True)
-class InputLimits:
+class InputLimits(TimingLimits):
     """Bounds on the pusher's commands, from the scenario's :class:`PusherLimits`.
+
+    The limits of step 2 (:class:`~flatpush.planning.timeopt.TimingLimits`), with the
+    saturation of commands.
 
     Attributes
     ----------
@@ -120,19 +124,6 @@ class InputLimits:
     >>> lim.saturate([3.0, -2.0], previous=[0.5, 0.0], dt=0.1).tolist()
     [0.6, -1.0]
     """
-
-    max_speed: float
-    max_turn_rate: float
-    max_accel: float | None = None
-    max_angular_accel: float | None = None
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "max_speed", check_positive("max_speed", self.max_speed))
-        object.__setattr__(self, "max_turn_rate", check_positive("max_turn_rate", self.max_turn_rate))
-        for name in ("max_accel", "max_angular_accel"):
-            value = getattr(self, name)
-            if value is not None:
-                object.__setattr__(self, name, check_positive(name, value))
 
     @classmethod
     def from_reference(cls, reference: Reference) -> InputLimits:

@@ -12,21 +12,23 @@ What it measures
    2 m/s (ramped up and down at ``mu g / 4``, with ``omega_p = kappa_p v_p`` so the pusher's
    path is the same at every speed): a straight push (c0 = a/10, 2 m) and a curved push
    (pusher on a circle, starting in the steady state of eq. (dk) with the grid's
-   limit-surface beta, half a turn). MuJoCo's slider is compared with eq. (dk) with the
+   limit-surface beta, 135 degrees of turn). MuJoCo's slider is compared with eq. (dk) with the
    grid's beta of both kinds and with the exact Coulomb counterpart; the error is the
    largest distance between the slider centroids over the run divided by the pusher's
    path length. The 2% speed is where that error first exceeds 2% (log-log interpolation).
 3. **Convergence.** The curved push at 0.1 and 0.5 m/s under other time steps (contact time
    constant held), contact time constants, grids and solver options.
 4. **Scenarios.** Every example scenario that plans is executed open loop and closed loop
-   (flatness controller, and TV-LQR) in MuJoCo and in the quasi-static model, the plan
-   slowed down uniformly (``ScaledTimeLaw``, and the pusher's limits scaled alike) so that
-   its fastest pusher speed is within the quasi-static range found in 2.
+   (flatness, TV-LQR and hybrid controllers) in MuJoCo and in the quasi-static model, the
+   plan slowed down uniformly (``ScaledTimeLaw``, and the pusher's limits scaled alike) so
+   that its fastest pusher speed is half the 2% speed of 2, then run by ``execute`` at 0.8
+   of that. Obstacle contacts are counted in MuJoCo.
 
-Writes ``bench/results/mujoco_study.md``, ``mujoco_study.json``, ``mujoco_quasistatic.png``
-and ``mujoco_scenarios.png``.
+Writes ``bench/results/mujoco_study.md``, ``mujoco_study.json``, ``mujoco_quasistatic.png``,
+``mujoco_scenarios.png`` and ``mujoco_run.gif`` (the hybrid controller on two-blocks).
 
-Run: ``.venv/bin/python bench/mujoco_study.py [--quick]`` (about 15 minutes; --quick about 2).
+Run: ``.venv/bin/python bench/mujoco_study.py [--quick]`` (about 25 minutes on two shared
+cores; --quick about 3); ``--replot`` rewrites the table and plots from the JSON.
 """
 
 from __future__ import annotations
@@ -52,6 +54,7 @@ RESULTS = Path(__file__).resolve().parent / "results"
 SLIDER = SliderPusher(1.0, 1.0, 0.2)  # the paper's example geometry (a = b = 1, r = 0.2)
 DT_CTRL = 0.01  # command period of the quasi-static study [s]
 THRESHOLD = 0.02  # "holds within 2% of path length"
+FEEDBACK_MARGIN = 0.8  # execute()'s time scale: the plan at 0.8 of its (slowed) speed
 GIF_SCENARIO = "two-blocks"  # the closed-loop run rendered to bench/results/mujoco_run.gif
 BASE = MujocoSettings()
 
@@ -111,13 +114,18 @@ def straight_push(model: SliderPusher = SLIDER) -> Push:
 
 
 def curved_push(beta: float, model: SliderPusher = SLIDER, c0: float = 0.15) -> Push:
-    """Steady turning of eq. (dk) with ``beta``: the slider on a circle of radius beta^2 / c0."""
+    """Steady turning of eq. (dk) with ``beta``: the slider on a circle of radius beta^2 / c0.
+
+    The pusher turns by 135 degrees: the real (Coulomb) slider turns tighter and its contact
+    drifts towards the corner, reaching |c| = 0.34 m of 0.5 m by then (half a turn would
+    push it off the face).
+    """
     alpha = model.alpha
     r_slider = beta * beta / c0
     r_pusher = math.hypot(r_slider + c0, alpha)
     # cdot = 0: v_t = alpha c v_n / (beta^2 + c^2), phi = atan2(-v_t, v_n)
     phi0 = math.atan2(-alpha * c0 / (beta * beta + c0 * c0), 1.0)
-    return Push("curved", c0, phi0, 1.0 / r_pusher, math.pi * r_pusher)
+    return Push("curved", c0, phi0, 1.0 / r_pusher, 0.75 * math.pi * r_pusher)
 
 
 def speed_profile(v: float, length: float, accel: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -165,7 +173,7 @@ def run_push(push: Push, v: float, settings: MujocoSettings, model: SliderPusher
 
 
 def push_errors(push: Push, run: dict[str, Any], refs: dict[str, Any]) -> dict[str, dict[str, float]]:
-    out = {}
+    out = {"mujoco": {"max_c": float(np.abs(run["states"][:, 3]).max())}}
     for name, sol in refs.items():
         ref = sol(run["s"]).T
         pos = np.hypot(run["states"][:, 0] - ref[:, 0], run["states"][:, 1] - ref[:, 1])
@@ -174,6 +182,7 @@ def push_errors(push: Push, run: dict[str, Any], refs: dict[str, Any]) -> dict[s
             "pos": float(pos.max() / push.length),
             "final_pos": float(pos[-1] / push.length),
             "heading": float(head.max()),
+            "max_c": float(np.abs(ref[:, 3]).max()),
         }
     return out
 
@@ -395,13 +404,13 @@ def scenario_study(
         ref = Reference(scenario.model(), p.path, ScaledTimeLaw(p.time_law, scale), limits)
         for sim_name in ("model", "mujoco"):
             for ctrl in controllers:
-                if sim_name == "model" and ctrl == "tvlqr":
+                if sim_name == "model" and ctrl in ("tvlqr", "hybrid"):
                     continue
                 sim: Any = (
                     MujocoSimulator(scenario) if sim_name == "mujoco" else ModelSimulator(scenario.model())
                 )
                 t0 = time.perf_counter()
-                run = execute(ref, ctrl, sim)
+                run = execute(ref, ctrl, sim, time_scale=FEEDBACK_MARGIN)
                 wall = time.perf_counter() - t0
                 m = run.metrics
                 row = {
@@ -433,7 +442,7 @@ def scenario_study(
                 if (
                     gif is not None
                     and sim_name == "mujoco"
-                    and ctrl == "flatness"
+                    and ctrl == "hybrid"
                     and file.stem == GIF_SCENARIO
                 ):
                     from flatpush.execution.mujoco_sim import render_gif
@@ -521,15 +530,16 @@ def write_markdown(res: dict[str, Any], path: Path) -> None:
             "Largest centroid distance over the run / path length, and largest heading difference [rad].\n"
         )
         L.append(
-            "| v_p [m/s] | vs dk, beta least-work | vs dk, beta limit-surface | vs exact Coulomb | heading: lw / ls / Coulomb | detached samples | wall [s] |"
+            "| v_p [m/s] | vs dk, beta least-work | vs dk, beta limit-surface | vs exact Coulomb | heading: lw / ls / Coulomb | max abs(c): MuJoCo / Coulomb | detached samples | wall [s] |"
         )
-        L.append("|---|---|---|---|---|---|---|")
+        L.append("|---|---|---|---|---|---|---|---|")
         for r in d["rows"]:
             e = r["errors"]
             L.append(
                 f"| {r['speed']:g} | {100 * e['beta_least_work']['pos']:.2f}% | {100 * e['beta_limit_surface']['pos']:.2f}% | "
                 f"{100 * e['coulomb']['pos']:.2f}% | {e['beta_least_work']['heading']:.3f} / "
-                f"{e['beta_limit_surface']['heading']:.3f} / {e['coulomb']['heading']:.3f} | {r['detached']} | {r['wall']:.1f} |"
+                f"{e['beta_limit_surface']['heading']:.3f} / {e['coulomb']['heading']:.3f} | "
+                f"{e['mujoco']['max_c']:.3f} / {e['coulomb']['max_c']:.3f} | {r['detached']} | {r['wall']:.1f} |"
             )
         th = d["thresholds"]
         L.append(
@@ -556,27 +566,32 @@ def write_markdown(res: dict[str, Any], path: Path) -> None:
         if gifs:
             g = gifs[0]
             L.append(
-                f"Rendered run: `{g['path']}` ({g['scenario']}, flatness controller, {g['frames']} frames, backend {g['backend']}: {g['message']}).\n"
+                f"Rendered run: `{g['path']}` ({g['scenario']}, hybrid controller, {g['frames']} frames, backend {g['backend']}: {g['message']}).\n"
             )
         L.append(
-            f"Plans slowed down uniformly so that the fastest pusher speed is {res['v_scenario']:.2f} m/s "
-            "(the planned speeds are far above the quasi-static range); the controllers' limits are scaled alike.\n"
+            f"Plans slowed down uniformly so that the fastest planned pusher speed is {res['v_scenario']:.2f} m/s "
+            "(half the 2% speed above; the planned speeds are far above the quasi-static range), the "
+            "pusher's limits scaled alike, then executed at 0.8 of that speed (execute's margin for "
+            "feedback). T is the slowed plan's duration, 'run' the execution's.\n"
         )
         L.append(
-            "| scenario | simulator | controller | time scale | T [s] | final pos err [m] | final heading err [rad] | max dev [m] | rms dev [m] | contact losses | obstacle contacts | wall [s] |"
+            "| scenario | simulator | controller | time scale | T [s] | run [s] | final pos err [m] | "
+            "final heading err [rad] | max dev [m] | rms dev [m] | progress | contact losses | "
+            "obstacle contacts (geoms) | wall [s] |"
         )
-        L.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
+        L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
         for r in res["scenarios"]:
             if r["status"] != "ok":
-                L.append(f"| {r['scenario']} | - | - | - | - | {r['status']} | | | | | | |")
+                L.append(f"| {r['scenario']} | - | - | - | - | - | {r['status']} | | | | | | | |")
                 continue
             oc = "-" if r["obstacle_contacts"] is None else str(r["obstacle_contacts"])
             if r.get("obstacle_contact_geoms"):
                 oc += f" ({', '.join(r['obstacle_contact_geoms'])})"
             L.append(
                 f"| {r['scenario']} | {r['simulator']} | {r['controller']} | {r['time_scale']:.4f} | {r['T']:.1f} | "
+                f"{r['duration']:.1f} | "
                 f"{r['final_position_error']:.3f} | {r['final_heading_error']:.3f} | {r['max_deviation']:.3f} | "
-                f"{r['rms_deviation']:.3f} | {r['contact_losses']} | {oc} | {r['wall']:.1f} |"
+                f"{r['rms_deviation']:.3f} | {r['progress']:.3f} | {r['contact_losses']} | {oc} | {r['wall']:.1f} |"
             )
     path.write_text("\n".join(L) + "\n")
 
@@ -708,7 +723,10 @@ def main() -> None:
     res["v_scenario"] = 0.5 * min(dyn_ok) if dyn_ok else 0.25
     if not args.skip_scenarios:
         res["scenarios"] = scenario_study(
-            res["v_scenario"], ["open_loop", "flatness", "tvlqr"], args.scenarios, args.out / "mujoco_run.gif"
+            res["v_scenario"],
+            ["open_loop", "flatness", "tvlqr", "hybrid"],
+            args.scenarios,
+            args.out / "mujoco_run.gif",
         )
     res["wall_total"] = time.perf_counter() - start
     write_outputs(res, args.out)

@@ -684,8 +684,23 @@ def plot_scenarios(rows: list[dict[str, Any]], path: Path) -> None:
     plt.close(fig)
 
 
+def _compact(value: Any) -> Any:
+    """Round floats to 8 significant digits and thin long point lists to about 250 rows."""
+    if isinstance(value, dict):
+        return {k: _compact(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        if len(value) > 400 and all(isinstance(v, list) and len(v) == 2 for v in value[:3]):
+            step = math.ceil(len(value) / 250)
+            value = [*value[::step], value[-1]]
+        return [_compact(v) for v in value]
+    if isinstance(value, (float, np.floating)):
+        return float(f"{float(value):.8g}")
+    return value
+
+
 def write_outputs(res: dict[str, Any], out: Path) -> None:
-    (out / "mujoco_study.json").write_text(json.dumps(res, indent=1, default=float))
+    res = _compact(res)
+    (out / "mujoco_study.json").write_text(json.dumps(res, separators=(",", ":")))
     write_markdown(res, out / "mujoco_study.md")
     plot(res, out / "mujoco_quasistatic.png")
     if res.get("scenarios"):

@@ -313,3 +313,13 @@ def test_console_script_exit_code(tmp_path: Path) -> None:
     assert "goal is inside obstacle 0" in proc.stderr
     assert "Traceback" not in proc.stderr
     assert not out.exists()
+
+
+def test_execute_animate_writes_a_gif(tmp_path: Path) -> None:
+    """``flatpush execute ... --animate``: the run drawn (matplotlib for the model simulator)."""
+    out = tmp_path / "exec"
+    scenario = str(Path(__file__).resolve().parent.parent / "examples" / "scenarios" / "two-blocks.yaml")
+    assert main(["execute", scenario, "-o", str(out), "--animate"]) == 0
+    gif = out / "execution.gif"
+    assert gif.read_bytes()[:6] in (b"GIF87a", b"GIF89a")
+    assert gif.stat().st_size > 10_000

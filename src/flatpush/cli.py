@@ -17,7 +17,9 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
+
+import numpy as np
 
 from . import __version__
 from .errors import FlatpushError, InvalidInputError
@@ -194,6 +196,23 @@ def _add_demo(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     parser.set_defaults(func=cmd_demo)
 
 
+def _animate_execution(args: argparse.Namespace, scenario: Scenario, run: Any, sim: object | None) -> Path:
+    """``execution.gif``: MuJoCo's offscreen rendering of its run, else a matplotlib drawing."""
+    from .execution.mujoco_sim import MujocoSimulator, render_gif
+
+    path = Path(args.output) / "execution.gif"
+    speedup = max(1.0, run.metrics.duration / 20.0)  # at most ~20 s of video
+    if isinstance(sim, MujocoSimulator):
+        rendered = render_gif(sim, path, speedup=speedup)
+    else:  # the model simulator: draw its recorded poses in a MuJoCo world of the scenario
+        history = np.column_stack([run.t, run.slider, run.pusher])
+        rendered = render_gif(
+            MujocoSimulator(scenario), path, speedup=speedup, history=history, backend="matplotlib"
+        )
+    print(f"animation: {rendered.backend} backend ({rendered.message})")
+    return Path(rendered.path)
+
+
 def cmd_execute(args: argparse.Namespace) -> int:
     """Plan (or read a plan), execute it in a simulator with and without feedback, write the record."""
     from .execution import CONTROLLER_NAMES, ModelSimulator, execute, write_execution
@@ -243,15 +262,19 @@ def cmd_execute(args: argparse.Namespace) -> int:
         )
 
     model = reference.model
+    made: list[object] = []
     if args.sim == "mujoco":
         try:
             from .execution.mujoco_sim import MujocoSimulator
+
+            MujocoSimulator(scenario)  # mujoco is imported when the world is built
         except ImportError as exc:
             print(f"error: --sim mujoco: the MuJoCo backend is not available ({exc})", file=sys.stderr)
             return EXIT_FAILURE
 
         def simulator() -> object:
-            return MujocoSimulator(scenario)
+            made.append(MujocoSimulator(scenario))
+            return made[-1]
     else:
         beta: str | float | None = args.true_beta
         if beta is not None and beta not in ("uniform", "limit_surface"):
@@ -290,6 +313,8 @@ def cmd_execute(args: argparse.Namespace) -> int:
     written = write_execution(main_run, args.output, extra)
     fig = plot_execution(runs, scenario.obstacles, title=f"{args.controller} vs open loop ({args.sim})")
     written.append(save_figure(fig, Path(args.output) / "execution.png"))
+    if args.animate:
+        written.append(_animate_execution(args, scenario, main_run, made[-1] if made else None))
     for path in written:
         print(f"wrote {path}")
     for run in runs:
@@ -323,6 +348,11 @@ def _add_execute(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     )
     parser.add_argument(
         "--sim", choices=("model", "mujoco"), default="model", help="simulator (default: %(default)s)"
+    )
+    parser.add_argument(
+        "--animate",
+        action="store_true",
+        help="also write execution.gif (MuJoCo's offscreen renderer where a GL context exists, else matplotlib)",
     )
     parser.add_argument(
         "--noise",

@@ -26,6 +26,7 @@ import argparse
 import inspect
 import json
 import os
+import pickle
 import platform
 import statistics
 import sys
@@ -566,6 +567,9 @@ def main() -> None:
     parser.add_argument("--slsqp-time-limit", type=float, default=600.0, help="seconds per SLSQP step 1")
     parser.add_argument("--output", type=Path, default=RESULTS, help="directory of the results")
     parser.add_argument("--no-refine", action="store_true", help="skip plan(..., refine=True)")
+    parser.add_argument(
+        "--cache", type=Path, default=None, help="pickle of measured scenarios: resume from it, extend it"
+    )
     args = parser.parse_args()
     global HAS_REFINE
     HAS_REFINE = HAS_REFINE and not args.no_refine
@@ -576,10 +580,18 @@ def main() -> None:
         print(msg, flush=True)
 
     say(f"refine keyword in plan(): {HAS_REFINE}")
+    done: dict[str, Row] = {}
+    if args.cache is not None and args.cache.exists():
+        done = pickle.loads(args.cache.read_bytes())
+        say(f"resuming: {', '.join(done)} measured already")
     rows = []
     for name, sc in scenarios(args.quick):
-        say(f"{name}:")
-        rows.append(measure(name, sc, args.repeats, not args.no_slsqp, args.slsqp_time_limit, say))
+        if name not in done:
+            say(f"{name}:")
+            done[name] = measure(name, sc, args.repeats, not args.no_slsqp, args.slsqp_time_limit, say)
+            if args.cache is not None:
+                args.cache.write_bytes(pickle.dumps(done))
+        rows.append(done[name])
     grid_name = "default scenario"
     say(f"grid sizes, {grid_name}:")
     grid = grid_scaling(default_scenario(), GRID_SIZES[:2] if args.quick else GRID_SIZES, args.repeats, say)

@@ -401,7 +401,8 @@ def scenario_study(
             None if lim.max_accel is None else lim.max_accel * scale * scale,
             None if lim.max_angular_accel is None else lim.max_angular_accel * scale * scale,
         )
-        ref = Reference(scenario.model(), p.path, ScaledTimeLaw(p.time_law, scale), limits)
+        law = ScaledTimeLaw(p.time_law, scale)
+        ref = Reference(scenario.model(), p.path, law, limits, obstacles=scenario.obstacles)
         for sim_name in ("model", "mujoco"):
             for ctrl in controllers:
                 if sim_name == "model" and ctrl in ("tvlqr", "hybrid"):
@@ -434,6 +435,8 @@ def scenario_study(
                     "obstacle_contact_geoms": sorted({g for _, g in sim.obstacle_contact_log()})
                     if sim_name == "mujoco"
                     else [],
+                    "min_clearance": m.min_clearance,
+                    "min_planned_clearance": m.min_planned_clearance,
                     "wall": wall,
                     "path": run.slider[::10, :2].tolist(),
                     "planned": ref.states[::10, :2].tolist(),

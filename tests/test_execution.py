@@ -20,6 +20,7 @@ from flatpush.execution import (
     HybridController,
     InputLimits,
     LQRWeights,
+    Measurement,
     ModelSimulator,
     PushSimulator,
     Reference,
@@ -287,6 +288,29 @@ def test_hybrid_hands_over_when_tvlqr_loses_the_plan(default_ref: Reference) -> 
     assert calm.switched_at is None  # no mismatch: TV-LQR all the way
 
 
+def test_hybrid_hands_over_before_a_narrow_passage() -> None:
+    """An error of a third of the clearance ahead hands over near an obstacle, not in the open."""
+    path = example_path(1)
+    law = trapezoidal_speed(path, 20.0)
+    limits = PusherLimits(0.2, 2, 2)
+    open_ref = Reference(SQUARE, path, law, limits, n_table=801)
+    # a block a little outside the slider's sweep, beyond the ellipse's rightmost point
+    x_far = float(np.max(open_ref.states[:, 0])) + 0.75
+    block = np.array([[x_far, -1.0], [x_far + 1.0, -1.0], [x_far + 1.0, 1.0], [x_far, 1.0]])
+    tight_ref = Reference(SQUARE, path, law, limits, n_table=801, obstacles=[block])
+    assert np.isinf(open_ref.clearance).all()
+    least = float(tight_ref.clearance.min())
+    assert 0.0 < least < 0.1  # so that a third of it is within the position tolerance
+    t = np.linspace(0.0, law.T, 4001)
+    t_near = float(t[np.argmin(np.abs(law.tau(t) - tight_ref.tau[np.argmin(tight_ref.clearance)]))])
+    for ref, expected in ((open_ref, False), (tight_ref, True)):
+        ctrl = HybridController()
+        ctrl.start(ref, 0.02)
+        x_ref = ref.states_at_time(t_near)
+        pose = x_ref[:3] + np.array([least / 3.0, 0.0, 0.0])
+        assert ctrl._should_switch(Measurement(t_near, pose, x_ref[[4, 5, 6]], True)) is expected
+
+
 def test_tvlqr_design_is_reused(default_ref: Reference) -> None:
     ctrl = TVLQRController()
     execute(default_ref, ctrl, seed=0)
@@ -337,6 +361,36 @@ def test_metrics() -> None:
         execution_metrics(ref, t, poses[:, :2], contact_losses=0, limit_violations=0)
 
 
+def test_metrics_check_the_obstacles_geometrically() -> None:
+    """Slider and pusher at their true poses against the obstacles, checked with shapely here."""
+    import shapely
+
+    from flatpush.geometry import slider_outline
+
+    path = example_path(1)
+    law = trapezoidal_speed(path, 20.0)
+    inner = np.array([[-0.3, -0.3], [0.3, -0.3], [0.3, 0.3], [-0.3, 0.3]])  # inside the ellipse
+    ref = Reference(SQUARE, path, law, PusherLimits(0.2, 2, 2), n_table=401, obstacles=[inner])
+    t = np.linspace(0, ref.T, 60)
+    states = ref.states_at_time(t)
+    m = execution_metrics(
+        ref, t, states[:, :3], contact_losses=0, limit_violations=0, pusher_positions=states[:, 4:6]
+    )
+    assert m.obstacle_contacts == 0 and m.min_clearance > 0.0
+    assert m.min_clearance >= m.min_planned_clearance - 1e-9
+    # slide every pose half way to the centre: some rectangles now overlap the block
+    moved = states[:, :3] * np.array([0.5, 0.5, 1.0])
+    m = execution_metrics(
+        ref, t, moved, contact_losses=0, limit_violations=0, pusher_positions=states[:, 4:6]
+    )
+    block = shapely.Polygon(inner)
+    rects = shapely.polygons(slider_outline(moved[:, 0], moved[:, 1], moved[:, 2], 1.0, 1.0))
+    disks = shapely.buffer(shapely.points(states[:, 4:6]), 0.2, quad_segs=64)
+    hits = shapely.intersects(rects, block) | shapely.intersects(disks, block)
+    assert m.obstacle_contacts == int(np.count_nonzero(hits)) > 0
+    assert m.min_clearance < 0.0
+
+
 def test_execute_validation(ellipse_ref: Reference) -> None:
     with pytest.raises(InvalidInputError, match=r"input_noise: expected a finite number >= 0, got -0\.1"):
         execute(ellipse_ref, "open_loop", input_noise=-0.1)
@@ -375,8 +429,11 @@ def test_cli_execute_from_a_saved_plan(default_plan: Plan, tmp_path, capsys) -> 
         "max_deviation",
         "contact_losses",
         "limit_violations",
+        "obstacle_contacts",
+        "min_clearance",
     ):
         assert key in doc and key in doc["open_loop"]
+    assert doc["obstacle_contacts"] == 0 and doc["min_clearance"] > 0.0
     assert doc["final_position_error"] < doc["open_loop"]["final_position_error"]
     header = (out / "execution.csv").read_text().splitlines()[0].split(",")
     assert header[:7] == ["t", "x_s_meas", "y_s_meas", "theta_s_meas", "v_p_cmd", "omega_p_cmd", "c"]

@@ -310,6 +310,8 @@ def cmd_execute(args: argparse.Namespace) -> int:
     extra: dict[str, object] = {"settings": settings}
     if len(runs) == 2:
         extra["open_loop"] = runs[0].metrics.to_dict()
+    if made:  # MuJoCo's own count: physics substeps with a slider or pusher contact on an obstacle
+        extra["mujoco_obstacle_contact_steps"] = made[-1].obstacle_contacts()  # type: ignore[attr-defined]
     written = write_execution(main_run, args.output, extra)
     fig = plot_execution(runs, scenario.obstacles, title=f"{args.controller} vs open loop ({args.sim})")
     written.append(save_figure(fig, Path(args.output) / "execution.png"))
@@ -322,7 +324,8 @@ def cmd_execute(args: argparse.Namespace) -> int:
         print(
             f"{run.controller}: final position error {m.final_position_error:.4g} m, heading error "
             f"{m.final_heading_error:.4g} rad, max path deviation {m.max_deviation:.4g} m, "
-            f"{m.contact_losses} contact loss(es), {m.limit_violations} limit violation(s), {m.duration:.4g} s"
+            f"{m.contact_losses} contact loss(es), {m.limit_violations} limit violation(s), "
+            f"{m.obstacle_contacts} obstacle contact(s), {m.duration:.4g} s"
         )
     return EXIT_OK
 

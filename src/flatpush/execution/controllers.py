@@ -58,7 +58,7 @@ import numpy.typing as npt
 from numpy.typing import NDArray
 from scipy.linalg import expm
 
-from .._validate import check_array, check_positive
+from .._validate import check_array, check_nonnegative, check_positive
 from ..errors import InvalidInputError
 from ..model import dk_rates
 from ..planning.timeopt import TimingLimits
@@ -588,9 +588,17 @@ class HybridController(Controller):
     that rides an acceleration limit), its errors grow without bound, while the path
     follower re-times the plan and keeps the path. The hand-over happens once, when the
     slider is ``position_tolerance`` slider lengths or ``heading_tolerance`` rad away from
-    the reference of the current instant, when the contact nears a corner, or when the plan's time is up with the slider
-    more than ``goal_tolerance`` metres from its goal. (A momentary detachment, e.g. input
-    noise at rest, is no reason: the pusher comes back to the face.)
+    the reference of the current instant, when that distance exceeds ``clearance_share``
+    of the plan's least clearance to the obstacles over the next ``look_ahead`` slider
+    lengths, when the contact nears a corner, or when the plan's time is up with the
+    slider more than ``goal_tolerance`` metres from its goal. (A momentary detachment,
+    e.g. input noise at rest, is no reason: the pusher comes back to the face.)
+
+    The clearance test is there because the path follower, which holds the path and with
+    it the plan's clearance, corrects an error over about a metre of travel: it must have
+    the slider before a narrow passage, not in it. In MuJoCo on ``two-blocks`` (1.6 cm of
+    planned clearance) TV-LQR alone grazes the second block, the hybrid with this test
+    does not (``bench/results/mujoco_study.md``).
 
     Parameters
     ----------
@@ -604,6 +612,10 @@ class HybridController(Controller):
         Hand over when ``|c|`` exceeds this fraction of a/2 (TV-LQR has no contact bound).
     goal_tolerance : float
         [m].
+    clearance_share : float
+        In (0, 1]; the obstacle test needs a reference with obstacles.
+    look_ahead : float
+        In slider lengths.
 
     Examples
     --------
@@ -618,6 +630,14 @@ class HybridController(Controller):
     heading_tolerance: float = 0.15
     contact_tolerance: float = 0.95
     goal_tolerance: float = 0.01
+    clearance_share: float = 0.25
+    look_ahead: float = 3.0
+
+    def __post_init__(self) -> None:
+        share = check_positive("clearance_share", self.clearance_share)
+        if share > 1.0:
+            raise InvalidInputError(f"clearance_share: expected a number in (0, 1], got {share!r}")
+        check_nonnegative("look_ahead", self.look_ahead)
 
     def start(self, reference: Reference, dt: float) -> None:
         super().start(reference, dt)
@@ -635,8 +655,21 @@ class HybridController(Controller):
             return True  # TV-LQR knows no contact bound: the path follower keeps c inside
         if measurement.t >= ref.T - 1e-9:
             return bool(np.hypot(*(pose[:2] - ref.states[-1, :2])) > self.goal_tolerance)
-        far = np.hypot(*(pose[:2] - x_ref[:2])) > self.position_tolerance * ref.model.length
+        gap = float(np.hypot(*(pose[:2] - x_ref[:2])))
+        if ref.obstacles and gap > self.clearance_share * self._clearance_ahead(measurement.t):
+            return True
+        far = gap > self.position_tolerance * ref.model.length
         return bool(far or abs(float(wrap_angle(pose[2] - x_ref[2]))) > self.heading_tolerance)
+
+    def _clearance_ahead(self, t: float) -> float:
+        """The plan's least clearance [m] from its pose at ``t`` to ``look_ahead`` slider lengths on."""
+        ref = self.reference
+        tau = float(ref.tau_at_time(t))
+        s0 = float(ref.arc_at(tau))
+        lo = int(np.searchsorted(ref.tau, tau))
+        hi = int(np.searchsorted(ref.arc, s0 + self.look_ahead * ref.model.length, side="right"))
+        window = ref.clearance[max(lo - 1, 0) : max(hi, lo + 1)]
+        return float(window.min())
 
     def finished(self, measurement: Measurement) -> bool:
         if self.switched_at is None and measurement.t >= self.reference.T - 1e-9:

@@ -236,7 +236,12 @@ def execute(
     limits = InputLimits.from_reference(reference)
     violations = limits.violations(commands[:-1], dt, ~np.isnan(contact[:-1])) if len(rows) > 1 else 0
     metrics = execution_metrics(
-        reference, t_arr, slider, contact_losses=n_losses, limit_violations=violations
+        reference,
+        t_arr,
+        slider,
+        contact_losses=n_losses,
+        limit_violations=violations,
+        pusher_positions=pusher_arr[:, :2],
     )
     return Execution(
         ctrl.name, t_arr, measured, slider, pusher_arr, contact, commands, applied_arr, metrics, reference

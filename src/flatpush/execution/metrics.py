@@ -38,6 +38,14 @@ class ExecutionMetrics:
         The plan's T [s].
     progress : float
         Fraction of the path's arc length reached (at the nearest point of the final position).
+    obstacle_contacts : int
+        Recorded instants at which the slider's rectangle or the pusher's disk, at their true
+        poses, touches or overlaps an obstacle (0 without obstacles).
+    min_clearance : float
+        The smallest signed distance of slider and pusher to any obstacle over the record
+        [m] (``inf`` without obstacles); compare with the plan's ``min_planned_clearance``.
+    min_planned_clearance : float
+        The same along the planned path [m].
     """
 
     final_position_error: float
@@ -49,6 +57,9 @@ class ExecutionMetrics:
     duration: float
     planned_duration: float
     progress: float
+    obstacle_contacts: int = 0
+    min_clearance: float = float("inf")
+    min_planned_clearance: float = float("inf")
 
     def to_dict(self) -> dict[str, Any]:
         """The metrics as a JSON-ready mapping."""
@@ -75,6 +86,7 @@ def execution_metrics(
     *,
     contact_losses: int,
     limit_violations: int,
+    pusher_positions: npt.ArrayLike | None = None,
 ) -> ExecutionMetrics:
     """Compare a slider trajectory with the reference.
 
@@ -87,6 +99,9 @@ def execution_metrics(
         True slider poses ``(x_s, y_s, theta_s)``.
     contact_losses, limit_violations : int
         Counted by the caller (the simulator knows its detachments).
+    pusher_positions : array_like, shape (n, 2), optional
+        The pusher's centre at each time; with the slider poses, the obstacle clearance is
+        checked (geometrically, whatever the simulator) where the reference has obstacles.
 
     Returns
     -------
@@ -101,6 +116,14 @@ def execution_metrics(
     goal = reference.states[-1]
     dev = reference.deviation(poses[:, :2])
     tau_end, _ = reference.project(poses[-1, :2])
+    clearance = np.full(1, np.inf)
+    if pusher_positions is not None and reference.obstacles:
+        centres = check_array("pusher_positions", pusher_positions, last_dim=2)
+        if centres.shape != (poses.shape[0], 2):
+            raise InvalidInputError(
+                f"pusher_positions: expected shape ({poses.shape[0]}, 2), got {centres.shape}"
+            )
+        clearance = reference.clearance_of(poses, centres)
     return ExecutionMetrics(
         final_position_error=float(np.hypot(*(poses[-1, :2] - goal[:2]))),
         final_heading_error=float(abs(wrap_angle(poses[-1, 2] - goal[2]))),
@@ -111,4 +134,7 @@ def execution_metrics(
         duration=float(times[-1] - times[0]),
         planned_duration=reference.T,
         progress=float(reference.arc_at(tau_end)) / max(reference.length, 1e-12),
+        obstacle_contacts=int(np.count_nonzero(clearance <= 0.0)),
+        min_clearance=float(clearance.min()),
+        min_planned_clearance=float(reference.clearance.min()),
     )

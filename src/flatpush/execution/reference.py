@@ -12,6 +12,7 @@ the inputs.
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -25,6 +26,7 @@ from ..errors import InvalidInputError
 from ..flatness import states_inputs_along_path
 from ..model import SliderPusher
 from ..paths import BSplinePath, FlatPath
+from ..planning.verify import obstacle_clearances
 from ..timing import TimeLaw, piecewise_z
 
 if TYPE_CHECKING:
@@ -88,6 +90,9 @@ class Reference:
         The pusher's limits (speed, turn rate, optional accelerations).
     n_table : int
         Samples of the tables along tau (more are added at the time law's grid nodes).
+    obstacles : sequence of array_like, shape (n_i, 2)
+        The scenario's obstacle polygons [m] (none by default): the controllers that keep
+        clear of them and the execution metrics read them.
 
     Attributes
     ----------
@@ -107,6 +112,9 @@ class Reference:
         ``|zeta'(tau)|``, metres of path per unit tau [m].
     rate : ndarray, shape (m,)
         The planned ``tau_dot`` at each tau [1/s].
+    clearance : ndarray, shape (m,)
+        The planned clearance: the smallest signed distance of the slider and the pusher
+        to any obstacle at each tau [m] (``inf`` without obstacles).
 
     Examples
     --------
@@ -124,6 +132,7 @@ class Reference:
     time_law: TimeLaw
     limits: PusherLimits
     n_table: int = 4001
+    obstacles: Sequence[npt.ArrayLike] = ()
     tau: NDArray[np.float64] = field(init=False, repr=False)
     states: NDArray[np.float64] = field(init=False, repr=False)
     unit_inputs: NDArray[np.float64] = field(init=False, repr=False)
@@ -132,6 +141,7 @@ class Reference:
     curvature_slope: NDArray[np.float64] = field(init=False, repr=False)
     speed: NDArray[np.float64] = field(init=False, repr=False)
     rate: NDArray[np.float64] = field(init=False, repr=False)
+    clearance: NDArray[np.float64] = field(init=False, repr=False)
     _retimed: dict[float, Reference] = field(init=False, repr=False, default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -156,6 +166,10 @@ class Reference:
         keep = np.concatenate([[True], np.diff(tau_t) > 0])
         rate = np.interp(tau, tau_t[keep], rate_t[keep])
         curvature = self.path.curvature(tau)
+        obstacles = tuple(
+            check_array(f"obstacles[{i}]", poly, last_dim=2) for i, poly in enumerate(self.obstacles)
+        )
+        object.__setattr__(self, "obstacles", obstacles)
         for name, value in (
             ("tau", tau),
             ("states", states),
@@ -165,6 +179,7 @@ class Reference:
             ("curvature_slope", np.gradient(curvature, tau)),
             ("speed", self.path.speed(tau)),
             ("rate", rate),
+            ("clearance", self.clearance_of(states[:, :3], states[:, 4:6])),
         ):
             value.setflags(write=False)
             object.__setattr__(self, name, value)
@@ -177,7 +192,8 @@ class Reference:
             raise InvalidInputError(
                 f"plan: expected a plan with a path and a time law, got status {plan.status!r}"
             )
-        return cls(plan.scenario.model(), plan.path, plan.time_law, plan.scenario.pusher, n_table)
+        s = plan.scenario
+        return cls(s.model(), plan.path, plan.time_law, s.pusher, n_table, s.obstacles)
 
     @classmethod
     def from_plan_dir(cls, directory: str | os.PathLike[str], n_table: int = 4001) -> Reference:
@@ -193,10 +209,38 @@ class Reference:
             return self
         if scale not in self._retimed:  # kept, so that controllers can cache their designs
             law = ScaledTimeLaw(self.time_law, scale)
-            self._retimed[scale] = Reference(self.model, self.path, law, self.limits, self.n_table)
+            self._retimed[scale] = Reference(
+                self.model, self.path, law, self.limits, self.n_table, self.obstacles
+            )
         return self._retimed[scale]
 
     # -- evaluation ----------------------------------------------------------------------
+    def clearance_of(self, slider_poses: npt.ArrayLike, pusher_positions: npt.ArrayLike) -> NDArray[np.float64]:
+        """The smallest signed distance of slider and pusher to the obstacles [m].
+
+        Parameters
+        ----------
+        slider_poses : array_like, shape (n, 3)
+            ``(x_s, y_s, theta_s)``.
+        pusher_positions : array_like, shape (n, 2)
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            Negative where either overlaps an obstacle; ``inf`` without obstacles.
+        """
+        poses = np.asarray(slider_poses, dtype=np.float64).reshape(-1, 3)
+        if not self.obstacles:
+            return np.full(poses.shape[0], np.inf)
+        d_slider, d_pusher = obstacle_clearances(self.model, self.obstacles, poses, pusher_positions)
+        return np.minimum(d_slider.min(axis=0), d_pusher.min(axis=0))
+
+    def clearance_at(self, tau: npt.ArrayLike) -> NDArray[np.float64]:
+        """The planned clearance at path coordinates [m] (:attr:`clearance`, interpolated)."""
+        if not self.obstacles:
+            return np.full(np.shape(tau), np.inf)
+        return self._interp(tau, self.clearance)
+
     @property
     def T(self) -> float:
         """Planned duration [s]."""
@@ -376,4 +420,5 @@ def load_plan_dir(directory: str | os.PathLike[str], n_table: int = 4001) -> tup
             f"{file}: expected a plan.json with a spline and a timing, got {exc}"
         ) from exc
     scenario = parse_scenario(data["scenario"], source=str(file))
-    return Reference(scenario.model(), path, law, scenario.pusher, n_table), scenario
+    reference = Reference(scenario.model(), path, law, scenario.pusher, n_table, scenario.obstacles)
+    return reference, scenario

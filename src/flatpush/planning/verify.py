@@ -8,6 +8,7 @@ own bookkeeping.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -23,7 +24,7 @@ from ..paths import FlatPath
 from ..timing import TimeLaw
 from .scenario import Scenario
 
-__all__ = ["Check", "VerificationReport", "signed_distance", "verify"]
+__all__ = ["Check", "VerificationReport", "obstacle_clearances", "signed_distance", "verify"]
 
 RTOL = 1e-6
 
@@ -116,29 +117,63 @@ def signed_distance(geometries: object, obstacle: shapely.Polygon) -> NDArray[np
     return d
 
 
+def obstacle_clearances(
+    model: SliderPusher,
+    obstacles: Sequence[npt.ArrayLike],
+    slider_poses: npt.ArrayLike,
+    pusher_positions: npt.ArrayLike,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Signed distances of the slider's rectangle and the pusher's disk to each obstacle.
+
+    Parameters
+    ----------
+    model : SliderPusher
+        Its width, length and pusher radius [m].
+    obstacles : sequence of array_like, shape (n_i, 2)
+        Polygon vertices [m].
+    slider_poses : array_like, shape (n, 3)
+        ``(x_s, y_s, theta_s)`` [m, m, rad].
+    pusher_positions : array_like, shape (n, 2)
+        The pusher's centre [m].
+
+    Returns
+    -------
+    (ndarray, ndarray), each shape (n_obstacles, n)
+        Slider and pusher clearance [m], negative where they overlap an obstacle
+        (:func:`signed_distance`).
+    """
+    poses = np.asarray(slider_poses, dtype=np.float64).reshape(-1, 3)
+    centres = np.asarray(pusher_positions, dtype=np.float64).reshape(-1, 2)
+    sliders = shapely.polygons(slider_outline(poses[:, 0], poses[:, 1], poses[:, 2], model.width, model.length))
+    disks = shapely.points(centres)
+    d_slider = np.empty((len(obstacles), poses.shape[0]))
+    d_pusher = np.empty_like(d_slider)
+    for i, vertices in enumerate(obstacles):
+        obstacle = shapely.Polygon(np.asarray(vertices, dtype=np.float64))
+        d_slider[i] = signed_distance(sliders, obstacle)
+        d_pusher[i] = signed_distance(disks, obstacle) - model.pusher_radius
+    return d_slider, d_pusher
+
+
 def geometry_checks(
     model: SliderPusher, scenario: Scenario, path: FlatPath, tau: NDArray[np.float64]
 ) -> list[Check]:
     """Clearance of slider and pusher to every obstacle and the workspace, and ``|c| <= a/2``,
     at the path coordinates ``tau``."""
     states, _ = states_inputs_along_path(model, path.derivatives(tau), np.zeros_like(tau))
-    x, y, th, c = states[:, 0], states[:, 1], states[:, 2], states[:, 3]
+    c = states[:, 3]
     pusher = states[:, 4:6]
     scale = max(model.width, model.length)
     checks = [_check("contact |c|", np.abs(c), tau, model.contact_limit, "max", model.contact_limit)]
-    corners = slider_outline(x, y, th, model.width, model.length)
-    sliders = shapely.polygons(corners)
-    disks = shapely.points(pusher)
     r = model.pusher_radius
     clr = scenario.clearance
-    for i, vertices in enumerate(scenario.obstacles):
-        obstacle = shapely.Polygon(vertices)
-        d_slider = signed_distance(sliders, obstacle)
-        d_pusher = signed_distance(disks, obstacle) - r
+    d_sliders, d_pushers = obstacle_clearances(model, scenario.obstacles, states[:, :3], pusher)
+    for i, (d_slider, d_pusher) in enumerate(zip(d_sliders, d_pushers, strict=True)):
         checks.append(_check(f"obstacle {i}: slider clearance", d_slider, tau, clr, "min", scale))
         checks.append(_check(f"obstacle {i}: pusher clearance", d_pusher, tau, clr, "min", scale))
     if scenario.workspace is not None:
         w = scenario.workspace
+        corners = slider_outline(states[:, 0], states[:, 1], states[:, 2], model.width, model.length)
         margin = np.minimum.reduce(
             [
                 corners[..., 0].min(1) - w.xmin,

@@ -575,18 +575,24 @@ def write_markdown(res: dict[str, Any], path: Path) -> None:
             f"Plans slowed down uniformly so that the fastest planned pusher speed is {res['v_scenario']:.2f} m/s "
             "(half the 2% speed above; the planned speeds are far above the quasi-static range), the "
             "pusher's limits scaled alike, then executed at 0.8 of that speed (execute's margin for "
-            "feedback). T is the slowed plan's duration, 'run' the execution's.\n"
+            "feedback). T is the slowed plan's duration, 'run' the execution's. Obstacle contacts are "
+            "MuJoCo's (physics substeps with a slider or pusher contact on an obstacle geom); the least "
+            "clearance is the signed distance of the slider's rectangle and the pusher's disk to the "
+            "obstacles at the recorded poses (shapely), and along the plan.\n"
         )
         L.append(
             "| scenario | simulator | controller | time scale | T [s] | run [s] | final pos err [m] | "
             "final heading err [rad] | max dev [m] | rms dev [m] | progress | contact losses | "
-            "obstacle contacts (geoms) | wall [s] |"
+            "obstacle contacts (geoms) | least clearance: run / plan [mm] | wall [s] |"
         )
-        L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+        L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
         for r in res["scenarios"]:
             if r["status"] != "ok":
-                L.append(f"| {r['scenario']} | - | - | - | - | - | {r['status']} | | | | | | | |")
+                L.append(f"| {r['scenario']} | - | - | - | - | - | {r['status']} | | | | | | | | |")
                 continue
+            clear = "-"
+            if r.get("min_clearance") is not None and r.get("min_planned_clearance") is not None:
+                clear = f"{1e3 * r['min_clearance']:.1f} / {1e3 * r['min_planned_clearance']:.1f}"
             oc = "-" if r["obstacle_contacts"] is None else str(r["obstacle_contacts"])
             if r.get("obstacle_contact_geoms"):
                 oc += f" ({', '.join(r['obstacle_contact_geoms'])})"
@@ -594,7 +600,7 @@ def write_markdown(res: dict[str, Any], path: Path) -> None:
                 f"| {r['scenario']} | {r['simulator']} | {r['controller']} | {r['time_scale']:.4f} | {r['T']:.1f} | "
                 f"{r['duration']:.1f} | "
                 f"{r['final_position_error']:.3f} | {r['final_heading_error']:.3f} | {r['max_deviation']:.3f} | "
-                f"{r['rms_deviation']:.3f} | {r['progress']:.3f} | {r['contact_losses']} | {oc} | {r['wall']:.1f} |"
+                f"{r['rms_deviation']:.3f} | {r['progress']:.3f} | {r['contact_losses']} | {oc} | {clear} | {r['wall']:.1f} |"
             )
     path.write_text("\n".join(L) + "\n")
 

@@ -215,7 +215,9 @@ class Reference:
         return self._retimed[scale]
 
     # -- evaluation ----------------------------------------------------------------------
-    def clearance_of(self, slider_poses: npt.ArrayLike, pusher_positions: npt.ArrayLike) -> NDArray[np.float64]:
+    def clearance_of(
+        self, slider_poses: npt.ArrayLike, pusher_positions: npt.ArrayLike
+    ) -> NDArray[np.float64]:
         """The smallest signed distance of slider and pusher to the obstacles [m].
 
         Parameters

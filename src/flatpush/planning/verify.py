@@ -144,7 +144,9 @@ def obstacle_clearances(
     """
     poses = np.asarray(slider_poses, dtype=np.float64).reshape(-1, 3)
     centres = np.asarray(pusher_positions, dtype=np.float64).reshape(-1, 2)
-    sliders = shapely.polygons(slider_outline(poses[:, 0], poses[:, 1], poses[:, 2], model.width, model.length))
+    sliders = shapely.polygons(
+        slider_outline(poses[:, 0], poses[:, 1], poses[:, 2], model.width, model.length)
+    )
     disks = shapely.points(centres)
     d_slider = np.empty((len(obstacles), poses.shape[0]))
     d_pusher = np.empty_like(d_slider)

@@ -51,7 +51,7 @@ from flatpush.planning.fields import random_field  # noqa: E402
 from flatpush.planning.geometric import solve_geometric  # noqa: E402
 from flatpush.planning.planner import Plan, PlannerOptions, plan  # noqa: E402
 from flatpush.planning.scenario import Scenario, default_scenario, load_scenario  # noqa: E402
-from flatpush.planning.timeopt import fastest_timing, optimal_timing  # noqa: E402
+from flatpush.planning.timeopt import PLANNER_GAP, fastest_timing, optimal_timing  # noqa: E402
 from flatpush.planning.verify import verify  # noqa: E402
 
 EXAMPLES = ROOT / "examples" / "scenarios"
@@ -94,12 +94,10 @@ class Runs:
 
 
 def flatpush_step2(scenario: Scenario, path: Any, n_cells: int) -> Any:
-    """flatpush's step 2 as the planner calls it (TOPP-RA, polished where not certified)."""
+    """flatpush's step 2 on the planner's first grid, as the planner calls it: TOPP-RA,
+    polished where it is not provably within ``PLANNER_GAP`` of the optimum."""
     model, limits = scenario.model(), timing_limits(scenario)
-    result = optimal_timing(model, path, limits, n_grid=n_cells)
-    if result.success and not result.certified:
-        result = optimal_timing(model, path, limits, n_grid=n_cells, polish=True)
-    return result
+    return optimal_timing(model, path, limits, n_grid=n_cells, polish=True, gap_tolerance=PLANNER_GAP)
 
 
 def chosen_candidate(p: Plan, cands: list[Candidate]) -> Candidate | None:
@@ -349,9 +347,10 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
     lines += [
         "### Step 2 on the planner's path: flatpush against toppra (1000 cells)",
         "",
-        "flatpush as the planner calls it (TOPP-RA, polished by the barrier method where the greedy",
-        "pass is not certified optimal), and its greedy pass alone (what toppra computes); T is the",
-        "node-wise optimum, 'verified' after the planner's uniform scaling for between-node peaks.",
+        "flatpush as the planner calls it on its first grid (TOPP-RA, polished by the barrier method",
+        "where the greedy pass is not provably within 1e-3 of the optimum), and its greedy pass alone",
+        "(what toppra computes); T is the node-wise optimum. 'Verified' is after the post-processing",
+        "for between-node peaks, the same for both: cells split and solved again, then a uniform scaling.",
         "",
         "| scenario | flatpush ok | toppra ok | flatpush [ms] | flatpush greedy [ms] | toppra [ms] | toppra + joint path [ms] | time ratio | greedy time ratio | flatpush T [s] | toppra T [s] | T ratio - 1 | greedy T ratio - 1 | T verified flatpush / toppra |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",

@@ -8,7 +8,9 @@ turn-rate limits are ``JointVelocityConstraint`` on q, its acceleration limits
 LP wrapper on the same grid as flatpush's step 2 (``PlannerOptions.n_timing`` cells). toppra's
 ``sd`` is ``tau_dot`` on the nodes, so ``z = sd^2`` is a :class:`flatpush.timing.PiecewiseZTimeLaw`
 on the flat path: it is verified with :func:`flatpush.planning.verify.verify`, after the same
-uniform scaling for the limits between nodes as the planner applies to its own timing.
+post-processing for the limits between nodes as the planner applies to its own timing
+(:func:`flatpush.planning.timeopt.fastest_timing`): cells where they are exceeded are split and
+toppra runs again on the finer grid, up to three times, then a uniform scaling removes the rest.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from flatpush.flatness import states_inputs_along_path
 from flatpush.model import SliderPusher
 from flatpush.paths import FlatPath
 from flatpush.planning.scenario import Scenario
-from flatpush.planning.timeopt import TimingLimits, peak_limit_ratio
+from flatpush.planning.timeopt import TimingLimits, peak_limit_ratio, split_cells
 from flatpush.planning.verify import VerificationReport, verify
 from flatpush.timing import PiecewiseZTimeLaw, piecewise_z
 
@@ -53,7 +55,7 @@ class ToppraResult:
     T : float
         toppra's duration on the grid [s] (before scaling; ``inf`` on failure).
     T_verified : float
-        Duration after the uniform scaling for the limits between nodes [s].
+        Duration after the post-processing for the limits between nodes [s].
     wall_time : float
         Seconds of toppra's solve (constraints, instance, parameterization).
     wall_time_with_path : float
@@ -109,9 +111,9 @@ def _parameterize(
 def scale_between_nodes(
     model: SliderPusher, path: FlatPath, limits: TimingLimits, law: PiecewiseZTimeLaw
 ) -> tuple[PiecewiseZTimeLaw, float]:
-    """The planner's post-processing of a node-wise timing (as in ``timeopt.fastest_timing``):
-    slow it uniformly by the largest limit ratio between the nodes (inputs scale with
-    ``tau_dot``, accelerations with its square).
+    """The last step of the planner's post-processing of a node-wise timing (as in
+    ``timeopt.fastest_timing``): slow it uniformly by the largest limit ratio between the
+    nodes (inputs scale with ``tau_dot``, accelerations with its square).
 
     Returns the scaled law and the factor (1 if nothing was exceeded).
     """
@@ -149,6 +151,15 @@ def solve_toppra(
     if not ok or not np.all(denom > 0):
         return ToppraResult(False, status, np.inf, np.inf, t2 - t1, t2 - t0, grid, sd**2, None, None)
     T = float(np.sum(2.0 * np.diff(grid) / denom))
-    law, _ = scale_between_nodes(model, path, limits, piecewise_z(grid, sd**2))
+    nodes, z = grid, sd**2
+    for _ in range(3):  # as the planner: split the cells whose limits are exceeded between nodes
+        finer = split_cells(model, path, limits, nodes, z)
+        if finer is None:
+            break
+        ok, _, sd = _parameterize(joint_path(model, path, finer), finer, limits)
+        if not ok or not np.all(sd[:-1] + sd[1:] > 0):
+            break
+        nodes, z = finer, sd**2
+    law, _ = scale_between_nodes(model, path, limits, piecewise_z(nodes, z))
     report = verify(scenario, path, law, n_geometry, 10 * n_cells + 1)
     return ToppraResult(report.ok, status, T, law.T, t2 - t1, t2 - t0, grid, sd**2, law, report)

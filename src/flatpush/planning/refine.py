@@ -146,14 +146,13 @@ def _solve(
     W = ca.SX.sym("w", n_pts)
     pair_sum = W[:-1] + W[1:]
     duration = ca.sum1(2.0 * h / pair_sum)
-    g = [nlp.g, W * v_geo, W * w_geo]
-    lbg = [nlp.lbg, np.zeros(n_pts), np.full(n_pts, -limits.max_turn_rate)]
-    ubg = [nlp.ubg, np.full(n_pts, limits.max_speed), np.full(n_pts, limits.max_turn_rate)]
+    # every limit as |expression| / bound <= 1; the velocities grow with w, the squared
+    # velocities and the accelerations with w^2
+    linear = [W * v_geo / limits.max_speed, W * w_geo / limits.max_turn_rate]
+    quadratic = []
     for value, bound in ((W * v_geo, limits.max_accel), (W * w_geo, limits.max_angular_accel)):
         if bound is not None:
-            g.append((value[1:] - value[:-1]) * pair_sum / (2.0 * h))
-            lbg.append(np.full(n_pts - 1, -bound))
-            ubg.append(np.full(n_pts - 1, bound))
+            quadratic.append((value[1:] - value[:-1]) * pair_sum / (2.0 * h * bound))
     # the limits between the nodes too, at three points per cell, where z = w^2 is linear in
     # tau as in the exact timing: otherwise the optimum hides turn-rate peaks between nodes
     tau = problem.tau
@@ -161,17 +160,43 @@ def _solve(
     k = np.repeat(np.arange(n_pts - 1), frac.size)
     f = np.tile(frac, n_pts - 1)
     inner = tau[k] + f * np.diff(tau)[k]
+    # lifted like the grid points' derivatives, so that each nonlinear expression depends
+    # on one point's numbers (a small Hessian, and a fast build)
     P_sym = ca.reshape(nlp.x[: 2 * nlp.n_control], nlp.n_control, 2)
     mats = basis_matrices(problem.knots, nlp.n_control, inner, orders=5)
-    between = [ca.DM(csc_matrix(np.where(np.abs(m) > 1e-14, m, 0.0))) @ P_sym for m in mats]
+    Z_in = ca.SX.sym("Z_in", inner.size, 2 * len(mats))
+    between = [Z_in[:, 2 * j : 2 * j + 2] for j in range(len(mats))]
+    lift = [
+        ca.vec(dj - ca.DM(csc_matrix(np.where(np.abs(m) > 1e-14, m, 0.0))) @ P_sym)
+        for dj, m in zip(between, mats, strict=True)
+    ]
+    Z_in0 = np.hstack([m @ control_points for m in mats])
     ex = flat_expressions([(dk[:, 0], dk[:, 1]) for dk in between], model.beta, model.alpha, ops=ca)
     z_inner = (1.0 - ca.DM(f)) * W[k.tolist()] ** 2 + ca.DM(f) * W[(k + 1).tolist()] ** 2
-    g += [z_inner * ex["v_p"] ** 2, z_inner * ex["omega_p"] ** 2]
-    lbg += [np.full(inner.size, -np.inf)] * 2
-    ubg += [np.full(inner.size, limits.max_speed**2), np.full(inner.size, limits.max_turn_rate**2)]
-    x = ca.vertcat(nlp.x, W)
-    lbx = np.concatenate([np.full(nlp.x.numel(), -np.inf), np.zeros(n_pts)])
-    ubx = np.concatenate([np.full(nlp.x.numel(), np.inf), np.full(n_pts, np.inf)])
+    quadratic += [
+        z_inner * ex["v_p"] ** 2 / limits.max_speed**2,
+        z_inner * ex["omega_p"] ** 2 / limits.max_turn_rate**2,
+    ]
+    x = ca.vertcat(nlp.x, ca.vec(Z_in), W)
+    x0 = np.concatenate([nlp.x0, Z_in0.ravel(order="F"), w0])
+    # The two-step rates, interpolated onto this grid, can exceed a limit a little (between
+    # the exact timing's nodes): start from them scaled into the limits.
+    lin, quad = ca.vertcat(*linear), ca.vertcat(*quadratic)
+    peaks = ca.Function("peaks", [x], [ca.mmax(ca.fabs(lin)), ca.mmax(ca.fabs(quad))])
+    r_lin, r_quad = (float(v) for v in peaks(x0))
+    x0[-n_pts:] *= min(1.0, 0.995 / max(r_lin, 1e-300), np.sqrt(0.995 / max(r_quad, 1e-300)))
+    n_lift = sum(e.numel() for e in lift)
+    g = [nlp.g, *lift, lin, quad]
+    lbg = [
+        nlp.lbg,
+        np.zeros(n_lift),
+        np.concatenate([np.zeros(n_pts), np.full(lin.numel() - n_pts, -1.0)]),
+        np.full(quad.numel(), -1.0),
+    ]
+    ubg = [nlp.ubg, np.zeros(n_lift), np.ones(lin.numel()), np.ones(quad.numel())]
+    n_free = x.numel() - n_pts
+    lbx = np.concatenate([np.full(n_free, -np.inf), np.zeros(n_pts)])
+    ubx = np.concatenate([np.full(n_free, np.inf), np.full(n_pts, np.inf)])
     ubx[-n_pts] = ubx[-1] = 0.0  # at rest at both ends
     solver = ca.nlpsol(
         "refine",
@@ -180,7 +205,7 @@ def _solve(
         ipopt_options(max_iter),
     )
     sol = solver(
-        x0=np.concatenate([nlp.x0, w0]),
+        x0=x0,
         lbx=lbx,
         ubx=ubx,
         lbg=np.concatenate(lbg),

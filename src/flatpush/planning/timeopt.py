@@ -74,6 +74,7 @@ __all__ = [
     "limit_ratios",
     "optimal_timing",
     "peak_limit_ratio",
+    "split_cells",
     "unit_rate_inputs",
 ]
 
@@ -175,7 +176,8 @@ class TimingResult:
         without acceleration limits).
     optimality_gap : float
         Bound on ``(T - T*) / T`` with T* the optimum of the discretised problem: 0 when
-        certified, the barrier's duality gap when polished, nan when unknown.
+        certified, the barrier's duality gap when polished, otherwise the bound from the
+        reachable sets (see ``gap_tolerance`` of :func:`optimal_timing`).
     newton_steps : int
         Newton steps of the barrier method (0 if it did not run).
     wall_time : float
@@ -421,6 +423,8 @@ def _reachability(
     x_top : ndarray, shape (K + 1,)
     x : ndarray, shape (K + 1,)
     certified : ndarray of bool, shape (K,)
+    f, g : ndarray, shape (K, 4)
+        The rows of ``R_k(x) = min(f x + g)`` (padded), for :func:`_reachable_bound`.
     """
     n_cells, m = a.shape
     h2 = 2.0 * h[:, None]
@@ -477,7 +481,40 @@ def _reachability(
     tol = 1e-9 * np.maximum(1.0, best)
     slope = np.where(reach <= (best + tol)[:, None], f, -np.inf).max(axis=1)
     certified = (tops[1:] <= best + tol) | (slope >= 0.0)
-    return tops, xs, certified
+    return tops, xs, certified, f, g
+
+
+def _reachable_bound(
+    f: NDArray[np.float64], g: NDArray[np.float64], tops: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """An upper bound on every feasible profile: ``U_{k+1} = max over 0 <= x <= U_k of R_k(x)``.
+
+    ``R_k(x) = min(X_{k+1}, min_r f_r x + g_r)`` is the largest next state reachable from x
+    (concave and piecewise linear), so by induction every feasible ``x_k <= U_k``, and T
+    decreasing in every ``x_k`` makes ``T(U)`` a lower bound on the optimal T. Where ``R_k``
+    is nondecreasing the maximum is at ``U_k`` (the greedy step); elsewhere it is at 0 or at a
+    crossing of two rows inside the interval.
+    """
+    n_cells = f.shape[0]
+    bound = [0.0] * (n_cells + 1)
+    cur = 0.0
+    for k, (fk, gk, nxt) in enumerate(zip(f.tolist(), g.tolist(), tops[1:].tolist(), strict=True)):
+        vals = [fr * cur + gr for fr, gr in zip(fk, gk, strict=True)]
+        j = min(range(len(vals)), key=vals.__getitem__)
+        best = vals[j]
+        if fk[j] < 0.0:  # decreasing at cur: the envelope peaks to the left
+            candidates = [0.0]
+            for r in range(len(fk)):
+                for q in range(r + 1, len(fk)):
+                    if fk[r] != fk[q] and math.isfinite(gk[r]) and math.isfinite(gk[q]):
+                        x = (gk[q] - gk[r]) / (fk[r] - fk[q])
+                        if 0.0 < x < cur:
+                            candidates.append(x)
+            for x in candidates:
+                best = max(best, min(fr * x + gr for fr, gr in zip(fk, gk, strict=True)))
+        cur = max(0.0, min(nxt, best))
+        bound[k + 1] = cur
+    return np.array(bound)
 
 
 def _total_time(h: NDArray[np.float64], x: NDArray[np.float64]) -> float:
@@ -714,6 +751,7 @@ def optimal_timing(
     grid: npt.ArrayLike | None = None,
     scheme: Scheme = "interpolation",
     polish: bool = False,
+    gap_tolerance: float = 0.0,
 ) -> TimingResult:
     """The time-optimal rest-to-rest timing of a path under the pusher's limits.
 
@@ -738,6 +776,10 @@ def optimal_timing(
         ``omega_p`` at unit rate crosses zero; the loss shrinks with the grid (measured: up to
         25 % with 64 cells, about 1e-3 with 256, 1e-5 to 1e-7 with 1000). It is applied
         regardless when the greedy pass stalls (z = 0 at an interior node).
+    gap_tolerance : float
+        With ``polish``, keep the greedy profile where it is provably within this fraction of
+        the optimal T: ``T(U)``, with ``U`` the largest state reachable at each node by any
+        feasible profile, bounds the optimum from below (``optimality_gap`` reports the bound).
 
     Returns
     -------
@@ -826,10 +868,13 @@ def optimal_timing(
             left[5] = fifth_left[jumps]
             rate_left[jumps] = _input_rates(model, left)
         a, b, lim = _acceleration_rows(limits, geo, rate_right, rate_left, h, scheme)
-        z_top, z, cells_ok = _reachability(a, b, lim, h, z_max)
+        z_top, z, cells_ok, f_rows, g_rows = _reachability(a, b, lim, h, z_max)
         certified = bool(np.all(cells_ok))
-        gap = 0.0 if certified else math.nan
-        if not certified and (polish or np.any(z[1:-1] <= 1e-9 * float(np.max(z)))):
+        gap = 0.0
+        stalled = bool(np.any(z[1:-1] <= 1e-9 * float(np.max(z))))
+        if not certified and not stalled:  # how far from optimal the greedy profile can be
+            gap = 1.0 - _total_time(h, _reachable_bound(f_rows, g_rows, z_top)) / _total_time(h, z)
+        if not certified and (stalled or (polish and not gap <= gap_tolerance)):
             z_exact, gap, steps = _barrier(a, b, lim, h, z_max, z)
             method = "reachability+barrier"
             if _total_time(h, z_exact) < _total_time(h, z):  # else the greedy one is as good
@@ -865,7 +910,10 @@ def optimal_timing(
         "reachability+barrier": f"TOPP-RA and a barrier method, optimal within {gap:.1e}",
     }[method]
     note = ""
-    if not certified and method == "reachability":
+    proven = certified or method == "reachability+barrier" or gap <= gap_tolerance
+    if proven and method == "reachability" and not certified:
+        how += f", within {gap:.1e} of the optimum by the reachable sets"
+    if not proven:
         k = int(np.flatnonzero(~cells_ok)[0])
         note = (
             f"; the greedy pass is not certified optimal (first at tau = {nodes[k]:.6g}): refine the "
@@ -873,7 +921,7 @@ def optimal_timing(
         )
     return TimingResult(
         success=True,
-        status="optimal" if certified or method == "reachability+barrier" else "uncertified",
+        status="optimal" if proven else "uncertified",
         message=f"time-optimal timing on {nodes.size} nodes ({how}): T = {law.T:.6g} s{note}",
         grid=nodes,
         z=z,
@@ -939,7 +987,7 @@ def peak_limit_ratio(
     cells = grid.size - 1
     frac = np.linspace(0.0, 1.0, 17)
     tau = (grid[:-1, None] + np.diff(grid)[:, None] * frac[None, :]).ravel()
-    r = limit_ratios(model, path, limits, grid, z, tau).reshape(cells, frac.size)
+    r = _cell_peaks(model, path, limits, grid, z)
     best = r.max(axis=1)
     worst = float(best.max())
     pick = np.flatnonzero(best >= worst - 1e-3)
@@ -957,30 +1005,85 @@ def peak_limit_ratio(
     return worst
 
 
+#: The planner's tolerance on the greedy TOPP-RA profile's distance to the optimum, and on
+#: the limits' excess between the nodes before a cell is split.
+PLANNER_GAP = 1e-3
+
+
+def _cell_peaks(
+    model: SliderPusher,
+    path: FlatPath,
+    limits: TimingLimits,
+    grid: NDArray[np.float64],
+    z: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """The limit ratios at 17 equidistant points of each cell (ends included), shape (K, 17)."""
+    frac = np.linspace(0.0, 1.0, 17)
+    tau = (grid[:-1, None] + np.diff(grid)[:, None] * frac[None, :]).ravel()
+    return limit_ratios(model, path, limits, grid, z, tau).reshape(grid.size - 1, frac.size)
+
+
+def split_cells(
+    model: SliderPusher,
+    path: FlatPath,
+    limits: TimingLimits,
+    grid: NDArray[np.float64],
+    z: NDArray[np.float64],
+    tolerance: float = PLANNER_GAP,
+) -> NDArray[np.float64] | None:
+    """The grid with every cell whose limits are exceeded by more than ``tolerance`` between
+    its nodes (on 17 samples) split in four; None when there is none.
+
+    Parameters
+    ----------
+    grid : ndarray, shape (K + 1,)
+    z : ndarray, shape (K + 1,)
+        A timing on that grid (``tau_dot^2`` at the nodes).
+    """
+    bad = np.flatnonzero(_cell_peaks(model, path, limits, grid, z).max(axis=1) > 1.0 + tolerance)
+    if bad.size == 0:
+        return None
+    quarters = grid[bad, None] + np.diff(grid)[bad, None] * np.array([0.25, 0.5, 0.75])[None, :]
+    return np.union1d(grid, quarters.ravel())
+
+
 def fastest_timing(
-    model: SliderPusher, path: FlatPath, limits: TimingLimits, n_grid: int = 1000
+    model: SliderPusher,
+    path: FlatPath,
+    limits: TimingLimits,
+    n_grid: int = 1000,
+    max_splits: int = 3,
+    tolerance: float = PLANNER_GAP,
 ) -> tuple[TimingResult, PiecewiseZTimeLaw | None, float]:
     """The optimal timing on ``n_grid`` cells, made to hold between the nodes too.
 
-    :func:`optimal_timing` (polished where the greedy pass is not certified) enforces the
-    limits at the nodes; between them they may be exceeded by O(h^2). Every input is linear
-    in tau_dot and every acceleration linear in (z, z'), so scaling z by ``1/w^2`` divides
-    every velocity ratio by w and every acceleration ratio by ``w^2``: with w the largest
-    ratio between the nodes (:func:`peak_limit_ratio`), the limits hold everywhere, for a
-    time w times longer.
+    :func:`optimal_timing` enforces the limits at the nodes; between them they may be
+    exceeded by O(h^2), and by more where an input at unit rate changes fast (at a sharp
+    turn, near the ends). The cells whose excess is above ``tolerance`` are split in four
+    and the timing solved again on the finer grid, up to ``max_splits`` times. What is left
+    is removed by a uniform scaling: every input is linear in tau_dot and every acceleration
+    linear in (z, z'), so scaling z by ``1/w^2`` divides every velocity ratio by w and every
+    acceleration ratio by ``w^2``; with w the largest ratio between the nodes
+    (:func:`peak_limit_ratio`) the limits hold everywhere, for a time w times longer.
+
+    The greedy TOPP-RA profile is polished only where it is not provably within
+    ``tolerance`` of the optimum (``gap_tolerance`` of :func:`optimal_timing`).
 
     Returns
     -------
     result : TimingResult
-        The node-wise optimum.
+        The node-wise optimum on the final grid.
     law : PiecewiseZTimeLaw or None
         The time law after scaling; None when ``result`` failed.
     scale : float
         w >= 1, the factor by which the duration grew.
     """
-    result = optimal_timing(model, path, limits, n_grid=n_grid)
-    if result.success and not result.certified:
-        result = optimal_timing(model, path, limits, n_grid=n_grid, polish=True)
+    result = optimal_timing(model, path, limits, n_grid=n_grid, polish=True, gap_tolerance=tolerance)
+    for _ in range(max_splits):
+        finer = split_cells(model, path, limits, result.grid, result.z, tolerance) if result.success else None
+        if finer is None:
+            break
+        result = optimal_timing(model, path, limits, grid=finer, polish=True, gap_tolerance=tolerance)
     if not result.success or result.time_law is None:
         return result, None, 1.0
     worst = peak_limit_ratio(model, path, limits, result.grid, result.z)

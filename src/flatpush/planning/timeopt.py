@@ -401,7 +401,9 @@ def _reachability(
     lim: NDArray[np.float64],
     h: NDArray[np.float64],
     z_max: NDArray[np.float64],
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+) -> tuple[
+    NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64], NDArray[np.float64]
+]:
     """TOPP-RA on the rows ``|a u + b x| <= lim`` (a >= 0): controllable sets and the greedy x.
 
     Each row is an upper bound ``a u + b x <= lim`` and a lower bound ``-a u - b x <= lim`` on

@@ -218,14 +218,31 @@ class GeometricProblem:
         crossed = bool(extra.shape[0]) and bool(unknown(self.near_pairs(control_points, 1e-9)).shape[0])
         return extra, crossed
 
+    @property
+    def separation_gap(self) -> float:
+        """The least distance of the footprints to a separating line [m]: the clearance, its
+        margin, and a positive gap that keeps the lines from degenerating (``n = 0, b = 0``
+        satisfies every separation constraint when the gap is zero)."""
+        return (
+            self.clearance + self.options.clearance_margin + 1e-3 * min(self.model.width, self.model.length)
+        )
+
     def _hyperplanes(
         self, control_points: NDArray[np.float64], pairs: NDArray[np.intp]
     ) -> NDArray[np.float64]:
-        """Initial separating lines from the nearest points of footprint and piece."""
+        """Initial separating lines: each separates its piece from the footprints (slider
+        rectangle and pusher disk) at both grid points it constrains, k and k + 1, through
+        the nearest points of their convex hull and the piece, with the slack shared so the
+        footprints keep the clearance where the initial path allows it."""
         if pairs.shape[0] == 0:
             return np.zeros((0, 3))
         corners, pusher = self.footprint(control_points)
-        pts = np.concatenate([corners, pusher[:, None, :]], axis=1)[pairs[:, 0]]
+        last = corners.shape[0] - 1
+        disks = shapely.get_coordinates(
+            shapely.buffer(shapely.points(pusher), self.model.pusher_radius, quad_segs=4)
+        ).reshape(pusher.shape[0], -1, 2)
+        body = np.concatenate([corners, disks], axis=1)
+        pts = np.concatenate([body[pairs[:, 0]], body[np.minimum(pairs[:, 0] + 1, last)]], axis=1)
         hulls = shapely.convex_hull(shapely.multipoints(pts))
         pieces = np.array(
             [shapely.Polygon(self.obstacles.pieces[o].vertices) for o in pairs[:, 1]], dtype=object
@@ -233,13 +250,15 @@ class GeometricProblem:
         ends = shapely.get_coordinates(shapely.shortest_line(hulls, pieces)).reshape(-1, 2, 2)
         a, b = ends[:, 0], ends[:, 1]
         n = b - a
-        touching = np.linalg.norm(n, axis=1) < 1e-9
+        gap = np.linalg.norm(n, axis=1)
+        touching = gap < 1e-9
         if np.any(touching):
             centre_piece = shapely.get_coordinates(shapely.centroid(pieces[touching]))
             centre_foot = pts[touching].mean(axis=1)
             n[touching] = centre_piece - centre_foot
         n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
-        off = np.einsum("ij,ij->i", n, 0.5 * (a + b))
+        clr = self.separation_gap
+        off = np.einsum("ij,ij->i", n, a) + np.where(gap >= clr, 0.5 * (gap + clr), gap)
         return np.column_stack([n, off])
 
     def build(
@@ -330,9 +349,7 @@ class GeometricProblem:
             add(pus_y, ymin + m + r, ymax - m - r)
         # separating lines
         if n_pairs:
-            # a positive gap keeps the lines from degenerating (n = 0, b = 0 satisfies every
-            # separation constraint when the gap is zero)
-            clr = self.clearance + opts.clearance_margin + 1e-3 * min(model.width, model.length)
+            clr = self.separation_gap
             nx, ny, off = H[:, 0], H[:, 1], H[:, 2]
             add(nx**2 + ny**2, -np.inf, 1.0)
             for piece_id in np.unique(pairs[:, 1]):

@@ -63,6 +63,8 @@ class PlannerOptions:
         Rows of the output trajectory (>= 500).
     max_repairs : int
         Re-solves of step 1 with larger margins when verification of the geometry fails.
+    refine_time_limit : float
+        Wall-clock budget of the joint refinement (``plan(..., refine=True)``) [s].
     """
 
     n_grid: int = 80
@@ -70,6 +72,7 @@ class PlannerOptions:
     max_candidates: int = 3
     n_samples: int = 1001
     max_repairs: int = 3
+    refine_time_limit: float = 60.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -358,8 +361,15 @@ def _refined(
     best = (geo.path, law, timing, report)
     margin = 0.0
     for _ in range(1 + opts.max_repairs):
+        left = opts.refine_time_limit - (time.perf_counter() - t0)
+        if left <= 0.0:
+            break
         ref = refine_path(
-            replace(problem, options=replace(problem.options, clearance_margin=margin)), geo.path, law, limits
+            replace(problem, options=replace(problem.options, clearance_margin=margin)),
+            geo.path,
+            law,
+            limits,
+            time_limit=left,
         )
         attempt: dict[str, Any] = {
             "status": ref.status,
@@ -369,8 +379,8 @@ def _refined(
             "clearance_margin": margin,
         }
         info["attempts"].append(attempt)
-        if not ref.success:
-            break
+        if not np.all(np.isfinite(ref.path.control_points)):
+            break  # an unsuccessful solve's last iterate is still timed and verified
         timing2, law2, _ = _timed(scenario, model, ref.path, opts)
         if law2 is None:
             break
@@ -387,7 +397,7 @@ def _refined(
         if not misses:
             break
         margin += 2.0 * max(c.limit - c.worst for c in misses) + 1e-3 * max(model.width, model.length)
-    info["status"] = info["attempts"][-1]["status"]
+    info["status"] = info["attempts"][-1]["status"] if info["attempts"] else "not_run"
     info["T_two_step_over_T_refined"] = law.T / best[1].T
     info["wall_time"] = time.perf_counter() - t0
     say(

@@ -70,6 +70,7 @@ def refine_path(
     grid_factor: int = 1,
     n_control: int | None = None,
     max_iter: int = 3000,
+    time_limit: float = 60.0,
 ) -> RefineResult:
     """Minimise the duration over path and timing jointly, from a two-step plan.
 
@@ -91,6 +92,9 @@ def refine_path(
         two-step path is first refitted (least squares on dense samples) to start from it.
     max_iter : int
         IPOPT iteration limit.
+    time_limit : float
+        Wall-clock budget of all rounds together [s]; IPOPT stops at it and the last
+        iterate is returned (unsuccessful, but the planner still re-times and verifies it).
 
     Returns
     -------
@@ -110,14 +114,15 @@ def refine_path(
     rounds, iterations = 0, 0
     while True:
         rounds += 1
-        P, w, stats = _solve(problem, start, pairs, w0, limits, max_iter)
+        budget = max(time_limit - (time.perf_counter() - t0), 1.0)
+        P, w, stats = _solve(problem, start, pairs, w0, limits, max_iter, budget)
         iterations += int(stats.get("iter_count", 0))
         extra, crossed = problem.missing_pairs(P, pairs)
-        if extra.shape[0] == 0 or rounds == 4:
+        if extra.shape[0] == 0 or rounds == 4 or time.perf_counter() - t0 >= time_limit:
             break
         pairs = np.vstack([pairs, extra])
-        if not crossed:
-            start = P
+        if not crossed:  # warm start: the path and the rates of this round
+            start, w0 = P, w
     status = str(stats.get("return_status", "unknown"))
     ok = (bool(stats.get("success", False)) or status == "Solved_To_Acceptable_Level") and extra.shape[0] == 0
     tau = problem.tau
@@ -127,6 +132,22 @@ def refine_path(
     )
 
 
+# The refinement only shapes the path (the planner re-times it exactly and verifies it): it
+# stops once the duration has settled (relative change below 1e-5 over 10 iterations) with
+# the constraints met to 1e-7, instead of chasing the last digits of a badly conditioned
+# optimum (hundreds of iterations for 1e-3 of T). Its start is feasible but far from the
+# optimum (T drops by up to 30%): a larger initial barrier than step 1's suits it better
+# (measured on the benchmark scenarios: 1e-3 against 1e-4 and an adaptive barrier).
+_REFINE_IPOPT = {
+    "ipopt.mu_init": 1e-3,
+    "ipopt.tol": 1e-6,
+    "ipopt.acceptable_tol": 1e-2,
+    "ipopt.acceptable_iter": 10,
+    "ipopt.acceptable_constr_viol_tol": 1e-7,
+    "ipopt.acceptable_obj_change_tol": 1e-5,
+}
+
+
 def _solve(
     problem: GeometricProblem,
     control_points: NDArray[np.float64],
@@ -134,6 +155,7 @@ def _solve(
     w0: NDArray[np.float64],
     limits: TimingLimits,
     max_iter: int,
+    max_wall_time: float,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], dict[str, Any]]:
     """One joint NLP: control points, path rates and IPOPT's statistics."""
     model = problem.model
@@ -202,7 +224,7 @@ def _solve(
         "refine",
         "ipopt",
         {"x": x, "f": duration + 1e-3 * nlp.regularisation, "g": ca.vertcat(*g)},
-        ipopt_options(max_iter),
+        ipopt_options(max_iter) | _REFINE_IPOPT | {"ipopt.max_wall_time": float(max_wall_time)},
     )
     sol = solver(
         x0=x0,

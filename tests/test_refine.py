@@ -65,3 +65,17 @@ def test_refined_inputs_reproduce_the_states(plans: tuple[fp.Plan, fp.Plan]) -> 
     assert res.success
     err = np.max(np.linalg.norm(res.states[:, :2] - traj.states[:, :2], axis=1))
     assert err <= 5e-3 * refined.path_length
+
+
+def test_refinement_keeps_to_its_time_budget() -> None:
+    """A budget far too short for IPOPT (it needs hundreds of iterations here): IPOPT stops
+    at the budget, and the plan still comes back verified, no slower than the two-step plan."""
+    from flatpush.planning import PlannerOptions
+
+    scenario = fp.load_scenario(SCENARIOS / "two-blocks.yaml")
+    two_step = fp.plan(scenario)
+    rushed = fp.plan(scenario, PlannerOptions(refine_time_limit=0.5), refine=True)
+    info = rushed.stats["refine"]
+    assert info["attempts"][0]["status"] == "Maximum_WallTime_Exceeded"
+    assert rushed.success and rushed.verification is not None and rushed.verification.ok
+    assert rushed.T <= two_step.T * (1 + 1e-12)

@@ -28,6 +28,7 @@ from flatpush.planning.timeopt import (
     TimingLimits,
     TimingResult,
     check_timing,
+    fastest_timing,
     optimal_timing,
     unit_rate_inputs,
 )
@@ -498,3 +499,37 @@ def test_single_acceleration_limit(model: SliderPusher, path: BSplinePath, limit
         "turn_rate",
         *(["accel"] if limits.max_accel else ["angular_accel"]),
     }
+
+
+@pytest.mark.parametrize("n_grid", [8, 64, 256])
+def test_reachable_sets_bound_the_greedy_profiles_loss(
+    model: SliderPusher, path: BSplinePath, n_grid: int
+) -> None:
+    """The uncertified greedy profile's ``optimality_gap`` bounds its true loss to the optimum,
+    and a tolerance above that bound keeps the greedy profile, reported optimal."""
+    greedy = optimal_timing(model, path, ACCEL, n_grid=n_grid)
+    exact = optimal_timing(model, path, ACCEL, n_grid=n_grid, polish=True)
+    if greedy.certified or greedy.method != "reachability":
+        pytest.skip("the greedy pass is certified (or stalled) on this grid")
+    loss = 1.0 - exact.T / greedy.T
+    assert 0.0 <= loss <= greedy.optimality_gap + 1e-12
+    assert greedy.status == "uncertified" and "not certified" in greedy.message
+    kept = optimal_timing(
+        model, path, ACCEL, n_grid=n_grid, polish=True, gap_tolerance=2.0 * greedy.optimality_gap
+    )
+    assert kept.method == "reachability" and kept.status == "optimal" and kept.T == greedy.T
+    assert "within" in kept.message
+
+
+def test_fastest_timing_splits_cells_instead_of_slowing_everywhere(model: SliderPusher) -> None:
+    """Between-node peaks removed by splitting cells: the limits hold on a dense check, and T
+    is no longer than with the uniform scaling alone."""
+    path = BSplinePath.from_waypoints([[0, 0], [0, 1], [1, 2], [2, 2], [3, 3], [3, 4]])
+    limits = TimingLimits(2.0, 1.5)
+    uniform, law_u, scale_u = fastest_timing(model, path, limits, n_grid=40, max_splits=0)
+    split, law_s, scale_s = fastest_timing(model, path, limits, n_grid=40)
+    assert law_u is not None and law_s is not None and scale_u > 1.0
+    assert split.grid.size > uniform.grid.size and scale_s <= scale_u
+    assert law_s.T <= law_u.T
+    check = check_timing(model, path, limits, law_s, refine=40, rtol=1e-9)
+    assert check.ok

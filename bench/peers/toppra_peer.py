@@ -79,8 +79,10 @@ class ToppraResult:
 
 
 def joint_path(model: SliderPusher, path: FlatPath, grid: NDArray[np.float64]) -> toppra.SplineInterpolator:
-    """``q(tau) = (pusher arc length, theta_p)`` as toppra's spline through the grid nodes."""
-    fine = np.linspace(grid[0], grid[-1], 8 * (grid.size - 1) + 1)
+    """``q(tau) = (pusher arc length, theta_p)`` as toppra's spline through the grid nodes
+    (any increasing grid: the arc length is integrated on 8 sub-cells of each cell)."""
+    sub = grid[:-1, None] + np.diff(grid)[:, None] * np.linspace(0.0, 1.0, 9)[None, :8]
+    fine = np.append(sub.ravel(), grid[-1])
     states, inputs = states_inputs_along_path(model, path.derivatives(fine), 1.0)
     arc = cumulative_simpson(inputs[:, 2], x=fine, initial=0.0)
     q = np.column_stack([arc, np.unwrap(states[:, 6])])[::8]

@@ -234,3 +234,29 @@ def test_render_gif_reports_its_backend(tmp_path) -> None:  # type: ignore[no-un
         render_gif(sim, tmp_path / "bad.gif", history=poses[::-1])
     with pytest.raises(InvalidInputError, match=r"path: expected a \.gif file"):
         render_gif(sim, tmp_path / "run.mp4", backend="matplotlib")
+
+
+@pytest.mark.mujoco
+def test_cli_execute_in_mujoco_reports_contacts_and_speed(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """A fast plan in MuJoCo: the CLI says it is beyond the quasi-static range and how to slow
+    it, and execution.json carries MuJoCo's own obstacle-contact count."""
+    import json
+
+    from flatpush.cli import main
+
+    scenario = tmp_path / "short.yaml"
+    scenario.write_text(
+        "slider: {width: 1.0, length: 1.0, beta: uniform}\n"
+        "pusher: {radius: 0.2, max_speed: 2.0, max_turn_rate: 2.0}\n"
+        "start: {x: 0.0, y: 0.0, heading: 0.0}\ngoal: {x: 1.5, y: 0.0, heading: 0.0}\n"
+        "obstacles:\n  - [[0.5, 1.5], [1.0, 1.5], [1.0, 2.0], [0.5, 2.0]]\n"
+    )
+    out = tmp_path / "run"
+    assert (
+        main(["execute", str(scenario), "-o", str(out), "--sim", "mujoco", "--controller", "flatness"]) == 0
+    )
+    err = capsys.readouterr().err
+    assert "quasi-static" in err and "--time-scale" in err
+    doc = json.loads((out / "execution.json").read_text())
+    assert doc["mujoco_obstacle_contact_steps"] == 0 and doc["obstacle_contacts"] == 0
+    assert doc["min_planned_clearance"] > 0.0

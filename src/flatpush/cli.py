@@ -271,6 +271,17 @@ def cmd_execute(args: argparse.Namespace) -> int:
         except ImportError as exc:
             print(f"error: --sim mujoco: the MuJoCo backend is not available ({exc})", file=sys.stderr)
             return EXIT_FAILURE
+        from .execution.mujoco_sim import QUASI_STATIC_SPEED
+
+        fastest = args.time_scale * float(np.max(np.abs(reference.unit_inputs[:, 2] * reference.rate)))
+        if fastest > QUASI_STATIC_SPEED:
+            print(
+                f"note: the pusher moves at up to {fastest:.3g} m/s, above the ~{QUASI_STATIC_SPEED} m/s "
+                "below which MuJoCo's push is quasi-static (bench/results/mujoco_study.md): the slider "
+                f"will slide on; --time-scale {0.5 * QUASI_STATIC_SPEED / fastest * args.time_scale:.2g} "
+                "runs the plan at half that speed",
+                file=sys.stderr,
+            )
 
         def simulator() -> object:
             made.append(MujocoSimulator(scenario))

@@ -81,6 +81,10 @@ PusherMode = Literal["joint", "mocap"]
 Cone = Literal["elliptic", "pyramidal"]
 Support = Literal["sprung", "rigid"]
 
+#: Pusher speed [m/s] below which MuJoCo's slider follows the exact quasi-static motion of
+#: its supports within 2% of the path length, for the default world and a 1 m slider
+#: (``bench/results/mujoco_study.md``: 0.26-0.27 m/s); faster pushes are dynamic.
+QUASI_STATIC_SPEED = 0.26
 _OBSTACLE_HEIGHT_FACTOR = 4.0  # obstacle prisms are this many slider heights tall
 
 

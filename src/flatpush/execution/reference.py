@@ -237,12 +237,6 @@ class Reference:
         d_slider, d_pusher = obstacle_clearances(self.model, self.obstacles, poses, pusher_positions)
         return np.minimum(d_slider.min(axis=0), d_pusher.min(axis=0))
 
-    def clearance_at(self, tau: npt.ArrayLike) -> NDArray[np.float64]:
-        """The planned clearance at path coordinates [m] (:attr:`clearance`, interpolated)."""
-        if not self.obstacles:
-            return np.full(np.shape(tau), np.inf)
-        return self._interp(tau, self.clearance)
-
     @property
     def T(self) -> float:
         """Planned duration [s]."""

@@ -31,13 +31,13 @@ from flatpush.flatness import states_inputs_along_path
 from flatpush.model import SliderPusher
 from flatpush.paths import FlatPath
 from flatpush.planning.scenario import Scenario
-from flatpush.planning.timeopt import TimingLimits, peak_limit_ratio, split_cells
+from flatpush.planning.timeopt import TimingLimits, hold_between_nodes
 from flatpush.planning.verify import VerificationReport, verify
-from flatpush.timing import PiecewiseZTimeLaw, piecewise_z
+from flatpush.timing import PiecewiseZTimeLaw
 
 from .common import timing_limits
 
-__all__ = ["ToppraResult", "joint_path", "scale_between_nodes", "solve_toppra"]
+__all__ = ["ToppraResult", "joint_path", "solve_toppra"]
 
 logging.getLogger("toppra").setLevel(logging.ERROR)
 
@@ -110,22 +110,6 @@ def _parameterize(
     return bool(ok), str(data.return_code.name), sd
 
 
-def scale_between_nodes(
-    model: SliderPusher, path: FlatPath, limits: TimingLimits, law: PiecewiseZTimeLaw
-) -> tuple[PiecewiseZTimeLaw, float]:
-    """The last step of the planner's post-processing of a node-wise timing (as in
-    ``timeopt.fastest_timing``): slow it uniformly by the largest limit ratio between the
-    nodes (inputs scale with ``tau_dot``, accelerations with its square).
-
-    Returns the scaled law and the factor (1 if nothing was exceeded).
-    """
-    worst = peak_limit_ratio(model, path, limits, law.grid, law.z)
-    if worst <= 1.0:
-        return law, 1.0
-    scale = worst * (1.0 + 1e-9)
-    return piecewise_z(law.grid, law.z / scale**2), scale
-
-
 def solve_toppra(
     scenario: Scenario, path: FlatPath, n_cells: int = 1000, n_geometry: int = 1001
 ) -> ToppraResult:
@@ -153,15 +137,12 @@ def solve_toppra(
     if not ok or not np.all(denom > 0):
         return ToppraResult(False, status, np.inf, np.inf, t2 - t1, t2 - t0, grid, sd**2, None, None)
     T = float(np.sum(2.0 * np.diff(grid) / denom))
-    nodes, z = grid, sd**2
-    for _ in range(3):  # as the planner: split the cells whose limits are exceeded between nodes
-        finer = split_cells(model, path, limits, nodes, z)
-        if finer is None:
-            break
-        ok, _, sd = _parameterize(joint_path(model, path, finer), finer, limits)
-        if not ok or not np.all(sd[:-1] + sd[1:] > 0):
-            break
-        nodes, z = finer, sd**2
-    law, _ = scale_between_nodes(model, path, limits, piecewise_z(nodes, z))
+
+    def resolve(finer: NDArray[np.float64]) -> NDArray[np.float64] | None:
+        ok, _, sd_finer = _parameterize(joint_path(model, path, finer), finer, limits)
+        return sd_finer**2 if ok and np.all(sd_finer[:-1] + sd_finer[1:] > 0) else None
+
+    # the planner's post-processing (timeopt.fastest_timing), with toppra solving the finer grids
+    _, _, law, _ = hold_between_nodes(model, path, limits, grid, sd**2, resolve)
     report = verify(scenario, path, law, n_geometry, 10 * n_cells + 1)
     return ToppraResult(report.ok, status, T, law.T, t2 - t1, t2 - t0, grid, sd**2, law, report)

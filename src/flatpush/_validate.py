@@ -39,6 +39,14 @@ def check_positive(name: str, value: object) -> float:
     return out
 
 
+def check_fraction(name: str, value: object) -> float:
+    """Return ``value`` as a float in (0, 1]."""
+    out = check_positive(name, value)
+    if out > 1.0:
+        raise InvalidInputError(f"{name}: expected a number in (0, 1], got {out!r}")
+    return out
+
+
 def check_nonnegative(name: str, value: object) -> float:
     """Return ``value`` as a float, which must be finite and >= 0."""
     if not _is_real_scalar(value) or not math.isfinite(float(value)):  # type: ignore[arg-type]

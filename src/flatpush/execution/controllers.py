@@ -58,7 +58,7 @@ import numpy.typing as npt
 from numpy.typing import NDArray
 from scipy.linalg import expm
 
-from .._validate import check_array, check_nonnegative, check_positive
+from .._validate import check_array, check_fraction, check_nonnegative, check_positive
 from ..errors import InvalidInputError
 from ..model import dk_rates
 from ..planning.timeopt import TimingLimits
@@ -275,10 +275,7 @@ class FlatnessGains:
         ):
             object.__setattr__(self, name, check_positive(name, getattr(self, name)))
         for name in ("step_fraction", "contact_margin"):
-            value = check_positive(name, getattr(self, name))
-            if value > 1.0:
-                raise InvalidInputError(f"{name}: expected a number in (0, 1], got {value!r}")
-            object.__setattr__(self, name, value)
+            object.__setattr__(self, name, check_fraction(name, getattr(self, name)))
 
 
 def _largest_speed(
@@ -634,10 +631,8 @@ class HybridController(Controller):
     look_ahead: float = 3.0
 
     def __post_init__(self) -> None:
-        share = check_positive("clearance_share", self.clearance_share)
-        if share > 1.0:
-            raise InvalidInputError(f"clearance_share: expected a number in (0, 1], got {share!r}")
-        check_nonnegative("look_ahead", self.look_ahead)
+        self.clearance_share = check_fraction("clearance_share", self.clearance_share)
+        self.look_ahead = check_nonnegative("look_ahead", self.look_ahead)
 
     def start(self, reference: Reference, dt: float) -> None:
         super().start(reference, dt)

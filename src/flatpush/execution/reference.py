@@ -21,7 +21,7 @@ import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
-from .._validate import check_array, check_int, check_positive
+from .._validate import check_array, check_fraction, check_int
 from ..errors import InvalidInputError
 from ..flatness import states_inputs_along_path
 from ..model import SliderPusher
@@ -62,9 +62,7 @@ class ScaledTimeLaw(TimeLaw):
     T: float = field(init=False)
 
     def __post_init__(self) -> None:
-        scale = check_positive("time_scale", self.scale)
-        if scale > 1.0:
-            raise InvalidInputError(f"time_scale: expected a number in (0, 1], got {scale!r}")
+        scale = check_fraction("time_scale", self.scale)
         object.__setattr__(self, "T", float(self.law.T) / scale)
 
     def tau(self, t: npt.ArrayLike) -> NDArray[np.float64]:
@@ -202,9 +200,7 @@ class Reference:
 
     def retimed(self, time_scale: float) -> Reference:
         """The same path run slower: the time law scaled by ``time_scale`` in (0, 1]."""
-        scale = check_positive("time_scale", time_scale)
-        if scale > 1.0:
-            raise InvalidInputError(f"time_scale: expected a number in (0, 1], got {scale!r}")
+        scale = check_fraction("time_scale", time_scale)
         if scale == 1.0:
             return self
         if scale not in self._retimed:  # kept, so that controllers can cache their designs

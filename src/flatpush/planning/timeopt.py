@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cache
 from typing import Any, Literal
@@ -71,10 +72,10 @@ __all__ = [
     "TimingResult",
     "check_timing",
     "fastest_timing",
+    "hold_between_nodes",
     "limit_ratios",
     "optimal_timing",
     "peak_limit_ratio",
-    "split_cells",
     "unit_rate_inputs",
 ]
 
@@ -487,7 +488,11 @@ def _reachability(
 
 
 def _reachable_bound(
-    f: NDArray[np.float64], g: NDArray[np.float64], tops: NDArray[np.float64]
+    f: NDArray[np.float64],
+    g: NDArray[np.float64],
+    tops: NDArray[np.float64],
+    x: NDArray[np.float64],
+    certified: NDArray[np.bool_],
 ) -> NDArray[np.float64]:
     """An upper bound on every feasible profile: ``U_{k+1} = max over 0 <= x <= U_k of R_k(x)``.
 
@@ -495,12 +500,14 @@ def _reachable_bound(
     (concave and piecewise linear), so by induction every feasible ``x_k <= U_k``, and T
     decreasing in every ``x_k`` makes ``T(U)`` a lower bound on the optimal T. Where ``R_k``
     is nondecreasing the maximum is at ``U_k`` (the greedy step); elsewhere it is at 0 or at a
-    crossing of two rows inside the interval.
+    crossing of two rows inside the interval. Up to the first uncertified cell that is the
+    greedy profile ``x`` itself, so the pass starts there.
     """
-    n_cells = f.shape[0]
-    bound = [0.0] * (n_cells + 1)
-    cur = 0.0
-    for k, (fk, gk, nxt) in enumerate(zip(f.tolist(), g.tolist(), tops[1:].tolist(), strict=True)):
+    start = int(np.argmin(certified)) if not np.all(certified) else certified.size
+    bound = x[: start + 1].tolist() + [0.0] * (f.shape[0] - start)
+    cur = bound[start]
+    rows = zip(f[start:].tolist(), g[start:].tolist(), tops[start + 1 :].tolist(), strict=True)
+    for k, (fk, gk, nxt) in enumerate(rows, start):
         vals = [fr * cur + gr for fr, gr in zip(fk, gk, strict=True)]
         j = min(range(len(vals)), key=vals.__getitem__)
         best = vals[j]
@@ -509,11 +516,11 @@ def _reachable_bound(
             for r in range(len(fk)):
                 for q in range(r + 1, len(fk)):
                     if fk[r] != fk[q] and math.isfinite(gk[r]) and math.isfinite(gk[q]):
-                        x = (gk[q] - gk[r]) / (fk[r] - fk[q])
-                        if 0.0 < x < cur:
-                            candidates.append(x)
-            for x in candidates:
-                best = max(best, min(fr * x + gr for fr, gr in zip(fk, gk, strict=True)))
+                        cross = (gk[q] - gk[r]) / (fk[r] - fk[q])
+                        if 0.0 < cross < cur:
+                            candidates.append(cross)
+            for xc in candidates:
+                best = max(best, min(fr * xc + gr for fr, gr in zip(fk, gk, strict=True)))
         cur = max(0.0, min(nxt, best))
         bound[k + 1] = cur
     return np.array(bound)
@@ -875,7 +882,7 @@ def optimal_timing(
         gap = 0.0
         stalled = bool(np.any(z[1:-1] <= 1e-9 * float(np.max(z))))
         if not certified and not stalled:  # how far from optimal the greedy profile can be
-            gap = 1.0 - _total_time(h, _reachable_bound(f_rows, g_rows, z_top)) / _total_time(h, z)
+            gap = 1.0 - _total_time(h, _reachable_bound(f_rows, g_rows, z_top, z, cells_ok)) / _total_time(h, z)
         if not certified and (stalled or (polish and not gap <= gap_tolerance)):
             z_exact, gap, steps = _barrier(a, b, lim, h, z_max, z)
             method = "reachability+barrier"
@@ -986,22 +993,45 @@ def peak_limit_ratio(
     within 1e-3 of the worst, a vectorised golden-section search closes in on the peak
     (a sharp peak of omega_p between samples would otherwise go unseen).
     """
-    cells = grid.size - 1
+    return _peak(model, path, limits, grid, z, *_cell_samples(model, path, limits, grid, z))
+
+
+def _cell_samples(
+    model: SliderPusher,
+    path: FlatPath,
+    limits: TimingLimits,
+    grid: NDArray[np.float64],
+    z: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """17 equidistant points of each cell (ends included) and the limit ratios there, each
+    shape (K, 17)."""
     frac = np.linspace(0.0, 1.0, 17)
-    tau = (grid[:-1, None] + np.diff(grid)[:, None] * frac[None, :]).ravel()
-    r = _cell_peaks(model, path, limits, grid, z)
+    tau = grid[:-1, None] + np.diff(grid)[:, None] * frac[None, :]
+    ratios = limit_ratios(model, path, limits, grid, z, tau.ravel()).reshape(tau.shape)
+    return tau, ratios
+
+
+def _peak(
+    model: SliderPusher,
+    path: FlatPath,
+    limits: TimingLimits,
+    grid: NDArray[np.float64],
+    z: NDArray[np.float64],
+    tau: NDArray[np.float64],
+    r: NDArray[np.float64],
+) -> float:
+    """:func:`peak_limit_ratio` from the samples of :func:`_cell_samples`."""
     best = r.max(axis=1)
     worst = float(best.max())
     pick = np.flatnonzero(best >= worst - 1e-3)
     j = r[pick].argmax(axis=1)
     step = np.diff(grid)[pick] / 16.0
-    lo = np.maximum(tau.reshape(cells, -1)[pick, j] - step, grid[pick])
-    hi = np.minimum(tau.reshape(cells, -1)[pick, j] + step, grid[pick + 1])
+    lo = np.maximum(tau[pick, j] - step, grid[pick])
+    hi = np.minimum(tau[pick, j] + step, grid[pick + 1])
     g = 0.5 * (np.sqrt(5.0) - 1.0)
     for _ in range(30):  # the bracket shrinks to 1e-6 of a sample spacing
         a, b = hi - g * (hi - lo), lo + g * (hi - lo)
-        fa = limit_ratios(model, path, limits, grid, z, a)
-        fb = limit_ratios(model, path, limits, grid, z, b)
+        fa, fb = np.split(limit_ratios(model, path, limits, grid, z, np.concatenate([a, b])), 2)
         lo, hi = np.where(fa > fb, lo, a), np.where(fa > fb, b, hi)
         worst = max(worst, float(fa.max()), float(fb.max()))
     return worst
@@ -1012,41 +1042,59 @@ def peak_limit_ratio(
 PLANNER_GAP = 1e-3
 
 
-def _cell_peaks(
+def hold_between_nodes(
     model: SliderPusher,
     path: FlatPath,
     limits: TimingLimits,
     grid: NDArray[np.float64],
     z: NDArray[np.float64],
-) -> NDArray[np.float64]:
-    """The limit ratios at 17 equidistant points of each cell (ends included), shape (K, 17)."""
-    frac = np.linspace(0.0, 1.0, 17)
-    tau = (grid[:-1, None] + np.diff(grid)[:, None] * frac[None, :]).ravel()
-    return limit_ratios(model, path, limits, grid, z, tau).reshape(grid.size - 1, frac.size)
-
-
-def split_cells(
-    model: SliderPusher,
-    path: FlatPath,
-    limits: TimingLimits,
-    grid: NDArray[np.float64],
-    z: NDArray[np.float64],
+    resolve: Callable[[NDArray[np.float64]], NDArray[np.float64] | None],
+    max_splits: int = 3,
     tolerance: float = PLANNER_GAP,
-) -> NDArray[np.float64] | None:
-    """The grid with every cell whose limits are exceeded by more than ``tolerance`` between
-    its nodes (on 17 samples) split in four; None when there is none.
+) -> tuple[NDArray[np.float64], NDArray[np.float64], PiecewiseZTimeLaw, float]:
+    """Make a node-wise timing hold between its nodes too.
+
+    Between the nodes the limits may be exceeded by O(h^2), and by more where an input at
+    unit rate changes fast (at a sharp turn, near the ends). The cells whose excess (on 17
+    samples) is above ``tolerance`` are split in four and the timing solved again on the
+    finer grid by ``resolve``, up to ``max_splits`` times. What is left is removed by a
+    uniform scaling: every input is linear in tau_dot and every acceleration linear in
+    (z, z'), so scaling z by ``1/w^2`` divides every velocity ratio by w and every
+    acceleration ratio by ``w^2``; with w the largest ratio between the nodes
+    (:func:`peak_limit_ratio`) the limits hold everywhere, for a time w times longer.
 
     Parameters
     ----------
-    grid : ndarray, shape (K + 1,)
-    z : ndarray, shape (K + 1,)
-        A timing on that grid (``tau_dot^2`` at the nodes).
+    grid, z : ndarray, shape (K + 1,)
+        A node-wise timing (``tau_dot^2`` at the nodes).
+    resolve : callable
+        ``resolve(finer_grid) -> z`` on that grid, or None when it fails (the last timing
+        is then kept).
+
+    Returns
+    -------
+    grid, z : ndarray
+        The final grid and its node-wise timing.
+    law : PiecewiseZTimeLaw
+        That timing after the uniform scaling.
+    scale : float
+        w >= 1, the factor by which the duration grew in the scaling.
     """
-    bad = np.flatnonzero(_cell_peaks(model, path, limits, grid, z).max(axis=1) > 1.0 + tolerance)
-    if bad.size == 0:
-        return None
-    quarters = grid[bad, None] + np.diff(grid)[bad, None] * np.array([0.25, 0.5, 0.75])[None, :]
-    return np.union1d(grid, quarters.ravel())
+    tau, r = _cell_samples(model, path, limits, grid, z)
+    for _ in range(max_splits):
+        bad = np.flatnonzero(r.max(axis=1) > 1.0 + tolerance)
+        if bad.size == 0:
+            break
+        quarters = grid[bad, None] + np.diff(grid)[bad, None] * np.array([0.25, 0.5, 0.75])[None, :]
+        finer = np.union1d(grid, quarters.ravel())
+        z_finer = resolve(finer)
+        if z_finer is None:
+            break
+        grid, z = finer, z_finer
+        tau, r = _cell_samples(model, path, limits, grid, z)
+    worst = _peak(model, path, limits, grid, z, tau, r)
+    scale = 1.0 if worst <= 1.0 else worst * (1.0 + 1e-9)
+    return grid, z, piecewise_z(grid, z / scale**2), scale
 
 
 def fastest_timing(
@@ -1057,16 +1105,8 @@ def fastest_timing(
     max_splits: int = 3,
     tolerance: float = PLANNER_GAP,
 ) -> tuple[TimingResult, PiecewiseZTimeLaw | None, float]:
-    """The optimal timing on ``n_grid`` cells, made to hold between the nodes too.
-
-    :func:`optimal_timing` enforces the limits at the nodes; between them they may be
-    exceeded by O(h^2), and by more where an input at unit rate changes fast (at a sharp
-    turn, near the ends). The cells whose excess is above ``tolerance`` are split in four
-    and the timing solved again on the finer grid, up to ``max_splits`` times. What is left
-    is removed by a uniform scaling: every input is linear in tau_dot and every acceleration
-    linear in (z, z'), so scaling z by ``1/w^2`` divides every velocity ratio by w and every
-    acceleration ratio by ``w^2``; with w the largest ratio between the nodes
-    (:func:`peak_limit_ratio`) the limits hold everywhere, for a time w times longer.
+    """The optimal timing on ``n_grid`` cells, made to hold between the nodes too
+    (:func:`hold_between_nodes`, re-solving with :func:`optimal_timing`).
 
     The greedy TOPP-RA profile is polished only where it is not provably within
     ``tolerance`` of the optimum (``gap_tolerance`` of :func:`optimal_timing`).
@@ -1080,19 +1120,21 @@ def fastest_timing(
     scale : float
         w >= 1, the factor by which the duration grew.
     """
-    result = optimal_timing(model, path, limits, n_grid=n_grid, polish=True, gap_tolerance=tolerance)
-    for _ in range(max_splits):
-        finer = split_cells(model, path, limits, result.grid, result.z, tolerance) if result.success else None
-        if finer is None:
-            break
+    results = [optimal_timing(model, path, limits, n_grid=n_grid, polish=True, gap_tolerance=tolerance)]
+    if not results[0].success or results[0].time_law is None:
+        return results[0], None, 1.0
+
+    def resolve(finer: NDArray[np.float64]) -> NDArray[np.float64] | None:
         result = optimal_timing(model, path, limits, grid=finer, polish=True, gap_tolerance=tolerance)
-    if not result.success or result.time_law is None:
-        return result, None, 1.0
-    worst = peak_limit_ratio(model, path, limits, result.grid, result.z)
-    if worst <= 1.0:
-        return result, result.time_law, 1.0
-    scale = worst * (1.0 + 1e-9)
-    return result, piecewise_z(result.grid, result.z / scale**2), scale
+        if not result.success:
+            return None
+        results.append(result)
+        return result.z
+
+    _, _, law, scale = hold_between_nodes(
+        model, path, limits, results[0].grid, results[0].z, resolve, max_splits, tolerance
+    )
+    return results[-1], law, scale
 
 
 def check_timing(

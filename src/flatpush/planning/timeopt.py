@@ -882,7 +882,8 @@ def optimal_timing(
         gap = 0.0
         stalled = bool(np.any(z[1:-1] <= 1e-9 * float(np.max(z))))
         if not certified and not stalled:  # how far from optimal the greedy profile can be
-            gap = 1.0 - _total_time(h, _reachable_bound(f_rows, g_rows, z_top, z, cells_ok)) / _total_time(h, z)
+            lower = _total_time(h, _reachable_bound(f_rows, g_rows, z_top, z, cells_ok))
+            gap = 1.0 - lower / _total_time(h, z)
         if not certified and (stalled or (polish and not gap <= gap_tolerance)):
             z_exact, gap, steps = _barrier(a, b, lim, h, z_max, z)
             method = "reachability+barrier"

@@ -79,3 +79,24 @@ def test_refinement_keeps_to_its_time_budget() -> None:
     assert info["attempts"][0]["status"] == "Maximum_WallTime_Exceeded"
     assert rushed.success and rushed.verification is not None and rushed.verification.ok
     assert rushed.T <= two_step.T * (1 + 1e-12)
+
+
+def test_refinement_under_acceleration_limits_holds_them_between_nodes() -> None:
+    """With acceleration limits the NLP holds them inside its cells too, so the exact
+    re-timing of the refined path loses little against the NLP's own duration, and the
+    refined motion keeps the limits when differentiated numerically."""
+    scenario = fp.load_scenario(SCENARIOS / "accel-limits.yaml")
+    refined = fp.plan(scenario, refine=True)
+    info = refined.stats["refine"]
+    assert refined.success and info["used"]
+    assert refined.T < info["T_two_step"]
+    attempt = info["attempts"][-1]
+    assert attempt["verified"]
+    assert attempt["T_refined"] <= attempt["T_estimate"] * 1.005
+    traj = refined.trajectory
+    assert traj is not None
+    lim = scenario.pusher
+    for value, bound in ((traj.v_p, lim.max_accel), (traj.omega_p, lim.max_angular_accel)):
+        assert bound is not None
+        rate = np.diff(value) / np.diff(traj.t)
+        assert np.max(np.abs(rate)) <= bound * 1.01

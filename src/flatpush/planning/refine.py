@@ -5,12 +5,12 @@ a slightly longer path with gentler turns can be faster. :func:`refine_path` sta
 the two-step solution and minimises the duration over the B-spline control points and the
 path rate ``w = tau_dot`` at the step-1 grid points together, with every step-1 constraint
 (collisions, ``|c| <= a/2``, workspace, end poses) and the pusher's limits expressed through
-the flat maps: ``v_p = w v_p_geo``, ``omega_p = w omega_geo`` (ERRATA 4), and accelerations
-as differences between grid points over the cell time ``2 h / (w_k + w_{k+1})`` (the same
-cell time that makes ``T = sum 2 h / (w_k + w_{k+1})`` exact for piecewise-linear ``z``).
-The velocity limits are also imposed at three points inside every cell, with ``z = w^2``
-linear in tau there as in the exact timing; without them the optimum hides turn-rate peaks
-between the nodes. Separating lines are added where the path comes near new obstacle
+the flat maps: ``v_p = w v_p_geo``, ``omega_p = w omega_geo`` (ERRATA 4). The duration is
+``T = sum 2 h / (w_k + w_{k+1})``, exact for ``z = w^2`` linear in tau in each cell as in
+the exact timing. The velocity limits hold at the grid points and at three points inside
+every cell, the acceleration limits at those three, through
+``du/dt = z du_geo/dtau + (dz/dtau / 2) u_geo`` with ``z`` linear in the cell; without the
+in-cell points the optimum hides peaks between the nodes. Separating lines are added where the path comes near new obstacle
 pieces, as in step 1.
 
 The timing found here only shapes the path: the planner times the refined path again with
@@ -164,28 +164,27 @@ def _solve(
     expr = flat_expressions([(dk[:, 0], dk[:, 1]) for dk in d], model.beta, model.alpha, ops=ca)
     v_geo, w_geo = expr["v_p"], expr["omega_p"]
     n_pts = problem.tau.size
-    h = ca.DM(np.diff(problem.tau))
     W = ca.SX.sym("w", n_pts)
-    pair_sum = W[:-1] + W[1:]
-    duration = ca.sum1(2.0 * h / pair_sum)
+    duration = ca.sum1(2.0 * ca.DM(np.diff(problem.tau)) / (W[:-1] + W[1:]))
     # every limit as |expression| / bound <= 1; the velocities grow with w, the squared
-    # velocities and the accelerations with w^2
+    # velocities and the accelerations with z = w^2. Inside the cells z is linear in tau, and
+    # ``du/dt = z du_geo/dtau + (dz/dtau / 2) u_geo`` (the cells do not straddle knots, so the
+    # fifth derivative is continuous inside them)
     linear = [W * v_geo / limits.max_speed, W * w_geo / limits.max_turn_rate]
-    quadratic = []
-    for value, bound in ((W * v_geo, limits.max_accel), (W * w_geo, limits.max_angular_accel)):
-        if bound is not None:
-            quadratic.append((value[1:] - value[:-1]) * pair_sum / (2.0 * h * bound))
-    # the limits between the nodes too, at three points per cell, where z = w^2 is linear in
-    # tau as in the exact timing: otherwise the optimum hides turn-rate peaks between nodes
     tau = problem.tau
     frac = np.array([0.25, 0.5, 0.75])
     k = np.repeat(np.arange(n_pts - 1), frac.size)
     f = np.tile(frac, n_pts - 1)
     inner = tau[k] + f * np.diff(tau)[k]
+    accel = [
+        (name, bound)
+        for name, bound in (("v_p", limits.max_accel), ("omega_p", limits.max_angular_accel))
+        if bound is not None
+    ]
     # lifted like the grid points' derivatives, so that each nonlinear expression depends
     # on one point's numbers (a small Hessian, and a fast build)
     P_sym = ca.reshape(nlp.x[: 2 * nlp.n_control], nlp.n_control, 2)
-    mats = basis_matrices(problem.knots, nlp.n_control, inner, orders=5)
+    mats = basis_matrices(problem.knots, nlp.n_control, inner, orders=6 if accel else 5)
     Z_in = ca.SX.sym("Z_in", inner.size, 2 * len(mats))
     between = [Z_in[:, 2 * j : 2 * j + 2] for j in range(len(mats))]
     lift = [
@@ -193,12 +192,19 @@ def _solve(
         for dj, m in zip(between, mats, strict=True)
     ]
     Z_in0 = np.hstack([m @ control_points for m in mats])
-    ex = flat_expressions([(dk[:, 0], dk[:, 1]) for dk in between], model.beta, model.alpha, ops=ca)
-    z_inner = (1.0 - ca.DM(f)) * W[k.tolist()] ** 2 + ca.DM(f) * W[(k + 1).tolist()] ** 2
-    quadratic += [
+    ex = flat_expressions([(dk[:, 0], dk[:, 1]) for dk in between[:5]], model.beta, model.alpha, ops=ca)
+    Zk, Zk1 = W[k.tolist()] ** 2, W[(k + 1).tolist()] ** 2
+    z_inner = (1.0 - ca.DM(f)) * Zk + ca.DM(f) * Zk1
+    quadratic = [
         z_inner * ex["v_p"] ** 2 / limits.max_speed**2,
         z_inner * ex["omega_p"] ** 2 / limits.max_turn_rate**2,
     ]
+    if accel:
+        dz = (Zk1 - Zk) / ca.DM(np.diff(tau)[k])
+        lower, higher = ca.vec(Z_in[:, :10]), ca.vec(Z_in[:, 2:12])
+        for name, bound in accel:
+            rate = ca.jtimes(ex[name], lower, higher)
+            quadratic.append((z_inner * rate + 0.5 * dz * ex[name]) / bound)
     x = ca.vertcat(nlp.x, ca.vec(Z_in), W)
     x0 = np.concatenate([nlp.x0, Z_in0.ravel(order="F"), w0])
     # The two-step rates, interpolated onto this grid, can exceed a limit a little (between

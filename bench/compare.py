@@ -23,7 +23,6 @@ Run: ``.venv/bin/python bench/compare.py [--repeats 3] [--quick] [--no-slsqp]``
 from __future__ import annotations
 
 import argparse
-import inspect
 import json
 import os
 import pickle
@@ -58,7 +57,8 @@ EXAMPLES = ROOT / "examples" / "scenarios"
 RESULTS = ROOT / "bench" / "results"
 FIELD_SIZES = (2, 4, 8, 16, 32)
 GRID_SIZES = (40, 80, 160, 320)
-HAS_REFINE = "refine" in inspect.signature(plan).parameters  # the lead's joint refinement, when present
+REFINE = True  # plan(..., refine=True) is measured too (--no-refine skips it)
+REFINE_LEVELS = 2  # and once with PlannerOptions(refine_levels=...) (--refine-levels)
 
 
 def scenarios(quick: bool = False) -> list[tuple[str, Scenario]]:
@@ -131,6 +131,7 @@ class Row:
     n_obstacles: int
     flat: Runs = field(default_factory=Runs)
     refined: Runs = field(default_factory=Runs)
+    refined_fine: Runs = field(default_factory=Runs)
     direct: Runs = field(default_factory=Runs)
     step1_ipopt: Runs = field(default_factory=Runs)
     step1_slsqp: Runs = field(default_factory=Runs)
@@ -139,6 +140,7 @@ class Row:
     step2_toppra: Runs = field(default_factory=Runs)
     flat_ok: bool = False
     refined_ok: bool = False
+    refined_fine_ok: bool = False
     slsqp_ok: bool = False
     slsqp_T: float = float("nan")
     ipopt_length: float = float("nan")
@@ -155,14 +157,19 @@ def measure(
     opts = PlannerOptions()
     for _ in range(repeats):
         p = row.flat.run(lambda: plan(sc))
-        if HAS_REFINE:
-            row.refined.run(lambda: plan(sc, refine=True))  # type: ignore[call-arg]
+        if REFINE:
+            row.refined.run(lambda: plan(sc, refine=True))
         row.direct.run(lambda: solve_direct(sc))
     p = row.flat.result
     row.flat_ok = bool(p.success and check_plan(p).ok)
-    if HAS_REFINE:
+    if REFINE:
         r = row.refined.result
         row.refined_ok = bool(r.success and r.trajectory is not None and check_plan(r).ok)
+        if REFINE_LEVELS:
+            fine = row.refined_fine.run(
+                lambda: plan(sc, PlannerOptions(refine_levels=REFINE_LEVELS), refine=True)
+            )
+            row.refined_fine_ok = bool(fine.success and fine.trajectory is not None and check_plan(fine).ok)
     d: DirectResult = row.direct.result
     if p.success:
         row.flat_drift = plan_open_loop_error(p)
@@ -287,7 +294,7 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
         "",
     ]
     head = "| scenario | obstacles | flatpush ok | direct ok | flatpush wall [s] | direct wall [s] | wall ratio | flatpush T [s] | direct T [s] | T ratio | flatpush L [m] | direct L [m] | direct N x RK4 steps |"
-    if HAS_REFINE:
+    if REFINE:
         head += " refined ok | refined wall [s] | refined T [s] | T two-step / refined | T refined / direct |"
     lines += [head, "|" + "---|" * (head.count("|") - 1)]
     for r in rows:
@@ -307,7 +314,7 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
             _f(d.path_length, 5),
             f"{d.n_intervals} x {d.substeps}",
         ]
-        if HAS_REFINE:
+        if REFINE:
             q = r.refined.result
             cells += [
                 _yes(r.refined_ok),
@@ -319,6 +326,27 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
         lines.append("| " + " | ".join(cells) + " |")
     n_ok = sum(r.flat_ok for r in rows), sum(r.direct.result.success for r in rows)
     lines += ["", f"Success: flatpush {n_ok[0]}/{len(rows)}, direct transcription {n_ok[1]}/{len(rows)}.", ""]
+    if REFINE and REFINE_LEVELS:
+        lines += [
+            f"Refinement on finer splines (`PlannerOptions(refine_levels={REFINE_LEVELS})`, one run): after the",
+            "refinement on step 1's spline, a knot is inserted in every span and the refinement runs",
+            "again from the best plan, while it improves and the 60 s budget lasts. 'Levels run'",
+            "counts the finer splines tried; 'control points' is the finest spline's count.",
+            "",
+            "| scenario | ok | levels run | control points | wall [s] | T [s] | T refined (level 0) [s] | T / direct |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for r in rows:
+            q = r.refined_fine.result
+            attempts = q.stats.get("refine", {}).get("attempts", []) if q is not None else []
+            if q is None or not attempts:
+                continue
+            lines.append(
+                f"| {r.name} | {_yes(r.refined_fine_ok)} | {max(a['level'] for a in attempts)} | "
+                f"{max(a['n_control'] for a in attempts)} | {_f(r.refined_fine.median, 3)} | {_f(q.T, 5)} | "
+                f"{_f(r.refined.result.T, 5)} | {_ratio(q.T, r.direct.result.T)} |"
+            )
+        lines.append("")
     lines += [
         "Open-loop replay (not part of success): distance from the goal of each method's pusher",
         "inputs integrated from the start state alone (flatpush: solve_ivp at rtol 1e-10 on the",
@@ -484,8 +512,16 @@ def summary(rows: list[Row], grid: list[dict[str, Any]]) -> dict[str, Any]:
             "cross_check": {"ok": r.cross_ok, "T": num(r.cross_T)},
             "open_loop_error": {"flatpush": num(r.flat_drift), "direct": num(r.direct_drift)},
         }
-        if HAS_REFINE and r.refined.result is not None:
+        if REFINE and r.refined.result is not None:
             item["refined"] = {"ok": r.refined_ok, "wall": r.refined.times, "T": num(r.refined.result.T)}
+        if REFINE and r.refined_fine.result is not None:
+            item["refined_levels"] = {
+                "levels": REFINE_LEVELS,
+                "ok": r.refined_fine_ok,
+                "wall": r.refined_fine.times,
+                "T": num(r.refined_fine.result.T),
+                "attempts": r.refined_fine.result.stats.get("refine", {}).get("attempts", []),
+            }
         if r.step2_toppra.result is not None:
             item["step2"] = {
                 "flatpush_wall": r.step2_flat.times,
@@ -509,7 +545,7 @@ def summary(rows: list[Row], grid: list[dict[str, Any]]) -> dict[str, Any]:
                 slsqp_T=num(r.slsqp_T),
             )
         out.append(item)
-    return {"refine": HAS_REFINE, "scenarios": out, "grid": grid}
+    return {"refine": REFINE, "scenarios": out, "grid": grid}
 
 
 def plots(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, out: Path) -> None:
@@ -559,6 +595,7 @@ def plots(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, out: Path
 
 
 def main() -> None:
+    global REFINE, REFINE_LEVELS
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--quick", action="store_true", help="few scenarios and grids (a smoke run)")
@@ -567,18 +604,22 @@ def main() -> None:
     parser.add_argument("--output", type=Path, default=RESULTS, help="directory of the results")
     parser.add_argument("--no-refine", action="store_true", help="skip plan(..., refine=True)")
     parser.add_argument(
+        "--refine-levels",
+        type=int,
+        default=2,
+        help="finer-spline levels of the extra refined run (0: none)",
+    )
+    parser.add_argument(
         "--cache", type=Path, default=None, help="pickle of measured scenarios: resume from it, extend it"
     )
     args = parser.parse_args()
-    global HAS_REFINE
-    HAS_REFINE = HAS_REFINE and not args.no_refine
+    REFINE, REFINE_LEVELS = not args.no_refine, args.refine_levels
     out: Path = args.output
     out.mkdir(parents=True, exist_ok=True)
 
     def say(msg: str) -> None:
         print(msg, flush=True)
 
-    say(f"refine keyword in plan(): {HAS_REFINE}")
     done: dict[str, Row] = {}
     if args.cache is not None and args.cache.exists():
         done = pickle.loads(args.cache.read_bytes())

@@ -256,6 +256,13 @@ def test_invalid_json_exits_2(tmp_path: Path) -> None:
     assert not out.exists()
 
 
+def test_negative_refine_levels_exits_2_and_writes_nothing(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    code, _, err = _run(["plan", str(SCENARIOS / "two-blocks.yaml"), "-o", str(out), "--refine-levels", "-1"])
+    _assert_clean_error(code, err, 2, "PlannerOptions.refine_levels", "expected an integer >= 0")
+    assert not out.exists()
+
+
 def test_usage_errors_exit_2(tmp_path: Path) -> None:
     code, _, err = _run(["plan", str(SCENARIOS / "two-blocks.yaml")])  # no -o
     assert code == 2 and "-o/--output" in err and "Traceback" not in err

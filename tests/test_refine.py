@@ -100,3 +100,50 @@ def test_refinement_under_acceleration_limits_holds_them_between_nodes() -> None
         assert bound is not None
         rate = np.diff(value) / np.diff(traj.t)
         assert np.max(np.abs(rate)) <= bound * 1.01
+
+
+def test_subdivided_spline_is_the_same_path() -> None:
+    """Knot insertion on uneven knots: one more knot per span, the same path and derivatives."""
+    from flatpush.paths import BSplinePath
+    from flatpush.planning.geometric import GeometricProblem
+    from flatpush.planning.obstacles import Obstacles
+    from flatpush.planning.refine import subdivided
+
+    rng = np.random.default_rng(3)
+    interior = np.sort(rng.uniform(0.0, 1.0, 6))
+    knots = np.concatenate([np.zeros(6), interior, np.ones(6)])
+    n = knots.size - 6
+    path = BSplinePath(knots, rng.normal(size=(n, 2)), 5)
+    problem = GeometricProblem(
+        fp.SliderPusher(1.0, 1.0, 0.2),
+        (0.0, 0.0, None),
+        (1.0, 1.0, None),
+        Obstacles.from_vertices([]),
+        0.0,
+        None,
+        n,
+        knot_vector=knots,
+    )
+    finer, same = subdivided(problem, path)
+    assert finer.n_control == n + interior.size + 1
+    assert np.all(np.isin(knots, finer.knots))
+    assert finer.tau.size > problem.tau.size
+    tau = np.linspace(0.0, 1.0, 2001)
+    for k in range(5):
+        scale = np.max(np.abs(path(tau, k)))
+        np.testing.assert_allclose(same(tau, k), path(tau, k), atol=1e-9 * scale)
+
+
+def test_finer_levels_start_from_the_best_plan_and_never_lose() -> None:
+    from flatpush.planning import PlannerOptions
+
+    scenario = fp.load_scenario(SCENARIOS / "two-blocks.yaml")
+    refined = fp.plan(scenario, PlannerOptions(refine_levels=1), refine=True)
+    attempts = refined.stats["refine"]["attempts"]
+    levels = [a["level"] for a in attempts]
+    assert levels[0] == 0 and levels[-1] == 1, attempts
+    coarse = [a for a in attempts if a["level"] == 0 and a.get("verified")]
+    fine = [a for a in attempts if a["level"] == 1]
+    assert fine[0]["n_control"] > attempts[0]["n_control"]
+    assert refined.success and refined.verification is not None and refined.verification.ok
+    assert refined.T <= min(a["T_refined"] for a in coarse) * (1 + 1e-12)

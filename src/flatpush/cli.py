@@ -126,13 +126,14 @@ def write_plan_outputs(plan: Plan, outdir: str | Path, animate: bool = False) ->
     return written
 
 
-def _run_plan(scenario: Scenario, output: str, animate: bool, refine: bool = False) -> int:
-    from .planning.planner import plan
+def _run_plan(scenario: Scenario, output: str, animate: bool, refine: bool = False, levels: int = 0) -> int:
+    from .planning.planner import PlannerOptions, plan
 
     def progress(line: str) -> None:
         print(line, flush=True)
 
-    result = plan(scenario, progress=progress, refine=refine)
+    options = PlannerOptions(refine_levels=levels)
+    result = plan(scenario, options, progress=progress, refine=refine or levels > 0)
     if not result.success:
         print(f"error: no feasible plan ({result.status}): {result.message}", file=sys.stderr)
         return EXIT_INFEASIBLE
@@ -148,7 +149,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario)
     print(f"scenario {args.scenario}: {len(scenario.obstacles)} obstacle(s)", flush=True)
-    return _run_plan(scenario, args.output, args.animate, args.refine)
+    return _run_plan(scenario, args.output, args.animate, args.refine, args.refine_levels)
 
 
 def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
@@ -165,6 +166,14 @@ def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
         "--refine",
         action="store_true",
         help="optimise path and timing jointly after the two-step plan (slower; kept only if faster)",
+    )
+    parser.add_argument(
+        "--refine-levels",
+        metavar="N",
+        type=int,
+        default=0,
+        help="refine N more times on ever finer splines, a knot inserted in every span each time "
+        "(implies --refine; default: %(default)s)",
     )
     parser.set_defaults(func=cmd_plan)
 

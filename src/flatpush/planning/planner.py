@@ -28,6 +28,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
+from .._validate import check_int, check_positive
 from ..errors import InvalidInputError
 from ..geometry import slider_outline
 from ..model import SliderPusher
@@ -36,7 +37,7 @@ from ..timing import PiecewiseZTimeLaw
 from ..trajectory import Trajectory, trajectory_from_path
 from .geometric import GeometricOptions, GeometricProblem, GeometricResult, solve_geometric
 from .obstacles import Obstacles
-from .refine import refine_path
+from .refine import refine_path, subdivided
 from .routes import Route, control_points_from_route, knots_from_route, visibility_routes
 from .scenario import Pose, Scenario
 from .timeopt import TimingLimits, TimingResult, fastest_timing
@@ -65,6 +66,10 @@ class PlannerOptions:
         Re-solves of step 1 with larger margins when verification of the geometry fails.
     refine_time_limit : float
         Wall-clock budget of the joint refinement (``plan(..., refine=True)``) [s].
+    refine_levels : int
+        Further refinements on ever finer splines (a knot inserted in every span each
+        time), each from the best plan of the previous one; 0 refines on step 1's spline
+        only. A smooth spline approaches a bang-bang turn rate only with more knots.
     """
 
     n_grid: int = 80
@@ -73,6 +78,19 @@ class PlannerOptions:
     n_samples: int = 1001
     max_repairs: int = 3
     refine_time_limit: float = 60.0
+    refine_levels: int = 0
+
+    def __post_init__(self) -> None:
+        for name, minimum in (
+            ("n_grid", 2),
+            ("n_timing", 2),
+            ("max_candidates", 1),
+            ("n_samples", 2),
+            ("max_repairs", 0),
+            ("refine_levels", 0),
+        ):
+            check_int(f"PlannerOptions.{name}", getattr(self, name), minimum)
+        check_positive("PlannerOptions.refine_time_limit", self.refine_time_limit)
 
 
 @dataclass(frozen=True, eq=False)
@@ -352,51 +370,66 @@ def _refined(
     stats: dict[str, Any],
     say: Progress,
 ) -> tuple[BSplinePath, PiecewiseZTimeLaw, TimingResult, VerificationReport]:
-    """The joint refinement of a verified two-step plan; the faster verified plan wins."""
+    """The joint refinement of a verified two-step plan; the faster verified plan wins.
+
+    Level 0 refines on step 1's spline; each further level (``opts.refine_levels``) inserts
+    a knot in every span and refines again from the best verified plan so far, as long as
+    the previous level improved it and the time budget lasts.
+    """
     p = scenario.pusher
     limits = TimingLimits(p.max_speed, p.max_turn_rate, p.max_accel, p.max_angular_accel)
     t0 = time.perf_counter()
     info: dict[str, Any] = {"T_two_step": law.T, "used": False, "attempts": []}
     stats["refine"] = info
     best = (geo.path, law, timing, report)
-    margin = 0.0
-    for _ in range(1 + opts.max_repairs):
-        left = opts.refine_time_limit - (time.perf_counter() - t0)
-        if left <= 0.0:
+    for level in range(1 + opts.refine_levels):
+        if level:
+            problem, start = subdivided(problem, best[0])
+        else:
+            start = geo.path
+        T_before = best[1].T
+        margin = 0.0
+        for _ in range(1 + opts.max_repairs):
+            left = opts.refine_time_limit - (time.perf_counter() - t0)
+            if left <= 0.0:
+                break
+            ref = refine_path(
+                replace(problem, options=replace(problem.options, clearance_margin=margin)),
+                start,
+                best[1],
+                limits,
+                time_limit=left,
+            )
+            attempt: dict[str, Any] = {
+                "level": level,
+                "n_control": problem.n_control,
+                "status": ref.status,
+                "iterations": ref.iterations,
+                "wall_time_nlp": ref.wall_time,
+                "T_estimate": ref.T_estimate,
+                "clearance_margin": margin,
+            }
+            info["attempts"].append(attempt)
+            if not np.all(np.isfinite(ref.path.control_points)):
+                break  # an unsuccessful solve's last iterate is still timed and verified
+            timing2, law2, _ = _timed(scenario, model, ref.path, opts)
+            if law2 is None:
+                break
+            report2 = verify(scenario, ref.path, law2, _fine(problem.tau), 10 * opts.n_timing + 1)
+            attempt.update(T_refined=law2.T, verified=report2.ok)
+            if report2.ok:
+                if law2.T < best[1].T:
+                    best = (ref.path, law2, timing2, report2)
+                    info["used"] = True
+                break
+            # a minimum-time path runs close to the obstacles: where it dips below the
+            # clearance between grid points, solve again with a margin
+            misses = [c for c in report2.failures if c.kind == "min" and "clearance" in c.name]
+            if not misses:
+                break
+            margin += 2.0 * max(c.limit - c.worst for c in misses) + 1e-3 * max(model.width, model.length)
+        if best[1].T >= T_before or time.perf_counter() - t0 >= opts.refine_time_limit:
             break
-        ref = refine_path(
-            replace(problem, options=replace(problem.options, clearance_margin=margin)),
-            geo.path,
-            law,
-            limits,
-            time_limit=left,
-        )
-        attempt: dict[str, Any] = {
-            "status": ref.status,
-            "iterations": ref.iterations,
-            "wall_time_nlp": ref.wall_time,
-            "T_estimate": ref.T_estimate,
-            "clearance_margin": margin,
-        }
-        info["attempts"].append(attempt)
-        if not np.all(np.isfinite(ref.path.control_points)):
-            break  # an unsuccessful solve's last iterate is still timed and verified
-        timing2, law2, _ = _timed(scenario, model, ref.path, opts)
-        if law2 is None:
-            break
-        report2 = verify(scenario, ref.path, law2, _fine(problem.tau), 10 * opts.n_timing + 1)
-        attempt.update(T_refined=law2.T, verified=report2.ok)
-        if report2.ok:
-            if law2.T < law.T:
-                best = (ref.path, law2, timing2, report2)
-                info["used"] = True
-            break
-        # a minimum-time path runs close to the obstacles: where it dips below the clearance
-        # between grid points, solve again with a margin
-        misses = [c for c in report2.failures if c.kind == "min" and "clearance" in c.name]
-        if not misses:
-            break
-        margin += 2.0 * max(c.limit - c.worst for c in misses) + 1e-3 * max(model.width, model.length)
     info["status"] = info["attempts"][-1]["status"] if info["attempts"] else "not_run"
     info["T_two_step_over_T_refined"] = law.T / best[1].T
     info["wall_time"] = time.perf_counter() - t0

@@ -20,12 +20,14 @@ the exact step 2 and verifies it, and keeps whichever of the two plans is faster
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
 import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
+from scipy.interpolate import make_lsq_spline
 from scipy.sparse import csc_matrix
 
 from ..flatness import flat_expressions
@@ -34,7 +36,7 @@ from ..timing import PiecewiseZTimeLaw
 from .geometric import DEGREE, GeometricProblem, basis_matrices, ipopt_options
 from .timeopt import TimingLimits
 
-__all__ = ["RefineResult", "refine_path"]
+__all__ = ["RefineResult", "refine_path", "subdivided"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,7 +70,6 @@ def refine_path(
     law: PiecewiseZTimeLaw,
     limits: TimingLimits,
     grid_factor: int = 1,
-    n_control: int | None = None,
     max_iter: int = 3000,
     time_limit: float = 60.0,
 ) -> RefineResult:
@@ -87,9 +88,6 @@ def refine_path(
         The refinement grid is this many times finer than step 1's; the limits hold at its
         nodes only, and a minimum-time path otherwise hides peaks of the turn rate between
         them.
-    n_control : int, optional
-        Control points of the refined spline; by default those of step 1. With more, the
-        two-step path is first refitted (least squares on dense samples) to start from it.
     max_iter : int
         IPOPT iteration limit.
     time_limit : float
@@ -102,11 +100,9 @@ def refine_path(
     """
     t0 = time.perf_counter()
     opts = replace(problem.options, n_grid=grid_factor * problem.options.n_grid)
-    n = problem.n_control if n_control is None else n_control
-    problem = replace(problem, options=opts, n_control=n)
-    if n != path.control_points.shape[0]:
-        tau_fit = np.linspace(0.0, 1.0, 40 * n)
-        path = BSplinePath.fit(tau_fit, path(tau_fit), n, DEGREE)
+    problem = replace(problem, options=opts)
+    if path.control_points.shape[0] != problem.n_control:
+        raise ValueError("path: expected the control points of problem's spline")
     window = max(2, opts.n_grid // 10)
     pairs = problem.near_pairs(path.control_points, opts.activation_distance, window)
     start = path.control_points
@@ -124,6 +120,8 @@ def refine_path(
         if not crossed:  # warm start: the path and the rates of this round
             start, w0 = P, w
     status = str(stats.get("return_status", "unknown"))
+    if status == "User_Requested_Stop":  # only the deadline stops a solve
+        status = "Maximum_WallTime_Exceeded"
     ok = (bool(stats.get("success", False)) or status == "Solved_To_Acceptable_Level") and extra.shape[0] == 0
     tau = problem.tau
     T_est = float(np.sum(2.0 * np.diff(tau) / np.maximum(w[:-1] + w[1:], 1e-300)))
@@ -132,12 +130,31 @@ def refine_path(
     )
 
 
+def subdivided(problem: GeometricProblem, path: BSplinePath) -> tuple[GeometricProblem, BSplinePath]:
+    """The same problem on a finer spline (a knot inserted in the middle of every knot span),
+    and ``path`` on it, unchanged: the finer spline space contains the coarser one, so the
+    least-squares fit on nine samples per span is exact to rounding.
+
+    The grid follows the knots (every span is cut in four), so it is refined too.
+    """
+    spans = np.unique(problem.knots)
+    knots = np.sort(np.concatenate([problem.knots, 0.5 * (spans[:-1] + spans[1:])]))
+    n = knots.size - DEGREE - 1
+    fine = np.unique(knots)
+    tau = np.unique((fine[:-1, None] + np.diff(fine)[:, None] * np.linspace(0.0, 1.0, 9)).ravel())
+    fit = make_lsq_spline(tau, path(tau), knots, k=DEGREE)
+    return replace(problem, n_control=n, knot_vector=knots), BSplinePath(fit.t, fit.c, DEGREE)
+
+
 # The refinement only shapes the path (the planner re-times it exactly and verifies it): it
 # stops once the duration has settled (relative change below 1e-5 over 10 iterations) with
 # the constraints met to 1e-7, instead of chasing the last digits of a badly conditioned
 # optimum (hundreds of iterations for 1e-3 of T). Its start is feasible but far from the
 # optimum (T drops by up to 30%): a larger initial barrier than step 1's suits it better
-# (measured on the benchmark scenarios: 1e-3 against 1e-4 and an adaptive barrier).
+# (measured on the benchmark scenarios: 1e-3 against 1e-4 and an adaptive barrier). A
+# restoration phase that regularises the Hessian beyond 1e6 has failed already, and its
+# factorisations then take tens of seconds each (MUMPS reallocating): IPOPT gives up there
+# (never reached on the benchmark scenarios' first refinement, whose results are unchanged).
 _REFINE_IPOPT = {
     "ipopt.mu_init": 1e-3,
     "ipopt.tol": 1e-6,
@@ -145,7 +162,42 @@ _REFINE_IPOPT = {
     "ipopt.acceptable_iter": 10,
     "ipopt.acceptable_constr_viol_tol": 1e-7,
     "ipopt.acceptable_obj_change_tol": 1e-5,
+    "ipopt.max_hessian_perturbation": 1e6,
 }
+
+
+class _Deadline(ca.Callback):
+    """IPOPT's iteration callback that stops the solve once a wall-clock deadline passes.
+
+    ``ipopt.max_wall_time`` is checked at the main algorithm's iterations only; a
+    restoration phase can run far past it. The callback is called at every iteration of
+    both (the solve then ends as ``User_Requested_Stop``, with the last iterate).
+    """
+
+    def __init__(self, n_x: int, n_g: int, deadline: float) -> None:
+        ca.Callback.__init__(self)
+        self.n_x, self.n_g, self.deadline = n_x, n_g, deadline
+        self.construct("refine_deadline", {})
+
+    def get_n_in(self) -> int:
+        return int(ca.nlpsol_n_out())
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return str(ca.nlpsol_out(i))
+
+    def get_name_out(self, i: int) -> str:
+        return "stop"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        size = {"f": 1, "x": self.n_x, "lam_x": self.n_x, "g": self.n_g, "lam_g": self.n_g}
+        n = size.get(str(ca.nlpsol_out(i)))
+        return ca.Sparsity.dense(n) if n else ca.Sparsity(0, 0)
+
+    def eval(self, arg: Sequence[ca.DM]) -> list[int]:
+        return [int(time.perf_counter() > self.deadline)]
 
 
 def _solve(
@@ -226,11 +278,15 @@ def _solve(
     lbx = np.concatenate([np.full(n_free, -np.inf), np.zeros(n_pts)])
     ubx = np.concatenate([np.full(n_free, np.inf), np.full(n_pts, np.inf)])
     ubx[-n_pts] = ubx[-1] = 0.0  # at rest at both ends
+    g_all = ca.vertcat(*g)
+    deadline = _Deadline(x.numel(), g_all.numel(), time.perf_counter() + max_wall_time)
     solver = ca.nlpsol(
         "refine",
         "ipopt",
-        {"x": x, "f": duration + 1e-3 * nlp.regularisation, "g": ca.vertcat(*g)},
-        ipopt_options(max_iter) | _REFINE_IPOPT | {"ipopt.max_wall_time": float(max_wall_time)},
+        {"x": x, "f": duration + 1e-3 * nlp.regularisation, "g": g_all},
+        ipopt_options(max_iter)
+        | _REFINE_IPOPT
+        | {"ipopt.max_wall_time": float(max_wall_time), "iteration_callback": deadline},
     )
     sol = solver(
         x0=x0,

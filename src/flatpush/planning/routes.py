@@ -16,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 import shapely
 from numpy.typing import NDArray
+from scipy.sparse import csr_array
 from scipy.sparse.csgraph import dijkstra
 from shapely.geometry import LineString, Point, Polygon, box
 
@@ -80,8 +81,9 @@ def _visibility(
 
 
 def _shortest(weight: NDArray[np.float64], src: int, dst: int) -> list[int] | None:
-    w = np.where(np.isfinite(weight), weight, 0.0)
-    dist, pred = dijkstra(w, directed=True, indices=src, return_predecessors=True)
+    i, j = np.nonzero(np.isfinite(weight))  # sparse: a dense graph costs csgraph a masked copy
+    graph = csr_array((weight[i, j], (i, j)), shape=weight.shape)
+    dist, pred = dijkstra(graph, directed=True, indices=src, return_predecessors=True)
     if not np.isfinite(dist[dst]):
         return None
     path = [dst]

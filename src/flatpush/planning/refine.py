@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 from scipy.interpolate import make_lsq_spline
 from scipy.sparse import csc_matrix
 
+from ..errors import InvalidInputError
 from ..flatness import flat_expressions
 from ..paths import BSplinePath
 from ..timing import PiecewiseZTimeLaw
@@ -78,16 +79,17 @@ def refine_path(
     Parameters
     ----------
     problem : GeometricProblem
-        The step-1 problem the path was solved on (same knots and grid).
+        The step-1 problem the path was solved on (same knots and grid), or its
+        :func:`subdivided` form.
     path : BSplinePath
-        The two-step path (its control points start the refinement).
+        A verified plan's path on ``problem``'s spline (its control points start the
+        refinement).
     law : PiecewiseZTimeLaw
-        The two-step timing (it starts the path rate).
+        That plan's timing (it starts the path rate).
     limits : TimingLimits
     grid_factor : int
-        The refinement grid is this many times finer than step 1's; the limits hold at its
-        nodes only, and a minimum-time path otherwise hides peaks of the turn rate between
-        them.
+        The refinement grid is this many times finer than step 1's (the limits hold at its
+        nodes and at three points inside every cell).
     max_iter : int
         IPOPT iteration limit.
     time_limit : float
@@ -102,7 +104,10 @@ def refine_path(
     opts = replace(problem.options, n_grid=grid_factor * problem.options.n_grid)
     problem = replace(problem, options=opts)
     if path.control_points.shape[0] != problem.n_control:
-        raise ValueError("path: expected the control points of problem's spline")
+        raise InvalidInputError(
+            f"path: expected {problem.n_control} control points (problem's spline), "
+            f"got {path.control_points.shape[0]}"
+        )
     window = max(2, opts.n_grid // 10)
     pairs = problem.near_pairs(path.control_points, opts.activation_distance, window)
     start = path.control_points

@@ -466,3 +466,24 @@ def test_same_scenario_gives_the_same_plan(planned: Callable[[str], fp.Plan], tm
 def test_plan_rejects_what_is_not_a_scenario() -> None:
     with pytest.raises(fp.InvalidInputError, match="scenario: expected a Scenario"):
         fp.plan(FEASIBLE["two-blocks"]().raw)  # type: ignore[arg-type]
+
+
+def test_path_along_a_workspace_side_stays_inside() -> None:
+    """The workspace bounds are imposed only near its sides (like the separating lines): a
+    path squeezed between an obstacle and the top side must still keep the clearance to it,
+    checked with shapely on the trajectory."""
+    scenario = _scenario(
+        {"x": 0.0, "y": 0.0},
+        {"x": 10.0, "y": 0.0},
+        [[[4.0, -3.0], [6.0, -3.0], [6.0, 0.4], [4.0, 0.4]]],
+        workspace={"xmin": -2.0, "xmax": 12.0, "ymin": -3.0, "ymax": 1.7},
+    )
+    plan = fp.plan(scenario)
+    assert plan.success, (plan.status, plan.message)
+    assert plan.trajectory is not None
+    states = plan.trajectory.states
+    _check_geometry(scenario, states, RTOL)
+    model = scenario.model()
+    sliders = shapely.polygons(_rectangles(states, model.width, model.length))
+    top = shapely.LineString([(-2.0, 1.7), (12.0, 1.7)])
+    assert np.min(shapely.distance(sliders, top)) < 0.25  # the side was near: its bound was imposed

@@ -12,7 +12,9 @@ and ``n . p <= b - r - clearance`` for the pusher centre, at the grid point and 
 one (so the hull of two consecutive poses is separated, not only the samples), with
 ``||n|| <= 1`` (the gap is then at least the clearance). Only pairs near the path are
 constrained; :mod:`flatpush.planning.verify` re-checks every obstacle afterwards and the
-planner adds pairs where needed. ``|c| <= a/2`` is the curvature bound of ERRATA 6.
+planner adds pairs where needed. The workspace's sides are handled alike: the footprint is
+kept inside them only at grid points near them. ``|c| <= a/2`` is the curvature bound of
+ERRATA 6.
 
 The objective is the path length plus the paper's regularisation ``gamma int |zeta'|^2``
 (normalised by a reference length), evaluated by the trapezoidal rule on the grid.
@@ -40,6 +42,7 @@ from .obstacles import Obstacles
 __all__ = ["GeometricOptions", "GeometricProblem", "GeometricResult", "basis_matrices", "solve_geometric"]
 
 DEGREE = 5
+WALLS = ("x_min", "x_max", "y_min", "y_max")  # the workspace's sides, piece index -1 - k in pairs
 
 
 @dataclass(frozen=True)
@@ -180,20 +183,48 @@ class GeometricProblem:
     ) -> NDArray[np.intp]:
         """(grid index, piece index) pairs whose footprint lies within ``distance`` of the piece.
 
+        The workspace's sides count as pieces with the negative indices of :data:`WALLS`
+        (-1 to -4): a pair with a side gets that bound on the footprint at its grid point.
         With ``window > 0`` a pair is kept when any footprint within ``window`` grid points
         is that close, which covers the drift of the parametrisation during the solve.
         """
-        if not self.obstacles.pieces:
-            return np.empty((0, 2), dtype=np.intp)
         corners, pusher = self.footprint(control_points)
-        pts = np.concatenate([corners, pusher[:, None, :]], axis=1)
-        hulls = shapely.convex_hull(shapely.multipoints(pts))
-        pieces = np.array([shapely.Polygon(p.vertices) for p in self.obstacles.pieces], dtype=object)
-        d = shapely.distance(hulls[:, None], pieces[None, :]) - self.model.pusher_radius
+        blocks, ids = [], []
+        if self.obstacles.pieces:
+            pts = np.concatenate([corners, pusher[:, None, :]], axis=1)
+            hulls = shapely.convex_hull(shapely.multipoints(pts))
+            pieces = np.array([shapely.Polygon(p.vertices) for p in self.obstacles.pieces], dtype=object)
+            blocks.append(shapely.distance(hulls[:, None], pieces[None, :]) - self.model.pusher_radius)
+            ids.append(np.arange(len(self.obstacles.pieces)))
+        if self.workspace is not None:
+            blocks.append(self._wall_distances(corners, pusher))
+            ids.append(-1 - np.arange(len(WALLS)))
+        if not blocks:
+            return np.empty((0, 2), dtype=np.intp)
+        d = np.hstack(blocks)
         if window > 0:
             d = minimum_filter1d(d, size=2 * window + 1, axis=0, mode="nearest")
         j, o = np.nonzero(d < distance)
-        return np.column_stack([j, o]).astype(np.intp)
+        return np.column_stack([j, np.concatenate(ids)[o]]).astype(np.intp)
+
+    def _wall_distances(
+        self, corners: NDArray[np.float64], pusher: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """Least distance of each footprint (slider corners, pusher disk) inside each side of
+        the workspace, shape (n_points, 4), negative outside."""
+        assert self.workspace is not None
+        xmin, xmax, ymin, ymax = self.workspace
+        r = self.model.pusher_radius
+        x, y = corners[..., 0], corners[..., 1]
+        px, py = pusher[:, 0], pusher[:, 1]
+        return np.column_stack(
+            [
+                np.minimum(x.min(axis=1) - xmin, px - r - xmin),
+                np.minimum(xmax - x.max(axis=1), xmax - px - r),
+                np.minimum(y.min(axis=1) - ymin, py - r - ymin),
+                np.minimum(ymax - y.max(axis=1), ymax - py - r),
+            ]
+        )
 
     def missing_pairs(
         self, control_points: NDArray[np.float64], pairs: NDArray[np.intp]
@@ -205,8 +236,8 @@ class GeometricProblem:
         extra : ndarray of int, shape (k, 2)
             (grid index, piece index) pairs within half the activation distance.
         crossed : bool
-            Whether a footprint overlaps a piece it had no separating line for (the NLP
-            should then restart from a path that does not).
+            Whether a footprint overlaps an obstacle piece it had no separating line for (the
+            NLP should then restart from a path that does not).
         """
         known = {tuple(p) for p in pairs.tolist()}
 
@@ -215,7 +246,8 @@ class GeometricProblem:
             return np.array(rows, dtype=np.intp).reshape(-1, 2)
 
         extra = unknown(self.near_pairs(control_points, 0.5 * self.options.activation_distance, 1))
-        crossed = bool(extra.shape[0]) and bool(unknown(self.near_pairs(control_points, 1e-9)).shape[0])
+        inside = unknown(self.near_pairs(control_points, 1e-9))
+        crossed = bool(extra.shape[0]) and bool(np.any(inside[:, 1] >= 0))
         return extra, crossed
 
     @property
@@ -233,7 +265,9 @@ class GeometricProblem:
         """Initial separating lines: each separates its piece from the footprints (slider
         rectangle and pusher disk) at both grid points it constrains, k and k + 1, through
         the nearest points of their convex hull and the piece, with the slack shared so the
-        footprints keep the clearance where the initial path allows it."""
+        footprints keep the clearance where the initial path allows it. Pairs with the
+        workspace's sides get no line."""
+        pairs = pairs[pairs[:, 1] >= 0]
         if pairs.shape[0] == 0:
             return np.zeros((0, 3))
         corners, pusher = self.footprint(control_points)
@@ -274,8 +308,10 @@ class GeometricProblem:
         ----------
         initial_control_points : array_like, shape (n_control, 2)
         pairs : ndarray of int, shape (m, 2)
-            (grid index, piece index) pairs that get a separating line.
-        hyperplanes : ndarray, shape (m, 3), optional
+            (grid index, piece index) pairs: a separating line for each obstacle piece, the
+            workspace bound for each side (negative index, :data:`WALLS`). Only these
+            points are kept inside the workspace.
+        hyperplanes : ndarray, shape (number of obstacle pairs, 3), optional
             Initial ``(n_x, n_y, b)`` of the lines; from nearest points by default.
         orders : int
             Path derivatives lifted at the grid points: 3 (zeta, zeta', zeta'') for the
@@ -287,8 +323,9 @@ class GeometricProblem:
         """
         model, opts = self.model, self.options
         P0 = np.asarray(initial_control_points, dtype=np.float64)
-        n, n_pairs, n_pts = self.n_control, pairs.shape[0], self.tau.size
         H0 = self._hyperplanes(P0, pairs) if hyperplanes is None else hyperplanes
+        walls, pairs = pairs[pairs[:, 1] < 0], pairs[pairs[:, 1] >= 0]
+        n, n_pairs, n_pts = self.n_control, pairs.shape[0], self.tau.size
         length0 = float(np.sum(np.linalg.norm(np.diff(P0, axis=0), axis=1)))
         basis = self.basis if orders <= len(self.basis) else basis_matrices(self.knots, n, self.tau, orders)
 
@@ -337,16 +374,18 @@ class GeometricProblem:
         add(s2, (0.25 * length0) ** 2, (2.5 * length0) ** 2)
         cmax = model.contact_limit * (1.0 - opts.contact_margin)
         add(c, -cmax, cmax)
-        # workspace
+        # workspace, at the grid points near its sides
         if self.workspace is not None:
-            xmin, xmax, ymin, ymax = self.workspace
             m = self.clearance + opts.clearance_margin
             r = model.pusher_radius
-            for cx, cy in zip(px, py, strict=True):
-                add(cx, xmin + m, xmax - m)
-                add(cy, ymin + m, ymax - m)
-            add(pus_x, xmin + m + r, xmax - m - r)
-            add(pus_y, ymin + m + r, ymax - m - r)
+            for k, bound in enumerate(self.workspace):
+                idx = walls[walls[:, 1] == -1 - k, 0].tolist()
+                if not idx:
+                    continue
+                sign = 1.0 if k % 2 == 0 else -1.0  # a lower (x_min, y_min) or an upper side
+                coords, centre = (px, pus_x) if k < 2 else (py, pus_y)
+                for expr, gap in [(cx, m) for cx in coords] + [(centre, m + r)]:
+                    add(sign * expr[idx], sign * bound + gap, np.inf)
         # separating lines
         if n_pairs:
             clr = self.separation_gap

@@ -263,8 +263,8 @@ def slope(x: list[float], y: list[float]) -> float:
     return float(np.polyfit(np.log(xs[keep]), np.log(ys[keep]), 1)[0])
 
 
-def _ratio(a: float, b: float) -> str:
-    return "-" if not (np.isfinite(a) and np.isfinite(b)) or b == 0 else f"{a / b:.3g}"
+def _ratio(a: float, b: float, digits: int = 3) -> str:
+    return "-" if not (np.isfinite(a) and np.isfinite(b)) or b == 0 else f"{a / b:.{digits}g}"
 
 
 def _revision() -> str:
@@ -309,7 +309,7 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
             _ratio(r.flat.median, r.direct.median),
             _f(p.T, 5),
             _f(d.T, 5),
-            _ratio(p.T, d.T),
+            _ratio(p.T, d.T, 4),
             _f(p.path_length, 5),
             _f(d.path_length, 5),
             f"{d.n_intervals} x {d.substeps}",
@@ -320,8 +320,8 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
                 _yes(r.refined_ok),
                 _f(r.refined.median, 3),
                 _f(q.T, 5),
-                _ratio(p.T, q.T),
-                _ratio(q.T, d.T),
+                _ratio(p.T, q.T, 4),
+                _ratio(q.T, d.T, 4),
             ]
         lines.append("| " + " | ".join(cells) + " |")
     n_ok = sum(r.flat_ok for r in rows), sum(r.direct.result.success for r in rows)
@@ -344,7 +344,7 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
             lines.append(
                 f"| {r.name} | {_yes(r.refined_fine_ok)} | {max(a['level'] for a in attempts)} | "
                 f"{max(a['n_control'] for a in attempts)} | {_f(r.refined_fine.median, 3)} | {_f(q.T, 5)} | "
-                f"{_f(r.refined.result.T, 5)} | {_ratio(q.T, r.direct.result.T)} |"
+                f"{_f(r.refined.result.T, 5)} | {_ratio(q.T, r.direct.result.T, 4)} |"
             )
         lines.append("")
     lines += [

@@ -207,6 +207,14 @@ class GeometricProblem:
         j, o = np.nonzero(d < distance)
         return np.column_stack([j, np.concatenate(ids)[o]]).astype(np.intp)
 
+    def all_wall_pairs(self) -> NDArray[np.intp]:
+        """Every (grid index, side) pair of the workspace, shape (4 n_points, 2); empty
+        without a workspace."""
+        if self.workspace is None:
+            return np.empty((0, 2), dtype=np.intp)
+        j, k = np.meshgrid(np.arange(self.tau.size), np.arange(len(WALLS)), indexing="ij")
+        return np.column_stack([j.ravel(), -1 - k.ravel()]).astype(np.intp)
+
     def _wall_distances(
         self, corners: NDArray[np.float64], pusher: NDArray[np.float64]
     ) -> NDArray[np.float64]:

@@ -110,6 +110,11 @@ def refine_path(
         )
     window = max(2, opts.n_grid // 10)
     pairs = problem.near_pairs(path.control_points, opts.activation_distance, window)
+    if problem.workspace is not None:
+        # every grid point keeps inside the workspace: the minimum-time path moves further
+        # from the start than step 1's, and a side it reaches without rows costs a restart
+        # (with the near rows only, IPOPT ended locally infeasible on random-16)
+        pairs = np.unique(np.vstack([pairs, problem.all_wall_pairs()]), axis=0)
     start = path.control_points
     w0 = np.sqrt(np.interp(problem.tau, law.grid, law.z))
     rounds, iterations = 0, 0

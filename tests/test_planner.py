@@ -35,6 +35,7 @@ from flatpush.planning.scenario import default_scenario, parse_scenario
 from flatpush.simulate import InputSignal
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
+CASES = Path(__file__).resolve().parent / "scenarios"
 
 #: The scenarios that must be planned successfully, by a short name.
 FEASIBLE: dict[str, Callable[[], fp.Scenario]] = {
@@ -43,6 +44,10 @@ FEASIBLE: dict[str, Callable[[], fp.Scenario]] = {
     "accel-limits": lambda: fp.load_scenario(SCENARIOS / "accel-limits.yaml"),
     "default": default_scenario,
     "random-field-8": lambda: random_field(8, seed=8),
+    # found by planning varied random scenarios: a cusp between grid points (step 2 failed
+    # on the first, a repair failed on the second)
+    "turn-before-goal": lambda: fp.load_scenario(CASES / "turn-before-goal.yaml"),
+    "near-cusp-field": lambda: fp.load_scenario(CASES / "near-cusp-field.yaml"),
 }
 NAMES = list(FEASIBLE)
 
@@ -237,6 +242,19 @@ def test_geometry_is_collision_free(planned: Callable[[str], fp.Plan], name: str
     tol = RTOL * max(model.width, model.length)
     _check_geometry(scenario, plan.trajectory.states, tol)
     _check_geometry(scenario, _dense_states(plan), tol)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_path_never_stops_or_turns_back(planned: Callable[[str], fp.Plan], name: str) -> None:
+    """zeta' never vanishes, and turns by far less than a right angle between dense samples."""
+    plan = planned(name)
+    assert plan.path is not None
+    lo, hi = plan.path.domain
+    d1 = plan.path(np.linspace(lo, hi, 20001), order=1)
+    speed = np.hypot(d1[:, 0], d1[:, 1])
+    assert speed.min() > 1e-3 * speed.max()
+    cos_turn = np.sum(d1[:-1] * d1[1:], axis=1) / (speed[:-1] * speed[1:])
+    assert cos_turn.min() > np.cos(0.1)
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -378,8 +378,12 @@ class GeometricProblem:
             d = sign * (P[idx, :] - P[other, :])
             add(d[0] * e[1] - d[1] * e[0], 0.0, 0.0)
             add(d[0] * e[0] + d[1] * e[1], 1e-3 * length0, np.inf)
-        # a regular parametrisation and the contact bound |c| <= a/2 (ERRATA 6)
+        # a regular parametrisation and the contact bound |c| <= a/2 (ERRATA 6); the tangent
+        # turns by less than a right angle from one grid point to the next: a cusp (the path
+        # stopping and turning back, with zeta'' along zeta', so c stays small) between two
+        # of them would otherwise shorten a path that has to arrive with a given heading
         add(s2, (0.25 * length0) ** 2, (2.5 * length0) ** 2)
+        add(d1[:-1, 0] * d1[1:, 0] + d1[:-1, 1] * d1[1:, 1], 0.0, np.inf)
         cmax = model.contact_limit * (1.0 - opts.contact_margin)
         add(c, -cmax, cmax)
         # workspace, at the grid points near its sides

@@ -63,7 +63,9 @@ class PlannerOptions:
     n_samples : int
         Rows of the output trajectory (>= 500).
     max_repairs : int
-        Re-solves of step 1 with larger margins when verification of the geometry fails.
+        Re-solves of step 1 on a finer grid, with margins, when verification of the
+        geometry fails between grid points or step 2 finds the path stopping or turning
+        back there.
     refine_time_limit : float
         Wall-clock budget of the joint refinement (``plan(..., refine=True)``) [s].
     refine_levels : int
@@ -317,6 +319,10 @@ def _problem(
     )
 
 
+# step-2 failures that a finer step-1 grid repairs: the path stops or reverses between points
+_DEFECTS_BETWEEN_POINTS = ("requires_pulling", "singular_path")
+
+
 def _solve_candidate(
     scenario: Scenario,
     model: SliderPusher,
@@ -536,35 +542,47 @@ def plan(
         timing, law, scale = _timed(scenario, model, geo.path, opts)
         stats["wall_time_timing"] = time.perf_counter() - t1
         if law is None:
-            return fail(
-                "timing_failed",
-                f"step 2 (timing) failed: {timing.message}",
-                path=geo.path,
-                initial_path=initial,
-                geometric=geo,
-                timing=timing,
-            )
-        say(f"step 2 (timing): {timing.method}, T = {law.T:.4f} s ({stats['wall_time_timing']:.2f} s)")
-        t2 = time.perf_counter()
-        report = verify(scenario, geo.path, law, _fine(problem.tau), 10 * opts.n_timing + 1)
-        stats["wall_time_verification"] = time.perf_counter() - t2
-        misses = [c for c in report.failures if "clearance" in c.name or "contact" in c.name]
-        if report.ok or not misses or repair == opts.max_repairs:
-            break
+            if timing.status not in _DEFECTS_BETWEEN_POINTS or repair == opts.max_repairs:
+                return fail(
+                    "timing_failed",
+                    f"step 2 (timing) failed: {timing.message}",
+                    path=geo.path,
+                    initial_path=initial,
+                    geometric=geo,
+                    timing=timing,
+                )
+            # the path stops or turns back between grid points, where c grows without bound
+            clearance, contact_over = [], np.inf
+            reason = f"step 2 (timing): {timing.message}"
+        else:
+            say(f"step 2 (timing): {timing.method}, T = {law.T:.4f} s ({stats['wall_time_timing']:.2f} s)")
+            t2 = time.perf_counter()
+            report = verify(scenario, geo.path, law, _fine(problem.tau), 10 * opts.n_timing + 1)
+            stats["wall_time_verification"] = time.perf_counter() - t2
+            misses = [c for c in report.failures if "clearance" in c.name or "contact" in c.name]
+            if report.ok or not misses or repair == opts.max_repairs:
+                break
+            contact = [c for c in misses if c.kind == "max"]
+            # the pusher's position follows from c: while c is out of bounds, the clearances
+            # are not those of the repaired path, so the contact is repaired first
+            clearance = [] if contact else [c for c in misses if c.kind == "min"]
+            contact_over = max((c.worst / c.limit - 1.0 for c in contact), default=0.0)
+            reason = f"verification: {misses[0].name} missed ({misses[0].worst:.4g} vs {misses[0].limit:.4g})"
         # the geometry failed between grid points: solve again from this path, on a grid
         # twice as fine, with margins on what was missed
-        clearance = [c for c in misses if c.kind == "min"]
-        contact = [c for c in misses if c.kind == "max"]
         margin = problem.options.clearance_margin
         if clearance:
             margin += 2.0 * max(c.limit - c.worst for c in clearance) + 1e-3 * max(model.width, model.length)
         contact_margin = problem.options.contact_margin
-        if contact:
-            over = max(c.worst / c.limit - 1.0 for c in contact)
-            contact_margin = min(0.5, contact_margin + 2.0 * over + 0.01)
+        if contact_over > 0.0:
+            # c peaks between the grid points, an interpolation error that the twice finer
+            # grid quarters (h^2): the margin takes the rest. Beyond twice the bound the path
+            # is close to singular there, and only the finer grid helps
+            grow = 0.25 * contact_over if contact_over <= 1.0 else 0.0
+            contact_margin = min(0.5, contact_margin + grow + 0.01)
         say(
-            f"verification: {misses[0].name} missed ({misses[0].worst:.4g} vs {misses[0].limit:.4g}); "
-            f"re-solving step 1 on a finer grid (clearance margin {margin:.2e} m, contact margin {contact_margin:.3f})"
+            f"{reason}; re-solving step 1 on a finer grid (clearance margin {margin:.2e} m, "
+            f"contact margin {contact_margin:.3f})"
         )
         t0 = time.perf_counter()
         finer = replace(
@@ -578,7 +596,7 @@ def plan(
         if not geo.success:
             return fail(
                 "geometric_failed",
-                f"step 1 (geometric) failed while repairing a verification failure: {geo.status}",
+                f"step 1 (geometric) failed while repairing the path between grid points: {geo.status}",
             )
     assert report is not None and law is not None and timing is not None
     stats["geometric"] = {

@@ -260,17 +260,18 @@ def _turn_arc(
 
 
 def _with_heading_leads(
-    route: Route, scenario: Scenario, model: SliderPusher
+    route: Route, scenario: Scenario, model: SliderPusher, room: float = 1.0
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
     """Route points with leads along given start and goal headings, and which are arc points.
 
     A short straight lead leaves the start along its heading (and reaches the goal along
     its heading); where the route then turns back (by more than 90 degrees), an arc of 1.5 times
     the minimum turning radius turns it around first, so the initial guess never reverses.
+    ``room`` scales the lead and the arc.
     """
     pts = route.points
-    radius = 1.5 * 2.0 * model.beta**2 / model.width  # 1.5 x the minimum turning radius
-    lead = max(0.5 * model.length, 2.0 * model.beta**2 / model.width)
+    radius = room * 1.5 * 2.0 * model.beta**2 / model.width  # 1.5 x the minimum turning radius
+    lead = room * max(0.5 * model.length, 2.0 * model.beta**2 / model.width)
     head: list[NDArray[np.float64]] = [pts[0]]
     tail: list[NDArray[np.float64]] = [pts[-1]]
     head_arc: list[NDArray[np.float64]] = []
@@ -319,6 +320,9 @@ def _problem(
     )
 
 
+# the scales of the heading leads and arcs of the initial guesses, tried in turn
+_ROOMS = (1.0, 2.0, 4.0)
+
 # step-2 failures that a finer step-1 grid repairs: the path stops or reverses between points
 _DEFECTS_BETWEEN_POINTS = ("requires_pulling", "singular_path")
 
@@ -331,6 +335,7 @@ def _solve_candidate(
     options: PlannerOptions,
     margin: float = 0.0,
     n_grid: int | None = None,
+    room: float = 1.0,
 ) -> tuple[GeometricResult, BSplinePath, GeometricProblem]:
     """Step 1 from a candidate route: the result, the initial guess and the problem.
 
@@ -340,7 +345,7 @@ def _solve_candidate(
     keep the path smooth: with many, the shortest path hugs the obstacles in tight turns
     that the turn-rate limit then makes slow.
     """
-    points, arc = _with_heading_leads(candidate.guess, scenario, model)
+    points, arc = _with_heading_leads(candidate.guess, scenario, model, room)
     spans = int(np.clip(1 + (points.shape[0] - 2) - int(arc.sum()), 3, 11))
     knots = knots_from_route(points, spans, dense=arc)
     n_control = knots.size - 6
@@ -510,24 +515,33 @@ def plan(
     t0 = time.perf_counter()
     best: tuple[GeometricResult, BSplinePath, _Candidate, GeometricProblem] | None = None
     tried: list[dict[str, Any]] = []
-    for k, cand in enumerate(candidates[: opts.max_candidates]):
-        if best is not None and cand.bound >= best[0].length:
+    # with a heading given, a guess whose leads and turn-around arcs are too tight for its
+    # spline can leave IPOPT locally infeasible: the classes are tried again with both
+    # twice, then four times as long
+    rooms = _ROOMS if scenario.start.heading is not None or scenario.goal.heading is not None else _ROOMS[:1]
+    for room in rooms:
+        if best is not None:
             break
-        result, initial, problem = _solve_candidate(scenario, model, obstacles, cand, opts)
-        tried.append(
-            {
-                "candidate": k,
-                "status": result.status,
-                "length": result.length,
-                "iterations": result.iterations,
-                "wall_time": result.wall_time,
-            }
-        )
-        say(
-            f"step 1 (geometric), candidate {k + 1}: {result.status}, length {result.length:.3f} m, {result.iterations} iterations ({result.wall_time:.2f} s)"
-        )
-        if result.success and (best is None or result.length < best[0].length):
-            best = (result, initial, cand, problem)
+        for k, cand in enumerate(candidates[: opts.max_candidates]):
+            if best is not None and cand.bound >= best[0].length:
+                break
+            result, initial, problem = _solve_candidate(scenario, model, obstacles, cand, opts, room=room)
+            tried.append(
+                {
+                    "candidate": k,
+                    "room": room,
+                    "status": result.status,
+                    "length": result.length,
+                    "iterations": result.iterations,
+                    "wall_time": result.wall_time,
+                }
+            )
+            roomier = "" if room == 1.0 else f" (leads and arcs x{room:g})"
+            say(
+                f"step 1 (geometric), candidate {k + 1}{roomier}: {result.status}, length {result.length:.3f} m, {result.iterations} iterations ({result.wall_time:.2f} s)"
+            )
+            if result.success and (best is None or result.length < best[0].length):
+                best = (result, initial, cand, problem)
     stats["geometric_candidates"] = tried
     if best is None:
         stats["wall_time_geometric"] = time.perf_counter() - t0

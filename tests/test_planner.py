@@ -45,16 +45,21 @@ FEASIBLE: dict[str, Callable[[], fp.Scenario]] = {
     "default": default_scenario,
     "random-field-8": lambda: random_field(8, seed=8),
     # found by planning varied random scenarios: a cusp between grid points (step 2 failed
-    # on the first, a repair failed on the second), a guess too tight for its spline
+    # on the first, a repair failed on the second), a guess too tight for its spline, a
+    # turn-rate peak between step 2's samples
     "turn-before-goal": lambda: fp.load_scenario(CASES / "turn-before-goal.yaml"),
     "near-cusp-field": lambda: fp.load_scenario(CASES / "near-cusp-field.yaml"),
     "wide-slider-headings": lambda: fp.load_scenario(CASES / "wide-slider-headings.yaml"),
+    "narrow-turn-rate-peak": lambda: fp.load_scenario(CASES / "narrow-turn-rate-peak.yaml"),
 }
 NAMES = list(FEASIBLE)
 #: Open-loop replays of the CSV amplify its linear-hold error; the wide slider's S-turn
 #: amplifies it most (1.5% of the path with 1001 rows, 0.02% with 4001: sampling, as the
 #: exact inputs reproduce its states to 1e-5).
 CSV_REPLAY_TOL = {"wide-slider-headings": 2e-2}
+#: The push amplifies the integrator's error too: on narrow-turn-rate-peak the exact inputs
+#: reproduce the states to 2e-5 at rtol 1e-7, 1.5e-6 at 1e-9 and 6e-9 at 1e-11.
+EXACT_RTOL = {"narrow-turn-rate-peak": 1e-9}
 
 RTOL = 1e-6  # relative tolerance on every limit and clearance
 CSV_HEADER = "t,x_s,y_s,theta_s,c,x_p,y_p,theta_p,v_t,v_n,v_p,omega_p"
@@ -208,8 +213,8 @@ def test_exact_inputs_reproduce_the_states(planned: Callable[[str], fp.Plan], na
         _exact_contact_inputs(plan),
         (0.0, plan.T),
         t_eval=traj.t,
-        rtol=1e-7,
-        atol=1e-9,
+        rtol=EXACT_RTOL.get(name, 1e-7),
+        atol=1e-2 * EXACT_RTOL.get(name, 1e-7),
     )
     assert res.status == "completed", res.message
     np.testing.assert_allclose(res.t, traj.t, rtol=0, atol=1e-12 * plan.T)

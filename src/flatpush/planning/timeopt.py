@@ -1024,7 +1024,11 @@ def _peak(
     """:func:`peak_limit_ratio` from the samples of :func:`_cell_samples`."""
     best = r.max(axis=1)
     worst = float(best.max())
-    pick = np.flatnonzero(best >= worst - 1e-3)
+    # a cell can peak between its samples by about an eighth of its largest second
+    # difference (a parabola through three samples): those that might reach the worst are
+    # searched too, so that a narrow peak next to a low sample is not missed
+    between = np.abs(np.diff(r, n=2, axis=1)).max(axis=1) / 8.0 if r.shape[1] > 2 else 0.0
+    pick = np.flatnonzero(best + between >= worst - 1e-3)
     j = r[pick].argmax(axis=1)
     step = np.diff(grid)[pick] / 16.0
     lo = np.maximum(tau[pick, j] - step, grid[pick])

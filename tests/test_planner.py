@@ -46,20 +46,22 @@ FEASIBLE: dict[str, Callable[[], fp.Scenario]] = {
     "random-field-8": lambda: random_field(8, seed=8),
     # found by planning varied random scenarios: a cusp between grid points (step 2 failed
     # on the first, a repair failed on the second), a guess too tight for its spline, a
-    # turn-rate peak between step 2's samples
+    # turn-rate peak between step 2's samples, a repair failing on the shortest class
     "turn-before-goal": lambda: fp.load_scenario(CASES / "turn-before-goal.yaml"),
     "near-cusp-field": lambda: fp.load_scenario(CASES / "near-cusp-field.yaml"),
     "wide-slider-headings": lambda: fp.load_scenario(CASES / "wide-slider-headings.yaml"),
     "narrow-turn-rate-peak": lambda: fp.load_scenario(CASES / "narrow-turn-rate-peak.yaml"),
+    "repair-fails-next-class": lambda: fp.load_scenario(CASES / "repair-fails-next-class.yaml"),
 }
 NAMES = list(FEASIBLE)
 #: Open-loop replays of the CSV amplify its linear-hold error; the wide slider's S-turn
 #: amplifies it most (1.5% of the path with 1001 rows, 0.02% with 4001: sampling, as the
 #: exact inputs reproduce its states to 1e-5).
 CSV_REPLAY_TOL = {"wide-slider-headings": 2e-2}
-#: The push amplifies the integrator's error too: on narrow-turn-rate-peak the exact inputs
-#: reproduce the states to 2e-5 at rtol 1e-7, 1.5e-6 at 1e-9 and 6e-9 at 1e-11.
-EXACT_RTOL = {"narrow-turn-rate-peak": 1e-9}
+#: The push amplifies the integrator's error too: the exact inputs reproduce the states of
+#: narrow-turn-rate-peak to 2e-5 at rtol 1e-7, 1.5e-6 at 1e-9 and 6e-9 at 1e-11 (those of
+#: repair-fails-next-class to 1.9e-5, 5.4e-7 and 3.9e-9).
+EXACT_RTOL = {"narrow-turn-rate-peak": 1e-9, "repair-fails-next-class": 1e-9}
 
 RTOL = 1e-6  # relative tolerance on every limit and clearance
 CSV_HEADER = "t,x_s,y_s,theta_s,c,x_p,y_p,theta_p,v_t,v_n,v_p,omega_p"

@@ -513,17 +513,17 @@ def plan(
 
     obstacles = Obstacles.from_vertices(list(scenario.obstacles))
     t0 = time.perf_counter()
-    best: tuple[GeometricResult, BSplinePath, _Candidate, GeometricProblem] | None = None
+    solved: list[tuple[GeometricResult, BSplinePath, _Candidate, GeometricProblem]] = []
     tried: list[dict[str, Any]] = []
     # with a heading given, a guess whose leads and turn-around arcs are too tight for its
     # spline can leave IPOPT locally infeasible: the classes are tried again with both
     # twice, then four times as long
     rooms = _ROOMS if scenario.start.heading is not None or scenario.goal.heading is not None else _ROOMS[:1]
     for room in rooms:
-        if best is not None:
+        if solved:
             break
         for k, cand in enumerate(candidates[: opts.max_candidates]):
-            if best is not None and cand.bound >= best[0].length:
+            if solved and cand.bound >= min(r[0].length for r in solved):
                 break
             result, initial, problem = _solve_candidate(scenario, model, obstacles, cand, opts, room=room)
             tried.append(
@@ -540,78 +540,98 @@ def plan(
             say(
                 f"step 1 (geometric), candidate {k + 1}{roomier}: {result.status}, length {result.length:.3f} m, {result.iterations} iterations ({result.wall_time:.2f} s)"
             )
-            if result.success and (best is None or result.length < best[0].length):
-                best = (result, initial, cand, problem)
+            if result.success:
+                solved.append((result, initial, cand, problem))
     stats["geometric_candidates"] = tried
-    if best is None:
+    if not solved:
         stats["wall_time_geometric"] = time.perf_counter() - t0
         statuses = ", ".join(t["status"] for t in tried)
         return fail("geometric_failed", f"step 1 (geometric) failed on every candidate route ({statuses})")
-    geo, initial, cand, problem = best
 
-    report, law, timing, scale = None, None, None, 1.0
-    for repair in range(opts.max_repairs + 1):
-        stats["wall_time_geometric"] = time.perf_counter() - t0
-        t1 = time.perf_counter()
-        timing, law, scale = _timed(scenario, model, geo.path, opts)
-        stats["wall_time_timing"] = time.perf_counter() - t1
-        if law is None:
-            if timing.status not in _DEFECTS_BETWEEN_POINTS or repair == opts.max_repairs:
-                return fail(
-                    "timing_failed",
-                    f"step 2 (timing) failed: {timing.message}",
-                    path=geo.path,
-                    initial_path=initial,
-                    geometric=geo,
-                    timing=timing,
+    # the shortest path first; where it cannot be timed or repaired, the next shortest
+    first_failure: Plan | None = None
+    ordered = sorted(solved, key=lambda r: r[0].length)
+    for i, (geo, initial, _, problem) in enumerate(ordered):
+        report, law, timing, scale = None, None, None, 1.0
+        failure: Plan | None = None
+        for repair in range(opts.max_repairs + 1):
+            stats["wall_time_geometric"] = time.perf_counter() - t0
+            t1 = time.perf_counter()
+            timing, law, scale = _timed(scenario, model, geo.path, opts)
+            stats["wall_time_timing"] = time.perf_counter() - t1
+            if law is None:
+                if timing.status not in _DEFECTS_BETWEEN_POINTS or repair == opts.max_repairs:
+                    failure = fail(
+                        "timing_failed",
+                        f"step 2 (timing) failed: {timing.message}",
+                        path=geo.path,
+                        initial_path=initial,
+                        geometric=geo,
+                        timing=timing,
+                    )
+                    break
+                # the path stops or turns back between grid points, where c grows without bound
+                clearance, contact_over = [], np.inf
+                reason = f"step 2 (timing): {timing.message}"
+            else:
+                say(
+                    f"step 2 (timing): {timing.method}, T = {law.T:.4f} s ({stats['wall_time_timing']:.2f} s)"
                 )
-            # the path stops or turns back between grid points, where c grows without bound
-            clearance, contact_over = [], np.inf
-            reason = f"step 2 (timing): {timing.message}"
-        else:
-            say(f"step 2 (timing): {timing.method}, T = {law.T:.4f} s ({stats['wall_time_timing']:.2f} s)")
-            t2 = time.perf_counter()
-            report = verify(scenario, geo.path, law, _fine(problem.tau), 10 * opts.n_timing + 1)
-            stats["wall_time_verification"] = time.perf_counter() - t2
-            misses = [c for c in report.failures if "clearance" in c.name or "contact" in c.name]
-            if report.ok or not misses or repair == opts.max_repairs:
-                break
-            contact = [c for c in misses if c.kind == "max"]
-            # the pusher's position follows from c: while c is out of bounds, the clearances
-            # are not those of the repaired path, so the contact is repaired first
-            clearance = [] if contact else [c for c in misses if c.kind == "min"]
-            contact_over = max((c.worst / c.limit - 1.0 for c in contact), default=0.0)
-            reason = f"verification: {misses[0].name} missed ({misses[0].worst:.4g} vs {misses[0].limit:.4g})"
-        # the geometry failed between grid points: solve again from this path, on a grid
-        # twice as fine, with margins on what was missed
-        margin = problem.options.clearance_margin
-        if clearance:
-            margin += 2.0 * max(c.limit - c.worst for c in clearance) + 1e-3 * max(model.width, model.length)
-        contact_margin = problem.options.contact_margin
-        if contact_over > 0.0:
-            # c peaks between the grid points, an interpolation error that the twice finer
-            # grid quarters (h^2): the margin takes the rest. Beyond twice the bound the path
-            # is close to singular there, and only the finer grid helps
-            grow = 0.25 * contact_over if contact_over <= 1.0 else 0.0
-            contact_margin = min(0.5, contact_margin + grow + 0.01)
-        say(
-            f"{reason}; re-solving step 1 on a finer grid (clearance margin {margin:.2e} m, "
-            f"contact margin {contact_margin:.3f})"
-        )
-        t0 = time.perf_counter()
-        finer = replace(
-            problem.options,
-            n_grid=2 * problem.options.n_grid,
-            clearance_margin=margin,
-            contact_margin=contact_margin,
-        )
-        problem = replace(problem, options=finer)
-        geo = solve_geometric(problem, geo.path.control_points)
-        if not geo.success:
-            return fail(
-                "geometric_failed",
-                f"step 1 (geometric) failed while repairing the path between grid points: {geo.status}",
+                t2 = time.perf_counter()
+                report = verify(scenario, geo.path, law, _fine(problem.tau), 10 * opts.n_timing + 1)
+                stats["wall_time_verification"] = time.perf_counter() - t2
+                misses = [c for c in report.failures if "clearance" in c.name or "contact" in c.name]
+                if report.ok or not misses or repair == opts.max_repairs:
+                    break
+                contact = [c for c in misses if c.kind == "max"]
+                # the pusher's position follows from c: while c is out of bounds, the clearances
+                # are not those of the repaired path, so the contact is repaired first
+                clearance = [] if contact else [c for c in misses if c.kind == "min"]
+                contact_over = max((c.worst / c.limit - 1.0 for c in contact), default=0.0)
+                reason = (
+                    f"verification: {misses[0].name} missed ({misses[0].worst:.4g} vs {misses[0].limit:.4g})"
+                )
+            # the geometry failed between grid points: solve again from this path, on a grid
+            # twice as fine, with margins on what was missed
+            margin = problem.options.clearance_margin
+            if clearance:
+                margin += 2.0 * max(c.limit - c.worst for c in clearance) + 1e-3 * max(
+                    model.width, model.length
+                )
+            contact_margin = problem.options.contact_margin
+            if contact_over > 0.0:
+                # c peaks between the grid points, an interpolation error that the twice finer
+                # grid quarters (h^2): the margin takes the rest. Beyond twice the bound the path
+                # is close to singular there, and only the finer grid helps
+                grow = 0.25 * contact_over if contact_over <= 1.0 else 0.0
+                contact_margin = min(0.5, contact_margin + grow + 0.01)
+            say(
+                f"{reason}; re-solving step 1 on a finer grid (clearance margin {margin:.2e} m, "
+                f"contact margin {contact_margin:.3f})"
             )
+            t0 = time.perf_counter()
+            finer = replace(
+                problem.options,
+                n_grid=2 * problem.options.n_grid,
+                clearance_margin=margin,
+                contact_margin=contact_margin,
+            )
+            problem = replace(problem, options=finer)
+            geo = solve_geometric(problem, geo.path.control_points)
+            if not geo.success:
+                failure = fail(
+                    "geometric_failed",
+                    f"step 1 (geometric) failed while repairing the path between grid points: {geo.status}",
+                )
+                break
+        if failure is None:
+            break
+        first_failure = first_failure or failure
+        if i + 1 < len(ordered):
+            say(f"{failure.message}; trying the next homotopy class")
+    else:
+        assert first_failure is not None
+        return first_failure
     assert report is not None and law is not None and timing is not None
     stats["geometric"] = {
         "status": geo.status,

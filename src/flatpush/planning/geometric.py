@@ -23,7 +23,7 @@ The objective is the path length plus the paper's regularisation ``gamma int |ze
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import casadi as ca
@@ -64,6 +64,10 @@ class GeometricOptions:
         constrained [m].
     max_iter : int
         IPOPT iteration limit.
+    tangent_rows : bool
+        Keep the tangent from turning by a right angle or more between neighbouring grid
+        points (rows ``zeta'_k . zeta'_{k+1} >= 0``). :func:`solve_geometric` adds them
+        where a solution turns back between grid points.
     """
 
     n_grid: int = 80
@@ -72,6 +76,7 @@ class GeometricOptions:
     clearance_margin: float = 0.0
     activation_distance: float = 1.0
     max_iter: int = 1500
+    tangent_rows: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -378,12 +383,10 @@ class GeometricProblem:
             d = sign * (P[idx, :] - P[other, :])
             add(d[0] * e[1] - d[1] * e[0], 0.0, 0.0)
             add(d[0] * e[0] + d[1] * e[1], 1e-3 * length0, np.inf)
-        # a regular parametrisation and the contact bound |c| <= a/2 (ERRATA 6); the tangent
-        # turns by less than a right angle from one grid point to the next: a cusp (the path
-        # stopping and turning back, with zeta'' along zeta', so c stays small) between two
-        # of them would otherwise shorten a path that has to arrive with a given heading
+        # a regular parametrisation and the contact bound |c| <= a/2 (ERRATA 6)
         add(s2, (0.25 * length0) ** 2, (2.5 * length0) ** 2)
-        add(d1[:-1, 0] * d1[1:, 0] + d1[:-1, 1] * d1[1:, 1], 0.0, np.inf)
+        if opts.tangent_rows:
+            add(d1[:-1, 0] * d1[1:, 0] + d1[:-1, 1] * d1[1:, 1], 0.0, np.inf)
         cmax = model.contact_limit * (1.0 - opts.contact_margin)
         add(c, -cmax, cmax)
         # workspace, at the grid points near its sides
@@ -531,6 +534,15 @@ class GeometricNLP:
         return xs[: 2 * n].reshape((n, 2), order="F"), xs[2 * n : 2 * n + 3 * m].reshape((m, 3), order="F")
 
 
+def _turns_back(path: BSplinePath, tau: NDArray[np.float64], per_cell: int = 8) -> bool:
+    """Whether the tangent of ``path`` reverses (turns by more than a right angle) between
+    two of ``per_cell`` samples in some cell of ``tau``."""
+    frac = np.arange(per_cell) / per_cell
+    t = np.append((tau[:-1, None] + np.diff(tau)[:, None] * frac).ravel(), tau[-1])
+    d1 = path(t, order=1)
+    return bool(np.any(np.sum(d1[:-1] * d1[1:], axis=1) <= 0.0))
+
+
 def solve_geometric(
     problem: GeometricProblem, initial_control_points: npt.ArrayLike, max_rounds: int = 4
 ) -> GeometricResult:
@@ -568,6 +580,12 @@ def solve_geometric(
             P, hyper = current, np.vstack([H, problem._hyperplanes(current, extra)])
     assert result is not None
     success = result.success and missing == 0
+    if success and not opts.tangent_rows and _turns_back(result.path, problem.tau):
+        # a cusp between grid points: the path stops and turns back there, with zeta''
+        # along zeta', which leaves c small at the points; it shortens paths that must
+        # arrive with a given heading. Solved again with the tangent rows
+        again = replace(problem, options=replace(opts, tangent_rows=True))
+        return solve_geometric(again, initial_control_points, max_rounds)
     return GeometricResult(
         success,
         result.status if missing == 0 else "Separating_Lines_Missing",

@@ -615,9 +615,13 @@ def plan(
                 n_grid=2 * problem.options.n_grid,
                 clearance_margin=margin,
                 contact_margin=contact_margin,
+                # near-singular between the points: keep the tangent from swinging there
+                tangent_rows=problem.options.tangent_rows or contact_over > 1.0,
             )
             problem = replace(problem, options=finer)
-            geo = solve_geometric(problem, geo.path.control_points)
+            # a near-singular path is no start: from the initial guess then
+            start = initial.control_points if contact_over > 1.0 else geo.path.control_points
+            geo = solve_geometric(problem, start)
             if not geo.success:
                 failure = fail(
                     "geometric_failed",

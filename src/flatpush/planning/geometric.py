@@ -585,7 +585,8 @@ def solve_geometric(
         # along zeta', which leaves c small at the points; it shortens paths that must
         # arrive with a given heading. Solved again with the tangent rows
         again = replace(problem, options=replace(opts, tangent_rows=True))
-        return solve_geometric(again, initial_control_points, max_rounds)
+        res = solve_geometric(again, initial_control_points, max_rounds)
+        return replace(res, iterations=res.iterations + total_iter, wall_time=res.wall_time + total_time)
     return GeometricResult(
         success,
         result.status if missing == 0 else "Separating_Lines_Missing",

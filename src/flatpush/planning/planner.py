@@ -513,7 +513,7 @@ def plan(
 
     obstacles = Obstacles.from_vertices(list(scenario.obstacles))
     t0 = time.perf_counter()
-    solved: list[tuple[GeometricResult, BSplinePath, _Candidate, GeometricProblem]] = []
+    solved: list[tuple[GeometricResult, BSplinePath, GeometricProblem]] = []
     tried: list[dict[str, Any]] = []
     # with a heading given, a guess whose leads and turn-around arcs are too tight for its
     # spline can leave IPOPT locally infeasible: the classes are tried again with both
@@ -541,7 +541,7 @@ def plan(
                 f"step 1 (geometric), candidate {k + 1}{roomier}: {result.status}, length {result.length:.3f} m, {result.iterations} iterations ({result.wall_time:.2f} s)"
             )
             if result.success:
-                solved.append((result, initial, cand, problem))
+                solved.append((result, initial, problem))
     stats["geometric_candidates"] = tried
     if not solved:
         stats["wall_time_geometric"] = time.perf_counter() - t0
@@ -551,7 +551,7 @@ def plan(
     # the shortest path first; where it cannot be timed or repaired, the next shortest
     first_failure: Plan | None = None
     ordered = sorted(solved, key=lambda r: r[0].length)
-    for i, (geo, initial, _, problem) in enumerate(ordered):
+    for i, (geo, initial, problem) in enumerate(ordered):
         report, law, timing, scale = None, None, None, 1.0
         failure: Plan | None = None
         for repair in range(opts.max_repairs + 1):

@@ -1029,10 +1029,15 @@ def _peak(
     # searched too, so that a narrow peak next to a low sample is not missed
     between = np.abs(np.diff(r, n=2, axis=1)).max(axis=1) / 8.0 if r.shape[1] > 2 else 0.0
     pick = np.flatnonzero(best + between >= worst - 1e-3)
-    j = r[pick].argmax(axis=1)
-    step = np.diff(grid)[pick] / 16.0
-    lo = np.maximum(tau[pick, j] - step, grid[pick])
-    hi = np.minimum(tau[pick, j] + step, grid[pick + 1])
+    # every local maximum of their samples is bracketed (both ends of a cell can tie, with
+    # a kink at a knot beside the lower one)
+    sub = r[pick]
+    padded = np.pad(sub, ((0, 0), (1, 1)), constant_values=-np.inf)
+    rows, j = np.nonzero((sub >= padded[:, :-2]) & (sub >= padded[:, 2:]))
+    cells = pick[rows]
+    step = np.diff(grid)[cells] / (r.shape[1] - 1)
+    lo = np.maximum(tau[cells, j] - step, grid[cells])
+    hi = np.minimum(tau[cells, j] + step, grid[cells + 1])
     g = 0.5 * (np.sqrt(5.0) - 1.0)
     for _ in range(30):  # the bracket shrinks to 1e-6 of a sample spacing
         a, b = hi - g * (hi - lo), lo + g * (hi - lo)

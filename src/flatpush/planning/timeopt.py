@@ -1038,6 +1038,15 @@ def _peak(
     step = np.diff(grid)[cells] / (r.shape[1] - 1)
     lo = np.maximum(tau[cells, j] - step, grid[cells])
     hi = np.minimum(tau[cells, j] + step, grid[cells + 1])
+    # the accelerations jump at the path's breakpoints (a quintic spline's fifth derivative
+    # does), which no sample may show: a bracket on either side of each
+    knots = path.breakpoints()
+    knots = knots[(knots > grid[0]) & (knots < grid[-1])]
+    left = np.searchsorted(grid, knots, side="left") - 1
+    right = np.searchsorted(grid, knots, side="right") - 1
+    spacing = np.diff(grid) / (r.shape[1] - 1)
+    lo = np.concatenate([lo, np.maximum(knots - spacing[left], grid[left]), knots])
+    hi = np.concatenate([hi, knots, np.minimum(knots + spacing[right], grid[right + 1])])
     g = 0.5 * (np.sqrt(5.0) - 1.0)
     for _ in range(30):  # the bracket shrinks to 1e-6 of a sample spacing
         a, b = hi - g * (hi - lo), lo + g * (hi - lo)

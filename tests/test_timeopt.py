@@ -29,7 +29,9 @@ from flatpush.planning.timeopt import (
     TimingResult,
     check_timing,
     fastest_timing,
+    limit_ratios,
     optimal_timing,
+    peak_limit_ratio,
     unit_rate_inputs,
 )
 from flatpush.timing import piecewise_z
@@ -351,6 +353,23 @@ def test_accel_limits_at_knots(model: SliderPusher, knotted_path: BSplinePath) -
     grid = np.linspace(*knotted_path.domain, 71)
     res = optimal_timing(model, knotted_path, ACCEL, grid=grid).raise_if_failed()
     assert check_timing(model, knotted_path, ACCEL, res, refine=1, rtol=0.0).worst <= 1 + 1e-9
+
+
+def test_peak_between_nodes_is_found_at_a_knot_inside_a_cell(
+    model: SliderPusher, knotted_path: BSplinePath
+) -> None:
+    """The angular acceleration jumps with zeta''''' at a knot inside a cell and peaks there
+    (a rate concentrated around the knot, loose velocity limits): the search reaches it."""
+    lo, hi = knotted_path.domain
+    grid = np.linspace(lo, hi, 31)  # the knots fall inside cells
+    knot = 4.0
+    assert knot in knotted_path.breakpoints() and np.min(np.abs(grid - knot)) > 1e-3
+    limits = TimingLimits(max_speed=1e3, max_turn_rate=1e3, max_accel=1e3, max_angular_accel=1.0)
+    z = 1e-2 + 0.99 * np.clip(1.0 - np.abs(grid - knot), 0.0, 1.0)
+    tau = np.concatenate([np.linspace(lo, hi, 200001), [knot - 1e-10, knot + 1e-10]])
+    dense = limit_ratios(model, knotted_path, limits, grid, z, tau)
+    assert np.argmax(dense) >= 200001  # the largest ratio is at the knot
+    assert peak_limit_ratio(model, knotted_path, limits, grid, z) >= float(dense.max()) * (1.0 - 1e-8)
 
 
 @pytest.mark.parametrize("limits", [ACCEL, VELOCITY], ids=["accel", "velocity"])

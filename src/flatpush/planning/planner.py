@@ -41,7 +41,7 @@ from .refine import refine_path, subdivided
 from .routes import Route, control_points_from_route, knots_from_route, visibility_routes
 from .scenario import Pose, Scenario
 from .timeopt import TimingLimits, TimingResult, fastest_timing
-from .verify import VerificationReport, signed_distance, verify
+from .verify import Check, VerificationReport, signed_distance, verify
 
 __all__ = ["Plan", "PlannerOptions", "plan"]
 
@@ -438,7 +438,7 @@ def _refined(
             misses = [c for c in report2.failures if c.kind == "min" and "clearance" in c.name]
             if not misses:
                 break
-            margin += 2.0 * max(c.limit - c.worst for c in misses) + 1e-3 * max(model.width, model.length)
+            margin = _clearance_margin(margin, misses, model)
         if best[1].T >= T_before or time.perf_counter() - t0 >= opts.refine_time_limit:
             break
     info["status"] = info["attempts"][-1]["status"] if info["attempts"] else "not_run"
@@ -449,6 +449,100 @@ def _refined(
         f"{info['T_two_step_over_T_refined']:.4f}) ({info['wall_time']:.2f} s)"
     )
     return best
+
+
+def _clearance_margin(margin: float, misses: list[Check], model: SliderPusher) -> float:
+    """``margin`` [m] grown by twice the deepest clearance miss, plus 1e-3 of the slider's size."""
+    return margin + 2.0 * max(c.limit - c.worst for c in misses) + 1e-3 * max(model.width, model.length)
+
+
+def _timed_and_repaired(
+    scenario: Scenario,
+    model: SliderPusher,
+    opts: PlannerOptions,
+    geo: GeometricResult,
+    initial: BSplinePath,
+    problem: GeometricProblem,
+    t0: float,
+    stats: dict[str, Any],
+    say: Progress,
+    fail: Callable[..., Plan],
+) -> (
+    tuple[GeometricResult, GeometricProblem, PiecewiseZTimeLaw, TimingResult, VerificationReport, float]
+    | Plan
+):
+    """Step 2 and the verification of a step-1 result, repaired where it fails between grid
+    points; the failed plan where step 2 or a repair's step 1 fails.
+
+    A repair solves step 1 again from the last path, on a grid twice as fine, with margins
+    on what was missed (up to ``opts.max_repairs`` times). ``t0`` is when step 1 started.
+    """
+    report: VerificationReport | None = None
+    for repair in range(opts.max_repairs + 1):
+        stats["wall_time_geometric"] = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        timing, law, scale = _timed(scenario, model, geo.path, opts)
+        stats["wall_time_timing"] = time.perf_counter() - t1
+        if law is None:
+            if timing.status not in _DEFECTS_BETWEEN_POINTS or repair == opts.max_repairs:
+                return fail(
+                    "timing_failed",
+                    f"step 2 (timing) failed: {timing.message}",
+                    path=geo.path,
+                    initial_path=initial,
+                    geometric=geo,
+                    timing=timing,
+                )
+            # the path stops or turns back between grid points, where c grows without bound
+            clearance, contact_over = [], np.inf
+            reason = f"step 2 (timing): {timing.message}"
+        else:
+            say(f"step 2 (timing): {timing.method}, T = {law.T:.4f} s ({stats['wall_time_timing']:.2f} s)")
+            t2 = time.perf_counter()
+            report = verify(scenario, geo.path, law, _fine(problem.tau), 10 * opts.n_timing + 1)
+            stats["wall_time_verification"] = time.perf_counter() - t2
+            misses = [c for c in report.failures if "clearance" in c.name or "contact" in c.name]
+            if report.ok or not misses or repair == opts.max_repairs:
+                return geo, problem, law, timing, report, scale
+            contact = [c for c in misses if c.kind == "max"]
+            # the pusher's position follows from c: while c is out of bounds, the clearances
+            # are not those of the repaired path, so the contact is repaired first
+            clearance = [] if contact else [c for c in misses if c.kind == "min"]
+            contact_over = max((c.worst / c.limit - 1.0 for c in contact), default=0.0)
+            reason = f"verification: {misses[0].name} missed ({misses[0].worst:.4g} vs {misses[0].limit:.4g})"
+        margin = problem.options.clearance_margin
+        if clearance:
+            margin = _clearance_margin(margin, clearance, model)
+        contact_margin = problem.options.contact_margin
+        if contact_over > 0.0:
+            # c peaks between the grid points, an interpolation error that the twice finer
+            # grid quarters (h^2): the margin takes the rest. Beyond twice the bound the path
+            # is close to singular there, and only the finer grid helps
+            grow = 0.25 * contact_over if contact_over <= 1.0 else 0.0
+            contact_margin = min(0.5, contact_margin + grow + 0.01)
+        say(
+            f"{reason}; re-solving step 1 on a finer grid (clearance margin {margin:.2e} m, "
+            f"contact margin {contact_margin:.3f})"
+        )
+        t0 = time.perf_counter()
+        singular = contact_over > 1.0
+        finer = replace(
+            problem.options,
+            n_grid=2 * problem.options.n_grid,
+            clearance_margin=margin,
+            contact_margin=contact_margin,
+            # near-singular between the points: keep the tangent from swinging there
+            tangent_rows=problem.options.tangent_rows or singular,
+        )
+        problem = replace(problem, options=finer)
+        # a near-singular path is no start: from the initial guess then
+        geo = solve_geometric(problem, initial.control_points if singular else geo.path.control_points)
+        if not geo.success:
+            return fail(
+                "geometric_failed",
+                f"step 1 (geometric) failed while repairing the path between grid points: {geo.status}",
+            )
+    raise AssertionError("unreachable: the last repair round returns")
 
 
 def plan(
@@ -552,91 +646,16 @@ def plan(
     first_failure: Plan | None = None
     ordered = sorted(solved, key=lambda r: r[0].length)
     for i, (geo, initial, problem) in enumerate(ordered):
-        report, law, timing, scale = None, None, None, 1.0
-        failure: Plan | None = None
-        for repair in range(opts.max_repairs + 1):
-            stats["wall_time_geometric"] = time.perf_counter() - t0
-            t1 = time.perf_counter()
-            timing, law, scale = _timed(scenario, model, geo.path, opts)
-            stats["wall_time_timing"] = time.perf_counter() - t1
-            if law is None:
-                if timing.status not in _DEFECTS_BETWEEN_POINTS or repair == opts.max_repairs:
-                    failure = fail(
-                        "timing_failed",
-                        f"step 2 (timing) failed: {timing.message}",
-                        path=geo.path,
-                        initial_path=initial,
-                        geometric=geo,
-                        timing=timing,
-                    )
-                    break
-                # the path stops or turns back between grid points, where c grows without bound
-                clearance, contact_over = [], np.inf
-                reason = f"step 2 (timing): {timing.message}"
-            else:
-                say(
-                    f"step 2 (timing): {timing.method}, T = {law.T:.4f} s ({stats['wall_time_timing']:.2f} s)"
-                )
-                t2 = time.perf_counter()
-                report = verify(scenario, geo.path, law, _fine(problem.tau), 10 * opts.n_timing + 1)
-                stats["wall_time_verification"] = time.perf_counter() - t2
-                misses = [c for c in report.failures if "clearance" in c.name or "contact" in c.name]
-                if report.ok or not misses or repair == opts.max_repairs:
-                    break
-                contact = [c for c in misses if c.kind == "max"]
-                # the pusher's position follows from c: while c is out of bounds, the clearances
-                # are not those of the repaired path, so the contact is repaired first
-                clearance = [] if contact else [c for c in misses if c.kind == "min"]
-                contact_over = max((c.worst / c.limit - 1.0 for c in contact), default=0.0)
-                reason = (
-                    f"verification: {misses[0].name} missed ({misses[0].worst:.4g} vs {misses[0].limit:.4g})"
-                )
-            # the geometry failed between grid points: solve again from this path, on a grid
-            # twice as fine, with margins on what was missed
-            margin = problem.options.clearance_margin
-            if clearance:
-                margin += 2.0 * max(c.limit - c.worst for c in clearance) + 1e-3 * max(
-                    model.width, model.length
-                )
-            contact_margin = problem.options.contact_margin
-            if contact_over > 0.0:
-                # c peaks between the grid points, an interpolation error that the twice finer
-                # grid quarters (h^2): the margin takes the rest. Beyond twice the bound the path
-                # is close to singular there, and only the finer grid helps
-                grow = 0.25 * contact_over if contact_over <= 1.0 else 0.0
-                contact_margin = min(0.5, contact_margin + grow + 0.01)
-            say(
-                f"{reason}; re-solving step 1 on a finer grid (clearance margin {margin:.2e} m, "
-                f"contact margin {contact_margin:.3f})"
-            )
-            t0 = time.perf_counter()
-            finer = replace(
-                problem.options,
-                n_grid=2 * problem.options.n_grid,
-                clearance_margin=margin,
-                contact_margin=contact_margin,
-                # near-singular between the points: keep the tangent from swinging there
-                tangent_rows=problem.options.tangent_rows or contact_over > 1.0,
-            )
-            problem = replace(problem, options=finer)
-            # a near-singular path is no start: from the initial guess then
-            start = initial.control_points if contact_over > 1.0 else geo.path.control_points
-            geo = solve_geometric(problem, start)
-            if not geo.success:
-                failure = fail(
-                    "geometric_failed",
-                    f"step 1 (geometric) failed while repairing the path between grid points: {geo.status}",
-                )
-                break
-        if failure is None:
+        outcome = _timed_and_repaired(scenario, model, opts, geo, initial, problem, t0, stats, say, fail)
+        if not isinstance(outcome, Plan):
             break
-        first_failure = first_failure or failure
+        first_failure = first_failure or outcome
         if i + 1 < len(ordered):
-            say(f"{failure.message}; trying the next homotopy class")
+            say(f"{outcome.message}; trying the next homotopy class")
     else:
         assert first_failure is not None
         return first_failure
-    assert report is not None and law is not None and timing is not None
+    geo, problem, law, timing, report, scale = outcome
     stats["geometric"] = {
         "status": geo.status,
         "iterations": geo.iterations,

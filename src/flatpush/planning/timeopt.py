@@ -990,9 +990,10 @@ def peak_limit_ratio(
 ) -> float:
     """The supremum of the limit ratios between the nodes of a timing, to about 1e-9.
 
-    Each cell is sampled at 16 points; around the best samples of the cells that come
-    within 1e-3 of the worst, a vectorised golden-section search closes in on the peak
-    (a sharp peak of omega_p between samples would otherwise go unseen).
+    Each cell is sampled at 17 points; around every local maximum of the samples of the
+    cells that could come within 1e-3 of the worst, and on either side of every breakpoint
+    of the path (where the accelerations jump), a vectorised golden-section search closes
+    in on the peak (a sharp peak of omega_p between samples would otherwise go unseen).
     """
     return _peak(model, path, limits, grid, z, *_cell_samples(model, path, limits, grid, z))
 
@@ -1027,7 +1028,7 @@ def _peak(
     # a cell can peak between its samples by about an eighth of its largest second
     # difference (a parabola through three samples): those that might reach the worst are
     # searched too, so that a narrow peak next to a low sample is not missed
-    between = np.abs(np.diff(r, n=2, axis=1)).max(axis=1) / 8.0 if r.shape[1] > 2 else 0.0
+    between = np.abs(np.diff(r, n=2, axis=1)).max(axis=1) / 8.0
     pick = np.flatnonzero(best + between >= worst - 1e-3)
     # every local maximum of their samples is bracketed (both ends of a cell can tie, with
     # a kink at a knot beside the lower one)
@@ -1035,16 +1036,15 @@ def _peak(
     padded = np.pad(sub, ((0, 0), (1, 1)), constant_values=-np.inf)
     rows, j = np.nonzero((sub >= padded[:, :-2]) & (sub >= padded[:, 2:]))
     cells = pick[rows]
-    step = np.diff(grid)[cells] / (r.shape[1] - 1)
-    lo = np.maximum(tau[cells, j] - step, grid[cells])
-    hi = np.minimum(tau[cells, j] + step, grid[cells + 1])
+    spacing = np.diff(grid) / (r.shape[1] - 1)
+    lo = np.maximum(tau[cells, j] - spacing[cells], grid[cells])
+    hi = np.minimum(tau[cells, j] + spacing[cells], grid[cells + 1])
     # the accelerations jump at the path's breakpoints (a quintic spline's fifth derivative
     # does), which no sample may show: a bracket on either side of each
     knots = path.breakpoints()
     knots = knots[(knots > grid[0]) & (knots < grid[-1])]
     left = np.searchsorted(grid, knots, side="left") - 1
     right = np.searchsorted(grid, knots, side="right") - 1
-    spacing = np.diff(grid) / (r.shape[1] - 1)
     lo = np.concatenate([lo, np.maximum(knots - spacing[left], grid[left]), knots])
     hi = np.concatenate([hi, knots, np.minimum(knots + spacing[right], grid[right + 1])])
     g = 0.5 * (np.sqrt(5.0) - 1.0)

@@ -56,12 +56,14 @@ FEASIBLE: dict[str, Callable[[], fp.Scenario]] = {
 NAMES = list(FEASIBLE)
 #: Open-loop replays of the CSV amplify its linear-hold error; the wide slider's S-turn
 #: amplifies it most (1.5% of the path with 1001 rows, 0.02% with 4001: sampling, as the
-#: exact inputs reproduce its states to 1e-5).
-CSV_REPLAY_TOL = {"wide-slider-headings": 2e-2}
+#: exact inputs reproduce its states to 1e-5). narrow-turn-rate-peak's replay is within
+#: 2.0e-3 of its path with 1001 rows and 6e-5 with 4001 (the same at rtol 1e-7 and 1e-11).
+CSV_REPLAY_TOL = {"wide-slider-headings": 2e-2, "narrow-turn-rate-peak": 5e-3}
 #: The push amplifies the integrator's error too: the exact inputs reproduce the states of
 #: narrow-turn-rate-peak to 2e-5 at rtol 1e-7, 1.5e-6 at 1e-9 and 6e-9 at 1e-11 (those of
-#: repair-fails-next-class to 1.9e-5, 5.4e-7 and 3.9e-9).
-EXACT_RTOL = {"narrow-turn-rate-peak": 1e-9, "repair-fails-next-class": 1e-9}
+#: repair-fails-next-class to 1.9e-5, 5.4e-7 and 3.9e-9; those of wide-slider-headings to
+#: 1.3e-5, 8.8e-7 and 3.3e-8 with numpy 2.4.6 and scipy 1.17.1).
+EXACT_RTOL = {"narrow-turn-rate-peak": 1e-9, "repair-fails-next-class": 1e-9, "wide-slider-headings": 1e-9}
 
 RTOL = 1e-6  # relative tolerance on every limit and clearance
 CSV_HEADER = "t,x_s,y_s,theta_s,c,x_p,y_p,theta_p,v_t,v_n,v_p,omega_p"

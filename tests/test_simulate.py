@@ -77,6 +77,8 @@ def test_round_trip_starting_and_ending_at_rest(exact_inputs) -> None:  # type: 
     res = fp.simulate(m, ref.slider_states[0], exact_inputs(m, p, law, "contact"), (0.0, law.T), t_eval=ref.t)
     assert res.status == "completed", res.message
     assert np.all(_states_error(res.states, ref.slider_states, _path_size(p)) < 1e-6)
+    # the pusher-driven push amplifies the integrator's error (v_p has a kink at every node
+    # of the law, unknown to the integrator): 2e-4 at rtol 1e-10 with scipy 1.17, 6e-9 at 1e-12
     res = fp.simulate_pusher(
         m,
         ref.slider_states[0],
@@ -84,6 +86,8 @@ def test_round_trip_starting_and_ending_at_rest(exact_inputs) -> None:  # type: 
         exact_inputs(m, p, law, "pusher"),
         (0.0, law.T),
         t_eval=ref.t,
+        rtol=1e-12,
+        atol=1e-14,
     )
     assert res.status == "completed", res.message
     assert np.all(_states_error(res.states[:, :4], ref.slider_states, _path_size(p)) < 1e-5)

@@ -65,9 +65,12 @@ class GeometricOptions:
     max_iter : int
         IPOPT iteration limit.
     tangent_rows : bool
-        Keep the tangent from turning by a right angle or more between neighbouring grid
-        points (rows ``zeta'_k . zeta'_{k+1} >= 0``). :func:`solve_geometric` adds them
-        where a solution turns back between grid points.
+        Bound the tangent's turn between neighbouring grid points: never by a right angle
+        or more (``zeta'_k . zeta'_{k+1} >= 0``), and by no more than the curvature bound
+        allows over the chord between them (``cos turn >= 1 - (kappa_max chord)^2 / 2``,
+        with ``kappa_max = 1.1 (a/2) / beta^2`` for an arc up to 1.1 times its chord).
+        :func:`solve_geometric` adds them where a solution turns back or turns sharply
+        between grid points (``|c|`` there over twice its bound).
     """
 
     n_grid: int = 80
@@ -386,7 +389,15 @@ class GeometricProblem:
         # a regular parametrisation and the contact bound |c| <= a/2 (ERRATA 6)
         add(s2, (0.25 * length0) ** 2, (2.5 * length0) ** 2)
         if opts.tangent_rows:
-            add(d1[:-1, 0] * d1[1:, 0] + d1[:-1, 1] * d1[1:, 1], 0.0, np.inf)
+            # the tangent turns by at most the curvature bound times the arc between two
+            # points (arc <= 1.1 chord): cos(turn) >= 1 - (kappa_max chord)^2 / 2, and never
+            # by a right angle or more
+            dot = d1[:-1, 0] * d1[1:, 0] + d1[:-1, 1] * d1[1:, 1]
+            step = z[1:, :] - z[:-1, :]
+            kappa2 = (1.1 * model.contact_limit / model.beta**2) ** 2
+            chord2 = step[:, 0] ** 2 + step[:, 1] ** 2
+            add(dot, 0.0, np.inf)
+            add(dot / (s[:-1] * s[1:]) + 0.5 * kappa2 * chord2, 1.0, np.inf)
         cmax = model.contact_limit * (1.0 - opts.contact_margin)
         add(c, -cmax, cmax)
         # workspace, at the grid points near its sides
@@ -534,13 +545,17 @@ class GeometricNLP:
         return xs[: 2 * n].reshape((n, 2), order="F"), xs[2 * n : 2 * n + 3 * m].reshape((m, 3), order="F")
 
 
-def _turns_back(path: BSplinePath, tau: NDArray[np.float64], per_cell: int = 8) -> bool:
-    """Whether the tangent of ``path`` reverses (turns by more than a right angle) between
-    two of ``per_cell`` samples in some cell of ``tau``."""
+def _kinked(path: BSplinePath, model: SliderPusher, tau: NDArray[np.float64], per_cell: int = 8) -> bool:
+    """Whether ``path`` turns back (its tangent by more than a right angle) or turns sharply
+    (``|c|`` over twice its bound) between two of ``per_cell`` samples in some cell of ``tau``."""
     frac = np.arange(per_cell) / per_cell
     t = np.append((tau[:-1, None] + np.diff(tau)[:, None] * frac).ravel(), tau[-1])
-    d1 = path(t, order=1)
-    return bool(np.any(np.sum(d1[:-1] * d1[1:], axis=1) <= 0.0))
+    d1, d2 = path(t, order=1), path(t, order=2)
+    if np.any(np.sum(d1[:-1] * d1[1:], axis=1) <= 0.0):
+        return True
+    s = np.linalg.norm(d1, axis=1)
+    c = model.beta**2 * (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / np.maximum(s, 1e-300) ** 3
+    return bool(np.max(np.abs(c)) > 2.0 * model.contact_limit)
 
 
 def solve_geometric(
@@ -580,10 +595,11 @@ def solve_geometric(
             P, hyper = current, np.vstack([H, problem._hyperplanes(current, extra)])
     assert result is not None
     success = result.success and missing == 0
-    if success and not opts.tangent_rows and _turns_back(result.path, problem.tau):
-        # a cusp between grid points: the path stops and turns back there, with zeta''
-        # along zeta', which leaves c small at the points; it shortens paths that must
-        # arrive with a given heading. Solved again with the tangent rows
+    if success and not opts.tangent_rows and _kinked(result.path, problem.model, problem.tau):
+        # a cusp or a sharp turn between grid points, where c is small at the points: the
+        # path stops and turns back (zeta'' along zeta'), or turns within one cell, which
+        # shortens paths that must leave or arrive with a given heading. Solved again
+        # with the tangent rows
         again = replace(problem, options=replace(opts, tangent_rows=True))
         res = solve_geometric(again, initial_control_points, max_rounds)
         return replace(res, iterations=res.iterations + total_iter, wall_time=res.wall_time + total_time)

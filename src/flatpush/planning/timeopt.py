@@ -958,12 +958,17 @@ def limit_ratios(
     grid: NDArray[np.float64],
     z: NDArray[np.float64],
     tau: NDArray[np.float64],
+    stretch: bool = False,
 ) -> NDArray[np.float64]:
     """The largest ratio |value| / limit over every limited quantity at path points ``tau``.
 
     ``z`` is linear in tau between grid nodes and ``tau_ddot = z'/2`` constant on each cell,
     so velocities are ``sqrt(z) u_geo`` and accelerations ``tau_ddot u_geo + z du_geo``
     exactly, as executed by the time law.
+
+    With ``stretch``, each acceleration's ratio is replaced by its square root: the factor
+    by which the whole timing must be slowed down for that limit to hold (dividing z by
+    ``w^2`` divides the velocities by w and the accelerations by ``w^2``).
     """
     if limits.has_accel_limits:
         u, du = unit_rate_inputs(model, path, tau)
@@ -977,7 +982,8 @@ def limit_ratios(
         tau_ddot = 0.5 * (z[k + 1] - z[k]) / (grid[k + 1] - grid[k])
         for col, bound in ((2, limits.max_accel), (3, limits.max_angular_accel)):
             if bound is not None:
-                ratios.append(np.abs(tau_ddot * u[:, col] + zt * du[:, col]) / bound)
+                ratio = np.abs(tau_ddot * u[:, col] + zt * du[:, col]) / bound
+                ratios.append(np.sqrt(ratio) if stretch else ratio)
     return np.max(ratios, axis=0)
 
 
@@ -987,15 +993,18 @@ def peak_limit_ratio(
     limits: TimingLimits,
     grid: NDArray[np.float64],
     z: NDArray[np.float64],
+    stretch: bool = False,
 ) -> float:
-    """The supremum of the limit ratios between the nodes of a timing, to about 1e-9.
+    """The supremum of the limit ratios between the nodes of a timing, to about 1e-9
+    (of the stretch factors with ``stretch``, as in :func:`limit_ratios`).
 
     Each cell is sampled at 17 points; around every local maximum of the samples of the
     cells that could come within 1e-3 of the worst, and on either side of every breakpoint
     of the path (where the accelerations jump), a vectorised golden-section search closes
     in on the peak (a sharp peak of omega_p between samples would otherwise go unseen).
     """
-    return _peak(model, path, limits, grid, z, *_cell_samples(model, path, limits, grid, z))
+    samples = _cell_samples(model, path, limits, grid, z, stretch)
+    return _peak(model, path, limits, grid, z, *samples, stretch)
 
 
 def _cell_samples(
@@ -1004,12 +1013,13 @@ def _cell_samples(
     limits: TimingLimits,
     grid: NDArray[np.float64],
     z: NDArray[np.float64],
+    stretch: bool = False,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """17 equidistant points of each cell (ends included) and the limit ratios there, each
     shape (K, 17)."""
     frac = np.linspace(0.0, 1.0, 17)
     tau = grid[:-1, None] + np.diff(grid)[:, None] * frac[None, :]
-    ratios = limit_ratios(model, path, limits, grid, z, tau.ravel()).reshape(tau.shape)
+    ratios = limit_ratios(model, path, limits, grid, z, tau.ravel(), stretch).reshape(tau.shape)
     return tau, ratios
 
 
@@ -1021,6 +1031,7 @@ def _peak(
     z: NDArray[np.float64],
     tau: NDArray[np.float64],
     r: NDArray[np.float64],
+    stretch: bool = False,
 ) -> float:
     """:func:`peak_limit_ratio` from the samples of :func:`_cell_samples`."""
     best = r.max(axis=1)
@@ -1050,7 +1061,7 @@ def _peak(
     g = 0.5 * (np.sqrt(5.0) - 1.0)
     for _ in range(30):  # the bracket shrinks to 1e-6 of a sample spacing
         a, b = hi - g * (hi - lo), lo + g * (hi - lo)
-        fa, fb = np.split(limit_ratios(model, path, limits, grid, z, np.concatenate([a, b])), 2)
+        fa, fb = np.split(limit_ratios(model, path, limits, grid, z, np.concatenate([a, b]), stretch), 2)
         lo, hi = np.where(fa > fb, lo, a), np.where(fa > fb, b, hi)
         worst = max(worst, float(fa.max()), float(fb.max()))
     return worst
@@ -1079,8 +1090,9 @@ def hold_between_nodes(
     finer grid by ``resolve``, up to ``max_splits`` times. What is left is removed by a
     uniform scaling: every input is linear in tau_dot and every acceleration linear in
     (z, z'), so scaling z by ``1/w^2`` divides every velocity ratio by w and every
-    acceleration ratio by ``w^2``; with w the largest ratio between the nodes
-    (:func:`peak_limit_ratio`) the limits hold everywhere, for a time w times longer.
+    acceleration ratio by ``w^2``; with w the largest velocity ratio or square root of an
+    acceleration ratio between the nodes (:func:`peak_limit_ratio` with ``stretch``) the
+    limits hold everywhere, for a time w times longer. ``tolerance`` bounds w too.
 
     Parameters
     ----------
@@ -1099,7 +1111,7 @@ def hold_between_nodes(
     scale : float
         w >= 1, the factor by which the duration grew in the scaling.
     """
-    tau, r = _cell_samples(model, path, limits, grid, z)
+    tau, r = _cell_samples(model, path, limits, grid, z, stretch=True)
     for _ in range(max_splits):
         bad = np.flatnonzero(r.max(axis=1) > 1.0 + tolerance)
         if bad.size == 0:
@@ -1110,8 +1122,8 @@ def hold_between_nodes(
         if z_finer is None:
             break
         grid, z = finer, z_finer
-        tau, r = _cell_samples(model, path, limits, grid, z)
-    worst = _peak(model, path, limits, grid, z, tau, r)
+        tau, r = _cell_samples(model, path, limits, grid, z, stretch=True)
+    worst = _peak(model, path, limits, grid, z, tau, r, stretch=True)
     scale = 1.0 if worst <= 1.0 else worst * (1.0 + 1e-9)
     return grid, z, piecewise_z(grid, z / scale**2), scale
 

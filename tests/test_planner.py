@@ -46,11 +46,13 @@ FEASIBLE: dict[str, Callable[[], fp.Scenario]] = {
     "random-field-8": lambda: random_field(8, seed=8),
     # found by planning varied random scenarios: a cusp between grid points (step 2 failed
     # on the first, a repair failed on the second), a guess too tight for its spline, a
-    # turn-rate peak between step 2's samples, a repair failing on the shortest class
+    # turn-rate peak between step 2's samples, a repair failing on the shortest class, a
+    # sharp turn inside one cell
     "turn-before-goal": lambda: fp.load_scenario(CASES / "turn-before-goal.yaml"),
     "near-cusp-field": lambda: fp.load_scenario(CASES / "near-cusp-field.yaml"),
     "wide-slider-headings": lambda: fp.load_scenario(CASES / "wide-slider-headings.yaml"),
     "narrow-turn-rate-peak": lambda: fp.load_scenario(CASES / "narrow-turn-rate-peak.yaml"),
+    "turn-within-one-cell": lambda: fp.load_scenario(CASES / "turn-within-one-cell.yaml"),
     "repair-fails-next-class": lambda: fp.load_scenario(CASES / "repair-fails-next-class.yaml"),
 }
 NAMES = list(FEASIBLE)
@@ -58,7 +60,10 @@ NAMES = list(FEASIBLE)
 #: amplifies it most (1.5% of the path with 1001 rows, 0.02% with 4001: sampling, as the
 #: exact inputs reproduce its states to 1e-5). narrow-turn-rate-peak's replay is within
 #: 2.0e-3 of its path with 1001 rows and 6e-5 with 4001 (the same at rtol 1e-7 and 1e-11).
-CSV_REPLAY_TOL = {"wide-slider-headings": 2e-2, "narrow-turn-rate-peak": 5e-3}
+#: turn-within-one-cell, with no acceleration limits, bursts to speed for about 1 ms
+#: between two turns (v_t up by a factor 3 and back), which 1001 rows cannot resolve:
+#: 4.5e-3 with 1001 rows, 2.3e-3 with 4001.
+CSV_REPLAY_TOL = {"wide-slider-headings": 2e-2, "narrow-turn-rate-peak": 5e-3, "turn-within-one-cell": 1e-2}
 #: The push amplifies the integrator's error too: the exact inputs reproduce the states of
 #: narrow-turn-rate-peak to 2e-5 at rtol 1e-7, 1.5e-6 at 1e-9 and 6e-9 at 1e-11 (those of
 #: repair-fails-next-class to 1.9e-5, 5.4e-7 and 3.9e-9; those of wide-slider-headings to

@@ -9,6 +9,8 @@ inputs sampled from the resulting time law.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import toppra
@@ -29,6 +31,7 @@ from flatpush.planning.timeopt import (
     TimingResult,
     check_timing,
     fastest_timing,
+    hold_between_nodes,
     limit_ratios,
     optimal_timing,
     peak_limit_ratio,
@@ -370,6 +373,25 @@ def test_peak_between_nodes_is_found_at_a_knot_inside_a_cell(
     dense = limit_ratios(model, knotted_path, limits, grid, z, tau)
     assert np.argmax(dense) >= 200001  # the largest ratio is at the knot
     assert peak_limit_ratio(model, knotted_path, limits, grid, z) >= float(dense.max()) * (1.0 - 1e-8)
+
+
+def test_uniform_scaling_slows_by_the_root_of_an_acceleration_excess(
+    model: SliderPusher, knotted_path: BSplinePath
+) -> None:
+    """A timing 4x over its acceleration limits only: slowing it by 2 (z / 4) is enough and
+    exactly enough, since the accelerations scale with z and the velocities with its root."""
+    grid = np.linspace(*knotted_path.domain, 41)
+    z = 0.5 + 0.4 * np.sin(grid)
+    loose = TimingLimits(max_speed=1e3, max_turn_rate=1e3, max_accel=1.0, max_angular_accel=1.0)
+    peak = peak_limit_ratio(model, knotted_path, loose, grid, z)
+    limits = replace(loose, max_accel=peak / 4.0, max_angular_accel=peak / 4.0)
+    assert peak_limit_ratio(model, knotted_path, limits, grid, z) == pytest.approx(4.0, rel=1e-9)
+    _, _, law, scale = hold_between_nodes(
+        model, knotted_path, limits, grid, z, resolve=lambda finer: None, max_splits=0
+    )
+    assert scale == pytest.approx(2.0, rel=1e-8)
+    assert peak_limit_ratio(model, knotted_path, limits, grid, z / scale**2) == pytest.approx(1.0, abs=1e-8)
+    assert law.T == pytest.approx(2.0 * piecewise_z(grid, z).T, rel=1e-8)
 
 
 @pytest.mark.parametrize("limits", [ACCEL, VELOCITY], ids=["accel", "velocity"])

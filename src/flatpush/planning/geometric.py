@@ -39,7 +39,7 @@ from ..model import SliderPusher
 from ..paths import BSplinePath, clamped_uniform_knots
 from .obstacles import Obstacles
 
-__all__ = ["GeometricOptions", "GeometricProblem", "GeometricResult", "basis_matrices", "solve_geometric"]
+__all__ = ["GeometricOptions", "GeometricProblem", "GeometricResult", "basis_matrices", "kinked", "solve_geometric"]
 
 DEGREE = 5
 WALLS = ("x_min", "x_max", "y_min", "y_max")  # the workspace's sides, piece index -1 - k in pairs
@@ -545,7 +545,7 @@ class GeometricNLP:
         return xs[: 2 * n].reshape((n, 2), order="F"), xs[2 * n : 2 * n + 3 * m].reshape((m, 3), order="F")
 
 
-def _kinked(path: BSplinePath, model: SliderPusher, tau: NDArray[np.float64], per_cell: int = 8) -> bool:
+def kinked(path: BSplinePath, model: SliderPusher, tau: NDArray[np.float64], per_cell: int = 8) -> bool:
     """Whether ``path`` turns back (its tangent by more than a right angle) or turns sharply
     (``|c|`` over twice its bound) between two of ``per_cell`` samples in some cell of ``tau``."""
     frac = np.arange(per_cell) / per_cell
@@ -595,7 +595,7 @@ def solve_geometric(
             P, hyper = current, np.vstack([H, problem._hyperplanes(current, extra)])
     assert result is not None
     success = result.success and missing == 0
-    if success and not opts.tangent_rows and _kinked(result.path, problem.model, problem.tau):
+    if success and not opts.tangent_rows and kinked(result.path, problem.model, problem.tau):
         # a cusp or a sharp turn between grid points, where c is small at the points: the
         # path stops and turns back (zeta'' along zeta'), or turns within one cell, which
         # shortens paths that must leave or arrive with a given heading. Solved again

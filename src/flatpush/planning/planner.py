@@ -35,7 +35,7 @@ from ..model import SliderPusher
 from ..paths import BSplinePath
 from ..timing import PiecewiseZTimeLaw
 from ..trajectory import Trajectory, trajectory_from_path
-from .geometric import GeometricOptions, GeometricProblem, GeometricResult, solve_geometric
+from .geometric import GeometricOptions, GeometricProblem, GeometricResult, kinked, solve_geometric
 from .obstacles import Obstacles
 from .refine import refine_path, subdivided
 from .routes import Route, control_points_from_route, knots_from_route, visibility_routes
@@ -344,15 +344,29 @@ def _solve_candidate(
     uniform knots alone would smooth a tight turn-around away. Few control points overall
     keep the path smooth: with many, the shortest path hugs the obstacles in tight turns
     that the turn-rate limit then makes slow.
+
+    With a heading given, a guess that turns back or sharply between grid points (its
+    spline smooths a tight lead and arc, and ``|c|`` overshoots) starts step 1 far from
+    feasible, or in a cusp that the tangent rows must then undo: the leads and arcs are
+    made twice, then four times as long (``room``) until the guess is smooth.
     """
-    points, arc = _with_heading_leads(candidate.guess, scenario, model, room)
-    spans = int(np.clip(1 + (points.shape[0] - 2) - int(arc.sum()), 3, 11))
-    knots = knots_from_route(points, spans, dense=arc)
-    n_control = knots.size - 6
-    initial = control_points_from_route(points, n_control, knots=knots)
-    problem = _problem(scenario, model, obstacles, n_control, options, margin, n_grid, knots)
-    result = solve_geometric(problem, initial)
-    return result, BSplinePath(knots, initial, 5), problem
+    headings = scenario.start.heading is not None or scenario.goal.heading is not None
+    first: tuple[BSplinePath, GeometricProblem] | None = None
+    for r in (room, 2.0 * room, 4.0 * room) if headings else (room,):
+        points, arc = _with_heading_leads(candidate.guess, scenario, model, r)
+        spans = int(np.clip(1 + (points.shape[0] - 2) - int(arc.sum()), 3, 11))
+        knots = knots_from_route(points, spans, dense=arc)
+        n_control = knots.size - 6
+        guess = BSplinePath(knots, control_points_from_route(points, n_control, knots=knots), 5)
+        problem = _problem(scenario, model, obstacles, n_control, options, margin, n_grid, knots)
+        first = first or (guess, problem)
+        if not kinked(guess, model, problem.tau):
+            break
+    else:  # every guess turns sharply: the first
+        assert first is not None
+        guess, problem = first
+    result = solve_geometric(problem, guess.control_points)
+    return result, guess, problem
 
 
 def _fine(grid: NDArray[np.float64], factor: int = 10) -> NDArray[np.float64]:

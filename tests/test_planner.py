@@ -20,6 +20,7 @@ import json
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+from unittest import mock
 
 import numpy as np
 import pytest
@@ -29,6 +30,7 @@ from numpy.typing import NDArray
 import flatpush as fp
 from flatpush.flatness import states_inputs_along_path
 from flatpush.io import plan_to_dict
+from flatpush.planning import planner as planner_module
 from flatpush.planning.fields import random_field
 from flatpush.planning.routes import visibility_routes
 from flatpush.planning.scenario import default_scenario, parse_scenario
@@ -55,20 +57,31 @@ FEASIBLE: dict[str, Callable[[], fp.Scenario]] = {
     "turn-within-one-cell": lambda: fp.load_scenario(CASES / "turn-within-one-cell.yaml"),
     "repair-fails-next-class": lambda: fp.load_scenario(CASES / "repair-fails-next-class.yaml"),
 }
+#: The sweep's scenarios again, from the guess with the tightest leads and arcs (the
+#: planner itself takes a roomier guess where that one turns sharply), and the fallback
+#: that each then needs to plan (a line of its progress output)
+TIGHT = {
+    "turn-before-goal": "re-solving step 1 on a finer grid",
+    "near-cusp-field": "re-solving step 1 on a finer grid",
+    "wide-slider-headings": "(leads and arcs x2)",
+    "turn-within-one-cell": "re-solving step 1 on a finer grid",
+    "repair-fails-next-class": "candidate 2: Solve_Succeeded",
+}
+FEASIBLE.update({f"{name}, tight guess": FEASIBLE[name] for name in TIGHT})
 NAMES = list(FEASIBLE)
-#: Open-loop replays of the CSV amplify its linear-hold error; the wide slider's S-turn
-#: amplifies it most (1.5% of the path with 1001 rows, 0.02% with 4001: sampling, as the
-#: exact inputs reproduce its states to 1e-5). narrow-turn-rate-peak's replay is within
-#: 2.0e-3 of its path with 1001 rows and 6e-5 with 4001 (the same at rtol 1e-7 and 1e-11).
-#: turn-within-one-cell, with no acceleration limits, bursts to speed for about 1 ms
-#: between two turns (v_t up by a factor 3 and back), which 1001 rows cannot resolve:
-#: 4.5e-3 with 1001 rows, 2.3e-3 with 4001.
-CSV_REPLAY_TOL = {"wide-slider-headings": 2e-2, "narrow-turn-rate-peak": 5e-3, "turn-within-one-cell": 1e-2}
-#: The push amplifies the integrator's error too: the exact inputs reproduce the states of
-#: narrow-turn-rate-peak to 2e-5 at rtol 1e-7, 1.5e-6 at 1e-9 and 6e-9 at 1e-11 (those of
-#: repair-fails-next-class to 1.9e-5, 5.4e-7 and 3.9e-9; those of wide-slider-headings to
-#: 1.3e-5, 8.8e-7 and 3.3e-8 with numpy 2.4.6 and scipy 1.17.1).
-EXACT_RTOL = {"narrow-turn-rate-peak": 1e-9, "repair-fails-next-class": 1e-9, "wide-slider-headings": 1e-9}
+#: Open-loop replays of the CSV amplify its linear-hold error. The examples' replays stay
+#: within 1.2e-3 of their paths; the sweep's scenarios were kept for their sharp turns,
+#: which 1001 rows resolve less well: 2e-5 to 5.7e-3 (turn-within-one-cell, whose push
+#: bursts to speed for about 1 ms between two turns), and 2.2e-2 on wide-slider-headings
+#: from the tight guess (its S-turn). The exact inputs reproduce them far better (below).
+EXAMPLES = ("two-blocks", "slalom", "accel-limits", "default", "random-field-8")
+CSV_REPLAY_TOL = {name: 1e-2 for name in FEASIBLE if name not in EXAMPLES} | {
+    "wide-slider-headings, tight guess": 4e-2
+}
+#: The push amplifies the integrator's error too: at rtol 1e-7 the exact inputs reproduce
+#: the examples' states to 1e-5, the sweep's to 0.6-2.5e-5 (narrow-turn-rate-peak 2e-5,
+#: turn-before-goal 2.5e-5; 1.5e-6 or better at rtol 1e-9, 2e-7 at 1e-11).
+EXACT_TOL = {name: 1e-4 for name in FEASIBLE if name not in EXAMPLES}
 
 RTOL = 1e-6  # relative tolerance on every limit and clearance
 CSV_HEADER = "t,x_s,y_s,theta_s,c,x_p,y_p,theta_p,v_t,v_n,v_p,omega_p"
@@ -80,6 +93,9 @@ _PAPER = {
 }
 
 
+PROGRESS: dict[str, list[str]] = {}  # the progress output of the tight-guess plans
+
+
 @pytest.fixture(scope="module")
 def planned() -> Callable[[str], fp.Plan]:
     """``planned(name)``: the plan of a feasible scenario, computed once per module."""
@@ -87,7 +103,13 @@ def planned() -> Callable[[str], fp.Plan]:
 
     def get(name: str) -> fp.Plan:
         if name not in cache:
-            cache[name] = fp.plan(FEASIBLE[name]())
+            if name.endswith(", tight guess"):
+                lines: list[str] = []
+                with mock.patch.object(planner_module, "kinked", return_value=False):
+                    cache[name] = fp.plan(FEASIBLE[name](), progress=lines.append)
+                PROGRESS[name] = lines
+            else:
+                cache[name] = fp.plan(FEASIBLE[name]())
         return cache[name]
 
     return get
@@ -209,6 +231,15 @@ def test_plan_succeeds_with_a_full_trajectory(planned: Callable[[str], fp.Plan],
     assert polyline == pytest.approx(plan.path_length, rel=1e-3)
 
 
+@pytest.mark.parametrize("name", list(TIGHT))
+def test_tight_guesses_take_a_fallback(planned: Callable[[str], fp.Plan], name: str) -> None:
+    """From the tightest guess, each sweep scenario still plans, through its fallback (the
+    plan itself is checked like every other, under its own name)."""
+    plan = planned(f"{name}, tight guess")
+    assert plan.success, plan.message
+    assert any(TIGHT[name] in line for line in PROGRESS[f"{name}, tight guess"]), PROGRESS
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", NAMES)
 def test_exact_inputs_reproduce_the_states(planned: Callable[[str], fp.Plan], name: str) -> None:
@@ -222,13 +253,13 @@ def test_exact_inputs_reproduce_the_states(planned: Callable[[str], fp.Plan], na
         _exact_contact_inputs(plan),
         (0.0, plan.T),
         t_eval=traj.t,
-        rtol=EXACT_RTOL.get(name, 1e-7),
-        atol=1e-2 * EXACT_RTOL.get(name, 1e-7),
+        rtol=1e-7,
+        atol=1e-9,
     )
     assert res.status == "completed", res.message
     np.testing.assert_allclose(res.t, traj.t, rtol=0, atol=1e-12 * plan.T)
     err = _state_errors(res.states, traj.slider_states, plan)
-    assert max(err.values()) < 1e-5, err
+    assert max(err.values()) < EXACT_TOL.get(name, 1e-5), err
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -524,3 +555,18 @@ def test_path_along_a_workspace_side_stays_inside() -> None:
     sliders = shapely.polygons(_rectangles(states, model.width, model.length))
     top = shapely.LineString([(-2.0, 1.7), (12.0, 1.7)])
     assert np.min(shapely.distance(sliders, top)) < 0.25  # the side was near: its bound was imposed
+
+
+def test_a_sharp_turn_longer_than_a_solved_class_is_not_solved_again() -> None:
+    """A step-1 path that turns sharply inside a cell is solved again with the tangent rows,
+    which only lengthen it; not when it is already longer than the shortest path solved."""
+    scenario = FEASIBLE["turn-within-one-cell"]()
+    model, opts = scenario.model(), fp.PlannerOptions()
+    (candidate,) = planner_module._candidates(scenario, model, opts)
+    obstacles = planner_module.Obstacles.from_vertices(list(scenario.obstacles))
+    given_up, _, _ = planner_module._solve_candidate(scenario, model, obstacles, candidate, opts, longest=1.0)
+    assert not given_up.success and given_up.status == "Longer_Than_Given"
+    assert given_up.length > 1.0
+    solved, _, _ = planner_module._solve_candidate(scenario, model, obstacles, candidate, opts)
+    assert solved.success and solved.length > given_up.length
+    assert solved.iterations > given_up.iterations  # the re-solve with the rows ran

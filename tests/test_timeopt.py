@@ -31,6 +31,7 @@ from flatpush.planning.timeopt import (
     TimingResult,
     check_timing,
     fastest_timing,
+    graded_grid,
     hold_between_nodes,
     limit_ratios,
     optimal_timing,
@@ -373,6 +374,24 @@ def test_peak_between_nodes_is_found_at_a_knot_inside_a_cell(
     dense = limit_ratios(model, knotted_path, limits, grid, z, tau)
     assert np.argmax(dense) >= 200001  # the largest ratio is at the knot
     assert peak_limit_ratio(model, knotted_path, limits, grid, z) >= float(dense.max()) * (1.0 - 1e-8)
+
+
+def test_graded_end_cells_start_and_stop_at_rest_almost_instantly(model: SliderPusher) -> None:
+    """A straight push of 4 m at 2 m/s takes 2 s when the speed may jump. At rest at both
+    ends, z linear in each cell takes twice as long over each end cell as at speed, so
+    equal cells give T = 2 (1 + 2/K); the planner's end cells, halved 8 times, leave 2^-8
+    of that."""
+    x = np.linspace(0.0, 4.0, 6)
+    line = BSplinePath.from_waypoints(np.column_stack([x, 0.0 * x]), degree=5, tau=x)
+    limits = TimingLimits(max_speed=2.0, max_turn_rate=1.0)
+    grid = graded_grid(line, 100)
+    assert grid.size == 101 + 16 and grid[1] - grid[0] == pytest.approx(0.04 / 256)
+    uniform = optimal_timing(model, line, limits, n_grid=100).raise_if_failed()
+    assert uniform.time_law is not None
+    assert uniform.time_law.T == pytest.approx(2.0 * (1.0 + 2.0 / 100), rel=1e-9)
+    _, law, scale = fastest_timing(model, line, limits, n_grid=100)
+    assert law is not None and scale == pytest.approx(1.0, abs=1e-8)
+    assert law.T == pytest.approx(2.0 * (1.0 + 2.0 / (100 * 256)), rel=1e-8)
 
 
 def test_uniform_scaling_slows_by_the_root_of_an_acceleration_excess(

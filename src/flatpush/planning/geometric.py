@@ -39,7 +39,14 @@ from ..model import SliderPusher
 from ..paths import BSplinePath, clamped_uniform_knots
 from .obstacles import Obstacles
 
-__all__ = ["GeometricOptions", "GeometricProblem", "GeometricResult", "basis_matrices", "kinked", "solve_geometric"]
+__all__ = [
+    "GeometricOptions",
+    "GeometricProblem",
+    "GeometricResult",
+    "basis_matrices",
+    "kinked",
+    "solve_geometric",
+]
 
 DEGREE = 5
 WALLS = ("x_min", "x_max", "y_min", "y_max")  # the workspace's sides, piece index -1 - k in pairs
@@ -559,7 +566,10 @@ def kinked(path: BSplinePath, model: SliderPusher, tau: NDArray[np.float64], per
 
 
 def solve_geometric(
-    problem: GeometricProblem, initial_control_points: npt.ArrayLike, max_rounds: int = 4
+    problem: GeometricProblem,
+    initial_control_points: npt.ArrayLike,
+    max_rounds: int = 4,
+    longest: float = np.inf,
 ) -> GeometricResult:
     """Solve ``problem`` from an initial guess, adding separating lines where the path went.
 
@@ -568,7 +578,9 @@ def solve_geometric(
     the last iterate, or from the initial guess where the path went through a piece that
     had no separating line there (a penetrating iterate gives no useful line), until no
     pair is missing. If pairs are still missing after ``max_rounds``, the result is marked
-    unsuccessful.
+    unsuccessful. A solution that turns back or sharply between grid points is solved
+    again with the tangent rows, unless it is already longer than ``longest`` [m] (the
+    rows can only lengthen it): it is then returned unsuccessful, as ``Longer_Than_Given``.
     """
     opts = problem.options
     P_init = np.asarray(initial_control_points, dtype=np.float64)
@@ -600,8 +612,17 @@ def solve_geometric(
         # path stops and turns back (zeta'' along zeta'), or turns within one cell, which
         # shortens paths that must leave or arrive with a given heading. Solved again
         # with the tangent rows
+        if result.length > longest:
+            return replace(
+                result,
+                success=False,
+                status="Longer_Than_Given",
+                message=f"the path turns sharply between grid points and is already longer than {longest:.3f} m",
+                iterations=total_iter,
+                wall_time=total_time,
+            )
         again = replace(problem, options=replace(opts, tangent_rows=True))
-        res = solve_geometric(again, initial_control_points, max_rounds)
+        res = solve_geometric(again, initial_control_points, max_rounds, longest)
         return replace(res, iterations=res.iterations + total_iter, wall_time=res.wall_time + total_time)
     return GeometricResult(
         success,

@@ -259,6 +259,12 @@ def _turn_arc(
     return out
 
 
+def _lead(model: SliderPusher) -> float:
+    """The length of a heading lead [m] at ``room`` 1: half the slider's length, at least
+    the minimum turning radius."""
+    return max(0.5 * model.length, 2.0 * model.beta**2 / model.width)
+
+
 def _with_heading_leads(
     route: Route, scenario: Scenario, model: SliderPusher, room: float = 1.0
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
@@ -271,7 +277,7 @@ def _with_heading_leads(
     """
     pts = route.points
     radius = room * 1.5 * 2.0 * model.beta**2 / model.width  # 1.5 x the minimum turning radius
-    lead = room * max(0.5 * model.length, 2.0 * model.beta**2 / model.width)
+    lead = room * _lead(model)
     head: list[NDArray[np.float64]] = [pts[0]]
     tail: list[NDArray[np.float64]] = [pts[-1]]
     head_arc: list[NDArray[np.float64]] = []
@@ -336,8 +342,10 @@ def _solve_candidate(
     margin: float = 0.0,
     n_grid: int | None = None,
     room: float = 1.0,
+    longest: float = np.inf,
 ) -> tuple[GeometricResult, BSplinePath, GeometricProblem]:
-    """Step 1 from a candidate route: the result, the initial guess and the problem.
+    """Step 1 from a candidate route: the result, the initial guess and the problem
+    (``longest``: the length of the shortest path solved so far, see :func:`solve_geometric`).
 
     The spline has uniform knot spans, one more per route vertex (8 to 16 control points),
     plus a knot at every point of a turn-around arc (:func:`~flatpush.planning.routes.knots_from_route`):
@@ -348,11 +356,16 @@ def _solve_candidate(
     With a heading given, a guess that turns back or sharply between grid points (its
     spline smooths a tight lead and arc, and ``|c|`` overshoots) starts step 1 far from
     feasible, or in a cusp that the tangent rows must then undo: the leads and arcs are
-    made twice, then four times as long (``room``) until the guess is smooth.
+    made twice, then four times as long (``room``) until the guess is smooth, as long as a
+    lead stays within a tenth of the route (longer ones distort a short route: step 1
+    then ends in a far longer path).
     """
     headings = scenario.start.heading is not None or scenario.goal.heading is not None
+    rooms = [
+        r for r in (2.0 * room, 4.0 * room) if headings and r * _lead(model) <= 0.1 * candidate.guess.length
+    ]
     first: tuple[BSplinePath, GeometricProblem] | None = None
-    for r in (room, 2.0 * room, 4.0 * room) if headings else (room,):
+    for r in [room, *rooms]:
         points, arc = _with_heading_leads(candidate.guess, scenario, model, r)
         spans = int(np.clip(1 + (points.shape[0] - 2) - int(arc.sum()), 3, 11))
         knots = knots_from_route(points, spans, dense=arc)
@@ -365,7 +378,7 @@ def _solve_candidate(
     else:  # every guess turns sharply: the first
         assert first is not None
         guess, problem = first
-    result = solve_geometric(problem, guess.control_points)
+    result = solve_geometric(problem, guess.control_points, longest=longest)
     return result, guess, problem
 
 
@@ -631,9 +644,12 @@ def plan(
         if solved:
             break
         for k, cand in enumerate(candidates[: opts.max_candidates]):
-            if solved and cand.bound >= min(r[0].length for r in solved):
+            shortest = min((r[0].length for r in solved), default=np.inf)
+            if cand.bound >= shortest:
                 break
-            result, initial, problem = _solve_candidate(scenario, model, obstacles, cand, opts, room=room)
+            result, initial, problem = _solve_candidate(
+                scenario, model, obstacles, cand, opts, room=room, longest=shortest
+            )
             tried.append(
                 {
                     "candidate": k,

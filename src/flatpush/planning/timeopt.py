@@ -72,6 +72,7 @@ __all__ = [
     "TimingResult",
     "check_timing",
     "fastest_timing",
+    "graded_grid",
     "hold_between_nodes",
     "limit_ratios",
     "optimal_timing",
@@ -1128,6 +1129,20 @@ def hold_between_nodes(
     return grid, z, piecewise_z(grid, z / scale**2), scale
 
 
+#: How often :func:`fastest_timing` halves its first and last cells towards the ends (the
+#: gain in T saturates: 0.8561, 0.8469, 0.8461 and 0.8461 s on the default scenario's path
+#: with 0, 4, 8 and 12 halvings).
+END_HALVINGS = 8
+
+
+def graded_grid(path: FlatPath, n_grid: int, halvings: int = END_HALVINGS) -> NDArray[np.float64]:
+    """``n_grid`` equal cells on the path's domain, with nodes added at ``2^-j`` of a cell
+    from either end (j = 1..``halvings``), shape ``(n_grid + 1 + 2 halvings,)``."""
+    uniform = _make_grid(path, n_grid, None)
+    near = (uniform[1] - uniform[0]) * 0.5 ** np.arange(1, halvings + 1)
+    return np.unique(np.concatenate([uniform, uniform[0] + near, uniform[-1] - near]))
+
+
 def fastest_timing(
     model: SliderPusher,
     path: FlatPath,
@@ -1139,8 +1154,12 @@ def fastest_timing(
     """The optimal timing on ``n_grid`` cells, made to hold between the nodes too
     (:func:`hold_between_nodes`, re-solving with :func:`optimal_timing`).
 
-    The greedy TOPP-RA profile is polished only where it is not provably within
-    ``tolerance`` of the optimum (``gap_tolerance`` of :func:`optimal_timing`).
+    The cells are equal, except the first and last, which are halved ``END_HALVINGS``
+    times towards the ends (:func:`graded_grid`): the push starts and ends at rest, and
+    with z linear in a cell a whole cell at each end would be spent getting up to speed
+    (1.2% of T on the default scenario's path, 0.46% on two-blocks'). The greedy TOPP-RA
+    profile is polished only where it is not provably within ``tolerance`` of the
+    optimum (``gap_tolerance`` of :func:`optimal_timing`).
 
     Returns
     -------
@@ -1151,7 +1170,8 @@ def fastest_timing(
     scale : float
         w >= 1, the factor by which the duration grew.
     """
-    results = [optimal_timing(model, path, limits, n_grid=n_grid, polish=True, gap_tolerance=tolerance)]
+    grid = graded_grid(path, n_grid)
+    results = [optimal_timing(model, path, limits, grid=grid, polish=True, gap_tolerance=tolerance)]
     if not results[0].success or results[0].time_law is None:
         return results[0], None, 1.0
 

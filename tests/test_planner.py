@@ -80,7 +80,7 @@ CSV_REPLAY_TOL = {name: 1e-2 for name in FEASIBLE if name not in EXAMPLES} | {
 }
 #: The push amplifies the integrator's error too: at rtol 1e-7 the exact inputs reproduce
 #: the examples' states to 1e-5, the sweep's to 0.6e-5-1.1e-4 (repair-fails-next-class
-#: from the tight guess 1.1e-4, turn-before-goal 2.5e-5; 1.5e-6 or better at rtol 1e-9).
+#: from the tight guess 1.1e-4, turn-before-goal 2.5e-5), falling with the tolerance.
 EXACT_TOL = {name: 5e-4 for name in FEASIBLE if name not in EXAMPLES}
 
 RTOL = 1e-6  # relative tolerance on every limit and clearance

@@ -557,12 +557,12 @@ def kinked(path: BSplinePath, model: SliderPusher, tau: NDArray[np.float64], per
     (``|c|`` over twice its bound) between two of ``per_cell`` samples in some cell of ``tau``."""
     frac = np.arange(per_cell) / per_cell
     t = np.append((tau[:-1, None] + np.diff(tau)[:, None] * frac).ravel(), tau[-1])
-    d1, d2 = path(t, order=1), path(t, order=2)
+    d1 = path(t, order=1)
     if np.any(np.sum(d1[:-1] * d1[1:], axis=1) <= 0.0):
         return True
-    s = np.linalg.norm(d1, axis=1)
-    c = model.beta**2 * (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / np.maximum(s, 1e-300) ** 3
-    return bool(np.max(np.abs(c)) > 2.0 * model.contact_limit)
+    with np.errstate(divide="ignore", invalid="ignore"):  # a stop (zeta' = 0) counts as sharp
+        c = model.beta**2 * np.abs(path.curvature(t))
+    return bool(np.any(~(c <= 2.0 * model.contact_limit)))
 
 
 def solve_geometric(

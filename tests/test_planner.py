@@ -32,6 +32,7 @@ from flatpush.flatness import states_inputs_along_path
 from flatpush.io import plan_to_dict
 from flatpush.planning import planner as planner_module
 from flatpush.planning.fields import random_field
+from flatpush.planning.obstacles import Obstacles
 from flatpush.planning.routes import visibility_routes
 from flatpush.planning.scenario import default_scenario, parse_scenario
 from flatpush.simulate import InputSignal
@@ -79,8 +80,8 @@ CSV_REPLAY_TOL = {name: 1e-2 for name in FEASIBLE if name not in EXAMPLES} | {
     "wide-slider-headings, tight guess": 4e-2
 }
 #: The push amplifies the integrator's error too: at rtol 1e-7 the exact inputs reproduce
-#: the examples' states to 1e-5, the sweep's to 0.6e-5-1.1e-4 (repair-fails-next-class
-#: from the tight guess 1.1e-4, turn-before-goal 2.5e-5), falling with the tolerance.
+#: the examples' states to 1e-5, the sweep's to 4e-7-1.1e-4 (repair-fails-next-class from
+#: the tight guess 1.1e-4, the rest 2.1e-5 or less), and all of those to 9e-7 at rtol 1e-9.
 EXACT_TOL = {name: 5e-4 for name in FEASIBLE if name not in EXAMPLES}
 
 RTOL = 1e-6  # relative tolerance on every limit and clearance
@@ -563,7 +564,7 @@ def test_a_sharp_turn_longer_than_a_solved_class_is_not_solved_again() -> None:
     scenario = FEASIBLE["turn-within-one-cell"]()
     model, opts = scenario.model(), fp.PlannerOptions()
     (candidate,) = planner_module._candidates(scenario, model, opts)
-    obstacles = planner_module.Obstacles.from_vertices(list(scenario.obstacles))
+    obstacles = Obstacles.from_vertices(list(scenario.obstacles))
     given_up, _, _ = planner_module._solve_candidate(scenario, model, obstacles, candidate, opts, longest=1.0)
     assert not given_up.success and given_up.status == "Longer_Than_Given"
     assert given_up.length > 1.0

@@ -617,7 +617,7 @@ def solve_geometric(
                 result,
                 success=False,
                 status="Longer_Than_Given",
-                message=f"the path turns sharply between grid points and is already longer than {longest:.3f} m",
+                message=f"the path turns back or sharply between grid points and is already longer than {longest:.3f} m",
                 iterations=total_iter,
                 wall_time=total_time,
             )

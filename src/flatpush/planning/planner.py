@@ -19,6 +19,7 @@ The result is a :class:`Plan`; ``success`` is True only when verification passed
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -259,6 +260,11 @@ def _turn_arc(
     return out
 
 
+def _has_heading(scenario: Scenario) -> bool:
+    """Whether a start or goal heading is given (only then are there leads and arcs)."""
+    return scenario.start.heading is not None or scenario.goal.heading is not None
+
+
 def _lead(model: SliderPusher) -> float:
     """The length of a heading lead [m] at ``room`` 1: half the slider's length, at least
     the minimum turning radius."""
@@ -360,26 +366,21 @@ def _solve_candidate(
     lead stays within a tenth of the route (longer ones distort a short route: step 1
     then ends in a far longer path).
     """
-    headings = scenario.start.heading is not None or scenario.goal.heading is not None
-    rooms = [
-        r for r in (2.0 * room, 4.0 * room) if headings and r * _lead(model) <= 0.1 * candidate.guess.length
-    ]
-    first: tuple[BSplinePath, GeometricProblem] | None = None
-    for r in [room, *rooms]:
+
+    def guess(r: float) -> tuple[BSplinePath, GeometricProblem]:
         points, arc = _with_heading_leads(candidate.guess, scenario, model, r)
         spans = int(np.clip(1 + (points.shape[0] - 2) - int(arc.sum()), 3, 11))
         knots = knots_from_route(points, spans, dense=arc)
         n_control = knots.size - 6
-        guess = BSplinePath(knots, control_points_from_route(points, n_control, knots=knots), 5)
-        problem = _problem(scenario, model, obstacles, n_control, options, margin, n_grid, knots)
-        first = first or (guess, problem)
-        if not kinked(guess, model, problem.tau):
-            break
-    else:  # every guess turns sharply: the first
-        assert first is not None
-        guess, problem = first
-    result = solve_geometric(problem, guess.control_points, longest=longest)
-    return result, guess, problem
+        path = BSplinePath(knots, control_points_from_route(points, n_control, knots=knots), 5)
+        return path, _problem(scenario, model, obstacles, n_control, options, margin, n_grid, knots)
+
+    roomier = (r for r in (2.0 * room, 4.0 * room) if r * _lead(model) <= 0.1 * candidate.guess.length)
+    first = guess(room)
+    tried = itertools.chain([first], map(guess, roomier) if _has_heading(scenario) else [])
+    initial, problem = next((g for g in tried if not kinked(g[0], model, g[1].tau)), first)
+    result = solve_geometric(problem, initial.control_points, longest=longest)
+    return result, initial, problem
 
 
 def _fine(grid: NDArray[np.float64], factor: int = 10) -> NDArray[np.float64]:
@@ -639,7 +640,7 @@ def plan(
     # with a heading given, a guess whose leads and turn-around arcs are too tight for its
     # spline can leave IPOPT locally infeasible: the classes are tried again with both
     # twice, then four times as long
-    rooms = _ROOMS if scenario.start.heading is not None or scenario.goal.heading is not None else _ROOMS[:1]
+    rooms = _ROOMS if _has_heading(scenario) else _ROOMS[:1]
     for room in rooms:
         if solved:
             break

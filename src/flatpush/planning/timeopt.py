@@ -1130,7 +1130,7 @@ def hold_between_nodes(
 
 
 #: How often :func:`fastest_timing` halves its first and last cells towards the ends (the
-#: gain in T saturates: 0.8561, 0.8469, 0.8461 and 0.8461 s on the default scenario's path
+#: gain in T saturates: 0.8564, 0.8469, 0.8461 and 0.8461 s on the default scenario's path
 #: with 0, 4, 8 and 12 halvings).
 END_HALVINGS = 8
 

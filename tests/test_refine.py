@@ -10,14 +10,16 @@ import shapely
 
 import flatpush as fp
 from flatpush.geometry import slider_outline
+from flatpush.planning import PlannerOptions
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
 
 
 @pytest.fixture(scope="module")
 def plans() -> tuple[fp.Plan, fp.Plan]:
+    """The two-step plan, and the plan refined on step 1's spline and on one finer level."""
     scenario = fp.load_scenario(SCENARIOS / "two-blocks.yaml")
-    return fp.plan(scenario), fp.plan(scenario, refine=True)
+    return fp.plan(scenario), fp.plan(scenario, PlannerOptions(refine_levels=1), refine=True)
 
 
 def test_refined_is_no_slower_and_reports_the_ratio(plans: tuple[fp.Plan, fp.Plan]) -> None:
@@ -67,14 +69,11 @@ def test_refined_inputs_reproduce_the_states(plans: tuple[fp.Plan, fp.Plan]) -> 
     assert err <= 5e-3 * refined.path_length
 
 
-def test_refinement_keeps_to_its_time_budget() -> None:
+def test_refinement_keeps_to_its_time_budget(plans: tuple[fp.Plan, fp.Plan]) -> None:
     """A budget far too short for IPOPT (it needs hundreds of iterations here): IPOPT stops
     at the budget, and the plan still comes back verified, no slower than the two-step plan."""
-    from flatpush.planning import PlannerOptions
-
-    scenario = fp.load_scenario(SCENARIOS / "two-blocks.yaml")
-    two_step = fp.plan(scenario)
-    rushed = fp.plan(scenario, PlannerOptions(refine_time_limit=0.5), refine=True)
+    two_step, _ = plans
+    rushed = fp.plan(two_step.scenario, PlannerOptions(refine_time_limit=0.5), refine=True)
     info = rushed.stats["refine"]
     assert info["attempts"][0]["status"] == "Maximum_WallTime_Exceeded"
     assert rushed.success and rushed.verification is not None and rushed.verification.ok
@@ -134,11 +133,8 @@ def test_subdivided_spline_is_the_same_path() -> None:
         np.testing.assert_allclose(same(tau, k), path(tau, k), atol=1e-9 * scale)
 
 
-def test_finer_levels_start_from_the_best_plan_and_never_lose() -> None:
-    from flatpush.planning import PlannerOptions
-
-    scenario = fp.load_scenario(SCENARIOS / "two-blocks.yaml")
-    refined = fp.plan(scenario, PlannerOptions(refine_levels=1), refine=True)
+def test_finer_levels_start_from_the_best_plan_and_never_lose(plans: tuple[fp.Plan, fp.Plan]) -> None:
+    _, refined = plans
     attempts = refined.stats["refine"]["attempts"]
     levels = [a["level"] for a in attempts]
     assert levels[0] == 0 and levels[-1] == 1, attempts

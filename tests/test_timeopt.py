@@ -593,3 +593,23 @@ def test_fastest_timing_splits_cells_instead_of_slowing_everywhere(model: Slider
     assert law_s.T <= law_u.T
     check = check_timing(model, path, limits, law_s, refine=40, rtol=1e-9)
     assert check.ok
+
+
+def test_peak_search_on_a_saturated_timing_matches_dense_sampling(
+    model: SliderPusher, knotted_path: BSplinePath
+) -> None:
+    """The optimum under acceleration limits saturates a limit on many cells, so many cells
+    start a search; those whose peak cannot pass the worst drop out as their brackets
+    shrink. The peak is still that of a dense sampling (knots included, from both sides)."""
+    grid = np.linspace(*knotted_path.domain, 61)
+    res = optimal_timing(model, knotted_path, ACCEL, grid=grid).raise_if_failed()
+    assert res.time_law is not None
+    z = res.time_law.z
+    lo, hi = knotted_path.domain
+    knots = knotted_path.breakpoints()
+    tau = np.concatenate([np.linspace(lo, hi, 400001), knots - 1e-10, knots + 1e-10])
+    dense = limit_ratios(model, knotted_path, ACCEL, grid, z, np.clip(tau, lo, hi))
+    samples = limit_ratios(model, knotted_path, ACCEL, grid, z, np.linspace(lo, hi, 60 * 16 + 1))
+    assert np.mean(samples >= 0.99) > 0.25  # saturated: a third of the samples within 1%
+    peak = peak_limit_ratio(model, knotted_path, ACCEL, grid, z)
+    assert peak == pytest.approx(float(dense.max()), rel=1e-7)

@@ -1059,12 +1059,24 @@ def _peak(
     right = np.searchsorted(grid, knots, side="right") - 1
     lo = np.concatenate([lo, np.maximum(knots - spacing[left], grid[left]), knots])
     hi = np.concatenate([hi, knots, np.minimum(knots + spacing[right], grid[right + 1])])
+    cell = np.concatenate([cells, left, right])
     g = 0.5 * (np.sqrt(5.0) - 1.0)
     for _ in range(30):  # the bracket shrinks to 1e-6 of a sample spacing
         a, b = hi - g * (hi - lo), lo + g * (hi - lo)
         fa, fb = np.split(limit_ratios(model, path, limits, grid, z, np.concatenate([a, b]), stretch), 2)
         lo, hi = np.where(fa > fb, lo, a), np.where(fa > fb, b, hi)
-        worst = max(worst, float(fa.max()), float(fb.max()))
+        top = np.maximum(fa, fb)
+        worst = max(worst, float(top.max()))
+        # a bracket is searched on while its peak might still pass the worst: by its
+        # curvature (the cell's, from the samples) over the bracket's width, or by its slope
+        # if the peak is at an end (a kink at a knot); on a plateau of saturated cells most
+        # brackets drop out after a few steps
+        width = (hi - lo) / spacing[cell]
+        rise = 4.0 * between[cell] * width**2 + 2.0 * np.abs(fa - fb) * (hi - lo) / np.maximum(b - a, 1e-300)
+        keep = top + rise >= worst
+        if not keep.any():
+            break
+        lo, hi, cell = lo[keep], hi[keep], cell[keep]
     return worst
 
 

@@ -1,6 +1,9 @@
-# Two homotopy classes: on the shorter, |c| peaks 1.2% over its bound between grid points
-# and the repair's step 1 (finer grid, contact margin) ends locally infeasible; the
-# longer class plans. (From a sweep of random scenarios, at full precision.)
+# Two homotopy classes. Found by a sweep of random scenarios (kept at full precision) when,
+# on the shorter class, |c| peaked 1.2% over its bound between grid points and the
+# repair's step 1 (finer grid, contact margin) ended locally infeasible, while the longer
+# class planned. The planner's own guess now plans the shorter class without a repair;
+# from the tightest guess (TIGHT in tests/test_planner.py) the shorter class's step 1
+# fails and the longer class plans.
 slider: {beta: limit_surface, length: 0.46876500441156493, width: 0.8842359614742468}
 pusher: {max_accel: 3.5676293470719544, max_angular_accel: 15.272963149627298, max_speed: 3.218897094846305, max_turn_rate: 3.422356953577033, radius: 0.15479810318245557}
 start: {heading: 0.9417698986615164, x: 3.0, y: 4.238514815554444}

@@ -76,13 +76,13 @@ NAMES = list(FEASIBLE)
 REPLAYED = [name for name in NAMES if not name.endswith(", tight guess")]
 #: Open-loop replays of the CSV amplify its linear-hold error. The examples' replays stay
 #: within 1.2e-3 of their paths; the sweep's scenarios were kept for their sharp turns,
-#: which 1001 rows resolve less well: 2e-5 to 5.7e-3 (turn-within-one-cell, whose push
+#: which 1001 rows resolve less well: up to 5.7e-3 (turn-within-one-cell, whose push
 #: bursts to speed for about 1 ms between two turns). The exact inputs reproduce them far
 #: better (below).
 EXAMPLES = ("two-blocks", "slalom", "accel-limits", "default", "random-field-8")
 CSV_REPLAY_TOL = {name: 1e-2 for name in REPLAYED if name not in EXAMPLES}
 #: The push amplifies the integrator's error too: at rtol 1e-7 the exact inputs reproduce
-#: the examples' states to 1e-5, the sweep's to 4e-7-2.1e-5, and all of those to 9e-7 at
+#: the examples' states to 1e-5, the sweep's to 2.1e-5, and all of those to 9e-7 at
 #: rtol 1e-9.
 EXACT_TOL = {name: 5e-4 for name in REPLAYED if name not in EXAMPLES}
 

@@ -82,9 +82,9 @@ REPLAYED = [name for name in NAMES if not name.endswith(", tight guess")]
 EXAMPLES = ("two-blocks", "slalom", "accel-limits", "default", "random-field-8")
 CSV_REPLAY_TOL = {name: 1e-2 for name in REPLAYED if name not in EXAMPLES}
 #: The push amplifies the integrator's error too: at rtol 1e-7 the exact inputs reproduce
-#: the examples' states to 1e-5, the sweep's to 2.1e-5, and all of those to 9e-7 at
-#: rtol 1e-9.
-EXACT_TOL = {name: 5e-4 for name in REPLAYED if name not in EXAMPLES}
+#: the examples' states to 4.2e-6 and the sweep's to 4e-7-2.1e-5 (repair-fails-next-class),
+#: and all of those to 9e-7 at rtol 1e-9.
+EXACT_TOL = {name: 1e-4 for name in REPLAYED if name not in EXAMPLES}
 
 RTOL = 1e-6  # relative tolerance on every limit and clearance
 CSV_HEADER = "t,x_s,y_s,theta_s,c,x_p,y_p,theta_p,v_t,v_n,v_p,omega_p"

@@ -75,7 +75,8 @@ class GeometricOptions:
         Bound the tangent's turn between neighbouring grid points: never by a right angle
         or more (``zeta'_k . zeta'_{k+1} >= 0``), and by no more than the curvature bound
         allows over the chord between them (``cos turn >= 1 - (kappa_max chord)^2 / 2``,
-        with ``kappa_max = 1.1 (a/2) / beta^2`` for an arc up to 1.1 times its chord).
+        with ``kappa_max`` 1.1 times ``SliderPusher.max_curvature``, for an arc up to 1.1 times
+        its chord).
         :func:`solve_geometric` adds them where a solution turns back or turns sharply
         between grid points (``|c|`` there over twice its bound).
     """
@@ -401,7 +402,7 @@ class GeometricProblem:
             # by a right angle or more
             dot = d1[:-1, 0] * d1[1:, 0] + d1[:-1, 1] * d1[1:, 1]
             step = z[1:, :] - z[:-1, :]
-            kappa2 = (1.1 * model.contact_limit / model.beta**2) ** 2
+            kappa2 = (1.1 * model.max_curvature) ** 2
             chord2 = step[:, 0] ** 2 + step[:, 1] ** 2
             add(dot, 0.0, np.inf)
             add(dot / (s[:-1] * s[1:]) + 0.5 * kappa2 * chord2, 1.0, np.inf)
@@ -561,8 +562,8 @@ def kinked(path: BSplinePath, model: SliderPusher, tau: NDArray[np.float64], per
     if np.any(np.sum(d1[:-1] * d1[1:], axis=1) <= 0.0):
         return True
     with np.errstate(divide="ignore", invalid="ignore"):  # a stop (zeta' = 0) counts as sharp
-        c = model.beta**2 * np.abs(path.curvature(t))
-    return bool(np.any(~(c <= 2.0 * model.contact_limit)))
+        kappa = np.abs(path.curvature(t))
+    return bool(np.any(~(kappa <= 2.0 * model.max_curvature)))
 
 
 def solve_geometric(

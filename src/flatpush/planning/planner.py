@@ -268,7 +268,7 @@ def _has_heading(scenario: Scenario) -> bool:
 def _lead(model: SliderPusher) -> float:
     """The length of a heading lead [m] at ``room`` 1: half the slider's length, at least
     the minimum turning radius."""
-    return max(0.5 * model.length, 2.0 * model.beta**2 / model.width)
+    return max(0.5 * model.length, 1.0 / model.max_curvature)
 
 
 def _with_heading_leads(
@@ -282,7 +282,7 @@ def _with_heading_leads(
     ``room`` scales the lead and the arc.
     """
     pts = route.points
-    radius = room * 1.5 * 2.0 * model.beta**2 / model.width  # 1.5 x the minimum turning radius
+    radius = room * 1.5 / model.max_curvature  # 1.5 x the minimum turning radius
     lead = room * _lead(model)
     head: list[NDArray[np.float64]] = [pts[0]]
     tail: list[NDArray[np.float64]] = [pts[-1]]

@@ -143,3 +143,48 @@ def test_finer_levels_start_from_the_best_plan_and_never_lose(plans: tuple[fp.Pl
     assert fine[0]["n_control"] > attempts[0]["n_control"]
     assert refined.success and refined.verification is not None and refined.verification.ok
     assert refined.T <= min(a["T_refined"] for a in coarse) * (1 + 1e-12)
+
+
+def test_a_round_that_crossed_a_piece_restarts_from_the_furthest_safe_blend() -> None:
+    """A straight push, and the same push shifted sideways through a square it has no
+    separating line for: the restart is the furthest blend of the two whose footprints
+    (slider rectangle and pusher disk, from the flat maps) stay clear of the square, to
+    the bisection's 1/64, and its rates are the same blend."""
+    from flatpush.paths import BSplinePath
+    from flatpush.planning.geometric import GeometricProblem
+    from flatpush.planning.obstacles import Obstacles
+    from flatpush.planning.refine import _backed_off
+
+    model = fp.SliderPusher(0.2, 0.2, 0.05)
+    square = [(1.4, 0.4), (1.6, 0.4), (1.6, 0.6), (1.4, 0.6)]
+    n = 8
+    P0 = np.column_stack([np.linspace(0.0, 3.0, n), np.zeros(n)])
+    P1 = P0 + np.array([0.0, 0.8])
+    problem = GeometricProblem(
+        model, (0.0, 0.0, None), (3.0, 0.0, None), Obstacles.from_vertices([square]), 0.0, None, n
+    )
+    w0, w1 = np.full(problem.tau.size, 1.0), np.full(problem.tau.size, 3.0)
+    no_lines = np.empty((0, 2), dtype=np.intp)
+    P, w = _backed_off(problem, no_lines, P0, w0, P1, w1)
+
+    obstacle = shapely.Polygon(square)
+
+    def clear(points: np.ndarray) -> bool:
+        path, tau = BSplinePath(problem.knots, points, 5), np.linspace(0.0, 1.0, 401)
+        derivs = np.stack([path(tau, k) for k in range(5)])
+        states, _ = fp.states_inputs_along_path(model, derivs, np.ones(tau.size))
+        sliders = shapely.polygons(
+            slider_outline(states[:, 0], states[:, 1], states[:, 2], model.width, model.length)
+        )
+        pushers = shapely.buffer(shapely.points(states[:, 4:6]), model.pusher_radius)
+        return not np.any(shapely.intersects(sliders, obstacle) | shapely.intersects(pushers, obstacle))
+
+    lam = (P - P0)[0, 1] / 0.8
+    np.testing.assert_allclose(P, P0 + lam * (P1 - P0), atol=1e-12)
+    np.testing.assert_allclose(w, w0 + lam * (w1 - w0), atol=1e-12)
+    # the slider's side, half its width a = 0.2 off the path, touches the square at a shift
+    # of 0.3 (lam = 0.375); the footprint test (the hull of the slider and the pusher's
+    # centre, grown by the pusher radius 0.05) is stricter by that radius at the side: 0.25
+    # (lam = 0.3125), found to the bisection's 1/64
+    assert 0.3125 - 1 / 64 <= lam < 0.3125
+    assert clear(P) and not clear(P0 + (0.375 + 1 / 64) * (P1 - P0))

@@ -126,9 +126,11 @@ def refine_path(
         extra, crossed = problem.missing_pairs(P, pairs)
         if extra.shape[0] == 0 or rounds == 4 or time.perf_counter() - t0 >= time_limit:
             break
+        if crossed:
+            P, w = _backed_off(problem, pairs, start, w0, P, w)
+            extra = np.unique(np.vstack([extra, problem.missing_pairs(P, pairs)[0]]), axis=0)
         pairs = np.vstack([pairs, extra])
-        if not crossed:  # warm start: the path and the rates of this round
-            start, w0 = P, w
+        start, w0 = P, w  # warm start: this round's path and rates, or a safe part of them
     status = str(stats.get("return_status", "unknown"))
     if status == "User_Requested_Stop":  # only the deadline stops a solve
         status = "Maximum_WallTime_Exceeded"
@@ -138,6 +140,32 @@ def refine_path(
     return RefineResult(
         ok, status, BSplinePath(problem.knots, P, DEGREE), T_est, iterations, time.perf_counter() - t0
     )
+
+
+def _backed_off(
+    problem: GeometricProblem,
+    pairs: NDArray[np.intp],
+    P0: NDArray[np.float64],
+    w0: NDArray[np.float64],
+    P1: NDArray[np.float64],
+    w1: NDArray[np.float64],
+    halvings: int = 6,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The furthest blend ``(1 - lam) P0 + lam P1``, and of the rates, whose footprints
+    cross no obstacle piece they have no line for in ``pairs``, by bisection on ``lam``
+    (``P0`` must be such a path).
+
+    A round that ran into such pieces restarts from there, with lines for them and for the
+    pieces near the blend. Restarting from the round's own start lost its progress, and
+    from the exactly timed blend instead of the blended rates IPOPT failed in restoration
+    on two-blocks.
+    """
+    lo, hi = 0.0, 1.0
+    for _ in range(halvings):
+        lam = 0.5 * (lo + hi)
+        crossed = problem.missing_pairs(P0 + lam * (P1 - P0), pairs)[1]
+        lo, hi = (lo, lam) if crossed else (lam, hi)
+    return P0 + lo * (P1 - P0), w0 + lo * (w1 - w0)
 
 
 def subdivided(problem: GeometricProblem, path: BSplinePath) -> tuple[GeometricProblem, BSplinePath]:

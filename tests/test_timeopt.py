@@ -31,6 +31,7 @@ from flatpush.planning.timeopt import (
     TimingResult,
     check_timing,
     fastest_timing,
+    graded_ends,
     graded_grid,
     hold_between_nodes,
     limit_ratios,
@@ -392,6 +393,13 @@ def test_graded_end_cells_start_and_stop_at_rest_almost_instantly(model: SliderP
     _, law, scale = fastest_timing(model, line, limits, n_grid=100)
     assert law is not None and scale == pytest.approx(1.0, abs=1e-8)
     assert law.T == pytest.approx(2.0 * (1.0 + 2.0 / (100 * 256)), rel=1e-8)
+
+
+def test_graded_ends_halve_uneven_end_cells_towards_the_ends() -> None:
+    nodes = np.array([0.0, 0.1, 0.5, 0.6, 1.0])
+    np.testing.assert_allclose(
+        graded_ends(nodes, 3), [0.0, 0.0125, 0.025, 0.05, 0.1, 0.5, 0.6, 0.8, 0.9, 0.95, 1.0]
+    )
 
 
 def test_uniform_scaling_slows_by_the_root_of_an_acceleration_excess(

@@ -3,15 +3,16 @@
 The two-step method minimises length first and time second; once the turn-rate limit binds,
 a slightly longer path with gentler turns can be faster. :func:`refine_path` starts from
 the two-step solution and minimises the duration over the B-spline control points and the
-path rate ``w = tau_dot`` at the step-1 grid points together, with every step-1 constraint
-(collisions, ``|c| <= a/2``, workspace, end poses) and the pusher's limits expressed through
-the flat maps: ``v_p = w v_p_geo``, ``omega_p = w omega_geo`` (ERRATA 4). The duration is
+path rate ``w = tau_dot`` together, with every step-1 constraint (collisions,
+``|c| <= a/2``, workspace, end poses) and the pusher's limits expressed through the flat
+maps: ``v_p = w v_p_geo``, ``omega_p = w omega_geo`` (ERRATA 4). The rates live on
+:func:`timing_grid` (step 1's grid with graded end cells), and the duration is
 ``T = sum 2 h / (w_k + w_{k+1})``, exact for ``z = w^2`` linear in tau in each cell as in
-the exact timing. The velocity limits hold at the grid points and at three points inside
-every cell, the acceleration limits at those three, through
+the exact timing. The velocity limits hold at the nodes and at three points inside every
+cell, the acceleration limits at those three, through
 ``du/dt = z du_geo/dtau + (dz/dtau / 2) u_geo`` with ``z`` linear in the cell; without the
-in-cell points the optimum hides peaks between the nodes. Separating lines are added where the path comes near new obstacle
-pieces, as in step 1.
+in-cell points the optimum hides peaks between the nodes. Separating lines are added where
+the path comes near new obstacle pieces, as in step 1.
 
 The timing found here only shapes the path: the planner times the refined path again with
 the exact step 2 and verifies it, and keeps whichever of the two plans is faster.
@@ -35,9 +36,9 @@ from ..flatness import flat_expressions
 from ..paths import BSplinePath
 from ..timing import PiecewiseZTimeLaw
 from .geometric import DEGREE, GeometricProblem, basis_matrices, ipopt_options
-from .timeopt import TimingLimits
+from .timeopt import TimingLimits, graded_ends
 
-__all__ = ["RefineResult", "refine_path", "subdivided"]
+__all__ = ["RefineResult", "refine_path", "subdivided", "timing_grid"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -116,7 +117,7 @@ def refine_path(
         # (with the near rows only, IPOPT ended locally infeasible on random-16)
         pairs = np.unique(np.vstack([pairs, problem.all_wall_pairs()]), axis=0)
     start = path.control_points
-    w0 = np.sqrt(np.interp(problem.tau, law.grid, law.z))
+    w0 = np.sqrt(np.interp(timing_grid(problem.tau), law.grid, law.z))
     rounds, iterations = 0, 0
     while True:
         rounds += 1
@@ -135,11 +136,23 @@ def refine_path(
     if status == "User_Requested_Stop":  # only the deadline stops a solve
         status = "Maximum_WallTime_Exceeded"
     ok = (bool(stats.get("success", False)) or status == "Solved_To_Acceptable_Level") and extra.shape[0] == 0
-    tau = problem.tau
-    T_est = float(np.sum(2.0 * np.diff(tau) / np.maximum(w[:-1] + w[1:], 1e-300)))
+    grid = timing_grid(problem.tau)
+    T_est = float(np.sum(2.0 * np.diff(grid) / np.maximum(w[:-1] + w[1:], 1e-300)))
     return RefineResult(
         ok, status, BSplinePath(problem.knots, P, DEGREE), T_est, iterations, time.perf_counter() - t0
     )
+
+
+def timing_grid(tau: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The refinement's timing grid: step 1's grid ``tau`` with its end cells halved towards
+    the ends as in the exact timing (:func:`~flatpush.planning.timeopt.graded_ends`).
+
+    The push starts and ends at rest, and with ``z`` linear in a cell each end cell costs
+    twice its time at full speed: on step 1's grid alone the duration on the grid was
+    0.43% above the one with graded ends, on the default scenario's refined path, more than
+    the refinement's remaining gap to the direct transcription there.
+    """
+    return graded_ends(tau)
 
 
 def _backed_off(
@@ -252,30 +265,33 @@ def _solve(
     nlp = problem.build(control_points, pairs, orders=5)
     d = nlp.derivs
     expr = flat_expressions([(dk[:, 0], dk[:, 1]) for dk in d], model.beta, model.alpha, ops=ca)
-    v_geo, w_geo = expr["v_p"], expr["omega_p"]
-    n_pts = problem.tau.size
+    tau = problem.tau
+    grid = timing_grid(tau)
+    n_pts = grid.size
     W = ca.SX.sym("w", n_pts)
-    duration = ca.sum1(2.0 * ca.DM(np.diff(problem.tau)) / (W[:-1] + W[1:]))
+    duration = ca.sum1(2.0 * ca.DM(np.diff(grid)) / (W[:-1] + W[1:]))
     # every limit as |expression| / bound <= 1; the velocities grow with w, the squared
     # velocities and the accelerations with z = w^2. Inside the cells z is linear in tau, and
     # ``du/dt = z du_geo/dtau + (dz/dtau / 2) u_geo`` (the cells do not straddle knots, so the
     # fifth derivative is continuous inside them)
-    linear = [W * v_geo / limits.max_speed, W * w_geo / limits.max_turn_rate]
-    tau = problem.tau
     frac = np.array([0.25, 0.5, 0.75])
     k = np.repeat(np.arange(n_pts - 1), frac.size)
     f = np.tile(frac, n_pts - 1)
-    inner = tau[k] + f * np.diff(tau)[k]
+    inner = grid[k] + f * np.diff(grid)[k]
+    on_tau = np.isin(grid, tau)
+    n_in = inner.size
     accel = [
         (name, bound)
         for name, bound in (("v_p", limits.max_accel), ("omega_p", limits.max_angular_accel))
         if bound is not None
     ]
     # lifted like the grid points' derivatives, so that each nonlinear expression depends
-    # on one point's numbers (a small Hessian, and a fast build)
+    # on one point's numbers (a small Hessian, and a fast build): at the points inside the
+    # cells and at the timing grid's nodes between step 1's
     P_sym = ca.reshape(nlp.x[: 2 * nlp.n_control], nlp.n_control, 2)
-    mats = basis_matrices(problem.knots, nlp.n_control, inner, orders=6 if accel else 5)
-    Z_in = ca.SX.sym("Z_in", inner.size, 2 * len(mats))
+    points = np.concatenate([inner, grid[~on_tau]])
+    mats = basis_matrices(problem.knots, nlp.n_control, points, orders=6 if accel else 5)
+    Z_in = ca.SX.sym("Z_in", points.size, 2 * len(mats))
     between = [Z_in[:, 2 * j : 2 * j + 2] for j in range(len(mats))]
     lift = [
         ca.vec(dj - ca.DM(csc_matrix(np.where(np.abs(m) > 1e-14, m, 0.0))) @ P_sym)
@@ -283,18 +299,24 @@ def _solve(
     ]
     Z_in0 = np.hstack([m @ control_points for m in mats])
     ex = flat_expressions([(dk[:, 0], dk[:, 1]) for dk in between[:5]], model.beta, model.alpha, ops=ca)
+    # the unit-rate inputs at the timing grid's nodes, in its order
+    order = np.argsort(np.concatenate([np.flatnonzero(on_tau), np.flatnonzero(~on_tau)])).tolist()
+    linear = [
+        W * ca.vertcat(expr[name], ex[name][n_in:])[order] / bound
+        for name, bound in (("v_p", limits.max_speed), ("omega_p", limits.max_turn_rate))
+    ]
     Zk, Zk1 = W[k.tolist()] ** 2, W[(k + 1).tolist()] ** 2
     z_inner = (1.0 - ca.DM(f)) * Zk + ca.DM(f) * Zk1
     quadratic = [
-        z_inner * ex["v_p"] ** 2 / limits.max_speed**2,
-        z_inner * ex["omega_p"] ** 2 / limits.max_turn_rate**2,
+        z_inner * ex["v_p"][:n_in] ** 2 / limits.max_speed**2,
+        z_inner * ex["omega_p"][:n_in] ** 2 / limits.max_turn_rate**2,
     ]
     if accel:
-        dz = (Zk1 - Zk) / ca.DM(np.diff(tau)[k])
+        dz = (Zk1 - Zk) / ca.DM(np.diff(grid)[k])
         lower, higher = ca.vec(Z_in[:, :10]), ca.vec(Z_in[:, 2:12])
         for name, bound in accel:
-            rate = ca.jtimes(ex[name], lower, higher)
-            quadratic.append((z_inner * rate + 0.5 * dz * ex[name]) / bound)
+            rate = ca.jtimes(ex[name][:n_in], lower, higher)
+            quadratic.append((z_inner * rate + 0.5 * dz * ex[name][:n_in]) / bound)
     x = ca.vertcat(nlp.x, ca.vec(Z_in), W)
     x0 = np.concatenate([nlp.x0, Z_in0.ravel(order="F"), w0])
     # The two-step rates, interpolated onto this grid, can exceed a limit a little (between

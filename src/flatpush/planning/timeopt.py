@@ -72,6 +72,7 @@ __all__ = [
     "TimingResult",
     "check_timing",
     "fastest_timing",
+    "graded_ends",
     "graded_grid",
     "hold_between_nodes",
     "limit_ratios",
@@ -1150,9 +1151,15 @@ END_HALVINGS = 8
 def graded_grid(path: FlatPath, n_grid: int, halvings: int = END_HALVINGS) -> NDArray[np.float64]:
     """``n_grid`` equal cells on the path's domain, with nodes added at ``2^-j`` of a cell
     from either end (j = 1..``halvings``), shape ``(n_grid + 1 + 2 halvings,)``."""
-    uniform = _make_grid(path, n_grid, None)
-    near = (uniform[1] - uniform[0]) * 0.5 ** np.arange(1, halvings + 1)
-    return np.unique(np.concatenate([uniform, uniform[0] + near, uniform[-1] - near]))
+    return graded_ends(_make_grid(path, n_grid, None), halvings)
+
+
+def graded_ends(nodes: NDArray[np.float64], halvings: int = END_HALVINGS) -> NDArray[np.float64]:
+    """Increasing ``nodes`` with nodes added at ``2^-j`` of the first cell from the start and
+    of the last cell from the end (j = 1..``halvings``), shape ``(nodes.size + 2 halvings,)``."""
+    near = 0.5 ** np.arange(1, halvings + 1)
+    first, last = nodes[1] - nodes[0], nodes[-1] - nodes[-2]
+    return np.unique(np.concatenate([nodes, nodes[0] + first * near, nodes[-1] - last * near]))
 
 
 def fastest_timing(

@@ -1,0 +1,85 @@
+"""How far the joint refinement gets on ever finer splines with a larger time budget.
+
+For each scenario: the direct transcription (``bench/peers/direct.py``, the peer of
+``bench/compare.py``) and ``plan(scenario, PlannerOptions(refine_levels=L,
+refine_time_limit=B), refine=True)``, one run each in the same process. Every plan is
+checked by the peers' independent dense check. The table gives, per refinement level tried,
+the spline's control points, IPOPT's status, the re-timed T and whether it was verified,
+and T / direct for the plan that was kept.
+
+Writes ``bench/results/refine_levels.md`` and prints it.
+
+Run: ``.venv/bin/python bench/refine_levels.py [--levels 2] [--budget 240] [names ...]``
+(names from ``bench/compare.py``'s scenarios; the examples by default).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+if __package__ in (None, ""):  # run as a script: make ``bench`` importable
+    sys.path.insert(0, str(ROOT))
+
+from bench.compare import RESULTS, _revision, scenarios  # noqa: E402
+from bench.peers.check import check_plan  # noqa: E402
+from bench.peers.direct import solve_direct  # noqa: E402
+from flatpush.planning.planner import PlannerOptions, plan  # noqa: E402
+
+EXAMPLES = ("default", "two-blocks", "slalom", "accel-limits")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("names", nargs="*", default=list(EXAMPLES), help="scenarios (default: the examples)")
+    parser.add_argument("--levels", type=int, default=2, help="finer-spline levels after step 1's spline")
+    parser.add_argument("--budget", type=float, default=240.0, help="refinement time budget [s]")
+    parser.add_argument("--output", type=Path, default=RESULTS)
+    args = parser.parse_args()
+    known = dict(scenarios())
+    unknown = [n for n in args.names if n not in known]
+    if unknown:
+        parser.error(f"unknown scenario(s) {', '.join(unknown)}; expected some of {', '.join(known)}")
+    opts = PlannerOptions(refine_levels=args.levels, refine_time_limit=args.budget)
+    lines = [
+        f"Measured by `bench/refine_levels.py --levels {args.levels} --budget {args.budget:g}` at revision "
+        f"`{_revision()}` on {platform.machine()} ({os.cpu_count()} cores, shared), Python "
+        f"{platform.python_version()}, {time.strftime('%Y-%m-%d')}, one run each.",
+        "",
+        "| scenario | direct T [s] | level | control points | IPOPT status | T refined [s] | verified | "
+        "wall [s] | kept T [s] | kept T / direct | dense check |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name in args.names:
+        sc = known[name]
+        direct = solve_direct(sc)
+        t0 = time.perf_counter()
+        p = plan(sc, opts, refine=True)
+        wall = time.perf_counter() - t0
+        checked = bool(p.success and check_plan(p).ok)
+        d_T = direct.T if direct.success else float("nan")
+        attempts = p.stats.get("refine", {}).get("attempts", [])
+        for i, a in enumerate(attempts):
+            first = i == 0
+            lines.append(
+                f"| {name if first else ''} | {f'{d_T:.5f}' if first else ''} | {a['level']} | "
+                f"{a['n_control']} | {a['status']} | {a.get('T_refined', float('nan')):.5f} | "
+                f"{'yes' if a.get('verified') else 'no'} | {f'{wall:.1f}' if first else ''} | "
+                f"{f'{p.T:.5f}' if first else ''} | {f'{p.T / d_T:.4f}' if first else ''} | "
+                f"{('yes' if checked else 'no') if first else ''} |"
+            )
+        print(lines[-len(attempts) :] if attempts else f"{name}: no refinement", flush=True)
+    text = "\n".join(lines)
+    args.output.mkdir(parents=True, exist_ok=True)
+    (args.output / "refine_levels.md").write_text(text + "\n")
+    print()
+    print(text)
+
+
+if __name__ == "__main__":
+    main()

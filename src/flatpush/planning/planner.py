@@ -438,6 +438,7 @@ def _refined(
                 best[1],
                 limits,
                 time_limit=left,
+                from_optimum=level > 0,
             )
             attempt: dict[str, Any] = {
                 "level": level,

@@ -74,6 +74,7 @@ def refine_path(
     grid_factor: int = 1,
     max_iter: int = 3000,
     time_limit: float = 60.0,
+    from_optimum: bool = False,
 ) -> RefineResult:
     """Minimise the duration over path and timing jointly, from a two-step plan.
 
@@ -96,6 +97,9 @@ def refine_path(
     time_limit : float
         Wall-clock budget of all rounds together [s]; IPOPT stops at it and the last
         iterate is returned (unsuccessful, but the planner still re-times and verifies it).
+    from_optimum : bool
+        Whether ``path`` is already a refined optimum, on a coarser spline (the planner's
+        finer levels): IPOPT then starts with a small barrier (:data:`WARM_MU_INIT`).
 
     Returns
     -------
@@ -117,12 +121,13 @@ def refine_path(
         # (with the near rows only, IPOPT ended locally infeasible on random-16)
         pairs = np.unique(np.vstack([pairs, problem.all_wall_pairs()]), axis=0)
     start = path.control_points
+    mu_init = WARM_MU_INIT if from_optimum else MU_INIT
     w0 = np.sqrt(np.interp(timing_grid(problem.tau), law.grid, law.z))
     rounds, iterations = 0, 0
     while True:
         rounds += 1
         budget = max(time_limit - (time.perf_counter() - t0), 1.0)
-        P, w, stats = _solve(problem, start, pairs, w0, limits, max_iter, budget)
+        P, w, stats = _solve(problem, start, pairs, w0, limits, max_iter, budget, mu_init)
         iterations += int(stats.get("iter_count", 0))
         extra, crossed = problem.missing_pairs(P, pairs)
         if extra.shape[0] == 0 or rounds == 4 or time.perf_counter() - t0 >= time_limit:
@@ -200,14 +205,23 @@ def subdivided(problem: GeometricProblem, path: BSplinePath) -> tuple[GeometricP
 # The refinement only shapes the path (the planner re-times it exactly and verifies it): it
 # stops once the duration has settled (relative change below 1e-5 over 10 iterations) with
 # the constraints met to 1e-7, instead of chasing the last digits of a badly conditioned
-# optimum (hundreds of iterations for 1e-3 of T). Its start is feasible but far from the
-# optimum (T drops by up to 30%): a larger initial barrier than step 1's suits it better
-# (measured on the benchmark scenarios: 1e-3 against 1e-4 and an adaptive barrier). A
-# restoration phase that regularises the Hessian beyond 1e6 has failed already, and its
-# factorisations then take tens of seconds each (MUMPS reallocating): IPOPT gives up there
-# (never reached on the benchmark scenarios' first refinement, whose results are unchanged).
+# optimum (hundreds of iterations for 1e-3 of T). A restoration phase that regularises the
+# Hessian beyond 1e6 has failed already, and its factorisations then take tens of seconds
+# each (MUMPS reallocating): IPOPT gives up there (never reached on the benchmark
+# scenarios' first refinement, whose results are unchanged).
+
+#: IPOPT's initial barrier from a two-step plan. The start is feasible but far from the
+#: optimum (T drops by up to 30%): a larger barrier than step 1's suits it better (measured
+#: on the benchmark scenarios: 1e-3 against 1e-4 and an adaptive barrier).
+MU_INIT = 1e-3
+#: IPOPT's initial barrier from an optimum on a coarser spline, where a large barrier first
+#: pushes the start away from its active limits. Measured with two finer levels and a 240 s
+#: budget: from 1e-3 to 1e-6, default's first finer level went from a failed restoration to
+#: 0.62001 s and its second to 0.61907 s, two-blocks from 0.60924 s to 0.60908 s, and
+#: slalom from 3.20206 s in 172 s to 3.19564 s in 89 s (1e-5: two-blocks 0.60870 s, but
+#: default's first finer level locally infeasible and slalom 3.22069 s).
+WARM_MU_INIT = 1e-6
 _REFINE_IPOPT = {
-    "ipopt.mu_init": 1e-3,
     "ipopt.tol": 1e-6,
     "ipopt.acceptable_tol": 1e-2,
     "ipopt.acceptable_iter": 10,
@@ -259,6 +273,7 @@ def _solve(
     limits: TimingLimits,
     max_iter: int,
     max_wall_time: float,
+    mu_init: float,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], dict[str, Any]]:
     """One joint NLP: control points, path rates and IPOPT's statistics."""
     model = problem.model
@@ -346,7 +361,11 @@ def _solve(
         {"x": x, "f": duration + 1e-3 * nlp.regularisation, "g": g_all},
         ipopt_options(max_iter)
         | _REFINE_IPOPT
-        | {"ipopt.max_wall_time": float(max_wall_time), "iteration_callback": deadline},
+        | {
+            "ipopt.mu_init": mu_init,
+            "ipopt.max_wall_time": float(max_wall_time),
+            "iteration_callback": deadline,
+        },
     )
     sol = solver(
         x0=x0,

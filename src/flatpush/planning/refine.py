@@ -153,9 +153,8 @@ def timing_grid(tau: NDArray[np.float64]) -> NDArray[np.float64]:
     the ends as in the exact timing (:func:`~flatpush.planning.timeopt.graded_ends`).
 
     The push starts and ends at rest, and with ``z`` linear in a cell each end cell costs
-    twice its time at full speed: on step 1's grid alone the duration on the grid was
-    0.43% above the one with graded ends, on the default scenario's refined path, more than
-    the refinement's remaining gap to the direct transcription there.
+    twice its time at full speed: on the default scenario's refined path, the node-wise
+    duration on step 1's grid alone was 0.43% above the one with graded ends.
     """
     return graded_ends(tau)
 

@@ -63,17 +63,23 @@ def main() -> None:
         wall = time.perf_counter() - t0
         checked = bool(p.success and check_plan(p).ok)
         d_T = direct.T if direct.success else float("nan")
-        attempts = p.stats.get("refine", {}).get("attempts", [])
-        for i, a in enumerate(attempts):
-            first = i == 0
-            lines.append(
-                f"| {name if first else ''} | {f'{d_T:.5f}' if first else ''} | {a['level']} | "
-                f"{a['n_control']} | {a['status']} | {a.get('T_refined', float('nan')):.5f} | "
-                f"{'yes' if a.get('verified') else 'no'} | {f'{wall:.1f}' if first else ''} | "
-                f"{f'{p.T:.5f}' if first else ''} | {f'{p.T / d_T:.4f}' if first else ''} | "
-                f"{('yes' if checked else 'no') if first else ''} |"
-            )
-        print(lines[-len(attempts) :] if attempts else f"{name}: no refinement", flush=True)
+        kept = [
+            name,
+            f"{d_T:.5f}",
+            f"{wall:.1f}",
+            f"{p.T:.5f}",
+            f"{p.T / d_T:.4f}",
+            "yes" if checked else "no",
+        ]
+        rows = []
+        for i, a in enumerate(p.stats.get("refine", {}).get("attempts", [])):
+            head = kept if i == 0 else [""] * len(kept)  # the plan's columns on its first row
+            verified = "yes" if a.get("verified") else "no"
+            cells = [*head[:2], str(a["level"]), str(a["n_control"]), a["status"]]
+            cells += [f"{a.get('T_refined', float('nan')):.5f}", verified, *head[2:]]
+            rows.append("| " + " | ".join(cells) + " |")
+        print("\n".join(rows) if rows else f"{name}: no refinement", flush=True)
+        lines += rows
     text = "\n".join(lines)
     args.output.mkdir(parents=True, exist_ok=True)
     (args.output / "refine_levels.md").write_text(text + "\n")

@@ -618,6 +618,6 @@ def test_peak_search_on_a_saturated_timing_matches_dense_sampling(
     tau = np.concatenate([np.linspace(lo, hi, 400001), knots - 1e-10, knots + 1e-10])
     dense = limit_ratios(model, knotted_path, ACCEL, grid, z, np.clip(tau, lo, hi))
     samples = limit_ratios(model, knotted_path, ACCEL, grid, z, np.linspace(lo, hi, 60 * 16 + 1))
-    assert np.mean(samples >= 0.99) > 0.25  # saturated: a third of the samples within 1%
+    assert np.mean(samples >= 0.99) > 0.25  # saturated: 33% of the samples within 1% of a limit
     peak = peak_limit_ratio(model, knotted_path, ACCEL, grid, z)
     assert peak == pytest.approx(float(dense.max()), rel=1e-7)

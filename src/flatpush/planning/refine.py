@@ -5,10 +5,10 @@ a slightly longer path with gentler turns can be faster. :func:`refine_path` sta
 the two-step solution and minimises the duration over the B-spline control points and the
 path rate ``w = tau_dot`` together, with every step-1 constraint (collisions,
 ``|c| <= a/2``, workspace, end poses) and the pusher's limits expressed through the flat
-maps: ``v_p = w v_p_geo``, ``omega_p = w omega_geo`` (ERRATA 4). The rates live on
-:func:`timing_grid` (step 1's grid with graded end cells), and the duration is
-``T = sum 2 h / (w_k + w_{k+1})``, exact for ``z = w^2`` linear in tau in each cell as in
-the exact timing. The velocity limits hold at the nodes and at three points inside every
+maps: ``v_p = w v_p_geo``, ``omega_p = w omega_geo`` (ERRATA 4). The rates live on step
+1's grid with its end cells halved towards the ends, and the duration is
+``T = sum 2 h / (w_k + w_{k+1})``, exact for ``z = w^2`` linear in tau in each cell, both as
+in the exact timing. The velocity limits hold at the nodes and at three points inside every
 cell, the acceleration limits at those three, through
 ``du/dt = z du_geo/dtau + (dz/dtau / 2) u_geo`` with ``z`` linear in the cell; without the
 in-cell points the optimum hides peaks between the nodes. Separating lines are added where
@@ -38,7 +38,7 @@ from ..timing import PiecewiseZTimeLaw
 from .geometric import DEGREE, GeometricProblem, basis_matrices, ipopt_options
 from .timeopt import TimingLimits, graded_ends
 
-__all__ = ["RefineResult", "refine_path", "subdivided", "timing_grid"]
+__all__ = ["RefineResult", "refine_path", "subdivided"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -122,12 +122,16 @@ def refine_path(
         pairs = np.unique(np.vstack([pairs, problem.all_wall_pairs()]), axis=0)
     start = path.control_points
     mu_init = WARM_MU_INIT if from_optimum else MU_INIT
-    w0 = np.sqrt(np.interp(timing_grid(problem.tau), law.grid, law.z))
+    # the rates' grid: at rest at both ends, with z linear in a cell, each end cell costs
+    # twice its time at full speed; on the default scenario's refined path the node-wise
+    # duration on step 1's grid alone was 0.43% above the one with graded end cells
+    grid = graded_ends(problem.tau)
+    w0 = np.sqrt(np.interp(grid, law.grid, law.z))
     rounds, iterations = 0, 0
     while True:
         rounds += 1
         budget = max(time_limit - (time.perf_counter() - t0), 1.0)
-        P, w, stats = _solve(problem, start, pairs, w0, limits, max_iter, budget, mu_init)
+        P, w, stats = _solve(problem, grid, start, pairs, w0, limits, max_iter, budget, mu_init)
         iterations += int(stats.get("iter_count", 0))
         extra, crossed = problem.missing_pairs(P, pairs)
         if extra.shape[0] == 0 or rounds == 4 or time.perf_counter() - t0 >= time_limit:
@@ -141,22 +145,10 @@ def refine_path(
     if status == "User_Requested_Stop":  # only the deadline stops a solve
         status = "Maximum_WallTime_Exceeded"
     ok = (bool(stats.get("success", False)) or status == "Solved_To_Acceptable_Level") and extra.shape[0] == 0
-    grid = timing_grid(problem.tau)
     T_est = float(np.sum(2.0 * np.diff(grid) / np.maximum(w[:-1] + w[1:], 1e-300)))
     return RefineResult(
         ok, status, BSplinePath(problem.knots, P, DEGREE), T_est, iterations, time.perf_counter() - t0
     )
-
-
-def timing_grid(tau: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The refinement's timing grid: step 1's grid ``tau`` with its end cells halved towards
-    the ends as in the exact timing (:func:`~flatpush.planning.timeopt.graded_ends`).
-
-    The push starts and ends at rest, and with ``z`` linear in a cell each end cell costs
-    twice its time at full speed: on the default scenario's refined path, the node-wise
-    duration on step 1's grid alone was 0.43% above the one with graded ends.
-    """
-    return graded_ends(tau)
 
 
 def _backed_off(
@@ -266,6 +258,7 @@ class _Deadline(ca.Callback):
 
 def _solve(
     problem: GeometricProblem,
+    grid: NDArray[np.float64],
     control_points: NDArray[np.float64],
     pairs: NDArray[np.intp],
     w0: NDArray[np.float64],
@@ -274,13 +267,13 @@ def _solve(
     max_wall_time: float,
     mu_init: float,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], dict[str, Any]]:
-    """One joint NLP: control points, path rates and IPOPT's statistics."""
+    """One joint NLP: control points, path rates on ``grid`` (step 1's nodes among its
+    own) and IPOPT's statistics."""
     model = problem.model
     nlp = problem.build(control_points, pairs, orders=5)
     d = nlp.derivs
     expr = flat_expressions([(dk[:, 0], dk[:, 1]) for dk in d], model.beta, model.alpha, ops=ca)
     tau = problem.tau
-    grid = timing_grid(tau)
     n_pts = grid.size
     W = ca.SX.sym("w", n_pts)
     duration = ca.sum1(2.0 * ca.DM(np.diff(grid)) / (W[:-1] + W[1:]))

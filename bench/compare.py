@@ -58,7 +58,7 @@ RESULTS = ROOT / "bench" / "results"
 FIELD_SIZES = (2, 4, 8, 16, 32)
 GRID_SIZES = (40, 80, 160, 320)
 REFINE = True  # plan(..., refine=True) is measured too (--no-refine skips it)
-REFINE_LEVELS = 2  # and once with PlannerOptions(refine_levels=...) (--refine-levels)
+EXTRA_LEVELS = 0  # and once with PlannerOptions(refine_levels=...) (--extra-levels; -1: not)
 
 
 def scenarios(quick: bool = False) -> list[tuple[str, Scenario]]:
@@ -165,9 +165,9 @@ def measure(
     if REFINE:
         r = row.refined.result
         row.refined_ok = bool(r.success and r.trajectory is not None and check_plan(r).ok)
-        if REFINE_LEVELS:
+        if EXTRA_LEVELS >= 0:
             fine = row.refined_fine.run(
-                lambda: plan(sc, PlannerOptions(refine_levels=REFINE_LEVELS), refine=True)
+                lambda: plan(sc, PlannerOptions(refine_levels=EXTRA_LEVELS), refine=True)
             )
             row.refined_fine_ok = bool(fine.success and fine.trajectory is not None and check_plan(fine).ok)
     d: DirectResult = row.direct.result
@@ -326,14 +326,15 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
         lines.append("| " + " | ".join(cells) + " |")
     n_ok = sum(r.flat_ok for r in rows), sum(r.direct.result.success for r in rows)
     lines += ["", f"Success: flatpush {n_ok[0]}/{len(rows)}, direct transcription {n_ok[1]}/{len(rows)}.", ""]
-    if REFINE and REFINE_LEVELS:
+    if REFINE and EXTRA_LEVELS >= 0:
         lines += [
-            f"Refinement on finer splines (`PlannerOptions(refine_levels={REFINE_LEVELS})`, one run): after the",
-            "refinement on step 1's spline, a knot is inserted in every span and the refinement runs",
-            "again from the best plan, while it improves and the 60 s budget lasts. 'Levels run'",
-            "counts the finer splines tried; 'control points' is the finest spline's count.",
+            "The refinement above uses the planner's defaults: after the refinement on step 1's spline, a knot",
+            "is inserted in every span and the refinement runs again from the best plan, up to",
+            f"{PlannerOptions().refine_levels} times while it improves and the {PlannerOptions().refine_time_limit:g} s budget lasts. Here it is run once with",
+            f"`PlannerOptions(refine_levels={EXTRA_LEVELS})`. 'Levels run' counts the finer splines tried;",
+            "'control points' is the finest spline's count.",
             "",
-            "| scenario | ok | levels run | control points | wall [s] | T [s] | T refined (level 0) [s] | T / direct |",
+            "| scenario | ok | levels run | control points | wall [s] | T [s] | T refined (default) [s] | T / direct |",
             "|---|---|---|---|---|---|---|---|",
         ]
         for r in rows:
@@ -516,7 +517,7 @@ def summary(rows: list[Row], grid: list[dict[str, Any]]) -> dict[str, Any]:
             item["refined"] = {"ok": r.refined_ok, "wall": r.refined.times, "T": num(r.refined.result.T)}
         if REFINE and r.refined_fine.result is not None:
             item["refined_levels"] = {
-                "levels": REFINE_LEVELS,
+                "levels": EXTRA_LEVELS,
                 "ok": r.refined_fine_ok,
                 "wall": r.refined_fine.times,
                 "T": num(r.refined_fine.result.T),
@@ -595,7 +596,7 @@ def plots(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, out: Path
 
 
 def main() -> None:
-    global REFINE, REFINE_LEVELS
+    global REFINE, EXTRA_LEVELS
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--quick", action="store_true", help="few scenarios and grids (a smoke run)")
@@ -604,16 +605,16 @@ def main() -> None:
     parser.add_argument("--output", type=Path, default=RESULTS, help="directory of the results")
     parser.add_argument("--no-refine", action="store_true", help="skip plan(..., refine=True)")
     parser.add_argument(
-        "--refine-levels",
+        "--extra-levels",
         type=int,
-        default=2,
-        help="finer-spline levels of the extra refined run (0: none)",
+        default=EXTRA_LEVELS,
+        help="finer-spline levels of an extra refined run (-1: none; default: %(default)s)",
     )
     parser.add_argument(
         "--cache", type=Path, default=None, help="pickle of measured scenarios: resume from it, extend it"
     )
     args = parser.parse_args()
-    REFINE, REFINE_LEVELS = not args.no_refine, args.refine_levels
+    REFINE, EXTRA_LEVELS = not args.no_refine, args.extra_levels
     out: Path = args.output
     out.mkdir(parents=True, exist_ok=True)
 

@@ -85,7 +85,7 @@ def test_refinement_under_acceleration_limits_holds_them_between_nodes() -> None
     re-timing of the refined path loses little against the NLP's own duration, and the
     refined motion keeps the limits when differentiated numerically."""
     scenario = fp.load_scenario(SCENARIOS / "accel-limits.yaml")
-    refined = fp.plan(scenario, refine=True)
+    refined = fp.plan(scenario, PlannerOptions(refine_levels=0), refine=True)
     info = refined.stats["refine"]
     assert refined.success and info["used"]
     assert refined.T < info["T_two_step"]

@@ -126,14 +126,16 @@ def write_plan_outputs(plan: Plan, outdir: str | Path, animate: bool = False) ->
     return written
 
 
-def _run_plan(scenario: Scenario, output: str, animate: bool, refine: bool = False, levels: int = 0) -> int:
+def _run_plan(
+    scenario: Scenario, output: str, animate: bool, refine: bool = False, levels: int | None = None
+) -> int:
     from .planning.planner import PlannerOptions, plan
 
     def progress(line: str) -> None:
         print(line, flush=True)
 
-    options = PlannerOptions(refine_levels=levels)
-    result = plan(scenario, options, progress=progress, refine=refine or levels > 0)
+    options = PlannerOptions() if levels is None else PlannerOptions(refine_levels=levels)
+    result = plan(scenario, options, progress=progress, refine=refine or bool(levels))
     if not result.success:
         print(f"error: no feasible plan ({result.status}): {result.message}", file=sys.stderr)
         return EXIT_INFEASIBLE
@@ -171,9 +173,10 @@ def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
         "--refine-levels",
         metavar="N",
         type=int,
-        default=0,
-        help="refine N more times on ever finer splines, a knot inserted in every span each time "
-        "(implies --refine; default: %(default)s)",
+        default=None,
+        help="refine N more times on ever finer splines, a knot inserted in every span each time, "
+        "while T improves and the budget lasts (implies --refine when N > 0; default: "
+        "PlannerOptions.refine_levels)",
     )
     parser.set_defaults(func=cmd_plan)
 

@@ -71,8 +71,10 @@ class PlannerOptions:
         Wall-clock budget of the joint refinement (``plan(..., refine=True)``) [s].
     refine_levels : int
         Further refinements on ever finer splines (a knot inserted in every span each
-        time), each from the best plan of the previous one; 0 refines on step 1's spline
-        only. A smooth spline approaches a bang-bang turn rate only with more knots.
+        time), each from the best plan of the previous one, while each improves T and the
+        budget lasts; 0 refines on step 1's spline only. A smooth spline approaches a
+        bang-bang turn rate only with more knots: at the 60 s budget, two levels took
+        slalom from 4.1% above the direct transcription's T to 0.02% (``bench/compare.py``).
     """
 
     n_grid: int = 80
@@ -81,7 +83,7 @@ class PlannerOptions:
     n_samples: int = 1001
     max_repairs: int = 3
     refine_time_limit: float = 60.0
-    refine_levels: int = 0
+    refine_levels: int = 2
 
     def __post_init__(self) -> None:
         for name, minimum in (

@@ -141,6 +141,7 @@ def refine_path(
             extra = np.unique(np.vstack([extra, problem.missing_pairs(P, pairs)[0]]), axis=0)
         pairs = np.vstack([pairs, extra])
         start, w0 = P, w  # warm start: this round's path and rates, or a safe part of them
+        mu_init = WARM_MU_INIT  # a start at or near an optimum, as on a finer level
     status = str(stats.get("return_status", "unknown"))
     if status == "User_Requested_Stop":  # only the deadline stops a solve
         status = "Maximum_WallTime_Exceeded"
@@ -205,8 +206,13 @@ def subdivided(problem: GeometricProblem, path: BSplinePath) -> tuple[GeometricP
 #: optimum (T drops by up to 30%): a larger barrier than step 1's suits it better (measured
 #: on the benchmark scenarios: 1e-3 against 1e-4 and an adaptive barrier).
 MU_INIT = 1e-3
-#: IPOPT's initial barrier from an optimum on a coarser spline, where a large barrier first
-#: pushes the start away from its active limits. Measured with two finer levels and a 240 s
+#: IPOPT's initial barrier from an optimum on a coarser spline, and in every round after the
+#: first (from the previous round's optimum, or a safe blend towards it), where a large
+#: barrier first pushes the start away from its active limits: in default's second round at
+#: 1e-3, T rose from 0.634 s to 1.05 s before coming back. Later rounds from 1e-6 instead of
+#: 1e-3, on step 1's spline (one run each): default 0.62061 -> 0.62019 s, random-16
+#: 1.4295 s at the 60 s budget -> 1.41324 s in 40 s, random-32 1.90361 s at the budget ->
+#: 1.90285 s in 46 s, the other six unchanged. Finer levels, measured with two and a 240 s
 #: budget: from 1e-3 to 1e-6, default's first finer level went from a failed restoration to
 #: 0.62001 s and its second to 0.61907 s, two-blocks from 0.60924 s to 0.60908 s, and
 #: slalom from 3.20206 s in 172 s to 3.19564 s in 89 s (1e-5: two-blocks 0.60870 s, but

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 from unittest import mock
@@ -573,3 +574,47 @@ def test_a_sharp_turn_longer_than_a_solved_class_is_not_solved_again() -> None:
     solved, _, _ = planner_module._solve_candidate(scenario, model, obstacles, candidate, opts)
     assert solved.success and solved.length > given_up.length
     assert solved.iterations > given_up.iterations  # the re-solve with the rows ran
+
+
+def test_a_path_that_step_2_finds_turning_back_is_solved_again_on_a_finer_grid() -> None:
+    """Step 2's repair branch: where step 2 reports that the path turns back between grid
+    points (``requires_pulling``), step 1 is solved again from that path on a grid twice as
+    fine. The report is injected once into the real step 2 on two-blocks; the repaired plan
+    is then checked here like the others: geometry on 20001 path samples, limits on its
+    trajectory, and the ends."""
+    scenario = FEASIBLE["two-blocks"]()
+    unrepaired = fp.plan(scenario)
+    real = planner_module._timed
+    timed_paths: list[Any] = []
+
+    def turning_back_once(*args: Any, **kwargs: Any) -> Any:
+        timing, law, scale = real(*args, **kwargs)
+        timed_paths.append(args[2])
+        if len(timed_paths) == 1:
+            injected = replace(
+                timing, success=False, status="requires_pulling", message="(injected) turns back"
+            )
+            return injected, None, scale
+        return timing, law, scale
+
+    lines: list[str] = []
+    with mock.patch.object(planner_module, "_timed", turning_back_once):
+        plan = fp.plan(scenario, progress=lines.append)
+    assert plan.success and plan.trajectory is not None
+    assert any(
+        line.startswith("step 2 (timing): (injected) turns back; re-solving step 1 on a finer grid")
+        for line in lines
+    ), lines
+    assert len(timed_paths) == 2
+    assert plan.stats["geometric"]["n_grid"] > unrepaired.stats["geometric"]["n_grid"]
+    model = scenario.model()
+    tol = RTOL * max(model.width, model.length)
+    _check_geometry(scenario, _dense_states(plan), tol)
+    traj, lim = plan.trajectory, scenario.pusher
+    assert np.abs(traj.v_p).max() <= lim.max_speed * (1 + RTOL)
+    assert np.abs(traj.omega_p).max() <= lim.max_turn_rate * (1 + RTOL)
+    assert traj.v_n.min() >= -1e-12 * lim.max_speed
+    assert np.abs(traj.c).max() <= 0.5 * model.width * (1 + RTOL)
+    np.testing.assert_allclose(
+        traj.states[[0, -1], :2], [scenario.start.position, scenario.goal.position], atol=tol
+    )

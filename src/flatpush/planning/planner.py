@@ -460,6 +460,11 @@ def _refined(
                 break
             report2 = verify(scenario, ref.path, law2, _fine(problem.tau), 10 * opts.n_timing + 1)
             attempt.update(T_refined=law2.T, verified=report2.ok)
+            say(
+                f"refinement level {level} ({problem.n_control} control points): {ref.status} in "
+                f"{ref.iterations} iterations, T = {law2.T:.4f} s, "
+                f"{'verified' if report2.ok else 'not verified'} ({time.perf_counter() - t0:.1f} s)"
+            )
             if report2.ok:
                 if law2.T < best[1].T:
                     best = (ref.path, law2, timing2, report2)

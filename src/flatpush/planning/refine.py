@@ -99,7 +99,8 @@ def refine_path(
         iterate is returned (unsuccessful, but the planner still re-times and verifies it).
     from_optimum : bool
         Whether ``path`` is already a refined optimum, on a coarser spline (the planner's
-        finer levels): IPOPT then starts with a small barrier (:data:`WARM_MU_INIT`).
+        finer levels): IPOPT then starts with a small barrier (:data:`WARM_MU_INIT`), as
+        it does in every round after the first anyway.
 
     Returns
     -------
@@ -204,7 +205,11 @@ def subdivided(problem: GeometricProblem, path: BSplinePath) -> tuple[GeometricP
 
 #: IPOPT's initial barrier from a two-step plan. The start is feasible but far from the
 #: optimum (T drops by up to 30%): a larger barrier than step 1's suits it better (measured
-#: on the benchmark scenarios: 1e-3 against 1e-4 and an adaptive barrier).
+#: on the benchmark scenarios: 1e-3 against 1e-4 and an adaptive barrier; again at 4a60d65,
+#: one run each: 1e-4 reached a better T on two-blocks and random-4 and was faster on the
+#: random fields (3e-4: two-blocks alike), but both were worse on accel-limits, and default
+#: ran out of budget at 1e-4 (3e-4: 0.62046 s against 0.62019 s) and failed in restoration
+#: at 1e-5).
 MU_INIT = 1e-3
 #: IPOPT's initial barrier from an optimum on a coarser spline, and in every round after the
 #: first (from the previous round's optimum, or a safe blend towards it), where a large

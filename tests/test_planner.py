@@ -331,7 +331,10 @@ def test_pusher_touches_the_pushed_face(planned: Callable[[str], fp.Plan], name:
 @pytest.mark.parametrize("name", NAMES)
 def test_limits_hold_on_the_trajectory(planned: Callable[[str], fp.Plan], name: str) -> None:
     """(c) from the trajectory's columns; accelerations by finite differences."""
-    plan = planned(name)
+    _check_limits(planned(name))
+
+
+def _check_limits(plan: fp.Plan) -> None:
     traj, lim, model = plan.trajectory, plan.scenario.pusher, plan.scenario.model()
     assert traj is not None
     assert np.abs(traj.v_p).max() <= lim.max_speed * (1 + RTOL)
@@ -610,11 +613,8 @@ def test_a_path_that_step_2_finds_turning_back_is_solved_again_on_a_finer_grid()
     model = scenario.model()
     tol = RTOL * max(model.width, model.length)
     _check_geometry(scenario, _dense_states(plan), tol)
-    traj, lim = plan.trajectory, scenario.pusher
-    assert np.abs(traj.v_p).max() <= lim.max_speed * (1 + RTOL)
-    assert np.abs(traj.omega_p).max() <= lim.max_turn_rate * (1 + RTOL)
-    assert traj.v_n.min() >= -1e-12 * lim.max_speed
-    assert np.abs(traj.c).max() <= 0.5 * model.width * (1 + RTOL)
+    _check_limits(plan)
+    traj = plan.trajectory
     np.testing.assert_allclose(
         traj.states[[0, -1], :2], [scenario.start.position, scenario.goal.position], atol=tol
     )

@@ -141,7 +141,7 @@ def speed_profile(v: float, length: float, accel: float) -> tuple[NDArray[np.flo
     speeds = np.minimum(v, accel * np.minimum(tm, t_total - tm)).clip(0.0)
     # rescale so that the pusher covers the length exactly
     speeds *= length / (speeds.sum() * DT_CTRL)
-    return tm, speeds
+    return np.asarray(tm, dtype=np.float64), np.asarray(speeds, dtype=np.float64)
 
 
 def run_push(push: Push, v: float, settings: MujocoSettings, model: SliderPusher = SLIDER) -> dict[str, Any]:
@@ -313,7 +313,7 @@ def speed_study(speeds: list[float]) -> dict[str, Any]:
     return out
 
 
-CONVERGENCE = [
+CONVERGENCE: list[tuple[str, dict[str, Any]]] = [
     ("default: dt 1 ms, tc 4 ms, 7x7, elliptic, sprung", {}),
     ("dt 2 ms (tc 8 ms)", {"timestep": 2e-3, "contact_timeconst": 8e-3}),
     ("dt 1 ms (tc 8 ms)", {"timestep": 1e-3, "contact_timeconst": 8e-3}),

@@ -16,6 +16,7 @@ from flatpush.errors import InvalidInputError
 from flatpush.figures import FIGURE_NAMES, make_figures
 from flatpush.geometry import slider_outline
 from flatpush.plotting import (
+    LimitSpec,
     draw_polygons,
     draw_pusher,
     draw_slider,
@@ -157,11 +158,13 @@ def test_plot_profiles_limits_drawn_once(model: SliderPusher) -> None:
     traj = trajectory_from_path(model, p, path_time(p), n=101)
     fig, _ = new_figure(0)
     axes = profile_axes(fig)
-    limits = {"v_p": 1.5, "omega_p": 5.0, "v_n": (0.0, None)}
+    limits: dict[str, LimitSpec] = {"v_p": 1.5, "omega_p": 5.0, "v_n": (0.0, None)}
     plot_profiles(traj, model, limits, axes, label="a")
     plot_profiles(traj, model, limits, axes, label="b")
     levels = {
-        name: sorted(float(line.get_ydata()[0]) for line in ax.lines if line.get_gid() == "flatpush-limit")
+        name: sorted(
+            float(np.asarray(line.get_ydata())[0]) for line in ax.lines if line.get_gid() == "flatpush-limit"
+        )
         for name, ax in axes.items()
     }
     assert all(len([ln for ln in ax.lines if ln.get_gid() is None]) == 2 for ax in axes.values())

@@ -7,6 +7,7 @@ import math
 
 import casadi
 import numpy as np
+import numpy.typing as npt
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -33,7 +34,7 @@ U = {name: i for i, name in enumerate(INPUT_NAMES)}
 ANGLES = [S["theta_s"], S["theta_p"]]
 
 
-def _wrap(angle: np.ndarray) -> np.ndarray:
+def _wrap(angle: npt.ArrayLike) -> np.ndarray:
     """Angle into (-pi, pi]: compare headings modulo 2 pi."""
     return np.angle(np.exp(1j * np.asarray(angle)))
 
@@ -120,6 +121,7 @@ def test_theta_s_is_the_direction_of_motion_along_example_paths(number: int) -> 
     m = fp.SliderPusher(1.0, 1.0, 0.2)
     p = example_path(number)
     traj = fp.trajectory_from_path(m, p, path_time(p), n=2001)
+    assert traj.tau is not None
     vel = p(traj.tau, 1)
     unit = vel / np.hypot(vel[:, 0], vel[:, 1])[:, None]
     assert_allclose(np.column_stack([-np.sin(traj.theta_s), np.cos(traj.theta_s)]), unit, atol=1e-13)
@@ -317,7 +319,8 @@ def test_states_invariant_inputs_linear_in_tau_dot(
 
 def test_time_derivatives_from_path_exact_for_polynomials() -> None:
     """Chain rule to order 4 against exact polynomial composition zeta(tau(t))."""
-    path = BSplinePath.from_waypoints([[0, 0], [1, 0.5], [2, 1], [2.5, 2], [2, 3], [1, 3.2]])
+    waypoints: list[list[float]] = [[0, 0], [1, 0.5], [2, 1], [2.5, 2], [2, 3], [1, 3.2]]
+    path = BSplinePath.from_waypoints(waypoints)
     assert path.breakpoints().size == 2  # one polynomial piece of degree 5
     grid = np.linspace(0.0, 1.0, 31)
     px = Polynomial.fit(grid, path(grid)[:, 0], 5, domain=[0, 1], window=[0, 1])

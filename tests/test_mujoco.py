@@ -10,6 +10,9 @@ from __future__ import annotations
 
 import importlib.util
 import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pytest
@@ -26,6 +29,9 @@ from flatpush.execution.mujoco_sim import (
 )
 from flatpush.model import dk_rates
 
+if TYPE_CHECKING:  # imported where used at run time (see the fixture mujoco_sim)
+    from flatpush.execution.mujoco_sim import MujocoSimulator
+
 MODEL = fp.SliderPusher(1.0, 1.0, 0.2)
 # Not pytest.importorskip("mujoco"): importing mujoco here first would fix its GL backend
 # before flatpush can choose the headless one (MUJOCO_GL=egl).
@@ -36,7 +42,7 @@ SLOW_PUSH_BOUND_COULOMB = 0.005  # of path length, at 0.1 m/s
 SLOW_PUSH_BOUND_DK = 0.02  # of path length, eq. (dk) with the grid's limit-surface beta
 
 
-def _rollout(beta_of_c, x0: np.ndarray, s: np.ndarray) -> np.ndarray:  # type: ignore[no-untyped-def]
+def _rollout(beta_of_c: Callable[[float], float], x0: np.ndarray, s: np.ndarray) -> np.ndarray:
     """Eq. (dk) for a pusher moving straight at unit speed, sampled at arc lengths s."""
 
     def rhs(_: float, y: np.ndarray) -> list[float]:
@@ -118,7 +124,7 @@ def test_settings_validation() -> None:
 
 
 @pytest.fixture(scope="module")
-def mujoco_sim():  # type: ignore[no-untyped-def]
+def mujoco_sim() -> MujocoSimulator:
     from flatpush.execution.mujoco_sim import MujocoSimulator
 
     return MujocoSimulator(MODEL, grid=5)
@@ -126,7 +132,7 @@ def mujoco_sim():  # type: ignore[no-untyped-def]
 
 @needs_mujoco
 @pytest.mark.mujoco
-def test_slow_push_error_below_bound(mujoco_sim) -> None:  # type: ignore[no-untyped-def]
+def test_slow_push_error_below_bound(mujoco_sim: MujocoSimulator) -> None:
     """A 0.5 m straight push at 0.1 m/s from c = 0.05: MuJoCo against the models."""
     sim = mujoco_sim
     x0 = np.array([0.0, 0.0, 0.0, 0.05])
@@ -160,7 +166,7 @@ def test_slow_push_error_below_bound(mujoco_sim) -> None:  # type: ignore[no-unt
 
 @needs_mujoco
 @pytest.mark.mujoco
-def test_protocol_and_kinematic_pusher(mujoco_sim) -> None:  # type: ignore[no-untyped-def]
+def test_protocol_and_kinematic_pusher(mujoco_sim: MujocoSimulator) -> None:
     from flatpush.execution.base import PushSimulator
 
     sim = mujoco_sim
@@ -213,7 +219,7 @@ def test_obstacle_contacts_are_counted() -> None:
 
 @needs_mujoco
 @pytest.mark.mujoco
-def test_render_gif_reports_its_backend(tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_render_gif_reports_its_backend(tmp_path: Path) -> None:
     from flatpush.execution.mujoco_sim import MujocoSimulator, render_gif
 
     sim = MujocoSimulator(MODEL, grid=3)
@@ -237,7 +243,9 @@ def test_render_gif_reports_its_backend(tmp_path) -> None:  # type: ignore[no-un
 
 
 @pytest.mark.mujoco
-def test_cli_execute_in_mujoco_reports_contacts_and_speed(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+def test_cli_execute_in_mujoco_reports_contacts_and_speed(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     """A fast plan in MuJoCo: the CLI says it is beyond the quasi-static range and how to slow
     it, and execution.json carries MuJoCo's own obstacle-contact count."""
     import json

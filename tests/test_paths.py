@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -132,7 +133,7 @@ def test_clamped_uniform_knots() -> None:
     ("make", "tol"),
     [(lambda: example_path(1), 1e-11), (lambda: example_path(3), 1e-11), (figure_eight_path, 1e-10)],
 )
-def test_arc_length_against_quad(make, tol: float) -> None:  # type: ignore[no-untyped-def]
+def test_arc_length_against_quad(make: Callable[[], FlatPath], tol: float) -> None:
     p = make()
     lo, hi = p.domain
     knots = p.breakpoints()
@@ -162,7 +163,7 @@ def test_ellipse_length() -> None:
 
 
 @pytest.mark.parametrize("make", [lambda: example_path(1), lambda: example_path(3), figure_eight_path])
-def test_tau_from_arc_length_inverts(make) -> None:  # type: ignore[no-untyped-def]
+def test_tau_from_arc_length_inverts(make: Callable[[], FlatPath]) -> None:
     p = make()
     tau = np.linspace(*p.domain, 37)
     s = p.arc_length(tau)

@@ -29,7 +29,7 @@ from flatpush.flatness import states_inputs_along_path  # noqa: E402
 from flatpush.geometry import slider_outline  # noqa: E402
 from flatpush.planning.geometric import GeometricOptions, GeometricProblem  # noqa: E402
 from flatpush.planning.obstacles import Obstacles  # noqa: E402
-from flatpush.planning.planner import PlannerOptions, plan  # noqa: E402
+from flatpush.planning.planner import Plan, PlannerOptions, plan  # noqa: E402
 from flatpush.planning.scenario import Scenario, parse_scenario  # noqa: E402
 from flatpush.planning.timeopt import optimal_timing  # noqa: E402
 
@@ -85,6 +85,7 @@ def test_direct_transcription_satisfies_the_constraints(direct: tuple[Scenario, 
     assert np.max(np.abs(w_p)) <= lim.max_turn_rate * (1 + TOL)
     assert np.min(v_n) >= -TOL
     if r.accel:
+        assert lim.max_accel is not None and lim.max_angular_accel is not None
         assert np.max(np.abs(r.controls[:, 0])) <= lim.max_accel * (1 + TOL)
         assert np.max(np.abs(r.controls[:, 1])) <= lim.max_angular_accel * (1 + TOL)
         assert np.allclose(r.states[[0, -1], 5:], 0.0)  # at rest at both ends
@@ -123,22 +124,24 @@ def test_direct_check_flags_a_collision(direct: tuple[Scenario, DirectResult]) -
 
 
 @pytest.fixture(scope="module")
-def flat_plan() -> object:
+def flat_plan() -> Plan:
     return plan(_scenario(), COARSE)
 
 
-def test_flatpush_passes_the_independent_check(flat_plan: object) -> None:
+def test_flatpush_passes_the_independent_check(flat_plan: Plan) -> None:
     assert flat_plan.success
     assert check_plan(flat_plan).ok
 
 
-def test_toppra_peer_times_the_plan_within_the_limits(flat_plan: object) -> None:
+def test_toppra_peer_times_the_plan_within_the_limits(flat_plan: Plan) -> None:
     sc = _scenario()
     path = flat_plan.path
+    assert path is not None and flat_plan.geometric is not None
     r = solve_toppra(sc, path, COARSE.n_timing, 10 * flat_plan.geometric.n_grid + 1)
     assert r.success and r.report is not None and r.report.ok
     ours = optimal_timing(sc.model(), path, timing_limits(sc), n_grid=COARSE.n_timing)
     assert r.T == pytest.approx(ours.T, rel=1e-3)
+    assert r.time_law is not None
     t = np.linspace(0.0, r.time_law.T, 4001)
     _, inputs = states_inputs_along_path(
         sc.model(), path.derivatives(r.time_law.tau(t)), r.time_law.tau_dot(t)

@@ -86,7 +86,7 @@ def test_plot_plan_draws_obstacles_paths_and_bodies(real_plan: Plan, tmp_path: P
         if isinstance(c, PolyCollection) and c.get_gid() != OBSTACLE_GID and len(c.get_paths()) == 5
     ]
     assert len(sliders) == 1
-    corners = sliders[0].get_paths()[0].vertices[:4]
+    corners = np.asarray(sliders[0].get_paths()[0].vertices)[:4]
     sides = np.hypot(*np.diff(corners, axis=0).T)
     model = real_plan.scenario.model()
     np.testing.assert_allclose(sorted(sides), sorted([model.width, model.width, model.length]), atol=1e-12)
@@ -121,7 +121,7 @@ def test_plot_plan_profiles_axes_and_limits(real_plan: Plan, accel_plan: Plan, t
     fig = plot_plan_profiles(real_plan)
     assert len(fig.axes) == 7  # theta_s, c, theta_p | v_t, v_n, v_p, omega_p
     limits = sorted(
-        float(line.get_ydata()[0])  # type: ignore[index]
+        float(np.asarray(line.get_ydata())[0])
         for ax in fig.axes
         for line in ax.get_lines()
         if line.get_color() == LIMIT_COLOR
@@ -142,12 +142,16 @@ def test_plot_plan_profiles_axes_and_limits(real_plan: Plan, accel_plan: Plan, t
     fig = plot_plan_profiles(accel_plan)
     assert len(fig.axes) == 9  # plus dv_p/dt and domega_p/dt
     accel_axes = fig.axes[-2:]
-    levels = [sorted(float(line.get_ydata()[0]) for line in ax.get_lines()[1:]) for ax in accel_axes]  # type: ignore[index]
+    levels = [
+        sorted(float(np.asarray(line.get_ydata())[0]) for line in ax.get_lines()[1:]) for ax in accel_axes
+    ]
     assert levels == [[-3000.0, 3000.0], [-900.0, 900.0]]
     # the panels plot the finite differences of the trajectory's v_p and omega_p
     traj = accel_plan.trajectory
     assert traj is not None
-    np.testing.assert_allclose(accel_axes[0].get_lines()[0].get_ydata(), np.gradient(traj.v_p, traj.t))
+    np.testing.assert_allclose(
+        np.asarray(accel_axes[0].get_lines()[0].get_ydata()), np.gradient(traj.v_p, traj.t)
+    )
     assert save_figure(fig, tmp_path / "profiles_accel.png", dpi=60).read_bytes()[:8] == PNG_SIGNATURE
 
 

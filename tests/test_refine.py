@@ -161,7 +161,7 @@ def test_a_round_that_crossed_a_piece_restarts_from_the_furthest_safe_blend() ->
     P0 = np.column_stack([np.linspace(0.0, 3.0, n), np.zeros(n)])
     P1 = P0 + np.array([0.0, 0.8])
     problem = GeometricProblem(
-        model, (0.0, 0.0, None), (3.0, 0.0, None), Obstacles.from_vertices([square]), 0.0, None, n
+        model, (0.0, 0.0, None), (3.0, 0.0, None), Obstacles.from_vertices([np.asarray(square)]), 0.0, None, n
     )
     w0, w1 = np.full(problem.tau.size, 1.0), np.full(problem.tau.size, 3.0)
     no_lines = np.empty((0, 2), dtype=np.intp)

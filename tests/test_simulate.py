@@ -2,14 +2,21 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import TypedDict
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from numpy.typing import NDArray
 
 import flatpush as fp
 from flatpush.paths import example_path
-from flatpush.simulate import InputSignal, white_noise
+from flatpush.simulate import Hold, InputSignal, white_noise
 from flatpush.timing import path_time
+
+# the type of the ``exact_inputs`` fixture (conftest.py)
+ExactInputs = Callable[..., Callable[[float], NDArray[np.float64]]]
 
 
 def _path_size(path: fp.FlatPath) -> float:
@@ -27,7 +34,9 @@ def _states_error(sim: np.ndarray, ref: np.ndarray, size: float) -> np.ndarray:
 
 
 @pytest.mark.parametrize("number", [1, 2, 3])
-def test_round_trip_contact_inputs(square_model: fp.SliderPusher, exact_inputs, number: int) -> None:  # type: ignore[no-untyped-def]
+def test_round_trip_contact_inputs(
+    square_model: fp.SliderPusher, exact_inputs: ExactInputs, number: int
+) -> None:
     m = square_model
     p = example_path(number, T=20.0)
     law = path_time(p)
@@ -40,11 +49,12 @@ def test_round_trip_contact_inputs(square_model: fp.SliderPusher, exact_inputs, 
     err = _states_error(res.states, ref.slider_states, _path_size(p))
     assert np.all(err < 1e-6), err
     # the flat path itself
+    assert ref.tau is not None
     assert np.max(np.hypot(*(res.states[:, :2] - p(ref.tau)).T)) < 1e-6 * _path_size(p)
     assert_allclose(res.inputs, ref.contact_inputs, atol=1e-12)
 
 
-def test_round_trip_pusher_inputs(square_model: fp.SliderPusher, exact_inputs) -> None:  # type: ignore[no-untyped-def]
+def test_round_trip_pusher_inputs(square_model: fp.SliderPusher, exact_inputs: ExactInputs) -> None:
     """Driven by (v_p, omega_p): more sensitive (open-loop pushing is unstable)."""
     m = square_model
     p = example_path(1, T=20.0)
@@ -65,7 +75,7 @@ def test_round_trip_pusher_inputs(square_model: fp.SliderPusher, exact_inputs) -
     assert_allclose(res.states[:, 4], ref.theta_p, atol=1e-6)
 
 
-def test_round_trip_starting_and_ending_at_rest(exact_inputs) -> None:  # type: ignore[no-untyped-def]
+def test_round_trip_starting_and_ending_at_rest(exact_inputs: ExactInputs) -> None:
     """A time law of the planner's kind, z = tau_dot^2 piecewise linear with z_0 = z_K = 0: the
     push starts and ends at rest (ERRATA 10)."""
     m = fp.SliderPusher(1.0, 1.0, 0.2, "limit_surface")
@@ -93,7 +103,7 @@ def test_round_trip_starting_and_ending_at_rest(exact_inputs) -> None:  # type: 
     assert np.all(_states_error(res.states[:, :4], ref.slider_states, _path_size(p)) < 1e-5)
 
 
-def test_round_trip_under_another_time_law(exact_inputs) -> None:  # type: ignore[no-untyped-def]
+def test_round_trip_under_another_time_law(exact_inputs: ExactInputs) -> None:
     """A law that never stops, with a varying rate: z piecewise linear and positive."""
     m = fp.SliderPusher(1.0, 1.0, 0.2, "uniform")
     p = example_path(3)
@@ -115,9 +125,11 @@ def ellipse_reference() -> tuple[fp.SliderPusher, fp.Trajectory]:
 
 
 @pytest.mark.parametrize(("hold", "tol"), [("linear", 1e-2), ("zoh", 0.2)])
-def test_sampled_inputs_with_holds(ellipse_reference, hold: str, tol: float) -> None:  # type: ignore[no-untyped-def]
+def test_sampled_inputs_with_holds(
+    ellipse_reference: tuple[fp.SliderPusher, fp.Trajectory], hold: Hold, tol: float
+) -> None:
     m, ref = ellipse_reference
-    sig = InputSignal.contact_from(ref, hold)  # type: ignore[arg-type]
+    sig = InputSignal.contact_from(ref, hold)
     assert sig.hold == hold
     res = fp.simulate(m, ref.slider_states[0], sig, t_eval=ref.t)
     assert res.status == "completed"
@@ -214,6 +226,14 @@ def test_straight_push_is_exact() -> None:
 # --- noise ------------------------------------------------------------------------------------
 
 
+class _NoiseOptions(TypedDict):
+    """The keyword arguments of :func:`flatpush.simulate` shared by the noisy rollouts below."""
+
+    noise_sigma: float
+    noise_intervals: int
+    t_eval: NDArray[np.float64]
+
+
 def test_noise_reproducible_with_seed() -> None:
     m = fp.SliderPusher(1.0, 1.0, 0.2)
     x0 = [0.0, 0.0, 0.2, 0.05]
@@ -221,7 +241,7 @@ def test_noise_reproducible_with_seed() -> None:
     def push(t: float) -> list[float]:
         return [0.05 * np.sin(t), 0.5]
 
-    kw = {"noise_sigma": 0.05, "noise_intervals": 100, "t_eval": np.linspace(0, 5, 201)}
+    kw: _NoiseOptions = {"noise_sigma": 0.05, "noise_intervals": 100, "t_eval": np.linspace(0, 5, 201)}
     a = fp.simulate(m, x0, push, (0.0, 5.0), seed=7, **kw)
     b = fp.simulate(m, x0, push, (0.0, 5.0), seed=7, **kw)
     c = fp.simulate(m, x0, push, (0.0, 5.0), seed=8, **kw)
@@ -253,7 +273,7 @@ def test_white_noise_is_piecewise_constant() -> None:
 # --- output times ---------------------------------------------------------------------------
 
 
-def test_noise_cells_without_output_times(ellipse_reference) -> None:  # type: ignore[no-untyped-def]
+def test_noise_cells_without_output_times(ellipse_reference: tuple[fp.SliderPusher, fp.Trajectory]) -> None:
     m, ref = ellipse_reference
     # 101 output times over 20 s (every 0.2 s) but 250 noise cells of 0.08 s: the paper's setting
     res = fp.simulate(

@@ -229,6 +229,7 @@ def test_time_laws_feed_trajectories(eight: FlatPath) -> None:
     m = fp.SliderPusher(1.0, 1.0, 0.2, "limit_surface")
     b = fp.trajectory_from_path(m, eight, trapezoidal_speed(eight, 7.0), t=np.linspace(0.5, 6.5, 301))
     tau = b.tau
+    assert tau is not None
     # states depend on tau only (compare at exactly the same tau)
     x_b, u_b = fp.states_inputs_along_path(m, eight.derivatives(tau), np.ones_like(tau))
     assert_allclose(b.states[:, [0, 1, 3, 4, 5]], x_b[:, [0, 1, 3, 4, 5]], atol=1e-12)

@@ -50,7 +50,7 @@ CASES: list[tuple[str, Callable[[], object], str]] = [
     ("width negative", lambda: fp.SliderPusher(-1.0, 1.0, 0.2), rf"^width: {POSITIVE}, got -1\.0$"),
     ("width nan", lambda: fp.SliderPusher(NAN, 1.0, 0.2), rf"^width: {POSITIVE}, got nan$"),
     ("width inf", lambda: fp.SliderPusher(INF, 1.0, 0.2), rf"^width: {POSITIVE}, got inf$"),
-    ("width string", lambda: fp.SliderPusher("1", 1.0, 0.2), rf"^width: {POSITIVE}, got '1'$"),
+    ("width string", lambda: fp.SliderPusher("1", 1.0, 0.2), rf"^width: {POSITIVE}, got '1'$"),  # type: ignore[arg-type]
     ("length zero", lambda: fp.SliderPusher(1.0, 0.0, 0.2), rf"^length: {POSITIVE}, got 0\.0$"),
     ("length negative", lambda: fp.SliderPusher(1.0, -2.0, 0.2), rf"^length: {POSITIVE}, got -2\.0$"),
     ("radius negative", lambda: fp.SliderPusher(1.0, 1.0, -0.1), rf"^pusher_radius: {NONNEG}, got -0\.1$"),
@@ -85,9 +85,9 @@ CASES: list[tuple[str, Callable[[], object], str]] = [
     ),
     (
         "rho not callable",
-        lambda: beta_from_pressure(1.0, 1.0, 1.0),
+        lambda: beta_from_pressure(1.0, 1.0, 1.0),  # type: ignore[arg-type]
         r"^rho: expected a callable rho\(qx, qy\)",
-    ),  # type: ignore[arg-type]
+    ),
     (
         "rho off centre",
         lambda: beta_from_pressure(lambda x, y: 1.0 + x, 1.0, 1.0),
@@ -322,7 +322,7 @@ def test_zero_speed_sample_is_located() -> None:
 def test_valid_edge_values_are_accepted() -> None:
     """The boundaries that are allowed: r = 0, integer sides, numpy scalars, a ramp of 1/2."""
     assert fp.SliderPusher(1, 2, 0).alpha == 1.0
-    assert fp.SliderPusher(np.float32(1.0), np.int64(1), np.float64(0.2)).width == 1.0
+    assert fp.SliderPusher(np.float32(1.0), np.int64(1), np.float64(0.2)).width == 1.0  # type: ignore[arg-type]
     assert trapezoidal_speed(P, 4.0, ramp=0.5).T == 4.0
     assert math.isfinite(beta_limit_surface(1e-6, 1.0))
     # zero speed only at a single, isolated sample is rejected, tiny but nonzero speed is not

@@ -444,7 +444,7 @@ class _Transcription:
         dU = (U[:, 1:] - U[:, :-1]) / ca.DM(scale)
         f = T + opts.regularisation * T0 * ca.sumsqr(dU) / n
         x = ca.veccat(X, U, T, H)
-        ipopt = (
+        ipopt: dict[str, Any] = (
             ipopt_options(opts.max_iter)
             if opts.tuned_ipopt
             else {
@@ -483,7 +483,8 @@ def _solve_candidate(
     act = max(model.width, model.length)
     pairs = near_pairs(model, tr.obstacles, corners, pusher, act, max(2, n // 10))
     H = separating_lines(tr.obstacles, corners, pusher, pairs)
-    iters, stats, size = 0, {}, (0, 0)
+    iters, size = 0, [0, 0]
+    stats: dict[str, Any] = {}
     xs = x0
     for _ in range(opts.max_rounds):
         xs, H, stats, *size = tr.solve(xs, pairs, H)

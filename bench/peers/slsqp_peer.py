@@ -125,9 +125,11 @@ def solve_slsqp(
         val = np.zeros(shape[0])
         nz = np.zeros(rows.size)
         buf, evaluate = fn.buffer()
-        buf.set_arg(0, memoryview(arg))
-        buf.set_res(0, memoryview(val))
-        buf.set_res(1, memoryview(nz))
+        # CasADi's stubs ask for a byte size as well; its documented Python form (and SWIG
+        # binding) takes the memoryview alone
+        buf.set_arg(0, memoryview(arg))  # type: ignore[call-arg, arg-type]
+        buf.set_res(0, memoryview(val))  # type: ignore[call-arg, arg-type]
+        buf.set_res(1, memoryview(nz))  # type: ignore[call-arg, arg-type]
         last: list[NDArray[np.float64]] = []
 
         def both(v: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -263,6 +263,30 @@ def test_negative_refine_levels_exits_2_and_writes_nothing(tmp_path: Path) -> No
     assert not out.exists()
 
 
+@pytest.mark.parametrize("budget", ["0", "-5"])
+def test_refine_budget_not_positive_exits_2_and_writes_nothing(tmp_path: Path, budget: str) -> None:
+    out = tmp_path / "out"
+    argv = ["plan", str(SCENARIOS / "two-blocks.yaml"), "-o", str(out), "--refine", "--refine-budget", budget]
+    code, _, err = _run(argv)
+    _assert_clean_error(code, err, 2, "PlannerOptions.refine_time_limit")
+    assert not out.exists()
+
+
+def test_refine_within_a_budget_writes_a_plan_no_slower(two_blocks: dict[str, Any], tmp_path: Path) -> None:
+    """``--refine --refine-budget 5``: the refinement stops at its budget, reports, and the
+    written plan is never slower than the two-step one."""
+    out = tmp_path / "refined"
+    code, stdout, err = _run(
+        ["plan", str(two_blocks["scenario"]), "-o", str(out), "--refine", "--refine-budget", "5"]
+    )
+    assert code == 0, err
+    assert "refinement: " in stdout and "two-step" in stdout, stdout
+    refined = json.loads((out / "plan.json").read_text(encoding="utf-8"))
+    two_step = json.loads((two_blocks["dir"] / "plan.json").read_text(encoding="utf-8"))
+    assert refined["success"] and refined["T"] <= two_step["T"] * (1 + 1e-12)
+    assert sorted(p.name for p in out.iterdir()) == sorted(OUTPUTS)
+
+
 def test_usage_errors_exit_2(tmp_path: Path) -> None:
     code, _, err = _run(["plan", str(SCENARIOS / "two-blocks.yaml")])  # no -o
     assert code == 2 and "-o/--output" in err and "Traceback" not in err

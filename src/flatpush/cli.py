@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
@@ -127,14 +128,23 @@ def write_plan_outputs(plan: Plan, outdir: str | Path, animate: bool = False) ->
 
 
 def _run_plan(
-    scenario: Scenario, output: str, animate: bool, refine: bool = False, levels: int | None = None
+    scenario: Scenario,
+    output: str,
+    animate: bool,
+    refine: bool = False,
+    levels: int | None = None,
+    budget: float | None = None,
 ) -> int:
     from .planning.planner import PlannerOptions, plan
 
     def progress(line: str) -> None:
         print(line, flush=True)
 
-    options = PlannerOptions() if levels is None else PlannerOptions(refine_levels=levels)
+    options = PlannerOptions()
+    if levels is not None:
+        options = replace(options, refine_levels=levels)
+    if budget is not None:
+        options = replace(options, refine_time_limit=budget)
     result = plan(scenario, options, progress=progress, refine=refine or bool(levels))
     if not result.success:
         print(f"error: no feasible plan ({result.status}): {result.message}", file=sys.stderr)
@@ -151,7 +161,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario)
     print(f"scenario {args.scenario}: {len(scenario.obstacles)} obstacle(s)", flush=True)
-    return _run_plan(scenario, args.output, args.animate, args.refine, args.refine_levels)
+    return _run_plan(scenario, args.output, args.animate, args.refine, args.refine_levels, args.refine_budget)
 
 
 def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
@@ -177,6 +187,13 @@ def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
         help="refine N more times on ever finer splines, a knot inserted in every span each time, "
         "while T improves and the budget lasts (implies --refine when N > 0; default: "
         "PlannerOptions.refine_levels)",
+    )
+    parser.add_argument(
+        "--refine-budget",
+        metavar="SECONDS",
+        type=float,
+        default=None,
+        help="wall-clock budget of the whole refinement (default: PlannerOptions.refine_time_limit, 60 s)",
     )
     parser.set_defaults(func=cmd_plan)
 

@@ -193,7 +193,7 @@ def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
         metavar="SECONDS",
         type=float,
         default=None,
-        help="wall-clock budget of the whole refinement (default: PlannerOptions.refine_time_limit, 60 s)",
+        help="wall-clock budget of the whole refinement, with --refine (default: PlannerOptions.refine_time_limit)",
     )
     parser.set_defaults(func=cmd_plan)
 

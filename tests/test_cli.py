@@ -258,18 +258,20 @@ def test_invalid_json_exits_2(tmp_path: Path) -> None:
 
 def test_negative_refine_levels_exits_2_and_writes_nothing(tmp_path: Path) -> None:
     out = tmp_path / "out"
-    code, _, err = _run(["plan", str(SCENARIOS / "two-blocks.yaml"), "-o", str(out), "--refine-levels", "-1"])
+    code, stdout, err = _run(
+        ["plan", str(SCENARIOS / "two-blocks.yaml"), "-o", str(out), "--refine-levels", "-1"]
+    )
     _assert_clean_error(code, err, 2, "PlannerOptions.refine_levels", "expected an integer >= 0")
-    assert not out.exists()
+    assert stdout == "" and not out.exists()
 
 
 @pytest.mark.parametrize("budget", ["0", "-5"])
 def test_refine_budget_not_positive_exits_2_and_writes_nothing(tmp_path: Path, budget: str) -> None:
     out = tmp_path / "out"
     argv = ["plan", str(SCENARIOS / "two-blocks.yaml"), "-o", str(out), "--refine", "--refine-budget", budget]
-    code, _, err = _run(argv)
+    code, stdout, err = _run(argv)
     _assert_clean_error(code, err, 2, "PlannerOptions.refine_time_limit")
-    assert not out.exists()
+    assert stdout == "" and not out.exists()  # rejected before the scenario is read
 
 
 def test_refine_within_a_budget_writes_a_plan_no_slower(two_blocks: dict[str, Any], tmp_path: Path) -> None:

@@ -26,7 +26,7 @@ from . import __version__
 from .errors import FlatpushError, InvalidInputError
 
 if TYPE_CHECKING:
-    from .planning.planner import Plan
+    from .planning.planner import Plan, PlannerOptions
     from .planning.scenario import Scenario
 
 __all__ = [
@@ -131,21 +131,15 @@ def _run_plan(
     scenario: Scenario,
     output: str,
     animate: bool,
+    options: PlannerOptions | None = None,
     refine: bool = False,
-    levels: int | None = None,
-    budget: float | None = None,
 ) -> int:
-    from .planning.planner import PlannerOptions, plan
+    from .planning.planner import plan
 
     def progress(line: str) -> None:
         print(line, flush=True)
 
-    options = PlannerOptions()
-    if levels is not None:
-        options = replace(options, refine_levels=levels)
-    if budget is not None:
-        options = replace(options, refine_time_limit=budget)
-    result = plan(scenario, options, progress=progress, refine=refine or bool(levels))
+    result = plan(scenario, options, progress=progress, refine=refine)
     if not result.success:
         print(f"error: no feasible plan ({result.status}): {result.message}", file=sys.stderr)
         return EXIT_INFEASIBLE
@@ -157,11 +151,17 @@ def _run_plan(
 
 def cmd_plan(args: argparse.Namespace) -> int:
     """Plan the push of a scenario file and write its outputs."""
+    from .planning.planner import PlannerOptions
     from .planning.scenario import load_scenario
 
+    options = PlannerOptions()  # checked before anything is read or printed
+    if args.refine_levels is not None:
+        options = replace(options, refine_levels=args.refine_levels)
+    if args.refine_budget is not None:
+        options = replace(options, refine_time_limit=args.refine_budget)
     scenario = load_scenario(args.scenario)
     print(f"scenario {args.scenario}: {len(scenario.obstacles)} obstacle(s)", flush=True)
-    return _run_plan(scenario, args.output, args.animate, args.refine, args.refine_levels, args.refine_budget)
+    return _run_plan(scenario, args.output, args.animate, options, args.refine or bool(args.refine_levels))
 
 
 def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:

@@ -58,7 +58,7 @@ RESULTS = ROOT / "bench" / "results"
 FIELD_SIZES = (2, 4, 8, 16, 32)
 GRID_SIZES = (40, 80, 160, 320)
 REFINE = True  # plan(..., refine=True) is measured too (--no-refine skips it)
-EXTRA_LEVELS = 0  # and once with PlannerOptions(refine_levels=...) (--extra-levels; -1: not)
+EXTRA_LEVELS = 0  # and once with PlannerOptions(refine_levels=...) (--extra-levels; -1: none)
 
 
 def scenarios(quick: bool = False) -> list[tuple[str, Scenario]]:
@@ -327,10 +327,11 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
     n_ok = sum(r.flat_ok for r in rows), sum(r.direct.result.success for r in rows)
     lines += ["", f"Success: flatpush {n_ok[0]}/{len(rows)}, direct transcription {n_ok[1]}/{len(rows)}.", ""]
     if REFINE and EXTRA_LEVELS >= 0:
+        defaults = PlannerOptions()
         lines += [
             "The refinement above uses the planner's defaults: after the refinement on step 1's spline, a knot",
             "is inserted in every span and the refinement runs again from the best plan, up to",
-            f"{PlannerOptions().refine_levels} times while it improves and the {PlannerOptions().refine_time_limit:g} s budget lasts. Here it is run once with",
+            f"{defaults.refine_levels} times while it improves and the {defaults.refine_time_limit:g} s budget lasts. Here it is run once with",
             f"`PlannerOptions(refine_levels={EXTRA_LEVELS})`. 'Levels run' counts the finer splines tried;",
             "'control points' is the finest spline's count.",
             "",

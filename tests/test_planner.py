@@ -588,12 +588,12 @@ def test_a_path_that_step_2_finds_turning_back_is_solved_again_on_a_finer_grid()
     scenario = FEASIBLE["two-blocks"]()
     unrepaired = fp.plan(scenario)
     real = planner_module._timed
-    timed_paths: list[Any] = []
+    statuses: list[str] = []  # the real step 2's, one per call
 
     def turning_back_once(*args: Any, **kwargs: Any) -> Any:
         timing, law, scale = real(*args, **kwargs)
-        timed_paths.append(args[2])
-        if len(timed_paths) == 1:
+        statuses.append(timing.status)
+        if len(statuses) == 1:
             injected = replace(
                 timing, success=False, status="requires_pulling", message="(injected) turns back"
             )
@@ -608,7 +608,7 @@ def test_a_path_that_step_2_finds_turning_back_is_solved_again_on_a_finer_grid()
         line.startswith("step 2 (timing): (injected) turns back; re-solving step 1 on a finer grid")
         for line in lines
     ), lines
-    assert len(timed_paths) == 2
+    assert len(statuses) == 2  # the injected report, then the repaired path's
     assert plan.stats["geometric"]["n_grid"] > unrepaired.stats["geometric"]["n_grid"]
     model = scenario.model()
     tol = RTOL * max(model.width, model.length)

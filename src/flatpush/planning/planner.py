@@ -453,18 +453,21 @@ def _refined(
                 "clearance_margin": margin,
             }
             info["attempts"].append(attempt)
-            if not np.all(np.isfinite(ref.path.control_points)):
-                break  # an unsuccessful solve's last iterate is still timed and verified
-            timing2, law2, _ = _timed(scenario, model, ref.path, opts)
+            head = (
+                f"refinement level {level} ({problem.n_control} control points): {ref.status} in "
+                f"{ref.iterations} iterations"
+            )
+            law2 = None
+            if np.all(np.isfinite(ref.path.control_points)):
+                # an unsuccessful solve's last iterate is still timed and verified
+                timing2, law2, _ = _timed(scenario, model, ref.path, opts)
             if law2 is None:
+                say(f"{head}, its path cannot be timed ({time.perf_counter() - t0:.1f} s)")
                 break
             report2 = verify(scenario, ref.path, law2, _fine(problem.tau), 10 * opts.n_timing + 1)
             attempt.update(T_refined=law2.T, verified=report2.ok)
-            say(
-                f"refinement level {level} ({problem.n_control} control points): {ref.status} in "
-                f"{ref.iterations} iterations, T = {law2.T:.4f} s, "
-                f"{'verified' if report2.ok else 'not verified'} ({time.perf_counter() - t0:.1f} s)"
-            )
+            verdict = "verified" if report2.ok else "not verified"
+            say(f"{head}, T = {law2.T:.4f} s, {verdict} ({time.perf_counter() - t0:.1f} s)")
             if report2.ok:
                 if law2.T < best[1].T:
                     best = (ref.path, law2, timing2, report2)

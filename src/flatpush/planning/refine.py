@@ -204,24 +204,19 @@ def subdivided(problem: GeometricProblem, path: BSplinePath) -> tuple[GeometricP
 # scenarios' first refinement, whose results are unchanged).
 
 #: IPOPT's initial barrier from a two-step plan. The start is feasible but far from the
-#: optimum (T drops by up to 30%): a larger barrier than step 1's suits it better (measured
-#: on the benchmark scenarios: 1e-3 against 1e-4 and an adaptive barrier; again at 4a60d65,
-#: one run each: 1e-4 reached a better T on two-blocks and random-4 and was faster on the
-#: random fields (3e-4: two-blocks alike), but both were worse on accel-limits, and default
-#: ran out of budget at 1e-4 (3e-4: 0.62046 s against 0.62019 s) and failed in restoration
-#: at 1e-5).
+#: optimum (T drops by up to 30%): a larger barrier than step 1's suits it better. At
+#: 4a60d65 (one run each), 1e-4 helped two-blocks and the random fields but hurt
+#: accel-limits, and default ran out of budget; 3e-4 and 1e-5, tried on four scenarios,
+#: were worse on default (1e-5: a failed restoration). README, "Against the peers".
 MU_INIT = 1e-3
-#: IPOPT's initial barrier from an optimum on a coarser spline, and in every round after the
-#: first (from the previous round's optimum, or a safe blend towards it), where a large
-#: barrier first pushes the start away from its active limits: in default's second round at
-#: 1e-3, T rose from 0.634 s to 1.05 s before coming back. Later rounds from 1e-6 instead of
-#: 1e-3, on step 1's spline (one run each): default 0.62061 -> 0.62019 s, random-16
-#: 1.4295 s at the 60 s budget -> 1.41324 s in 40 s, random-32 1.90361 s at the budget ->
-#: 1.90285 s in 46 s, the other six unchanged. Finer levels, measured with two and a 240 s
-#: budget: from 1e-3 to 1e-6, default's first finer level went from a failed restoration to
-#: 0.62001 s and its second to 0.61907 s, two-blocks from 0.60924 s to 0.60908 s, and
-#: slalom from 3.20206 s in 172 s to 3.19564 s in 89 s (1e-5: two-blocks 0.60870 s, but
-#: default's first finer level locally infeasible and slalom 3.22069 s).
+#: IPOPT's initial barrier from an optimum or near one: every round after the first (the
+#: previous round's optimum, or a safe blend towards it) and the finer levels (an optimum
+#: on the coarser spline). A large barrier first pushes such a start away from its active
+#: limits: in default's second round at 1e-3, T rose from 0.634 s to 1.05 s before coming
+#: back. From 1e-6 instead (one run each, at 4a60d65 for the rounds and 0c421d7 for the
+#: levels): default 0.62061 -> 0.62019 s on step 1's spline, random-16 and random-32
+#: converged within the 60 s budget instead of reaching it, and default's first finer
+#: level no longer failed in restoration.
 WARM_MU_INIT = 1e-6
 _REFINE_IPOPT = {
     "ipopt.tol": 1e-6,

@@ -188,3 +188,42 @@ def test_a_round_that_crossed_a_piece_restarts_from_the_furthest_safe_blend() ->
     # (lam = 0.3125), found to the bisection's 1/64
     assert 0.3125 - 1 / 64 <= lam < 0.3125
     assert clear(P) and not clear(P0 + (0.375 + 1 / 64) * (P1 - P0))
+
+
+def test_the_start_is_lowered_into_the_limits_only_where_they_are_exceeded() -> None:
+    """Rates on 6 nodes, three points inside each of the 5 cells: a speed limit node-wise,
+    a squared turn rate inside the cells exceeded in cell 2 only. The rates of that cell's
+    two nodes come down until it holds at the margin; the others keep theirs. An
+    acceleration-like limit exceeded anywhere lowers the whole profile instead."""
+    import casadi as ca
+
+    from flatpush.planning.refine import _into_limits
+
+    n_pts, margin = 6, 0.995
+    cell = np.repeat(np.arange(n_pts - 1), 3)
+    frac = np.tile([0.25, 0.5, 0.75], n_pts - 1)
+    x = ca.SX.sym("x", 2 + n_pts)  # two other variables, then the rates
+    w = x[2:]
+    z = w**2
+    z_in = (1 - ca.DM(frac)) * z[cell.tolist()] + ca.DM(frac) * z[(cell + 1).tolist()]
+    geo = np.where(cell == 2, 1.5, 0.5)  # the turn rate per unit rate, high in cell 2
+    lin = w * 0.9
+    vel = z_in * ca.DM(geo**2)
+    x0 = np.concatenate([[7.0, -7.0], np.ones(n_pts)])
+
+    def values(rates: np.ndarray, fn: ca.Function) -> list[np.ndarray]:
+        return [np.abs(np.asarray(v, dtype=float).ravel()) for v in fn(np.concatenate([x0[:2], rates]))]
+
+    only_vel = ca.Function("limits", [x], [lin, vel, ca.SX(0, 1)])
+    rates = _into_limits(only_vel, x0, cell, margin)
+    assert all(v.max(initial=0.0) <= margin * (1 + 1e-12) for v in values(rates, only_vel))
+    np.testing.assert_allclose(rates[[0, 1, 4, 5]], 1.0)
+    np.testing.assert_allclose(rates[[2, 3]], np.sqrt(margin) / 1.5)
+    np.testing.assert_allclose(x0[2:], 1.0)  # the start itself is left as it was
+
+    accel = ca.Function("limits", [x], [lin, vel, 1.2 * z_in])
+    rates = _into_limits(accel, x0, cell, margin)
+    peaks = [v.max() for v in values(rates, accel)]
+    assert max(peaks) <= margin * (1 + 1e-12)
+    assert peaks[2] == pytest.approx(margin)
+    np.testing.assert_allclose(rates[[0, 1, 4, 5]], rates[0])  # one factor for the whole profile

@@ -8,8 +8,9 @@ path rate ``w = tau_dot`` together, with every step-1 constraint (collisions,
 maps: ``v_p = w v_p_geo``, ``omega_p = w omega_geo`` (ERRATA 4). The rates live on step
 1's grid with its end cells halved towards the ends, and the duration is
 ``T = sum 2 h / (w_k + w_{k+1})``, exact for ``z = w^2`` linear in tau in each cell, both as
-in the exact timing. The velocity limits hold at the nodes and at three points inside every
-cell, the acceleration limits at those three, through
+in the exact timing (the cells' durations are variables of the NLP, tied to the rates). The
+velocity limits hold at the nodes and at three points inside every cell, the acceleration
+limits at those three, through
 ``du/dt = z du_geo/dtau + (dz/dtau / 2) u_geo`` with ``z`` linear in the cell; without the
 in-cell points the optimum hides peaks between the nodes. Separating lines are added where
 the path comes near new obstacle pieces, as in step 1.
@@ -147,10 +148,16 @@ def refine_path(
     if status == "User_Requested_Stop":  # only the deadline stops a solve
         status = "Maximum_WallTime_Exceeded"
     ok = (bool(stats.get("success", False)) or status == "Solved_To_Acceptable_Level") and extra.shape[0] == 0
-    T_est = float(np.sum(2.0 * np.diff(grid) / np.maximum(w[:-1] + w[1:], 1e-300)))
+    T_est = float(np.sum(_cell_times(grid, w)))
     return RefineResult(
         ok, status, BSplinePath(problem.knots, P, DEGREE), T_est, iterations, time.perf_counter() - t0
     )
+
+
+def _cell_times(grid: NDArray[np.float64], w: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The cells' durations [s], shape (n_pts - 1,), for the rates ``w`` on ``grid`` (``z =
+    w^2`` linear in tau in each cell)."""
+    return 2.0 * np.diff(grid) / np.maximum(w[:-1] + w[1:], 1e-300)
 
 
 def _backed_off(
@@ -177,6 +184,50 @@ def _backed_off(
         crossed = problem.missing_pairs(P0 + lam * (P1 - P0), pairs)[1]
         lo, hi = (lo, lam) if crossed else (lam, hi)
     return P0 + lo * (P1 - P0), w0 + lo * (w1 - w0)
+
+
+def _into_limits(
+    limits: ca.Function, x0: NDArray[np.float64], cell: NDArray[np.intp], margin: float = 0.995
+) -> NDArray[np.float64]:
+    """The start's path rates (the last ``n_pts`` entries of ``x0``), lowered where a limit
+    is exceeded until every one holds with ``margin``.
+
+    The two-step rates, interpolated onto the refinement grid, exceed the velocity limits
+    inside some cells (with ``z`` linear in a cell, the interpolation cuts the exact
+    timing's concave caps). Lowering the whole profile by its worst cell started default's
+    refinement at T = 1.10 s, from interpolated rates worth 0.84 s; lowered where exceeded,
+    they start it at 0.86 s. The velocity limits grow with each node's rate, so lowering
+    the rates of the offending nodes and cells' ends meets them in one pass. An acceleration limit also depends on the rates' differences (lowering single
+    nodes made dents that broke it further): what it still lacks is scaled globally.
+
+    Parameters
+    ----------
+    limits : casadi.Function
+        ``x -> (lin, vel, acc)``, the limits as ``|value| <= 1``: ``lin`` at the nodes (one
+        block of ``n_pts`` per limit, growing with the rate ``w``); ``vel`` (growing with
+        ``z = w^2``) and ``acc`` at the points inside the cells, one block of ``cell.size``
+        per limit, the point ``i`` of a block in cell ``cell[i]``.
+    x0 : ndarray, shape (n_x,)
+    cell : ndarray of int, shape (n_inner,)
+
+    Returns
+    -------
+    ndarray, shape (n_pts,)
+    """
+    x = x0.copy()
+    n_pts = int(cell.max()) + 2
+    lin, vel, _ = (np.abs(np.asarray(v, dtype=np.float64).ravel()) for v in limits(x))
+    scale = np.minimum(1.0, margin / np.maximum(lin.reshape(-1, n_pts).max(axis=0), 1e-300))
+    worst = np.zeros(n_pts - 1)
+    np.maximum.at(worst, np.tile(cell, vel.size // cell.size), vel)
+    in_cell = np.sqrt(np.minimum(1.0, margin / np.maximum(worst, 1e-300)))
+    scale[:-1] = np.minimum(scale[:-1], in_cell)
+    scale[1:] = np.minimum(scale[1:], in_cell)
+    x[-n_pts:] *= scale
+    peaks = [float(np.max(np.abs(np.asarray(v)), initial=0.0)) for v in limits(x)]
+    return x[-n_pts:] * min(
+        1.0, margin / max(peaks[0], 1e-300), *(np.sqrt(margin / max(p, 1e-300)) for p in peaks[1:])
+    )
 
 
 def subdivided(problem: GeometricProblem, path: BSplinePath) -> tuple[GeometricProblem, BSplinePath]:
@@ -282,7 +333,11 @@ def _solve(
     tau = problem.tau
     n_pts = grid.size
     W = ca.SX.sym("w", n_pts)
-    duration = ca.sum1(2.0 * ca.DM(np.diff(grid)) / (W[:-1] + W[1:]))
+    # the cells' durations are variables, tied to the rates by a bilinear equation, and the
+    # objective is their sum: written as the sum of 2 h / (w_k + w_k+1) directly, its
+    # curvature grows as 1 / w^3 towards the resting ends, and on default IPOPT stopped at
+    # the acceptable level after 551 iterations, against an optimum in 318 now (README)
+    dt = ca.SX.sym("dt", n_pts - 1)
     # every limit as |expression| / bound <= 1; the velocities grow with w, the squared
     # velocities and the accelerations with z = w^2. Inside the cells z is linear in tau, and
     # ``du/dt = z du_geo/dtau + (dz/dtau / 2) u_geo`` (the cells do not straddle knots, so the
@@ -310,6 +365,7 @@ def _solve(
         ca.vec(dj - ca.DM(csc_matrix(np.where(np.abs(m) > 1e-14, m, 0.0))) @ P_sym)
         for dj, m in zip(between, mats, strict=True)
     ]
+    lift.append(dt * (W[:-1] + W[1:]) - 2.0 * ca.DM(np.diff(grid)))
     Z_in0 = np.hstack([m @ control_points for m in mats])
     ex = flat_expressions([(dk[:, 0], dk[:, 1]) for dk in between[:5]], model.beta, model.alpha, ops=ca)
     # the unit-rate inputs at the timing grid's nodes, in its order
@@ -330,14 +386,12 @@ def _solve(
         for name, bound in accel:
             rate = ca.jtimes(ex[name][:n_in], lower, higher)
             quadratic.append((z_inner * rate + 0.5 * dz * ex[name][:n_in]) / bound)
-    x = ca.vertcat(nlp.x, ca.vec(Z_in), W)
-    x0 = np.concatenate([nlp.x0, Z_in0.ravel(order="F"), w0])
-    # The two-step rates, interpolated onto this grid, can exceed a limit a little (between
-    # the exact timing's nodes): start from them scaled into the limits.
+    x = ca.vertcat(nlp.x, ca.vec(Z_in), dt, W)
+    x0 = np.concatenate([nlp.x0, Z_in0.ravel(order="F"), np.zeros(n_pts - 1), w0])
     lin, quad = ca.vertcat(*linear), ca.vertcat(*quadratic)
-    peaks = ca.Function("peaks", [x], [ca.mmax(ca.fabs(lin)), ca.mmax(ca.fabs(quad))])
-    r_lin, r_quad = (float(v) for v in peaks(x0))
-    x0[-n_pts:] *= min(1.0, 0.995 / max(r_lin, 1e-300), np.sqrt(0.995 / max(r_quad, 1e-300)))
+    vel, acc = ca.vertcat(*quadratic[:2]), ca.vertcat(*quadratic[2:])
+    w0 = x0[-n_pts:] = _into_limits(ca.Function("limits", [x], [lin, vel, acc]), x0, k)
+    x0[-2 * n_pts + 1 : -n_pts] = _cell_times(grid, w0)
     n_lift = sum(e.numel() for e in lift)
     g = [nlp.g, *lift, lin, quad]
     lbg = [
@@ -356,7 +410,7 @@ def _solve(
     solver = ca.nlpsol(
         "refine",
         "ipopt",
-        {"x": x, "f": duration + 1e-3 * nlp.regularisation, "g": g_all},
+        {"x": x, "f": ca.sum1(dt) + 1e-3 * nlp.regularisation, "g": g_all},
         ipopt_options(max_iter)
         | _REFINE_IPOPT
         | {

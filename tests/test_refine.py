@@ -227,3 +227,37 @@ def test_the_start_is_lowered_into_the_limits_only_where_they_are_exceeded() -> 
     assert max(peaks) <= margin * (1 + 1e-12)
     assert peaks[2] == pytest.approx(margin)
     np.testing.assert_allclose(rates[[0, 1, 4, 5]], rates[0])  # one factor for the whole profile
+
+
+def test_the_refinement_nlp_keeps_its_start_feasible_when_its_speed_exceeds_step_1s_bounds() -> None:
+    """A straight push on a spline with two short knot spans at the start: its ``|zeta'|``
+    there exceeds step 1's bound (2.5 times the control polygon's length), so the NLP
+    made afresh excludes the start; with ``start_speeds`` every constraint holds at it."""
+    import casadi as ca
+
+    from flatpush.planning.geometric import GeometricProblem
+    from flatpush.planning.obstacles import Obstacles
+
+    knots = np.concatenate([np.zeros(6), [0.01, 0.02, 0.5], np.ones(6)])
+    n = knots.size - 6
+    P = np.column_stack([np.linspace(0.0, 3.0, n), np.zeros(n)])
+    problem = GeometricProblem(
+        fp.SliderPusher(0.2, 0.2, 0.05),
+        (0.0, 0.0, None),
+        (3.0, 0.0, None),
+        Obstacles.from_vertices([]),
+        0.0,
+        None,
+        n,
+        knot_vector=knots,
+    )
+    speed = np.linalg.norm(problem.basis[1] @ P, axis=1)
+    assert speed.max() > 2.5 * 3.0 * 1.1
+
+    def worst(start_speeds: bool) -> float:
+        nlp = problem.build(P, np.empty((0, 2), dtype=np.intp), orders=5, start_speeds=start_speeds)
+        g = np.asarray(ca.Function("g", [nlp.x], [nlp.g])(nlp.x0), dtype=float).ravel()
+        return float(np.max(np.maximum(nlp.lbg - g, 0.0) + np.maximum(g - nlp.ubg, 0.0)))
+
+    assert worst(False) > 1.0
+    assert worst(True) <= 1e-6

@@ -325,6 +325,7 @@ class GeometricProblem:
         pairs: NDArray[np.intp],
         hyperplanes: NDArray[np.float64] | None = None,
         orders: int = 3,
+        start_speeds: bool = False,
     ) -> GeometricNLP:
         """The constraints of step 1 as CasADi expressions, with an initial point.
 
@@ -340,6 +341,13 @@ class GeometricProblem:
         orders : int
             Path derivatives lifted at the grid points: 3 (zeta, zeta', zeta'') for the
             geometry, 5 to also express the inputs (for the joint refinement).
+        start_speeds : bool
+            Widen the bounds on ``|zeta'|`` (a regular parametrisation, relative to the
+            control polygon's length) to contain the start's. For the joint refinement: it
+            starts from optima, whose control polygons are shorter than their guesses', so
+            that the bounds made afresh could exclude them (on default's second finer level
+            by 0.8% of ``|zeta'|``, and IPOPT then left the optimum through its restoration
+            phase).
 
         Returns
         -------
@@ -395,7 +403,11 @@ class GeometricProblem:
             add(d[0] * e[1] - d[1] * e[0], 0.0, 0.0)
             add(d[0] * e[0] + d[1] * e[1], 1e-3 * length0, np.inf)
         # a regular parametrisation and the contact bound |c| <= a/2 (ERRATA 6)
-        add(s2, (0.25 * length0) ** 2, (2.5 * length0) ** 2)
+        speeds2 = np.array([0.25 * length0, 2.5 * length0]) ** 2
+        if start_speeds:
+            start2 = np.sum((basis[1] @ P0) ** 2, axis=1)
+            speeds2 = np.array([min(speeds2[0], start2.min()), max(speeds2[1], start2.max())])
+        add(s2, speeds2[0], speeds2[1])
         if opts.tangent_rows:
             # the tangent turns by at most the curvature bound times the arc between two
             # points (arc <= 1.1 chord): cos(turn) >= 1 - (kappa_max chord)^2 / 2, and never

@@ -327,7 +327,7 @@ def _solve(
     """One joint NLP: control points, path rates on ``grid`` (step 1's nodes among its
     own) and IPOPT's statistics."""
     model = problem.model
-    nlp = problem.build(control_points, pairs, orders=5)
+    nlp = problem.build(control_points, pairs, orders=5, start_speeds=True)
     d = nlp.derivs
     expr = flat_expressions([(dk[:, 0], dk[:, 1]) for dk in d], model.beta, model.alpha, ops=ca)
     tau = problem.tau

@@ -343,11 +343,11 @@ class GeometricProblem:
             geometry, 5 to also express the inputs (for the joint refinement).
         start_speeds : bool
             Widen the bounds on ``|zeta'|`` (a regular parametrisation, relative to the
-            control polygon's length) to contain the start's. For the joint refinement: it
-            starts from optima, whose control polygons are shorter than their guesses', so
-            that the bounds made afresh could exclude them (on default's second finer level
-            by 0.8% of ``|zeta'|``, and IPOPT then left the optimum through its restoration
-            phase).
+            control polygon's length) to contain the start's. For the joint refinement,
+            which starts from optima: their control polygons are shorter than their
+            guesses', and bounds made afresh from them can exclude them (default's
+            first-level optimum, at the second finer level, by 0.8% of ``|zeta'|``; IPOPT
+            then left it through its restoration phase).
 
         Returns
         -------

@@ -197,8 +197,9 @@ def _into_limits(
     timing's concave caps). Lowering the whole profile by its worst cell started default's
     refinement at T = 1.10 s, from interpolated rates worth 0.84 s; lowered where exceeded,
     they start it at 0.86 s. The velocity limits grow with each node's rate, so lowering
-    the rates of the offending nodes and cells' ends meets them in one pass. An acceleration limit also depends on the rates' differences (lowering single
-    nodes made dents that broke it further): what it still lacks is scaled globally.
+    the rates of the offending nodes and cells' ends meets them in one pass. An
+    acceleration limit also depends on the rates' differences (lowering single nodes made
+    dents that broke it further): what it still lacks is scaled globally.
 
     Parameters
     ----------
@@ -390,8 +391,8 @@ def _solve(
     x0 = np.concatenate([nlp.x0, Z_in0.ravel(order="F"), np.zeros(n_pts - 1), w0])
     lin, quad = ca.vertcat(*linear), ca.vertcat(*quadratic)
     vel, acc = ca.vertcat(*quadratic[:2]), ca.vertcat(*quadratic[2:])
-    w0 = x0[-n_pts:] = _into_limits(ca.Function("limits", [x], [lin, vel, acc]), x0, k)
-    x0[-2 * n_pts + 1 : -n_pts] = _cell_times(grid, w0)
+    w0 = _into_limits(ca.Function("limits", [x], [lin, vel, acc]), x0, k)
+    x0[-2 * n_pts + 1 :] = np.concatenate([_cell_times(grid, w0), w0])
     n_lift = sum(e.numel() for e in lift)
     g = [nlp.g, *lift, lin, quad]
     lbg = [

@@ -261,3 +261,35 @@ def test_the_refinement_nlp_keeps_its_start_feasible_when_its_speed_exceeds_step
 
     assert worst(False) > 1.0
     assert worst(True) <= 1e-6
+
+
+def test_the_monitor_keeps_the_best_iterate_that_meets_every_bound_and_stops_at_the_deadline() -> None:
+    """Iterates of min x0 + x1 subject to x0 x1 >= 1, x >= 0 offered in turn: the lowest
+    objective among the feasible ones is kept, a lower but infeasible one is not, and the
+    stop flag rises once the deadline has passed."""
+    import time
+
+    import casadi as ca
+
+    from flatpush.planning.refine import FEASIBLE, _Monitor
+
+    x = ca.SX.sym("x", 2)
+    fg = ca.Function("fg", [x], [x[0] + x[1], x[0] * x[1]])
+    bounds = (np.zeros(2), np.full(2, np.inf), np.ones(1), np.full(1, np.inf))
+    monitor = _Monitor(fg, bounds, time.perf_counter() + 3600.0)
+
+    def offer(point: list[float]) -> int:
+        return int(
+            monitor.eval([ca.DM(point), ca.DM(0.0), ca.DM(0.0), ca.DM.zeros(2), ca.DM.zeros(1), ca.DM()])[0]
+        )
+
+    assert monitor.best is None
+    assert offer([3.0, 1.0]) == 0  # feasible, 4
+    assert offer([0.5, 0.5]) == 0  # lower (1) but x0 x1 = 0.25 < 1
+    assert offer([1.0, 1.0 - 0.5 * FEASIBLE]) == 0  # feasible to FEASIBLE, 2
+    assert offer([2.0, 2.0]) == 0  # feasible but higher
+    assert offer([-1.0, -3.0]) == 0  # x0 x1 = 3, but below the bounds on x
+    assert monitor.best is not None
+    np.testing.assert_allclose(monitor.best, [1.0, 1.0 - 0.5 * FEASIBLE])
+    monitor.deadline = time.perf_counter() - 1.0
+    assert offer([5.0, 5.0]) == 1

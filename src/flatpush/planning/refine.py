@@ -280,18 +280,31 @@ _REFINE_IPOPT = {
 }
 
 
-class _Deadline(ca.Callback):
-    """IPOPT's iteration callback that stops the solve once a wall-clock deadline passes.
+class _Monitor(ca.Callback):
+    """IPOPT's iteration callback: stops the solve once a wall-clock deadline passes, and
+    keeps the best feasible iterate.
 
     ``ipopt.max_wall_time`` is checked at the main algorithm's iterations only; a
     restoration phase can run far past it. The callback is called at every iteration of
-    both (the solve then ends as ``User_Requested_Stop``, with the last iterate).
+    both (the solve then ends as ``User_Requested_Stop``, with the last iterate). A solve
+    that fails can end far from where it was best: default's second finer level settled
+    at an objective of 0.6218 with its constraints met, then a barrier update led it into
+    a restoration phase that failed at 1.27. The iterate with the lowest objective among
+    those that meet every bound to :data:`FEASIBLE` is kept (``best``).
     """
 
-    def __init__(self, n_x: int, n_g: int, deadline: float) -> None:
+    def __init__(
+        self,
+        fg: ca.Function,
+        bounds: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+        deadline: float,
+    ) -> None:
         ca.Callback.__init__(self)
-        self.n_x, self.n_g, self.deadline = n_x, n_g, deadline
-        self.construct("refine_deadline", {})
+        self.fg, self.bounds, self.deadline = fg, bounds, deadline
+        self.n_x, self.n_g = bounds[0].size, bounds[2].size
+        self.best: NDArray[np.float64] | None = None
+        self.best_f = np.inf
+        self.construct("refine_monitor", {})
 
     def get_n_in(self) -> int:
         return int(ca.nlpsol_n_out())
@@ -311,7 +324,19 @@ class _Deadline(ca.Callback):
         return ca.Sparsity.dense(n) if n else ca.Sparsity(0, 0)
 
     def eval(self, arg: Sequence[ca.DM]) -> list[int]:
+        x = np.asarray(arg[0], dtype=np.float64).ravel()  # nlpsol's outputs: x, f, g, ...
+        f, g = (np.asarray(v, dtype=np.float64).ravel() for v in self.fg(x))
+        lbx, ubx, lbg, ubg = self.bounds
+        worst = max(np.max(lbx - x), np.max(x - ubx), np.max(lbg - g), np.max(g - ubg))
+        if worst <= FEASIBLE and f[0] < self.best_f:
+            self.best, self.best_f = x, float(f[0])
         return [int(time.perf_counter() > self.deadline)]
+
+
+#: The largest violation of a bound [scaled units: the limits as ``|value| <= 1``, the lifted
+#: derivatives and the lines in metres] of an iterate the monitor keeps: the refinement's
+#: ``acceptable_constr_viol_tol``.
+FEASIBLE = 1e-7
 
 
 def _solve(
@@ -407,26 +432,28 @@ def _solve(
     ubx = np.concatenate([np.full(n_free, np.inf), np.full(n_pts, np.inf)])
     ubx[-n_pts] = ubx[-1] = 0.0  # at rest at both ends
     g_all = ca.vertcat(*g)
-    deadline = _Deadline(x.numel(), g_all.numel(), time.perf_counter() + max_wall_time)
+    objective = ca.sum1(dt) + 1e-3 * nlp.regularisation
+    bounds = (lbx, ubx, np.concatenate(lbg), np.concatenate(ubg))
+    monitor = _Monitor(
+        ca.Function("fg", [x], [objective, g_all]), bounds, time.perf_counter() + max_wall_time
+    )
     solver = ca.nlpsol(
         "refine",
         "ipopt",
-        {"x": x, "f": ca.sum1(dt) + 1e-3 * nlp.regularisation, "g": g_all},
+        {"x": x, "f": objective, "g": g_all},
         ipopt_options(max_iter)
         | _REFINE_IPOPT
         | {
             "ipopt.mu_init": mu_init,
             "ipopt.max_wall_time": float(max_wall_time),
-            "iteration_callback": deadline,
+            "iteration_callback": monitor,
         },
     )
-    sol = solver(
-        x0=x0,
-        lbx=lbx,
-        ubx=ubx,
-        lbg=np.concatenate(lbg),
-        ubg=np.concatenate(ubg),
-    )
+    sol = solver(x0=x0, lbx=bounds[0], ubx=bounds[1], lbg=bounds[2], ubg=bounds[3])
+    stats = solver.stats()
     xs = np.asarray(sol["x"], dtype=np.float64).ravel()
+    failed = not stats.get("success", False) and stats.get("return_status") != "Solved_To_Acceptable_Level"
+    if failed and monitor.best is not None:
+        xs = monitor.best
     control_points, _ = nlp.unpack(xs)
-    return control_points, xs[-n_pts:], solver.stats()
+    return control_points, xs[-n_pts:], stats

@@ -11,6 +11,8 @@ import shapely
 import flatpush as fp
 from flatpush.geometry import slider_outline
 from flatpush.planning import PlannerOptions
+from flatpush.planning.geometric import GeometricProblem
+from flatpush.planning.obstacles import Obstacles
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
 
@@ -20,6 +22,22 @@ def plans() -> tuple[fp.Plan, fp.Plan]:
     """The two-step plan, and the plan refined on step 1's spline and on one finer level."""
     scenario = fp.load_scenario(SCENARIOS / "two-blocks.yaml")
     return fp.plan(scenario), fp.plan(scenario, PlannerOptions(refine_levels=1), refine=True)
+
+
+def _open_field(model: fp.SliderPusher, goal: tuple[float, float], knots: np.ndarray) -> GeometricProblem:
+    """Step 1's problem from the origin to ``goal`` without obstacles, on the quintic
+    spline of ``knots``."""
+    n = knots.size - 6
+    return GeometricProblem(
+        model,
+        (0.0, 0.0, None),
+        (goal[0], goal[1], None),
+        Obstacles.from_vertices([]),
+        0.0,
+        None,
+        n,
+        knot_vector=knots,
+    )
 
 
 def test_refined_is_no_slower_and_reports_the_ratio(plans: tuple[fp.Plan, fp.Plan]) -> None:
@@ -104,8 +122,6 @@ def test_refinement_under_acceleration_limits_holds_them_between_nodes() -> None
 def test_subdivided_spline_is_the_same_path() -> None:
     """Knot insertion on uneven knots: one more knot per span, the same path and derivatives."""
     from flatpush.paths import BSplinePath
-    from flatpush.planning.geometric import GeometricProblem
-    from flatpush.planning.obstacles import Obstacles
     from flatpush.planning.refine import subdivided
 
     rng = np.random.default_rng(3)
@@ -113,16 +129,7 @@ def test_subdivided_spline_is_the_same_path() -> None:
     knots = np.concatenate([np.zeros(6), interior, np.ones(6)])
     n = knots.size - 6
     path = BSplinePath(knots, rng.normal(size=(n, 2)), 5)
-    problem = GeometricProblem(
-        fp.SliderPusher(1.0, 1.0, 0.2),
-        (0.0, 0.0, None),
-        (1.0, 1.0, None),
-        Obstacles.from_vertices([]),
-        0.0,
-        None,
-        n,
-        knot_vector=knots,
-    )
+    problem = _open_field(fp.SliderPusher(1.0, 1.0, 0.2), (1.0, 1.0), knots)
     finer, same = subdivided(problem, path)
     assert finer.n_control == n + interior.size + 1
     assert np.all(np.isin(knots, finer.knots))
@@ -151,8 +158,6 @@ def test_a_round_that_crossed_a_piece_restarts_from_the_furthest_safe_blend() ->
     (slider rectangle and pusher disk, from the flat maps) stay clear of the square, to
     the bisection's 1/64, and its rates are the same blend."""
     from flatpush.paths import BSplinePath
-    from flatpush.planning.geometric import GeometricProblem
-    from flatpush.planning.obstacles import Obstacles
     from flatpush.planning.refine import _backed_off
 
     model = fp.SliderPusher(0.2, 0.2, 0.05)
@@ -235,22 +240,10 @@ def test_the_refinement_nlp_keeps_its_start_feasible_when_its_speed_exceeds_step
     made afresh excludes the start; with ``start_speeds`` every constraint holds at it."""
     import casadi as ca
 
-    from flatpush.planning.geometric import GeometricProblem
-    from flatpush.planning.obstacles import Obstacles
-
     knots = np.concatenate([np.zeros(6), [0.01, 0.02, 0.5], np.ones(6)])
     n = knots.size - 6
     P = np.column_stack([np.linspace(0.0, 3.0, n), np.zeros(n)])
-    problem = GeometricProblem(
-        fp.SliderPusher(0.2, 0.2, 0.05),
-        (0.0, 0.0, None),
-        (3.0, 0.0, None),
-        Obstacles.from_vertices([]),
-        0.0,
-        None,
-        n,
-        knot_vector=knots,
-    )
+    problem = _open_field(fp.SliderPusher(0.2, 0.2, 0.05), (3.0, 0.0), knots)
     speed = np.linalg.norm(problem.basis[1] @ P, axis=1)
     assert speed.max() > 2.5 * 3.0 * 1.1
 
@@ -264,24 +257,22 @@ def test_the_refinement_nlp_keeps_its_start_feasible_when_its_speed_exceeds_step
 
 
 def test_the_monitor_keeps_the_best_iterate_that_meets_every_bound_and_stops_at_the_deadline() -> None:
-    """Iterates of min x0 + x1 subject to x0 x1 >= 1, x >= 0 offered in turn: the lowest
-    objective among the feasible ones is kept, a lower but infeasible one is not, and the
-    stop flag rises once the deadline has passed."""
+    """Iterates of min x0 + x1 subject to x0 x1 >= 1, x >= 0 offered in turn, as IPOPT's
+    callback receives them (x, f, g): the lowest objective among the feasible ones is kept,
+    a lower but infeasible one is not, and the stop flag rises once the deadline has passed."""
     import time
 
     import casadi as ca
 
     from flatpush.planning.refine import FEASIBLE, _Monitor
 
-    x = ca.SX.sym("x", 2)
-    fg = ca.Function("fg", [x], [x[0] + x[1], x[0] * x[1]])
     bounds = (np.zeros(2), np.full(2, np.inf), np.ones(1), np.full(1, np.inf))
-    monitor = _Monitor(fg, bounds, time.perf_counter() + 3600.0)
+    monitor = _Monitor(bounds, time.perf_counter() + 3600.0)
 
     def offer(point: list[float]) -> int:
-        return int(
-            monitor.eval([ca.DM(point), ca.DM(0.0), ca.DM(0.0), ca.DM.zeros(2), ca.DM.zeros(1), ca.DM()])[0]
-        )
+        x0, x1 = point
+        args = [ca.DM(point), ca.DM(x0 + x1), ca.DM(x0 * x1), ca.DM.zeros(2), ca.DM.zeros(1), ca.DM()]
+        return int(monitor.eval(args)[0])
 
     assert monitor.best is None
     assert offer([3.0, 1.0]) == 0  # feasible, 4

@@ -73,8 +73,8 @@ class PlannerOptions:
         Further refinements on ever finer splines (a knot inserted in every span each
         time), each from the best plan of the previous one, while each improves T and the
         budget lasts; 0 refines on step 1's spline only. A smooth spline approaches a
-        bang-bang turn rate only with more knots: in ``bench/compare.py``, two levels took
-        slalom from 4.1% above the direct transcription's T to 0.05% below it. The levels
+        bang-bang turn rate only with more knots: in ``bench/compare.py`` (at 3926091), two
+        levels took slalom from 4.1% above the direct transcription's T to 0.025% below it. The levels
         stop at the budget, so how far they get depends on the machine.
     """
 

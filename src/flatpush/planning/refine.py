@@ -147,7 +147,7 @@ def refine_path(
     status = str(stats.get("return_status", "unknown"))
     if status == "User_Requested_Stop":  # only the deadline stops a solve
         status = "Maximum_WallTime_Exceeded"
-    ok = (bool(stats.get("success", False)) or status == "Solved_To_Acceptable_Level") and extra.shape[0] == 0
+    ok = bool(stats.get("success", False)) and extra.shape[0] == 0  # CasADi: acceptable counts
     T_est = float(np.sum(_cell_times(grid, w)))
     return RefineResult(
         ok, status, BSplinePath(problem.knots, P, DEGREE), T_est, iterations, time.perf_counter() - t0
@@ -290,17 +290,18 @@ class _Monitor(ca.Callback):
     that fails can end far from where it was best: default's second finer level settled
     at an objective of 0.6218 with its constraints met, then a barrier update led it into
     a restoration phase that failed at 1.27. The iterate with the lowest objective among
-    those that meet every bound to :data:`FEASIBLE` is kept (``best``).
+    those that meet every bound to :data:`FEASIBLE` is kept (``best``). CasADi passes the
+    original problem's ``x``, ``f`` and ``g`` in the restoration phase too (they matched
+    a separate evaluation to 2e-15 over default's finer levels).
     """
 
     def __init__(
         self,
-        fg: ca.Function,
         bounds: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
         deadline: float,
     ) -> None:
         ca.Callback.__init__(self)
-        self.fg, self.bounds, self.deadline = fg, bounds, deadline
+        self.bounds, self.deadline = bounds, deadline
         self.n_x, self.n_g = bounds[0].size, bounds[2].size
         self.best: NDArray[np.float64] | None = None
         self.best_f = np.inf
@@ -324,8 +325,7 @@ class _Monitor(ca.Callback):
         return ca.Sparsity.dense(n) if n else ca.Sparsity(0, 0)
 
     def eval(self, arg: Sequence[ca.DM]) -> list[int]:
-        x = np.asarray(arg[0], dtype=np.float64).ravel()  # nlpsol's outputs: x, f, g, ...
-        f, g = (np.asarray(v, dtype=np.float64).ravel() for v in self.fg(x))
+        x, f, g = (np.asarray(v, dtype=np.float64).ravel() for v in arg[:3])  # nlpsol's outputs
         lbx, ubx, lbg, ubg = self.bounds
         worst = max(np.max(lbx - x), np.max(x - ubx), np.max(lbg - g), np.max(g - ubg))
         if worst <= FEASIBLE and f[0] < self.best_f:
@@ -361,8 +361,9 @@ def _solve(
     W = ca.SX.sym("w", n_pts)
     # the cells' durations are variables, tied to the rates by a bilinear equation, and the
     # objective is their sum: written as the sum of 2 h / (w_k + w_k+1) directly, its
-    # curvature grows as 1 / w^3 towards the resting ends, and on default IPOPT stopped at
-    # the acceptable level after 551 iterations, against an optimum in 318 now (README)
+    # curvature grows as 1 / w^3 towards the resting ends: on default IPOPT stopped at the
+    # acceptable level after 551 iterations, against an optimum in 318 now (with the start
+    # of _into_limits; README)
     dt = ca.SX.sym("dt", n_pts - 1)
     # every limit as |expression| / bound <= 1; the velocities grow with w, the squared
     # velocities and the accelerations with z = w^2. Inside the cells z is linear in tau, and
@@ -432,15 +433,12 @@ def _solve(
     ubx = np.concatenate([np.full(n_free, np.inf), np.full(n_pts, np.inf)])
     ubx[-n_pts] = ubx[-1] = 0.0  # at rest at both ends
     g_all = ca.vertcat(*g)
-    objective = ca.sum1(dt) + 1e-3 * nlp.regularisation
     bounds = (lbx, ubx, np.concatenate(lbg), np.concatenate(ubg))
-    monitor = _Monitor(
-        ca.Function("fg", [x], [objective, g_all]), bounds, time.perf_counter() + max_wall_time
-    )
+    monitor = _Monitor(bounds, time.perf_counter() + max_wall_time)
     solver = ca.nlpsol(
         "refine",
         "ipopt",
-        {"x": x, "f": objective, "g": g_all},
+        {"x": x, "f": ca.sum1(dt) + 1e-3 * nlp.regularisation, "g": g_all},
         ipopt_options(max_iter)
         | _REFINE_IPOPT
         | {
@@ -452,8 +450,7 @@ def _solve(
     sol = solver(x0=x0, lbx=bounds[0], ubx=bounds[1], lbg=bounds[2], ubg=bounds[3])
     stats = solver.stats()
     xs = np.asarray(sol["x"], dtype=np.float64).ravel()
-    failed = not stats.get("success", False) and stats.get("return_status") != "Solved_To_Acceptable_Level"
-    if failed and monitor.best is not None:
+    if not stats.get("success", False) and monitor.best is not None:  # acceptable is a success
         xs = monitor.best
     control_points, _ = nlp.unpack(xs)
     return control_points, xs[-n_pts:], stats

@@ -8,6 +8,11 @@ obstacles (convex heptagons' hulls and L-shapes, a third of them non-convex). Ob
 keep 1.3 times the slider's diagonal plus the pusher's diameter from each other and from
 the walls, and twice the diagonal plus 1 m from the start and goal, so a route exists.
 Prints every plan's status and a summary, and writes ``bench/results/sweep.md``.
+
+With ``--refine`` each scenario is planned with ``refine=True`` instead, and every plan is
+also checked by :func:`bench.peers.check.check_plan` (shapely and the flat maps, apart from
+the planner's verification); the table of every seed's two-step and refined T goes to
+``bench/results/sweep_refine.md``.
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ from __future__ import annotations
 import argparse
 import platform
 import subprocess
+import sys
 import time
 from collections import Counter
 from pathlib import Path
@@ -23,7 +29,11 @@ from typing import Any
 import numpy as np
 import shapely
 
-from flatpush.planning.planner import plan
+if __package__ in (None, ""):  # run as a script: make ``bench`` importable
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from bench.peers.check import check_plan
+from flatpush.planning.planner import Plan, plan
 from flatpush.planning.scenario import Scenario, parse_scenario
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -98,12 +108,83 @@ def varied_scenario(seed: int) -> tuple[Scenario, dict[str, Any]]:
     return parse_scenario(data), data
 
 
+def _revision() -> str:
+    return subprocess.run(
+        ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True
+    ).stdout.strip()
+
+
+def _refined_row(seed: int, result: Plan, wall: float) -> dict[str, Any]:
+    """One seed's refined plan: its T against the two-step T, the levels' IPOPT statuses and
+    the independent check."""
+    info = result.stats.get("refine", {})
+    levels = " ".join(f"{a['level']}:{a['status']}" for a in info.get("attempts", []))
+    checked = check_plan(result).ok if result.status == "success" else False
+    T2 = info.get("T_two_step", float("nan"))
+    return {
+        "seed": seed,
+        "status": result.status,
+        "checked": checked,
+        "wall": wall,
+        "T_two_step": T2,
+        "T": result.T,
+        "ratio": T2 / result.T if result.status == "success" else float("nan"),
+        "levels": levels or "not run",
+    }
+
+
+def _refine_report(rows: list[dict[str, Any]], args: argparse.Namespace) -> list[str]:
+    ok = [r for r in rows if r["status"] == "success"]
+    checked = sum(r["checked"] for r in ok)
+    ratios = np.array([r["ratio"] for r in ok])
+    walls = np.array([r["wall"] for r in rows])
+    improved = int(np.sum(ratios > 1.0 + 1e-9))
+    lines = [
+        f"Measured by `bench/sweep.py --refine --seeds {args.seeds} --first {args.first}` at revision "
+        f"`{_revision()}` on {platform.machine()}, Python {platform.python_version()}.",
+        "",
+        f"**{len(ok)}/{len(rows)} planned, {checked}/{len(ok)} pass the independent check**; the refinement "
+        f"made {improved} faster. T two-step / T refined: median {np.median(ratios):.4f}, "
+        f"max {ratios.max():.4f}. Wall time (refinement included) median {np.median(walls):.1f} s, "
+        f"max {walls.max():.1f} s.",
+        "",
+        "'levels' lists each refinement attempt as level:IPOPT status; a plan that the refinement "
+        "did not make faster is the two-step plan.",
+        "",
+        "| seed | status | checked | wall [s] | T two-step [s] | T refined [s] | two-step / refined | levels |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    lines += [
+        f"| {r['seed']} | {r['status']} | {'yes' if r['checked'] else 'no'} | {r['wall']:.1f} | "
+        f"{r['T_two_step']:.5g} | {r['T']:.5g} | {r['ratio']:.4f} | {r['levels']} |"
+        for r in rows
+    ]
+    return lines
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=100, help="number of scenarios")
     parser.add_argument("--first", type=int, default=0, help="first seed")
+    parser.add_argument("--refine", action="store_true", help="plan with refine=True and check each plan")
     parser.add_argument("--output", type=Path, default=RESULTS)
     args = parser.parse_args()
+    args.output.mkdir(parents=True, exist_ok=True)
+    if args.refine:
+        refined = []
+        for seed in range(args.first, args.first + args.seeds):
+            scenario, _ = varied_scenario(seed)
+            t0 = time.perf_counter()
+            result = plan(scenario, refine=True)
+            row = _refined_row(seed, result, time.perf_counter() - t0)
+            refined.append(row)
+            print(
+                f"{seed:4d} {row['status']:10s} checked {row['checked']!s:5s} {row['wall']:6.1f} s  "
+                f"T {row['T_two_step']:.5g} -> {row['T']:.5g} s  {row['levels']}",
+                flush=True,
+            )
+        (args.output / "sweep_refine.md").write_text("\n".join(_refine_report(refined, args)) + "\n")
+        return
     rows = []
     for seed in range(args.first, args.first + args.seeds):
         scenario, data = varied_scenario(seed)
@@ -120,11 +201,8 @@ def main() -> None:
     print(
         f"{counts['success']}/{len(rows)} succeeded ({summary}); wall median {np.median(walls):.2f} s, max {walls.max():.2f} s"
     )
-    revision = subprocess.run(
-        ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True
-    ).stdout.strip()
     lines = [
-        f"Measured by `bench/sweep.py --seeds {args.seeds} --first {args.first}` at revision `{revision}` "
+        f"Measured by `bench/sweep.py --seeds {args.seeds} --first {args.first}` at revision `{_revision()}` "
         f"on {platform.machine()}, Python {platform.python_version()}.",
         "",
         f"**{counts['success']}/{len(rows)} succeeded** ({summary}); wall time median "
@@ -134,7 +212,6 @@ def main() -> None:
         "|---|---|---|---|---|",
     ]
     lines += [f"| {s} | {st} | {w:.2f} | {n} | {m} |" for s, st, w, n, m in rows if st != "success"]
-    args.output.mkdir(parents=True, exist_ok=True)
     (args.output / "sweep.md").write_text("\n".join(lines) + "\n")
 
 

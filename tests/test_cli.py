@@ -274,6 +274,14 @@ def test_refine_budget_not_positive_exits_2_and_writes_nothing(tmp_path: Path, b
     assert stdout == "" and not out.exists()  # rejected before the scenario is read
 
 
+def test_refine_iterations_below_one_exit_2_and_write_nothing(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    argv = ["plan", str(SCENARIOS / "two-blocks.yaml"), "-o", str(out), "--refine", "--refine-iterations", "0"]
+    code, stdout, err = _run(argv)
+    _assert_clean_error(code, err, 2, "PlannerOptions.refine_max_iter", "expected an integer >= 1")
+    assert stdout == "" and not out.exists()
+
+
 def test_refine_within_a_budget_writes_a_plan_no_slower(two_blocks: dict[str, Any], tmp_path: Path) -> None:
     """``--refine --refine-budget 5``: the refinement stops at its budget, reports, and the
     written plan is never slower than the two-step one."""

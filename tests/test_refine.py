@@ -98,6 +98,23 @@ def test_refinement_keeps_to_its_time_budget(plans: tuple[fp.Plan, fp.Plan]) -> 
     assert rushed.T <= two_step.T * (1 + 1e-12)
 
 
+def test_iteration_budget_is_kept_and_gives_the_same_plan_twice(plans: tuple[fp.Plan, fp.Plan]) -> None:
+    """An iteration budget (no wall-clock limit in reach) stops the refinement after that
+    many IPOPT iterations over all its solves, and the plan is the same on a second run:
+    its path's control points and its T, bit for bit."""
+    two_step, _ = plans
+    opts = PlannerOptions(refine_max_iter=40, refine_time_limit=1e4)
+    first, second = (fp.plan(two_step.scenario, opts, refine=True) for _ in range(2))
+    info = first.stats["refine"]
+    assert sum(a["iterations"] for a in info["attempts"]) <= 40
+    assert info["attempts"][-1]["status"] == "Maximum_Iterations_Exceeded"
+    assert first.success and first.verification is not None and first.verification.ok
+    assert first.T <= two_step.T * (1 + 1e-12)
+    assert second.T == first.T
+    assert first.path is not None and second.path is not None
+    np.testing.assert_array_equal(second.path.control_points, first.path.control_points)
+
+
 def test_refinement_under_acceleration_limits_holds_them_between_nodes() -> None:
     """With acceleration limits the NLP holds them inside its cells too, so the exact
     re-timing of the refined path loses little against the NLP's own duration, and the

@@ -159,6 +159,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
         options = replace(options, refine_levels=args.refine_levels)
     if args.refine_budget is not None:
         options = replace(options, refine_time_limit=args.refine_budget)
+    if args.refine_iterations is not None:
+        options = replace(options, refine_max_iter=args.refine_iterations)
     scenario = load_scenario(args.scenario)
     print(f"scenario {args.scenario}: {len(scenario.obstacles)} obstacle(s)", flush=True)
     return _run_plan(scenario, args.output, args.animate, options, args.refine or bool(args.refine_levels))
@@ -194,6 +196,14 @@ def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
         type=float,
         default=None,
         help="wall-clock budget of the whole refinement, with --refine (default: PlannerOptions.refine_time_limit)",
+    )
+    parser.add_argument(
+        "--refine-iterations",
+        metavar="N",
+        type=int,
+        default=None,
+        help="IPOPT iterations of the whole refinement, with --refine; unlike the wall-clock budget it "
+        "gives the same plan on any machine (default: PlannerOptions.refine_max_iter)",
     )
     parser.set_defaults(func=cmd_plan)
 

@@ -67,8 +67,12 @@ class PlannerOptions:
         Re-solves of step 1 on a finer grid, with margins, when verification of the
         geometry fails between grid points or step 2 finds the path stopping or turning
         back there.
+    refine_max_iter : int
+        IPOPT iterations of the joint refinement (``plan(..., refine=True)``), over all its
+        levels and solves together. This budget makes the refined plan reproducible.
     refine_time_limit : float
-        Wall-clock budget of the joint refinement (``plan(..., refine=True)``) [s].
+        Wall-clock budget of the joint refinement [s], a safety net: where it stops the
+        refinement before the iteration budget does, the result depends on the machine.
     refine_levels : int
         Further refinements on ever finer splines (a knot inserted in every span each
         time), each from the best plan of the previous one, while each improves T and the
@@ -83,7 +87,8 @@ class PlannerOptions:
     max_candidates: int = 3
     n_samples: int = 1001
     max_repairs: int = 3
-    refine_time_limit: float = 60.0
+    refine_max_iter: int = 1000
+    refine_time_limit: float = 120.0
     refine_levels: int = 2
 
     def __post_init__(self) -> None:
@@ -94,6 +99,7 @@ class PlannerOptions:
             ("n_samples", 2),
             ("max_repairs", 0),
             ("refine_levels", 0),
+            ("refine_max_iter", 1),
         ):
             check_int(f"PlannerOptions.{name}", getattr(self, name), minimum)
         check_positive("PlannerOptions.refine_time_limit", self.refine_time_limit)
@@ -424,6 +430,7 @@ def _refined(
     info: dict[str, Any] = {"T_two_step": law.T, "used": False, "attempts": []}
     stats["refine"] = info
     best = (geo.path, law, timing, report)
+    used = 0  # IPOPT iterations
     for level in range(1 + opts.refine_levels):
         if level:
             problem, start = subdivided(problem, best[0])
@@ -433,16 +440,19 @@ def _refined(
         margin = 0.0
         for _ in range(1 + opts.max_repairs):
             left = opts.refine_time_limit - (time.perf_counter() - t0)
-            if left <= 0.0:
+            iterations_left = opts.refine_max_iter - used
+            if left <= 0.0 or iterations_left <= 0:
                 break
             ref = refine_path(
                 replace(problem, options=replace(problem.options, clearance_margin=margin)),
                 start,
                 best[1],
                 limits,
+                max_iter=iterations_left,
                 time_limit=left,
                 from_optimum=level > 0,
             )
+            used += ref.iterations
             attempt: dict[str, Any] = {
                 "level": level,
                 "n_control": problem.n_control,
@@ -479,7 +489,11 @@ def _refined(
             if not misses:
                 break
             margin = _clearance_margin(margin, misses, model)
-        if best[1].T >= T_before or time.perf_counter() - t0 >= opts.refine_time_limit:
+        if (
+            best[1].T >= T_before
+            or time.perf_counter() - t0 >= opts.refine_time_limit
+            or used >= opts.refine_max_iter
+        ):
             break
     info["status"] = info["attempts"][-1]["status"] if info["attempts"] else "not_run"
     info["T_two_step_over_T_refined"] = law.T / best[1].T

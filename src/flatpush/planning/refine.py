@@ -94,10 +94,11 @@ def refine_path(
         The refinement grid is this many times finer than step 1's (the limits hold at its
         nodes and at three points inside every cell).
     max_iter : int
-        IPOPT iteration limit.
+        IPOPT iterations of all rounds together. A solve stopped by it returns its best
+        feasible iterate (unsuccessful, but the planner still re-times and verifies it).
     time_limit : float
-        Wall-clock budget of all rounds together [s]; IPOPT stops at it and the last
-        iterate is returned (unsuccessful, but the planner still re-times and verifies it).
+        Wall-clock budget of all rounds together [s]; IPOPT stops at it likewise. Unlike
+        the iteration budget it makes the result depend on the machine's speed.
     from_optimum : bool
         Whether ``path`` is already a refined optimum, on a coarser spline (the planner's
         finer levels): IPOPT then starts with a small barrier (:data:`WARM_MU_INIT`), as
@@ -133,10 +134,10 @@ def refine_path(
     while True:
         rounds += 1
         budget = max(time_limit - (time.perf_counter() - t0), 1.0)
-        P, w, stats = _solve(problem, grid, start, pairs, w0, limits, max_iter, budget, mu_init)
+        P, w, stats = _solve(problem, grid, start, pairs, w0, limits, max_iter - iterations, budget, mu_init)
         iterations += int(stats.get("iter_count", 0))
         extra, crossed = problem.missing_pairs(P, pairs)
-        if extra.shape[0] == 0 or rounds == 4 or time.perf_counter() - t0 >= time_limit:
+        if extra.shape[0] == 0 or rounds == 4 or time.perf_counter() - t0 >= time_limit or iterations >= max_iter:
             break
         if crossed:
             P, w = _backed_off(problem, pairs, start, w0, P, w)

@@ -79,7 +79,7 @@ class PlannerOptions:
         budget lasts; 0 refines on step 1's spline only. A smooth spline approaches a
         bang-bang turn rate only with more knots: in ``bench/compare.py`` (at 3926091), two
         levels took slalom from 4.1% above the direct transcription's T to 0.025% below it. The levels
-        stop at the budget, so how far they get depends on the machine.
+        stop at the budgets: ``refine_max_iter`` on any machine, ``refine_time_limit`` on a slow one.
     """
 
     n_grid: int = 80

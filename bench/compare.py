@@ -331,7 +331,8 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
         lines += [
             "The refinement above uses the planner's defaults: after the refinement on step 1's spline, a knot",
             "is inserted in every span and the refinement runs again from the best plan, up to",
-            f"{defaults.refine_levels} times while it improves and the {defaults.refine_time_limit:g} s budget lasts. Here it is run once with",
+            f"{defaults.refine_levels} times while it improves and the budgets last ({defaults.refine_max_iter} IPOPT iterations,",
+            f"{defaults.refine_time_limit:g} s). Here it is run once with",
             f"`PlannerOptions(refine_levels={EXTRA_LEVELS})`. 'Levels run' counts the finer splines tried;",
             "'control points' is the finest spline's count.",
             "",

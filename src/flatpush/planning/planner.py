@@ -69,7 +69,8 @@ class PlannerOptions:
         back there.
     refine_max_iter : int
         IPOPT iterations of the joint refinement (``plan(..., refine=True)``), over all its
-        levels and solves together. This budget makes the refined plan reproducible.
+        levels and solves together. Unlike a wall-clock budget it stops the refinement at
+        the same point on any machine, so a run repeats exactly.
     refine_time_limit : float
         Wall-clock budget of the joint refinement [s], a safety net: where it stops the
         refinement before the iteration budget does, the result depends on the machine.

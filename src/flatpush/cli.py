@@ -203,7 +203,7 @@ def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
         type=int,
         default=None,
         help="IPOPT iterations of the whole refinement, with --refine; unlike the wall-clock budget it "
-        "gives the same plan on any machine (default: PlannerOptions.refine_max_iter)",
+        "stops at the same point on any machine (default: PlannerOptions.refine_max_iter)",
     )
     parser.set_defaults(func=cmd_plan)
 

@@ -136,7 +136,7 @@ def _refined_row(seed: int, result: Plan, wall: float) -> dict[str, Any]:
 def _refine_report(rows: list[dict[str, Any]], args: argparse.Namespace) -> list[str]:
     ok = [r for r in rows if r["status"] == "success"]
     checked = sum(r["checked"] for r in ok)
-    ratios = np.array([r["ratio"] for r in ok])
+    ratios = np.array([r["ratio"] for r in rows])  # NaN where no plan
     walls = np.array([r["wall"] for r in rows])
     improved = int(np.sum(ratios > 1.0 + 1e-9))
     lines = [
@@ -144,8 +144,8 @@ def _refine_report(rows: list[dict[str, Any]], args: argparse.Namespace) -> list
         f"`{_revision()}` on {platform.machine()}, Python {platform.python_version()}.",
         "",
         f"**{len(ok)}/{len(rows)} planned, {checked}/{len(ok)} pass the independent check**; the refinement "
-        f"made {improved} faster. T two-step / T refined: median {np.median(ratios):.4f}, "
-        f"max {ratios.max():.4f}. Wall time (refinement included) median {np.median(walls):.1f} s, "
+        f"made {improved} faster. T two-step / T refined: median {np.nanmedian(ratios):.4f}, "
+        f"max {np.nanmax(ratios):.4f}. Wall time (refinement included) median {np.median(walls):.1f} s, "
         f"max {walls.max():.1f} s.",
         "",
         "'levels' lists each refinement attempt as level:IPOPT status; a plan that the refinement "
@@ -170,31 +170,28 @@ def main() -> None:
     parser.add_argument("--output", type=Path, default=RESULTS)
     args = parser.parse_args()
     args.output.mkdir(parents=True, exist_ok=True)
-    if args.refine:
-        refined = []
-        for seed in range(args.first, args.first + args.seeds):
-            scenario, _ = varied_scenario(seed)
-            t0 = time.perf_counter()
-            result = plan(scenario, refine=True)
-            row = _refined_row(seed, result, time.perf_counter() - t0)
-            refined.append(row)
-            print(
-                f"{seed:4d} {row['status']:10s} checked {row['checked']!s:5s} {row['wall']:6.1f} s  "
-                f"T {row['T_two_step']:.5g} -> {row['T']:.5g} s  {row['levels']}",
-                flush=True,
-            )
-        (args.output / "sweep_refine.md").write_text("\n".join(_refine_report(refined, args)) + "\n")
-        return
-    rows = []
+    rows, refined = [], []
     for seed in range(args.first, args.first + args.seeds):
         scenario, data = varied_scenario(seed)
         t0 = time.perf_counter()
-        result = plan(scenario)
+        result = plan(scenario, refine=args.refine)
         wall = time.perf_counter() - t0
+        if args.refine:
+            row = _refined_row(seed, result, wall)
+            refined.append(row)
+            print(
+                f"{seed:4d} {row['status']:10s} checked {row['checked']!s:5s} {wall:6.1f} s  "
+                f"T {row['T_two_step']:.5g} -> {row['T']:.5g} s  {row['levels']}",
+                flush=True,
+            )
+            continue
         rows.append((seed, result.status, wall, len(data["obstacles"]), result.message))
         print(
             f"{seed:4d} {result.status:20s} {wall:6.2f} s  {len(data['obstacles']):2d} obstacles  {result.message}"
         )
+    if args.refine:
+        (args.output / "sweep_refine.md").write_text("\n".join(_refine_report(refined, args)) + "\n")
+        return
     counts = Counter(r[1] for r in rows)
     walls = np.array([r[2] for r in rows])
     summary = ", ".join(f"{k} {v}" for k, v in counts.most_common())

@@ -276,7 +276,15 @@ def test_refine_budget_not_positive_exits_2_and_writes_nothing(tmp_path: Path, b
 
 def test_refine_iterations_below_one_exit_2_and_write_nothing(tmp_path: Path) -> None:
     out = tmp_path / "out"
-    argv = ["plan", str(SCENARIOS / "two-blocks.yaml"), "-o", str(out), "--refine", "--refine-iterations", "0"]
+    argv = [
+        "plan",
+        str(SCENARIOS / "two-blocks.yaml"),
+        "-o",
+        str(out),
+        "--refine",
+        "--refine-iterations",
+        "0",
+    ]
     code, stdout, err = _run(argv)
     _assert_clean_error(code, err, 2, "PlannerOptions.refine_max_iter", "expected an integer >= 1")
     assert stdout == "" and not out.exists()

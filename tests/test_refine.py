@@ -98,16 +98,22 @@ def test_refinement_keeps_to_its_time_budget(plans: tuple[fp.Plan, fp.Plan]) -> 
     assert rushed.T <= two_step.T * (1 + 1e-12)
 
 
-def test_iteration_budget_is_kept_and_gives_the_same_plan_twice(plans: tuple[fp.Plan, fp.Plan]) -> None:
-    """An iteration budget (no wall-clock limit in reach) stops the refinement after that
-    many IPOPT iterations over all its solves, and the plan is the same on a second run:
-    its path's control points and its T, bit for bit."""
-    two_step, _ = plans
-    opts = PlannerOptions(refine_max_iter=40, refine_time_limit=1e4)
+def test_iteration_budget_spans_every_solve_and_gives_the_same_plan_twice(
+    plans: tuple[fp.Plan, fp.Plan],
+) -> None:
+    """A budget that ends in the middle of the fixture's last solve (a finer level): the
+    solves before it run as in the fixture, the last one stops when the iterations of all
+    of them together reach the budget, and a second run gives the same plan, its T and
+    control points bit for bit (no wall-clock limit in reach)."""
+    two_step, refined = plans
+    full = [a["iterations"] for a in refined.stats["refine"]["attempts"]]
+    assert len(full) >= 2 and full[-1] >= 2  # the budget cuts a solve after the first
+    budget = sum(full) - full[-1] + full[-1] // 2
+    opts = PlannerOptions(refine_levels=1, refine_max_iter=budget, refine_time_limit=1e4)
     first, second = (fp.plan(two_step.scenario, opts, refine=True) for _ in range(2))
-    info = first.stats["refine"]
-    assert sum(a["iterations"] for a in info["attempts"]) <= 40
-    assert info["attempts"][-1]["status"] == "Maximum_Iterations_Exceeded"
+    attempts = first.stats["refine"]["attempts"]
+    assert [a["iterations"] for a in attempts] == [*full[:-1], full[-1] // 2]
+    assert attempts[-1]["status"] == "Maximum_Iterations_Exceeded"
     assert first.success and first.verification is not None and first.verification.ok
     assert first.T <= two_step.T * (1 + 1e-12)
     assert second.T == first.T

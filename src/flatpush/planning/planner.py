@@ -423,7 +423,7 @@ def _refined(
 
     Level 0 refines on step 1's spline; each further level (``opts.refine_levels``) inserts
     a knot in every span and refines again from the best verified plan so far, as long as
-    the previous level improved it and the time budget lasts.
+    the previous level improved it and the budgets (iterations, wall-clock time) last.
     """
     p = scenario.pusher
     limits = TimingLimits(p.max_speed, p.max_turn_rate, p.max_accel, p.max_angular_accel)
@@ -490,11 +490,7 @@ def _refined(
             if not misses:
                 break
             margin = _clearance_margin(margin, misses, model)
-        if (
-            best[1].T >= T_before
-            or time.perf_counter() - t0 >= opts.refine_time_limit
-            or used >= opts.refine_max_iter
-        ):
+        if best[1].T >= T_before:  # also where a budget ran out: the next level makes no attempt
             break
     info["status"] = info["attempts"][-1]["status"] if info["attempts"] else "not_run"
     info["T_two_step_over_T_refined"] = law.T / best[1].T

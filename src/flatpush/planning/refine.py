@@ -137,7 +137,12 @@ def refine_path(
         P, w, stats = _solve(problem, grid, start, pairs, w0, limits, max_iter - iterations, budget, mu_init)
         iterations += int(stats.get("iter_count", 0))
         extra, crossed = problem.missing_pairs(P, pairs)
-        if extra.shape[0] == 0 or rounds == 4 or time.perf_counter() - t0 >= time_limit or iterations >= max_iter:
+        if (
+            extra.shape[0] == 0
+            or rounds == 4
+            or time.perf_counter() - t0 >= time_limit
+            or iterations >= max_iter
+        ):
             break
         if crossed:
             P, w = _backed_off(problem, pairs, start, w0, P, w)

@@ -39,7 +39,7 @@ from flatpush.planning.timeopt import (
     peak_limit_ratio,
     unit_rate_inputs,
 )
-from flatpush.timing import piecewise_z
+from flatpush.timing import PiecewiseZTimeLaw, piecewise_z
 
 WAYPOINTS = [[0.0, 0.0], [1.0, 0.3], [2.0, 1.2], [3.0, 1.5], [4.0, 1.0], [5.0, 1.2]]
 VELOCITY = TimingLimits(max_speed=2.0, max_turn_rate=1.5)
@@ -380,19 +380,19 @@ def test_peak_between_nodes_is_found_at_a_knot_inside_a_cell(
 def test_graded_end_cells_start_and_stop_at_rest_almost_instantly(model: SliderPusher) -> None:
     """A straight push of 4 m at 2 m/s takes 2 s when the speed may jump. At rest at both
     ends, z linear in each cell takes twice as long over each end cell as at speed, so
-    equal cells give T = 2 (1 + 2/K); the planner's end cells, halved 8 times, leave 2^-8
+    equal cells give T = 2 (1 + 2/K); the planner's end cells, halved 12 times, leave 2^-12
     of that."""
     x = np.linspace(0.0, 4.0, 6)
     line = BSplinePath.from_waypoints(np.column_stack([x, 0.0 * x]), degree=5, tau=x)
     limits = TimingLimits(max_speed=2.0, max_turn_rate=1.0)
     grid = graded_grid(line, 100)
-    assert grid.size == 101 + 16 and grid[1] - grid[0] == pytest.approx(0.04 / 256)
+    assert grid.size == 101 + 24 and grid[1] - grid[0] == pytest.approx(0.04 / 2**12)
     uniform = optimal_timing(model, line, limits, n_grid=100).raise_if_failed()
     assert uniform.time_law is not None
     assert uniform.time_law.T == pytest.approx(2.0 * (1.0 + 2.0 / 100), rel=1e-9)
     _, law, scale = fastest_timing(model, line, limits, n_grid=100)
     assert law is not None and scale == pytest.approx(1.0, abs=1e-8)
-    assert law.T == pytest.approx(2.0 * (1.0 + 2.0 / (100 * 256)), rel=1e-8)
+    assert law.T == pytest.approx(2.0 * (1.0 + 2.0 / (100 * 2**12)), rel=1e-8)
 
 
 def test_graded_ends_halve_uneven_end_cells_towards_the_ends() -> None:
@@ -621,3 +621,35 @@ def test_peak_search_on_a_saturated_timing_matches_dense_sampling(
     assert np.mean(samples >= 0.99) > 0.25  # saturated: 33% of the samples within 1% of a limit
     peak = peak_limit_ratio(model, knotted_path, ACCEL, grid, z)
     assert peak == pytest.approx(float(dense.max()), rel=1e-7)
+
+
+def test_velocity_excess_between_nodes_is_removed_cell_by_cell(
+    model: SliderPusher, path: BSplinePath
+) -> None:
+    """With velocity limits only, z is lowered at the nodes of the cells that exceed a limit
+    between them: every limit then holds on a dense sampling, nodes away from those cells
+    keep their z (but for the uniform scaling of what the samples missed, here 7e-7), and
+    the push is faster than after the uniform scaling alone."""
+    res = optimal_timing(model, path, VELOCITY, n_grid=60).raise_if_failed()
+    grid, z = res.grid, res.z
+    assert peak_limit_ratio(model, path, VELOCITY, grid, z) > 1.0 + 1e-4  # exceeded between nodes
+
+    def hold(passes: int) -> tuple[PiecewiseZTimeLaw, float]:
+        _, _, law, scale = hold_between_nodes(
+            model, path, VELOCITY, grid, z, resolve=lambda finer: None, max_splits=0, local_passes=passes
+        )
+        return law, scale
+
+    (local, s_local), (uniform, s_uniform) = hold(3), hold(0)
+    for law in (local, uniform):
+        assert check_timing(model, path, VELOCITY, law, refine=400, rtol=1e-9).ok
+    assert local.T == pytest.approx(s_local * piecewise_z(grid, z).T, rel=1e-12)
+    assert 1.0 < s_local < s_uniform and local.T < uniform.T
+    dense = np.linspace(grid[0], grid[-1], 200 * grid.size)
+    over = np.unique(
+        np.searchsorted(grid, dense[limit_ratios(model, path, VELOCITY, grid, z, dense) > 1.0]) - 1
+    )
+    near = np.isin(np.arange(grid.size), np.concatenate([over, over + 1]))
+    assert 0 < near.sum() < grid.size - 2
+    assert np.all(local.z[~near] >= z[~near] * (1.0 - 1e-5))
+    assert np.all(local.z[near & (z > 0.0)] < z[near & (z > 0.0)] * (1.0 - 1e-5))

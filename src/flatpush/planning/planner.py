@@ -9,8 +9,8 @@
 3. step 1 on the candidates, shortest first, until no remaining class can beat the best
    path found (:mod:`flatpush.planning.geometric`);
 4. step 2, the time-optimal timing under the pusher's limits
-   (:mod:`flatpush.planning.timeopt`), scaled down uniformly if the fine check finds a
-   limit exceeded between grid nodes (all inputs scale with ``tau_dot``);
+   (:mod:`flatpush.planning.timeopt`), slowed down where the fine check finds a limit
+   exceeded between grid nodes (all inputs scale with ``tau_dot``);
 5. verification on grids ten times finer than the solvers' (:mod:`flatpush.planning.verify`);
    where the geometry fails, step 1 is solved again with a larger margin.
 
@@ -81,6 +81,11 @@ class PlannerOptions:
         bang-bang turn rate only with more knots: in ``bench/compare.py`` (at 3926091), two
         levels took slalom from 4.1% above the direct transcription's T to 0.025% below it. The levels
         stop at the budgets: ``refine_max_iter`` on any machine, ``refine_time_limit`` on a slow one.
+    refine_timing_factor : int
+        The joint refinement times every path, the two-step one first, on this many times
+        ``n_timing`` cells (verified on 10x as many time samples): z linear in each cell
+        falls short of the continuous optimum by O(h^2), most where an acceleration limit
+        binds.
     """
 
     n_grid: int = 80
@@ -91,6 +96,7 @@ class PlannerOptions:
     refine_max_iter: int = 1000
     refine_time_limit: float = 120.0
     refine_levels: int = 2
+    refine_timing_factor: int = 4
 
     def __post_init__(self) -> None:
         for name, minimum in (
@@ -101,6 +107,7 @@ class PlannerOptions:
             ("max_repairs", 0),
             ("refine_levels", 0),
             ("refine_max_iter", 1),
+            ("refine_timing_factor", 1),
         ):
             check_int(f"PlannerOptions.{name}", getattr(self, name), minimum)
         check_positive("PlannerOptions.refine_time_limit", self.refine_time_limit)
@@ -129,7 +136,7 @@ class Plan:
     geometric : GeometricResult or None
     timing : TimingResult or None
     time_law : PiecewiseZTimeLaw or None
-        The time law of the trajectory (after any uniform scaling of step 2).
+        The time law of the trajectory (after step 2's slow-down between the nodes).
     verification : VerificationReport or None
     scenario : Scenario
     stats : dict
@@ -421,9 +428,11 @@ def _refined(
 ) -> tuple[BSplinePath, PiecewiseZTimeLaw, TimingResult, VerificationReport]:
     """The joint refinement of a verified two-step plan; the faster verified plan wins.
 
-    Level 0 refines on step 1's spline; each further level (``opts.refine_levels``) inserts
-    a knot in every span and refines again from the best verified plan so far, as long as
-    the previous level improved it and the budgets (iterations, wall-clock time) last.
+    Every path here is timed on ``opts.refine_timing_factor`` times step 2's cells, the
+    two-step path first. Level 0 refines on step 1's spline; each further level
+    (``opts.refine_levels``) inserts a knot in every span and refines again from the best
+    verified plan so far, as long as the previous level improved it and the budgets
+    (iterations, wall-clock time) last.
     """
     p = scenario.pusher
     limits = TimingLimits(p.max_speed, p.max_turn_rate, p.max_accel, p.max_angular_accel)
@@ -431,6 +440,18 @@ def _refined(
     info: dict[str, Any] = {"T_two_step": law.T, "used": False, "attempts": []}
     stats["refine"] = info
     best = (geo.path, law, timing, report)
+    fine = replace(opts, n_timing=opts.refine_timing_factor * opts.n_timing)
+    if fine.n_timing > opts.n_timing:
+        timing1, law1, _ = _timed(scenario, model, geo.path, fine)
+        if law1 is not None and law1.T < law.T:
+            report1 = verify(scenario, geo.path, law1, _fine(problem.tau), 10 * fine.n_timing + 1)
+            if report1.ok:
+                best = (geo.path, law1, timing1, report1)
+    info["T_two_step_fine_timing"] = best[1].T
+    say(
+        f"refinement: the two-step path on {fine.n_timing} timing cells, T = {best[1].T:.4f} s "
+        f"({time.perf_counter() - t0:.1f} s)"
+    )
     used = 0  # IPOPT iterations
     for level in range(1 + opts.refine_levels):
         if level:
@@ -471,11 +492,11 @@ def _refined(
             law2 = None
             if np.all(np.isfinite(ref.path.control_points)):
                 # an unsuccessful solve's last iterate is still timed and verified
-                timing2, law2, _ = _timed(scenario, model, ref.path, opts)
+                timing2, law2, _ = _timed(scenario, model, ref.path, fine)
             if law2 is None:
                 say(f"{head}, its path cannot be timed ({time.perf_counter() - t0:.1f} s)")
                 break
-            report2 = verify(scenario, ref.path, law2, _fine(problem.tau), 10 * opts.n_timing + 1)
+            report2 = verify(scenario, ref.path, law2, _fine(problem.tau), 10 * fine.n_timing + 1)
             attempt.update(T_refined=law2.T, verified=report2.ok)
             verdict = "verified" if report2.ok else "not verified"
             say(f"{head}, T = {law2.T:.4f} s, {verdict} ({time.perf_counter() - t0:.1f} s)")

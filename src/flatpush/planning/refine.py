@@ -127,8 +127,9 @@ def refine_path(
     mu_init = WARM_MU_INIT if from_optimum else MU_INIT
     # the rates' grid: at rest at both ends, with z linear in a cell, each end cell costs
     # twice its time at full speed; on the default scenario's refined path the node-wise
-    # duration on step 1's grid alone was 0.43% above the one with graded end cells
-    grid = graded_ends(problem.tau)
+    # duration on step 1's grid alone was 0.43% above the one with graded end cells. Eight
+    # halvings (those of step 2 when the NLP's settings were chosen) leave 2^-8 of that
+    grid = graded_ends(problem.tau, 8)
     w0 = np.sqrt(np.interp(grid, law.grid, law.z))
     rounds, iterations = 0, 0
     while True:

@@ -48,6 +48,10 @@ def test_refined_is_no_slower_and_reports_the_ratio(plans: tuple[fp.Plan, fp.Pla
     assert refined.T <= two_step.T * (1 + 1e-12)
     assert info["T_two_step_over_T_refined"] == pytest.approx(two_step.T / refined.T, rel=1e-9)
     assert refined.verification is not None and refined.verification.ok
+    # every path of the refinement is timed on 4x step 2's cells, the two-step one first
+    assert refined.time_law is not None and two_step.time_law is not None
+    assert refined.time_law.grid.size > 4 * 1000 > two_step.time_law.grid.size
+    assert refined.T <= info["T_two_step_fine_timing"] <= two_step.T
 
 
 def test_refined_plan_is_collision_free_and_within_limits(plans: tuple[fp.Plan, fp.Plan]) -> None:
@@ -130,6 +134,9 @@ def test_refinement_under_acceleration_limits_holds_them_between_nodes() -> None
     info = refined.stats["refine"]
     assert refined.success and info["used"]
     assert refined.T < info["T_two_step"]
+    # z linear in each cell costs most under acceleration limits: on 4x the cells, the
+    # two-step path alone is faster by 0.34%
+    assert info["T_two_step_fine_timing"] < info["T_two_step"] * (1.0 - 2e-3)
     attempt = info["attempts"][-1]
     assert attempt["verified"]
     assert attempt["T_refined"] <= attempt["T_estimate"] * 1.005

@@ -10,7 +10,8 @@ LP wrapper on the same grid as flatpush's step 2 (``PlannerOptions.n_timing`` ce
 on the flat path: it is verified with :func:`flatpush.planning.verify.verify`, after the same
 post-processing for the limits between nodes as the planner applies to its own timing
 (:func:`flatpush.planning.timeopt.fastest_timing`): cells where they are exceeded are split and
-toppra runs again on the finer grid, up to three times, then a uniform scaling removes the rest.
+toppra runs again on the finer grid, up to three times, then the timing is lowered where a
+limit is still exceeded (:func:`flatpush.planning.timeopt.hold_between_nodes`).
 """
 
 from __future__ import annotations

@@ -1123,13 +1123,13 @@ def hold_between_nodes(
     acceleration linear in (z, z'), so dividing z by ``w^2`` divides every velocity ratio
     by w and every acceleration ratio by ``w^2``.
 
-    * With velocity limits only, cell by cell: each cell whose samples' largest ratio,
-      plus how far it may rise between them, is w > 1 has z at its two nodes divided by
-      ``w^2`` (so on the whole cell, z being linear in it). A lower z only lowers the
+    * With velocity limits only, cell by cell: each cell whose peak ratio w (estimated
+      from its samples, :func:`_sample_peaks`) is above 1 has z at its two nodes divided
+      by ``w^2`` (so on the whole cell, z being linear in it). A lower z only lowers the
       velocities of the neighbouring cells. The cells are sampled again after each such
-      pass, up to ``local_passes`` times. On the default scenario's path on 1000 cells,
-      this made the push 1.2e-4 longer than the node-wise optimum, against 1.0e-3 for the
-      uniform scaling.
+      pass, up to ``local_passes`` times. On the default scenario's two-step path on 1000
+      cells, this made the push 1.1e-4 longer than the node-wise optimum, against 1.0e-3
+      for the uniform scaling alone.
     * Then everywhere, for whatever remains (and with acceleration limits, where lowering
       single nodes steepens the neighbouring cells' slopes): with w the largest velocity
       ratio or square root of an acceleration ratio between the nodes

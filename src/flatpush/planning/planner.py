@@ -439,14 +439,21 @@ def _refined(
     t0 = time.perf_counter()
     info: dict[str, Any] = {"T_two_step": law.T, "used": False, "attempts": []}
     stats["refine"] = info
-    best = (geo.path, law, timing, report)
     fine = replace(opts, n_timing=opts.refine_timing_factor * opts.n_timing)
+
+    def timed_and_verified(
+        path: BSplinePath, tau: NDArray[np.float64]
+    ) -> tuple[BSplinePath, PiecewiseZTimeLaw, TimingResult, VerificationReport] | None:
+        timing_, law_, _ = _timed(scenario, model, path, fine)
+        if law_ is None:
+            return None
+        return path, law_, timing_, verify(scenario, path, law_, _fine(tau), 10 * fine.n_timing + 1)
+
+    best = (geo.path, law, timing, report)
     if fine.n_timing > opts.n_timing:
-        timing1, law1, _ = _timed(scenario, model, geo.path, fine)
-        if law1 is not None and law1.T < law.T:
-            report1 = verify(scenario, geo.path, law1, _fine(problem.tau), 10 * fine.n_timing + 1)
-            if report1.ok:
-                best = (geo.path, law1, timing1, report1)
+        again = timed_and_verified(geo.path, problem.tau)
+        if again is not None and again[3].ok and again[1].T < law.T:
+            best = again
     info["T_two_step_fine_timing"] = best[1].T
     say(
         f"refinement: the two-step path on {fine.n_timing} timing cells, T = {best[1].T:.4f} s "
@@ -489,20 +496,19 @@ def _refined(
                 f"refinement level {level} ({problem.n_control} control points): {ref.status} in "
                 f"{ref.iterations} iterations"
             )
-            law2 = None
-            if np.all(np.isfinite(ref.path.control_points)):
-                # an unsuccessful solve's last iterate is still timed and verified
-                timing2, law2, _ = _timed(scenario, model, ref.path, fine)
-            if law2 is None:
+            # an unsuccessful solve's last iterate is still timed and verified
+            finite = np.all(np.isfinite(ref.path.control_points))
+            outcome = timed_and_verified(ref.path, problem.tau) if finite else None
+            if outcome is None:
                 say(f"{head}, its path cannot be timed ({time.perf_counter() - t0:.1f} s)")
                 break
-            report2 = verify(scenario, ref.path, law2, _fine(problem.tau), 10 * fine.n_timing + 1)
+            _, law2, _, report2 = outcome
             attempt.update(T_refined=law2.T, verified=report2.ok)
             verdict = "verified" if report2.ok else "not verified"
             say(f"{head}, T = {law2.T:.4f} s, {verdict} ({time.perf_counter() - t0:.1f} s)")
             if report2.ok:
                 if law2.T < best[1].T:
-                    best = (ref.path, law2, timing2, report2)
+                    best = outcome
                     info["used"] = True
                 break
             # a minimum-time path runs close to the obstacles: where it dips below the

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -10,9 +11,10 @@ import shapely
 
 import flatpush as fp
 from flatpush.geometry import slider_outline
-from flatpush.planning import PlannerOptions
+from flatpush.planning import PlannerOptions, planner
 from flatpush.planning.geometric import GeometricProblem
 from flatpush.planning.obstacles import Obstacles
+from flatpush.planning.refine import RefineResult
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
 
@@ -314,3 +316,29 @@ def test_the_monitor_keeps_the_best_iterate_that_meets_every_bound_and_stops_at_
     np.testing.assert_allclose(monitor.best, [1.0, 1.0 - 0.5 * FEASIBLE])
     monitor.deadline = time.perf_counter() - 1.0
     assert offer([5.0, 5.0]) == 1
+
+
+def test_a_first_level_that_does_not_improve_is_tried_again_from_the_node_wise_rates(
+    plans: tuple[fp.Plan, fp.Plan], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The first solve is made to fail (it returns its start): the first level is solved
+    again, from the node-wise optimum's rates, which are faster than the plan's (slowed
+    down between the nodes), and the plan stays verified and no slower."""
+    two_step, _ = plans
+    laws = []
+    real = planner.refine_path
+
+    def first_fails(problem: Any, path: Any, law: Any, *args: Any, **kwargs: Any) -> Any:
+        laws.append(law)
+        if len(laws) == 1:
+            return RefineResult(False, "Restoration_Failed", path, np.inf, 5, 0.0)
+        return real(problem, path, law, *args, **kwargs)
+
+    monkeypatch.setattr(planner, "refine_path", first_fails)
+    refined = fp.plan(two_step.scenario, PlannerOptions(refine_levels=0), refine=True)
+    attempts = refined.stats["refine"]["attempts"]
+    assert [(a["level"], a["start_rates"]) for a in attempts] == [(0, "plan"), (0, "node-wise")]
+    assert attempts[0]["iterations"] == 5 and attempts[1]["iterations"] > 5
+    assert laws[1].T < laws[0].T == refined.stats["refine"]["T_two_step_fine_timing"]
+    assert refined.success and refined.verification is not None and refined.verification.ok
+    assert refined.T <= two_step.T * (1 + 1e-12)

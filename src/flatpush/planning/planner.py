@@ -460,12 +460,20 @@ def _refined(
         f"({time.perf_counter() - t0:.1f} s)"
     )
     used = 0  # IPOPT iterations
-    for level in range(1 + opts.refine_levels):
+    level, retried = 0, False
+    while level <= opts.refine_levels:
         if level:
             problem, start = subdivided(problem, best[0])
         else:
             start = geo.path
         T_before = best[1].T
+        # the rates start from the best plan's time law; a first level that does not improve
+        # on the two-step plan is tried once more from its node-wise optimum (before the
+        # slow-down between the nodes), which the NLP's start is sensitive to: sweep seed 4
+        # failed in restoration from the one and reached 3.596 s from the other, and
+        # two-blocks the other way round
+        node_law = best[2].time_law if retried and level == 0 else None
+        rates = node_law or best[1]
         margin = 0.0
         for _ in range(1 + opts.max_repairs):
             left = opts.refine_time_limit - (time.perf_counter() - t0)
@@ -475,7 +483,7 @@ def _refined(
             ref = refine_path(
                 replace(problem, options=replace(problem.options, clearance_margin=margin)),
                 start,
-                best[1],
+                rates,
                 limits,
                 max_iter=iterations_left,
                 time_limit=left,
@@ -490,6 +498,7 @@ def _refined(
                 "wall_time_nlp": ref.wall_time,
                 "T_estimate": ref.T_estimate,
                 "clearance_margin": margin,
+                "start_rates": "plan" if node_law is None else "node-wise",
             }
             info["attempts"].append(attempt)
             head = (
@@ -517,7 +526,11 @@ def _refined(
             if not misses:
                 break
             margin = _clearance_margin(margin, misses, model)
-        if best[1].T >= T_before:  # also where a budget ran out: the next level makes no attempt
+        if best[1].T < T_before:
+            level += 1
+        elif level == 0 and not retried:  # where a budget ran out, the retry makes no attempt
+            retried = True
+        else:  # also where a budget ran out: the next level makes no attempt
             break
     info["status"] = info["attempts"][-1]["status"] if info["attempts"] else "not_run"
     info["T_two_step_over_T_refined"] = law.T / best[1].T

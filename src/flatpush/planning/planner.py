@@ -432,7 +432,8 @@ def _refined(
     two-step path first. Level 0 refines on step 1's spline; each further level
     (``opts.refine_levels``) inserts a knot in every span and refines again from the best
     verified plan so far, as long as the previous level improved it and the budgets
-    (iterations, wall-clock time) last.
+    (iterations, wall-clock time) last. A level 0 that does not improve on the two-step
+    plan is solved once more, its rates starting from step 2's node-wise optimum.
     """
     p = scenario.pusher
     limits = TimingLimits(p.max_speed, p.max_turn_rate, p.max_accel, p.max_angular_accel)

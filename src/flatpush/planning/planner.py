@@ -474,7 +474,7 @@ def _refined(
         # failed in restoration from the one and reached 3.596 s from the other, and
         # two-blocks the other way round
         node_law = best[2].time_law if retried and level == 0 else None
-        rates = node_law or best[1]
+        rates = best[1] if node_law is None else node_law
         margin = 0.0
         for _ in range(1 + opts.max_repairs):
             left = opts.refine_time_limit - (time.perf_counter() - t0)

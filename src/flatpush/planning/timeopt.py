@@ -1032,7 +1032,7 @@ def _sample_peaks(r: NDArray[np.float64]) -> NDArray[np.float64]:
     rows = np.arange(r.shape[0])
     j = np.clip(np.argmax(r, axis=1), 1, r.shape[1] - 2)
     y0, y1, y2 = r[rows, j - 1], r[rows, j], r[rows, j + 1]
-    curvature = np.minimum(y0 - 2.0 * y1 + y2, 0.0)
+    curvature = y0 - 2.0 * y1 + y2
     bent = curvature < 0.0
     safe = np.where(bent, curvature, -1.0)
     offset = 0.5 * (y0 - y2) / safe  # the vertex, in sample spacings from sample j
@@ -1180,16 +1180,16 @@ def hold_between_nodes(
         tau, r = _cell_samples(model, path, limits, grid, held, stretch=True)
     worst = _peak(model, path, limits, grid, held, tau, r, stretch=True)
     law = piecewise_z(grid, held / (1.0 if worst <= 1.0 else worst * (1.0 + 1e-9)) ** 2)
-    return grid, z, law, law.T / piecewise_z(grid, z).T
+    return grid, z, law, law.T / _total_time(np.diff(grid), z)
 
 
 #: How often :func:`fastest_timing` halves its first and last cells towards the ends. Where
 #: the speed may jump (no acceleration limit), each end still costs ``2^-halvings`` of a
-#: cell's time at full speed: on the default scenario's path on 1000 cells, T = 0.8464823,
-#: 0.8464346 and 0.8464316 s with 8, 12 and 16 halvings; on random-2's, which runs at the
-#: speed limit almost throughout, 1.2e-6 of T with 8 over 4000 cells. With 16, the smallest
-#: cells (2^-16 of one) made an open-loop replay of wide-slider-headings' inputs (a test of
-#: ``tests/test_planner.py``) drift three times as far, 3e-4 of its length.
+#: cell's time at full speed: on the default scenario's two-step path on 1000 cells, T =
+#: 0.8464823, 0.8464346 and 0.8464316 s with 8, 12 and 16 halvings; on random-2's, which
+#: runs at the speed limit almost throughout, 0.6321332, 0.6321321 and 0.6321320 s on 4000
+#: cells. With 16, the smallest cells (2^-16 of one) made the replay of wide-slider-headings'
+#: inputs in ``tests/test_planner.py`` drift by 3.0e-4 of its length, over the test's 1e-4.
 END_HALVINGS = 12
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import casadi as ca
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -14,6 +15,8 @@ from flatpush.paths import FlatPath, example_path, figure_eight_path
 from flatpush.timing import (
     PiecewiseZTimeLaw,
     TimeLaw,
+    cell_duration_residuals,
+    cell_durations,
     constant_speed,
     curvature_speed,
     path_time,
@@ -190,6 +193,25 @@ def test_piecewise_z_total_time(z_law: PiecewiseZTimeLaw) -> None:
     total += quad(lambda s: 1.0 / math.sqrt(slope0), g[0], g[1], weight="alg", wvar=(-0.5, 0.0))[0]
     total += quad(lambda s: 1.0 / math.sqrt(slope1), g[-2], g[-1], weight="alg", wvar=(0.0, -0.5))[0]
     assert z_law.T == pytest.approx(total, rel=1e-8)
+
+
+def test_cell_durations_numpy_and_casadi(z_law: PiecewiseZTimeLaw) -> None:
+    g, rate = z_law.grid, np.sqrt(z_law.z)
+    h = np.diff(g)
+    dt = cell_durations(h, rate)
+    assert_allclose(dt, np.diff(z_law.times), rtol=1e-13)
+    # a middle cell by quadrature of dtau / sqrt(z), z linear in tau
+    k = g.size // 2
+    one = quad(lambda s: 1.0 / math.sqrt(np.interp(s, g, z_law.z)), g[k], g[k + 1], epsrel=1e-12)[0]
+    assert dt[k] == pytest.approx(one, rel=1e-10)
+    # the same formula on CasADi symbols, and its equation form
+    w, d = ca.SX.sym("w", rate.size), ca.SX.sym("d", h.size)
+    f = ca.Function("f", [w, d], [cell_durations(ca.DM(h), w), cell_duration_residuals(d, ca.DM(h), w)])
+    sym_dt, res = (np.asarray(v).ravel() for v in f(rate, dt))
+    assert_allclose(sym_dt, dt, rtol=1e-14)
+    assert_allclose(res, 0.0, atol=1e-12)
+    off = np.asarray(f(rate, 1.01 * dt)[1]).ravel()
+    assert_allclose(off, 0.02 * h, rtol=1e-9)  # 1.01 dt (w_k + w_k+1) - 2 h = 0.01 * 2 h
 
 
 def test_piecewise_z_tau_and_tau_dot(z_law: PiecewiseZTimeLaw) -> None:

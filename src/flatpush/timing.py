@@ -18,6 +18,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -34,6 +35,8 @@ __all__ = [
     "PiecewiseZTimeLaw",
     "SpeedProfileTimeLaw",
     "TimeLaw",
+    "cell_duration_residuals",
+    "cell_durations",
     "constant_speed",
     "curvature_speed",
     "path_time",
@@ -118,6 +121,34 @@ class PathRateTimeLaw(TimeLaw):
         return np.asarray(self.rate(self.tau(t)), dtype=np.float64) * scale
 
 
+def cell_durations(h: Any, rate: Any) -> Any:
+    """Durations of the cells of a path whose ``z = tau_dot^2`` is linear in tau on each.
+
+    ``sqrt(z)`` then grows linearly in time across a cell, which takes
+    ``2 h_k / (tau_dot_k + tau_dot_{k+1})``.
+
+    Parameters
+    ----------
+    h : array_like or casadi.SX, shape (K,)
+        The cells' widths in tau.
+    rate : array_like or casadi.SX, shape (K + 1,)
+        ``tau_dot = sqrt(z)`` at the nodes [1/s].
+
+    Returns
+    -------
+    ndarray or casadi.SX, shape (K,)
+        [s]; infinite (numpy) where both of a cell's rates are zero.
+    """
+    return 2.0 * h / (rate[:-1] + rate[1:])
+
+
+def cell_duration_residuals(dt: Any, h: Any, rate: Any) -> Any:
+    """:func:`cell_durations` as equations, zero exactly when ``dt`` are the durations:
+    ``dt_k (tau_dot_k + tau_dot_{k+1}) - 2 h_k``, shape (K,), bilinear in ``dt`` and the rates
+    (for an NLP, whose Hessian the quotient's ``1 / rate^3`` would make stiff towards rest)."""
+    return dt * (rate[:-1] + rate[1:]) - 2.0 * h
+
+
 @dataclass(frozen=True, eq=False)
 class PiecewiseZTimeLaw(TimeLaw):
     """``z = tau_dot^2`` linear in tau between grid nodes; exact in closed form.
@@ -146,10 +177,9 @@ class PiecewiseZTimeLaw(TimeLaw):
         if np.any(z < 0):
             raise InvalidInputError("z: expected values >= 0")
         root = np.sqrt(z)
-        pair = root[:-1] + root[1:]
-        if np.any(pair <= 0):
+        if np.any(root[:-1] + root[1:] <= 0):
             raise InvalidInputError("z: expected no two consecutive zeros (the motion would stall)")
-        times = np.concatenate([[0.0], np.cumsum(2.0 * np.diff(g) / pair)])
+        times = np.concatenate([[0.0], np.cumsum(cell_durations(np.diff(g), root))])
         object.__setattr__(self, "grid", g)
         object.__setattr__(self, "z", z)
         object.__setattr__(self, "times", times)

@@ -35,7 +35,7 @@ from scipy.sparse import csc_matrix
 from ..errors import InvalidInputError
 from ..flatness import flat_expressions
 from ..paths import BSplinePath
-from ..timing import PiecewiseZTimeLaw
+from ..timing import PiecewiseZTimeLaw, cell_duration_residuals, cell_durations
 from .geometric import DEGREE, GeometricProblem, basis_matrices, ipopt_options
 from .timeopt import TimingLimits, graded_ends
 
@@ -155,16 +155,10 @@ def refine_path(
     if status == "User_Requested_Stop":  # only the deadline stops a solve
         status = "Maximum_WallTime_Exceeded"
     ok = bool(stats.get("success", False)) and extra.shape[0] == 0  # CasADi: acceptable counts
-    T_est = float(np.sum(_cell_times(grid, w)))
+    T_est = float(np.sum(cell_durations(np.diff(grid), w)))
     return RefineResult(
         ok, status, BSplinePath(problem.knots, P, DEGREE), T_est, iterations, time.perf_counter() - t0
     )
-
-
-def _cell_times(grid: NDArray[np.float64], w: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The cells' durations [s], shape (n_pts - 1,), for the rates ``w`` on ``grid`` (``z =
-    w^2`` linear in tau in each cell)."""
-    return 2.0 * np.diff(grid) / np.maximum(w[:-1] + w[1:], 1e-300)
 
 
 def _backed_off(
@@ -399,7 +393,7 @@ def _solve(
         ca.vec(dj - ca.DM(csc_matrix(np.where(np.abs(m) > 1e-14, m, 0.0))) @ P_sym)
         for dj, m in zip(between, mats, strict=True)
     ]
-    lift.append(dt * (W[:-1] + W[1:]) - 2.0 * ca.DM(np.diff(grid)))
+    lift.append(cell_duration_residuals(dt, ca.DM(np.diff(grid)), W))
     Z_in0 = np.hstack([m @ control_points for m in mats])
     ex = flat_expressions([(dk[:, 0], dk[:, 1]) for dk in between[:5]], model.beta, model.alpha, ops=ca)
     # the unit-rate inputs at the timing grid's nodes, in its order
@@ -425,7 +419,7 @@ def _solve(
     lin, quad = ca.vertcat(*linear), ca.vertcat(*quadratic)
     vel, acc = ca.vertcat(*quadratic[:2]), ca.vertcat(*quadratic[2:])
     w0 = _into_limits(ca.Function("limits", [x], [lin, vel, acc]), x0, k)
-    x0[-2 * n_pts + 1 :] = np.concatenate([_cell_times(grid, w0), w0])
+    x0[-2 * n_pts + 1 :] = np.concatenate([cell_durations(np.diff(grid), w0), w0])
     n_lift = sum(e.numel() for e in lift)
     g = [nlp.g, *lift, lin, quad]
     lbg = [

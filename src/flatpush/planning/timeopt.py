@@ -63,7 +63,7 @@ from ..errors import InfeasibleError, InvalidInputError
 from ..flatness import INPUT_NAMES, flat_expressions, states_inputs_along_path
 from ..model import SliderPusher
 from ..paths import BSplinePath, FlatPath
-from ..timing import PiecewiseZTimeLaw, piecewise_z
+from ..timing import PiecewiseZTimeLaw, cell_durations, piecewise_z
 
 __all__ = [
     "ACTIVE_NAMES",
@@ -529,9 +529,8 @@ def _reachable_bound(
 
 
 def _total_time(h: NDArray[np.float64], x: NDArray[np.float64]) -> float:
-    root = np.sqrt(x)
     with np.errstate(divide="ignore"):
-        return float(np.sum(2.0 * h / (root[:-1] + root[1:])))
+        return float(np.sum(cell_durations(h, np.sqrt(x))))
 
 
 def _barrier(

@@ -318,6 +318,29 @@ def test_the_monitor_keeps_the_best_iterate_that_meets_every_bound_and_stops_at_
     assert offer([5.0, 5.0]) == 1
 
 
+def test_the_monitor_reports_the_iteration_and_the_iterates_duration() -> None:
+    """With ``every = 0`` each call is a line: IPOPT's iteration (the first call is the
+    start, iteration 0) and the sum of the iterate's durations, ``x[durations]``."""
+    import time
+
+    import casadi as ca
+
+    from flatpush.planning.refine import _Monitor
+
+    lines: list[str] = []
+    bounds = (np.zeros(3), np.full(3, np.inf), np.zeros(1), np.ones(1))
+    monitor = _Monitor(bounds, time.perf_counter() + 3600.0, lines.append, slice(1, 3), every=0.0)
+    for x in ([9.0, 0.25, 0.5], [9.0, 0.125, 0.25]):
+        monitor.eval([ca.DM(x), ca.DM(0.0), ca.DM(0.5), ca.DM.zeros(3), ca.DM.zeros(1), ca.DM()])
+    assert lines == [
+        "iteration 0, the iterate's T = 0.7500 s on the refinement grid",
+        "iteration 1, the iterate's T = 0.3750 s on the refinement grid",
+    ]
+    quiet = _Monitor(bounds, time.perf_counter() + 3600.0, lines.append, slice(1, 3))  # every 10 s
+    quiet.eval([ca.DM([1.0, 1.0, 1.0]), ca.DM(0.0), ca.DM(0.5), ca.DM.zeros(3), ca.DM.zeros(1), ca.DM()])
+    assert len(lines) == 2
+
+
 def test_a_first_level_that_does_not_improve_is_tried_again_from_the_node_wise_rates(
     plans: tuple[fp.Plan, fp.Plan], monkeypatch: pytest.MonkeyPatch
 ) -> None:

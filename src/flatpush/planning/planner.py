@@ -23,6 +23,7 @@ import itertools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -481,6 +482,7 @@ def _refined(
             iterations_left = opts.refine_max_iter - used
             if left <= 0.0 or iterations_left <= 0:
                 break
+            label = f"refinement level {level} ({problem.n_control} control points)"
             ref = refine_path(
                 replace(problem, options=replace(problem.options, clearance_margin=margin)),
                 start,
@@ -489,6 +491,7 @@ def _refined(
                 max_iter=iterations_left,
                 time_limit=left,
                 from_optimum=level > 0,
+                progress=partial(_heard, say, label, t0),
             )
             used += ref.iterations
             attempt: dict[str, Any] = {
@@ -502,10 +505,7 @@ def _refined(
                 "start_rates": "plan" if node_law is None else "node-wise",
             }
             info["attempts"].append(attempt)
-            head = (
-                f"refinement level {level} ({problem.n_control} control points): {ref.status} in "
-                f"{ref.iterations} iterations"
-            )
+            head = f"{label}: {ref.status} in {ref.iterations} iterations"
             # an unsuccessful solve's last iterate is still timed and verified
             finite = np.all(np.isfinite(ref.path.control_points))
             outcome = timed_and_verified(ref.path, problem.tau) if finite else None
@@ -541,6 +541,11 @@ def _refined(
         f"{info['T_two_step_over_T_refined']:.4f}) ({info['wall_time']:.2f} s)"
     )
     return best
+
+
+def _heard(say: Progress, label: str, t0: float, line: str) -> None:
+    """A progress line of a refinement solve, with its label and the time since ``t0``."""
+    say(f"{label}: {line} ({time.perf_counter() - t0:.1f} s)")
 
 
 def _clearance_margin(margin: float, misses: list[Check], model: SliderPusher) -> float:

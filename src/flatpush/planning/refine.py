@@ -22,7 +22,7 @@ the exact step 2 and verifies it, and keeps whichever of the two plans is faster
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -76,6 +76,7 @@ def refine_path(
     max_iter: int = 3000,
     time_limit: float = 60.0,
     from_optimum: bool = False,
+    progress: Callable[[str], None] | None = None,
 ) -> RefineResult:
     """Minimise the duration over path and timing jointly, from a two-step plan.
 
@@ -103,6 +104,9 @@ def refine_path(
         Whether ``path`` is already a refined optimum, on a coarser spline (the planner's
         finer levels): IPOPT then starts with a small barrier (:data:`WARM_MU_INIT`), as
         it does in every round after the first anyway.
+    progress : callable, optional
+        Receives a line every :data:`PROGRESS_EVERY` seconds of a solve: its round, IPOPT's
+        iteration and the duration on the refinement grid.
 
     Returns
     -------
@@ -135,7 +139,10 @@ def refine_path(
     while True:
         rounds += 1
         budget = max(time_limit - (time.perf_counter() - t0), 1.0)
-        P, w, stats = _solve(problem, grid, start, pairs, w0, limits, max_iter - iterations, budget, mu_init)
+        heard = None if progress is None else _prefixed(progress, f"round {rounds}: ")
+        P, w, stats = _solve(
+            problem, grid, start, pairs, w0, limits, max_iter - iterations, budget, mu_init, heard
+        )
         iterations += int(stats.get("iter_count", 0))
         extra, crossed = problem.missing_pairs(P, pairs)
         if (
@@ -159,6 +166,10 @@ def refine_path(
     return RefineResult(
         ok, status, BSplinePath(problem.knots, P, DEGREE), T_est, iterations, time.perf_counter() - t0
     )
+
+
+def _prefixed(progress: Callable[[str], None], head: str) -> Callable[[str], None]:
+    return lambda line: progress(head + line)
 
 
 def _backed_off(
@@ -281,6 +292,10 @@ _REFINE_IPOPT = {
 }
 
 
+#: Seconds between two progress lines of a solve.
+PROGRESS_EVERY = 10.0
+
+
 class _Monitor(ca.Callback):
     """IPOPT's iteration callback: stops the solve once a wall-clock deadline passes, and
     keeps the best feasible iterate.
@@ -294,18 +309,27 @@ class _Monitor(ca.Callback):
     those that meet every bound to :data:`FEASIBLE` is kept (``best``). CasADi passes the
     original problem's ``x``, ``f`` and ``g`` in the restoration phase too (they matched
     a separate evaluation to 2e-15 over default's finer levels).
+
+    With ``progress``, it also reports IPOPT's iteration and the duration (the sum of
+    ``x[durations]``) every ``every`` seconds.
     """
 
     def __init__(
         self,
         bounds: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
         deadline: float,
+        progress: Callable[[str], None] | None = None,
+        durations: slice = slice(0, 0),
+        every: float = PROGRESS_EVERY,
     ) -> None:
         ca.Callback.__init__(self)
         self.bounds, self.deadline = bounds, deadline
         self.n_x, self.n_g = bounds[0].size, bounds[2].size
         self.best: NDArray[np.float64] | None = None
         self.best_f = np.inf
+        self.progress, self.durations, self.every = progress, durations, every
+        self.calls = 0
+        self.next_line = time.perf_counter() + every
         self.construct("refine_monitor", {})
 
     def get_n_in(self) -> int:
@@ -331,7 +355,13 @@ class _Monitor(ca.Callback):
         worst = max(np.max(lbx - x), np.max(x - ubx), np.max(lbg - g), np.max(g - ubg))
         if worst <= FEASIBLE and f[0] < self.best_f:
             self.best, self.best_f = x, float(f[0])
-        return [int(time.perf_counter() > self.deadline)]
+        self.calls += 1
+        now = time.perf_counter()
+        if self.progress is not None and now >= self.next_line:
+            T = float(np.sum(x[self.durations]))
+            self.progress(f"iteration {self.calls - 1}, the iterate's T = {T:.4f} s on the refinement grid")
+            self.next_line = now + self.every
+        return [int(now > self.deadline)]
 
 
 #: The largest violation of a bound [scaled units: the limits as ``|value| <= 1``, the lifted
@@ -350,6 +380,7 @@ def _solve(
     max_iter: int,
     max_wall_time: float,
     mu_init: float,
+    progress: Callable[[str], None] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], dict[str, Any]]:
     """One joint NLP: control points, path rates on ``grid`` (step 1's nodes among its
     own) and IPOPT's statistics."""
@@ -435,7 +466,8 @@ def _solve(
     ubx[-n_pts] = ubx[-1] = 0.0  # at rest at both ends
     g_all = ca.vertcat(*g)
     bounds = (lbx, ubx, np.concatenate(lbg), np.concatenate(ubg))
-    monitor = _Monitor(bounds, time.perf_counter() + max_wall_time)
+    durations = slice(x.numel() - 2 * n_pts + 1, x.numel() - n_pts)
+    monitor = _Monitor(bounds, time.perf_counter() + max_wall_time, progress, durations)
     solver = ca.nlpsol(
         "refine",
         "ipopt",

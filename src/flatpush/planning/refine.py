@@ -289,6 +289,12 @@ _REFINE_IPOPT = {
     "ipopt.acceptable_constr_viol_tol": 1e-7,
     "ipopt.acceptable_obj_change_tol": 1e-5,
     "ipopt.max_hessian_perturbation": 1e6,
+    # MUMPS's working space beyond its estimate. With IPOPT's default, 1000%, the linear
+    # solves spent about a fifth of their time in the kernel, and random-4's refinement
+    # took 26.7 s against 22.2-24.6 s with 20-200%, default's 64.8 s against 57.0 s with
+    # 100% (one run each, the same iterates and T). IPOPT enlarges the space where a
+    # factorisation needs more
+    "ipopt.mumps_mem_percent": 100,
 }
 
 

@@ -169,6 +169,7 @@ def refine_path(
 
 
 def _prefixed(progress: Callable[[str], None], head: str) -> Callable[[str], None]:
+    """``progress`` with ``head`` before every line."""
     return lambda line: progress(head + line)
 
 

@@ -328,17 +328,18 @@ def test_the_monitor_reports_the_iteration_and_the_iterates_duration() -> None:
     from flatpush.planning.refine import _Monitor
 
     lines: list[str] = []
-    bounds = (np.zeros(3), np.full(3, np.inf), np.zeros(1), np.ones(1))
+    bounds = (np.zeros(3), np.full(3, np.inf), np.zeros(0), np.zeros(0))  # no constraints
     monitor = _Monitor(bounds, time.perf_counter() + 3600.0, lines.append, slice(1, 3), every=0.0)
     for x in ([9.0, 0.25, 0.5], [9.0, 0.125, 0.25]):
-        monitor.eval([ca.DM(x), ca.DM(0.0), ca.DM(0.5), ca.DM.zeros(3), ca.DM.zeros(1), ca.DM()])
+        monitor.eval([ca.DM(x), ca.DM(0.0), ca.DM.zeros(0), ca.DM.zeros(3), ca.DM.zeros(0), ca.DM()])
     assert lines == [
         "iteration 0, the iterate's T = 0.7500 s on the refinement grid",
         "iteration 1, the iterate's T = 0.3750 s on the refinement grid",
     ]
     quiet = _Monitor(bounds, time.perf_counter() + 3600.0, lines.append, slice(1, 3))  # every 10 s
-    quiet.eval([ca.DM([1.0, 1.0, 1.0]), ca.DM(0.0), ca.DM(0.5), ca.DM.zeros(3), ca.DM.zeros(1), ca.DM()])
+    quiet.eval([ca.DM([1.0, 1.0, 1.0]), ca.DM(0.0), ca.DM.zeros(0), ca.DM.zeros(3), ca.DM.zeros(0), ca.DM()])
     assert len(lines) == 2
+    assert monitor.best is not None and quiet.best is not None  # feasible: within the bounds on x
 
 
 def test_a_first_level_that_does_not_improve_is_tried_again_from_the_node_wise_rates(

@@ -359,7 +359,7 @@ class _Monitor(ca.Callback):
     def eval(self, arg: Sequence[ca.DM]) -> list[int]:
         x, f, g = (np.asarray(v, dtype=np.float64).ravel() for v in arg[:3])  # nlpsol's outputs
         lbx, ubx, lbg, ubg = self.bounds
-        worst = max(np.max(lbx - x), np.max(x - ubx), np.max(lbg - g), np.max(g - ubg))
+        worst = max(np.max(v, initial=-np.inf) for v in (lbx - x, x - ubx, lbg - g, g - ubg))
         if worst <= FEASIBLE and f[0] < self.best_f:
             self.best, self.best_f = x, float(f[0])
         self.calls += 1

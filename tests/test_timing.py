@@ -199,11 +199,15 @@ def test_cell_durations_numpy_and_casadi(z_law: PiecewiseZTimeLaw) -> None:
     g, rate = z_law.grid, np.sqrt(z_law.z)
     h = np.diff(g)
     dt = cell_durations(h, rate)
-    assert_allclose(dt, np.diff(z_law.times), rtol=1e-13)
-    # a middle cell by quadrature of dtau / sqrt(z), z linear in tau
-    k = g.size // 2
-    one = quad(lambda s: 1.0 / math.sqrt(np.interp(s, g, z_law.z)), g[k], g[k + 1], epsrel=1e-12)[0]
-    assert dt[k] == pytest.approx(one, rel=1e-10)
+    assert_allclose(dt, np.diff(z_law.times), rtol=1e-13)  # the law's own times (it calls this)
+    # every cell away from the resting ends by quadrature of dtau / sqrt(z), z linear in
+    # tau: independent of the closed form
+    inner = range(1, g.size - 2)
+    one = [
+        quad(lambda s: 1.0 / math.sqrt(np.interp(s, g, z_law.z)), g[k], g[k + 1], epsrel=1e-12)[0]
+        for k in inner
+    ]
+    assert_allclose(dt[1:-1], one, rtol=1e-10)
     # the same formula on CasADi symbols, and its equation form
     w, d = ca.SX.sym("w", rate.size), ca.SX.sym("d", h.size)
     f = ca.Function("f", [w, d], [cell_durations(ca.DM(h), w), cell_duration_residuals(d, ca.DM(h), w)])

@@ -477,12 +477,12 @@ def _refined(
         node_law = best[2].time_law if retried and level == 0 else None
         rates = best[1] if node_law is None else node_law
         margin = 0.0
+        label = f"refinement level {level} ({problem.n_control} control points)"
         for _ in range(1 + opts.max_repairs):
             left = opts.refine_time_limit - (time.perf_counter() - t0)
             iterations_left = opts.refine_max_iter - used
             if left <= 0.0 or iterations_left <= 0:
                 break
-            label = f"refinement level {level} ({problem.n_control} control points)"
             ref = refine_path(
                 replace(problem, options=replace(problem.options, clearance_margin=margin)),
                 start,

@@ -564,6 +564,20 @@ def test_start_and_goal_inside_workspace() -> None:
     assert parse_scenario(with_("goal.y", 10.0)).goal.y == 10.0  # boundary is inside
 
 
+def test_goal_where_the_slider_already_is() -> None:
+    data = with_("goal", {"x": 0.0, "y": 0.0})
+    expected = (
+        "goal: expected a position more than 1e-06 m from the start's, or a heading other than "
+        "the start's (modulo 2 pi) with both given; got (0, 0), where the slider already is"
+    )
+    raises(data, expected)
+    raises(with_("start.heading", 0.5, data), expected)  # no goal heading asked
+    raises(with_("goal.heading", 0.5 + 2 * np.pi, with_("start.heading", 0.5, data)), expected)
+    # the same position with another heading is a loop to plan; a micron away is a push
+    assert parse_scenario(with_("goal.heading", 0.6, with_("start.heading", 0.5, data))).goal.heading == 0.6
+    assert parse_scenario(with_("goal.x", 2e-6, data)).goal.x == 2e-6
+
+
 def test_obstacles_not_a_list() -> None:
     raises(with_("obstacles", {"a": 1}), "obstacles: expected a list of polygons, got a mapping {'a': 1}")
     raises(with_("obstacles", "square"), "obstacles: expected a list of polygons, got 'square'")

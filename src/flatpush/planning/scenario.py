@@ -69,6 +69,10 @@ BETA_NAMES = ("uniform", "limit_surface")
 DEFAULT_CLEARANCE = 0.01
 """Clearance [m] used when a scenario gives none."""
 
+SAME_POSITION = 1e-6
+"""Distance between start and goal, relative to the slider's larger side, below which the
+slider counts as already at the goal's position."""
+
 _DEFAULT_SOURCE = "<scenario>"
 
 _TOP_REQUIRED = ("slider", "pusher", "start", "goal")
@@ -408,8 +412,28 @@ class Scenario:
                         f"{name}: expected a point inside the workspace (x in [{ws.xmin:g}, {ws.xmax:g}], "
                         f"y in [{ws.ymin:g}, {ws.ymax:g}]), got ({pose.x:g}, {pose.y:g})"
                     )
+        self._check_goal_differs()
         if not self.raw:
             object.__setattr__(self, "raw", self.to_dict())
+
+    def _check_goal_differs(self) -> None:
+        """Reject a goal the slider is already at: its position within
+        :data:`SAME_POSITION` of the slider's size from the start's, and no heading asked
+        that differs from the start's (modulo 2 pi). A push needs a path to follow; the same
+        position with two different headings is a loop, which the planner plans."""
+        start, goal = self.start, self.goal
+        tol = SAME_POSITION * max(self.slider.width, self.slider.length)
+        if np.hypot(goal.x - start.x, goal.y - start.y) > tol:
+            return
+        if start.heading is not None and goal.heading is not None:
+            turn = np.angle(np.exp(1j * (goal.heading - start.heading)))
+            if abs(turn) > 1e-9:
+                return
+        raise InvalidInputError(
+            f"goal: expected a position more than {tol:.3g} m from the start's, or a heading "
+            f"other than the start's (modulo 2 pi) with both given; got ({goal.x:g}, {goal.y:g}), "
+            "where the slider already is"
+        )
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Scenario):

@@ -267,6 +267,16 @@ def _ratio(a: float, b: float, digits: int = 3) -> str:
     return "-" if not (np.isfinite(a) and np.isfinite(b)) or b == 0 else f"{a / b:.{digits}g}"
 
 
+def _excess(a: float, b: float) -> str:
+    """``a / b - 1`` with its sign, to show by how much a target ``a <= b`` is met or missed."""
+    return "-" if not (np.isfinite(a) and np.isfinite(b)) or b == 0 else f"{a / b - 1:+.2e}"
+
+
+def _refine_iterations(result: Plan) -> int:
+    """IPOPT iterations of a refined plan's attempts, all levels together."""
+    return sum(int(a["iterations"]) for a in result.stats.get("refine", {}).get("attempts", []))
+
+
 def _revision() -> str:
     import subprocess
 
@@ -295,7 +305,7 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
     ]
     head = "| scenario | obstacles | flatpush ok | direct ok | flatpush wall [s] | direct wall [s] | wall ratio | flatpush T [s] | direct T [s] | T ratio | flatpush L [m] | direct L [m] | direct N x RK4 steps |"
     if REFINE:
-        head += " refined ok | refined wall [s] | refined T [s] | T two-step / refined | T refined / direct |"
+        head += " refined ok | refined wall [s] | refined IPOPT iterations | refined T [s] | T two-step / refined | T refined / direct - 1 |"
     lines += [head, "|" + "---|" * (head.count("|") - 1)]
     for r in rows:
         p, d = r.flat.result, r.direct.result
@@ -319,9 +329,10 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
             cells += [
                 _yes(r.refined_ok),
                 _f(r.refined.median, 3),
+                str(_refine_iterations(q)),
                 _f(q.T, 5),
                 _ratio(p.T, q.T, 4),
-                _ratio(q.T, d.T, 4),
+                _excess(q.T, d.T),
             ]
         lines.append("| " + " | ".join(cells) + " |")
     n_ok = sum(r.flat_ok for r in rows), sum(r.direct.result.success for r in rows)
@@ -336,7 +347,7 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
             f"`PlannerOptions(refine_levels={EXTRA_LEVELS})`. 'Levels run' counts the finer splines tried;",
             "'control points' is the finest spline's count.",
             "",
-            "| scenario | ok | levels run | control points | wall [s] | T [s] | T refined (default) [s] | T / direct |",
+            "| scenario | ok | levels run | control points | wall [s] | T [s] | T refined (default) [s] | T / direct - 1 |",
             "|---|---|---|---|---|---|---|---|",
         ]
         for r in rows:
@@ -347,7 +358,7 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
             lines.append(
                 f"| {r.name} | {_yes(r.refined_fine_ok)} | {max(a['level'] for a in attempts)} | "
                 f"{max(a['n_control'] for a in attempts)} | {_f(r.refined_fine.median, 3)} | {_f(q.T, 5)} | "
-                f"{_f(r.refined.result.T, 5)} | {_ratio(q.T, r.direct.result.T, 4)} |"
+                f"{_f(r.refined.result.T, 5)} | {_excess(q.T, r.direct.result.T)} |"
             )
         lines.append("")
     lines += [
@@ -517,7 +528,12 @@ def summary(rows: list[Row], grid: list[dict[str, Any]]) -> dict[str, Any]:
             "open_loop_error": {"flatpush": num(r.flat_drift), "direct": num(r.direct_drift)},
         }
         if REFINE and r.refined.result is not None:
-            item["refined"] = {"ok": r.refined_ok, "wall": r.refined.times, "T": num(r.refined.result.T)}
+            item["refined"] = {
+                "ok": r.refined_ok,
+                "wall": r.refined.times,
+                "T": num(r.refined.result.T),
+                "iterations": _refine_iterations(r.refined.result),
+            }
         if REFINE and r.refined_fine.result is not None:
             item["refined_levels"] = {
                 "levels": EXTRA_LEVELS,

@@ -71,7 +71,11 @@ class PlannerOptions:
     refine_max_iter : int
         IPOPT iterations of the joint refinement (``plan(..., refine=True)``), over all its
         levels and solves together. Unlike a wall-clock budget it stops the refinement at
-        the same point on any machine, so a run repeats exactly.
+        the same point on any machine, so a run repeats exactly. On the default scenario
+        the refinement's three levels (step 1's spline and two finer ones) take 548, 326
+        and 704 (1578 in all, at 7ed7caa): with 1000
+        the second finer level stopped after 126, at 2.7e-4 above the direct
+        transcription's T instead of 6.7e-5 below it.
     refine_time_limit : float
         Wall-clock budget of the joint refinement [s], a safety net: where it stops the
         refinement before the iteration budget does, the result depends on the machine.
@@ -94,8 +98,8 @@ class PlannerOptions:
     max_candidates: int = 3
     n_samples: int = 1001
     max_repairs: int = 3
-    refine_max_iter: int = 1000
-    refine_time_limit: float = 120.0
+    refine_max_iter: int = 2000
+    refine_time_limit: float = 240.0
     refine_levels: int = 2
     refine_timing_factor: int = 4
 

@@ -263,18 +263,27 @@ def slope(x: Sequence[float], y: Sequence[float]) -> float:
     return float(np.polyfit(np.log(xs[keep]), np.log(ys[keep]), 1)[0])
 
 
+def _comparable(a: float, b: float) -> bool:
+    return bool(np.isfinite(a) and np.isfinite(b) and b != 0)
+
+
 def _ratio(a: float, b: float, digits: int = 3) -> str:
-    return "-" if not (np.isfinite(a) and np.isfinite(b)) or b == 0 else f"{a / b:.{digits}g}"
+    return f"{a / b:.{digits}g}" if _comparable(a, b) else "-"
 
 
 def _excess(a: float, b: float) -> str:
     """``a / b - 1`` with its sign, to show by how much a target ``a <= b`` is met or missed."""
-    return "-" if not (np.isfinite(a) and np.isfinite(b)) or b == 0 else f"{a / b - 1:+.2e}"
+    return f"{a / b - 1:+.2e}" if _comparable(a, b) else "-"
+
+
+def _attempts(result: Plan | None) -> list[dict[str, Any]]:
+    """The refinement attempts of a plan (``stats['refine']['attempts']``); none without one."""
+    return [] if result is None else list(result.stats.get("refine", {}).get("attempts", []))
 
 
 def _refine_iterations(result: Plan) -> int:
     """IPOPT iterations of a refined plan's attempts, all levels together."""
-    return sum(int(a["iterations"]) for a in result.stats.get("refine", {}).get("attempts", []))
+    return sum(int(a["iterations"]) for a in _attempts(result))
 
 
 def _revision() -> str:
@@ -352,7 +361,7 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
         ]
         for r in rows:
             q = r.refined_fine.result
-            attempts = q.stats.get("refine", {}).get("attempts", []) if q is not None else []
+            attempts = _attempts(q)
             if q is None or not attempts:
                 continue
             lines.append(
@@ -540,7 +549,7 @@ def summary(rows: list[Row], grid: list[dict[str, Any]]) -> dict[str, Any]:
                 "ok": r.refined_fine_ok,
                 "wall": r.refined_fine.times,
                 "T": num(r.refined_fine.result.T),
-                "attempts": r.refined_fine.result.stats.get("refine", {}).get("attempts", []),
+                "attempts": _attempts(r.refined_fine.result),
             }
         if r.step2_toppra.result is not None:
             item["step2"] = {

@@ -18,6 +18,7 @@ import shapely
 from numpy.typing import NDArray
 
 from flatpush.geometry import slider_outline
+from flatpush.model import wrap_angle
 from flatpush.planning.scenario import Scenario
 from flatpush.planning.verify import RTOL, Check, VerificationReport
 
@@ -126,7 +127,7 @@ def check_samples(
         err = float(np.hypot(x[k] - pose.x, y[k] - pose.y))
         checks.append(Check(f"{name} position error", err, 0.0, "max", err <= end_tolerance * scale, t[k]))
         if pose.heading is not None:
-            herr = float(abs(np.angle(np.exp(1j * (th[k] - pose.heading)))))
+            herr = float(abs(wrap_angle(th[k] - pose.heading)))
             checks.append(Check(f"{name} heading error", herr, 0.0, "max", herr <= 1e-6, t[k]))
     checks += list(extra)
     return VerificationReport(all(ch.ok for ch in checks), tuple(checks), t.size, t.size)

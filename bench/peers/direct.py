@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flatpush.flatness import states_inputs_along_path
-from flatpush.model import SliderPusher, dk_rates
+from flatpush.model import SliderPusher, dk_rates, wrap_angle
 from flatpush.paths import BSplinePath
 from flatpush.planning.geometric import GeometricOptions, ipopt_options
 from flatpush.planning.obstacles import Obstacles
@@ -335,7 +335,7 @@ class _Transcription:
         t = np.linspace(0.0, T0, n + 1)
         states, inputs = states_inputs_along_path(model, path.derivatives(law.tau(t)), law.tau_dot(t))
         th, thp = np.unwrap(states[:, 2]), np.unwrap(states[:, 6])
-        thp = th + np.clip(np.angle(np.exp(1j * (thp - th))), -0.5 * np.pi, 0.5 * np.pi)
+        thp = th + np.clip(wrap_angle(thp - th), -0.5 * np.pi, 0.5 * np.pi)
         cmax = model.contact_limit * (1.0 - self.options.contact_margin)
         X = np.column_stack([states[:, 0], states[:, 1], th, np.clip(states[:, 3], -cmax, cmax), thp])
         vp = np.minimum(inputs[:, 2], lim.max_speed)

@@ -25,7 +25,7 @@ from ._validate import check_array, check_nonnegative, check_positive
 from .errors import InvalidInputError
 from .geometry import beta_limit_surface, beta_uniform
 
-__all__ = ["BetaModel", "SliderPusher", "dk_rates", "heading_from_x_axis", "heading_to_x_axis"]
+__all__ = ["BetaModel", "SliderPusher", "dk_rates", "heading_from_x_axis", "heading_to_x_axis", "wrap_angle"]
 
 BetaModel = Literal["uniform", "limit_surface", "given"]
 
@@ -59,6 +59,18 @@ def dk_rates(
     b2 = beta * beta
     k = v_n / (b2 + c * c)
     return (-b2 * k * sin(theta), b2 * k * cos(theta), c * k, v_t - alpha * c * k)
+
+
+def wrap_angle(angle: npt.ArrayLike) -> NDArray[np.float64]:
+    """Angles wrapped to ``[-pi, pi)`` [rad]: differences of headings modulo 2 pi.
+
+    Examples
+    --------
+    >>> float(wrap_angle(3 * np.pi / 2)) == -np.pi / 2
+    True
+    """
+    a = np.asarray(angle, dtype=np.float64)
+    return np.asarray((a + np.pi) % (2.0 * np.pi) - np.pi, dtype=np.float64)
 
 
 def heading_to_x_axis(theta: npt.ArrayLike) -> NDArray[np.float64]:

@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from .._validate import check_nonnegative, check_positive
 from ..errors import InvalidInputError
-from ..model import SliderPusher
+from ..model import SliderPusher, wrap_angle
 from .base import ModelSimulator, PushSimulator
 from .controllers import CONTROLLER_NAMES, Controller, InputLimits, Measurement, make_controller
 from .metrics import ExecutionMetrics, count_contact_losses, execution_metrics
@@ -229,7 +229,7 @@ def execute(
     contact = np.array([r[4] for r in rows])
     commands, applied_arr = np.array([r[5] for r in rows]), np.array([r[6] for r in rows])
     slider[:, 2] = np.unwrap(slider[:, 2])
-    measured[:, 2] = slider[:, 2] + np.angle(np.exp(1j * (measured[:, 2] - slider[:, 2])))
+    measured[:, 2] = slider[:, 2] + wrap_angle(measured[:, 2] - slider[:, 2])
     pusher_arr[:, 2] = np.unwrap(pusher_arr[:, 2])
     losses = getattr(simulator, "contact_losses", None)
     n_losses = int(losses) if isinstance(losses, (int, np.integer)) else count_contact_losses(contact)

@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 from .._validate import check_array, check_fraction, check_int
 from ..errors import InvalidInputError
 from ..flatness import states_inputs_along_path
-from ..model import SliderPusher
+from ..model import SliderPusher, wrap_angle
 from ..paths import BSplinePath, FlatPath
 from ..planning.verify import obstacle_clearances
 from ..timing import TimeLaw, piecewise_z
@@ -34,18 +34,6 @@ if TYPE_CHECKING:
     from ..planning.scenario import PusherLimits, Scenario
 
 __all__ = ["Reference", "ScaledTimeLaw", "load_plan_dir", "wrap_angle"]
-
-
-def wrap_angle(angle: npt.ArrayLike) -> NDArray[np.float64]:
-    """Angles wrapped to ``[-pi, pi)`` [rad].
-
-    Examples
-    --------
-    >>> float(wrap_angle(3 * np.pi / 2)) == -np.pi / 2
-    True
-    """
-    a = np.asarray(angle, dtype=np.float64)
-    return np.asarray((a + np.pi) % (2.0 * np.pi) - np.pi, dtype=np.float64)
 
 
 @dataclass(frozen=True, eq=False)

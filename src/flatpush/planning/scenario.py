@@ -49,7 +49,7 @@ from numpy.typing import NDArray
 
 from .._validate import _is_real_scalar
 from ..errors import InvalidInputError
-from ..model import SliderPusher
+from ..model import SliderPusher, wrap_angle
 
 __all__ = [
     "BETA_NAMES",
@@ -426,8 +426,7 @@ class Scenario:
         if np.hypot(goal.x - start.x, goal.y - start.y) > tol:
             return
         if start.heading is not None and goal.heading is not None:
-            turn = np.angle(np.exp(1j * (goal.heading - start.heading)))
-            if abs(turn) > 1e-9:
+            if abs(float(wrap_angle(goal.heading - start.heading))) > 1e-9:
                 return
         raise InvalidInputError(
             f"goal: expected a position more than {tol:.3g} m from the start's, or a heading "

@@ -61,7 +61,7 @@ from scipy.linalg import solveh_banded
 from .._validate import check_array, check_int, check_positive
 from ..errors import InfeasibleError, InvalidInputError
 from ..flatness import INPUT_NAMES, flat_expressions, states_inputs_along_path
-from ..model import SliderPusher
+from ..model import SliderPusher, wrap_angle
 from ..paths import BSplinePath, FlatPath
 from ..timing import PiecewiseZTimeLaw, cell_durations, piecewise_z
 
@@ -682,7 +682,7 @@ def _reversal(expr: dict[str, Any], h: NDArray[np.float64]) -> int | None:
     theta = np.asarray(expr["theta_s"], dtype=np.float64)
     rate = np.asarray(expr["thetadot_s"], dtype=np.float64)
     jump = np.diff(theta) - 0.5 * h * (rate[:-1] + rate[1:])
-    wrapped = np.abs(np.angle(np.exp(1j * jump)))
+    wrapped = np.abs(wrap_angle(jump))
     bad = np.flatnonzero(wrapped > 0.5 * np.pi)
     return int(bad[0]) if bad.size else None
 

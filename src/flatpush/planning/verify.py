@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from ..flatness import INPUT_NAMES, states_inputs_along_path
 from ..geometry import slider_outline
-from ..model import SliderPusher
+from ..model import SliderPusher, wrap_angle
 from ..paths import FlatPath
 from ..timing import TimeLaw
 from .scenario import Scenario
@@ -263,6 +263,6 @@ def verify(
     checks.append(Check("goal position error", goal_err, 0.0, "max", goal_err <= 1e-6 * scale, hi))
     for name, pose, at in (("start", scenario.start, lo), ("goal", scenario.goal, hi)):
         if pose.heading is not None:
-            err = float(abs(np.angle(np.exp(1j * (path.heading(at) - pose.heading)))))
+            err = float(abs(wrap_angle(path.heading(at) - pose.heading)))
             checks.append(Check(f"{name} heading error", err, 0.0, "max", err <= 1e-6, at))
     return VerificationReport(all(c.ok for c in checks), tuple(checks), int(tau.size), n_time)

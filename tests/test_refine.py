@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -175,13 +176,44 @@ def test_subdivided_spline_is_the_same_path() -> None:
 def test_finer_levels_start_from_the_best_plan_and_never_lose(plans: tuple[fp.Plan, fp.Plan]) -> None:
     _, refined = plans
     attempts = refined.stats["refine"]["attempts"]
-    levels = [a["level"] for a in attempts]
+    levels = [a["level"] for a in attempts if not a["lean_lines"]]
     assert levels[0] == 0 and levels[-1] == 1, attempts
     coarse = [a for a in attempts if a["level"] == 0 and a.get("verified")]
     fine = [a for a in attempts if a["level"] == 1]
     assert fine[0]["n_control"] > attempts[0]["n_control"]
     assert refined.success and refined.verification is not None and refined.verification.ok
     assert refined.T <= min(a["T_refined"] for a in coarse) * (1 + 1e-12)
+
+
+def test_a_last_solve_from_the_best_plan_drops_the_lines_extra_gap(plans: tuple[fp.Plan, fp.Plan]) -> None:
+    """two-blocks keeps a clearance, so the lines' extra gap is dropped by one solve more,
+    on the best plan's spline; the faster verified plan is kept."""
+    _, refined = plans
+    info = refined.stats["refine"]
+    *levels, last = info["attempts"]
+    assert info["used"] and refined.scenario.clearance > 0.0
+    assert [a["lean_lines"] for a in levels] == [False] * len(levels) and last["lean_lines"]
+    verified = [a for a in levels if a.get("verified")]
+    best = min(verified, key=lambda a: a["T_refined"])
+    assert (last["level"], last["n_control"]) == (best["level"], best["n_control"])
+    candidates = [best["T_refined"]] + ([last["T_refined"]] if last.get("verified") else [])
+    assert refined.T == pytest.approx(min(candidates), rel=1e-12)
+
+
+def test_lean_lines_keep_the_clearance_and_a_least_gap() -> None:
+    """The lines keep the footprints clearance + margin + 1e-3 of the smaller side away,
+    or with ``lean_lines`` the larger of the two: never zero, which any line would meet."""
+    model = fp.SliderPusher(0.4, 0.2, 0.05)
+    problem = _open_field(model, (2.0, 0.0), np.r_[np.zeros(6), np.ones(6)])
+
+    def gap(clearance: float, margin: float, lean: bool) -> float:
+        opts = replace(problem.options, clearance_margin=margin, lean_lines=lean)
+        return replace(problem, clearance=clearance, options=opts).separation_gap
+
+    assert gap(0.05, 0.01, False) == pytest.approx(0.06 + 2e-4, rel=1e-12)
+    assert gap(0.05, 0.01, True) == pytest.approx(0.06, rel=1e-12)
+    assert gap(0.0, 0.0, False) == gap(0.0, 0.0, True) == pytest.approx(2e-4, rel=1e-12)
+    assert gap(1e-4, 0.0, True) == pytest.approx(2e-4, rel=1e-12)
 
 
 def test_a_round_that_crossed_a_piece_restarts_from_the_furthest_safe_blend() -> None:

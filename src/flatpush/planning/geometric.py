@@ -79,6 +79,10 @@ class GeometricOptions:
         its chord).
         :func:`solve_geometric` adds them where a solution turns back or turns sharply
         between grid points (``|c|`` there over twice its bound).
+    lean_lines : bool
+        Keep the footprints ``clearance + clearance_margin`` from the separating lines, and
+        at least :data:`LINE_GAP` of the slider's smaller side, instead of that much
+        further (:attr:`GeometricProblem.separation_gap`).
     """
 
     n_grid: int = 80
@@ -88,6 +92,12 @@ class GeometricOptions:
     activation_distance: float = 1.0
     max_iter: int = 1500
     tangent_rows: bool = False
+    lean_lines: bool = False
+
+
+#: The separating lines' least distance to the footprints, relative to the slider's smaller
+#: side: with none (``n = 0, b = 0``) every separation constraint holds.
+LINE_GAP = 1e-3
 
 
 @dataclass(frozen=True, eq=False)
@@ -276,12 +286,13 @@ class GeometricProblem:
 
     @property
     def separation_gap(self) -> float:
-        """The least distance of the footprints to a separating line [m]: the clearance, its
-        margin, and a positive gap that keeps the lines from degenerating (``n = 0, b = 0``
-        satisfies every separation constraint when the gap is zero)."""
-        return (
-            self.clearance + self.options.clearance_margin + 1e-3 * min(self.model.width, self.model.length)
-        )
+        """The least distance of the footprints to a separating line [m]: the clearance and
+        its margin, plus :data:`LINE_GAP` of the slider's smaller side that keeps the lines
+        from degenerating where they are zero; with ``options.lean_lines``, the larger of
+        the two instead."""
+        kept = self.clearance + self.options.clearance_margin
+        gap = LINE_GAP * min(self.model.width, self.model.length)
+        return max(kept, gap) if self.options.lean_lines else kept + gap
 
     def _hyperplanes(
         self, control_points: NDArray[np.float64], pairs: NDArray[np.intp]

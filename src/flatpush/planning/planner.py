@@ -437,7 +437,9 @@ def _refined(
     (``opts.refine_levels``) inserts a knot in every span and refines again from the best
     verified plan so far, as long as the previous level improved it and the budgets
     (iterations, wall-clock time) last. A level 0 that does not improve on the two-step
-    plan is solved once more, its rates starting from step 2's node-wise optimum.
+    plan is solved once more, its rates starting from step 2's node-wise optimum. Where a
+    level improved it and the clearance is positive, a last solve from the best plan, on
+    its spline, drops the separating lines' extra gap (``GeometricOptions.lean_lines``).
     """
     p = scenario.pusher
     limits = TimingLimits(p.max_speed, p.max_turn_rate, p.max_accel, p.max_angular_accel)
@@ -465,6 +467,71 @@ def _refined(
         f"({time.perf_counter() - t0:.1f} s)"
     )
     used = 0  # IPOPT iterations
+    best_on = (problem, 0.0, 0)  # the best refined path's spline, margin and level
+
+    def attempt(
+        problem: GeometricProblem,
+        start: BSplinePath,
+        rates: PiecewiseZTimeLaw,
+        margin: float,
+        label: str,
+        from_optimum: bool,
+        repairs: int,
+        **record: Any,
+    ) -> None:
+        """Refine, time and verify, solving again with a clearance margin where the path
+        dips below the clearance between grid points (up to ``repairs`` times)."""
+        nonlocal best, best_on, used
+        for _ in range(1 + repairs):
+            left = opts.refine_time_limit - (time.perf_counter() - t0)
+            iterations_left = opts.refine_max_iter - used
+            if left <= 0.0 or iterations_left <= 0:
+                return
+            ref = refine_path(
+                replace(problem, options=replace(problem.options, clearance_margin=margin)),
+                start,
+                rates,
+                limits,
+                max_iter=iterations_left,
+                time_limit=left,
+                from_optimum=from_optimum,
+                progress=partial(_heard, say, label, t0),
+            )
+            used += ref.iterations
+            entry: dict[str, Any] = {
+                "n_control": problem.n_control,
+                "status": ref.status,
+                "iterations": ref.iterations,
+                "wall_time_nlp": ref.wall_time,
+                "T_estimate": ref.T_estimate,
+                "clearance_margin": margin,
+                "lean_lines": problem.options.lean_lines,
+                **record,
+            }
+            info["attempts"].append(entry)
+            head = f"{label}: {ref.status} in {ref.iterations} iterations"
+            # an unsuccessful solve's last iterate is still timed and verified
+            finite = np.all(np.isfinite(ref.path.control_points))
+            outcome = timed_and_verified(ref.path, problem.tau) if finite else None
+            if outcome is None:
+                say(f"{head}, its path cannot be timed ({time.perf_counter() - t0:.1f} s)")
+                return
+            _, law2, _, report2 = outcome
+            entry.update(T_refined=law2.T, verified=report2.ok)
+            verdict = "verified" if report2.ok else "not verified"
+            say(f"{head}, T = {law2.T:.4f} s, {verdict} ({time.perf_counter() - t0:.1f} s)")
+            if report2.ok:
+                if law2.T < best[1].T:
+                    best, best_on = outcome, (problem, margin, record["level"])
+                    info["used"] = True
+                return
+            # a minimum-time path runs close to the obstacles: where it dips below the
+            # clearance between grid points, solve again with a margin
+            misses = [c for c in report2.failures if c.kind == "min" and "clearance" in c.name]
+            if not misses:
+                return
+            margin = _clearance_margin(margin, misses, model)
+
     level, retried = 0, False
     while level <= opts.refine_levels:
         if level:
@@ -478,64 +545,39 @@ def _refined(
         # failed in restoration from the one and reached 3.596 s from the other, and
         # two-blocks the other way round
         node_law = best[2].time_law if retried and level == 0 else None
-        rates = best[1] if node_law is None else node_law
-        margin = 0.0
-        label = f"refinement level {level} ({problem.n_control} control points)"
-        for _ in range(1 + opts.max_repairs):
-            left = opts.refine_time_limit - (time.perf_counter() - t0)
-            iterations_left = opts.refine_max_iter - used
-            if left <= 0.0 or iterations_left <= 0:
-                break
-            ref = refine_path(
-                replace(problem, options=replace(problem.options, clearance_margin=margin)),
-                start,
-                rates,
-                limits,
-                max_iter=iterations_left,
-                time_limit=left,
-                from_optimum=level > 0,
-                progress=partial(_heard, say, label, t0),
-            )
-            used += ref.iterations
-            attempt: dict[str, Any] = {
-                "level": level,
-                "n_control": problem.n_control,
-                "status": ref.status,
-                "iterations": ref.iterations,
-                "wall_time_nlp": ref.wall_time,
-                "T_estimate": ref.T_estimate,
-                "clearance_margin": margin,
-                "start_rates": "plan" if node_law is None else "node-wise",
-            }
-            info["attempts"].append(attempt)
-            head = f"{label}: {ref.status} in {ref.iterations} iterations"
-            # an unsuccessful solve's last iterate is still timed and verified
-            finite = np.all(np.isfinite(ref.path.control_points))
-            outcome = timed_and_verified(ref.path, problem.tau) if finite else None
-            if outcome is None:
-                say(f"{head}, its path cannot be timed ({time.perf_counter() - t0:.1f} s)")
-                break
-            _, law2, _, report2 = outcome
-            attempt.update(T_refined=law2.T, verified=report2.ok)
-            verdict = "verified" if report2.ok else "not verified"
-            say(f"{head}, T = {law2.T:.4f} s, {verdict} ({time.perf_counter() - t0:.1f} s)")
-            if report2.ok:
-                if law2.T < best[1].T:
-                    best = outcome
-                    info["used"] = True
-                break
-            # a minimum-time path runs close to the obstacles: where it dips below the
-            # clearance between grid points, solve again with a margin
-            misses = [c for c in report2.failures if c.kind == "min" and "clearance" in c.name]
-            if not misses:
-                break
-            margin = _clearance_margin(margin, misses, model)
+        attempt(
+            problem,
+            start,
+            best[1] if node_law is None else node_law,
+            0.0,
+            f"refinement level {level} ({problem.n_control} control points)",
+            level > 0,
+            opts.max_repairs,
+            level=level,
+            start_rates="plan" if node_law is None else "node-wise",
+        )
         if best[1].T < T_before:
             level += 1
         elif level == 0 and not retried:  # where a budget ran out, the retry makes no attempt
             retried = True
         else:  # also where a budget ran out: the next level makes no attempt
             break
+    # the separating lines' extra gap (LINE_GAP of the slider's size beyond the clearance)
+    # keeps them from degenerating where the clearance is zero; elsewhere a last solve from
+    # the best refined plan drops it, for the scenario's clearance and no more
+    on, margin, on_level = best_on
+    if info["used"] and on.clearance + margin > 0.0:
+        attempt(
+            replace(on, options=replace(on.options, lean_lines=True)),
+            best[0],
+            best[1],
+            margin,
+            f"refinement without the lines' extra gap ({on.n_control} control points)",
+            True,
+            0,
+            level=on_level,
+            start_rates="plan",
+        )
     info["status"] = info["attempts"][-1]["status"] if info["attempts"] else "not_run"
     info["T_two_step_over_T_refined"] = law.T / best[1].T
     info["wall_time"] = time.perf_counter() - t0

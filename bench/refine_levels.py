@@ -75,7 +75,8 @@ def main() -> None:
         for i, a in enumerate(p.stats.get("refine", {}).get("attempts", [])):
             head = kept if i == 0 else [""] * len(kept)  # the plan's columns on its first row
             verified = "yes" if a.get("verified") else "no"
-            cells = [*head[:2], str(a["level"]), str(a["n_control"]), a["status"]]
+            level = f"{a['level']}{' lean' if a.get('lean_lines') else ''}"
+            cells = [*head[:2], level, str(a["n_control"]), a["status"]]
             cells += [f"{a.get('T_refined', float('nan')):.5f}", verified, *head[2:]]
             rows.append("| " + " | ".join(cells) + " |")
         print("\n".join(rows) if rows else f"{name}: no refinement", flush=True)

@@ -118,7 +118,10 @@ def _refined_row(seed: int, result: Plan, wall: float) -> dict[str, Any]:
     """One seed's refined plan: its T against the two-step T, the levels' IPOPT statuses and
     the independent check."""
     info = result.stats.get("refine", {})
-    levels = " ".join(f"{a['level']}:{a['status']}" for a in info.get("attempts", []))
+    levels = " ".join(
+        f"{a['level']}{' lean' if a.get('lean_lines') else ''}:{a['status']}"
+        for a in info.get("attempts", [])
+    )
     checked = check_plan(result).ok if result.status == "success" else False
     T2 = info.get("T_two_step", float("nan"))
     return {
@@ -148,8 +151,9 @@ def _refine_report(rows: list[dict[str, Any]], args: argparse.Namespace) -> list
         f"max {np.nanmax(ratios):.4f}. Wall time (refinement included) median {np.median(walls):.1f} s, "
         f"max {walls.max():.1f} s.",
         "",
-        "'levels' lists each refinement attempt as level:IPOPT status; a plan that the refinement "
-        "did not make faster is the two-step plan.",
+        "'levels' lists each refinement attempt as level:IPOPT status ('lean': the last solve, "
+        "without the separating lines' extra gap); a plan that the refinement did not make faster "
+        "is the two-step plan.",
         "",
         "| seed | status | checked | wall [s] | T two-step [s] | T refined [s] | two-step / refined | levels |",
         "|---|---|---|---|---|---|---|---|",

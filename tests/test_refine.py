@@ -186,8 +186,9 @@ def test_finer_levels_start_from_the_best_plan_and_never_lose(plans: tuple[fp.Pl
 
 
 def test_a_last_solve_from_the_best_plan_drops_the_lines_extra_gap(plans: tuple[fp.Plan, fp.Plan]) -> None:
-    """two-blocks keeps a clearance, so the lines' extra gap is dropped by one solve more,
-    on the best plan's spline; the faster verified plan is kept."""
+    """two-blocks keeps a clearance and its best refined plan is an optimum, so the lines'
+    extra gap is dropped by one solve more, on that plan's spline and within the iterations
+    that found it; the faster verified plan is kept."""
     _, refined = plans
     info = refined.stats["refine"]
     *levels, last = info["attempts"]
@@ -195,7 +196,9 @@ def test_a_last_solve_from_the_best_plan_drops_the_lines_extra_gap(plans: tuple[
     assert [a["lean_lines"] for a in levels] == [False] * len(levels) and last["lean_lines"]
     verified = [a for a in levels if a.get("verified")]
     best = min(verified, key=lambda a: a["T_refined"])
+    assert best["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
     assert (last["level"], last["n_control"]) == (best["level"], best["n_control"])
+    assert 0 < last["iterations"] <= best["iterations"]
     candidates = [best["T_refined"]] + ([last["T_refined"]] if last.get("verified") else [])
     assert refined.T == pytest.approx(min(candidates), rel=1e-12)
 

@@ -437,9 +437,10 @@ def _refined(
     (``opts.refine_levels``) inserts a knot in every span and refines again from the best
     verified plan so far, as long as the previous level improved it and the budgets
     (iterations, wall-clock time) last. A level 0 that does not improve on the two-step
-    plan is solved once more, its rates starting from step 2's node-wise optimum. Where a
-    level improved it and the clearance is positive, a last solve from the best plan, on
-    its spline, drops the separating lines' extra gap (``GeometricOptions.lean_lines``).
+    plan is solved once more, its rates starting from step 2's node-wise optimum. Where the
+    best plan is a converged refinement and the clearance is positive, a last solve from
+    it, on its spline and within the iterations that found it, drops the separating
+    lines' extra gap (``GeometricOptions.lean_lines``).
     """
     p = scenario.pusher
     limits = TimingLimits(p.max_speed, p.max_turn_rate, p.max_accel, p.max_angular_accel)
@@ -467,7 +468,9 @@ def _refined(
         f"({time.perf_counter() - t0:.1f} s)"
     )
     used = 0  # IPOPT iterations
-    best_on = (problem, 0.0, 0)  # the best refined path's spline, margin and level
+    # the best refined plan's spline, margin and level, and whether and in how many
+    # iterations its solve converged
+    best_on = (problem, 0.0, 0, False, 0)
 
     def attempt(
         problem: GeometricProblem,
@@ -477,14 +480,16 @@ def _refined(
         label: str,
         from_optimum: bool,
         repairs: int,
+        max_iter: int,
         **record: Any,
     ) -> None:
         """Refine, time and verify, solving again with a clearance margin where the path
-        dips below the clearance between grid points (up to ``repairs`` times)."""
+        dips below the clearance between grid points (up to ``repairs`` times), within
+        ``max_iter`` IPOPT iterations and the budgets."""
         nonlocal best, best_on, used
         for _ in range(1 + repairs):
             left = opts.refine_time_limit - (time.perf_counter() - t0)
-            iterations_left = opts.refine_max_iter - used
+            iterations_left = min(opts.refine_max_iter - used, max_iter)
             if left <= 0.0 or iterations_left <= 0:
                 return
             ref = refine_path(
@@ -498,6 +503,7 @@ def _refined(
                 progress=partial(_heard, say, label, t0),
             )
             used += ref.iterations
+            max_iter -= ref.iterations
             entry: dict[str, Any] = {
                 "n_control": problem.n_control,
                 "status": ref.status,
@@ -522,7 +528,7 @@ def _refined(
             say(f"{head}, T = {law2.T:.4f} s, {verdict} ({time.perf_counter() - t0:.1f} s)")
             if report2.ok:
                 if law2.T < best[1].T:
-                    best, best_on = outcome, (problem, margin, record["level"])
+                    best, best_on = outcome, (problem, margin, record["level"], ref.success, ref.iterations)
                     info["used"] = True
                 return
             # a minimum-time path runs close to the obstacles: where it dips below the
@@ -553,6 +559,7 @@ def _refined(
             f"refinement level {level} ({problem.n_control} control points)",
             level > 0,
             opts.max_repairs,
+            opts.refine_max_iter,
             level=level,
             start_rates="plan" if node_law is None else "node-wise",
         )
@@ -564,9 +571,12 @@ def _refined(
             break
     # the separating lines' extra gap (LINE_GAP of the slider's size beyond the clearance)
     # keeps them from degenerating where the clearance is zero; elsewhere a last solve from
-    # the best refined plan drops it, for the scenario's clearance and no more
-    on, margin, on_level = best_on
-    if info["used"] and on.clearance + margin > 0.0:
+    # the best refined plan drops it, for the scenario's clearance and no more: from an
+    # optimum only, and within the iterations that found it (the NLP can diverge even
+    # there: on sweep seed 14 it took the 1818 iterations left without improving T, and
+    # from seed 5's failed restoration 248 iterations, 64 s, to an unverified path)
+    on, margin, on_level, converged, found_in = best_on
+    if converged and on.clearance + margin > 0.0:
         attempt(
             replace(on, options=replace(on.options, lean_lines=True)),
             best[0],
@@ -575,6 +585,7 @@ def _refined(
             f"refinement without the lines' extra gap ({on.n_control} control points)",
             True,
             0,
+            found_in,
             level=on_level,
             start_rates="plan",
         )

@@ -261,9 +261,13 @@ def subdivided(problem: GeometricProblem, path: BSplinePath) -> tuple[GeometricP
 
 
 # The refinement only shapes the path (the planner re-times it exactly and verifies it): it
-# stops once the duration has settled (relative change below 1e-5 over 10 iterations) with
+# stops once the duration has settled (relative change below 1e-6 over 10 iterations) with
 # the constraints met to 1e-7, instead of chasing the last digits of a badly conditioned
-# optimum (hundreds of iterations for 1e-3 of T). A restoration phase that regularises the
+# optimum (hundreds of iterations for 1e-3 of T). With 1e-5, random-4's second finer level
+# in bench/compare.py stopped after 14 iterations, above its start, and its refined T
+# stayed 1.9e-5 above the direct transcription's; with 1e-6 it takes 52 and ends 4.4e-6
+# below (1e-7 cost random-16 its second finer level; sweep seeds 0-19 are the same with
+# 1e-5 and 1e-6). A restoration phase that regularises the
 # Hessian beyond 1e6 has failed already, and its factorisations then take tens of seconds
 # each (MUMPS reallocating): IPOPT gives up there (never reached on the benchmark
 # scenarios' first refinement, whose results are unchanged).
@@ -288,7 +292,7 @@ _REFINE_IPOPT = {
     "ipopt.acceptable_tol": 1e-2,
     "ipopt.acceptable_iter": 10,
     "ipopt.acceptable_constr_viol_tol": 1e-7,
-    "ipopt.acceptable_obj_change_tol": 1e-5,
+    "ipopt.acceptable_obj_change_tol": 1e-6,
     "ipopt.max_hessian_perturbation": 1e6,
     # MUMPS's working space beyond its estimate. With IPOPT's default, 1000%, the linear
     # solves spent about a fifth of their time in the kernel, and random-4's refinement

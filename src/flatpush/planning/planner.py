@@ -74,7 +74,8 @@ class PlannerOptions:
         the same point on any machine, so a run repeats exactly. On the default scenario
         the refinement's three levels (step 1's spline and two finer ones) take 548, 326
         and 704 (1578 in all, at 7ed7caa): with 1000 the last stopped after 126, at
-        2.7e-4 above the direct transcription's T instead of 6.7e-5 below it.
+        2.7e-4 above the direct transcription's T instead of 6.7e-5 below it. The last
+        solve, without the separating lines' extra gap, takes 167 more (at 6d55d65).
     refine_time_limit : float
         Wall-clock budget of the joint refinement [s], a safety net: where it stops the
         refinement before the iteration budget does, the result depends on the machine.

@@ -80,9 +80,9 @@ class GeometricOptions:
         :func:`solve_geometric` adds them where a solution turns back or turns sharply
         between grid points (``|c|`` there over twice its bound).
     lean_lines : bool
-        Keep the footprints ``clearance + clearance_margin`` from the separating lines, and
-        at least :data:`LINE_GAP` of the slider's smaller side, instead of that much
-        further (:attr:`GeometricProblem.separation_gap`).
+        Keep the footprints from the separating lines by the larger of
+        ``clearance + clearance_margin`` and :data:`LINE_GAP` of the slider's smaller side,
+        instead of their sum (:attr:`GeometricProblem.separation_gap`).
     """
 
     n_grid: int = 80
@@ -287,8 +287,8 @@ class GeometricProblem:
     @property
     def separation_gap(self) -> float:
         """The least distance of the footprints to a separating line [m]: the clearance and
-        its margin, plus :data:`LINE_GAP` of the slider's smaller side that keeps the lines
-        from degenerating where they are zero; with ``options.lean_lines``, the larger of
+        its margin, plus :data:`LINE_GAP` of the slider's smaller side, which keeps the lines
+        from degenerating where those two are zero; with ``options.lean_lines``, the larger of
         the two instead."""
         kept = self.clearance + self.options.clearance_margin
         gap = LINE_GAP * min(self.model.width, self.model.length)

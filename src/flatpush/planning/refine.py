@@ -266,8 +266,8 @@ def subdivided(problem: GeometricProblem, path: BSplinePath) -> tuple[GeometricP
 # optimum (hundreds of iterations for 1e-3 of T). With 1e-5, random-4's second finer level
 # in bench/compare.py stopped after 14 iterations, above its start, and its refined T
 # stayed 1.9e-5 above the direct transcription's; with 1e-6 it takes 52 and ends 4.4e-6
-# below (1e-7 cost random-16 its second finer level; sweep seeds 0-19 are the same with
-# 1e-5 and 1e-6). A restoration phase that regularises the
+# below (1e-7 cost random-16 its second finer level; sweep seeds 0-19 gave the same T to
+# five digits with 1e-5 and 1e-6). A restoration phase that regularises the
 # Hessian beyond 1e6 has failed already, and its factorisations then take tens of seconds
 # each (MUMPS reallocating): IPOPT gives up there (never reached on the benchmark
 # scenarios' first refinement, whose results are unchanged).

@@ -160,7 +160,7 @@ def _refine_report(rows: list[dict[str, Any]], args: argparse.Namespace) -> list
     ]
     lines += [
         f"| {r['seed']} | {r['status']} | {'yes' if r['checked'] else 'no'} | {r['wall']:.1f} | "
-        f"{r['T_two_step']:.5g} | {r['T']:.5g} | {r['ratio']:.4f} | {r['levels']} |"
+        f"{r['T_two_step']:.7g} | {r['T']:.7g} | {r['ratio']:.4f} | {r['levels']} |"
         for r in rows
     ]
     return lines
@@ -185,7 +185,7 @@ def main() -> None:
             refined.append(row)
             print(
                 f"{seed:4d} {row['status']:10s} checked {row['checked']!s:5s} {wall:6.1f} s  "
-                f"T {row['T_two_step']:.5g} -> {row['T']:.5g} s  {row['levels']}",
+                f"T {row['T_two_step']:.7g} -> {row['T']:.7g} s  {row['levels']}",
                 flush=True,
             )
             continue

@@ -46,6 +46,7 @@ from bench.peers.common import Candidate, candidates, timing_limits  # noqa: E40
 from bench.peers.direct import DirectOptions, DirectResult, flat_path_from, open_loop_error, solve_direct  # noqa: E402
 from bench.peers.slsqp_peer import solve_slsqp_rounds  # noqa: E402
 from bench.peers.toppra_peer import solve_toppra  # noqa: E402
+from bench.refine_stats import refine_attempts  # noqa: E402
 from flatpush.planning.fields import random_field  # noqa: E402
 from flatpush.planning.geometric import solve_geometric  # noqa: E402
 from flatpush.planning.planner import Plan, PlannerOptions, plan  # noqa: E402
@@ -276,14 +277,9 @@ def _excess(a: float, b: float) -> str:
     return f"{a / b - 1:+.2e}" if _comparable(a, b) else "-"
 
 
-def _attempts(result: Plan | None) -> list[dict[str, Any]]:
-    """The refinement attempts of a plan (``stats['refine']['attempts']``); none without one."""
-    return [] if result is None else list(result.stats.get("refine", {}).get("attempts", []))
-
-
 def _refine_iterations(result: Plan) -> int:
     """IPOPT iterations of a refined plan's attempts, all levels together."""
-    return sum(int(a["iterations"]) for a in _attempts(result))
+    return sum(int(a["iterations"]) for a in refine_attempts(result))
 
 
 def _revision() -> str:
@@ -361,7 +357,7 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
         ]
         for r in rows:
             q = r.refined_fine.result
-            attempts = _attempts(q)
+            attempts = refine_attempts(q)
             if q is None or not attempts:
                 continue
             lines.append(
@@ -549,7 +545,7 @@ def summary(rows: list[Row], grid: list[dict[str, Any]]) -> dict[str, Any]:
                 "ok": r.refined_fine_ok,
                 "wall": r.refined_fine.times,
                 "T": num(r.refined_fine.result.T),
-                "attempts": _attempts(r.refined_fine.result),
+                "attempts": refine_attempts(r.refined_fine.result),
             }
         if r.step2_toppra.result is not None:
             item["step2"] = {

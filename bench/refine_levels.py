@@ -29,6 +29,7 @@ if __package__ in (None, ""):  # run as a script: make ``bench`` importable
 from bench.compare import RESULTS, _revision, scenarios  # noqa: E402
 from bench.peers.check import check_plan  # noqa: E402
 from bench.peers.direct import solve_direct  # noqa: E402
+from bench.refine_stats import attempt_label, refine_attempts  # noqa: E402
 from flatpush.planning.planner import PlannerOptions, plan  # noqa: E402
 
 EXAMPLES = ("default", "two-blocks", "slalom", "accel-limits")
@@ -72,11 +73,10 @@ def main() -> None:
             "yes" if checked else "no",
         ]
         rows = []
-        for i, a in enumerate(p.stats.get("refine", {}).get("attempts", [])):
+        for i, a in enumerate(refine_attempts(p)):
             head = kept if i == 0 else [""] * len(kept)  # the plan's columns on its first row
             verified = "yes" if a.get("verified") else "no"
-            level = f"{a['level']}{' lean' if a.get('lean_lines') else ''}"
-            cells = [*head[:2], level, str(a["n_control"]), a["status"]]
+            cells = [*head[:2], attempt_label(a), str(a["n_control"]), a["status"]]
             cells += [f"{a.get('T_refined', float('nan')):.5f}", verified, *head[2:]]
             rows.append("| " + " | ".join(cells) + " |")
         print("\n".join(rows) if rows else f"{name}: no refinement", flush=True)

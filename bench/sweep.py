@@ -33,6 +33,7 @@ if __package__ in (None, ""):  # run as a script: make ``bench`` importable
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench.peers.check import check_plan
+from bench.refine_stats import attempt_label, refine_attempts
 from flatpush.planning.planner import Plan, plan
 from flatpush.planning.scenario import Scenario, parse_scenario
 
@@ -118,10 +119,7 @@ def _refined_row(seed: int, result: Plan, wall: float) -> dict[str, Any]:
     """One seed's refined plan: its T against the two-step T, the levels' IPOPT statuses and
     the independent check."""
     info = result.stats.get("refine", {})
-    levels = " ".join(
-        f"{a['level']}{' lean' if a.get('lean_lines') else ''}:{a['status']}"
-        for a in info.get("attempts", [])
-    )
+    levels = " ".join(f"{attempt_label(a)}:{a['status']}" for a in refine_attempts(result))
     checked = check_plan(result).ok if result.status == "success" else False
     T2 = info.get("T_two_step", float("nan"))
     return {

@@ -196,11 +196,14 @@ def test_a_last_solve_from_the_best_plan_drops_the_lines_extra_gap(plans: tuple[
     assert [a["lean_lines"] for a in levels] == [False] * len(levels) and last["lean_lines"]
     verified = [a for a in levels if a.get("verified")]
     best = min(verified, key=lambda a: a["T_refined"])
-    assert best["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    assert best["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level") and best["converged"]
     assert (last["level"], last["n_control"]) == (best["level"], best["n_control"])
     assert 0 < last["iterations"] <= best["iterations"]
     candidates = [best["T_refined"]] + ([last["T_refined"]] if last.get("verified") else [])
     assert refined.T == pytest.approx(min(candidates), rel=1e-12)
+    # the refinement reports the status of the solve whose plan it kept
+    kept = last if last.get("verified") and last["T_refined"] < best["T_refined"] else best
+    assert info["status"] == kept["status"]
 
 
 def test_lean_lines_keep_the_clearance_and_a_least_gap() -> None:

@@ -469,19 +469,18 @@ def _refined(
         f"({time.perf_counter() - t0:.1f} s)"
     )
     used = 0  # IPOPT iterations
-    # the best refined plan's spline, margin and level, and whether and in how many
-    # iterations its solve converged
-    best_on = (problem, 0.0, 0, False, 0)
+    # the spline of the best refined plan, and its attempt's record (None: the two-step plan)
+    best_on: tuple[GeometricProblem, dict[str, Any] | None] = (problem, None)
 
     def attempt(
         problem: GeometricProblem,
         start: BSplinePath,
         rates: PiecewiseZTimeLaw,
-        margin: float,
         label: str,
         from_optimum: bool,
-        repairs: int,
-        max_iter: int,
+        margin: float = 0.0,
+        repairs: int = opts.max_repairs,
+        max_iter: int = opts.refine_max_iter,
         **record: Any,
     ) -> None:
         """Refine, time and verify, solving again with a clearance margin where the path
@@ -508,6 +507,7 @@ def _refined(
             entry: dict[str, Any] = {
                 "n_control": problem.n_control,
                 "status": ref.status,
+                "converged": ref.success,
                 "iterations": ref.iterations,
                 "wall_time_nlp": ref.wall_time,
                 "T_estimate": ref.T_estimate,
@@ -529,7 +529,7 @@ def _refined(
             say(f"{head}, T = {law2.T:.4f} s, {verdict} ({time.perf_counter() - t0:.1f} s)")
             if report2.ok:
                 if law2.T < best[1].T:
-                    best, best_on = outcome, (problem, margin, record["level"], ref.success, ref.iterations)
+                    best, best_on = outcome, (problem, entry)
                     info["used"] = True
                 return
             # a minimum-time path runs close to the obstacles: where it dips below the
@@ -556,11 +556,8 @@ def _refined(
             problem,
             start,
             best[1] if node_law is None else node_law,
-            0.0,
             f"refinement level {level} ({problem.n_control} control points)",
             level > 0,
-            opts.max_repairs,
-            opts.refine_max_iter,
             level=level,
             start_rates="plan" if node_law is None else "node-wise",
         )
@@ -576,21 +573,23 @@ def _refined(
     # optimum only, and within the iterations that found it (the NLP can diverge even
     # there: on sweep seed 14 it took the 1818 iterations left without improving T, and
     # from seed 5's failed restoration 248 iterations, 64 s, to an unverified path)
-    on, margin, on_level, converged, found_in = best_on
-    if converged and on.clearance + margin > 0.0:
+    on, found = best_on
+    if found is not None and found["converged"] and on.clearance + found["clearance_margin"] > 0.0:
         attempt(
             replace(on, options=replace(on.options, lean_lines=True)),
             best[0],
             best[1],
-            margin,
             f"refinement without the lines' extra gap ({on.n_control} control points)",
             True,
-            0,
-            found_in,
-            level=on_level,
+            margin=found["clearance_margin"],
+            repairs=0,
+            max_iter=found["iterations"],
+            level=found["level"],
             start_rates="plan",
         )
-    info["status"] = info["attempts"][-1]["status"] if info["attempts"] else "not_run"
+    # the status of the solve whose plan is kept; where none beat the two-step plan, the last
+    found = best_on[1] or (info["attempts"][-1] if info["attempts"] else None)
+    info["status"] = "not_run" if found is None else found["status"]
     info["T_two_step_over_T_refined"] = law.T / best[1].T
     info["wall_time"] = time.perf_counter() - t0
     say(

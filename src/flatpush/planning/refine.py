@@ -263,8 +263,8 @@ def subdivided(problem: GeometricProblem, path: BSplinePath) -> tuple[GeometricP
 # The refinement only shapes the path (the planner re-times it exactly and verifies it): it
 # stops once the duration has settled (relative change below 1e-6 over 10 iterations) with
 # the constraints met to 1e-7, instead of chasing the last digits of a badly conditioned
-# optimum (hundreds of iterations for 1e-3 of T). With 1e-5, random-4's second finer level
-# in bench/compare.py stopped after 14 iterations, above its start, and its refined T
+# optimum (hundreds of iterations for 1e-3 of T). With 1e-5, the second finer level of
+# bench/compare.py's random-4 stopped after 14 iterations, above its start, and its refined T
 # stayed 1.9e-5 above the direct transcription's; with 1e-6 it takes 52 and ends 4.4e-6
 # below (1e-7 cost random-16 its second finer level; sweep seeds 0-19 gave the same T to
 # five digits with 1e-5 and 1e-6). A restoration phase that regularises the

@@ -18,7 +18,8 @@ The world
   a few spheres at a time and the load sharing is far from uniform
   (``support='rigid'`` keeps that variant for comparison).
 * **Pusher**: a kinematic vertical cylinder of radius r, frictionless against the box
-  (an explicit contact pair with condim 1). It follows commanded unicycle inputs
+  (an explicit contact pair with condim 1, listed from ``TOUCH_MARGIN`` apart,
+  pushing only in penetration). It follows commanded unicycle inputs
   ``(v_p, omega_p)``: its pose is integrated exactly over each :meth:`MujocoSimulator.step`
   (:func:`unicycle_step`) and imposed at every physics substep. By default
   (``pusher='joint'``) it is a heavy body on two slide joints and a hinge whose position
@@ -85,6 +86,10 @@ Support = Literal["sprung", "rigid"]
 #: its supports within 2% of the path length, for the default world and a 1 m slider
 #: (``bench/results/mujoco_study.md``: 0.26-0.27 m/s); faster pushes are dynamic.
 QUASI_STATIC_SPEED = 0.26
+#: Distance [m] below which MuJoCo lists a pusher-slider contact; the pair's gap equals it, so
+#: the contact pushes only in penetration (dist < margin - gap = 0). With a zero margin,
+#: MuJoCo 4.2 lists no contact at exactly touching poses, which MuJoCo 4.0 did.
+TOUCH_MARGIN = 1e-6
 _OBSTACLE_HEIGHT_FACTOR = 4.0  # obstacle prisms are this many slider heights tall
 
 
@@ -477,7 +482,8 @@ def build_xml(
   </worldbody>
   <contact>
     <exclude body1="slider" body2="pusher"/>
-    <pair geom1="slider" geom2="pusher" condim="1" solref="{solref}" solimp="{solimp}"/>
+    <pair geom1="slider" geom2="pusher" condim="1" solref="{solref}" solimp="{solimp}"
+          margin="{TOUCH_MARGIN:.6g}" gap="{TOUCH_MARGIN:.6g}"/>
   </contact>
 </mujoco>
 """
@@ -739,7 +745,8 @@ class MujocoSimulator:
         """Contact offset c [m] in the slider frame while the pusher touches the slider, else None.
 
         c is the pusher centre's body-x coordinate (the paper's c when the pusher is on the
-        pushed face ``y = -b/2``); None when MuJoCo reports no pusher-slider contact.
+        pushed face ``y = -b/2``); None when MuJoCo reports no pusher-slider contact, that
+        is, when the two are more than ``TOUCH_MARGIN`` apart.
         """
         d = self.mj_data
         if d.ncon == 0:
@@ -748,7 +755,7 @@ class MujocoSimulator:
         pair = ((geom[:, 0] == self._slider_geom) & (geom[:, 1] == self._pusher_geom)) | (
             (geom[:, 0] == self._pusher_geom) & (geom[:, 1] == self._slider_geom)
         )
-        if not np.any(pair & (d.contact.dist <= 0.0)):
+        if not np.any(pair):  # MuJoCo lists the pair only within TOUCH_MARGIN
             return None
         return float(self.pusher_in_slider_frame()[0])
 

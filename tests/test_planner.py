@@ -36,6 +36,7 @@ from flatpush.planning.fields import random_field
 from flatpush.planning.obstacles import Obstacles
 from flatpush.planning.routes import visibility_routes
 from flatpush.planning.scenario import default_scenario, parse_scenario
+from flatpush.planning.timeopt import END_HALVINGS
 from flatpush.simulate import InputSignal
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
@@ -83,8 +84,8 @@ REPLAYED = [name for name in NAMES if not name.endswith(", tight guess")]
 EXAMPLES = ("two-blocks", "slalom", "accel-limits", "default", "random-field-8")
 CSV_REPLAY_TOL = {name: 1e-2 for name in REPLAYED if name not in EXAMPLES}
 #: The push amplifies the integrator's error too: at rtol 1e-7 the exact inputs reproduce
-#: the examples' states to 4.2e-6 and the sweep's to 4e-7-2.1e-5 (repair-fails-next-class),
-#: and all of those to 9e-7 at rtol 1e-9.
+#: the examples' states to 1.7e-6 and the sweep's to 2.2e-7-7.9e-6 (repair-fails-next-class),
+#: and all of those to 6.1e-7 at rtol 1e-9 (at four times the cost).
 EXACT_TOL = {name: 1e-4 for name in REPLAYED if name not in EXAMPLES}
 
 RTOL = 1e-6  # relative tolerance on every limit and clearance
@@ -247,16 +248,22 @@ def test_tight_guesses_take_a_fallback(planned: Callable[[str], fp.Plan], name: 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", REPLAYED)
 def test_exact_inputs_reproduce_the_states(planned: Callable[[str], fp.Plan], name: str) -> None:
-    """(a) (v_t, v_n) from the path and the time law, integrated through eq. (dk)."""
+    """(a) (v_t, v_n) from the path and the time law, integrated through eq. (dk); the
+    integrator restarts at the time law's nodes in the end cells, where the push gets up to
+    speed within 2^-16 of a cell (without them, DOP853 stepped over the ramp of
+    wide-slider-headings and drifted by 3.0e-4 of its length)."""
     plan = planned(name)
     traj, model = plan.trajectory, plan.scenario.model()
-    assert traj is not None and plan.path is not None
+    assert traj is not None and plan.path is not None and plan.time_law is not None
+    k = END_HALVINGS + 1
+    times = plan.time_law.times
     res = fp.simulate(
         model,
         traj.slider_states[0],
         _exact_contact_inputs(plan),
         (0.0, plan.T),
         t_eval=traj.t,
+        breaks=np.concatenate([times[1:k], times[-k:-1]]),
         rtol=1e-7,
         atol=1e-9,
     )

@@ -223,6 +223,28 @@ def test_straight_push_is_exact() -> None:
     assert_allclose(res.states[:, 2:], [[0.3, 0.0]] * 5, atol=1e-14)
 
 
+def test_breaks_keep_a_sharp_start_and_stop_exact() -> None:
+    """A straight push at 0.5 m/s that starts and stops within 1e-8 s, as a plan's graded end
+    cells do: restarted at the ramps' ends, the rollout is exact; without, DOP853 at rtol 1e-7
+    stepped over the ramps and ended 2.6e-6 m short."""
+    m = fp.SliderPusher(1.0, 1.0, 0.2)
+    T, tau = 4.0, 1e-8
+
+    def speed(t: float) -> float:
+        return 0.5 * min(1.0, t / tau, (T - t) / tau)
+
+    y_end = 2.0 + 0.5 * (T - tau) * np.cos(0.3)
+    x0 = [1.0, 2.0, 0.3, 0.0]
+    res = fp.simulate(m, x0, lambda t: [0.0, speed(t)], (0.0, T), breaks=[tau, T - tau], rtol=1e-7, atol=1e-9)
+    assert res.status == "completed" and res.states[-1, 1] == pytest.approx(y_end, abs=1e-12)
+    res = fp.simulate_pusher(
+        m, x0, 0.3, lambda t: [speed(t), 0.0], (0.0, T), breaks=[tau, T - tau], rtol=1e-7, atol=1e-9
+    )
+    assert res.status == "completed" and res.states[-1, 1] == pytest.approx(y_end, abs=1e-12)
+    with pytest.raises(fp.InvalidInputError, match="breaks"):
+        fp.simulate(m, x0, lambda t: [0.0, speed(t)], (0.0, T), breaks=[np.nan])
+
+
 # --- noise ------------------------------------------------------------------------------------
 
 

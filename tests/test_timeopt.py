@@ -380,19 +380,19 @@ def test_peak_between_nodes_is_found_at_a_knot_inside_a_cell(
 def test_graded_end_cells_start_and_stop_at_rest_almost_instantly(model: SliderPusher) -> None:
     """A straight push of 4 m at 2 m/s takes 2 s when the speed may jump. At rest at both
     ends, z linear in each cell takes twice as long over each end cell as at speed, so
-    equal cells give T = 2 (1 + 2/K); the planner's end cells, halved 12 times, leave 2^-12
+    equal cells give T = 2 (1 + 2/K); the planner's end cells, halved 16 times, leave 2^-16
     of that."""
     x = np.linspace(0.0, 4.0, 6)
     line = BSplinePath.from_waypoints(np.column_stack([x, 0.0 * x]), degree=5, tau=x)
     limits = TimingLimits(max_speed=2.0, max_turn_rate=1.0)
     grid = graded_grid(line, 100)
-    assert grid.size == 101 + 24 and grid[1] - grid[0] == pytest.approx(0.04 / 2**12)
+    assert grid.size == 101 + 32 and grid[1] - grid[0] == pytest.approx(0.04 / 2**16)
     uniform = optimal_timing(model, line, limits, n_grid=100).raise_if_failed()
     assert uniform.time_law is not None
     assert uniform.time_law.T == pytest.approx(2.0 * (1.0 + 2.0 / 100), rel=1e-9)
     _, law, scale = fastest_timing(model, line, limits, n_grid=100)
     assert law is not None and scale == pytest.approx(1.0, abs=1e-8)
-    assert law.T == pytest.approx(2.0 * (1.0 + 2.0 / (100 * 2**12)), rel=1e-8)
+    assert law.T == pytest.approx(2.0 * (1.0 + 2.0 / (100 * 2**16)), rel=1e-9)
 
 
 def test_graded_ends_halve_uneven_end_cells_towards_the_ends() -> None:

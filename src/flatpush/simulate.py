@@ -197,6 +197,12 @@ def _signal(
     return noisy, np.concatenate([breaks, noise.t[1:]])
 
 
+def _breaks(breaks: npt.ArrayLike | None) -> NDArray[np.float64]:
+    if breaks is None:
+        return np.empty(0)
+    return check_array("breaks", breaks).ravel()
+
+
 def _span(t_span: tuple[float, float] | None, inputs: InputLike) -> tuple[float, float]:
     if t_span is None:
         if not isinstance(inputs, InputSignal):
@@ -218,6 +224,7 @@ def simulate(
     noise_sigma: float = 0.0,
     noise_intervals: int = 250,
     seed: int | None = None,
+    breaks: npt.ArrayLike | None = None,
     rtol: float = 1e-10,
     atol: float = 1e-12,
 ) -> SimulationResult:
@@ -244,6 +251,11 @@ def simulate(
         Number of noise cells on ``t_span``.
     seed : int, optional
         Seed of the noise generator (a fresh ``numpy.random.default_rng``).
+    breaks : array_like, optional
+        Times [s] where the inputs jump or change sharply (as an :class:`InputSignal`'s
+        samples do under zero-order hold); the integrator restarts at each, so that no
+        step spans one. A plan's time-law nodes near its ends, where it gets up to speed
+        within a small fraction of a cell, are such times.
     rtol, atol : float
         Tolerances of the DOP853 integrator.
 
@@ -262,14 +274,15 @@ def simulate(
     if x.shape != (4,):
         raise InvalidInputError(f"x0: expected shape (4,) = (x_s, y_s, theta_s, c), got {x.shape}")
     span = _span(t_span, inputs)
-    signal, breaks = _signal(inputs, span, noise_sigma, noise_intervals, seed)
+    signal, jumps = _signal(inputs, span, noise_sigma, noise_intervals, seed)
+    jumps = np.concatenate([jumps, _breaks(breaks)])
     a2 = model.contact_limit
 
     def rhs(t: float, y: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
         return model.dynamics(y, u)
 
     events = [lambda t, y: a2 - abs(y[3]), lambda t, y: signal(t)[1] + _SEPARATION_TOL]
-    return _finish(model, x, signal, span, breaks, events, rhs, t_eval, rtol, atol, 4)
+    return _finish(model, x, signal, span, jumps, events, rhs, t_eval, rtol, atol, 4)
 
 
 def simulate_pusher(
@@ -283,6 +296,7 @@ def simulate_pusher(
     noise_sigma: float = 0.0,
     noise_intervals: int = 250,
     seed: int | None = None,
+    breaks: npt.ArrayLike | None = None,
     rtol: float = 1e-10,
     atol: float = 1e-12,
 ) -> SimulationResult:
@@ -299,7 +313,8 @@ def simulate_pusher(
     if th.shape != ():
         raise InvalidInputError("theta_p0: expected a scalar heading [rad]")
     span = _span(t_span, pusher_inputs)
-    signal, breaks = _signal(pusher_inputs, span, noise_sigma, noise_intervals, seed)
+    signal, jumps = _signal(pusher_inputs, span, noise_sigma, noise_intervals, seed)
+    jumps = np.concatenate([jumps, _breaks(breaks)])
     a2 = model.contact_limit
 
     def rhs(t: float, y: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -309,7 +324,7 @@ def simulate_pusher(
         lambda t, y: a2 - abs(y[3]),
         lambda t, y: signal(t)[0] * np.cos(y[4] - y[2]) + _SEPARATION_TOL,
     ]
-    return _finish(model, np.append(x, float(th)), signal, span, breaks, events, rhs, t_eval, rtol, atol, 5)
+    return _finish(model, np.append(x, float(th)), signal, span, jumps, events, rhs, t_eval, rtol, atol, 5)
 
 
 def _finish(

@@ -1187,9 +1187,12 @@ def hold_between_nodes(
 #: cell's time at full speed: on the default scenario's two-step path on 1000 cells, T =
 #: 0.8464823, 0.8464346 and 0.8464316 s with 8, 12 and 16 halvings; on random-2's, which
 #: runs at the speed limit almost throughout, 0.6321332, 0.6321321 and 0.6321320 s on 4000
-#: cells. With 16, the smallest cells (2^-16 of one) made the replay of wide-slider-headings'
-#: inputs in ``tests/test_planner.py`` drift by 3.0e-4 of its length, over the test's 1e-4.
-END_HALVINGS = 12
+#: cells. With 12, the refined plans of ``bench/compare.py``'s random-2 and random-8 took
+#: 3.9e-9 and 6.6e-8 of T longer than the direct transcription, whose inputs start at full
+#: speed; with 16, 1.0e-7 and 4.2e-8 less. The end cells are then 2^-16 of one: an
+#: integrator at rtol 1e-7 steps over the last one (``tests/test_planner.py`` replays the
+#: exact inputs at 1e-9).
+END_HALVINGS = 16
 
 
 def graded_grid(path: FlatPath, n_grid: int, halvings: int = END_HALVINGS) -> NDArray[np.float64]:

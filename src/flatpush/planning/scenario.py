@@ -675,7 +675,7 @@ def _parse_text(text: str, source: str, fmt: str) -> Scenario:
             raise InvalidInputError(f"{source}: invalid YAML: {message}") from None
     if data is None:
         raise InvalidInputError(f"{source}: expected a scenario mapping, got an empty document")
-    return parse_scenario(data, source=source)  # type: ignore[arg-type]
+    return parse_scenario(data, source=source)  # type: ignore[arg-type, unused-ignore]  # unused with mypy 2.5
 
 
 def load_scenario(path: str | os.PathLike[str]) -> Scenario:

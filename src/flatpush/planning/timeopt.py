@@ -1189,9 +1189,9 @@ def hold_between_nodes(
 #: runs at the speed limit almost throughout, 0.6321332, 0.6321321 and 0.6321320 s on 4000
 #: cells. With 12, the refined plans of ``bench/compare.py``'s random-2 and random-8 took
 #: 3.9e-9 and 6.6e-8 of T longer than the direct transcription, whose inputs start at full
-#: speed; with 16, 1.0e-7 and 4.2e-8 less. The end cells are then 2^-16 of one: an
-#: integrator at rtol 1e-7 steps over the last one (``tests/test_planner.py`` replays the
-#: exact inputs at 1e-9).
+#: speed; with 16, 1.0e-7 and 4.2e-8 less. The end cells are then 2^-16 of one, and an
+#: integrator at rtol 1e-7 steps over them unless told of their nodes (``breaks`` of
+#: :func:`flatpush.simulate`).
 END_HALVINGS = 16
 
 

@@ -178,11 +178,20 @@ def _rollout(
 
 
 def _signal(
-    inputs: InputLike, t_span: tuple[float, float], noise_sigma: float, noise_intervals: int, seed: int | None
+    inputs: InputLike,
+    t_span: tuple[float, float],
+    noise_sigma: float,
+    noise_intervals: int,
+    seed: int | None,
+    extra_breaks: npt.ArrayLike | None,
 ) -> tuple[Callable[[float], NDArray[np.float64]], NDArray[np.float64]]:
+    """The input function, and the times where the integrator restarts: the signal's
+    discontinuities, the caller's ``extra_breaks`` and the noise cells' edges."""
     if not callable(inputs):
         raise InvalidInputError(f"inputs: expected an InputSignal or a callable u(t), got {inputs!r}")
     breaks = inputs.discontinuities() if isinstance(inputs, InputSignal) else np.empty(0)
+    if extra_breaks is not None:
+        breaks = np.concatenate([breaks, check_array("breaks", extra_breaks).ravel()])
 
     def base(t: float) -> NDArray[np.float64]:
         return np.asarray(inputs(t), dtype=np.float64).reshape(2)
@@ -195,12 +204,6 @@ def _signal(
         return base(t) + noise(t)
 
     return noisy, np.concatenate([breaks, noise.t[1:]])
-
-
-def _breaks(breaks: npt.ArrayLike | None) -> NDArray[np.float64]:
-    if breaks is None:
-        return np.empty(0)
-    return check_array("breaks", breaks).ravel()
 
 
 def _span(t_span: tuple[float, float] | None, inputs: InputLike) -> tuple[float, float]:
@@ -274,8 +277,7 @@ def simulate(
     if x.shape != (4,):
         raise InvalidInputError(f"x0: expected shape (4,) = (x_s, y_s, theta_s, c), got {x.shape}")
     span = _span(t_span, inputs)
-    signal, jumps = _signal(inputs, span, noise_sigma, noise_intervals, seed)
-    jumps = np.concatenate([jumps, _breaks(breaks)])
+    signal, jumps = _signal(inputs, span, noise_sigma, noise_intervals, seed, breaks)
     a2 = model.contact_limit
 
     def rhs(t: float, y: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -313,8 +315,7 @@ def simulate_pusher(
     if th.shape != ():
         raise InvalidInputError("theta_p0: expected a scalar heading [rad]")
     span = _span(t_span, pusher_inputs)
-    signal, jumps = _signal(pusher_inputs, span, noise_sigma, noise_intervals, seed)
-    jumps = np.concatenate([jumps, _breaks(breaks)])
+    signal, jumps = _signal(pusher_inputs, span, noise_sigma, noise_intervals, seed, breaks)
     a2 = model.contact_limit
 
     def rhs(t: float, y: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -88,7 +88,7 @@ Support = Literal["sprung", "rigid"]
 QUASI_STATIC_SPEED = 0.26
 #: Distance [m] below which MuJoCo lists a pusher-slider contact; the pair's gap equals it, so
 #: the contact pushes only in penetration (dist < margin - gap = 0). With a zero margin,
-#: MuJoCo 4.2 lists no contact at exactly touching poses, which MuJoCo 4.0 did.
+#: MuJoCo 4.2 lists no contact at an exactly touching pose.
 TOUCH_MARGIN = 1e-6
 _OBSTACLE_HEIGHT_FACTOR = 4.0  # obstacle prisms are this many slider heights tall
 

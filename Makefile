@@ -24,8 +24,9 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check src tests bench
 	$(BIN)/mypy
 
+# one worker per core; a file's tests share a worker, so each module's fixtures are computed once
 test: lint
-	MPLBACKEND=Agg $(BIN)/python -m pytest -q src tests
+	MPLBACKEND=Agg $(BIN)/python -m pytest -q -n auto --dist loadfile src tests
 
 clean:
 	rm -rf $(VENV) flatpush-figures flatpush-demo .pytest_cache .mypy_cache .ruff_cache

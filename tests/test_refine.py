@@ -13,6 +13,7 @@ import shapely
 import flatpush as fp
 from flatpush.geometry import slider_outline
 from flatpush.planning import PlannerOptions, planner
+from flatpush.planning.fields import random_field
 from flatpush.planning.geometric import GeometricProblem
 from flatpush.planning.obstacles import Obstacles
 from flatpush.planning.refine import RefineResult
@@ -105,24 +106,25 @@ def test_refinement_keeps_to_its_time_budget(plans: tuple[fp.Plan, fp.Plan]) -> 
     assert rushed.T <= two_step.T * (1 + 1e-12)
 
 
-def test_iteration_budget_spans_every_solve_and_gives_the_same_plan_twice(
-    plans: tuple[fp.Plan, fp.Plan],
-) -> None:
-    """A budget that ends in the middle of the fixture's last solve (a finer level): the
-    solves before it run as in the fixture, the last one stops when the iterations of all
-    of them together reach the budget, and a second run gives the same plan, its T and
-    control points bit for bit (no wall-clock limit in reach)."""
-    two_step, refined = plans
-    full = [a["iterations"] for a in refined.stats["refine"]["attempts"]]
+def test_iteration_budget_spans_every_solve_and_gives_the_same_plan_twice() -> None:
+    """A budget that ends in the middle of the last solve of a two-obstacle field's
+    refinement (the lines' extra gap dropped, after the first level): the solve before it
+    runs as without the budget, the last one stops when the iterations of both together
+    reach the budget, and a second run gives the same plan, its T and control points bit
+    for bit (no wall-clock limit in reach). The field's solves are far shorter than the
+    fixture's."""
+    scenario = random_field(2, seed=2)
+    unlimited = fp.plan(scenario, PlannerOptions(refine_levels=0), refine=True)
+    full = [a["iterations"] for a in unlimited.stats["refine"]["attempts"]]
     assert len(full) >= 2 and full[-1] >= 2  # the budget cuts a solve after the first
     budget = sum(full) - full[-1] + full[-1] // 2
-    opts = PlannerOptions(refine_levels=1, refine_max_iter=budget, refine_time_limit=1e4)
-    first, second = (fp.plan(two_step.scenario, opts, refine=True) for _ in range(2))
+    opts = PlannerOptions(refine_levels=0, refine_max_iter=budget, refine_time_limit=1e4)
+    first, second = (fp.plan(scenario, opts, refine=True) for _ in range(2))
     attempts = first.stats["refine"]["attempts"]
     assert [a["iterations"] for a in attempts] == [*full[:-1], full[-1] // 2]
     assert attempts[-1]["status"] == "Maximum_Iterations_Exceeded"
     assert first.success and first.verification is not None and first.verification.ok
-    assert first.T <= two_step.T * (1 + 1e-12)
+    assert first.T <= unlimited.stats["refine"]["T_two_step"] * (1 + 1e-12)
     assert second.T == first.T
     assert first.path is not None and second.path is not None
     np.testing.assert_array_equal(second.path.control_points, first.path.control_points)

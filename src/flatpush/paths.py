@@ -62,6 +62,17 @@ class FlatPath(ABC):
         ndarray, shape (..., 2)
         """
         order = check_int("order", order, 0)
+        shape, flat = self._inside(tau)
+        return self._evaluate(flat, order).reshape((*shape, 2))
+
+    def derivatives(self, tau: npt.ArrayLike, up_to: int = 4) -> NDArray[np.float64]:
+        """zeta and its derivatives of orders 0 to ``up_to``, shape ``(up_to + 1, ..., 2)``."""
+        up_to = check_int("up_to", up_to, 0)
+        shape, flat = self._inside(tau)
+        return np.stack([self._evaluate(flat, k) for k in range(up_to + 1)]).reshape((up_to + 1, *shape, 2))
+
+    def _inside(self, tau: npt.ArrayLike) -> tuple[tuple[int, ...], NDArray[np.float64]]:
+        """The shape of ``tau`` and its values, flattened and clipped into :attr:`domain`."""
         t = check_array("tau", tau)
         lo, hi = self.domain
         tol = 1e-9 * max(1.0, hi - lo)
@@ -69,12 +80,7 @@ class FlatPath(ABC):
             raise InvalidInputError(
                 f"tau: expected values in [{lo:.6g}, {hi:.6g}], got [{t.min():.6g}, {t.max():.6g}]"
             )
-        flat = np.clip(t.ravel(), lo, hi)
-        return self._evaluate(flat, order).reshape((*t.shape, 2))
-
-    def derivatives(self, tau: npt.ArrayLike, up_to: int = 4) -> NDArray[np.float64]:
-        """zeta and its derivatives of orders 0 to ``up_to``, shape ``(up_to + 1, ..., 2)``."""
-        return np.stack([self(tau, k) for k in range(up_to + 1)])
+        return t.shape, np.clip(t.ravel(), lo, hi)
 
     def speed(self, tau: npt.ArrayLike) -> NDArray[np.float64]:
         """``|zeta'(tau)|`` [m per unit tau] (``1/psi`` in the paper)."""
@@ -250,7 +256,9 @@ class BSplinePath(FlatPath):
 
     @cached_property
     def _derivative_splines(self) -> list[BSpline]:
-        out = [self._spline]
+        # extrapolating, so that tau at the right end (clipped into the domain) is evaluated
+        # from the last piece (extrapolate=False gives nan there)
+        out = [BSpline(self.knots, self.control_points, self.degree, extrapolate=True)]
         for _ in range(self.degree):
             out.append(out[-1].derivative())
         return out
@@ -258,14 +266,7 @@ class BSplinePath(FlatPath):
     def _evaluate(self, tau: NDArray[np.float64], order: int) -> NDArray[np.float64]:
         if order > self.degree:
             return np.zeros((*tau.shape, 2))
-        # evaluate at the right end from the left piece (extrapolate=False gives nan there)
-        spl = self._derivative_splines[order]
-        out = spl(tau)
-        _lo, _hi = self.domain
-        at_end = ~np.isfinite(out[..., 0])
-        if np.any(at_end):
-            out[at_end] = BSpline(spl.t, spl.c, spl.k, extrapolate=True)(tau[at_end])
-        return np.asarray(out, dtype=np.float64)
+        return np.asarray(self._derivative_splines[order](tau), dtype=np.float64)
 
     def breakpoints(self) -> NDArray[np.float64]:
         return np.unique(self.knots)

@@ -11,6 +11,7 @@ from numpy.testing import assert_allclose
 from scipy.integrate import quad
 from scipy.interpolate import BSpline, PPoly
 
+from flatpush.errors import InvalidInputError
 from flatpush.paths import (
     BSplinePath,
     FlatPath,
@@ -62,6 +63,13 @@ def test_bspline_beyond_degree_is_zero_and_shapes(rng: np.random.Generator) -> N
     assert p(1.0).shape == (2,)
     assert p(np.zeros((3, 4))).shape == (3, 4, 2)
     assert p.derivatives(np.linspace(0, 3, 7)).shape == (5, 7, 2)
+    grid = np.linspace(0, 3, 12).reshape(3, 4)
+    assert_allclose(p.derivatives(grid, up_to=6), np.stack([p(grid, k) for k in range(7)]), rtol=0, atol=0)
+    assert p.derivatives(1.0, up_to=2).shape == (3, 2)
+    with pytest.raises(InvalidInputError, match="up_to"):
+        p.derivatives(1.0, up_to=-1)
+    with pytest.raises(InvalidInputError, match="tau"):
+        p.derivatives(3.1)
     # the right end is evaluated (not nan) and equals the last control point (clamped knots)
     assert_allclose(p(3.0), p.control_points[-1], atol=1e-14)
     assert_allclose(p(0.0), p.control_points[0], atol=1e-14)

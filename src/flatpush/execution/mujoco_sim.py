@@ -84,7 +84,8 @@ Support = Literal["sprung", "rigid"]
 
 #: Pusher speed [m/s] below which MuJoCo's slider follows the exact quasi-static motion of
 #: its supports within 2% of the path length, for the default world and a 1 m slider
-#: (``bench/results/mujoco_study.md``: 0.26-0.27 m/s); faster pushes are dynamic.
+#: (``bench/mujoco_study.py``: 0.26-0.27 m/s on MuJoCo 4.0.1, 0.28-0.32 m/s on 4.2.0; the
+#: lowest is kept); faster pushes are dynamic.
 QUASI_STATIC_SPEED = 0.26
 #: Distance [m] below which MuJoCo lists a pusher-slider contact; the pair's gap equals it, so
 #: the contact pushes only in penetration (dist < margin - gap = 0). With a zero margin,

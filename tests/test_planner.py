@@ -519,6 +519,17 @@ def test_passage_narrower_than_the_slider_has_no_route(gap: float) -> None:
     _assert_failed(plan, "no_route", "no route is wide enough for the slider")
 
 
+@pytest.mark.parametrize("far", [1e3, 1e8])
+def test_a_far_goal_in_an_open_field_has_the_straight_route(far: float) -> None:
+    """No obstacles and no workspace: one route, the straight segment, however far the goal
+    (the free set's slack grows with the coordinates, or GEOS's buffer of the region comes
+    out empty: at 1e8 m a fixed 1e-9 m slack left no route at all)."""
+    routes = visibility_routes((0.0, 0.0), (far, 0.5 * far), (), 0.9, 0.45, None)
+    assert len(routes) == 1
+    np.testing.assert_allclose(routes[0].points, [[0.0, 0.0], [far, 0.5 * far]], rtol=0, atol=1e-9 * far)
+    assert routes[0].length == pytest.approx(far * np.hypot(1.0, 0.5), rel=1e-12)
+
+
 # --- determinism --------------------------------------------------------------------------------
 
 

@@ -176,8 +176,11 @@ def visibility_routes(
         region = box(workspace[0], workspace[2], workspace[1], workspace[3])
         inner = region.buffer(-inflation, join_style="mitre")
         inner_thin = region.buffer(-endpoint_inflation, join_style="mitre")
-    free = inner.difference(grown).buffer(1e-9)
-    free_thin = inner_thin.difference(thin).buffer(1e-9)
+    # a sliver of slack for segments along the free set's edges; GEOS returns an empty
+    # buffer for distances below ~1e-16 of the coordinates, hence the relative floor
+    slack = max(1e-9, 1e-14 * float(np.max(np.abs(region.bounds))))
+    free = inner.difference(grown).buffer(slack)
+    free_thin = inner_thin.difference(thin).buffer(slack)
     shapely.prepare(free)
     shapely.prepare(free_thin)
     if not (free_thin.covers(Point(s)) and free_thin.covers(Point(g))):

@@ -256,8 +256,8 @@ class BSplinePath(FlatPath):
 
     @cached_property
     def _derivative_splines(self) -> list[BSpline]:
-        # extrapolating, so that tau at the right end (clipped into the domain) is evaluated
-        # from the last piece (extrapolate=False gives nan there)
+        # tau is clipped into the domain first, so extrapolating only settles the right end:
+        # it is evaluated from the last piece, whatever extrapolate=False would give there
         out = [BSpline(self.knots, self.control_points, self.degree, extrapolate=True)]
         for _ in range(self.degree):
             out.append(out[-1].derivative())

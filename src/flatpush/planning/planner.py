@@ -42,12 +42,25 @@ from .obstacles import Obstacles
 from .refine import refine_path, subdivided
 from .routes import Route, control_points_from_route, knots_from_route, visibility_routes
 from .scenario import Pose, Scenario
+from .shortest import solve_shortest
 from .timeopt import TimingLimits, TimingResult, fastest_timing
 from .verify import Check, VerificationReport, signed_distance, verify
 
 __all__ = ["Plan", "PlannerOptions", "plan"]
 
 Progress = Callable[[str], None]
+
+#: The solvers of step 1 (:attr:`PlannerOptions.method`).
+METHODS = ("scp", "ipopt")
+
+
+def _step1(
+    problem: GeometricProblem, start: NDArray[np.float64], method: str, longest: float = np.inf
+) -> GeometricResult:
+    """Step 1 of ``problem`` from ``start`` control points, by the given method."""
+    if method == "scp":
+        return solve_shortest(problem, start, longest=longest)
+    return solve_geometric(problem, start, longest=longest)
 
 
 @dataclass(frozen=True)
@@ -91,6 +104,10 @@ class PlannerOptions:
         ``n_timing`` cells (verified on 10x as many time samples): z linear in each cell
         falls short of the continuous optimum by O(h^2), most where an acceleration limit
         binds.
+    method : {'scp', 'ipopt'}
+        How step 1 is solved: ``'scp'`` by sequential convex programming on the free
+        control points (:mod:`flatpush.planning.shortest`), ``'ipopt'`` as one sparse NLP
+        with lifted separating lines (:mod:`flatpush.planning.geometric`).
     """
 
     n_grid: int = 80
@@ -102,8 +119,11 @@ class PlannerOptions:
     refine_time_limit: float = 240.0
     refine_levels: int = 2
     refine_timing_factor: int = 4
+    method: str = "scp"
 
     def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise InvalidInputError(f"PlannerOptions.method: expected one of {METHODS}, got {self.method!r}")
         for name, minimum in (
             ("n_grid", 2),
             ("n_timing", 2),
@@ -401,7 +421,7 @@ def _solve_candidate(
     first = guess(room)
     tried = itertools.chain([first], map(guess, roomier) if _has_heading(scenario) else [])
     initial, problem = next((g for g in tried if not kinked(g[0], model, g[1].tau)), first)
-    result = solve_geometric(problem, initial.control_points, longest=longest)
+    result = _step1(problem, initial.control_points, options.method, longest)
     return result, initial, problem
 
 
@@ -689,7 +709,7 @@ def _timed_and_repaired(
         )
         problem = replace(problem, options=finer)
         # a near-singular path is no start: from the initial guess then
-        geo = solve_geometric(problem, initial.control_points if singular else geo.path.control_points)
+        geo = _step1(problem, initial.control_points if singular else geo.path.control_points, opts.method)
         if not geo.success:
             return fail(
                 "geometric_failed",

@@ -1,0 +1,80 @@
+"""The footprint of slider and pusher along a flat path, for any backend.
+
+At a path point with derivatives ``zeta, zeta', zeta''`` the slider's heading follows from
+the tangent (``cos theta = y'/|zeta'|``, ``sin theta = -x'/|zeta'|``), the contact offset
+from the curvature (``c = beta^2 kappa``), and with them the slider's four corners and the
+pusher's centre ``p_s + R(theta) (c, -alpha)``. :func:`footprint_expressions` writes this
+once for numpy arrays, CasADi symbols and :class:`flatpush._forward.Dual` numbers: the
+IPOPT formulation of step 1, the sequential convex programs and the numerical checks of
+the optimisers all call it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..model import SliderPusher
+
+__all__ = ["Footprint", "body_corners", "footprint_expressions"]
+
+
+def body_corners(model: SliderPusher) -> NDArray[np.float64]:
+    """The slider's corners in its body frame, shape (4, 2) [m], counter-clockwise."""
+    a, b = 0.5 * model.width, 0.5 * model.length
+    return np.array([[-a, -b], [a, -b], [a, b], [-a, b]])
+
+
+@dataclass(frozen=True, eq=False)
+class Footprint:
+    """Slider corners, pusher centre, contact offset and squared speed at path points.
+
+    Attributes
+    ----------
+    corners_x, corners_y : list of 4
+        The corners' coordinates [m], in the order of :func:`body_corners`.
+    pusher_x, pusher_y
+        The pusher's centre [m].
+    c
+        The contact offset ``beta^2 kappa`` [m].
+    speed2
+        ``|zeta'|^2`` [m^2 per unit tau^2].
+    """
+
+    corners_x: list[Any]
+    corners_y: list[Any]
+    pusher_x: Any
+    pusher_y: Any
+    c: Any
+    speed2: Any
+
+
+def footprint_expressions(derivs: Any, model: SliderPusher, ops: Any = np) -> Footprint:
+    """The footprint from ``[(x, y), (x', y'), (x'', y'')]``, each component of any backend.
+
+    Parameters
+    ----------
+    derivs : sequence of 3 pairs
+        zeta and its first two derivatives (components: arrays, CasADi symbols or duals).
+    model : SliderPusher
+    ops : module
+        Provides ``sqrt`` (numpy, casadi or :data:`flatpush._forward.ops`).
+
+    Returns
+    -------
+    Footprint
+    """
+    (x, y), (x1, y1), (x2, y2) = derivs[:3]
+    speed2 = x1 * x1 + y1 * y1
+    s = ops.sqrt(speed2)
+    cos_t, sin_t = y1 / s, -x1 / s
+    c = model.beta**2 * (x1 * y2 - x2 * y1) / (speed2 * s)
+    body = body_corners(model)
+    corners_x = [x + cos_t * float(qx) - sin_t * float(qy) for qx, qy in body]
+    corners_y = [y + sin_t * float(qx) + cos_t * float(qy) for qx, qy in body]
+    pusher_x = x + cos_t * c + sin_t * model.alpha
+    pusher_y = y + sin_t * c - cos_t * model.alpha
+    return Footprint(corners_x, corners_y, pusher_x, pusher_y, c, speed2)

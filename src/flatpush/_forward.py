@@ -112,3 +112,119 @@ def value(x: Dual | float) -> NDArray[np.float64] | float:
 def jacobian(x: Dual, m: int, n: int) -> NDArray[np.float64]:
     """The derivatives of ``x`` as an ``(m, n)`` array (zeros for a constant)."""
     return x.d if isinstance(x, Dual) else np.zeros((m, n))
+
+
+class Dual2:
+    """Values ``v`` (shape ``(N,)``) with first derivatives ``d`` (shape ``(m, N)``) and
+    second derivatives ``h`` (shape ``(m, m, N)``) with respect to ``m`` seed variables."""
+
+    __slots__ = ("d", "h", "v")
+    __array_priority__ = 1000.0
+
+    def __init__(self, v: NDArray[np.float64], d: NDArray[np.float64], h: NDArray[np.float64]) -> None:
+        self.v = v
+        self.d = d
+        self.h = h
+
+    def _chain(self, f: NDArray[np.float64], f1: NDArray[np.float64], f2: NDArray[np.float64]) -> Dual2:
+        """``g(self)`` for a function with value ``f`` and derivatives ``f1``, ``f2``."""
+        return Dual2(f, self.d * f1, self.h * f1 + _outer(self.d, self.d) * f2)
+
+    def __add__(self, other: Any) -> Dual2:
+        if isinstance(other, Dual2):
+            return Dual2(self.v + other.v, self.d + other.d, self.h + other.h)
+        return Dual2(self.v + other, self.d, self.h)
+
+    __radd__ = __add__
+
+    def __sub__(self, other: Any) -> Dual2:
+        if isinstance(other, Dual2):
+            return Dual2(self.v - other.v, self.d - other.d, self.h - other.h)
+        return Dual2(self.v - other, self.d, self.h)
+
+    def __rsub__(self, other: Any) -> Dual2:
+        return Dual2(other - self.v, -self.d, -self.h)
+
+    def __neg__(self) -> Dual2:
+        return Dual2(-self.v, -self.d, -self.h)
+
+    def __mul__(self, other: Any) -> Dual2:
+        if isinstance(other, Dual2):
+            cross = _outer(self.d, other.d)
+            return Dual2(
+                self.v * other.v,
+                self.d * other.v + other.d * self.v,
+                self.h * other.v + other.h * self.v + cross + cross.transpose(1, 0, 2),
+            )
+        return Dual2(self.v * other, self.d * other, self.h * other)
+
+    __rmul__ = __mul__
+
+    def reciprocal(self) -> Dual2:
+        inv = 1.0 / self.v
+        return self._chain(inv, -inv * inv, 2.0 * inv * inv * inv)
+
+    def __truediv__(self, other: Any) -> Dual2:
+        if isinstance(other, Dual2):
+            return self * other.reciprocal()
+        return Dual2(self.v / other, self.d / other, self.h / other)
+
+    def __rtruediv__(self, other: Any) -> Dual2:
+        return self.reciprocal() * other
+
+    def __pow__(self, exponent: float) -> Dual2:
+        p2 = self.v ** (exponent - 2.0)
+        p1 = p2 * self.v
+        return self._chain(p1 * self.v, exponent * p1, exponent * (exponent - 1.0) * p2)
+
+
+def _outer(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``a_i b_j`` per sample, shape (m, m, N), from shapes (m, N)."""
+    return a[:, None, :] * b[None, :, :]
+
+
+class _Ops2:
+    """The backend namespace of :class:`Dual2`."""
+
+    @staticmethod
+    def sqrt(x: Dual2) -> Dual2:
+        r = np.sqrt(x.v)
+        return x._chain(r, 0.5 / r, -0.25 / (r * x.v))
+
+    @staticmethod
+    def sin(x: Dual2) -> Dual2:
+        s = np.sin(x.v)
+        return x._chain(s, np.cos(x.v), -s)
+
+    @staticmethod
+    def cos(x: Dual2) -> Dual2:
+        c = np.cos(x.v)
+        return x._chain(c, -np.sin(x.v), -c)
+
+    @staticmethod
+    def arctan2(y: Dual2, x: Dual2) -> Dual2:
+        r2 = x.v * x.v + y.v * y.v
+        fy, fx = x.v / r2, -y.v / r2
+        r4 = r2 * r2
+        fyy, fxx, fxy = -2.0 * x.v * y.v / r4, 2.0 * x.v * y.v / r4, (y.v * y.v - x.v * x.v) / r4
+        d = y.d * fy + x.d * fx
+        h = (
+            y.h * fy
+            + x.h * fx
+            + _outer(y.d, y.d) * fyy
+            + _outer(x.d, x.d) * fxx
+            + (_outer(x.d, y.d) + _outer(y.d, x.d)) * fxy
+        )
+        return Dual2(np.arctan2(y.v, x.v), d, h)
+
+
+#: The backend namespace of :class:`Dual2` (pass as ``ops``).
+ops2 = _Ops2()
+
+
+def seeded2(columns: NDArray[np.float64]) -> list[Dual2]:
+    """Independent variables with second derivatives: one :class:`Dual2` per row of
+    ``columns`` (shape ``(m, N)``)."""
+    m, n = columns.shape
+    zero = np.zeros((m, m, n))
+    return [Dual2(x.v, x.d, zero) for x in seeded(columns)]

@@ -30,6 +30,7 @@ __all__ = [
     "STATE_NAMES",
     "flat_expressions",
     "flat_from_states",
+    "input_expressions",
     "states_inputs_along_path",
     "states_inputs_from_flat",
     "tau_derivatives_from_z",
@@ -40,13 +41,65 @@ STATE_NAMES = ("x_s", "y_s", "theta_s", "c", "x_p", "y_p", "theta_p")
 INPUT_NAMES = ("v_t", "v_n", "v_p", "omega_p")
 
 
+def input_expressions(derivs: Any, beta: float, alpha: float, ops: ModuleType | Any = np) -> dict[str, Any]:
+    """The inputs and the contact offset as functions of zeta's derivatives, for any backend.
+
+    Parameters
+    ----------
+    derivs : sequence of 4 or 5 pairs
+        ``[(x, y), (xdot, ydot), ..., (x, y)]`` as for :func:`flat_expressions`; the
+        positions are not used.
+    beta, alpha : float
+    ops : module
+        Provides ``sqrt`` (numpy, casadi or :data:`flatpush._forward.ops`).
+
+    Returns
+    -------
+    dict
+        ``c, v_t, v_n, v_p, omega_p`` and the auxiliary ``speed`` (|zeta dot|), ``kappa``,
+        ``thetadot_s``.
+    """
+    (x1, y1), (x2, y2), (x3, y3), (x4, y4) = derivs[1:5]
+    b2 = beta * beta
+    q = x1 * x1 + y1 * y1
+    s = ops.sqrt(q)
+    n0 = x1 * y2 - x2 * y1  # |zeta dot|^3 kappa
+    n1 = x1 * y3 - x3 * y1  # d n0 / dt
+    n2 = x2 * y3 + x1 * y4 - x4 * y1 - x3 * y2  # d^2 n0 / dt^2
+    p0 = x1 * x2 + y1 * y2  # (d q / dt) / 2
+    p1 = x2 * x2 + y2 * y2 + x1 * x3 + y1 * y3  # d p0 / dt
+    q32 = q * s
+    q52 = q32 * q
+    q72 = q52 * q
+    thetadot = n0 / q
+    thetaddot = n1 / q - 2.0 * n0 * p0 / (q * q)
+    kappa = n0 / q32
+    kappa1 = n1 / q32 - 3.0 * n0 * p0 / q52
+    kappa2 = n2 / q32 - 3.0 * (2.0 * n1 * p0 + n0 * p1) / q52 + 15.0 * n0 * p0 * p0 / q72
+    v_n = (1.0 + b2 * kappa * kappa) * s
+    v_n_dot = 2.0 * b2 * kappa * kappa1 * s + (1.0 + b2 * kappa * kappa) * p0 / s
+    v_t = b2 * kappa1 + alpha * thetadot
+    v_t_dot = b2 * kappa2 + alpha * thetaddot
+    speed2 = v_t * v_t + v_n * v_n
+    return {
+        "c": b2 * kappa,
+        "v_t": v_t,
+        "v_n": v_n,
+        "v_p": ops.sqrt(speed2),
+        "omega_p": thetadot + (v_t * v_n_dot - v_n * v_t_dot) / speed2,
+        "speed": s,
+        "kappa": kappa,
+        "thetadot_s": thetadot,
+    }
+
+
 def flat_expressions(derivs: Any, beta: float, alpha: float, ops: ModuleType | Any = np) -> dict[str, Any]:
     """States and inputs as functions of zeta and its derivatives, for any backend.
 
     Parameters
     ----------
     derivs : sequence of 5 pairs
-        ``[(x, y), (xdot, ydot), ..., (x'''', y'''')]``: zeta and its derivatives of orders
+        ``[(x, y), (xdot, ydot), ..., (x, y)]``: zeta and its derivatives of orders
         0 to 4 with respect to time (or to the path coordinate, for unit-rate inputs), each
         component an array or a CasADi symbol.
     beta, alpha : float
@@ -62,30 +115,10 @@ def flat_expressions(derivs: Any, beta: float, alpha: float, ops: ModuleType | A
         unwrapped.
     """
     atan2 = getattr(ops, "arctan2", None) or ops.atan2
-    (x, y), (x1, y1), (x2, y2), (x3, y3), (x4, y4) = derivs
-    b2 = beta * beta
-    q = x1 * x1 + y1 * y1
-    s = ops.sqrt(q)
-    n0 = x1 * y2 - x2 * y1  # |zeta dot|^3 kappa
-    n1 = x1 * y3 - x3 * y1  # d n0 / dt
-    n2 = x2 * y3 + x1 * y4 - x4 * y1 - x3 * y2  # d^2 n0 / dt^2
-    p0 = x1 * x2 + y1 * y2  # (d q / dt) / 2
-    p1 = x2 * x2 + y2 * y2 + x1 * x3 + y1 * y3  # d p0 / dt
-    q32 = q * s
-    q52 = q32 * q
-    q72 = q52 * q
+    (x, y), (x1, y1) = derivs[:2]
+    out = input_expressions(derivs, beta, alpha, ops)
+    c = out["c"]
     theta = atan2(-x1, y1)
-    thetadot = n0 / q
-    thetaddot = n1 / q - 2.0 * n0 * p0 / (q * q)
-    kappa = n0 / q32
-    kappa1 = n1 / q32 - 3.0 * n0 * p0 / q52
-    kappa2 = n2 / q32 - 3.0 * (2.0 * n1 * p0 + n0 * p1) / q52 + 15.0 * n0 * p0 * p0 / q72
-    c = b2 * kappa
-    v_n = (1.0 + b2 * kappa * kappa) * s
-    v_n_dot = 2.0 * b2 * kappa * kappa1 * s + (1.0 + b2 * kappa * kappa) * p0 / s
-    v_t = b2 * kappa1 + alpha * thetadot
-    v_t_dot = b2 * kappa2 + alpha * thetaddot
-    speed2 = v_t * v_t + v_n * v_n
     sin_th, cos_th = ops.sin(theta), ops.cos(theta)
     return {
         "x_s": x,
@@ -94,14 +127,8 @@ def flat_expressions(derivs: Any, beta: float, alpha: float, ops: ModuleType | A
         "c": c,
         "x_p": x + alpha * sin_th + c * cos_th,
         "y_p": y - alpha * cos_th + c * sin_th,
-        "theta_p": theta + atan2(-v_t, v_n),
-        "v_t": v_t,
-        "v_n": v_n,
-        "v_p": ops.sqrt(speed2),
-        "omega_p": thetadot + (v_t * v_n_dot - v_n * v_t_dot) / speed2,
-        "speed": s,
-        "kappa": kappa,
-        "thetadot_s": thetadot,
+        "theta_p": theta + atan2(-out["v_t"], out["v_n"]),
+        **{k: out[k] for k in ("v_t", "v_n", "v_p", "omega_p", "speed", "kappa", "thetadot_s")},
     }
 
 

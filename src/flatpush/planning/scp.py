@@ -6,25 +6,29 @@ cheap to linearise: collision rows, the contact bound, the pusher's limits. Each
 iteration here linearises them at the current point (a :class:`LocalModel`, computed by
 the caller), and solves one small dense QP with DAQP (Arnström, Bemporad and Axehill, "A
 dual active-set solver for embedded quadratic programming using recursive LDL^T
-updates", IEEE TAC 2022):
+updates", IEEE TAC 2022)::
 
     minimise    g' d + d' H d / 2 + mu sum(t)
     subject to  r_i + J_i d <= t_i  (rows violated at the current point),  t >= 0
                 r_i + J_i d <= 0    (the others)
                 |d_k| <= radius_k   (the trust region, a box)
 
-The step is accepted where the l1 merit ``f + mu sum(max(r, 0))`` falls by at least a
-tenth of what the QP predicted, and the box then grows or shrinks with the agreement.
-Rows may differ from one point to the next (collision pairs come and go): the merit is
-always taken over the rows of the point it is evaluated at. The QP stays feasible at
-``d = 0``, so every iteration makes progress or shrinks the box.
+Rows that cannot reach zero anywhere in the box are left out of the QP, and the rows
+active in one QP start the next one's active set (matched by their keys): the
+active set changes little from one iteration to the next, so a warm-started dual
+active-set solve takes a few iterations. The step is accepted where the l1 merit
+``f + mu sum(max(r, 0))`` falls by at least a tenth of what the QP predicted, and the box
+then grows or shrinks with the agreement. Rows may differ from one point to the next
+(collision pairs come and go): the merit is always taken over the rows of the point it
+is evaluated at. The QP stays feasible at ``d = 0``, so every iteration makes progress or
+shrinks the box.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import daqp
 import numpy as np
@@ -32,31 +36,45 @@ from numpy.typing import NDArray
 
 __all__ = ["LocalModel", "SCPOptions", "SCPResult", "minimize"]
 
-_PROXIMAL = (1e-8, 1e-5, 1e-3)  # DAQP's proximal weights, tried in turn
+_PROXIMAL = (0.0, 1e-8, 1e-5, 1e-3)  # DAQP's proximal weights, tried in turn
+_ACTIVE = 1  # DAQP's flag of a row in the initial active set
 
 
 @dataclass(frozen=True, eq=False)
 class LocalModel:
-    """A problem's objective and constraints linearised at one point ``q``.
+    """A problem's objective and constraints linearised at one point.
 
     Attributes
     ----------
+    point : ndarray, shape (n,)
+        The point. A model may move the point it was asked for to a better one (e.g. lift
+        epigraph variables onto their bounds); the iteration then continues from it.
     objective : float
-        f(q).
+        f(point).
     gradient : ndarray, shape (n,)
     hessian : ndarray, shape (n, n)
         Positive semidefinite model of f's curvature.
     rows : ndarray, shape (m,)
-        Constraint values r(q); feasible where <= 0, in the units of ``q`` (so that one
-        penalty weighs them alike).
+        Constraint values r(point); feasible where <= 0, in units that one penalty weighs
+        alike.
     jacobian : ndarray, shape (m, n)
+    keys : ndarray of int, shape (m,)
+        Identifiers of the rows, the same for the same constraint at any point (they carry
+        the active set and the multipliers from one QP to the next); none: no warm start.
+    row_curvature : callable, optional
+        ``row_curvature(lam)``: ``sum_i lam_i H(r_i)`` for a multiplier of every row, in
+        the leading unknowns (a square block). The QP's Hessian adds it, made positive
+        semidefinite, with the last QP's multipliers: an SQP step.
     """
 
+    point: NDArray[np.float64]
     objective: float
     gradient: NDArray[np.float64]
     hessian: NDArray[np.float64]
     rows: NDArray[np.float64]
     jacobian: NDArray[np.float64]
+    keys: NDArray[np.int64] | None = field(default=None)
+    row_curvature: Callable[[NDArray[np.float64]], NDArray[np.float64]] | None = field(default=None)
 
     @property
     def violation(self) -> float:
@@ -75,7 +93,8 @@ class SCPOptions:
     Attributes
     ----------
     radius : float or ndarray
-        Initial half-width of the trust-region box, per unknown or for all.
+        Initial half-width of the trust-region box, per unknown or for all; the box never
+        grows beyond it.
     min_radius : float
         The iteration stops when the box (relative to ``radius``) shrinks below this.
     max_iter : int
@@ -94,9 +113,9 @@ class SCPOptions:
     """
 
     radius: float | NDArray[np.float64] = 1.0
-    min_radius: float = 1e-9
+    min_radius: float = 1e-6
     max_iter: int = 200
-    tol: float = 1e-10
+    tol: float = 1e-9
     feasibility_tol: float = 1e-9
     penalty: float = 10.0
     max_penalty: float = 1e4
@@ -109,12 +128,10 @@ class SCPResult:
 
     Attributes
     ----------
-    q : ndarray, shape (n,)
-        The last accepted point.
     model : LocalModel
-        The local model at ``q``.
+        The local model at the last accepted point (``model.point``).
     success : bool
-        Converged to a feasible point.
+        Converged to a feasible point, or stalled at one.
     status : str
         ``'converged'``, ``'infeasible'`` (stalled at a point that violates rows),
         ``'stalled'`` (the box shrank to nothing at a feasible point before the predicted
@@ -126,110 +143,171 @@ class SCPResult:
         Seconds spent in the QP solver.
     """
 
-    q: NDArray[np.float64]
     model: LocalModel
     success: bool
     status: str
     iterations: int
     qp_time: float
 
+    @property
+    def point(self) -> NDArray[np.float64]:
+        """The last accepted point."""
+        return self.model.point
+
+
+@dataclass(frozen=True, eq=False)
+class _Step:
+    d: NDArray[np.float64]
+    predicted: float  # predicted decrease of the merit
+    largest_multiplier: float
+    active_keys: NDArray[np.int64]
+    multipliers: NDArray[np.float64]  # of the active rows
+
 
 def _qp_step(
-    m: LocalModel, penalty: float, radius: NDArray[np.float64]
-) -> tuple[NDArray[np.float64], float, float, bool]:
-    """The QP step from ``m``: the step, the predicted merit decrease, the largest row
-    multiplier, and whether DAQP solved it."""
+    m: LocalModel,
+    hessian: NDArray[np.float64],
+    penalty: float,
+    radius: NDArray[np.float64],
+    warm: NDArray[np.int64],
+) -> _Step | None:
+    """The QP step from ``m`` with the given Hessian (None where DAQP fails),
+    warm-started on the rows whose keys are in ``warm``."""
     n = m.gradient.size
-    violated = np.flatnonzero(m.rows > 0.0)
-    k = violated.size
-    rows = m.rows.size
-    A = np.zeros((rows, n + k))
-    A[:, :n] = m.jacobian
+    reach = np.abs(m.jacobian) @ radius
+    rows = np.flatnonzero(m.rows + reach >= 0.0)  # the others hold anywhere in the box
+    values, jac = m.rows[rows], m.jacobian[rows]
+    keys = None if m.keys is None else m.keys[rows]
+    violated = np.flatnonzero(values > 0.0)
+    k, n_rows = violated.size, rows.size
+    A = np.zeros((n_rows, n + k))
+    A[:, :n] = jac
     A[violated, n + np.arange(k)] = -1.0
     H = np.zeros((n + k, n + k))
-    H[:n, :n] = m.hessian
-    scale = max(float(np.max(np.abs(np.diag(m.hessian)), initial=0.0)), 1.0)
-    H[np.diag_indices(n + k)] += 1e-10 * scale
+    H[:n, :n] = hessian
+    # the slacks' cost is linear: a small curvature keeps the QP strictly convex
+    scale = max(float(np.max(np.diag(hessian), initial=0.0)), 1e-300)
+    H[np.arange(n, n + k), np.arange(n, n + k)] = 1e-8 * scale
     f = np.concatenate([m.gradient, np.full(k, penalty)])
-    upper = np.concatenate([radius, np.full(k, 1e30), -m.rows])
-    lower = np.concatenate([-radius, np.zeros(k), np.full(rows, -1e30)])
+    upper = np.concatenate([radius, np.full(k, 1e30), -values])
+    lower = np.concatenate([-radius, np.zeros(k), np.full(n_rows, -1e30)])
     sense = np.zeros(upper.size, dtype=np.int32)
-    # DAQP's proximal iterations keep it from cycling on the near-parallel rows that
-    # neighbouring grid points give; a larger proximal weight where it still cycles
+    if keys is not None and warm.size:
+        sense[n + k :][np.isin(keys, warm)] = _ACTIVE
+    # where DAQP cycles on the near-parallel rows that neighbouring grid points give, its
+    # proximal iterations (a strictly convex QP each) are tried, with growing weights
     for eps in _PROXIMAL:
         x, _, flag, info = daqp.solve(H, f, A, upper, lower, sense, eps_prox=eps)
         if flag in (1, 2) and np.all(np.isfinite(x)):
             break
     else:
-        return np.zeros(n), 0.0, 0.0, False
+        return None
     d, t = x[:n], x[n:]
-    model_value = float(m.gradient @ d + 0.5 * d @ m.hessian @ d + penalty * np.sum(t))
-    predicted = penalty * float(np.sum(m.rows[violated])) - model_value
+    model_value = float(m.gradient @ d + 0.5 * d @ hessian @ d + penalty * np.sum(t))
+    predicted = penalty * float(np.sum(values[violated])) - model_value
     lam = np.asarray(info["lam"])[n + k :]
-    return d, predicted, float(np.max(np.abs(lam), initial=0.0)), True
+    on = lam != 0.0
+    active = np.empty(0, dtype=np.int64) if keys is None else keys[on]
+    # a row still violated at the step has the penalty as its multiplier: only the others
+    # say whether the penalty is exact
+    slack = np.zeros(n_rows, dtype=bool)
+    slack[violated] = t > 1e-12 * max(1.0, float(np.max(values[violated], initial=0.0)))
+    largest = float(np.max(np.abs(lam[~slack]), initial=0.0))
+    return _Step(d, predicted, largest, active, lam[on])
+
+
+def _psd(matrix: NDArray[np.float64]) -> NDArray[np.float64]:
+    """A positive definite matrix near ``matrix``: its eigenvalues raised to at least
+    1e-8 of the largest."""
+    w, v = np.linalg.eigh(0.5 * (matrix + matrix.T))
+    floor = 1e-8 * max(float(np.max(np.abs(w), initial=0.0)), 1e-300)
+    return np.asarray((v * np.maximum(w, floor)) @ v.T)
+
+
+def _multipliers(m: LocalModel, keys: NDArray[np.int64], lam: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Multipliers of ``m``'s rows: ``lam`` where their keys are among ``keys``, else 0."""
+    out = np.zeros(m.rows.size)
+    if m.keys is None or keys.size == 0:
+        return out
+    order = np.argsort(keys)
+    pos = np.searchsorted(keys, m.keys, sorter=order)
+    pos = np.minimum(pos, keys.size - 1)
+    hit = keys[order[pos]] == m.keys
+    out[hit] = lam[order[pos[hit]]]
+    return out
+
+
+def _hessian(m: LocalModel, keys: NDArray[np.int64], lam: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The QP's Hessian at ``m``: the Lagrangian's, with the rows' curvature at the last
+    QP's multipliers, made positive semidefinite."""
+    if m.row_curvature is None:
+        return m.hessian
+    block = m.row_curvature(_multipliers(m, keys, lam))
+    k = block.shape[0]
+    out = m.hessian.copy()
+    out[:k, :k] = _psd(out[:k, :k] + block)
+    return out
 
 
 def minimize(
     local: Callable[[NDArray[np.float64]], LocalModel],
-    q0: NDArray[np.float64],
+    x0: NDArray[np.float64],
     options: SCPOptions | None = None,
-    accept: Callable[[NDArray[np.float64], LocalModel], None] | None = None,
 ) -> SCPResult:
-    """Minimise a problem given by its local models, from ``q0``.
+    """Minimise a problem given by its local models, from ``x0``.
 
     Parameters
     ----------
     local : callable
-        ``local(q)`` returns the :class:`LocalModel` at ``q``.
-    q0 : ndarray, shape (n,)
+        ``local(x)`` returns the :class:`LocalModel` at ``x`` (or at a point it moves
+        ``x`` to).
+    x0 : ndarray, shape (n,)
     options : SCPOptions, optional
-    accept : callable, optional
-        Called with every accepted point and its model.
 
     Returns
     -------
     SCPResult
     """
     opts = options or SCPOptions()
-    q = np.array(q0, dtype=np.float64)
-    m = local(q)
-    radius0 = np.broadcast_to(np.asarray(opts.radius, dtype=np.float64), q.shape).copy()
+    m = local(np.array(x0, dtype=np.float64))
+    radius0 = np.broadcast_to(np.asarray(opts.radius, dtype=np.float64), m.point.shape).copy()
     shrink = 1.0  # the box is radius0 * shrink
     penalty = opts.penalty
     qp_time = 0.0
     status = "max_iter"
+    warm = np.empty(0, dtype=np.int64)  # the last QP's active rows
+    lam = np.empty(0)  # and their multipliers
     iterations = 0
     for iterations in range(1, opts.max_iter + 1):
         if time.perf_counter() > opts.deadline:
             status = "time_limit"
             break
         t0 = time.perf_counter()
-        d, predicted, lam, solved = _qp_step(m, penalty, radius0 * shrink)
+        step = _qp_step(m, _hessian(m, warm, lam), penalty, radius0 * shrink, warm)
         qp_time += time.perf_counter() - t0
-        if not solved:
+        if step is None:
             status = "qp_failed"
             break
-        if lam > 0.5 * penalty and penalty < opts.max_penalty:
-            # an exact penalty needs more than the largest multiplier
-            penalty = min(2.0 * lam, opts.max_penalty)
-            continue
+        warm, lam = step.active_keys, step.multipliers
         feasible = m.violation <= opts.feasibility_tol
-        if predicted <= opts.tol * (1.0 + abs(m.objective)):
+        if feasible and step.largest_multiplier > 0.5 * penalty and penalty < opts.max_penalty:
+            # an exact penalty needs more than the largest multiplier (at an infeasible
+            # point the rows that the step cannot mend all have the penalty as theirs)
+            penalty = min(2.0 * step.largest_multiplier, opts.max_penalty)
+            continue
+        if step.predicted <= opts.tol * (1.0 + abs(m.objective)):
             status = "converged" if feasible else "infeasible"
             break
-        trial = local(q + d)
-        actual = m.merit(penalty) - trial.merit(penalty)
-        ratio = actual / predicted
+        trial = local(m.point + step.d)
+        ratio = (m.merit(penalty) - trial.merit(penalty)) / step.predicted
         if ratio >= 0.1:
-            q, m = q + d, trial
-            if accept is not None:
-                accept(q, m)
-            if ratio >= 0.75 and np.max(np.abs(d) / (radius0 * shrink)) >= 0.9:
+            m = trial
+            if ratio >= 0.75 and np.max(np.abs(step.d) / (radius0 * shrink)) >= 0.9:
                 shrink = min(2.0 * shrink, 1.0)
         else:
-            shrink = 0.25 * min(shrink, float(np.max(np.abs(d) / radius0)))
+            shrink = 0.25 * min(shrink, float(np.max(np.abs(step.d) / radius0)))
         if shrink < opts.min_radius:
             status = "stalled" if feasible else "infeasible"
             break
-    ok = status == "converged" or (status == "stalled" and m.violation <= opts.feasibility_tol)
-    return SCPResult(q, m, ok, status, iterations, qp_time)
+    ok = status in ("converged", "stalled") and m.violation <= opts.feasibility_tol
+    return SCPResult(m, ok, status, iterations, qp_time)

@@ -1,0 +1,379 @@
+"""The joint stage: path and timing together for minimum time, by sequential convex programming.
+
+The two-step method minimises length first and time second; once the turn-rate limit
+binds, a slightly longer path with gentler turns is faster. This stage starts from a
+timed path and minimises the duration over the free control points ``q`` of its spline
+and the slowness ``s = 1 / tau_dot`` at timing nodes together, with every geometric
+constraint of step 1 (:class:`~flatpush.planning.constraints.PathConstraints`).
+
+With ``z = tau_dot^2`` linear in tau between nodes and rest at both ends, a cell's time is
+``h (s_k + s_{k+1}) / 2`` to second order and an end cell's ``2 h s`` (``h s`` without
+acceleration limits, where step 2's graded end cells make the start almost instant). Every
+input is ``tau_dot`` times its unit-rate value (corrections, entry 4), so the velocity
+limits are ``|u_geo(tau_k; q)| <= limit * s_k``: linear in ``s``, and linearised in ``q``
+through the flat maps (:func:`flatpush.flatness.input_expressions` on dual numbers, with
+second derivatives for the QP's curvature). The acceleration of an input ``u = u_geo / s``
+along a cell is ``du/dt = (u_geo' s - u_geo s') / s^3``, with the differences of the
+cell's end values in place of the derivatives.
+
+The timing found here only shapes the path: the planner times the result again with the
+exact step 2 and verifies it, and keeps it only where it is faster.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .._forward import ops2, seeded2
+from ..flatness import input_expressions
+from ..paths import BSplinePath
+from ..timing import PiecewiseZTimeLaw
+from .constraints import KIND, PathConstraints, PointOutputs, Rows, Terms
+from .geometric import DEGREE, GeometricProblem, basis_matrices
+from .scp import LocalModel, SCPOptions, minimize
+from .timeopt import TimingLimits
+
+__all__ = ["JointResult", "solve_joint"]
+
+_V_P, _OMEGA_P = 0, 1  # the outputs of the unit-rate inputs at the timing nodes
+
+
+@dataclass(frozen=True, eq=False)
+class JointResult:
+    """Outcome of :func:`solve_joint`.
+
+    Attributes
+    ----------
+    success : bool
+        The iteration converged to a point that meets every row.
+    status : str
+        That of :func:`flatpush.planning.scp.minimize`.
+    path : BSplinePath
+        The last accepted path.
+    T_estimate : float
+        Its duration in the stage's own timing model [s].
+    iterations : int
+    wall_time : float
+    """
+
+    success: bool
+    status: str
+    path: BSplinePath
+    T_estimate: float
+    iterations: int
+    wall_time: float
+
+
+def timing_nodes(tau: NDArray[np.float64], stride: int) -> NDArray[np.float64]:
+    """Every ``stride``-th point of a grid, its ends included."""
+    nodes = tau[::stride]
+    return nodes if nodes[-1] == tau[-1] else np.append(nodes, tau[-1])
+
+
+class _Joint:
+    """The local models of the joint stage on one problem."""
+
+    def __init__(
+        self,
+        problem: GeometricProblem,
+        start: BSplinePath,
+        limits: TimingLimits,
+        nodes: NDArray[np.float64],
+        s_scale: float,
+    ) -> None:
+        self.problem = problem
+        self.limits = limits
+        self.constraints = PathConstraints(problem, start.control_points)
+        cmap = self.constraints.map
+        self.m = cmap.size
+        basis = basis_matrices(problem.knots, problem.n_control, nodes, 5)
+        self.node_basis = basis
+        self.node_seeds = np.stack([b @ z for b in basis for z in (cmap.zx, cmap.zy)])
+        h = np.diff(nodes)
+        self.h = h
+        # the objective's weights of the interior nodes 1..K-1
+        weights = 0.5 * (h[:-1] + h[1:])
+        end = 2.0 if limits.has_accel_limits else 1.0
+        weights[0] += (end - 0.5) * h[0]
+        weights[-1] += (end - 0.5) * h[-1]
+        self.weights = weights
+        self.n_s = weights.size
+        self.s_scale = s_scale  # seconds per metre of the geometric rows
+        self.length_weights = 0.5 * (np.concatenate([[0.0], h]) + np.concatenate([h, [0.0]]))
+
+    def split(self, x: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        return x[: self.m], x[self.m :]
+
+    def inputs(self, q: NDArray[np.float64]) -> tuple[PointOutputs, NDArray[np.float64]]:
+        """``v_p`` and ``omega_p`` at unit rate at the timing nodes, and the path's
+        derivatives there."""
+        P = self.constraints.map.points(q)
+        derivs = np.stack([b @ P for b in self.node_basis])
+        duals = seeded2(derivs[1:].transpose(0, 2, 1).reshape(8, -1))
+        pairs = [(None, None)] + [(duals[2 * k], duals[2 * k + 1]) for k in range(4)]
+        model = self.problem.model
+        expr = input_expressions(pairs, model.beta, model.alpha, ops2)
+        return PointOutputs.of([expr["v_p"], expr["omega_p"]], self.node_seeds[2:]), derivs
+
+    def needed(self, inputs: PointOutputs) -> NDArray[np.float64]:
+        """The least slowness that meets the velocity limits at each interior node."""
+        lim = self.limits
+        v = inputs.values[:, 1:-1]
+        return np.maximum(np.abs(v[_V_P]) / lim.max_speed, np.abs(v[_OMEGA_P]) / lim.max_turn_rate)
+
+    def length_hessian(self, derivs: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The Hessian of the path length in the unknowns (convex): T's curvature model
+        where the rows give none."""
+        d1 = derivs[1]
+        s = np.linalg.norm(d1, axis=1)
+        u = d1 / s[:, None]
+        ws = self.length_weights / s
+        jx, jy = self.node_seeds[2], self.node_seeds[3]
+        hxy = jx.T @ ((-ws * u[:, 0] * u[:, 1])[:, None] * jy)
+        return (
+            jx.T @ ((ws * (1.0 - u[:, 0] ** 2))[:, None] * jx)
+            + jy.T @ ((ws * (1.0 - u[:, 1] ** 2))[:, None] * jy)
+            + hxy
+            + hxy.T
+        )
+
+    def velocity_rows(self, s: NDArray[np.float64], inputs: PointOutputs) -> Rows:
+        """``w_k (|u_geo| / limit - s_k) <= 0`` [s] at the interior nodes."""
+        w, n, m = self.weights, self.n_s, self.m
+        nodes = np.arange(1, n + 1)
+        values, jacs, ats, coefs = [], [], [], []
+        for output, limit, signs in (
+            (_V_P, self.limits.max_speed, (1.0,)),
+            (_OMEGA_P, self.limits.max_turn_rate, (1.0, -1.0)),
+        ):
+            g, gj = inputs.values[output, 1:-1], inputs.jacobian[output, 1:-1]
+            for sign in signs:
+                scale = w * sign / limit
+                values.append(scale * g - w * s)
+                jac = np.zeros((n, m + n))
+                jac[:, :m] = scale[:, None] * gj
+                jac[np.arange(n), m + np.arange(n)] = -w
+                jacs.append(jac)
+                ats.append(nodes)
+                coef = np.zeros((n, 2))
+                coef[:, output] = scale
+                coefs.append(coef)
+        count = sum(v.size for v in values)
+        terms = (Terms(inputs, np.arange(count), np.concatenate(ats), np.vstack(coefs)),)
+        return Rows.of(7, np.concatenate(values), np.vstack(jacs), terms)
+
+    def acceleration_rows(self, s: NDArray[np.float64], inputs: PointOutputs) -> Rows:
+        """``|du/dt| <= limit`` on every cell [s]: the interior cells' rows times
+        ``s_m^2 / limit`` and the end cells' (from rest) times ``s / (2 limit)``."""
+        lim, n, m, h = self.limits, self.n_s, self.m, self.h
+        values: list[NDArray[np.float64]] = []
+        jacs: list[NDArray[np.float64]] = []
+        ats: list[NDArray[np.intp]] = []
+        coefs: list[NDArray[np.float64]] = []
+        term_rows: list[NDArray[np.intp]] = []
+        rows = 0  # rows so far
+        for output, limit in ((_V_P, lim.max_accel), (_OMEGA_P, lim.max_angular_accel)):
+            if limit is None:
+                continue
+            g, gj = inputs.values[output], inputs.jacobian[output]
+            # the interior cells, between interior nodes k and k + 1 (slowness k - 1, k)
+            k = np.arange(1, n)
+            a, b, ja, jb = g[k], g[k + 1], gj[k], gj[k + 1]
+            sa, sb, hc = s[:-1], s[1:], h[1:-1]
+            sm, ds = 0.5 * (sa + sb), sb - sa
+            dg, gm = b - a, 0.5 * (a + b)
+            for sign in (1.0, -1.0):
+                val = sign * (dg / sm - gm * ds / sm**2) / limit - hc * sm
+                d_dg, d_gm = sign / (limit * sm), -sign * ds / (limit * sm**2)
+                d_ds = -sign * gm / (limit * sm**2)
+                d_sm = sign * (-dg / sm**2 + 2.0 * gm * ds / sm**3) / limit - hc
+                ca, cb = 0.5 * d_gm - d_dg, 0.5 * d_gm + d_dg
+                jac = np.zeros((val.size, m + n))
+                jac[:, :m] = ca[:, None] * ja + cb[:, None] * jb
+                idx = np.arange(val.size)
+                jac[idx, m + idx] = 0.5 * d_sm - d_ds
+                jac[idx, m + idx + 1] = 0.5 * d_sm + d_ds
+                values.append(val)
+                jacs.append(jac)
+                for node, c in ((k, ca), (k + 1, cb)):  # a term for each node of the cell
+                    ats.append(node)
+                    coef = np.zeros((val.size, 2))
+                    coef[:, output] = c
+                    coefs.append(coef)
+                    term_rows.append(rows + idx)
+                rows += val.size
+            # the end cells, from rest: |u_geo(end)| / (2 h s^2) <= limit
+            for node, j, hk in ((0, 0, h[0]), (g.size - 1, n - 1, h[-1])):
+                for sign in (1.0, -1.0):
+                    c = sign / (2.0 * limit * s[j])
+                    row = np.zeros((1, m + n))
+                    row[0, :m] = c * gj[node]
+                    row[0, m + j] = -sign * g[node] / (2.0 * limit * s[j] ** 2) - hk
+                    values.append(np.array([c * g[node] - hk * s[j]]))
+                    jacs.append(row)
+                    ats.append(np.array([node]))
+                    coef = np.zeros((1, 2))
+                    coef[0, output] = c
+                    coefs.append(coef)
+                    term_rows.append(np.array([rows]))
+                    rows += 1
+        terms = (Terms(inputs, np.concatenate(term_rows), np.concatenate(ats), np.vstack(coefs)),)
+        return Rows.of(8, np.concatenate(values), np.vstack(jacs), terms)
+
+    def branch_local(self, q: NDArray[np.float64]) -> LocalModel:
+        """The local model at ``q`` under velocity limits alone.
+
+        The optimal slowness at a node is then the largest of its limits' ratios
+        ``|u_geo| / limit`` (corrections, entry 4), so T is a sum of maxima of smooth
+        functions of ``q``. The model takes the larger one at each node (its branch) as the
+        objective, with exact first and second derivatives, and keeps the other below it by
+        a row: where the QP brings both to a tie the next model takes either. Its unknowns
+        are the control points alone.
+        """
+        c = self.constraints
+        fp = c.footprint(q)
+        inputs, derivs = self.inputs(q)
+        lim, w, n = self.limits, self.weights, self.n_s
+        v, om = inputs.values[_V_P, 1:-1], inputs.values[_OMEGA_P, 1:-1]
+        vj, omj = inputs.jacobian[_V_P, 1:-1], inputs.jacobian[_OMEGA_P, 1:-1]
+        sign = np.where(om >= 0.0, 1.0, -1.0)
+        r_v, r_w = v / lim.max_speed, sign * om / lim.max_turn_rate
+        turn = r_w > r_v
+        nodes = np.arange(1, n + 1)
+        # the objective: the branch of each node
+        coef = np.zeros((n, 2))
+        coef[:, _V_P] = np.where(turn, 0.0, w / lim.max_speed)
+        coef[:, _OMEGA_P] = np.where(turn, w * sign / lim.max_turn_rate, 0.0)
+        T = float(w @ np.maximum(r_v, r_w))
+        grad = coef[:, _V_P] @ vj + coef[:, _OMEGA_P] @ omj
+        hess = inputs.curvature(nodes, coef, np.ones(n))
+        # the other branches below it: at a speed node the turn rate, either way; at a turn
+        # node the speed
+        rows, jacs, ats, coefs, keys = [], [], [], [], []
+        for kind, where, other in (
+            (0, turn, (_V_P, 1.0 / lim.max_speed)),
+            (1, ~turn, (_OMEGA_P, 1.0 / lim.max_turn_rate)),
+            (2, ~turn, (_OMEGA_P, -1.0 / lim.max_turn_rate)),
+        ):
+            k = np.flatnonzero(where)
+            row_coef = -coef[k].copy()
+            row_coef[:, other[0]] += w[k] * other[1] * (sign[k] if other[0] == _OMEGA_P else 1.0)
+            rows.append(row_coef[:, _V_P] * v[k] + row_coef[:, _OMEGA_P] * om[k])
+            jacs.append(row_coef[:, _V_P, None] * vj[k] + row_coef[:, _OMEGA_P, None] * omj[k])
+            ats.append(nodes[k])
+            coefs.append(row_coef)
+            keys.append(9 * KIND + 4 * nodes[k] + kind)
+        count = sum(r.size for r in rows)
+        branch = Rows(
+            np.concatenate(rows),
+            np.vstack(jacs),
+            np.concatenate(keys).astype(np.int64),
+            (Terms(inputs, np.arange(count), np.concatenate(ats), np.vstack(coefs)),),
+        )
+        all_rows = Rows.stack([c.rows(q, fp, keep=c.activation).scaled(self.s_scale), branch])
+        m = self.m
+        return LocalModel(
+            q,
+            T,
+            grad,
+            hess,
+            all_rows.values,
+            all_rows.jacobian,
+            all_rows.keys,
+            lambda lam: all_rows.curvature(lam, m),
+        )
+
+    def local(self, x: NDArray[np.float64]) -> LocalModel:
+        """The local model at ``x``, with the slowness lifted to meet the velocity limits."""
+        q, s = self.split(x)
+        c = self.constraints
+        fp = c.footprint(q)
+        inputs, derivs = self.inputs(q)
+        s = np.maximum(s, self.needed(inputs))
+        n, m = self.n_s, self.m
+        blocks = [c.rows(q, fp, keep=c.activation).scaled(self.s_scale).padded(n), self.velocity_rows(s, inputs)]
+        if self.limits.has_accel_limits:
+            blocks.append(self.acceleration_rows(s, inputs))
+        rows = Rows.stack(blocks)
+        T = float(self.weights @ s)
+        grad = np.concatenate([np.zeros(m), self.weights])
+        hess = np.zeros((m + n, m + n))
+        hess[:m, :m] = (T / c.length0) * self.length_hessian(derivs)
+        # the slowness enters linearly; a small curvature keeps the QP strictly convex
+        # without moving its solution from the rows that bound it
+        hess[np.arange(m, m + n), np.arange(m, m + n)] = 1e-2 * self.weights / s
+        return LocalModel(
+            np.concatenate([q, s]),
+            T,
+            grad,
+            hess,
+            rows.values,
+            rows.jacobian,
+            rows.keys,
+            lambda lam: rows.curvature(lam, m),
+        )
+
+
+def solve_joint(
+    problem: GeometricProblem,
+    path: BSplinePath,
+    limits: TimingLimits,
+    law: PiecewiseZTimeLaw,
+    max_iter: int = 100,
+    deadline: float = float("inf"),
+    stride: int = 1,
+) -> JointResult:
+    """Minimise the duration over path and timing jointly, from a timed path.
+
+    Parameters
+    ----------
+    problem : GeometricProblem
+        The geometric problem (spline, grid, obstacles, options) of ``path``.
+    path : BSplinePath
+        The start, on ``problem``'s spline.
+    limits : TimingLimits
+    law : PiecewiseZTimeLaw
+        The start's timing (its slowness starts the iteration's).
+    max_iter : int
+        QP solves at most.
+    deadline : float
+        ``time.perf_counter()`` value after which the iterations stop.
+    stride : int
+        The timing nodes are every ``stride``-th point of the problem's grid.
+
+    Returns
+    -------
+    JointResult
+    """
+    t0 = time.perf_counter()
+    nodes = timing_nodes(problem.tau, stride)
+    joint = _Joint(problem, path, limits, nodes, s_scale=law.T / max(path.length, 1e-300))
+    q0 = joint.constraints.map.unknowns(path.control_points)
+    size = max(problem.model.width, problem.model.length)
+    options = SCPOptions(
+        radius=0.25 * size, max_iter=max_iter, tol=1e-6, feasibility_tol=1e-9 * law.T, deadline=deadline
+    )
+    if limits.has_accel_limits:
+        s0 = _slowness(nodes, law)[1:-1]
+        finite = s0[np.isfinite(s0)]
+        s0 = np.where(np.isfinite(s0), s0, np.max(finite, initial=law.T))
+        radius = np.concatenate([np.full(joint.m, 0.25 * size), 0.5 * s0])
+        result = minimize(joint.local, np.concatenate([q0, s0]), replace(options, radius=radius))
+    else:
+        result = minimize(joint.branch_local, q0, options)
+    q = result.point[: joint.m]
+    out = BSplinePath(problem.knots, joint.constraints.map.points(q), DEGREE)
+    return JointResult(
+        result.success, result.status, out, result.model.objective, result.iterations, time.perf_counter() - t0
+    )
+
+
+def _slowness(tau: NDArray[np.float64], law: PiecewiseZTimeLaw) -> NDArray[np.float64]:
+    """``1 / tau_dot`` of ``law`` at path coordinates (inf where it is at rest)."""
+    z = np.interp(tau, law.grid, law.z)
+    with np.errstate(divide="ignore"):
+        return np.asarray(1.0 / np.sqrt(z), dtype=np.float64)

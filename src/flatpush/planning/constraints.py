@@ -100,10 +100,13 @@ class ControlPointMap:
 
     def unknowns(self, control_points: NDArray[np.float64]) -> NDArray[np.float64]:
         """The unknowns nearest to given control points (least squares): a start that
-        misses a heading is projected onto it."""
+        misses a heading is projected onto it, and a lead that points backwards is turned
+        forwards (the path would leave against the heading: a cusp, which the regular
+        parametrisation's bound keeps any iteration from undoing)."""
         z = np.vstack([self.zx, self.zy])
         rhs = (np.asarray(control_points) - self.offset).ravel(order="F")
         q, *_ = np.linalg.lstsq(z, rhs, rcond=None)
+        q[self.lead_columns] = np.abs(q[self.lead_columns])
         return np.asarray(q, dtype=np.float64)
 
 
@@ -328,7 +331,11 @@ class PathConstraints:
         self.speed2_bounds = np.array([0.25 * self.length0, 2.5 * self.length0]) ** 2
         self.cmax = problem.model.contact_limit * (1.0 - problem.options.contact_margin)
         self.pieces = np.array([shapely.Polygon(p.vertices) for p in problem.obstacles.pieces], dtype=object)
-        self.piece_vertices = [p.vertices for p in problem.obstacles.pieces]
+        # the pieces' vertices, each padded to the most vertices by repeating its first
+        most = max((p.vertices.shape[0] for p in problem.obstacles.pieces), default=0)
+        self.piece_vertices = np.array(
+            [np.vstack([p.vertices, np.repeat(p.vertices[:1], most - p.vertices.shape[0], axis=0)]) for p in problem.obstacles.pieces]
+        ).reshape(-1, most, 2)
         self.tree = shapely.STRtree(self.pieces) if self.pieces.size else None
         self.gap = problem.separation_gap
         self.activation = problem.options.activation_distance
@@ -433,9 +440,7 @@ class PathConstraints:
                 continue
             pairs += int(cell.size)
             normal = self._normals(shapes[cell], piece, points[cell])
-            support = np.array(
-                [float(np.min(self.piece_vertices[o] @ nv)) for o, nv in zip(piece.tolist(), normal, strict=True)]
-            )
+            support = np.min(np.einsum("pvd,pd->pv", self.piece_vertices[piece], normal), axis=1)
             w = np.einsum("pkd,pd->pk", points[cell], normal)
             values.append((w + radius + self.gap - support[:, None]).ravel())
             jacs.append(np.einsum("pkdm,pd->pkm", points_jac[cell], normal).reshape(-1, self.m))

@@ -31,7 +31,7 @@ import numpy as np
 import numpy.typing as npt
 import shapely
 from numpy.typing import NDArray
-from scipy.interpolate import BSpline
+from scipy.interpolate import BSpline, make_lsq_spline
 from scipy.ndimage import minimum_filter1d
 from scipy.sparse import csc_matrix
 
@@ -46,6 +46,7 @@ __all__ = [
     "basis_matrices",
     "kinked",
     "solve_geometric",
+    "subdivided",
 ]
 
 DEGREE = 5
@@ -188,6 +189,15 @@ class GeometricProblem:
         keep = np.concatenate([[True], np.diff(grid) > 1e-9])
         self.tau = grid[keep]
         self.basis = basis_matrices(self.knots, self.n_control, self.tau)
+
+    def fit(self, path: BSplinePath) -> BSplinePath:
+        """``path`` on this problem's spline: the least-squares fit on nine samples per knot
+        span, exact to rounding where the spline space contains the path (a coarser
+        spline's, see :func:`subdivided`)."""
+        spans = np.unique(self.knots)
+        tau = np.unique((spans[:-1, None] + np.diff(spans)[:, None] * np.linspace(0.0, 1.0, 9)).ravel())
+        fitted = make_lsq_spline(tau, path(tau), self.knots, k=DEGREE)
+        return BSplinePath(fitted.t, fitted.c, DEGREE)
 
     # ---- geometry of the footprint on the grid, numerically (for activation and warm starts)
     def footprint(
@@ -486,16 +496,16 @@ class GeometricProblem:
         initial_control_points: npt.ArrayLike,
         pairs: NDArray[np.intp],
         hyperplanes: NDArray[np.float64] | None = None,
+        deadline: float = float("inf"),
     ) -> tuple[GeometricResult, NDArray[np.float64]]:
-        """Solve the NLP from an initial guess; returns the result and the lines found."""
+        """Solve the NLP from an initial guess, stopping at ``deadline`` (a
+        ``time.perf_counter()`` value); returns the result and the lines found."""
         t0 = time.perf_counter()
         nlp = self.build(initial_control_points, pairs, hyperplanes)
-        solver = ca.nlpsol(
-            "geometric",
-            "ipopt",
-            {"x": nlp.x, "f": nlp.length + nlp.regularisation, "g": nlp.g},
-            ipopt_options(self.options.max_iter),
-        )
+        options = ipopt_options(self.options.max_iter)
+        if np.isfinite(deadline):
+            options["ipopt.max_wall_time"] = max(deadline - time.perf_counter(), 1e-3)
+        solver = ca.nlpsol("geometric", "ipopt", {"x": nlp.x, "f": nlp.length + nlp.regularisation, "g": nlp.g}, options)
         sol = solver(x0=nlp.x0, lbg=nlp.lbg, ubg=nlp.ubg)
         stats = solver.stats()
         P_opt, H_opt = nlp.unpack(np.asarray(sol["x"]).ravel())
@@ -576,6 +586,16 @@ class GeometricNLP:
         return xs[: 2 * n].reshape((n, 2), order="F"), xs[2 * n : 2 * n + 3 * m].reshape((m, 3), order="F")
 
 
+def subdivided(problem: GeometricProblem) -> GeometricProblem:
+    """The same problem on a finer spline: a knot inserted in the middle of every knot span
+    (the finer spline space contains the coarser one, so :meth:`GeometricProblem.fit` moves
+    a path onto it unchanged). The grid follows the knots (every span is cut in four), so it
+    is refined too."""
+    spans = np.unique(problem.knots)
+    knots = np.sort(np.concatenate([problem.knots, 0.5 * (spans[:-1] + spans[1:])]))
+    return replace(problem, n_control=knots.size - DEGREE - 1, knot_vector=knots)
+
+
 def kinked(path: BSplinePath, model: SliderPusher, tau: NDArray[np.float64], per_cell: int = 8) -> bool:
     """Whether ``path`` turns back (its tangent by more than a right angle) or turns sharply
     (``|c|`` over twice its bound) between two of ``per_cell`` samples in some cell of ``tau``."""
@@ -594,8 +614,10 @@ def solve_geometric(
     initial_control_points: npt.ArrayLike,
     max_rounds: int = 4,
     longest: float = np.inf,
+    deadline: float = float("inf"),
 ) -> GeometricResult:
-    """Solve ``problem`` from an initial guess, adding separating lines where the path went.
+    """Solve ``problem`` from an initial guess, adding separating lines where the path went,
+    until ``deadline`` (a ``time.perf_counter()`` value).
 
     Pairs are activated near the initial guess (within a window of grid points); after each
     solve, pieces that came near the new path are added and the NLP is solved again, from
@@ -616,7 +638,7 @@ def solve_geometric(
     result: GeometricResult | None = None
     missing = 0
     for _ in range(max_rounds):
-        result, H = problem.solve(P, pairs, hyper)
+        result, H = problem.solve(P, pairs, hyper, deadline)
         total_time += result.wall_time
         total_iter += result.iterations
         extra, crossed = problem.missing_pairs(result.path.control_points, pairs)
@@ -646,7 +668,7 @@ def solve_geometric(
                 wall_time=total_time,
             )
         again = replace(problem, options=replace(opts, tangent_rows=True))
-        res = solve_geometric(again, initial_control_points, max_rounds, longest)
+        res = solve_geometric(again, initial_control_points, max_rounds, longest, deadline)
         return replace(res, iterations=res.iterations + total_iter, wall_time=res.wall_time + total_time)
     return GeometricResult(
         success,

@@ -32,7 +32,8 @@ from .._forward import ops2, seeded2
 from ..flatness import input_expressions
 from ..paths import BSplinePath
 from ..timing import PiecewiseZTimeLaw
-from .constraints import KIND, PathConstraints, PointOutputs, Rows, Terms
+from ..model import SliderPusher
+from .constraints import KIND, ControlPointMap, PathConstraints, PointOutputs, Rows, Terms
 from .geometric import DEGREE, GeometricProblem, basis_matrices
 from .scp import LocalModel, SCPOptions, minimize
 from .timeopt import TimingLimits
@@ -68,10 +69,10 @@ class JointResult:
     wall_time: float
 
 
-def timing_nodes(tau: NDArray[np.float64], stride: int) -> NDArray[np.float64]:
-    """Every ``stride``-th point of a grid, its ends included."""
-    nodes = tau[::stride]
-    return nodes if nodes[-1] == tau[-1] else np.append(nodes, tau[-1])
+def timing_nodes(tau: NDArray[np.float64], per_cell: int) -> NDArray[np.float64]:
+    """A grid with every cell cut into ``per_cell`` equal parts."""
+    frac = np.arange(per_cell) / per_cell
+    return np.append((tau[:-1, None] + np.diff(tau)[:, None] * frac).ravel(), tau[-1])
 
 
 class _Joint:
@@ -305,7 +306,7 @@ class _Joint:
         hess[:m, :m] = (T / c.length0) * self.length_hessian(derivs)
         # the slowness enters linearly; a small curvature keeps the QP strictly convex
         # without moving its solution from the rows that bound it
-        hess[np.arange(m, m + n), np.arange(m, m + n)] = 1e-2 * self.weights / s
+        hess[np.arange(m, m + n), np.arange(m, m + n)] = 1e-1 * self.weights / s
         return LocalModel(
             np.concatenate([q, s]),
             T,
@@ -325,7 +326,7 @@ def solve_joint(
     law: PiecewiseZTimeLaw,
     max_iter: int = 100,
     deadline: float = float("inf"),
-    stride: int = 1,
+    per_cell: int = 1,
 ) -> JointResult:
     """Minimise the duration over path and timing jointly, from a timed path.
 
@@ -342,34 +343,71 @@ def solve_joint(
         QP solves at most.
     deadline : float
         ``time.perf_counter()`` value after which the iterations stop.
-    stride : int
-        The timing nodes are every ``stride``-th point of the problem's grid.
+    per_cell : int
+        The timing nodes cut every cell of the problem's grid into this many.
 
     Returns
     -------
     JointResult
     """
     t0 = time.perf_counter()
-    nodes = timing_nodes(problem.tau, stride)
-    joint = _Joint(problem, path, limits, nodes, s_scale=law.T / max(path.length, 1e-300))
-    q0 = joint.constraints.map.unknowns(path.control_points)
+    nodes = timing_nodes(problem.tau, per_cell)
+    s_scale = law.T / max(path.length, 1e-300)
+    q = ControlPointMap.of(problem).unknowns(path.control_points)
+    s = np.empty(0)
+    if limits.has_accel_limits:
+        s = _slowness(nodes, law)[1:-1]
+        s = np.where(np.isfinite(s), s, np.max(s[np.isfinite(s)], initial=law.T))
     size = max(problem.model.width, problem.model.length)
     options = SCPOptions(
-        radius=0.25 * size, max_iter=max_iter, tol=1e-6, feasibility_tol=1e-9 * law.T, deadline=deadline
+        radius=0.1 * size, max_iter=max_iter, tol=1e-5, feasibility_tol=1e-7 * law.T, deadline=deadline
     )
-    if limits.has_accel_limits:
-        s0 = _slowness(nodes, law)[1:-1]
-        finite = s0[np.isfinite(s0)]
-        s0 = np.where(np.isfinite(s0), s0, np.max(finite, initial=law.T))
-        radius = np.concatenate([np.full(joint.m, 0.25 * size), 0.5 * s0])
-        result = minimize(joint.local, np.concatenate([q0, s0]), replace(options, radius=radius))
-    else:
-        result = minimize(joint.branch_local, q0, options)
-    q = result.point[: joint.m]
-    out = BSplinePath(problem.knots, joint.constraints.map.points(q), DEGREE)
-    return JointResult(
-        result.success, result.status, out, result.model.objective, result.iterations, time.perf_counter() - t0
-    )
+    iterations = 0
+    for _ in range(1 + PEAK_ROUNDS):
+        joint = _Joint(problem, path, limits, nodes, s_scale)
+        if limits.has_accel_limits:
+            radius = np.concatenate([np.full(joint.m, 0.25 * size), 0.5 * s])
+            opts = replace(options, radius=radius, max_iter=max_iter - iterations)
+            result = minimize(joint.local, np.concatenate([q, s]), opts)
+        else:
+            result = minimize(joint.branch_local, q, replace(options, max_iter=max_iter - iterations))
+        iterations += result.iterations
+        q, s = result.point[: joint.m], result.point[joint.m :]
+        out = BSplinePath(problem.knots, joint.constraints.map.points(q), DEGREE)
+        extra = _underestimated(problem.model, out, limits, nodes)
+        if extra.size == 0 or iterations >= max_iter or result.status == "time_limit":
+            break
+        # the limits rise between nodes there: a node in the middle, and on from here
+        grown = np.union1d(nodes, extra)
+        if s.size:
+            s = np.interp(grown[1:-1], nodes[1:-1], s)
+        nodes = grown
+    return JointResult(result.success, result.status, out, result.model.objective, iterations, time.perf_counter() - t0)
+
+
+#: Rounds of :func:`solve_joint` with timing nodes added where the limits rise between nodes.
+PEAK_ROUNDS = 3
+
+
+def _underestimated(
+    model: SliderPusher, path: BSplinePath, limits: TimingLimits, nodes: NDArray[np.float64], per_cell: int = 4
+) -> NDArray[np.float64]:
+    """Midpoints of the cells of ``nodes`` where the timing model, which sees the nodes
+    only, underestimates the time by more than 1e-5 of the total: where the time of the
+    cell at ``per_cell`` samples, ``int max(|u_geo| / limit) dtau`` by the trapezoidal rule,
+    exceeds that of its two end nodes."""
+    fine = timing_nodes(nodes, per_cell)
+    derivs = path.derivatives(fine, up_to=4)
+    expr = input_expressions([(derivs[k, :, 0], derivs[k, :, 1]) for k in range(5)], model.beta, model.alpha)
+    ratio = np.maximum(np.abs(expr["v_p"]) / limits.max_speed, np.abs(expr["omega_p"]) / limits.max_turn_rate)
+    h = np.diff(nodes)
+    inner = ratio[:-1].reshape(-1, per_cell)
+    ends = 0.5 * (ratio[:-1:per_cell] + ratio[per_cell::per_cell])
+    sampled = (inner.sum(axis=1) - 0.5 * inner[:, 0] + 0.5 * ratio[per_cell::per_cell]) / per_cell
+    excess = h * (sampled - ends)
+    total = float(np.sum(h * ends))
+    where = np.flatnonzero(excess > 1e-5 * total)
+    return np.asarray(nodes[where] + 0.5 * h[where], dtype=np.float64)
 
 
 def _slowness(tau: NDArray[np.float64], law: PiecewiseZTimeLaw) -> NDArray[np.float64]:

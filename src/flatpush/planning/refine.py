@@ -39,7 +39,7 @@ from ..timing import PiecewiseZTimeLaw, cell_duration_residuals, cell_durations
 from .geometric import DEGREE, GeometricProblem, basis_matrices, ipopt_options
 from .timeopt import TimingLimits, graded_ends
 
-__all__ = ["RefineResult", "refine_path", "subdivided"]
+__all__ = ["RefineResult", "refine_path"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,7 +84,7 @@ def refine_path(
     ----------
     problem : GeometricProblem
         The step-1 problem the path was solved on (same knots and grid), or its
-        :func:`subdivided` form.
+        :func:`~flatpush.planning.geometric.subdivided` form.
     path : BSplinePath
         A verified plan's path on ``problem``'s spline (its control points start the
         refinement).
@@ -242,22 +242,6 @@ def _into_limits(
     return x[-n_pts:] * min(
         1.0, margin / max(peaks[0], 1e-300), *(np.sqrt(margin / max(p, 1e-300)) for p in peaks[1:])
     )
-
-
-def subdivided(problem: GeometricProblem, path: BSplinePath) -> tuple[GeometricProblem, BSplinePath]:
-    """The same problem on a finer spline (a knot inserted in the middle of every knot span),
-    and ``path`` on it, unchanged: the finer spline space contains the coarser one, so the
-    least-squares fit on nine samples per span is exact to rounding.
-
-    The grid follows the knots (every span is cut in four), so it is refined too.
-    """
-    spans = np.unique(problem.knots)
-    knots = np.sort(np.concatenate([problem.knots, 0.5 * (spans[:-1] + spans[1:])]))
-    n = knots.size - DEGREE - 1
-    fine = np.unique(knots)
-    tau = np.unique((fine[:-1, None] + np.diff(fine)[:, None] * np.linspace(0.0, 1.0, 9)).ravel())
-    fit = make_lsq_spline(tau, path(tau), knots, k=DEGREE)
-    return replace(problem, n_control=n, knot_vector=knots), BSplinePath(fit.t, fit.c, DEGREE)
 
 
 # The refinement only shapes the path (the planner re-times it exactly and verifies it): it

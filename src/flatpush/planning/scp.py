@@ -162,6 +162,7 @@ class _Step:
     largest_multiplier: float
     active_keys: NDArray[np.int64]
     multipliers: NDArray[np.float64]  # of the active rows
+    violation_left: float  # the linearised violation after the step, over the violated rows
 
 
 def _qp_step(
@@ -213,7 +214,7 @@ def _qp_step(
     slack = np.zeros(n_rows, dtype=bool)
     slack[violated] = t > 1e-12 * max(1.0, float(np.max(values[violated], initial=0.0)))
     largest = float(np.max(np.abs(lam[~slack]), initial=0.0))
-    return _Step(d, predicted, largest, active, lam[on])
+    return _Step(d, predicted, largest, active, lam[on], float(np.sum(t)))
 
 
 def _psd(matrix: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -290,11 +291,17 @@ def minimize(
             break
         warm, lam = step.active_keys, step.multipliers
         feasible = m.violation <= opts.feasibility_tol
-        if feasible and step.largest_multiplier > 0.5 * penalty and penalty < opts.max_penalty:
-            # an exact penalty needs more than the largest multiplier (at an infeasible
-            # point the rows that the step cannot mend all have the penalty as theirs)
-            penalty = min(2.0 * step.largest_multiplier, opts.max_penalty)
-            continue
+        if penalty < opts.max_penalty:
+            if feasible and step.largest_multiplier > 0.5 * penalty:
+                # an exact penalty needs more than the largest multiplier (at an infeasible
+                # point the rows that the step cannot mend all have the penalty as theirs)
+                penalty = min(2.0 * step.largest_multiplier, opts.max_penalty)
+                continue
+            violated = float(np.sum(np.maximum(m.rows, 0.0)))
+            if not feasible and step.violation_left > 0.9 * violated:
+                # the step hardly mends the violation: weigh it more (steering)
+                penalty = min(10.0 * penalty, opts.max_penalty)
+                continue
         if step.predicted <= opts.tol * (1.0 + abs(m.objective)):
             status = "converged" if feasible else "infeasible"
             break

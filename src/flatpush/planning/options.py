@@ -1,0 +1,100 @@
+"""The planner's settings."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .._validate import check_int, check_positive
+from ..errors import InvalidInputError
+
+__all__ = ["METHODS", "PlannerOptions"]
+
+#: The solvers of the planner's path optimisations (:attr:`PlannerOptions.method`).
+METHODS = ("scp", "ipopt")
+
+
+@dataclass(frozen=True)
+class PlannerOptions:
+    """Settings of the planner.
+
+    Attributes
+    ----------
+    n_grid : int
+        Grid intervals of step 1 (the geometry is verified on 10x as many samples).
+    n_timing : int
+        Grid cells of step 2 (the limits are verified on 10x as many time samples).
+    max_candidates : int
+        Homotopy classes tried at most in step 1.
+    n_samples : int
+        Rows of the output trajectory (>= 500).
+    max_repairs : int
+        Re-solves of a path on a finer grid, with margins, when verification of the
+        geometry fails between grid points or step 2 finds the path stopping or turning
+        back there.
+    method : {'scp', 'ipopt'}
+        How step 1 is solved: ``'scp'`` by sequential convex programming on the free
+        control points (:mod:`flatpush.planning.shortest`), ``'ipopt'`` as one sparse NLP
+        with lifted separating lines (:mod:`flatpush.planning.geometric`).
+    joint : bool
+        After the two-step plan, the joint stage (:mod:`flatpush.planning.joint`)
+        minimises the duration over path and timing together, on a finer spline; its
+        path is timed exactly, verified, and kept when it is faster.
+    joint_levels : int
+        Finer splines the joint stage may go to (a knot inserted in every span each
+        time), each from the best plan so far, while the last one gained at least
+        :data:`~flatpush.planning.planner.JOINT_GAIN` of the duration.
+    time_limit : float
+        Wall-clock budget of the whole plan [s]. When it runs out, the planner returns the
+        best verified plan so far, or fails with status ``'time_limit'``.
+    refine_max_iter : int
+        IPOPT iterations of the joint refinement (``plan(..., refine=True)``), over all its
+        levels and solves together. Unlike a wall-clock budget it stops the refinement at
+        the same point on any machine, so a run repeats exactly.
+    refine_time_limit : float
+        Wall-clock budget of the joint refinement [s], a safety net: where it stops the
+        refinement before the iteration budget does, the result depends on the machine.
+    refine_levels : int
+        Further refinements on ever finer splines (a knot inserted in every span each
+        time), each from the best plan of the previous one, while each improves T and the
+        budget lasts; 0 refines on step 1's spline only. A smooth spline approaches a
+        bang-bang turn rate only with more knots.
+    refine_timing_factor : int
+        The joint refinement times every path, the two-step one first, on this many times
+        ``n_timing`` cells (verified on 10x as many time samples): z linear in each cell
+        falls short of the continuous optimum by O(h^2), most where an acceleration limit
+        binds.
+    """
+
+    n_grid: int = 80
+    n_timing: int = 1000
+    max_candidates: int = 3
+    n_samples: int = 1001
+    max_repairs: int = 3
+    method: str = "scp"
+    joint: bool = True
+    joint_levels: int = 2
+    time_limit: float = 60.0
+    refine_max_iter: int = 2000
+    refine_time_limit: float = 240.0
+    refine_levels: int = 2
+    refine_timing_factor: int = 4
+
+    def __post_init__(self) -> None:
+        for name, minimum in (
+            ("n_grid", 2),
+            ("n_timing", 2),
+            ("max_candidates", 1),
+            ("n_samples", 2),
+            ("max_repairs", 0),
+            ("joint_levels", 1),
+            ("refine_levels", 0),
+            ("refine_max_iter", 1),
+            ("refine_timing_factor", 1),
+        ):
+            check_int(f"PlannerOptions.{name}", getattr(self, name), minimum)
+        check_positive("PlannerOptions.time_limit", self.time_limit)
+        check_positive("PlannerOptions.refine_time_limit", self.refine_time_limit)
+        if self.method not in METHODS:
+            raise InvalidInputError(f"PlannerOptions.method: expected one of {METHODS}, got {self.method!r}")
+        if not isinstance(self.joint, bool):
+            raise InvalidInputError(f"PlannerOptions.joint: expected True or False, got {self.joint!r}")

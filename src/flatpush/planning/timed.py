@@ -1,0 +1,96 @@
+"""A path with its exact timing and its independent verification: what every stage of the
+planner produces and compares."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..model import SliderPusher
+from ..paths import BSplinePath
+from ..timing import PiecewiseZTimeLaw
+from .geometric import GeometricProblem
+from .scenario import Scenario
+from .timeopt import TimingLimits, TimingResult, fastest_timing
+from .verify import Check, VerificationReport, verify
+
+__all__ = ["Timed", "clearance_margin", "fine_samples", "time_and_verify", "timing_limits"]
+
+
+@dataclass(frozen=True, eq=False)
+class Timed:
+    """A path, timed by step 2 and verified.
+
+    Attributes
+    ----------
+    path : BSplinePath
+    problem : GeometricProblem
+        The problem whose spline and grid the path lives on (its grid, cut in ten, is the
+        verification's).
+    timing : TimingResult
+        Step 2's node-wise optimum.
+    law : PiecewiseZTimeLaw
+        The time law after step 2's slow-down between the nodes.
+    scale : float
+        That slow-down (>= 1).
+    report : VerificationReport
+    wall_time_timing, wall_time_verification : float
+        Seconds spent in step 2 and in the verification.
+    """
+
+    path: BSplinePath
+    problem: GeometricProblem
+    timing: TimingResult
+    law: PiecewiseZTimeLaw
+    scale: float
+    report: VerificationReport
+    wall_time_timing: float = 0.0
+    wall_time_verification: float = 0.0
+
+    @property
+    def T(self) -> float:
+        """The duration [s]."""
+        return self.law.T
+
+    @property
+    def ok(self) -> bool:
+        """Whether verification passed."""
+        return self.report.ok
+
+
+def timing_limits(scenario: Scenario) -> TimingLimits:
+    """The pusher's limits of a scenario as step 2 takes them."""
+    p = scenario.pusher
+    return TimingLimits(p.max_speed, p.max_turn_rate, p.max_accel, p.max_angular_accel)
+
+
+def fine_samples(grid: NDArray[np.float64], factor: int = 10) -> NDArray[np.float64]:
+    """Every cell of a solver grid cut into ``factor``: the verification's path samples."""
+    frac = np.arange(factor) / factor
+    return np.append((grid[:-1, None] + np.diff(grid)[:, None] * frac[None, :]).ravel(), grid[-1])
+
+
+def time_and_verify(
+    scenario: Scenario, model: SliderPusher, path: BSplinePath, problem: GeometricProblem, n_timing: int
+) -> Timed | TimingResult:
+    """Step 2 on ``n_timing`` cells and the verification of a path; step 2's result alone
+    where it fails.
+
+    The geometry is verified on the problem's grid with every cell cut in ten, the limits
+    on ``10 n_timing + 1`` time samples.
+    """
+    t0 = time.perf_counter()
+    timing, law, scale = fastest_timing(model, path, timing_limits(scenario), n_timing)
+    if law is None:
+        return timing
+    t1 = time.perf_counter()
+    report = verify(scenario, path, law, fine_samples(problem.tau), 10 * n_timing + 1)
+    return Timed(path, problem, timing, law, scale, report, t1 - t0, time.perf_counter() - t1)
+
+
+def clearance_margin(margin: float, misses: list[Check], model: SliderPusher) -> float:
+    """``margin`` [m] grown by twice the deepest clearance miss, plus 1e-3 of the slider's size."""
+    return margin + 2.0 * max(c.limit - c.worst for c in misses) + 1e-3 * max(model.width, model.length)

@@ -31,12 +31,13 @@ from numpy.typing import NDArray
 import flatpush as fp
 from flatpush.flatness import states_inputs_along_path
 from flatpush.io import plan_to_dict
+from flatpush.planning import guesses as guesses_module
 from flatpush.planning import planner as planner_module
 from flatpush.planning.fields import random_field
 from flatpush.planning.obstacles import Obstacles
 from flatpush.planning.routes import visibility_routes
 from flatpush.planning.scenario import default_scenario, parse_scenario
-from flatpush.planning.timeopt import END_HALVINGS
+from flatpush.planning.timeopt import END_HALVINGS, TimingResult
 from flatpush.simulate import InputSignal
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
@@ -110,7 +111,7 @@ def planned() -> Callable[[str], fp.Plan]:
         if name not in cache:
             if name.endswith(", tight guess"):
                 lines: list[str] = []
-                with mock.patch.object(planner_module, "kinked", return_value=False):
+                with mock.patch.object(guesses_module, "kinked", return_value=False):
                     cache[name] = fp.plan(FEASIBLE[name](), progress=lines.append)
                 PROGRESS[name] = lines
             else:
@@ -237,12 +238,17 @@ def test_plan_succeeds_with_a_full_trajectory(planned: Callable[[str], fp.Plan],
 
 
 @pytest.mark.parametrize("name", list(TIGHT))
-def test_tight_guesses_take_a_fallback(planned: Callable[[str], fp.Plan], name: str) -> None:
-    """From the tightest guess, each sweep scenario still plans, through its fallback (the
-    plan itself is checked like every other, under its own name)."""
-    plan = planned(f"{name}, tight guess")
+def test_tight_guesses_take_a_fallback(name: str) -> None:
+    """From the tightest guess, each sweep scenario still plans with IPOPT's step 1, through
+    the fallback it then needs (the default step 1 plans from those guesses directly: the
+    tight-guess plans above, checked like every other)."""
+    lines: list[str] = []
+    with mock.patch.object(guesses_module, "kinked", return_value=False):
+        plan = fp.plan(
+            FEASIBLE[name](), fp.PlannerOptions(method="ipopt", joint=False), progress=lines.append
+        )
     assert plan.success, plan.message
-    assert any(TIGHT[name] in line for line in PROGRESS[f"{name}, tight guess"]), PROGRESS
+    assert any(TIGHT[name] in line for line in lines), lines
 
 
 @pytest.mark.slow
@@ -587,12 +593,12 @@ def test_a_sharp_turn_longer_than_a_solved_class_is_not_solved_again() -> None:
     which only lengthen it; not when it is already longer than the shortest path solved."""
     scenario = FEASIBLE["turn-within-one-cell"]()
     model, opts = scenario.model(), fp.PlannerOptions()
-    (candidate,) = planner_module._candidates(scenario, model, opts)
+    (candidate,) = guesses_module.candidates(scenario, model, opts)
     obstacles = Obstacles.from_vertices(list(scenario.obstacles))
-    given_up, _, _ = planner_module._solve_candidate(scenario, model, obstacles, candidate, opts, longest=1.0)
+    given_up, _ = planner_module._solve_candidate(scenario, model, obstacles, candidate, opts, longest=1.0)
     assert not given_up.success and given_up.status == "Longer_Than_Given"
     assert given_up.length > 1.0
-    solved, _, _ = planner_module._solve_candidate(scenario, model, obstacles, candidate, opts)
+    solved, _ = planner_module._solve_candidate(scenario, model, obstacles, candidate, opts)
     assert solved.success and solved.length > given_up.length
     assert solved.iterations > given_up.iterations  # the re-solve with the rows ran
 
@@ -604,23 +610,22 @@ def test_a_path_that_step_2_finds_turning_back_is_solved_again_on_a_finer_grid()
     is then checked here like the others: geometry on 20001 path samples, limits on its
     trajectory, and the ends."""
     scenario = FEASIBLE["two-blocks"]()
-    unrepaired = fp.plan(scenario)
-    real = planner_module._timed
+    options = fp.PlannerOptions(joint=False)
+    unrepaired = fp.plan(scenario, options)
+    real = planner_module.time_and_verify
     statuses: list[str] = []  # the real step 2's, one per call
 
     def turning_back_once(*args: Any, **kwargs: Any) -> Any:
-        timing, law, scale = real(*args, **kwargs)
+        outcome = real(*args, **kwargs)
+        timing = outcome if isinstance(outcome, TimingResult) else outcome.timing
         statuses.append(timing.status)
         if len(statuses) == 1:
-            injected = replace(
-                timing, success=False, status="requires_pulling", message="(injected) turns back"
-            )
-            return injected, None, scale
-        return timing, law, scale
+            return replace(timing, success=False, status="requires_pulling", message="(injected) turns back")
+        return outcome
 
     lines: list[str] = []
-    with mock.patch.object(planner_module, "_timed", turning_back_once):
-        plan = fp.plan(scenario, progress=lines.append)
+    with mock.patch.object(planner_module, "time_and_verify", turning_back_once):
+        plan = fp.plan(scenario, options, progress=lines.append)
     assert plan.success and plan.trajectory is not None
     assert any(
         line.startswith("step 2 (timing): (injected) turns back; re-solving step 1 on a finer grid")

@@ -20,12 +20,15 @@ from flatpush.planning.refine import RefineResult
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
 
+#: The IPOPT refinement from the two-step plan (the joint stage off): what these tests check.
+IPOPT = PlannerOptions(method="ipopt", joint=False)
+
 
 @pytest.fixture(scope="module")
 def plans() -> tuple[fp.Plan, fp.Plan]:
     """The two-step plan, and the plan refined on step 1's spline and on one finer level."""
     scenario = fp.load_scenario(SCENARIOS / "two-blocks.yaml")
-    return fp.plan(scenario), fp.plan(scenario, PlannerOptions(refine_levels=1), refine=True)
+    return fp.plan(scenario, IPOPT), fp.plan(scenario, replace(IPOPT, refine_levels=1), refine=True)
 
 
 def _open_field(model: fp.SliderPusher, goal: tuple[float, float], knots: np.ndarray) -> GeometricProblem:
@@ -99,7 +102,7 @@ def test_refinement_keeps_to_its_time_budget(plans: tuple[fp.Plan, fp.Plan]) -> 
     """A budget far too short for IPOPT (it needs hundreds of iterations here): IPOPT stops
     at the budget, and the plan still comes back verified, no slower than the two-step plan."""
     two_step, _ = plans
-    rushed = fp.plan(two_step.scenario, PlannerOptions(refine_time_limit=0.5), refine=True)
+    rushed = fp.plan(two_step.scenario, replace(IPOPT, refine_time_limit=0.5), refine=True)
     info = rushed.stats["refine"]
     assert info["attempts"][0]["status"] == "Maximum_WallTime_Exceeded"
     assert rushed.success and rushed.verification is not None and rushed.verification.ok
@@ -114,11 +117,11 @@ def test_iteration_budget_spans_every_solve_and_gives_the_same_plan_twice() -> N
     for bit (no wall-clock limit in reach). The field's solves are far shorter than the
     fixture's."""
     scenario = random_field(2, seed=2)
-    unlimited = fp.plan(scenario, PlannerOptions(refine_levels=0), refine=True)
+    unlimited = fp.plan(scenario, replace(IPOPT, refine_levels=0), refine=True)
     full = [a["iterations"] for a in unlimited.stats["refine"]["attempts"]]
     assert len(full) >= 2 and full[-1] >= 2  # the budget cuts a solve after the first
     budget = sum(full) - full[-1] + full[-1] // 2
-    opts = PlannerOptions(refine_levels=0, refine_max_iter=budget, refine_time_limit=1e4)
+    opts = replace(IPOPT, refine_levels=0, refine_max_iter=budget, refine_time_limit=1e4)
     first, second = (fp.plan(scenario, opts, refine=True) for _ in range(2))
     attempts = first.stats["refine"]["attempts"]
     assert [a["iterations"] for a in attempts] == [*full[:-1], full[-1] // 2]
@@ -135,7 +138,7 @@ def test_refinement_under_acceleration_limits_holds_them_between_nodes() -> None
     re-timing of the refined path loses little against the NLP's own duration, and the
     refined motion keeps the limits when differentiated numerically."""
     scenario = fp.load_scenario(SCENARIOS / "accel-limits.yaml")
-    refined = fp.plan(scenario, PlannerOptions(refine_levels=0), refine=True)
+    refined = fp.plan(scenario, replace(IPOPT, refine_levels=0), refine=True)
     info = refined.stats["refine"]
     assert refined.success and info["used"]
     assert refined.T < info["T_two_step"]
@@ -157,7 +160,7 @@ def test_refinement_under_acceleration_limits_holds_them_between_nodes() -> None
 def test_subdivided_spline_is_the_same_path() -> None:
     """Knot insertion on uneven knots: one more knot per span, the same path and derivatives."""
     from flatpush.paths import BSplinePath
-    from flatpush.planning.refine import subdivided
+    from flatpush.planning.geometric import subdivided
 
     rng = np.random.default_rng(3)
     interior = np.sort(rng.uniform(0.0, 1.0, 6))
@@ -165,7 +168,8 @@ def test_subdivided_spline_is_the_same_path() -> None:
     n = knots.size - 6
     path = BSplinePath(knots, rng.normal(size=(n, 2)), 5)
     problem = _open_field(fp.SliderPusher(1.0, 1.0, 0.2), (1.0, 1.0), knots)
-    finer, same = subdivided(problem, path)
+    finer = subdivided(problem)
+    same = finer.fit(path)
     assert finer.n_control == n + interior.size + 1
     assert np.all(np.isin(knots, finer.knots))
     assert finer.tau.size > problem.tau.size
@@ -399,7 +403,7 @@ def test_a_first_level_that_does_not_improve_is_tried_again_from_the_node_wise_r
         return real(problem, path, law, *args, **kwargs)
 
     monkeypatch.setattr(planner, "refine_path", first_fails)
-    refined = fp.plan(two_step.scenario, PlannerOptions(refine_levels=0), refine=True)
+    refined = fp.plan(two_step.scenario, replace(IPOPT, refine_levels=0), refine=True)
     attempts = refined.stats["refine"]["attempts"]
     assert [(a["level"], a["start_rates"]) for a in attempts] == [(0, "plan"), (0, "node-wise")]
     assert attempts[0]["iterations"] == 5 and attempts[1]["iterations"] > 5

@@ -1,18 +1,14 @@
 """What every peer shares with the planner: its candidate routes, initial guess and limits.
 
-The peers start from exactly the planner's initial guess: the candidate routes of
-``flatpush.planning.planner._candidates`` (visibility graphs, one route per homotopy class,
-shortest bound first), and for each the step-1 problem and initial B-spline that
-``planner._solve_candidate`` builds (heading leads, least-squares fit, number of control
-points, grid size). The planner exposes no function for that last part, so
-:func:`candidates` runs ``_solve_candidate`` with its solver swapped for a recorder.
+The peers start from exactly the planner's initial guess
+(:func:`flatpush.planning.initial_guesses`): the candidate routes (visibility graphs, one
+route per homotopy class, shortest bound first), and for each the step-1 problem and
+initial B-spline (heading leads, least-squares fit, number of control points, grid size).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
-from unittest import mock
 
 import numpy as np
 import shapely
@@ -21,12 +17,11 @@ from scipy.ndimage import minimum_filter1d
 
 from flatpush.model import SliderPusher
 from flatpush.paths import BSplinePath
-from flatpush.planning import planner
+from flatpush.planning import PlannerOptions, initial_guesses
 from flatpush.planning.geometric import DEGREE, GeometricProblem
 from flatpush.planning.obstacles import Obstacles
-from flatpush.planning.planner import PlannerOptions
 from flatpush.planning.scenario import Scenario
-from flatpush.planning.timeopt import TimingLimits
+from flatpush.planning.timed import timing_limits
 
 __all__ = [
     "Candidate",
@@ -71,46 +66,13 @@ def workspace_tuple(scenario: Scenario) -> tuple[float, float, float, float] | N
     return None if scenario.workspace is None else scenario.workspace.bounds
 
 
-def timing_limits(scenario: Scenario) -> TimingLimits:
-    """The pusher's limits of a scenario as step 2 takes them."""
-    p = scenario.pusher
-    return TimingLimits(p.max_speed, p.max_turn_rate, p.max_accel, p.max_angular_accel)
-
-
-class _Captured(Exception):
-    """Raised by the recorder that stands in for step 1's solver in :func:`_planner_start`."""
-
-
-def _planner_start(
-    scenario: Scenario, model: SliderPusher, obstacles: Obstacles, cand: object, opts: PlannerOptions
-) -> tuple[GeometricProblem, NDArray[np.float64]]:
-    """Step 1's problem and initial control points exactly as ``planner._solve_candidate``
-    builds them (its sizing rules change with the planner): its ``solve_geometric`` is replaced
-    by a recorder for the duration of the call, which stops it before any solve."""
-    seen: dict[str, Any] = {}
-
-    def record(problem: GeometricProblem, initial: NDArray[np.float64], *args: Any, **kwargs: Any) -> None:
-        seen["problem"], seen["initial"] = problem, np.array(initial, dtype=np.float64)
-        raise _Captured
-
-    with mock.patch.object(planner, "solve_geometric", record):
-        try:
-            planner._solve_candidate(scenario, model, obstacles, cand, opts)  # type: ignore[arg-type]
-        except _Captured:
-            pass
-    return seen["problem"], seen["initial"]
-
-
 def candidates(scenario: Scenario, options: PlannerOptions | None = None) -> list[Candidate]:
     """The planner's candidate routes, shortest bound first, each with its initial spline."""
     opts = options or PlannerOptions()
-    model = scenario.model()
-    obstacles = Obstacles.from_vertices(list(scenario.obstacles))
-    out = []
-    for cand in planner._candidates(scenario, model, opts)[: opts.max_candidates]:
-        problem, initial = _planner_start(scenario, model, obstacles, cand, opts)
-        out.append(Candidate(cand.bound, initial, problem.options.n_grid, problem))
-    return out
+    return [
+        Candidate(g.candidate.bound, g.path.control_points, g.problem.options.n_grid, g.problem)
+        for g in initial_guesses(scenario, opts)
+    ]
 
 
 def body_points(model: SliderPusher) -> NDArray[np.float64]:

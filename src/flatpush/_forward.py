@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Dual", "ops", "seeded", "value", "jacobian"]
+__all__ = ["Dual", "jacobian", "ops", "seeded", "value"]
 
 
 class Dual:

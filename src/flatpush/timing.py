@@ -185,20 +185,29 @@ class PiecewiseZTimeLaw(TimeLaw):
         object.__setattr__(self, "times", times)
         object.__setattr__(self, "T", float(times[-1]))
 
-    def _cell(self, t: npt.ArrayLike) -> tuple[NDArray[np.intp], NDArray[np.float64], NDArray[np.float64]]:
+    def _cell(
+        self, t: npt.ArrayLike
+    ) -> tuple[NDArray[np.intp], NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+        """The cell of each time, the time from the cell's nearer end (negative from its
+        end), the slope of z in it, and whether that end is the cell's start."""
         ts = _times(t, self.T)
         k = np.clip(np.searchsorted(self.times, ts, side="right") - 1, 0, self.grid.size - 2)
         slope = (self.z[k + 1] - self.z[k]) / (self.grid[k + 1] - self.grid[k])
-        return k, ts - self.times[k], slope
+        # from the nearer end: at rest at the last node, t = T gives tau_dot = 0 exactly
+        from_start = ts - self.times[k] <= self.times[k + 1] - ts
+        dt = np.where(from_start, ts - self.times[k], ts - self.times[k + 1])
+        return k, dt, slope, from_start
 
     def tau(self, t: npt.ArrayLike) -> NDArray[np.float64]:
-        k, dt, slope = self._cell(t)
-        tau = self.grid[k] + np.sqrt(self.z[k]) * dt + 0.25 * slope * dt * dt
-        return np.minimum(tau, self.grid[k + 1])
+        k, dt, slope, from_start = self._cell(t)
+        node = np.where(from_start, k, k + 1)
+        tau = self.grid[node] + np.sqrt(self.z[node]) * dt + 0.25 * slope * dt * dt
+        return np.clip(tau, self.grid[k], self.grid[k + 1])
 
     def tau_dot(self, t: npt.ArrayLike) -> NDArray[np.float64]:
-        k, dt, slope = self._cell(t)
-        return np.maximum(np.sqrt(self.z[k]) + 0.5 * slope * dt, 0.0)
+        k, dt, slope, from_start = self._cell(t)
+        node = np.where(from_start, k, k + 1)
+        return np.maximum(np.sqrt(self.z[node]) + 0.5 * slope * dt, 0.0)
 
     def tau_ddot(self, t: npt.ArrayLike) -> NDArray[np.float64]:
         """``d^2 tau / dt^2 = z'/2``, constant on each cell [1/s^2]."""

@@ -323,7 +323,11 @@ class PathConstraints:
         self.map = ControlPointMap.of(problem)
         self.m = self.map.size
         n = problem.n_control
-        self.basis = problem.basis if orders <= len(problem.basis) else basis_matrices(problem.knots, n, problem.tau, orders)
+        self.basis = (
+            problem.basis
+            if orders <= len(problem.basis)
+            else basis_matrices(problem.knots, n, problem.tau, orders)
+        )
         self.basis = self.basis[:orders]
         #: the derivatives' Jacobians: (x, y) of every order against the unknowns, (2 orders, N, m)
         self.seeds = np.stack([b @ z for b in self.basis for z in (self.map.zx, self.map.zy)])
@@ -334,7 +338,10 @@ class PathConstraints:
         # the pieces' vertices, each padded to the most vertices by repeating its first
         most = max((p.vertices.shape[0] for p in problem.obstacles.pieces), default=0)
         self.piece_vertices = np.array(
-            [np.vstack([p.vertices, np.repeat(p.vertices[:1], most - p.vertices.shape[0], axis=0)]) for p in problem.obstacles.pieces]
+            [
+                np.vstack([p.vertices, np.repeat(p.vertices[:1], most - p.vertices.shape[0], axis=0)])
+                for p in problem.obstacles.pieces
+            ]
         ).reshape(-1, most, 2)
         self.tree = shapely.STRtree(self.pieces) if self.pieces.size else None
         self.gap = problem.separation_gap
@@ -349,7 +356,9 @@ class PathConstraints:
         """The footprint at ``q``, with its first and second derivatives."""
         P, derivs = self.derivatives(q)
         duals = seeded2(derivs[:3].transpose(0, 2, 1).reshape(6, -1))
-        fp = footprint_expressions([(duals[2 * k], duals[2 * k + 1]) for k in range(3)], self.problem.model, ops2)
+        fp = footprint_expressions(
+            [(duals[2 * k], duals[2 * k + 1]) for k in range(3)], self.problem.model, ops2
+        )
         outs: list[Dual2] = [
             *(v for pair in zip(fp.corners_x, fp.corners_y, strict=True) for v in pair),
             fp.pusher_x,
@@ -369,7 +378,9 @@ class PathConstraints:
         coef[:, output] = np.repeat(signs, n)
         values = np.concatenate([sg * fp.outputs.values[output] for sg in signs])
         jac = np.vstack([sg * fp.outputs.jacobian[output] for sg in signs])
-        return Rows(values, jac, np.empty(0, dtype=np.int64), (Terms(fp.outputs, np.arange(at.size), at, coef),))
+        return Rows(
+            values, jac, np.empty(0, dtype=np.int64), (Terms(fp.outputs, np.arange(at.size), at, coef),)
+        )
 
     def contact_rows(self, fp: FootprintModel) -> Rows:
         """``|c| <= a/2 (1 - contact margin)`` [m]."""
@@ -431,8 +442,22 @@ class PathConstraints:
         values, jacs, keys, ats, coefs, pairs = [], [], [], [], [], 0
         for body, (shapes, points, points_jac, radius, shift, out) in enumerate(
             (
-                (shapely.convex_hull(shapely.multipoints(corners)), corners, corner_jac, 0.0, corner_at, corner_out),
-                (shapely.linestrings(centres), centres, centre_jac, self.problem.model.pusher_radius, centre_at, centre_out),
+                (
+                    shapely.convex_hull(shapely.multipoints(corners)),
+                    corners,
+                    corner_jac,
+                    0.0,
+                    corner_at,
+                    corner_out,
+                ),
+                (
+                    shapely.linestrings(centres),
+                    centres,
+                    centre_jac,
+                    self.problem.model.pusher_radius,
+                    centre_at,
+                    centre_out,
+                ),
             )
         ):
             cell, piece = self.tree.query(shapes, predicate="dwithin", distance=self.activation + radius)
@@ -490,7 +515,9 @@ class PathConstraints:
         chord2_jac = 2.0 * np.einsum("nd,ndm->nm", step, step_jac)
         turn = 1.0 - cos - 0.5 * kappa2 * np.sum(step * step, axis=1)
         turn_jac = -cos_jac - 0.5 * kappa2 * chord2_jac
-        return Rows.of(4, self.length0 * np.concatenate([turn, -cos]), self.length0 * np.vstack([turn_jac, -cos_jac]))
+        return Rows.of(
+            4, self.length0 * np.concatenate([turn, -cos]), self.length0 * np.vstack([turn_jac, -cos_jac])
+        )
 
     def rows(self, q: NDArray[np.float64], fp: FootprintModel, keep: float) -> Rows:
         """Every geometric row at ``q``; the workspace and collision rows only where they are

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
+from numpy.typing import NDArray
 
 from .scenario import Scenario, parse_scenario
 
-__all__ = ["random_field"]
+__all__ = ["clutter_field", "random_field"]
 
 
 def random_field(n_obstacles: int, seed: int, spacing: float = 4.2) -> Scenario:
@@ -73,5 +74,46 @@ def random_field(n_obstacles: int, seed: int, spacing: float = 4.2) -> Scenario:
         "clearance": 0.01,
         "workspace": {"xmin": 0.0, "xmax": float(side), "ymin": 0.0, "ymax": float(side)},
         "obstacles": obstacles,
+    }
+    return parse_scenario(data)
+
+
+def clutter_field(
+    n_obstacles: int = 300,
+    seed: int = 0,
+    side: float = 10.0,
+    square: float = 0.05,
+    goal_outside: bool = False,
+) -> Scenario:
+    """A field cluttered with many small square obstacles, for the planner's scaling.
+
+    ``n_obstacles`` squares of side ``square`` [m] at uniformly random positions on a
+    ``side`` x ``side`` m field, none within 0.6 m of the start (near one corner) or the
+    goal (near the opposite one, or 2 m beyond the field with ``goal_outside``). The slider
+    is 0.30 x 0.25 m (limit-surface beta), the pusher a 0.05 m disk at up to 1 m/s and
+    3 rad/s; there is no workspace.
+
+    Examples
+    --------
+    >>> len(clutter_field(50, seed=1).obstacles)
+    50
+    """
+    rng = np.random.default_rng(seed)
+    start = np.array([0.5, 0.5])
+    goal = np.array([side + 2.0, side + 2.0]) if goal_outside else np.array([side - 0.5, side - 0.5])
+    centres: list[NDArray[np.float64]] = []
+    while len(centres) < n_obstacles:
+        c = rng.uniform(0.0, side, 2)
+        if min(np.linalg.norm(c - start), np.linalg.norm(c - goal)) >= 0.6:
+            centres.append(c)
+    h = 0.5 * square
+    corners = np.array([[-h, -h], [h, -h], [h, h], [-h, h]])
+    data = {
+        "slider": {"width": 0.30, "length": 0.25, "beta": "limit_surface"},
+        "pusher": {"radius": 0.05, "max_speed": 1.0, "max_turn_rate": 3.0},
+        "start": {"x": float(start[0]), "y": float(start[1])},
+        "goal": {"x": float(goal[0]), "y": float(goal[1])},
+        "clearance": 0.01,
+        "obstacles": [np.round(c + corners, 4).tolist() for c in centres],
     }
     return parse_scenario(data)

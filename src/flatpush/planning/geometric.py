@@ -505,7 +505,9 @@ class GeometricProblem:
         options = ipopt_options(self.options.max_iter)
         if np.isfinite(deadline):
             options["ipopt.max_wall_time"] = max(deadline - time.perf_counter(), 1e-3)
-        solver = ca.nlpsol("geometric", "ipopt", {"x": nlp.x, "f": nlp.length + nlp.regularisation, "g": nlp.g}, options)
+        solver = ca.nlpsol(
+            "geometric", "ipopt", {"x": nlp.x, "f": nlp.length + nlp.regularisation, "g": nlp.g}, options
+        )
         sol = solver(x0=nlp.x0, lbg=nlp.lbg, ubg=nlp.ubg)
         stats = solver.stats()
         P_opt, H_opt = nlp.unpack(np.asarray(sol["x"]).ravel())

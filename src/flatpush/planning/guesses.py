@@ -25,7 +25,15 @@ from .options import PlannerOptions
 from .routes import Route, control_points_from_route, knots_from_route, visibility_routes
 from .scenario import Scenario
 
-__all__ = ["ROOMS", "Candidate", "InitialGuess", "candidates", "has_heading", "initial_guess", "initial_guesses"]
+__all__ = [
+    "ROOMS",
+    "Candidate",
+    "InitialGuess",
+    "candidates",
+    "has_heading",
+    "initial_guess",
+    "initial_guesses",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -264,5 +272,6 @@ def initial_guesses(scenario: Scenario, options: PlannerOptions | None = None) -
     model = scenario.model()
     obstacles = Obstacles.from_vertices(list(scenario.obstacles))
     return [
-        initial_guess(scenario, model, obstacles, c, opts) for c in candidates(scenario, model, opts)[: opts.max_candidates]
+        initial_guess(scenario, model, obstacles, c, opts)
+        for c in candidates(scenario, model, opts)[: opts.max_candidates]
     ]

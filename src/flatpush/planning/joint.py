@@ -30,9 +30,9 @@ from numpy.typing import NDArray
 
 from .._forward import ops2, seeded2
 from ..flatness import input_expressions
+from ..model import SliderPusher
 from ..paths import BSplinePath
 from ..timing import PiecewiseZTimeLaw
-from ..model import SliderPusher
 from .constraints import KIND, ControlPointMap, PathConstraints, PointOutputs, Rows, Terms
 from .geometric import DEGREE, GeometricProblem, basis_matrices
 from .scp import LocalModel, SCPOptions, minimize
@@ -208,15 +208,15 @@ class _Joint:
                     term_rows.append(rows + idx)
                 rows += val.size
             # the end cells, from rest: |u_geo(end)| / (2 h s^2) <= limit
-            for node, j, hk in ((0, 0, h[0]), (g.size - 1, n - 1, h[-1])):
+            for end, j, hk in ((0, 0, h[0]), (g.size - 1, n - 1, h[-1])):
                 for sign in (1.0, -1.0):
                     c = sign / (2.0 * limit * s[j])
                     row = np.zeros((1, m + n))
-                    row[0, :m] = c * gj[node]
-                    row[0, m + j] = -sign * g[node] / (2.0 * limit * s[j] ** 2) - hk
-                    values.append(np.array([c * g[node] - hk * s[j]]))
+                    row[0, :m] = c * gj[end]
+                    row[0, m + j] = -sign * g[end] / (2.0 * limit * s[j] ** 2) - hk
+                    values.append(np.array([c * g[end] - hk * s[j]]))
                     jacs.append(row)
-                    ats.append(np.array([node]))
+                    ats.append(np.array([end]))
                     coef = np.zeros((1, 2))
                     coef[0, output] = c
                     coefs.append(coef)
@@ -237,7 +237,7 @@ class _Joint:
         """
         c = self.constraints
         fp = c.footprint(q)
-        inputs, derivs = self.inputs(q)
+        inputs, _ = self.inputs(q)
         lim, w, n = self.limits, self.weights, self.n_s
         v, om = inputs.values[_V_P, 1:-1], inputs.values[_OMEGA_P, 1:-1]
         vj, omj = inputs.jacobian[_V_P, 1:-1], inputs.jacobian[_OMEGA_P, 1:-1]
@@ -296,7 +296,10 @@ class _Joint:
         inputs, derivs = self.inputs(q)
         s = np.maximum(s, self.needed(inputs))
         n, m = self.n_s, self.m
-        blocks = [c.rows(q, fp, keep=c.activation).scaled(self.s_scale).padded(n), self.velocity_rows(s, inputs)]
+        blocks = [
+            c.rows(q, fp, keep=c.activation).scaled(self.s_scale).padded(n),
+            self.velocity_rows(s, inputs),
+        ]
         if self.limits.has_accel_limits:
             blocks.append(self.acceleration_rows(s, inputs))
         rows = Rows.stack(blocks)
@@ -327,6 +330,8 @@ def solve_joint(
     max_iter: int = 100,
     deadline: float = float("inf"),
     per_cell: int = 1,
+    first_decrease: float = 0.0,
+    tol: float = 1e-5,
 ) -> JointResult:
     """Minimise the duration over path and timing jointly, from a timed path.
 
@@ -345,6 +350,11 @@ def solve_joint(
         ``time.perf_counter()`` value after which the iterations stop.
     per_cell : int
         The timing nodes cut every cell of the problem's grid into this many.
+    first_decrease : float
+        Stop at once where the first step promises less than this fraction of the
+        duration (:attr:`~flatpush.planning.scp.SCPOptions.first_decrease`).
+    tol : float
+        Converged where a step promises less than this fraction of the duration.
 
     Returns
     -------
@@ -360,20 +370,29 @@ def solve_joint(
         s = np.where(np.isfinite(s), s, np.max(s[np.isfinite(s)], initial=law.T))
     size = max(problem.model.width, problem.model.length)
     options = SCPOptions(
-        radius=0.1 * size, max_iter=max_iter, tol=1e-5, feasibility_tol=1e-7 * law.T, deadline=deadline
+        radius=0.1 * size,
+        max_iter=max_iter,
+        tol=tol,
+        feasibility_tol=1e-7 * law.T,
+        deadline=deadline,
+        first_decrease=first_decrease,
     )
     iterations = 0
-    for _ in range(1 + PEAK_ROUNDS):
+    for round_ in range(1 + PEAK_ROUNDS):
         joint = _Joint(problem, path, limits, nodes, s_scale)
+        opts = replace(
+            options, max_iter=max_iter - iterations, first_decrease=first_decrease if round_ == 0 else 0.0
+        )
         if limits.has_accel_limits:
             radius = np.concatenate([np.full(joint.m, 0.25 * size), 0.5 * s])
-            opts = replace(options, radius=radius, max_iter=max_iter - iterations)
-            result = minimize(joint.local, np.concatenate([q, s]), opts)
+            result = minimize(joint.local, np.concatenate([q, s]), replace(opts, radius=radius))
         else:
-            result = minimize(joint.branch_local, q, replace(options, max_iter=max_iter - iterations))
+            result = minimize(joint.branch_local, q, opts)
         iterations += result.iterations
         q, s = result.point[: joint.m], result.point[joint.m :]
         out = BSplinePath(problem.knots, joint.constraints.map.points(q), DEGREE)
+        if result.status == "no_gain":
+            break
         extra = _underestimated(problem.model, out, limits, nodes)
         if extra.size == 0 or iterations >= max_iter or result.status == "time_limit":
             break
@@ -382,7 +401,9 @@ def solve_joint(
         if s.size:
             s = np.interp(grown[1:-1], nodes[1:-1], s)
         nodes = grown
-    return JointResult(result.success, result.status, out, result.model.objective, iterations, time.perf_counter() - t0)
+    return JointResult(
+        result.success, result.status, out, result.model.objective, iterations, time.perf_counter() - t0
+    )
 
 
 #: Rounds of :func:`solve_joint` with timing nodes added where the limits rise between nodes.
@@ -390,7 +411,11 @@ PEAK_ROUNDS = 3
 
 
 def _underestimated(
-    model: SliderPusher, path: BSplinePath, limits: TimingLimits, nodes: NDArray[np.float64], per_cell: int = 4
+    model: SliderPusher,
+    path: BSplinePath,
+    limits: TimingLimits,
+    nodes: NDArray[np.float64],
+    per_cell: int = 4,
 ) -> NDArray[np.float64]:
     """Midpoints of the cells of ``nodes`` where the timing model, which sees the nodes
     only, underestimates the time by more than 1e-5 of the total: where the time of the

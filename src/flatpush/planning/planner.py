@@ -48,9 +48,9 @@ from .options import PlannerOptions
 from .refine import refine_path
 from .scenario import Pose, Scenario
 from .shortest import solve_shortest
-from .timed import Timed, clearance_margin, fine_samples, time_and_verify, timing_limits
+from .timed import Timed, clearance_margin, time_and_verify, timing_limits
 from .timeopt import TimingResult
-from .verify import VerificationReport, signed_distance, verify
+from .verify import VerificationReport, signed_distance
 
 __all__ = ["JOINT_GAIN", "Plan", "PlannerOptions", "plan"]
 
@@ -238,7 +238,9 @@ def _timed_and_repaired(
         else:
             stats["wall_time_timing"] = outcome.wall_time_timing
             stats["wall_time_verification"] = outcome.wall_time_verification
-            say(f"step 2 (timing): {outcome.timing.method}, T = {outcome.T:.4f} s ({outcome.wall_time_timing:.2f} s)")
+            say(
+                f"step 2 (timing): {outcome.timing.method}, T = {outcome.T:.4f} s ({outcome.wall_time_timing:.2f} s)"
+            )
             misses = [c for c in outcome.report.failures if "clearance" in c.name or "contact" in c.name]
             if outcome.ok or not misses or last:
                 return geo, outcome
@@ -284,6 +286,16 @@ def _timed_and_repaired(
     raise AssertionError("unreachable: the last repair round returns")
 
 
+@dataclass(frozen=True)
+class _JointSettings:
+    """How one joint solve runs: see :func:`~flatpush.planning.joint.solve_joint`."""
+
+    first_decrease: float = 0.0
+    tol: float = 1e-5
+    per_cell: int = 1
+    n_timing: int = 1000  # step 2's cells for the result
+
+
 def _joint_attempt(
     scenario: Scenario,
     model: SliderPusher,
@@ -292,6 +304,7 @@ def _joint_attempt(
     opts: PlannerOptions,
     deadline: float,
     record: dict[str, Any],
+    settings: _JointSettings,
 ) -> Timed | None:
     """The joint stage on ``problem``'s spline from the best plan, timed and verified; solved
     again with a clearance margin where the path dips below the clearance between grid
@@ -300,9 +313,20 @@ def _joint_attempt(
     margin = 0.0
     for _ in range(opts.max_repairs + 1):
         trial = replace(problem, options=replace(problem.options, clearance_margin=margin))
-        result = solve_joint(trial, start, timing_limits(scenario), best.law, deadline=deadline)
+        result = solve_joint(
+            trial,
+            start,
+            timing_limits(scenario),
+            best.law,
+            deadline=deadline,
+            per_cell=settings.per_cell,
+            first_decrease=settings.first_decrease,
+            tol=settings.tol,
+        )
         record.update(status=result.status, iterations=record.get("iterations", 0) + result.iterations)
-        outcome = time_and_verify(scenario, model, result.path, problem, opts.n_timing)
+        if result.status == "no_gain":
+            return None
+        outcome = time_and_verify(scenario, model, result.path, problem, settings.n_timing)
         if isinstance(outcome, TimingResult):
             return None
         record.update(T=outcome.T, verified=outcome.ok, clearance_margin=margin)
@@ -345,7 +369,11 @@ def _joint_stage(
         record: dict[str, Any] = {"level": level, "n_control": problem.n_control}
         info["levels"].append(record)
         t1 = time.perf_counter()
-        outcome = _joint_attempt(scenario, model, problem, best, opts, deadline, record)
+        # a finer spline goes on only where its first step promises a tenth of the gain
+        settings = _JointSettings(
+            first_decrease=0.1 * JOINT_GAIN if level > 1 else 0.0, n_timing=opts.n_timing
+        )
+        outcome = _joint_attempt(scenario, model, problem, best, opts, deadline, record, settings)
         record["wall_time"] = time.perf_counter() - t1
         verdict = "no verified path" if outcome is None else f"T = {outcome.T:.4f} s, verified"
         say(
@@ -360,6 +388,65 @@ def _joint_stage(
             break
     info["T"] = best.T
     info["wall_time"] = time.perf_counter() - t0
+    return best
+
+
+def _scp_refined(
+    scenario: Scenario,
+    model: SliderPusher,
+    start: Timed,
+    opts: PlannerOptions,
+    stats: dict[str, Any],
+    say: Progress,
+    deadline: float,
+) -> Timed:
+    """The joint optimum to full precision by sequential convex programming.
+
+    From the best plan so far (the joint stage's), and on ever finer splines (a knot in
+    every span each time, ``opts.refine_levels`` times at most, while each improves T): the
+    joint stage to a tight tolerance, with two timing nodes per grid cell, every path timed
+    on ``opts.refine_timing_factor`` times step 2's cells. The refinement stops at
+    ``opts.refine_time_limit``.
+    """
+    t0 = time.perf_counter()
+    deadline = min(deadline, t0 + opts.refine_time_limit)
+    two_step = stats.get("joint", {}).get("T_two_step", start.T)
+    info: dict[str, Any] = {"T_two_step": two_step, "T_start": start.T, "used": False, "attempts": []}
+    stats["refine"] = info
+    n_timing = opts.refine_timing_factor * opts.n_timing
+    settings = _JointSettings(tol=1e-9, per_cell=2, n_timing=n_timing)
+    best = start
+    again = time_and_verify(scenario, model, start.path, start.problem, n_timing)
+    if isinstance(again, Timed) and again.ok and again.T < best.T:
+        best = again
+    info["T_start_fine_timing"] = best.T
+    problem = best.problem
+    for level in range(opts.refine_levels + 1):
+        if time.perf_counter() > deadline:
+            break
+        if level:
+            problem = subdivided(problem)
+        record: dict[str, Any] = {"level": level, "n_control": problem.n_control}
+        info["attempts"].append(record)
+        t1 = time.perf_counter()
+        outcome = _joint_attempt(scenario, model, problem, best, opts, deadline, record, settings)
+        record["wall_time"] = time.perf_counter() - t1
+        verdict = "no verified path" if outcome is None else f"T = {outcome.T:.4f} s, verified"
+        say(
+            f"refinement level {level} ({problem.n_control} control points): {record.get('status')}, "
+            f"{record.get('iterations', 0)} iterations, {verdict} ({time.perf_counter() - t0:.1f} s)"
+        )
+        if outcome is None or outcome.T >= best.T:
+            break
+        best = outcome
+        info["used"] = True
+    info["status"] = info["attempts"][-1].get("status", "not_run") if info["attempts"] else "not_run"
+    info["T_two_step_over_T_refined"] = two_step / best.T
+    info["wall_time"] = time.perf_counter() - t0
+    say(
+        f"refinement: {info['status']}, T = {best.T:.4f} s (two-step {two_step:.4f} s, ratio "
+        f"{info['T_two_step_over_T_refined']:.4f}) ({info['wall_time']:.2f} s)"
+    )
     return best
 
 
@@ -557,10 +644,11 @@ def plan(
     progress : callable, optional
         Called with one line of text at each stage.
     refine : bool
-        After the plan, optimise path and timing jointly for the exact minimum time with
-        IPOPT (:mod:`flatpush.planning.refine`); the refined plan is re-timed exactly,
-        verified, and kept only if it is faster. ``stats['refine']`` reports
-        ``T_two_step / T_refined``.
+        After the plan, optimise path and timing jointly to the exact minimum time, on
+        finer splines (by the joint stage to a tight tolerance, or with ``method='ipopt'``
+        by IPOPT from the two-step plan, :mod:`flatpush.planning.refine`); the refined plan
+        is re-timed exactly, verified, and kept only if it is faster. ``stats['refine']``
+        reports ``T_two_step / T_refined``.
 
     Returns
     -------
@@ -681,8 +769,10 @@ def plan(
         )
         if opts.joint:
             best = _joint_stage(scenario, model, best, opts, stats, say, deadline)
-        if refine:
+        if refine and opts.method == "ipopt":
             best = _refined(scenario, model, best, geo, opts, stats, say)
+        elif refine:
+            best = _scp_refined(scenario, model, best, opts, stats, say, deadline)
     trajectory = trajectory_from_path(model, best.path, best.law, n=max(opts.n_samples, 501))
     stats["wall_time_total"] = time.perf_counter() - t_start
     report = best.report

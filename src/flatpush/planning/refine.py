@@ -29,7 +29,6 @@ from typing import Any
 import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
-from scipy.interpolate import make_lsq_spline
 from scipy.sparse import csc_matrix
 
 from ..errors import InvalidInputError

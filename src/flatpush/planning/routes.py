@@ -9,7 +9,8 @@ kept, so the planner's fallbacks explore different ways around the obstacles.
 
 from __future__ import annotations
 
-import itertools
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,7 +19,7 @@ import shapely
 from numpy.typing import NDArray
 from scipy.sparse import csr_array
 from scipy.sparse.csgraph import dijkstra
-from shapely.geometry import LineString, Point, Polygon, box
+from shapely.geometry import Polygon, box
 
 __all__ = [
     "Route",
@@ -58,72 +59,181 @@ def homotopy_signature(points: npt.ArrayLike, anchors: NDArray[np.float64]) -> t
     return tuple(out)
 
 
-def _visibility(
-    nodes: NDArray[np.float64], free: object, endpoints_free: object, near: float
-) -> NDArray[np.float64]:
+#: Up to this many nodes every pair is a candidate edge; beyond, each node's nearest
+#: :data:`NEIGHBOURS` (the start and the goal: all nodes).
+ALL_PAIRS = 400
+NEIGHBOURS = 48
+
+
+def _candidate_pairs(nodes: NDArray[np.float64]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Index pairs ``i < j`` of the visibility edges to test."""
     n = nodes.shape[0]
-    i, j = np.triu_indices(n, 1)
+    if n <= ALL_PAIRS:
+        return np.triu_indices(n, 1)
+    from scipy.spatial import cKDTree
+
+    _, near = cKDTree(nodes).query(nodes, k=min(NEIGHBOURS + 1, n))
+    i = np.repeat(np.arange(n), near.shape[1])
+    j = near.ravel()
+    ends = np.arange(2)  # the start and the goal see every node
+    i = np.concatenate([i, np.repeat(ends, n)])
+    j = np.concatenate([j, np.tile(np.arange(n), 2)])
+    lo, hi = np.minimum(i, j), np.maximum(i, j)
+    keep = lo < hi
+    code = np.unique(lo[keep].astype(np.int64) * n + hi[keep])
+    return (code // n).astype(np.intp), (code % n).astype(np.intp)
+
+
+def _tangent(
+    nodes: NDArray[np.float64],
+    prev: NDArray[np.float64],
+    nxt: NDArray[np.float64],
+    i: NDArray[np.intp],
+    j: NDArray[np.intp],
+) -> NDArray[np.bool_]:
+    """Whether edge ``i -> j`` leaves node ``i`` tangent to its obstacle: both of the
+    obstacle's neighbouring vertices on one side of the edge (a shortest path bends only
+    around an obstacle, never into it). Nodes without neighbours (NaN) pass."""
+    d = nodes[j] - nodes[i]
+    a, b = prev[i] - nodes[i], nxt[i] - nodes[i]
+    sa = d[:, 0] * a[:, 1] - d[:, 1] * a[:, 0]
+    sb = d[:, 0] * b[:, 1] - d[:, 1] * b[:, 0]
+    return ~(sa * sb < 0.0)
+
+
+def _hits(tree: shapely.STRtree, geoms: NDArray[np.object_]) -> NDArray[np.bool_]:
+    """Which of ``geoms`` intersect a geometry of ``tree``."""
+    out = np.zeros(geoms.size, dtype=bool)
+    if geoms.size:
+        out[np.unique(tree.query(geoms, predicate="intersects")[0])] = True
+    return out
+
+
+def _visibility(
+    nodes: NDArray[np.float64],
+    prev: NDArray[np.float64],
+    nxt: NDArray[np.float64],
+    blockers: shapely.STRtree,
+    thin: shapely.STRtree,
+    inner: object,
+    inner_thin: object,
+    near: float,
+) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.float64]]:
+    """The visibility edges (i, j, length) among the nodes (start 0, goal 1).
+
+    An edge is kept when it leaves both ends tangent to their obstacles, stays inside the
+    workspace region ``inner`` (a box: both ends inside it) and crosses no blocker (the
+    inflated obstacles, shrunk by a sliver so that edges along their sides pass; STR-tree
+    queries). Edges at the start and goal may use the thinner inflation (``thin``,
+    ``inner_thin``) within ``near`` of that end point only.
+    """
+    i, j = _candidate_pairs(nodes)
+    keep = _tangent(nodes, prev, nxt, i, j) & _tangent(nodes, prev, nxt, j, i)
+    i, j = i[keep], j[keep]
     segs = shapely.linestrings(np.stack([nodes[i], nodes[j]], axis=1))
-    ok = np.asarray(shapely.covers(free, segs))
-    # edges at the start and goal (nodes 0, 1) may use the thinner inflation within ``near``
-    # of that end point only; beyond it they need the full one
-    at_end = np.flatnonzero((i < 2) | (j < 2))
-    if at_end.size:
-        ends = shapely.buffer(shapely.points(nodes[i[at_end]]), near)
-        rest = shapely.difference(segs[at_end], ends)
-        far = np.asarray(shapely.is_empty(rest)) | np.asarray(shapely.covers(free, rest))
-        ok[at_end] = np.asarray(shapely.covers(endpoints_free, segs[at_end])) & far
-    weight = np.full((n, n), np.inf)
-    d = np.linalg.norm(nodes[i] - nodes[j], axis=1)
-    weight[i[ok], j[ok]] = d[ok]
-    weight[j[ok], i[ok]] = d[ok]
-    return weight
+    ok = np.zeros(i.size, dtype=bool)
+    inside = np.asarray(shapely.covers(inner, shapely.points(nodes)))
+    mid = np.flatnonzero((i >= 2) & (j >= 2))
+    ok[mid] = inside[i[mid]] & inside[j[mid]] & ~_hits(blockers, segs[mid])
+    ends = np.flatnonzero((i < 2) | (j < 2))
+    if ends.size:
+        end_segs = segs[ends]
+        good = np.asarray(shapely.covers(inner_thin, end_segs)) & ~_hits(thin, end_segs)
+        # beyond ``near`` of its end point (start or goal) the edge needs the full inflation
+        rest = shapely.difference(end_segs, shapely.buffer(shapely.points(nodes[i[ends]]), near))
+        far = np.flatnonzero(~np.asarray(shapely.is_empty(rest)))
+        good[far] &= np.asarray(shapely.covers(inner, rest[far])) & ~_hits(blockers, rest[far])
+        ok[ends] = good
+    i, j = i[ok], j[ok]
+    return i, j, np.linalg.norm(nodes[i] - nodes[j], axis=1)
 
 
-def _shortest(weight: NDArray[np.float64], src: int, dst: int) -> list[int] | None:
-    i, j = np.nonzero(np.isfinite(weight))  # sparse: a dense graph costs csgraph a masked copy
-    graph = csr_array((weight[i, j], (i, j)), shape=weight.shape)
-    dist, pred = dijkstra(graph, directed=True, indices=src, return_predecessors=True)
-    if not np.isfinite(dist[dst]):
-        return None
-    path = [dst]
-    while path[-1] != src:
-        path.append(int(pred[path[-1]]))
-    return path[::-1]
+@dataclass(frozen=True, eq=False)
+class _Graph:
+    """An undirected weighted graph on ``n`` nodes, as directed edge arrays both ways."""
+
+    n: int
+    src: NDArray[np.intp]
+    dst: NDArray[np.intp]
+    weight: NDArray[np.float64]
+
+    @classmethod
+    def of(cls, n: int, i: NDArray[np.intp], j: NDArray[np.intp], w: NDArray[np.float64]) -> _Graph:
+        return cls(n, np.concatenate([i, j]), np.concatenate([j, i]), np.concatenate([w, w]))
+
+    def shortest(
+        self,
+        a: int,
+        b: int,
+        banned_nodes: list[int] | None = None,
+        banned_edges: list[tuple[int, int]] | None = None,
+    ) -> list[int] | None:
+        """The shortest path from ``a`` to ``b`` (Dijkstra, scipy) avoiding some nodes and
+        directed edges; None where there is none."""
+        keep = np.ones(self.src.size, dtype=bool)
+        if banned_nodes:
+            banned = np.zeros(self.n, dtype=bool)
+            banned[banned_nodes] = True
+            keep &= ~banned[self.src] & ~banned[self.dst]
+        if banned_edges:
+            codes = np.array([u * self.n + v for u, v in banned_edges], dtype=np.int64)
+            keep &= ~np.isin(self.src.astype(np.int64) * self.n + self.dst, codes)
+        graph = csr_array((self.weight[keep], (self.src[keep], self.dst[keep])), shape=(self.n, self.n))
+        dist, pred = dijkstra(graph, directed=True, indices=a, return_predecessors=True)
+        if not np.isfinite(dist[b]):
+            return None
+        path = [b]
+        while path[-1] != a:
+            path.append(int(pred[path[-1]]))
+        return path[::-1]
 
 
-def _cost(weight: NDArray[np.float64], path: list[int]) -> float:
-    return float(sum(weight[a, b] for a, b in itertools.pairwise(path)))
-
-
-def _yen(weight: NDArray[np.float64], k: int) -> list[list[int]]:
-    first = _shortest(weight, 0, 1)
+def _yen(graph: _Graph, k: int, length: Callable[[list[int]], float], deadline: float) -> list[list[int]]:
+    """Up to ``k`` shortest loopless paths from node 0 to node 1 (Yen's algorithm), as many
+    as there are before ``deadline`` (a ``time.perf_counter()`` value)."""
+    first = graph.shortest(0, 1)
     if first is None:
         return []
     found = [first]
     pending: list[tuple[float, list[int]]] = []
-    while len(found) < k:
+    while len(found) < k and time.perf_counter() < deadline:
         last = found[-1]
         for s in range(len(last) - 1):
             root = last[: s + 1]
-            w = weight.copy()
-            for p in found:
-                if p[: s + 1] == root and len(p) > s + 1:
-                    w[p[s], p[s + 1]] = np.inf
-            for node in root[:-1]:
-                w[node, :] = np.inf
-                w[:, node] = np.inf
-            spur = _shortest(w, root[-1], 1)
+            edges = [(p[s], p[s + 1]) for p in found if p[: s + 1] == root and len(p) > s + 1]
+            spur = graph.shortest(root[-1], 1, banned_nodes=root[:-1], banned_edges=edges)
             if spur is None:
                 continue
             cand = root[:-1] + spur
             if all(cand != q for _, q in pending) and cand not in found:
-                pending.append((_cost(weight, cand), cand))
+                pending.append((length(cand), cand))
         if not pending:
             break
         pending.sort(key=lambda item: item[0])
         found.append(pending.pop(0)[1])
     return found
+
+
+def _convex_corners(
+    parts: NDArray[np.object_],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The convex vertices of the polygons' outer rings (shortest paths bend only there),
+    with each one's neighbours on its ring: arrays (k, 2)."""
+    nodes, prev, nxt = [], [], []
+    for part in parts:
+        ring = np.asarray(part.exterior.coords)[:-1]
+        x, y = ring[:, 0], ring[:, 1]
+        if np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y) < 0.0:  # counter-clockwise
+            ring = ring[::-1]
+        before, after = np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0)
+        u, v = ring - before, after - ring
+        convex = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0] > 0.0
+        nodes.append(ring[convex])
+        prev.append(before[convex])
+        nxt.append(after[convex])
+    if not nodes:
+        return np.empty((0, 2)), np.empty((0, 2)), np.empty((0, 2))
+    return np.vstack(nodes), np.vstack(prev), np.vstack(nxt)
 
 
 def visibility_routes(
@@ -135,8 +245,15 @@ def visibility_routes(
     workspace: tuple[float, float, float, float] | None,
     max_routes: int = 3,
     k_paths: int = 12,
+    deadline: float = float("inf"),
 ) -> list[Route]:
     """Shortest routes from start to goal in distinct homotopy classes.
+
+    The nodes of the visibility graph are the start, the goal, the convex corners of the
+    inflated obstacles (merged where they overlap) and the workspace's corners; the edges
+    are tested in few vectorised queries of an STR-tree of the obstacles
+    (:func:`_visibility`), among every pair of nodes, or beyond :data:`ALL_PAIRS` nodes
+    each node's :data:`NEIGHBOURS` nearest.
 
     Parameters
     ----------
@@ -154,6 +271,8 @@ def visibility_routes(
         Number of homotopy classes to return at most.
     k_paths : int
         Number of shortest paths enumerated to find them.
+    deadline : float
+        ``time.perf_counter()`` value after which no further path is enumerated.
 
     Returns
     -------
@@ -179,34 +298,43 @@ def visibility_routes(
     # a sliver of slack for segments along the free set's edges; GEOS returns an empty
     # buffer for distances below ~1e-16 of the coordinates, hence the relative floor
     slack = max(1e-9, 1e-14 * float(np.max(np.abs(region.bounds))))
-    free = inner.difference(grown).buffer(slack)
-    free_thin = inner_thin.difference(thin).buffer(slack)
-    shapely.prepare(free)
-    shapely.prepare(free_thin)
-    if not (free_thin.covers(Point(s)) and free_thin.covers(Point(g))):
+    inner, inner_thin = inner.buffer(slack), inner_thin.buffer(slack)
+    grown_parts = np.asarray(shapely.get_parts(grown), dtype=object)
+    thin_parts = np.asarray(shapely.get_parts(thin), dtype=object)
+    blockers = shapely.STRtree(shapely.buffer(grown_parts, -slack, join_style="mitre"))
+    thin_blockers = shapely.STRtree(shapely.buffer(thin_parts, -slack, join_style="mitre"))
+    ends = shapely.points(np.vstack([s, g]))
+    if not (np.all(shapely.covers(inner_thin, ends)) and not np.any(_hits(thin_blockers, ends))):
         return []
-    corners = []
-    for part in shapely.get_parts(grown):
-        ring = np.asarray(part.exterior.coords)[:-1]
-        corners.append(ring)
+    corners, prev, nxt = _convex_corners(grown_parts[~np.asarray(shapely.is_empty(grown_parts), dtype=bool)])
     if workspace is not None and not inner.is_empty:
-        for part in shapely.get_parts(inner):
-            corners.append(np.asarray(part.exterior.coords)[:-1])
-    nodes = np.vstack([s, g, *corners]) if corners else np.vstack([s, g])
-    keep = np.asarray(shapely.covers(free_thin, shapely.points(nodes)))
+        box_corners = np.asarray(inner.exterior.coords)[:-1]
+        corners = np.vstack([corners, box_corners])
+        prev = np.vstack([prev, np.full_like(box_corners, np.nan)])
+        nxt = np.vstack([nxt, np.full_like(box_corners, np.nan)])
+    nodes = np.vstack([s, g, corners])
+    prev = np.vstack([np.full((2, 2), np.nan), prev])
+    nxt = np.vstack([np.full((2, 2), np.nan), nxt])
+    points = shapely.points(nodes)
+    keep = np.asarray(shapely.covers(inner_thin, points)) & ~_hits(thin_blockers, points)
     keep[:2] = True
-    nodes = nodes[keep]
-    weight = _visibility(nodes, free, free_thin, 2.0 * inflation)
+    nodes, prev, nxt = nodes[keep], prev[keep], nxt[keep]
+    i, j, w = _visibility(nodes, prev, nxt, blockers, thin_blockers, inner, inner_thin, 2.0 * inflation)
+    graph = _Graph.of(nodes.shape[0], i, j, w)
     anchors = np.array([np.asarray(p.representative_point().coords)[0] for p in polygons]).reshape(-1, 2)
+
+    def length(path: list[int]) -> float:
+        return float(np.sum(np.linalg.norm(np.diff(nodes[path], axis=0), axis=1)))
+
     routes: list[Route] = []
     seen: set[tuple[int, ...]] = set()
-    for path in _yen(weight, k_paths):
+    for path in _yen(graph, k_paths, length, deadline):
         pts = nodes[path]
         sig = homotopy_signature(pts, anchors)
         if sig in seen:
             continue
         seen.add(sig)
-        routes.append(Route(pts, float(LineString(pts).length), sig, inflation))
+        routes.append(Route(pts, length(path), sig, inflation))
         if len(routes) >= max_routes:
             break
     return routes

@@ -110,6 +110,10 @@ class SCPOptions:
     max_penalty : float
     deadline : float
         ``time.perf_counter()`` value after which no new iteration starts (inf: none).
+    first_decrease : float
+        Stop at once, as ``'no_gain'``, where the first QP step from a feasible start
+        predicts a decrease below this fraction of ``|f|``: the start is near an optimum
+        already (the planner's finer splines start from the coarser one's).
     """
 
     radius: float | NDArray[np.float64] = 1.0
@@ -120,6 +124,7 @@ class SCPOptions:
     penalty: float = 10.0
     max_penalty: float = 1e4
     deadline: float = float("inf")
+    first_decrease: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -133,7 +138,8 @@ class SCPResult:
     success : bool
         Converged to a feasible point, or stalled at one.
     status : str
-        ``'converged'``, ``'infeasible'`` (stalled at a point that violates rows),
+        ``'converged'``, ``'no_gain'`` (see :attr:`SCPOptions.first_decrease`),
+        ``'infeasible'`` (stalled at a point that violates rows),
         ``'stalled'`` (the box shrank to nothing at a feasible point before the predicted
         decrease fell below the tolerance), ``'max_iter'``, ``'time_limit'`` or
         ``'qp_failed'``.
@@ -305,6 +311,9 @@ def minimize(
         if step.predicted <= opts.tol * (1.0 + abs(m.objective)):
             status = "converged" if feasible else "infeasible"
             break
+        if iterations == 1 and feasible and step.predicted < opts.first_decrease * abs(m.objective):
+            status = "no_gain"
+            break
         trial = local(m.point + step.d)
         ratio = (m.merit(penalty) - trial.merit(penalty)) / step.predicted
         if ratio >= 0.1:
@@ -316,5 +325,5 @@ def minimize(
         if shrink < opts.min_radius:
             status = "stalled" if feasible else "infeasible"
             break
-    ok = status in ("converged", "stalled") and m.violation <= opts.feasibility_tol
+    ok = status in ("converged", "stalled", "no_gain") and m.violation <= opts.feasibility_tol
     return SCPResult(m, ok, status, iterations, qp_time)

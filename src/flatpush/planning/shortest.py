@@ -18,7 +18,7 @@ verification checks; where both lie on the same side of the piece the two agree.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -109,7 +109,9 @@ def solve_shortest(
     out = GeometricResult(
         success=result.success,
         status=result.status,
-        message="shortest path found" if result.success else f"sequential convex programming stopped: {result.status}",
+        message="shortest path found"
+        if result.success
+        else f"sequential convex programming stopped: {result.status}",
         path=path,
         length=path.length,
         iterations=result.iterations,

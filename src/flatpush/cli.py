@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any, NoReturn
 
 import numpy as np
 
-from . import __version__
+from ._version import __version__
 from .errors import FlatpushError, InvalidInputError
 
 if TYPE_CHECKING:

@@ -62,7 +62,7 @@ def _jsonable(value: Any) -> Any:
 
 def plan_to_dict(plan: Plan) -> dict[str, Any]:
     """The JSON document of a plan: status, T, path length, spline, statistics, report, scenario."""
-    from . import __version__
+    from ._version import __version__
 
     out: dict[str, Any] = {
         "flatpush_version": __version__,

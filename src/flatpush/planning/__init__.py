@@ -1,11 +1,35 @@
-"""Planning collision-free, time-optimal pushes: scenarios, routes and the two-step planner."""
+"""Planning collision-free, time-optimal pushes: scenarios, routes, the planner and replanning.
+
+Names load their modules on first use (reading a scenario needs no solver).
+"""
 
 from __future__ import annotations
 
-from .guesses import InitialGuess, initial_guesses
-from .options import PlannerOptions
-from .planner import Plan, plan
-from .scenario import Scenario, default_scenario, load_scenario, parse_scenario
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_attributes
+
+if TYPE_CHECKING:
+    from .guesses import InitialGuess, initial_guesses
+    from .options import PlannerOptions
+    from .planner import Plan, plan
+    from .replan import replan
+    from .scenario import Scenario, default_scenario, load_scenario, parse_scenario
+
+_LAZY = {
+    "InitialGuess": ".guesses",
+    "Plan": ".planner",
+    "PlannerOptions": ".options",
+    "Scenario": ".scenario",
+    "default_scenario": ".scenario",
+    "initial_guesses": ".guesses",
+    "load_scenario": ".scenario",
+    "parse_scenario": ".scenario",
+    "plan": ".planner",
+    "replan": ".replan",
+}
+
+__getattr__ = lazy_attributes(__name__, _LAZY)
 
 __all__ = [
     "InitialGuess",
@@ -17,4 +41,5 @@ __all__ = [
     "load_scenario",
     "parse_scenario",
     "plan",
+    "replan",
 ]

@@ -159,7 +159,7 @@ def _with_heading_leads(
     return np.array(points), arc
 
 
-def _problem(
+def step1_problem(
     scenario: Scenario,
     model: SliderPusher,
     obstacles: Obstacles,
@@ -227,7 +227,7 @@ def _fitted(
     knots = knots_from_route(points, spans, dense=arc)
     n_control = knots.size - DEGREE - 1
     path = BSplinePath(knots, control_points_from_route(points, n_control, knots=knots), DEGREE)
-    problem = _problem(scenario, model, obstacles, n_control, options, margin, n_grid, knots)
+    problem = step1_problem(scenario, model, obstacles, n_control, options, margin, n_grid, knots)
     return InitialGuess(candidate, room, path, problem)
 
 

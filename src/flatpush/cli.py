@@ -93,7 +93,13 @@ def _add_figures(subparsers: argparse._SubParsersAction[_Parser]) -> None:
 EXIT_INFEASIBLE = 3
 
 
-def write_plan_outputs(plan: Plan, outdir: str | Path, animate: bool = False) -> list[Path]:
+#: Resolution of the plots that ``flatpush plan`` writes [dots per inch].
+PLOT_DPI = 100
+
+
+def write_plan_outputs(
+    plan: Plan, outdir: str | Path, animate: bool = False, plots: bool = True
+) -> list[Path]:
     """Write ``trajectory.csv``, ``plan.json``, ``plan.png``, ``profiles.png`` (and ``plan.gif``).
 
     Parameters
@@ -104,6 +110,8 @@ def write_plan_outputs(plan: Plan, outdir: str | Path, animate: bool = False) ->
         Created if missing.
     animate : bool
         Also write the animation ``plan.gif``.
+    plots : bool
+        Write the two PNG plots (and the animation); without, the CSV and the JSON only.
 
     Returns
     -------
@@ -111,7 +119,6 @@ def write_plan_outputs(plan: Plan, outdir: str | Path, animate: bool = False) ->
         The files written.
     """
     from .io import write_plan_json
-    from .plotting import animate_plan, plot_plan, plot_plan_profiles, save_figure
 
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
@@ -119,9 +126,13 @@ def write_plan_outputs(plan: Plan, outdir: str | Path, animate: bool = False) ->
     written = [out / "trajectory.csv", out / "plan.json"]
     plan.trajectory.to_csv(written[0])
     write_plan_json(plan, written[1])
+    if not plots:
+        return written
+    from .plotting import animate_plan, plot_plan, plot_plan_profiles, save_figure
+
     ax = plot_plan(plan)
-    written.append(save_figure(ax.get_figure(), out / "plan.png"))  # type: ignore[arg-type]
-    written.append(save_figure(plot_plan_profiles(plan), out / "profiles.png"))
+    written.append(save_figure(ax.get_figure(), out / "plan.png", dpi=PLOT_DPI))  # type: ignore[arg-type]
+    written.append(save_figure(plot_plan_profiles(plan), out / "profiles.png", dpi=PLOT_DPI))
     if animate:
         written.append(animate_plan(plan, out / "plan.gif"))
     return written
@@ -133,6 +144,7 @@ def _run_plan(
     animate: bool,
     options: PlannerOptions | None = None,
     refine: bool = False,
+    plots: bool = True,
 ) -> int:
     from .planning.planner import plan
 
@@ -143,7 +155,7 @@ def _run_plan(
     if not result.success:
         print(f"error: no feasible plan ({result.status}): {result.message}", file=sys.stderr)
         return EXIT_INFEASIBLE
-    for path in write_plan_outputs(result, output, animate):
+    for path in write_plan_outputs(result, output, animate and plots, plots):
         print(f"wrote {path}")
     print(result.message)
     return EXIT_OK
@@ -154,7 +166,13 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from .planning.planner import PlannerOptions
     from .planning.scenario import load_scenario
 
-    options = PlannerOptions()  # checked before anything is read or printed
+    options = PlannerOptions(method=args.method)  # checked before anything is read or printed
+    if args.time_limit is not None:
+        if not args.time_limit > 0 or not np.isfinite(args.time_limit):
+            raise InvalidInputError(
+                f"--time-limit: expected a finite number of seconds > 0, got {args.time_limit!r}"
+            )
+        options = replace(options, time_limit=args.time_limit)
     if args.refine_levels is not None:
         options = replace(options, refine_levels=args.refine_levels)
     if args.refine_budget is not None:
@@ -163,7 +181,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
         options = replace(options, refine_max_iter=args.refine_iterations)
     scenario = load_scenario(args.scenario)
     print(f"scenario {args.scenario}: {len(scenario.obstacles)} obstacle(s)", flush=True)
-    return _run_plan(scenario, args.output, args.animate, options, args.refine or bool(args.refine_levels))
+    refine = args.refine or bool(args.refine_levels)
+    return _run_plan(scenario, args.output, args.animate, options, refine, plots=not args.no_plots)
 
 
 def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
@@ -176,6 +195,25 @@ def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     parser.add_argument("scenario", metavar="SCENARIO", help="scenario file (.yaml, .yml or .json)")
     parser.add_argument("-o", "--output", metavar="DIR", required=True, help="output directory")
     parser.add_argument("--animate", action="store_true", help="also write plan.gif")
+    parser.add_argument(
+        "--no-plots",
+        action="store_true",
+        help="write trajectory.csv and plan.json only (no PNG plots, no animation)",
+    )
+    parser.add_argument(
+        "--time-limit",
+        metavar="SECONDS",
+        type=float,
+        default=None,
+        help="wall-clock budget of the whole plan; when it runs out, the best verified plan so far, "
+        "or exit 3 with status time_limit (default: PlannerOptions.time_limit)",
+    )
+    parser.add_argument(
+        "--method",
+        choices=("scp", "ipopt"),
+        default="scp",
+        help="solver of the path optimisations: sequential convex programming or IPOPT (default: %(default)s)",
+    )
     parser.add_argument(
         "--refine",
         action="store_true",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -10,7 +11,15 @@ import shapely
 from numpy.typing import NDArray
 from shapely.geometry import Polygon
 
-__all__ = ["ConvexPiece", "Obstacles", "convex_pieces"]
+__all__ = ["ConvexPiece", "Obstacles", "convex_pieces", "polygon_array"]
+
+
+def polygon_array(polygons: Sequence[npt.ArrayLike]) -> NDArray[np.object_]:
+    """shapely Polygons of vertex arrays (any vertex counts), as a numpy object array for
+    shapely's vectorised functions."""
+    out = np.empty(len(polygons), dtype=object)
+    out[:] = [Polygon(np.asarray(v, dtype=np.float64)) for v in polygons]
+    return out
 
 
 @dataclass(frozen=True, eq=False)

@@ -43,7 +43,7 @@ from ..trajectory import Trajectory, trajectory_from_path
 from .geometric import GeometricProblem, GeometricResult, solve_geometric, subdivided
 from .guesses import ROOMS, Candidate, InitialGuess, candidates, has_heading, initial_guess
 from .joint import solve_joint
-from .obstacles import Obstacles
+from .obstacles import Obstacles, polygon_array
 from .options import PlannerOptions
 from .refine import refine_path
 from .scenario import Pose, Scenario
@@ -147,15 +147,19 @@ def _footprint_points(model: SliderPusher, x: float, y: float, heading: NDArray[
 def _pose_problem(name: str, pose: Pose, scenario: Scenario, model: SliderPusher) -> str | None:
     """Why a start or goal pose is infeasible, or None."""
     point = shapely.Point(pose.x, pose.y)
-    for i, vertices in enumerate(scenario.obstacles):
-        if shapely.Polygon(vertices).covers(point):
-            return f"{name} is inside obstacle {i}"
+    polygons = polygon_array(scenario.obstacles)
+    inside = np.flatnonzero(shapely.covers(polygons, point))
+    if inside.size:
+        return f"{name} is inside obstacle {int(inside[0])}"
     headings = np.array([pose.heading]) if pose.heading is not None else np.linspace(-np.pi, np.pi, 73)[:-1]
     sliders, disks = _footprint_points(model, pose.x, pose.y, headings)
     free = np.ones(headings.size, dtype=bool)
     blocking = -1
-    for i, vertices in enumerate(scenario.obstacles):
-        obstacle = shapely.Polygon(vertices)
+    # only obstacles within the footprint's reach (and the clearance) can touch it
+    reach = float(np.hypot(0.5 * model.width, 0.5 * model.length)) + model.alpha + model.pusher_radius
+    near = np.flatnonzero(shapely.distance(polygons, point) < reach + scenario.clearance)
+    for i in near.tolist():
+        obstacle = polygons[i]
         d = np.minimum(signed_distance(sliders, obstacle), signed_distance(disks, obstacle))
         hit = d < scenario.clearance
         if np.any(hit & free) and blocking < 0:
@@ -671,9 +675,10 @@ def plan(
 
     def fail(status: str, message: str, **extra: Any) -> Plan:
         stats["wall_time_total"] = time.perf_counter() - t_start
-        if time.perf_counter() > deadline and status in ("geometric_failed", "timing_failed", "no_route"):
-            status, message = "time_limit", f"the time limit of {opts.time_limit:g} s ran out ({message})"
         return Plan(False, status, message, float("inf"), scenario, stats=stats, **extra)
+
+    def out_of_time(stage: str) -> Plan:
+        return fail("time_limit", f"the time limit of {opts.time_limit:g} s ran out {stage}")
 
     for name, pose, status in (
         ("start", scenario.start, "infeasible_start"),
@@ -692,6 +697,8 @@ def plan(
     say(
         f"routes: {len(found)} homotopy class(es), shortest bound {found[0].bound:.3f} m ({stats['wall_time_routes']:.2f} s)"
     )
+    if time.perf_counter() > deadline:
+        return out_of_time("while finding the routes")
 
     obstacles = Obstacles.from_vertices(list(scenario.obstacles))
     t0 = time.perf_counter()
@@ -729,7 +736,9 @@ def plan(
     stats["geometric_candidates"] = tried
     if not solved:
         stats["wall_time_geometric"] = time.perf_counter() - t0
-        statuses = ", ".join(t["status"] for t in tried) or "none tried"
+        if time.perf_counter() > deadline:
+            return out_of_time("during step 1 (geometric)")
+        statuses = ", ".join(t["status"] for t in tried)
         return fail("geometric_failed", f"step 1 (geometric) failed on every candidate route ({statuses})")
 
     # the shortest path first; where it cannot be timed or repaired, the next shortest
@@ -782,6 +791,8 @@ def plan(
         worst = report.failures[0]
         status = "verification_failed"
         message = f"verification failed: {worst.name} = {worst.worst:.6g} against limit {worst.limit:.6g}"
+        if time.perf_counter() > deadline:  # the repairs were cut short
+            status, message = "time_limit", f"the time limit of {opts.time_limit:g} s ran out; {message}"
     return Plan(
         report.ok,
         status,

@@ -292,9 +292,12 @@ def minimize(
         t0 = time.perf_counter()
         step = _qp_step(m, _hessian(m, warm, lam), penalty, radius0 * shrink, warm)
         qp_time += time.perf_counter() - t0
-        if step is None:
-            status = "qp_failed"
-            break
+        if step is None:  # DAQP failed on this QP (degenerate rows): a smaller box changes it
+            shrink *= 0.25
+            if shrink < opts.min_radius:
+                status = "qp_failed"
+                break
+            continue
         warm, lam = step.active_keys, step.multipliers
         feasible = m.violation <= opts.feasibility_tol
         if penalty < opts.max_penalty:

@@ -22,9 +22,17 @@ from ..geometry import slider_outline
 from ..model import SliderPusher, wrap_angle
 from ..paths import FlatPath
 from ..timing import TimeLaw
+from .obstacles import polygon_array
 from .scenario import Scenario
 
-__all__ = ["Check", "VerificationReport", "obstacle_clearances", "signed_distance", "verify"]
+__all__ = [
+    "Check",
+    "VerificationReport",
+    "least_clearances",
+    "obstacle_clearances",
+    "signed_distance",
+    "verify",
+]
 
 RTOL = 1e-6
 
@@ -157,6 +165,50 @@ def obstacle_clearances(
     return d_slider, d_pusher
 
 
+def least_clearances(
+    model: SliderPusher,
+    obstacles: Sequence[npt.ArrayLike],
+    slider_poses: npt.ArrayLike,
+    pusher_positions: npt.ArrayLike,
+) -> tuple[NDArray[np.float64], NDArray[np.intp], NDArray[np.float64], NDArray[np.intp]]:
+    """The least signed distance of the slider's rectangle and of the pusher's disk to each
+    obstacle over all poses, and the pose where it occurs: the minima of
+    :func:`obstacle_clearances`, from nearest-neighbour queries of an STR-tree of the poses
+    (the exact signed distance over every pose only for an obstacle that a pose overlaps).
+
+    Returns
+    -------
+    slider, slider_at, pusher, pusher_at : ndarray, each shape (n_obstacles,)
+        Least clearances [m] and the indices of their poses.
+    """
+    poses = np.asarray(slider_poses, dtype=np.float64).reshape(-1, 3)
+    centres = np.asarray(pusher_positions, dtype=np.float64).reshape(-1, 2)
+    polygons = polygon_array(obstacles)
+    bodies = (
+        (
+            shapely.polygons(
+                slider_outline(poses[:, 0], poses[:, 1], poses[:, 2], model.width, model.length)
+            ),
+            0.0,
+        ),
+        (shapely.points(centres), model.pusher_radius),
+    )
+    out: list[NDArray[Any]] = []
+    for geoms, radius in bodies:
+        least, at = np.full(polygons.size, np.inf), np.zeros(polygons.size, dtype=np.intp)
+        if polygons.size:
+            (obs, nearest), dist = shapely.STRtree(geoms).query_nearest(
+                polygons, return_distance=True, all_matches=False
+            )
+            least[obs], at[obs] = dist, nearest
+            for i in np.flatnonzero(least <= 0.0):  # overlaps: the depth of each pose
+                depth = signed_distance(geoms, polygons[i])
+                at[i] = int(np.argmin(depth))
+                least[i] = depth[at[i]]
+        out += [least - radius, at]
+    return out[0], out[1], out[2], out[3]
+
+
 def geometry_checks(
     model: SliderPusher, scenario: Scenario, path: FlatPath, tau: NDArray[np.float64]
 ) -> list[Check]:
@@ -169,10 +221,13 @@ def geometry_checks(
     checks = [_check("contact |c|", np.abs(c), tau, model.contact_limit, "max", model.contact_limit)]
     r = model.pusher_radius
     clr = scenario.clearance
-    d_sliders, d_pushers = obstacle_clearances(model, scenario.obstacles, states[:, :3], pusher)
-    for i, (d_slider, d_pusher) in enumerate(zip(d_sliders, d_pushers, strict=True)):
-        checks.append(_check(f"obstacle {i}: slider clearance", d_slider, tau, clr, "min", scale))
-        checks.append(_check(f"obstacle {i}: pusher clearance", d_pusher, tau, clr, "min", scale))
+    slider, slider_at, pushed, pushed_at = least_clearances(model, scenario.obstacles, states[:, :3], pusher)
+    for i in range(len(scenario.obstacles)):
+        for body, least, at in (("slider", slider[i], slider_at[i]), ("pusher", pushed[i], pushed_at[i])):
+            ok = bool(least >= clr - RTOL * scale)
+            checks.append(
+                Check(f"obstacle {i}: {body} clearance", float(least), clr, "min", ok, float(tau[at]))
+            )
     if scenario.workspace is not None:
         w = scenario.workspace
         corners = slider_outline(states[:, 0], states[:, 1], states[:, 2], model.width, model.length)

@@ -243,10 +243,11 @@ def test_tight_guesses_take_a_fallback(name: str) -> None:
     the fallback it then needs (the default step 1 plans from those guesses directly: the
     tight-guess plans above, checked like every other)."""
     lines: list[str] = []
+    # one class, so that its own fallback is the one taken (but where the next class is it)
+    classes = 3 if name == "repair-fails-next-class" else 1
+    options = fp.PlannerOptions(method="ipopt", joint=False, max_candidates=classes)
     with mock.patch.object(guesses_module, "kinked", return_value=False):
-        plan = fp.plan(
-            FEASIBLE[name](), fp.PlannerOptions(method="ipopt", joint=False), progress=lines.append
-        )
+        plan = fp.plan(FEASIBLE[name](), options, progress=lines.append)
     assert plan.success, plan.message
     assert any(TIGHT[name] in line for line in lines), lines
 
@@ -593,7 +594,7 @@ def test_a_sharp_turn_longer_than_a_solved_class_is_not_solved_again() -> None:
     which only lengthen it; not when it is already longer than the shortest path solved."""
     scenario = FEASIBLE["turn-within-one-cell"]()
     model, opts = scenario.model(), fp.PlannerOptions()
-    (candidate,) = guesses_module.candidates(scenario, model, opts)
+    candidate = guesses_module.candidates(scenario, model, opts)[0]
     obstacles = Obstacles.from_vertices(list(scenario.obstacles))
     given_up, _ = planner_module._solve_candidate(scenario, model, obstacles, candidate, opts, longest=1.0)
     assert not given_up.success and given_up.status == "Longer_Than_Given"

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from ._lazy import lazy_attributes
+from ._lazy import lazy_package
 from ._version import __version__
 from .errors import FlatpushError, InfeasibleError, InvalidInputError, SolverError
 
@@ -80,7 +80,7 @@ _LAZY = {
     "trapezoidal_speed": ".timing",
 }
 
-__getattr__ = lazy_attributes(__name__, _LAZY)
+lazy_package(__name__, _LAZY)
 
 __all__ = [
     "INPUT_NAMES",

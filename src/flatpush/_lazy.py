@@ -2,27 +2,49 @@
 
 ``import flatpush`` then costs numpy and little else; scipy, shapely, CasADi and the
 planner load when a name that needs them is first used.
+
+Some names are a function in a module of the same name (``flatpush.simulate``,
+``flatpush.planning.replan``). Importing such a module binds it as the package's
+attribute, which would hide the function; the package keeps the function instead, as an
+eager ``from .simulate import simulate`` does.
 """
 
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable, Mapping
+import sys
+import types
+from collections.abc import Mapping
 from typing import Any
 
-__all__ = ["lazy_attributes"]
+__all__ = ["lazy_package"]
 
 
-def lazy_attributes(package: str, names: Mapping[str, str]) -> Callable[[str], Any]:
-    """A module ``__getattr__`` that imports ``names[name]`` (a module relative to
-    ``package``) when ``name`` is first asked for, and caches it in the package."""
+class _LazyPackage(types.ModuleType):
+    """A package module whose listed names load on first use."""
 
-    def __getattr__(name: str) -> Any:
-        module = names.get(name)
+    _lazy_names: Mapping[str, str]
+
+    def __getattr__(self, name: str) -> Any:
+        module = self._lazy_names.get(name)
         if module is None:
-            raise AttributeError(f"module {package!r} has no attribute {name!r}")
-        value = getattr(importlib.import_module(module, package), name)
-        setattr(importlib.import_module(package), name, value)
+            raise AttributeError(f"module {self.__name__!r} has no attribute {name!r}")
+        value = getattr(importlib.import_module(module, self.__name__), name)
+        super().__setattr__(name, value)
         return value
 
-    return __getattr__
+    def __setattr__(self, name: str, value: Any) -> None:
+        if isinstance(value, types.ModuleType) and self._lazy_names.get(name) == f".{name}":
+            value = getattr(value, name)  # the function, not its module of the same name
+        super().__setattr__(name, value)
+
+    def __dir__(self) -> list[str]:
+        return sorted({*super().__dir__(), *self._lazy_names})
+
+
+def lazy_package(package: str, names: Mapping[str, str]) -> None:
+    """Make ``package`` (already in ``sys.modules``) load ``names[name]``, a module relative
+    to it, when ``name`` is first asked for."""
+    module = sys.modules[package]
+    module.__class__ = _LazyPackage
+    object.__setattr__(module, "_lazy_names", dict(names))

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from .._lazy import lazy_attributes
+from .._lazy import lazy_package
 
 if TYPE_CHECKING:
     from .guesses import InitialGuess, initial_guesses
@@ -29,7 +29,7 @@ _LAZY = {
     "replan": ".replan",
 }
 
-__getattr__ = lazy_attributes(__name__, _LAZY)
+lazy_package(__name__, _LAZY)
 
 __all__ = [
     "InitialGuess",

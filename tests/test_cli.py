@@ -372,3 +372,28 @@ def test_execute_animate_writes_a_gif(tmp_path: Path) -> None:
     gif = out / "execution.gif"
     assert gif.read_bytes()[:6] in (b"GIF87a", b"GIF89a")
     assert gif.stat().st_size > 10_000
+
+
+def test_no_plots_writes_the_csv_and_the_json_only(two_blocks: dict[str, Any], tmp_path: Path) -> None:
+    out = tmp_path / "quiet"
+    code, stdout, err = _run(["plan", str(two_blocks["scenario"]), "-o", str(out), "--no-plots", "--animate"])
+    assert code == 0, err
+    assert sorted(p.name for p in out.iterdir()) == ["plan.json", "trajectory.csv"]
+    assert not list(out.glob("*.png")) and not list(out.glob("*.gif"))
+    doc = json.loads((out / "plan.json").read_text(encoding="utf-8"))
+    assert doc["success"] and doc["T"] > 0
+
+
+@pytest.mark.parametrize("limit", ["0", "-1", "nan", "inf"])
+def test_time_limit_not_positive_exits_2_and_writes_nothing(tmp_path: Path, limit: str) -> None:
+    out = tmp_path / "x"
+    code, _, err = _run(["plan", str(SCENARIOS / "two-blocks.yaml"), "-o", str(out), "--time-limit", limit])
+    assert code == 2 and err.startswith("error: --time-limit: expected a finite number of seconds > 0")
+    assert "Traceback" not in err and not out.exists()
+
+
+def test_a_time_limit_that_runs_out_exits_3_and_writes_nothing(tmp_path: Path) -> None:
+    out = tmp_path / "x"
+    code, _, err = _run(["plan", str(SCENARIOS / "two-blocks.yaml"), "-o", str(out), "--time-limit", "1e-6"])
+    assert code == 3 and "(time_limit)" in err and "time limit of 1e-06 s ran out" in err
+    assert not out.exists()

@@ -1,0 +1,171 @@
+"""The joint stage, the two step-1 methods, replanning, the time limit and large fields.
+
+Every plan here is checked apart from the planner's own report where it matters: the
+geometry with shapely against every obstacle, and the motion against eq. (dk) through the
+planner test suite's helpers (tests/test_planner.py checks every default plan, joint stage
+included, the same way).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+
+import flatpush as fp
+from flatpush.flatness import states_inputs_along_path
+from flatpush.planning.fields import clutter_field, random_field
+from flatpush.planning.replan import moved_start
+from flatpush.planning.scenario import Pose, default_scenario
+from flatpush.planning.verify import least_clearances, obstacle_clearances
+
+SCENARIOS = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
+
+
+def _scenario(name: str) -> fp.Scenario:
+    if name == "default":
+        return default_scenario()
+    if name.startswith("random-"):
+        n = int(name.split("-")[1])
+        return random_field(n, seed=n)
+    return fp.load_scenario(SCENARIOS / f"{name}.yaml")
+
+
+def _min_clearance(plan: fp.Plan, n: int = 4001) -> float:
+    """The least distance of the slider's rectangle and the pusher's disk to any obstacle
+    along the plan's path, from shapely (independent of the planner)."""
+    assert plan.path is not None
+    model = plan.scenario.model()
+    tau = np.linspace(0.0, 1.0, n)
+    states, _ = states_inputs_along_path(model, plan.path.derivatives(tau), np.zeros(n))
+    x, y, th = states[:, 0], states[:, 1], states[:, 2]
+    a, b = 0.5 * model.width, 0.5 * model.length
+    body = np.array([[-a, -b], [a, -b], [a, b], [-a, b]])
+    c, s = np.cos(th)[:, None], np.sin(th)[:, None]
+    corners = np.stack(
+        [x[:, None] + c * body[:, 0] - s * body[:, 1], y[:, None] + s * body[:, 0] + c * body[:, 1]], -1
+    )
+    sliders, centres = shapely.polygons(corners), shapely.points(states[:, 4:6])
+    least = np.inf
+    for vertices in plan.scenario.obstacles:
+        obstacle = shapely.Polygon(vertices)
+        assert not np.any(shapely.intersects(sliders, obstacle))
+        least = min(least, float(np.min(shapely.distance(sliders, obstacle))))
+        least = min(least, float(np.min(shapely.distance(centres, obstacle))) - model.pusher_radius)
+    return least
+
+
+@pytest.fixture(scope="module")
+def two_blocks() -> dict[str, fp.Plan]:
+    scenario = _scenario("two-blocks")
+    return {
+        "two-step": fp.plan(scenario, fp.PlannerOptions(joint=False)),
+        "joint": fp.plan(scenario),
+    }
+
+
+def test_the_joint_stage_is_faster_and_stays_clear(two_blocks: dict[str, fp.Plan]) -> None:
+    two_step, joint = two_blocks["two-step"], two_blocks["joint"]
+    assert two_step.success and joint.success
+    assert joint.T < two_step.T
+    info = joint.stats["joint"]
+    assert info["T_two_step"] == pytest.approx(two_step.T, rel=1e-12)
+    assert info["T"] == pytest.approx(joint.T, rel=1e-12)
+    assert all(level["n_control"] > 8 for level in info["levels"])  # on finer splines
+    scenario = joint.scenario
+    assert _min_clearance(joint) >= scenario.clearance - 1e-6 * 1.0
+    # the pusher's limits on the trajectory, from the flat maps
+    traj = joint.trajectory
+    assert traj is not None
+    assert np.max(np.abs(traj.v_p)) <= scenario.pusher.max_speed * (1 + 1e-6)
+    assert np.max(np.abs(traj.omega_p)) <= scenario.pusher.max_turn_rate * (1 + 1e-6)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("name", "tol"),
+    [("two-blocks", 1e-3), ("default", 1e-3), ("random-8", 1e-3), ("slalom", 1e-2), ("accel-limits", 1e-2)],
+)
+def test_both_step1_methods_give_verified_plans_of_close_durations(name: str, tol: float) -> None:
+    """IPOPT's step 1 and the sequential convex programs' reach the same joint optimum to
+    0.1% where their step-1 paths lie in one basin; on slalom and accel-limits their
+    step-1 optima differ (discretised clearances have many local optima) and the joint
+    optima by up to 1%."""
+    scenario = _scenario(name)
+    scp = fp.plan(scenario)
+    ipopt = fp.plan(scenario, fp.PlannerOptions(method="ipopt"))
+    assert scp.success and ipopt.success
+    assert scp.T == pytest.approx(ipopt.T, rel=tol)
+
+
+def test_a_replan_from_a_moved_start_is_verified_and_no_slower_than_a_cold_plan() -> None:
+    scenario = default_scenario()
+    first = fp.plan(scenario)
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        angle, dist = rng.uniform(0.0, 2.0 * np.pi), rng.uniform(0.01, 0.05) * first.path_length
+        start = (scenario.start.x + dist * np.cos(angle), scenario.start.y + dist * np.sin(angle))
+        again = fp.replan(first, start)
+        assert again.success and again.stats["replan"]["mode"] == "warm"
+        assert again.path is not None
+        np.testing.assert_allclose(again.path(0.0), start, atol=1e-9)
+        assert again.verification is not None and again.verification.ok
+        assert _min_clearance(again) >= scenario.clearance - 1e-6
+        cold = fp.plan(moved_start(scenario, Pose(*start)))
+        assert again.T <= cold.T * (1 + 1e-3)
+
+
+def test_replan_rejects_what_it_cannot_start_from() -> None:
+    scenario = default_scenario()
+    failed = fp.Plan(False, "no_route", "none", float("inf"), scenario)
+    with pytest.raises(fp.InvalidInputError, match="^previous: expected a successful Plan"):
+        fp.replan(failed, (0.0, 0.0))
+    first = fp.plan(scenario, fp.PlannerOptions(joint=False))
+    with pytest.raises(fp.InvalidInputError, match=r"^start: expected a Pose or \(x, y\[, heading\]\)"):
+        fp.replan(first, (1.0,))
+    with pytest.raises(fp.InvalidInputError, match=r"^start\[1\]: expected a finite number"):
+        fp.replan(first, (1.0, float("nan")))
+
+
+def test_a_time_limit_that_runs_out_reports_it() -> None:
+    plan = fp.plan(_scenario("two-blocks"), fp.PlannerOptions(time_limit=1e-6))
+    assert not plan.success and plan.status == "time_limit"
+    assert "time limit of 1e-06 s ran out" in plan.message
+
+
+def test_a_time_limit_that_cuts_the_joint_stage_keeps_the_verified_two_step_plan() -> None:
+    scenario = _scenario("two-blocks")
+    two_step = fp.plan(scenario, fp.PlannerOptions(joint=False))
+    spent = two_step.stats["wall_time_total"]
+    cut = fp.plan(scenario, fp.PlannerOptions(time_limit=spent * 1.05 + 1e-3))
+    assert cut.success and cut.verification is not None and cut.verification.ok
+    assert cut.T <= two_step.T * (1 + 1e-12)
+
+
+def test_least_clearances_are_the_minima_of_every_pose_overlaps_included() -> None:
+    model = fp.SliderPusher(1.0, 0.6, 0.2)
+    obstacles = [
+        np.array([[2.0, -1.0], [3.0, -1.0], [3.0, 1.0], [2.0, 1.0]]),
+        np.array([[-4, 3], [-3, 3], [-3.5, 4.0]]),
+    ]
+    x = np.linspace(0.0, 2.6, 60)  # the last poses run into the first obstacle
+    poses = np.column_stack([x, np.zeros_like(x), np.full_like(x, -np.pi / 2)])
+    pusher = model.pusher_position(np.column_stack([poses, np.zeros_like(x)]))
+    d_slider, d_pusher = obstacle_clearances(model, obstacles, poses, pusher)
+    slider, slider_at, pushed, pushed_at = least_clearances(model, obstacles, poses, pusher)
+    np.testing.assert_allclose(slider, d_slider.min(axis=1), rtol=1e-12)
+    np.testing.assert_allclose(pushed, d_pusher.min(axis=1), rtol=1e-12)
+    assert slider[0] < 0.0  # an overlap, measured by its depth
+    np.testing.assert_array_equal(d_slider[np.arange(2), slider_at], slider)
+    np.testing.assert_array_equal(d_pusher[np.arange(2), pushed_at], pushed)
+
+
+@pytest.mark.slow
+def test_a_field_of_300_small_obstacles_plans_clear_of_every_one() -> None:
+    scenario = clutter_field(300, seed=1)
+    plan = fp.plan(scenario)
+    assert plan.success, plan.message
+    assert _min_clearance(plan) >= scenario.clearance - 1e-6 * 0.3
+    assert plan.stats["joint"]["T"] <= plan.stats["joint"]["T_two_step"]

@@ -376,7 +376,7 @@ def test_execute_animate_writes_a_gif(tmp_path: Path) -> None:
 
 def test_no_plots_writes_the_csv_and_the_json_only(two_blocks: dict[str, Any], tmp_path: Path) -> None:
     out = tmp_path / "quiet"
-    code, stdout, err = _run(["plan", str(two_blocks["scenario"]), "-o", str(out), "--no-plots", "--animate"])
+    code, _, err = _run(["plan", str(two_blocks["scenario"]), "-o", str(out), "--no-plots", "--animate"])
     assert code == 0, err
     assert sorted(p.name for p in out.iterdir()) == ["plan.json", "trajectory.csv"]
     assert not list(out.glob("*.png")) and not list(out.glob("*.gif"))

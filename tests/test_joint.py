@@ -120,7 +120,7 @@ def test_a_replan_from_a_moved_start_is_verified_and_no_slower_than_a_cold_plan(
 def test_replan_rejects_what_it_cannot_start_from() -> None:
     scenario = default_scenario()
     failed = fp.Plan(False, "no_route", "none", float("inf"), scenario)
-    with pytest.raises(fp.InvalidInputError, match="^previous: expected a successful Plan"):
+    with pytest.raises(fp.InvalidInputError, match=r"^previous: expected a successful Plan"):
         fp.replan(failed, (0.0, 0.0))
     first = fp.plan(scenario, fp.PlannerOptions(joint=False))
     with pytest.raises(fp.InvalidInputError, match=r"^start: expected a Pose or \(x, y\[, heading\]\)"):

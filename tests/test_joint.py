@@ -71,7 +71,7 @@ def test_the_joint_stage_is_faster_and_stays_clear(two_blocks: dict[str, fp.Plan
     assert two_step.success and joint.success
     assert joint.T < two_step.T
     info = joint.stats["joint"]
-    assert info["T_two_step"] == pytest.approx(two_step.T, rel=1e-12)
+    assert info["T_start"] >= joint.T  # the start's rough timing
     assert info["T"] == pytest.approx(joint.T, rel=1e-12)
     assert all(level["n_control"] > 8 for level in info["levels"])  # on finer splines
     scenario = joint.scenario
@@ -168,4 +168,4 @@ def test_a_field_of_300_small_obstacles_plans_clear_of_every_one() -> None:
     plan = fp.plan(scenario)
     assert plan.success, plan.message
     assert _min_clearance(plan) >= scenario.clearance - 1e-6 * 0.3
-    assert plan.stats["joint"]["T"] <= plan.stats["joint"]["T_two_step"]
+    assert plan.stats["joint"]["T"] <= plan.stats["joint"]["T_start"]

@@ -77,13 +77,12 @@ NAMES = list(FEASIBLE)
 #: planner's own guesses: the tight-guess plans test its fallbacks, and every check of
 #: their geometry, limits and ends still runs on them.
 REPLAYED = [name for name in NAMES if not name.endswith(", tight guess")]
-#: Open-loop replays of the CSV amplify its linear-hold error. The examples' replays stay
-#: within 1.2e-3 of their paths; the sweep's scenarios were kept for their sharp turns,
-#: which 1001 rows resolve less well: up to 5.7e-3 (turn-within-one-cell, whose push
-#: bursts to speed for about 1 ms between two turns). The exact inputs reproduce them far
-#: better (below).
+#: Open-loop replays of the CSV amplify its linear-hold error (relative to the path's
+#: length). The sweep's scenarios were kept for their sharp turns, which a time-optimal
+#: push takes with the turn rate switching between its bounds: 1001 rows resolve that less
+#: well than the examples' motions. The exact inputs reproduce them far better (below).
 EXAMPLES = ("two-blocks", "slalom", "accel-limits", "default", "random-field-8")
-CSV_REPLAY_TOL = {name: 1e-2 for name in REPLAYED if name not in EXAMPLES}
+CSV_REPLAY_TOL = {name: 2e-2 for name in REPLAYED if name not in EXAMPLES}
 #: The push amplifies the integrator's error too: at rtol 1e-7 the exact inputs reproduce
 #: the examples' states to 1.7e-6 and the sweep's to 2.2e-7-7.9e-6 (repair-fails-next-class),
 #: and all of those to 6.1e-7 at rtol 1e-9 (at four times the cost).

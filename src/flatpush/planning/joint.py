@@ -2,22 +2,27 @@
 
 The two-step method minimises length first and time second; once the turn-rate limit
 binds, a slightly longer path with gentler turns is faster. This stage starts from a
-timed path and minimises the duration over the free control points ``q`` of its spline
-and the slowness ``s = 1 / tau_dot`` at timing nodes together, with every geometric
-constraint of step 1 (:class:`~flatpush.planning.constraints.PathConstraints`).
+timed path and minimises the duration over the free control points ``q`` of its spline,
+with every geometric constraint of step 1
+(:class:`~flatpush.planning.constraints.PathConstraints`).
 
-With ``z = tau_dot^2`` linear in tau between nodes and rest at both ends, a cell's time is
-``h (s_k + s_{k+1}) / 2`` to second order and an end cell's ``2 h s`` (``h s`` without
-acceleration limits, where step 2's graded end cells make the start almost instant). Every
-input is ``tau_dot`` times its unit-rate value (corrections, entry 4), so the velocity
-limits are ``|u_geo(tau_k; q)| <= limit * s_k``: linear in ``s``, and linearised in ``q``
-through the flat maps (:func:`flatpush.flatness.input_expressions` on dual numbers, with
-second derivatives for the QP's curvature). The acceleration of an input ``u = u_geo / s``
-along a cell is ``du/dt = (u_geo' s - u_geo s') / s^3``, with the differences of the
-cell's end values in place of the derivatives.
+Every input is ``tau_dot`` times its unit-rate value ``u_geo`` (corrections, entry 4), so
+under velocity limits alone the fastest timing of a path runs at the largest admissible
+``tau_dot`` everywhere and takes ``T = int max_i |u_geo,i(tau; q)| / limit_i dtau``:
+a function of the path alone, evaluated by the trapezoidal rule on timing nodes, whose
+branches (speed or turn rate) the model follows with exact first and second derivatives
+(:func:`flatpush.flatness.input_expressions` on dual numbers). Where a limit rises between
+nodes more than the rule allows, nodes are added there and the iteration goes on.
+
+With acceleration limits the slowness ``s = 1 / tau_dot`` at the nodes is an unknown too:
+with ``z = tau_dot^2`` linear between nodes and rest at both ends, a cell takes
+``h (s_k + s_{k+1}) / 2`` to second order and an end cell ``2 h s``; the velocity limits read
+``|u_geo(tau_k; q)| <= limit * s_k``, and the acceleration of ``u = u_geo / s`` along a
+cell ``du/dt = (u_geo' s - u_geo s') / s^3``, with the differences of the cell's end values
+in place of the derivatives.
 
 The timing found here only shapes the path: the planner times the result again with the
-exact step 2 and verifies it, and keeps it only where it is faster.
+exact step 2 and verifies it.
 """
 
 from __future__ import annotations
@@ -96,15 +101,16 @@ class _Joint:
         self.node_seeds = np.stack([b @ z for b in basis for z in (cmap.zx, cmap.zy)])
         h = np.diff(nodes)
         self.h = h
-        # the objective's weights of the interior nodes 1..K-1
+        # the slowness formulation's weights of the interior nodes 1..K-1: an end cell,
+        # from rest, takes twice its time at the speed of its inner node
         weights = 0.5 * (h[:-1] + h[1:])
-        end = 2.0 if limits.has_accel_limits else 1.0
-        weights[0] += (end - 0.5) * h[0]
-        weights[-1] += (end - 0.5) * h[-1]
+        weights[0] += 1.5 * h[0]
+        weights[-1] += 1.5 * h[-1]
         self.weights = weights
         self.n_s = weights.size
         self.s_scale = s_scale  # seconds per metre of the geometric rows
-        self.length_weights = 0.5 * (np.concatenate([[0.0], h]) + np.concatenate([h, [0.0]]))
+        #: the trapezoidal rule's weights of every node
+        self.trapezoid = 0.5 * (np.concatenate([[0.0], h]) + np.concatenate([h, [0.0]]))
 
     def split(self, x: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         return x[: self.m], x[self.m :]
@@ -132,7 +138,7 @@ class _Joint:
         d1 = derivs[1]
         s = np.linalg.norm(d1, axis=1)
         u = d1 / s[:, None]
-        ws = self.length_weights / s
+        ws = self.trapezoid / s
         jx, jy = self.node_seeds[2], self.node_seeds[3]
         hxy = jx.T @ ((-ws * u[:, 0] * u[:, 1])[:, None] * jy)
         return (
@@ -238,13 +244,16 @@ class _Joint:
         c = self.constraints
         fp = c.footprint(q)
         inputs, _ = self.inputs(q)
-        lim, w, n = self.limits, self.weights, self.n_s
-        v, om = inputs.values[_V_P, 1:-1], inputs.values[_OMEGA_P, 1:-1]
-        vj, omj = inputs.jacobian[_V_P, 1:-1], inputs.jacobian[_OMEGA_P, 1:-1]
+        # every node, the ends included: the graded end cells of step 2 make the push
+        # reach its limits almost at once, so the time is the integral of the largest ratio
+        lim, w = self.limits, self.trapezoid
+        n = w.size
+        v, om = inputs.values[_V_P], inputs.values[_OMEGA_P]
+        vj, omj = inputs.jacobian[_V_P], inputs.jacobian[_OMEGA_P]
         sign = np.where(om >= 0.0, 1.0, -1.0)
         r_v, r_w = v / lim.max_speed, sign * om / lim.max_turn_rate
         turn = r_w > r_v
-        nodes = np.arange(1, n + 1)
+        nodes = np.arange(n)
         # the objective: the branch of each node
         coef = np.zeros((n, 2))
         coef[:, _V_P] = np.where(turn, 0.0, w / lim.max_speed)
@@ -407,7 +416,7 @@ def solve_joint(
 
 
 #: Rounds of :func:`solve_joint` with timing nodes added where the limits rise between nodes.
-PEAK_ROUNDS = 3
+PEAK_ROUNDS = 6
 
 
 def _underestimated(

@@ -42,14 +42,14 @@ from ..timing import PiecewiseZTimeLaw
 from ..trajectory import Trajectory, trajectory_from_path
 from .geometric import GeometricProblem, GeometricResult, solve_geometric, subdivided
 from .guesses import ROOMS, Candidate, InitialGuess, candidates, has_heading, initial_guess
-from .joint import solve_joint
+from .joint import JointResult, solve_joint
 from .obstacles import Obstacles, polygon_array
 from .options import PlannerOptions
 from .refine import refine_path
 from .scenario import Pose, Scenario
 from .shortest import solve_shortest
 from .timed import Timed, clearance_margin, time_and_verify, timing_limits
-from .timeopt import TimingResult
+from .timeopt import TimingResult, graded_grid, optimal_timing
 from .verify import VerificationReport, signed_distance
 
 __all__ = ["JOINT_GAIN", "Plan", "PlannerOptions", "plan"]
@@ -346,53 +346,112 @@ def _joint_attempt(
     return None
 
 
+def _verified_joint(
+    scenario: Scenario,
+    model: SliderPusher,
+    problem: GeometricProblem,
+    result: JointResult,
+    law: PiecewiseZTimeLaw,
+    opts: PlannerOptions,
+    deadline: float,
+    record: dict[str, Any],
+) -> Timed | None:
+    """A joint stage's path timed and verified; solved again from it with a clearance
+    margin where it dips below the clearance between grid points (up to
+    ``opts.max_repairs`` times). None where no verified path comes out."""
+    margin = 0.0
+    for repair in range(opts.max_repairs + 1):
+        outcome = time_and_verify(scenario, model, result.path, problem, opts.n_timing)
+        if isinstance(outcome, TimingResult):
+            return None
+        record.update(T=outcome.T, verified=outcome.ok, clearance_margin=margin)
+        if outcome.ok:
+            return outcome
+        misses = [c for c in outcome.report.failures if c.kind == "min" and "clearance" in c.name]
+        if not misses or repair == opts.max_repairs or time.perf_counter() > deadline:
+            return None
+        # a minimum-time path runs close to the obstacles: where it dips below the
+        # clearance between grid points, solve again with a margin, from where it got
+        margin = clearance_margin(margin, misses, model)
+        trial = replace(problem, options=replace(problem.options, clearance_margin=margin))
+        result = solve_joint(trial, result.path, timing_limits(scenario), law, deadline=deadline)
+        record["iterations"] = record.get("iterations", 0) + result.iterations
+    return None
+
+
 def _joint_stage(
     scenario: Scenario,
     model: SliderPusher,
-    best: Timed,
+    path: BSplinePath,
+    problem: GeometricProblem,
+    law: PiecewiseZTimeLaw,
     opts: PlannerOptions,
     stats: dict[str, Any],
     say: Progress,
     deadline: float,
-) -> Timed:
-    """The fastest verified plan of the joint stage and the two-step plan ``best``.
+) -> Timed | None:
+    """The joint stage from a step-1 path (on ``problem``'s spline, timed by ``law``): its
+    fastest path, timed exactly and verified; None where none is verified.
 
-    Each level inserts a knot in every span of the best plan's spline and solves the joint
-    stage from it, while the last level shortened the push by :data:`JOINT_GAIN` or more
-    (a smooth spline approaches a bang-bang turn rate only with more knots).
+    Each level inserts a knot in every span of the spline and solves the joint stage from
+    the best path so far, while the last level shortened the push by :data:`JOINT_GAIN` or
+    more (a smooth spline approaches a bang-bang turn rate only with more knots), by the
+    stage's own timing model. Only the fastest path is timed exactly and verified, and the
+    next fastest where it fails.
     """
     t0 = time.perf_counter()
-    info: dict[str, Any] = {"T_two_step": best.T, "levels": []}
+    info: dict[str, Any] = {"T_start": law.T, "levels": []}
     stats["joint"] = info
-    problem = best.problem
+    limits = timing_limits(scenario)
+    found: list[tuple[GeometricProblem, JointResult, dict[str, Any]]] = []
+    T = law.T
     for level in range(1, opts.joint_levels + 1):
         if time.perf_counter() > deadline:
             info["stopped"] = "time_limit"
             break
         problem = subdivided(problem)
-        record: dict[str, Any] = {"level": level, "n_control": problem.n_control}
-        info["levels"].append(record)
-        t1 = time.perf_counter()
         # a finer spline goes on only where its first step promises a tenth of the gain
-        settings = _JointSettings(
-            first_decrease=0.1 * JOINT_GAIN if level > 1 else 0.0, n_timing=opts.n_timing
-        )
-        outcome = _joint_attempt(scenario, model, problem, best, opts, deadline, record, settings)
-        record["wall_time"] = time.perf_counter() - t1
-        verdict = "no verified path" if outcome is None else f"T = {outcome.T:.4f} s, verified"
+        probe = 0.1 * JOINT_GAIN if level > 1 else 0.0
+        t1 = time.perf_counter()
+        result = solve_joint(problem, problem.fit(path), limits, law, deadline=deadline, first_decrease=probe)
+        record: dict[str, Any] = {
+            "level": level,
+            "n_control": problem.n_control,
+            "status": result.status,
+            "iterations": result.iterations,
+            "T_estimate": result.T_estimate,
+            "wall_time": time.perf_counter() - t1,
+        }
+        info["levels"].append(record)
         say(
-            f"joint stage, level {level} ({problem.n_control} control points): {record.get('status')}, "
-            f"{record.get('iterations', 0)} iterations, {verdict} ({record['wall_time']:.2f} s)"
+            f"joint stage, level {level} ({problem.n_control} control points): {result.status}, "
+            f"{result.iterations} iterations, T ~ {result.T_estimate:.4f} s ({record['wall_time']:.2f} s)"
         )
-        if outcome is None or outcome.T >= best.T:
+        if result.status == "no_gain" or not result.T_estimate < T:
             break
-        gain = 1.0 - outcome.T / best.T
-        best = outcome
+        found.append((problem, result, record))
+        gain = 1.0 - result.T_estimate / T
+        path, T = result.path, result.T_estimate
         if gain < JOINT_GAIN:
             break
-    info["T"] = best.T
+    best: Timed | None = None
+    for problem, result, record in reversed(found):  # the fastest first
+        best = _verified_joint(scenario, model, problem, result, law, opts, deadline, record)
+        if best is not None:
+            break
+    info["T"] = None if best is None else best.T
     info["wall_time"] = time.perf_counter() - t0
     return best
+
+
+def _timing_estimate(
+    scenario: Scenario, model: SliderPusher, path: BSplinePath, n_cells: int = 200
+) -> PiecewiseZTimeLaw | None:
+    """The node-wise optimal timing of a path on a coarse grid (no check between the
+    nodes): the joint stage's start."""
+    grid = graded_grid(path, n_cells)
+    result = optimal_timing(model, path, timing_limits(scenario), grid=grid, polish=False)
+    return result.time_law if result.success else None
 
 
 def _scp_refined(
@@ -414,7 +473,7 @@ def _scp_refined(
     """
     t0 = time.perf_counter()
     deadline = min(deadline, t0 + opts.refine_time_limit)
-    two_step = stats.get("joint", {}).get("T_two_step", start.T)
+    two_step = stats.get("joint", {}).get("T_start", start.T)
     info: dict[str, Any] = {"T_two_step": two_step, "T_start": start.T, "used": False, "attempts": []}
     stats["refine"] = info
     n_timing = opts.refine_timing_factor * opts.n_timing
@@ -741,20 +800,37 @@ def plan(
         statuses = ", ".join(t["status"] for t in tried)
         return fail("geometric_failed", f"step 1 (geometric) failed on every candidate route ({statuses})")
 
-    # the shortest path first; where it cannot be timed or repaired, the next shortest
-    first_failure: Plan | None = None
     ordered = sorted(solved, key=lambda r: r[0].length)
-    for i, (geo, guess) in enumerate(ordered):
-        outcome = _timed_and_repaired(scenario, model, opts, geo, guess, t0, stats, say, fail, deadline)
-        if not isinstance(outcome, Plan):
-            break
-        first_failure = first_failure or outcome
-        if i + 1 < len(ordered):
-            say(f"{outcome.message}; trying the next homotopy class")
+    stats["wall_time_geometric"] = time.perf_counter() - t0
+    joint: Timed | None = None
+    if opts.joint:  # from the shortest path, timed roughly: only its result is timed exactly
+        geo, guess = ordered[0]
+        estimate = _timing_estimate(scenario, model, geo.path)
+        if estimate is not None:
+            joint = _joint_stage(
+                scenario, model, geo.path, guess.problem, estimate, opts, stats, say, deadline
+            )
+    if joint is not None:
+        best = joint
+        say(
+            f"step 2 (timing) of the joint path: {best.timing.method}, T = {best.T:.4f} s ({best.wall_time_timing:.2f} s)"
+        )
     else:
-        assert first_failure is not None
-        return first_failure
-    geo, best = outcome
+        # the shortest path first; where it cannot be timed or repaired, the next shortest
+        first_failure: Plan | None = None
+        for i, (geo, guess) in enumerate(ordered):
+            outcome = _timed_and_repaired(scenario, model, opts, geo, guess, t0, stats, say, fail, deadline)
+            if not isinstance(outcome, Plan):
+                break
+            first_failure = first_failure or outcome
+            if i + 1 < len(ordered):
+                say(f"{outcome.message}; trying the next homotopy class")
+        else:
+            assert first_failure is not None
+            return first_failure
+        geo, best = outcome
+    stats["wall_time_timing"] = best.wall_time_timing
+    stats["wall_time_verification"] = best.wall_time_verification
     stats["geometric"] = {
         "status": geo.status,
         "iterations": geo.iterations,
@@ -776,8 +852,6 @@ def plan(
             f"verification: {len(best.report.checks)} checks passed on {best.report.n_geometry_samples} path and "
             f"{best.report.n_time_samples} time samples ({stats['wall_time_verification']:.2f} s)"
         )
-        if opts.joint:
-            best = _joint_stage(scenario, model, best, opts, stats, say, deadline)
         if refine and opts.method == "ipopt":
             best = _refined(scenario, model, best, geo, opts, stats, say)
         elif refine:

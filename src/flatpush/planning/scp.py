@@ -111,9 +111,9 @@ class SCPOptions:
     deadline : float
         ``time.perf_counter()`` value after which no new iteration starts (inf: none).
     first_decrease : float
-        Stop at once, as ``'no_gain'``, where the first QP step from a feasible start
-        predicts a decrease below this fraction of ``|f|``: the start is near an optimum
-        already (the planner's finer splines start from the coarser one's).
+        Stop at once, as ``'no_gain'``, where the first QP step predicts a decrease of the
+        merit below this fraction of ``|f|``: the start is near an optimum already (the
+        planner's finer splines start from the coarser one's).
     """
 
     radius: float | NDArray[np.float64] = 1.0
@@ -284,6 +284,7 @@ def minimize(
     status = "max_iter"
     warm = np.empty(0, dtype=np.int64)  # the last QP's active rows
     lam = np.empty(0)  # and their multipliers
+    first = True  # no step tried yet
     iterations = 0
     for iterations in range(1, opts.max_iter + 1):
         if time.perf_counter() > opts.deadline:
@@ -314,9 +315,10 @@ def minimize(
         if step.predicted <= opts.tol * (1.0 + abs(m.objective)):
             status = "converged" if feasible else "infeasible"
             break
-        if iterations == 1 and feasible and step.predicted < opts.first_decrease * abs(m.objective):
+        if first and step.predicted < opts.first_decrease * abs(m.objective):
             status = "no_gain"
             break
+        first = False
         trial = local(m.point + step.d)
         ratio = (m.merit(penalty) - trial.merit(penalty)) / step.predicted
         if ratio >= 0.1:

@@ -60,7 +60,7 @@ from scipy.linalg import solveh_banded
 
 from .._validate import check_array, check_int, check_positive
 from ..errors import InfeasibleError, InvalidInputError
-from ..flatness import INPUT_NAMES, flat_expressions, states_inputs_along_path
+from ..flatness import INPUT_NAMES, flat_expressions, input_expressions
 from ..model import SliderPusher, wrap_angle
 from ..paths import BSplinePath, FlatPath
 from ..timing import PiecewiseZTimeLaw, cell_durations, piecewise_z
@@ -973,11 +973,14 @@ def limit_ratios(
     """
     if limits.has_accel_limits:
         u, du = unit_rate_inputs(model, path, tau)
-    else:
-        u = states_inputs_along_path(model, path.derivatives(tau), np.ones_like(tau))[1]
+        v_p, omega_p = u[:, 2], u[:, 3]
+    else:  # the inputs alone, without the states
+        d = path.derivatives(tau)
+        expr = input_expressions([(d[k, :, 0], d[k, :, 1]) for k in range(5)], model.beta, model.alpha)
+        v_p, omega_p = expr["v_p"], expr["omega_p"]
     zt = np.interp(tau, grid, z)
     root = np.sqrt(zt)
-    ratios = [np.abs(root * u[:, 2]) / limits.max_speed, np.abs(root * u[:, 3]) / limits.max_turn_rate]
+    ratios = [np.abs(root * v_p) / limits.max_speed, np.abs(root * omega_p) / limits.max_turn_rate]
     if limits.has_accel_limits:
         k = np.clip(np.searchsorted(grid, tau, side="right") - 1, 0, grid.size - 2)
         tau_ddot = 0.5 * (z[k + 1] - z[k]) / (grid[k + 1] - grid[k])

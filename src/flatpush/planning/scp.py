@@ -286,7 +286,8 @@ def minimize(
     lam = np.empty(0)  # and their multipliers
     first = True  # no step tried yet
     iterations = 0
-    for iterations in range(1, opts.max_iter + 1):
+    while iterations < opts.max_iter:
+        iterations += 1
         if time.perf_counter() > opts.deadline:
             status = "time_limit"
             break

@@ -40,8 +40,8 @@ from ..paths import BSplinePath
 from ..timing import PiecewiseZTimeLaw
 from .constraints import KIND, ControlPointMap, PathConstraints, PointOutputs, Rows, Terms
 from .geometric import DEGREE, GeometricProblem, basis_matrices
-from .scp import LocalModel, SCPOptions, minimize
-from .timeopt import TimingLimits
+from .scp import LocalModel, SCPOptions, SCPResult, minimize
+from .timeopt import TimingLimits, graded_grid, optimal_timing
 
 __all__ = ["JointResult", "solve_joint"]
 
@@ -370,13 +370,6 @@ def solve_joint(
     JointResult
     """
     t0 = time.perf_counter()
-    nodes = timing_nodes(problem.tau, per_cell)
-    s_scale = law.T / max(path.length, 1e-300)
-    q = ControlPointMap.of(problem).unknowns(path.control_points)
-    s = np.empty(0)
-    if limits.has_accel_limits:
-        s = _slowness(nodes, law)[1:-1]
-        s = np.where(np.isfinite(s), s, np.max(s[np.isfinite(s)], initial=law.T))
     size = max(problem.model.width, problem.model.length)
     options = SCPOptions(
         radius=0.1 * size,
@@ -386,33 +379,63 @@ def solve_joint(
         deadline=deadline,
         first_decrease=first_decrease,
     )
+    q = ControlPointMap.of(problem).unknowns(path.control_points)
+    s_scale = law.T / max(path.length, 1e-300)
+    # the path's shape under the velocity limits first, the ratios' integral on nodes
+    # refined where the limits rise between them
+    velocity = TimingLimits(limits.max_speed, limits.max_turn_rate)
+    nodes = timing_nodes(problem.tau, per_cell)
     iterations = 0
     for round_ in range(1 + PEAK_ROUNDS):
-        joint = _Joint(problem, path, limits, nodes, s_scale)
+        joint = _Joint(problem, path, velocity, nodes, s_scale)
         opts = replace(
             options, max_iter=max_iter - iterations, first_decrease=first_decrease if round_ == 0 else 0.0
         )
-        if limits.has_accel_limits:
-            radius = np.concatenate([np.full(joint.m, 0.25 * size), 0.5 * s])
-            result = minimize(joint.local, np.concatenate([q, s]), replace(opts, radius=radius))
-        else:
-            result = minimize(joint.branch_local, q, opts)
+        result = minimize(joint.branch_local, q, opts)
         iterations += result.iterations
-        q, s = result.point[: joint.m], result.point[joint.m :]
+        q = result.point
         out = BSplinePath(problem.knots, joint.constraints.map.points(q), DEGREE)
         if result.status == "no_gain":
             break
-        extra = _underestimated(problem.model, out, limits, nodes)
+        extra = _underestimated(problem.model, out, velocity, nodes)
         if extra.size == 0 or iterations >= max_iter or result.status == "time_limit":
             break
-        # the limits rise between nodes there: a node in the middle, and on from here
-        grown = np.union1d(nodes, extra)
-        if s.size:
-            s = np.interp(grown[1:-1], nodes[1:-1], s)
-        nodes = grown
+        nodes = np.union1d(nodes, extra)  # a node in the middle of each, and on from here
+    if limits.has_accel_limits and result.status != "no_gain":
+        # then with the accelerations, the slowness an unknown too, from the path's timing
+        start = optimal_timing(problem.model, out, limits, grid=graded_grid(out, 200), polish=False)
+        if start.time_law is not None:
+            result, out = _with_accelerations(problem, out, limits, start.time_law, s_scale, options)
+            iterations += result.iterations
     return JointResult(
         result.success, result.status, out, result.model.objective, iterations, time.perf_counter() - t0
     )
+
+
+#: QP solves of the joint stage's phase with the accelerations, at most.
+ACCEL_ITERATIONS = 30
+
+
+def _with_accelerations(
+    problem: GeometricProblem,
+    path: BSplinePath,
+    limits: TimingLimits,
+    law: PiecewiseZTimeLaw,
+    s_scale: float,
+    options: SCPOptions,
+) -> tuple[SCPResult, BSplinePath]:
+    """The joint stage with acceleration limits: control points and slowness together,
+    from ``path`` timed by ``law``, for :data:`ACCEL_ITERATIONS` QP solves at most."""
+    nodes = problem.tau
+    s = _slowness(nodes, law)[1:-1]
+    s = np.where(np.isfinite(s), s, np.max(s[np.isfinite(s)], initial=law.T))
+    joint = _Joint(problem, path, limits, nodes, s_scale)
+    q = joint.constraints.map.unknowns(path.control_points)
+    size = max(problem.model.width, problem.model.length)
+    radius = np.concatenate([np.full(joint.m, 0.25 * size), 0.5 * s])
+    opts = replace(options, radius=radius, max_iter=ACCEL_ITERATIONS, first_decrease=0.0)
+    result = minimize(joint.local, np.concatenate([q, s]), opts)
+    return result, BSplinePath(problem.knots, joint.constraints.map.points(result.point[: joint.m]), DEGREE)
 
 
 #: Rounds of :func:`solve_joint` with timing nodes added where the limits rise between nodes.

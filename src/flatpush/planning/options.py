@@ -42,7 +42,8 @@ class PlannerOptions:
     joint_levels : int
         Finer splines the joint stage may go to (a knot inserted in every span each
         time), each from the best plan so far, while the last one gained at least
-        :data:`~flatpush.planning.planner.JOINT_GAIN` of the duration.
+        :data:`~flatpush.planning.planner.JOINT_GAIN` of the duration (one with
+        acceleration limits).
     time_limit : float
         Wall-clock budget of the whole plan [s]. When it runs out, the planner returns the
         best verified plan so far, or fails with status ``'time_limit'``.

@@ -396,7 +396,7 @@ def _joint_stage(
     Each level inserts a knot in every span of the spline and solves the joint stage from
     the best path so far, while the last level shortened the push by :data:`JOINT_GAIN` or
     more (a smooth spline approaches a bang-bang turn rate only with more knots), by the
-    stage's own timing model. Only the fastest path is timed exactly and verified, and the
+    stage's own timing model; with acceleration limits, one level. Only the fastest path is timed exactly and verified, and the
     next fastest where it fails.
     """
     t0 = time.perf_counter()
@@ -405,7 +405,10 @@ def _joint_stage(
     limits = timing_limits(scenario)
     found: list[tuple[GeometricProblem, JointResult, dict[str, Any]]] = []
     T = law.T
-    for level in range(1, opts.joint_levels + 1):
+    # with acceleration limits a finer spline's velocity phase undoes what the coarser
+    # one's acceleration phase found: one level only
+    levels = 1 if limits.has_accel_limits else opts.joint_levels
+    for level in range(1, levels + 1):
         if time.perf_counter() > deadline:
             info["stopped"] = "time_limit"
             break

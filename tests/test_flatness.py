@@ -103,7 +103,7 @@ def test_circle(square_model: fp.SliderPusher, radius: float, speed: float, phas
 
 @pytest.mark.parametrize("heading", [0.5, 2.5, -2.5, -0.5])  # one per quadrant
 def test_theta_s_uses_atan2_in_all_quadrants(heading: float) -> None:
-    """ERRATA 1: theta_s = atan2(-xdot, ydot); the paper's -arctan(xdot / ydot) is off by pi
+    """correction 1: theta_s = atan2(-xdot, ydot); the paper's -arctan(xdot / ydot) is off by pi
     where ydot < 0."""
     m = fp.SliderPusher(1.0, 1.0, 0.2)
     d = _line(heading, 1.3)
@@ -148,7 +148,7 @@ def test_pusher_pose_identities(square_model: fp.SliderPusher) -> None:
 
 
 def test_v_n_where_c_vanishes(square_model: fp.SliderPusher) -> None:
-    """ERRATA 3: v_n = (beta^2 + c^2) |zeta dot| / beta^2 stays finite where c = 0 (the
+    """correction 3: v_n = (beta^2 + c^2) |zeta dot| / beta^2 stays finite where c = 0 (the
     lemniscate's inflection points), where the appendix form (beta^2 + c^2) thetadot / c is 0/0."""
     m = square_model
     p = example_path(2)
@@ -192,7 +192,7 @@ def dense_trajectory() -> tuple[fp.SliderPusher, fp.Trajectory]:
 def test_pusher_velocity_by_finite_differences(
     dense_trajectory: tuple[fp.SliderPusher, fp.Trajectory],
 ) -> None:
-    """ERRATA 2: (xdot_p, ydot_p) = v_p (-sin theta_p, cos theta_p)."""
+    """correction 2: (xdot_p, ydot_p) = v_p (-sin theta_p, cos theta_p)."""
     _, tr = dense_trajectory
     dt = tr.t[1] - tr.t[0]
     vx, vy = _ddt(tr.x_p, dt), _ddt(tr.y_p, dt)
@@ -264,7 +264,7 @@ def test_casadi_form_agrees_with_numpy(rng: np.random.Generator) -> None:
             assert_allclose(got, want, rtol=1e-10, atol=1e-12, err_msg=name)
 
 
-# --- Theorem 2 and ERRATA 4: invariance under reparametrisation ---------------------------
+# --- Theorem 2 and correction 4: invariance under reparametrisation ---------------------------
 
 
 @functools.cache
@@ -339,7 +339,7 @@ def test_time_derivatives_from_path_exact_for_polynomials() -> None:
     assert_allclose(got, want, rtol=1e-9, atol=1e-9)
 
 
-# --- ERRATA 5: derivatives of tau from z = tau_dot^2 ------------------------------------
+# --- correction 5: derivatives of tau from z = tau_dot^2 ------------------------------------
 
 
 def test_tau_derivatives_from_z_against_the_ode() -> None:
@@ -374,7 +374,7 @@ def test_tau_derivatives_from_z_against_the_ode() -> None:
     assert np.max(np.abs(closed[3] - numeric[3])) < 1e-3 * np.max(np.abs(paper - numeric[3]))
 
 
-# --- the example table of ERRATA.md ------------------------------------------------------
+# --- the example table of docs/corrections.md ------------------------------------------------------
 
 # (path, beta) -> ranges of c, v_n, v_p, omega_p; "+-x" means [-x, x]
 EXAMPLE_TABLE = {

@@ -65,7 +65,7 @@ def test_dk_rates_equals_dynamics(square_model: fp.SliderPusher, rng: np.random.
 
 
 def test_dk_follows_from_least_work(square_model: fp.SliderPusher, rng: np.random.Generator) -> None:
-    """ERRATA 'holds as written': (dk) minimises xdot^2 + ydot^2 + beta^2 thetadot^2 subject to
+    """Holds as written (docs/corrections.md): (dk) minimises xdot^2 + ydot^2 + beta^2 thetadot^2 subject to
     the contact constraint d/dt (R(theta) p_c + p_s) = R(theta) u, p_c = (c, -(b/2 + r))."""
     m = square_model
     beta2, alpha = m.beta**2, m.alpha
@@ -101,7 +101,7 @@ def test_model_is_frozen() -> None:
 
 
 def test_alpha_contact_limit_and_minimum_turning_radius() -> None:
-    """ERRATA 6: |c| <= a/2 is |kappa| <= a / (2 beta^2), independent of r and speed."""
+    """correction 6: |c| <= a/2 is |kappa| <= a / (2 beta^2), independent of r and speed."""
     m1 = fp.SliderPusher(1.0, 1.0, 0.2, "uniform")
     m2 = fp.SliderPusher(1.0, 1.0, 0.2, "limit_surface")
     assert m1.alpha == pytest.approx(0.7)
@@ -142,7 +142,7 @@ def test_contact_inputs_inverts_pusher_heading_and_speed(
 def test_pusher_world_velocity_is_rotated_contact_inputs(
     square_model: fp.SliderPusher, rng: np.random.Generator
 ) -> None:
-    """ERRATA 2: the pusher moves along its body y-axis, R(theta_s) (v_t, v_n) = v_p e(theta_p)."""
+    """correction 2: the pusher moves along its body y-axis, R(theta_s) (v_t, v_n) = v_p e(theta_p)."""
     m = square_model
     states, inputs = _random_states_inputs(rng, 30, m)
     th_p = m.pusher_heading(states, inputs)

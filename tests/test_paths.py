@@ -220,7 +220,7 @@ def test_trigonometric_derivatives_against_finite_differences() -> None:
     assert_allclose(p(1.3, 5), ref, atol=1e-12)
 
 
-# --- the figure-eight of the velocity-profile examples (ERRATA 8) -------------------------
+# --- the figure-eight of the velocity-profile examples (correction 8) -------------------------
 
 
 def _corrected_figure_eight(tau: np.ndarray) -> np.ndarray:

@@ -12,7 +12,7 @@ from scipy.integrate import dblquad
 from flatpush.geometry import beta_limit_surface, beta_uniform, rectangle_quadrature
 from flatpush.pressure import beta_from_points, beta_from_pressure, maxent_pressure
 
-# ERRATA "Holds as written": reference values of beta_2, 7 decimals
+# Holds as written (docs/corrections.md): reference values of beta_2, 7 decimals
 BETA2_REFERENCE = [
     (1.0, 1.0, 0.3825979),
     (1.0, 2.0, 0.5932334),
@@ -51,7 +51,7 @@ def test_beta_limit_surface_against_dblquad(a: float, b: float) -> None:
 
 @pytest.mark.parametrize(("a", "b"), SIDES)
 def test_beta_limit_surface_equals_the_papers_two_closed_forms(a: float, b: float) -> None:
-    # ERRATA: the main-text form and the appendix form are the same function
+    # the main-text form and the appendix form are the same function
     d = math.hypot(a, b)
     main = a * a / (12 * b) * math.log((d + b) / a) - b * b / (12 * a) * math.log((d - a) / b) + d / 6
     appendix = (a**3 * math.log((d + b) / a) - b**3 * math.log((d - a) / b) + 2 * d * a * b) / (12 * a * b)
@@ -104,7 +104,7 @@ def test_beta_from_points_discrete() -> None:
     assert beta_from_points(pts, w, "limit_surface") == pytest.approx(1.5, rel=1e-14)
 
 
-# --- ERRATA 7: the ratio beta_1 / beta_2 ------------------------------------------------
+# --- correction 7: the ratio beta_1 / beta_2 ------------------------------------------------
 
 
 def _ratio(a: float, b: float) -> float:

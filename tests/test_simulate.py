@@ -30,7 +30,7 @@ def _states_error(sim: np.ndarray, ref: np.ndarray, size: float) -> np.ndarray:
     return err / np.array([size, size, 1.0, size])
 
 
-# --- round trips (ERRATA: open-loop integration reproduces the flat path) -----------------
+# --- round trips: open-loop integration reproduces the flat path ---------------------------
 
 
 @pytest.mark.parametrize("number", [1, 2, 3])
@@ -77,7 +77,7 @@ def test_round_trip_pusher_inputs(square_model: fp.SliderPusher, exact_inputs: E
 
 def test_round_trip_starting_and_ending_at_rest(exact_inputs: ExactInputs) -> None:
     """A time law of the planner's kind, z = tau_dot^2 piecewise linear with z_0 = z_K = 0: the
-    push starts and ends at rest (ERRATA 10)."""
+    push starts and ends at rest (correction 10)."""
     m = fp.SliderPusher(1.0, 1.0, 0.2, "limit_surface")
     p = example_path(1)
     z = np.concatenate([[0.0], 1.0 + 0.5 * np.sin(np.arange(1, 20)), [0.0]])

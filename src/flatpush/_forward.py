@@ -116,47 +116,59 @@ def jacobian(x: Dual, m: int, n: int) -> NDArray[np.float64]:
 
 class Dual2:
     """Values ``v`` (shape ``(N,)``) with first derivatives ``d`` (shape ``(m, N)``) and
-    second derivatives ``h`` (shape ``(m, m, N)``) with respect to ``m`` seed variables."""
+    second derivatives ``h`` (shape ``(m, m, N)``, or None where they are all zero, as for
+    the seeds) with respect to ``m`` seed variables."""
 
     __slots__ = ("d", "h", "v")
     __array_priority__ = 1000.0
 
-    def __init__(self, v: NDArray[np.float64], d: NDArray[np.float64], h: NDArray[np.float64]) -> None:
+    def __init__(self, v: NDArray[np.float64], d: NDArray[np.float64], h: NDArray[np.float64] | None) -> None:
         self.v = v
         self.d = d
         self.h = h
 
+    def hessian(self) -> NDArray[np.float64]:
+        """``h``, zeros where it is None."""
+        m, n = self.d.shape
+        return np.zeros((m, m, n)) if self.h is None else self.h
+
     def _chain(self, f: NDArray[np.float64], f1: NDArray[np.float64], f2: NDArray[np.float64]) -> Dual2:
         """``g(self)`` for a function with value ``f`` and derivatives ``f1``, ``f2``."""
-        return Dual2(f, self.d * f1, self.h * f1 + _outer(self.d, self.d) * f2)
+        h = _outer(self.d, self.d) * f2
+        if self.h is not None:
+            h += self.h * f1
+        return Dual2(f, self.d * f1, h)
 
     def __add__(self, other: Any) -> Dual2:
         if isinstance(other, Dual2):
-            return Dual2(self.v + other.v, self.d + other.d, self.h + other.h)
+            return Dual2(self.v + other.v, self.d + other.d, _sum(self.h, other.h))
         return Dual2(self.v + other, self.d, self.h)
 
     __radd__ = __add__
 
     def __sub__(self, other: Any) -> Dual2:
         if isinstance(other, Dual2):
-            return Dual2(self.v - other.v, self.d - other.d, self.h - other.h)
+            return Dual2(
+                self.v - other.v, self.d - other.d, _sum(self.h, None if other.h is None else -other.h)
+            )
         return Dual2(self.v - other, self.d, self.h)
 
     def __rsub__(self, other: Any) -> Dual2:
-        return Dual2(other - self.v, -self.d, -self.h)
+        return Dual2(other - self.v, -self.d, None if self.h is None else -self.h)
 
     def __neg__(self) -> Dual2:
-        return Dual2(-self.v, -self.d, -self.h)
+        return Dual2(-self.v, -self.d, None if self.h is None else -self.h)
 
     def __mul__(self, other: Any) -> Dual2:
         if isinstance(other, Dual2):
             cross = _outer(self.d, other.d)
-            return Dual2(
-                self.v * other.v,
-                self.d * other.v + other.d * self.v,
-                self.h * other.v + other.h * self.v + cross + cross.transpose(1, 0, 2),
-            )
-        return Dual2(self.v * other, self.d * other, self.h * other)
+            h = cross + cross.transpose(1, 0, 2)
+            if self.h is not None:
+                h += self.h * other.v
+            if other.h is not None:
+                h += other.h * self.v
+            return Dual2(self.v * other.v, self.d * other.v + other.d * self.v, h)
+        return Dual2(self.v * other, self.d * other, None if self.h is None else self.h * other)
 
     __rmul__ = __mul__
 
@@ -167,7 +179,7 @@ class Dual2:
     def __truediv__(self, other: Any) -> Dual2:
         if isinstance(other, Dual2):
             return self * other.reciprocal()
-        return Dual2(self.v / other, self.d / other, self.h / other)
+        return Dual2(self.v / other, self.d / other, None if self.h is None else self.h / other)
 
     def __rtruediv__(self, other: Any) -> Dual2:
         return self.reciprocal() * other
@@ -176,6 +188,13 @@ class Dual2:
         p2 = self.v ** (exponent - 2.0)
         p1 = p2 * self.v
         return self._chain(p1 * self.v, exponent * p1, exponent * (exponent - 1.0) * p2)
+
+
+def _sum(a: NDArray[np.float64] | None, b: NDArray[np.float64] | None) -> NDArray[np.float64] | None:
+    """``a + b`` where None stands for zeros."""
+    if a is None:
+        return b
+    return a if b is None else a + b
 
 
 def _outer(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -208,13 +227,11 @@ class _Ops2:
         r4 = r2 * r2
         fyy, fxx, fxy = -2.0 * x.v * y.v / r4, 2.0 * x.v * y.v / r4, (y.v * y.v - x.v * x.v) / r4
         d = y.d * fy + x.d * fx
-        h = (
-            y.h * fy
-            + x.h * fx
-            + _outer(y.d, y.d) * fyy
-            + _outer(x.d, x.d) * fxx
-            + (_outer(x.d, y.d) + _outer(y.d, x.d)) * fxy
-        )
+        h = _outer(y.d, y.d) * fyy + _outer(x.d, x.d) * fxx + (_outer(x.d, y.d) + _outer(y.d, x.d)) * fxy
+        if y.h is not None:
+            h += y.h * fy
+        if x.h is not None:
+            h += x.h * fx
         return Dual2(np.arctan2(y.v, x.v), d, h)
 
 
@@ -225,6 +242,4 @@ ops2 = _Ops2()
 def seeded2(columns: NDArray[np.float64]) -> list[Dual2]:
     """Independent variables with second derivatives: one :class:`Dual2` per row of
     ``columns`` (shape ``(m, N)``)."""
-    m, n = columns.shape
-    zero = np.zeros((m, m, n))
-    return [Dual2(x.v, x.d, zero) for x in seeded(columns)]
+    return [Dual2(x.v, x.d, None) for x in seeded(columns)]

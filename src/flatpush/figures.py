@@ -4,7 +4,7 @@
 
 ``beta.png``
     beta_1 and beta_2 against the aspect ratio a/b, scaled by sqrt(ab), and their true
-    ratio (ERRATA 7: 1.067 for a square, up to 1.146 at a/b = 10, limit 2/sqrt(3)).
+    ratio (correction 7: 1.067 for a square, up to 1.146 at a/b = 10, limit 2/sqrt(3)).
 ``open_loop.png``
     Open-loop pushing (paper Fig. ol): the pusher drives straight ahead at constant speed
     until contact is lost, for several a/b and initial contact offsets, with beta_1 (left)
@@ -13,11 +13,11 @@
     Example 1: the three flat paths (a = b = 1, r = 0.2, T = 20 s) in theory beside a noisy
     open-loop simulation of their inputs, and their states and inputs against time.
 ``velocity_profiles.png``, ``velocity_profiles_states.png``
-    Examples 2 and 3: the C3 figure-eight (ERRATA 8) timed by its own coordinate and by
+    Examples 2 and 3: the C3 figure-eight (correction 8) timed by its own coordinate and by
     constant, trapezoidal and curvature-dependent slider speed, all lasting the same T;
     states are warped aliases of each other, inputs are not.
 ``maxent.png``
-    Appendix C: the MaxEnt pressures rho_1 and rho_2 (with ERRATA 9).
+    Appendix C: the MaxEnt pressures rho_1 and rho_2 (with correction 9).
 
 Each ``figure_*`` function returns a matplotlib Figure built without pyplot; matplotlib is
 only touched through :mod:`flatpush.plotting`.
@@ -457,7 +457,7 @@ def figure_velocity_profiles(n_snapshots: int = 16) -> Figure:
     )
     top.legend(handles, labels, loc="outside lower center", ncols=6, fontsize="small")
     top.suptitle(
-        "Path of the velocity-profile examples (ERRATA 8: continuous, C3 B-spline fit), "
+        "Path of the velocity-profile examples (correction 8: continuous, C3 B-spline fit), "
         f"T = {PROFILE_T:g} s for every law; {n_snapshots} snapshots equidistant in time"
     )
     return fig
@@ -489,7 +489,7 @@ def figure_maxent(width: float = 1.0, length: float = 1.0) -> Figure:
     """The MaxEnt pressures rho_1 and rho_2 of appendix C, and their radial profiles.
 
     rho_1 ~ exp(-lambda ||q||^2) gives the least-work model the factor beta_2 of uniform
-    pressure; rho_2 ~ exp(-lambda ||q||) gives the limit-surface model beta_1 (ERRATA 9).
+    pressure; rho_2 ~ exp(-lambda ||q||) gives the limit-surface model beta_1 (correction 9).
 
     Returns
     -------

@@ -1,15 +1,15 @@
 """Differential flatness of the slider-pusher in zeta = (x_s, y_s) (paper section 3, app. D).
 
 Every state and input follows from zeta and its first four derivatives:
-``theta_s = atan2(-xdot, ydot)`` (ERRATA 1), ``c = beta^2 kappa`` with the signed curvature
-``kappa``, ``v_n = (1 + beta^2 kappa^2) |zeta dot|`` (ERRATA 3), ``v_t = cdot + alpha
+``theta_s = atan2(-xdot, ydot)`` (correction 1), ``c = beta^2 kappa`` with the signed curvature
+``kappa``, ``v_n = (1 + beta^2 kappa^2) |zeta dot|`` (correction 3), ``v_t = cdot + alpha
 thetadot``, the pusher pose ``p_s + R(theta_s) (c, -alpha)``,
 ``theta_p = theta_s + atan2(-v_t, v_n)``, ``v_p = sqrt(v_t^2 + v_n^2)`` and
 ``omega_p = thetadot_s + d/dt atan2(-v_t, v_n)``.
 
 The system is driftless, so along a geometric path zeta(tau) every state depends on the path
 alone (Theorem 2) and every input equals ``tau_dot`` times its value at unit rate
-(ERRATA 4). :func:`flat_expressions` is written once for numpy arrays and CasADi symbols.
+(correction 4). :func:`flat_expressions` is written once for numpy arrays and CasADi symbols.
 """
 
 from __future__ import annotations
@@ -203,7 +203,7 @@ def states_inputs_along_path(
     """States and inputs along a geometric path zeta(tau) traversed at rate ``tau_dot``.
 
     The states depend on the path derivatives only; the inputs are ``tau_dot`` times their
-    unit-rate values (ERRATA 4), so the pusher may be at rest (``tau_dot = 0``).
+    unit-rate values (correction 4), so the pusher may be at rest (``tau_dot = 0``).
 
     Parameters
     ----------
@@ -260,7 +260,7 @@ def time_derivatives_from_path(path_derivs: npt.ArrayLike, tau_derivs: npt.Array
 def tau_derivatives_from_z(
     z: npt.ArrayLike, dz: npt.ArrayLike, ddz: npt.ArrayLike, v: npt.ArrayLike
 ) -> NDArray[np.float64]:
-    """Time derivatives of tau from ``z = tau_dot^2`` and its tau-derivatives (ERRATA 5).
+    """Time derivatives of tau from ``z = tau_dot^2`` and its tau-derivatives (correction 5).
 
     ``tau_dot = sqrt(z)``, ``tau_ddot = z'/2``, ``tau_dddot = sqrt(z) z''/2`` and
     ``tau_ddddot = z v/2 + z' z''/4`` with ``v = z'''``.

@@ -364,7 +364,7 @@ def example_path(number: int, T: float = 20.0) -> FlatPath:
 
 
 def figure_eight_path(n_control: int = 40) -> BSplinePath:
-    """The figure-eight of the paper's velocity-profile examples, made C3 (ERRATA 8).
+    """The figure-eight of the paper's velocity-profile examples, made C3 (correction 8).
 
     The paper's curve, corrected to be continuous, is ``(4 cos tau, 2 sin tau + 2)`` for
     tau in [0, 3 pi/2] and ``(4 cos tau, -2 sin tau - 2)`` for tau in [3 pi/2, 3 pi]. Its

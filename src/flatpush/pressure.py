@@ -166,7 +166,7 @@ def maxent_pressure(
     ``kind='least_work'`` gives rho_1 ~ exp(-lambda ||q||^2) with
     ``sqrt(int ||q||^2 rho / F) = beta``; ``kind='limit_surface'`` gives
     rho_2 ~ exp(-lambda ||q||) with ``int ||q|| rho / F = beta`` (paper appendix C, with
-    ERRATA 9). Lambda is found by root bracketing.
+    correction 9). Lambda is found by root bracketing.
 
     Parameters
     ----------

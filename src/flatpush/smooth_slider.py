@@ -4,7 +4,7 @@ The slider's outline is given in polar form ``r(phi)`` about its centroid; the c
 point sits at ``p_c = r(phi) (sin phi, -cos phi)`` in the body frame (``phi = 0`` is the
 middle of the face the rectangle model pushes). The inputs ``(v_t, v_n)`` are the pusher's
 velocity in the frame tangent and normal to the outline at the contact, and the state is
-``(x_s, y_s, theta_s, phi)``. With ``beta_r^2 = (1/A) int r^4/4 dphi`` (ERRATA 9) the model
+``(x_s, y_s, theta_s, phi)``. With ``beta_r^2 = (1/A) int r^4/4 dphi`` (correction 9) the model
 of appendix A reads, with ``D = beta_r^2 (r^2 + r'^2) + r^2 r'^2`` and ``g = sqrt(r^2 + r'^2)``,
 
     xdot     = -beta_r^2 g^2 / D sin(theta + phi + gamma) v_n

@@ -1,6 +1,6 @@
 """Time laws tau(t) along a flat path (paper section 4.2).
 
-By Theorem 2 the states along a path do not depend on how it is timed, and by ERRATA 4 the
+By Theorem 2 the states along a path do not depend on how it is timed, and by correction 4 the
 inputs are ``tau_dot`` times their unit-rate values, so a time law only has to provide
 ``tau(t)`` and ``tau_dot(t)`` on ``[0, T]``. Three kinds cover the paper and the planner:
 

@@ -4,7 +4,7 @@
 path coordinate tau once (states, unit-rate inputs, arc length, curvature, the planned
 rate ``tau_dot`` as a function of tau) and evaluates it by interpolation, so a control
 step costs a few array look-ups. By Theorem 2 the states along the path do not depend
-on the timing, and by ERRATA 4 the inputs are ``tau_dot`` times their unit-rate values:
+on the timing, and by correction 4 the inputs are ``tau_dot`` times their unit-rate values:
 re-timing the path online (a controller moving along it at another rate) only rescales
 the inputs.
 """
@@ -40,7 +40,7 @@ __all__ = ["Reference", "ScaledTimeLaw", "load_plan_dir", "wrap_angle"]
 class ScaledTimeLaw(TimeLaw):
     """A time law run slower by a constant factor: ``tau(t) = law.tau(scale t)``.
 
-    By ERRATA 4 every input scales with ``scale`` and every input rate with ``scale^2``,
+    By correction 4 every input scales with ``scale`` and every input rate with ``scale^2``,
     so a factor below 1 leaves that much margin to the velocity limits (and its square to
     the acceleration limits) for feedback.
     """

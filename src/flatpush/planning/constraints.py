@@ -17,10 +17,10 @@ as the IPOPT formulation of :class:`~flatpush.planning.geometric.GeometricProble
   ten times finer grid;
 * optionally, the tangent rows (:attr:`GeometricOptions.tangent_rows`).
 
-:class:`PathConstraints` evaluates them as rows ``r <= 0`` with their Jacobians, in metres,
-through the footprint formulas of :mod:`flatpush.planning.footprint` evaluated on dual
-numbers. Cells are paired with pieces where they come within the activation distance (an
-STR-tree query), afresh at every point.
+:class:`PathConstraints` evaluates them as rows ``r <= 0`` with their first and second
+derivatives, in metres, through the footprint formulas of
+:mod:`flatpush.planning.footprint` evaluated on dual numbers. Cells are paired with pieces
+where they come within the activation distance, afresh at every point.
 """
 
 from __future__ import annotations
@@ -140,7 +140,7 @@ class PointOutputs:
         return cls(
             np.stack([o.v for o in outputs]),
             np.einsum("osn,snm->onm", grad, used),
-            np.stack([o.h for o in outputs]),
+            np.stack([o.hessian() for o in outputs]),
             used,
         )
 
@@ -343,7 +343,7 @@ class PathConstraints:
                 for p in problem.obstacles.pieces
             ]
         ).reshape(-1, most, 2)
-        self.tree = shapely.STRtree(self.pieces) if self.pieces.size else None
+        self.piece_bounds = shapely.bounds(self.pieces).reshape(-1, 4)  # xmin, ymin, xmax, ymax
         self.gap = problem.separation_gap
         self.activation = problem.options.activation_distance
 
@@ -427,8 +427,12 @@ class PathConstraints:
     def collision_rows(self, fp: FootprintModel) -> Rows:
         """Rows ``n . w + gap - h <= 0`` [m] (``h``: the piece's least ``n . v``) for every
         grid cell near a piece: one line for the slider's corners at both ends of the cell,
-        one for the pusher's two centres, ``r`` further."""
-        if self.tree is None:
+        one for the pusher's two centres, ``r`` further.
+
+        A cell and a piece are near where they come within the activation distance: their
+        bounding boxes first (numpy), then the line of largest margin (shapely).
+        """
+        if not self.pieces.size:
             return Rows.empty(self.m)
         pts, jac = fp.points, fp.points_jac
         corners = np.concatenate([pts[:-1, :4], pts[1:, :4]], axis=1)  # (N - 1, 8, 2)
@@ -439,32 +443,37 @@ class PathConstraints:
         # second) and its outputs' x index
         corner_at, corner_out = np.repeat([0, 1], 4), np.tile(2 * np.arange(4), 2)
         centre_at, centre_out = np.array([0, 1]), np.array([8, 8])
+        r = self.problem.model.pusher_radius
         values, jacs, keys, ats, coefs, pairs = [], [], [], [], [], 0
-        for body, (shapes, points, points_jac, radius, shift, out) in enumerate(
+        for body, (points, points_jac, radius, shift, out) in enumerate(
             (
-                (
-                    shapely.convex_hull(shapely.multipoints(corners)),
-                    corners,
-                    corner_jac,
-                    0.0,
-                    corner_at,
-                    corner_out,
-                ),
-                (
-                    shapely.linestrings(centres),
-                    centres,
-                    centre_jac,
-                    self.problem.model.pusher_radius,
-                    centre_at,
-                    centre_out,
-                ),
+                (corners, corner_jac, 0.0, corner_at, corner_out),
+                (centres, centre_jac, r, centre_at, centre_out),
             )
         ):
-            cell, piece = self.tree.query(shapes, predicate="dwithin", distance=self.activation + radius)
+            reach = radius + self.activation
+            lo, hi = points.min(axis=1) - reach, points.max(axis=1) + reach
+            b = self.piece_bounds
+            near = (
+                (lo[:, None, 0] <= b[None, :, 2])
+                & (hi[:, None, 0] >= b[None, :, 0])
+                & (lo[:, None, 1] <= b[None, :, 3])
+                & (hi[:, None, 1] >= b[None, :, 1])
+            )
+            cell, piece = np.nonzero(near)
+            if cell.size == 0:
+                continue
+            used, index = np.unique(cell, return_inverse=True)
+            if body == 0:
+                shapes = shapely.convex_hull(shapely.multipoints(points[used]))
+            else:
+                shapes = shapely.linestrings(points[used])
+            normal, distance = self._normals(shapes[index], piece, points[cell])
+            close = distance <= reach
+            cell, piece, normal = cell[close], piece[close], normal[close]
             if cell.size == 0:
                 continue
             pairs += int(cell.size)
-            normal = self._normals(shapes[cell], piece, points[cell])
             support = np.min(np.einsum("pvd,pd->pv", self.piece_vertices[piece], normal), axis=1)
             w = np.einsum("pkd,pd->pk", points[cell], normal)
             values.append((w + radius + self.gap - support[:, None]).ravel())
@@ -485,16 +494,18 @@ class PathConstraints:
 
     def _normals(
         self, shapes: NDArray[np.object_], piece: NDArray[np.intp], points: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Unit normals (k, 2) of the lines of largest margin between shapes and pieces,
-        pointing to the piece; where they overlap, from the points' centre to the piece's."""
+        pointing to the piece (where they overlap, from the points' centre to the piece's),
+        and the shapes' distances to the pieces (k,)."""
         ends = shapely.get_coordinates(shapely.shortest_line(shapes, self.pieces[piece])).reshape(-1, 2, 2)
         normal = ends[:, 1] - ends[:, 0]
-        touching = np.linalg.norm(normal, axis=1) < 1e-12
+        distance = np.linalg.norm(normal, axis=1)
+        touching = distance < 1e-12
         if np.any(touching):
             centre = shapely.get_coordinates(shapely.centroid(self.pieces[piece[touching]]))
             normal[touching] = centre - points[touching].mean(axis=1)
-        return normal / np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
+        return normal / np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300), distance
 
     def tangent_rows(self, fp: FootprintModel) -> Rows:
         """The tangent's turn between neighbouring grid points bounded (see

@@ -14,7 +14,7 @@ one (so the hull of two consecutive poses is separated, not only the samples), w
 constrained; :mod:`flatpush.planning.verify` re-checks every obstacle afterwards and the
 planner adds pairs where needed. The workspace's sides are handled alike: the footprint is
 kept inside them only at grid points near them. ``|c| <= a/2`` is the curvature bound of
-ERRATA 6.
+correction 6.
 
 The objective is the path length plus the paper's regularisation ``gamma int |zeta'|^2``
 (normalised by a reference length), evaluated by the trapezoidal rule on the grid.
@@ -423,7 +423,7 @@ class GeometricProblem:
             d = sign * (P[idx, :] - P[other, :])
             add(d[0] * e[1] - d[1] * e[0], 0.0, 0.0)
             add(d[0] * e[0] + d[1] * e[1], 1e-3 * length0, np.inf)
-        # a regular parametrisation and the contact bound |c| <= a/2 (ERRATA 6)
+        # a regular parametrisation and the contact bound |c| <= a/2 (correction 6)
         speeds2 = np.array([0.25 * length0, 2.5 * length0]) ** 2
         if start_speeds:
             start2 = np.sum((basis[1] @ P0) ** 2, axis=1)

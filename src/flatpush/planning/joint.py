@@ -6,7 +6,7 @@ timed path and minimises the duration over the free control points ``q`` of its 
 with every geometric constraint of step 1
 (:class:`~flatpush.planning.constraints.PathConstraints`).
 
-Every input is ``tau_dot`` times its unit-rate value ``u_geo`` (corrections, entry 4), so
+Every input is ``tau_dot`` times its unit-rate value ``u_geo`` (correction 4), so
 under velocity limits alone the fastest timing of a path runs at the largest admissible
 ``tau_dot`` everywhere and takes ``T = int max_i |u_geo,i(tau; q)| / limit_i dtau``:
 a function of the path alone, evaluated by the trapezoidal rule on timing nodes, whose
@@ -235,7 +235,7 @@ class _Joint:
         """The local model at ``q`` under velocity limits alone.
 
         The optimal slowness at a node is then the largest of its limits' ratios
-        ``|u_geo| / limit`` (corrections, entry 4), so T is a sum of maxima of smooth
+        ``|u_geo| / limit`` (correction 4), so T is a sum of maxima of smooth
         functions of ``q``. The model takes the larger one at each node (its branch) as the
         objective, with exact first and second derivatives, and keeps the other below it by
         a row: where the QP brings both to a tie the next model takes either. Its unknowns

@@ -5,7 +5,7 @@ a slightly longer path with gentler turns can be faster. :func:`refine_path` sta
 the two-step solution and minimises the duration over the B-spline control points and the
 path rate ``w = tau_dot`` together, with every step-1 constraint (collisions,
 ``|c| <= a/2``, workspace, end poses) and the pusher's limits expressed through the flat
-maps: ``v_p = w v_p_geo``, ``omega_p = w omega_geo`` (ERRATA 4). The rates live on step
+maps: ``v_p = w v_p_geo``, ``omega_p = w omega_geo`` (correction 4). The rates live on step
 1's grid with its end cells halved towards the ends, and the duration is
 ``T = sum 2 h / (w_k + w_{k+1})``, exact for ``z = w^2`` linear in tau in each cell, both as
 in the exact timing (the cells' durations are variables of the NLP, tied to the rates). The

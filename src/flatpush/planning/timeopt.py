@@ -1,16 +1,16 @@
 """Step 2 of the planner: the fastest timing tau(t) of a given geometric path (paper 4.3).
 
-Every input is ``tau_dot`` times its unit-rate value along the path (ERRATA 4),
+Every input is ``tau_dot`` times its unit-rate value along the path (correction 4),
 ``u(t) = tau_dot u_geo(tau)`` with ``u_geo = (v_t, v_n, v_p, omega_p)`` at ``tau_dot = 1``.
-With ``x = z = tau_dot^2 >= 0`` on the nodes ``tau_0 < ... < tau_K`` (ERRATA 10) and
+With ``x = z = tau_dot^2 >= 0`` on the nodes ``tau_0 < ... < tau_K`` (correction 10) and
 ``z_0 = z_K = 0`` (rest at both ends):
 
 * the velocity limits ``|v_p| <= v_max`` and ``|omega_p| <= w_max`` are pointwise bounds
   ``z_k <= zmax_k = min(v_max^2 / v_p,geo^2, w_max^2 / omega_p,geo^2)``; ``v_n >= 0`` is
-  geometric (``v_n,geo = (1 + beta^2 kappa^2) |zeta'| > 0``, ERRATA 3). The time
+  geometric (``v_n,geo = (1 + beta^2 kappa^2) |zeta'| > 0``, correction 3). The time
   ``T = sum_k 2 h_k / (sqrt z_k + sqrt z_{k+1})`` (exact for ``z`` linear in tau between nodes)
   decreases in every ``z_k``, so ``z = zmax`` (with the end zeros) is the exact optimum of the
-  discretised problem under velocity limits alone (ERRATA 4);
+  discretised problem under velocity limits alone (correction 4);
 * the acceleration limits ``|d v_p / dt| <= a_max``, ``|d omega_p / dt| <= alpha_max`` read
   ``|u g + x g'| <= limit`` with ``u = tau_ddot = z'/2``, ``g`` the unit-rate input and ``g' =
   dg/dtau``: linear in ``(u, x)``. With ``u`` constant on each cell, ``x_{k+1} = x_k + 2 h_k u_k``
@@ -850,7 +850,7 @@ def optimal_timing(
             geo,
         )
     v_n_min = float(np.min(geo[:, INPUT_NAMES.index("v_n")]))
-    if v_n_min < 0.0:  # cannot happen with v_n = (1 + beta^2 kappa^2) |zeta'| (ERRATA 3)
+    if v_n_min < 0.0:  # cannot happen with v_n = (1 + beta^2 kappa^2) |zeta'| (correction 3)
         k = int(np.argmin(geo[:, INPUT_NAMES.index("v_n")]))
         return _failure(
             "requires_pulling",

@@ -62,8 +62,9 @@ def test_second_order_duals_give_the_hessians(key: str) -> None:
             [(s[2 * k], s[2 * k + 1]) for s in [seeded(down)] for k in range(5)], BETA, ALPHA, ops
         )
         fd = (gu[key].d - gd[key].d) / (2 * h)
-        np.testing.assert_allclose(out.h[i], fd, rtol=1e-5, atol=1e-6 * np.abs(fd).max())
-    np.testing.assert_allclose(out.h, out.h.transpose(1, 0, 2), rtol=1e-12, atol=1e-12 * np.abs(out.h).max())
+        np.testing.assert_allclose(out.hessian()[i], fd, rtol=1e-5, atol=1e-6 * np.abs(fd).max())
+    h = out.hessian()
+    np.testing.assert_allclose(h, h.transpose(1, 0, 2), rtol=1e-12, atol=1e-12 * np.abs(h).max())
 
 
 def test_footprint_is_the_flat_maps_pusher_and_contact() -> None:

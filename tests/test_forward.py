@@ -63,8 +63,8 @@ def test_second_order_duals_give_the_hessians(key: str) -> None:
         )
         fd = (gu[key].d - gd[key].d) / (2 * h)
         np.testing.assert_allclose(out.hessian()[i], fd, rtol=1e-5, atol=1e-6 * np.abs(fd).max())
-    h = out.hessian()
-    np.testing.assert_allclose(h, h.transpose(1, 0, 2), rtol=1e-12, atol=1e-12 * np.abs(h).max())
+    hess = out.hessian()
+    np.testing.assert_allclose(hess, hess.transpose(1, 0, 2), rtol=1e-12, atol=1e-12 * np.abs(hess).max())
 
 
 def test_footprint_is_the_flat_maps_pusher_and_contact() -> None:

@@ -10,7 +10,7 @@ kept, so the planner's fallbacks explore different ways around the obstacles.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -101,20 +101,35 @@ def _tangent(
     return ~(sa * sb < 0.0)
 
 
-def _hits(tree: shapely.STRtree, geoms: NDArray[np.object_]) -> NDArray[np.bool_]:
-    """Which of ``geoms`` intersect a geometry of ``tree``."""
-    out = np.zeros(geoms.size, dtype=bool)
-    if geoms.size:
-        out[np.unique(tree.query(geoms, predicate="intersects")[0])] = True
-    return out
+class _Blockers:
+    """The inflated obstacles shrunk by a sliver (edges along their sides pass), for
+    vectorised intersection tests: one prepared geometry where they are few (long edges
+    cross it fast), an STR-tree of them where they are many (short edges touch few)."""
+
+    MANY = 64
+
+    def __init__(self, parts: NDArray[np.object_], slack: float) -> None:
+        shrunk = shapely.buffer(parts, -slack, join_style="mitre")
+        self.tree = shapely.STRtree(shrunk) if shrunk.size > self.MANY else None
+        self.union = shapely.union_all(shrunk)
+        shapely.prepare(self.union)
+
+    def hits(self, geoms: NDArray[np.object_]) -> NDArray[np.bool_]:
+        """Which of ``geoms`` intersect a blocker."""
+        if self.tree is None:
+            return np.asarray(shapely.intersects(self.union, geoms), dtype=bool).reshape(-1)
+        out = np.zeros(np.size(geoms), dtype=bool)
+        if out.size:
+            out[np.unique(self.tree.query(geoms, predicate="intersects")[0])] = True
+        return out
 
 
 def _visibility(
     nodes: NDArray[np.float64],
     prev: NDArray[np.float64],
     nxt: NDArray[np.float64],
-    blockers: shapely.STRtree,
-    thin: shapely.STRtree,
+    blockers: _Blockers,
+    thin: _Blockers,
     inner: object,
     inner_thin: object,
     near: float,
@@ -122,10 +137,9 @@ def _visibility(
     """The visibility edges (i, j, length) among the nodes (start 0, goal 1).
 
     An edge is kept when it leaves both ends tangent to their obstacles, stays inside the
-    workspace region ``inner`` (a box: both ends inside it) and crosses no blocker (the
-    inflated obstacles, shrunk by a sliver so that edges along their sides pass; STR-tree
-    queries). Edges at the start and goal may use the thinner inflation (``thin``,
-    ``inner_thin``) within ``near`` of that end point only.
+    workspace region ``inner`` (a box: both ends inside it) and crosses no blocker
+    (:class:`_Blockers`). Edges at the start and goal may use the thinner inflation
+    (``thin``, ``inner_thin``) within ``near`` of that end point only.
     """
     i, j = _candidate_pairs(nodes)
     keep = _tangent(nodes, prev, nxt, i, j) & _tangent(nodes, prev, nxt, j, i)
@@ -134,32 +148,31 @@ def _visibility(
     ok = np.zeros(i.size, dtype=bool)
     inside = np.asarray(shapely.covers(inner, shapely.points(nodes)))
     mid = np.flatnonzero((i >= 2) & (j >= 2))
-    ok[mid] = inside[i[mid]] & inside[j[mid]] & ~_hits(blockers, segs[mid])
+    ok[mid] = inside[i[mid]] & inside[j[mid]] & ~blockers.hits(segs[mid])
     ends = np.flatnonzero((i < 2) | (j < 2))
     if ends.size:
         end_segs = segs[ends]
-        good = np.asarray(shapely.covers(inner_thin, end_segs)) & ~_hits(thin, end_segs)
+        good = np.asarray(shapely.covers(inner_thin, end_segs)) & ~thin.hits(end_segs)
         # beyond ``near`` of its end point (start or goal) the edge needs the full inflation
         rest = shapely.difference(end_segs, shapely.buffer(shapely.points(nodes[i[ends]]), near))
         far = np.flatnonzero(~np.asarray(shapely.is_empty(rest)))
-        good[far] &= np.asarray(shapely.covers(inner, rest[far])) & ~_hits(blockers, rest[far])
+        good[far] &= np.asarray(shapely.covers(inner, rest[far])) & ~blockers.hits(rest[far])
         ok[ends] = good
     i, j = i[ok], j[ok]
     return i, j, np.linalg.norm(nodes[i] - nodes[j], axis=1)
 
 
-@dataclass(frozen=True, eq=False)
 class _Graph:
-    """An undirected weighted graph on ``n`` nodes, as directed edge arrays both ways."""
+    """An undirected weighted graph on ``n`` nodes, as one CSR matrix of directed edges
+    both ways; banned nodes and edges get infinite weights in a copy of its data."""
 
-    n: int
-    src: NDArray[np.intp]
-    dst: NDArray[np.intp]
-    weight: NDArray[np.float64]
-
-    @classmethod
-    def of(cls, n: int, i: NDArray[np.intp], j: NDArray[np.intp], w: NDArray[np.float64]) -> _Graph:
-        return cls(n, np.concatenate([i, j]), np.concatenate([j, i]), np.concatenate([w, w]))
+    def __init__(self, n: int, i: NDArray[np.intp], j: NDArray[np.intp], w: NDArray[np.float64]) -> None:
+        self.n = n
+        self.csr = csr_array(
+            (np.concatenate([w, w]), (np.concatenate([i, j]), np.concatenate([j, i]))), shape=(n, n)
+        )
+        self.csr.sort_indices()
+        self.rows = np.repeat(np.arange(n), np.diff(self.csr.indptr))
 
     def shortest(
         self,
@@ -170,15 +183,17 @@ class _Graph:
     ) -> list[int] | None:
         """The shortest path from ``a`` to ``b`` (Dijkstra, scipy) avoiding some nodes and
         directed edges; None where there is none."""
-        keep = np.ones(self.src.size, dtype=bool)
-        if banned_nodes:
-            banned = np.zeros(self.n, dtype=bool)
-            banned[banned_nodes] = True
-            keep &= ~banned[self.src] & ~banned[self.dst]
-        if banned_edges:
-            codes = np.array([u * self.n + v for u, v in banned_edges], dtype=np.int64)
-            keep &= ~np.isin(self.src.astype(np.int64) * self.n + self.dst, codes)
-        graph = csr_array((self.weight[keep], (self.src[keep], self.dst[keep])), shape=(self.n, self.n))
+        graph = self.csr
+        if banned_nodes or banned_edges:
+            data = graph.data.copy()
+            if banned_nodes:
+                banned = np.zeros(self.n, dtype=bool)
+                banned[banned_nodes] = True
+                data[banned[self.rows] | banned[graph.indices]] = np.inf
+            for u, v in banned_edges or ():
+                lo, hi = graph.indptr[u], graph.indptr[u + 1]
+                data[lo + np.searchsorted(graph.indices[lo:hi], v)] = np.inf
+            graph = csr_array((data, graph.indices, graph.indptr), shape=graph.shape)
         dist, pred = dijkstra(graph, directed=True, indices=a, return_predecessors=True)
         if not np.isfinite(dist[b]):
             return None
@@ -188,13 +203,15 @@ class _Graph:
         return path[::-1]
 
 
-def _yen(graph: _Graph, k: int, length: Callable[[list[int]], float], deadline: float) -> list[list[int]]:
-    """Up to ``k`` shortest loopless paths from node 0 to node 1 (Yen's algorithm), as many
-    as there are before ``deadline`` (a ``time.perf_counter()`` value)."""
+def _yen(graph: _Graph, k: int, length: Callable[[list[int]], float], deadline: float) -> Iterator[list[int]]:
+    """The shortest loopless paths from node 0 to node 1 in order (Yen's algorithm), up to
+    ``k`` of them, as many as there are before ``deadline`` (a ``time.perf_counter()``
+    value); each is found when the caller asks for it."""
     first = graph.shortest(0, 1)
     if first is None:
-        return []
+        return
     found = [first]
+    yield first
     pending: list[tuple[float, list[int]]] = []
     while len(found) < k and time.perf_counter() < deadline:
         last = found[-1]
@@ -208,10 +225,10 @@ def _yen(graph: _Graph, k: int, length: Callable[[list[int]], float], deadline: 
             if all(cand != q for _, q in pending) and cand not in found:
                 pending.append((length(cand), cand))
         if not pending:
-            break
+            return
         pending.sort(key=lambda item: item[0])
         found.append(pending.pop(0)[1])
-    return found
+        yield found[-1]
 
 
 def _convex_corners(
@@ -251,9 +268,8 @@ def visibility_routes(
 
     The nodes of the visibility graph are the start, the goal, the convex corners of the
     inflated obstacles (merged where they overlap) and the workspace's corners; the edges
-    are tested in few vectorised queries of an STR-tree of the obstacles
-    (:func:`_visibility`), among every pair of nodes, or beyond :data:`ALL_PAIRS` nodes
-    each node's :data:`NEIGHBOURS` nearest.
+    are tested in a few vectorised calls (:func:`_visibility`), among every pair of nodes,
+    or beyond :data:`ALL_PAIRS` nodes each node's :data:`NEIGHBOURS` nearest.
 
     Parameters
     ----------
@@ -301,10 +317,9 @@ def visibility_routes(
     inner, inner_thin = inner.buffer(slack), inner_thin.buffer(slack)
     grown_parts = np.asarray(shapely.get_parts(grown), dtype=object)
     thin_parts = np.asarray(shapely.get_parts(thin), dtype=object)
-    blockers = shapely.STRtree(shapely.buffer(grown_parts, -slack, join_style="mitre"))
-    thin_blockers = shapely.STRtree(shapely.buffer(thin_parts, -slack, join_style="mitre"))
+    blockers, thin_blockers = _Blockers(grown_parts, slack), _Blockers(thin_parts, slack)
     ends = shapely.points(np.vstack([s, g]))
-    if not (np.all(shapely.covers(inner_thin, ends)) and not np.any(_hits(thin_blockers, ends))):
+    if not (np.all(shapely.covers(inner_thin, ends)) and not np.any(thin_blockers.hits(ends))):
         return []
     corners, prev, nxt = _convex_corners(grown_parts[~np.asarray(shapely.is_empty(grown_parts), dtype=bool)])
     if workspace is not None and not inner.is_empty:
@@ -316,11 +331,11 @@ def visibility_routes(
     prev = np.vstack([np.full((2, 2), np.nan), prev])
     nxt = np.vstack([np.full((2, 2), np.nan), nxt])
     points = shapely.points(nodes)
-    keep = np.asarray(shapely.covers(inner_thin, points)) & ~_hits(thin_blockers, points)
+    keep = np.asarray(shapely.covers(inner_thin, points)) & ~thin_blockers.hits(points)
     keep[:2] = True
     nodes, prev, nxt = nodes[keep], prev[keep], nxt[keep]
     i, j, w = _visibility(nodes, prev, nxt, blockers, thin_blockers, inner, inner_thin, 2.0 * inflation)
-    graph = _Graph.of(nodes.shape[0], i, j, w)
+    graph = _Graph(nodes.shape[0], i, j, w)
     anchors = np.array([np.asarray(p.representative_point().coords)[0] for p in polygons]).reshape(-1, 2)
 
     def length(path: list[int]) -> float:

@@ -278,7 +278,7 @@ def _excess(a: float, b: float) -> str:
 
 
 def _refine_iterations(result: Plan) -> int:
-    """IPOPT iterations of a refined plan's attempts, all levels together."""
+    """Iterations (QP solves) of a refined plan's attempts, all levels together."""
     return sum(int(a["iterations"]) for a in refine_attempts(result))
 
 
@@ -305,12 +305,12 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
         "(SLSQP: one run); ratios are flatpush / peer, so a wall-time ratio below 1 means "
         "flatpush is faster and a T ratio above 1 means flatpush's push is slower.",
         "",
-        "### Whole plan: flatpush (two steps) against direct transcription",
+        "### Whole plan: flatpush (its default pipeline, joint stage included) against direct transcription",
         "",
     ]
     head = "| scenario | obstacles | flatpush ok | direct ok | flatpush wall [s] | direct wall [s] | wall ratio | flatpush T [s] | direct T [s] | T ratio | flatpush L [m] | direct L [m] | direct N x RK4 steps |"
     if REFINE:
-        head += " refined ok | refined wall [s] | refined IPOPT iterations | refined T [s] | T two-step / refined | T refined / direct - 1 |"
+        head += " refined ok | refined wall [s] | refined iterations | refined T [s] | T plan / refined | T refined / direct - 1 |"
     lines += [head, "|" + "---|" * (head.count("|") - 1)]
     for r in rows:
         p, d = r.flat.result, r.direct.result
@@ -345,10 +345,10 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
     if REFINE and EXTRA_LEVELS >= 0:
         defaults = PlannerOptions()
         lines += [
-            "The refinement above uses the planner's defaults: after the refinement on step 1's spline, a knot",
-            "is inserted in every span and the refinement runs again from the best plan, up to",
-            f"{defaults.refine_levels} times while it improves and the budgets last ({defaults.refine_max_iter} IPOPT iterations,",
-            f"{defaults.refine_time_limit:g} s). Here it is run once with",
+            "The refinement above uses the planner's defaults: from the plan's spline, then with a knot",
+            "inserted in every span, the refinement runs again from the best plan, up to",
+            f"{defaults.refine_levels} times while it improves and the budget lasts",
+            f"({defaults.refine_time_limit:g} s). Here it is run once with",
             f"`PlannerOptions(refine_levels={EXTRA_LEVELS})`. 'Levels run' counts the finer splines tried;",
             "'control points' is the finest spline's count.",
             "",

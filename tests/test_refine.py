@@ -12,7 +12,8 @@ import shapely
 
 import flatpush as fp
 from flatpush.geometry import slider_outline
-from flatpush.planning import PlannerOptions, planner
+from flatpush.planning import PlannerOptions
+from flatpush.planning import refine as refine_module
 from flatpush.planning.fields import random_field
 from flatpush.planning.geometric import GeometricProblem
 from flatpush.planning.obstacles import Obstacles
@@ -394,7 +395,7 @@ def test_a_first_level_that_does_not_improve_is_tried_again_from_the_node_wise_r
     down between the nodes), and the plan stays verified and no slower."""
     two_step, _ = plans
     laws = []
-    real = planner.refine_path
+    real = refine_module.refine_path
 
     def first_fails(problem: Any, path: Any, law: Any, *args: Any, **kwargs: Any) -> Any:
         laws.append(law)
@@ -402,7 +403,7 @@ def test_a_first_level_that_does_not_improve_is_tried_again_from_the_node_wise_r
             return RefineResult(False, "Restoration_Failed", path, np.inf, 5, 0.0)
         return real(problem, path, law, *args, **kwargs)
 
-    monkeypatch.setattr(planner, "refine_path", first_fails)
+    monkeypatch.setattr(refine_module, "refine_path", first_fails)
     refined = fp.plan(two_step.scenario, replace(IPOPT, refine_levels=0), refine=True)
     attempts = refined.stats["refine"]["attempts"]
     assert [(a["level"], a["start_rates"]) for a in attempts] == [(0, "plan"), (0, "node-wise")]

@@ -24,9 +24,8 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import casadi as ca
 import numpy as np
 import numpy.typing as npt
 import shapely
@@ -38,6 +37,9 @@ from scipy.sparse import csc_matrix
 from ..model import SliderPusher
 from ..paths import BSplinePath, clamped_uniform_knots
 from .obstacles import Obstacles
+
+if TYPE_CHECKING:
+    import casadi as ca
 
 __all__ = [
     "GeometricOptions",
@@ -374,6 +376,8 @@ class GeometricProblem:
         -------
         GeometricNLP
         """
+        import casadi as ca  # only this formulation needs CasADi: loaded on first use
+
         model, opts = self.model, self.options
         P0 = np.asarray(initial_control_points, dtype=np.float64)
         H0 = self._hyperplanes(P0, pairs) if hyperplanes is None else hyperplanes
@@ -500,6 +504,8 @@ class GeometricProblem:
     ) -> tuple[GeometricResult, NDArray[np.float64]]:
         """Solve the NLP from an initial guess, stopping at ``deadline`` (a
         ``time.perf_counter()`` value); returns the result and the lines found."""
+        import casadi as ca
+
         t0 = time.perf_counter()
         nlp = self.build(initial_control_points, pairs, hyperplanes)
         options = ipopt_options(self.options.max_iter)

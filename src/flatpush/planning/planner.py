@@ -45,7 +45,6 @@ from .guesses import ROOMS, Candidate, InitialGuess, candidates, has_heading, in
 from .joint import JointResult, solve_joint
 from .obstacles import Obstacles, polygon_array
 from .options import PlannerOptions
-from .refine import refine_path
 from .scenario import Pose, Scenario
 from .shortest import solve_shortest
 from .timed import Timed, clearance_margin, time_and_verify, timing_limits
@@ -537,6 +536,8 @@ def _refined(
     it, on its spline and within the iterations that found it, drops the separating
     lines' extra gap (``GeometricOptions.lean_lines``).
     """
+    from . import refine  # CasADi and IPOPT: loaded on first use
+
     limits = timing_limits(scenario)
     problem, law = two_step.problem, two_step.law
     t0 = time.perf_counter()
@@ -582,7 +583,7 @@ def _refined(
             iterations_left = min(opts.refine_max_iter - used, max_iter)
             if left <= 0.0 or iterations_left <= 0:
                 return
-            ref = refine_path(
+            ref = refine.refine_path(
                 replace(problem, options=replace(problem.options, clearance_margin=margin)),
                 start,
                 rates,

@@ -35,8 +35,9 @@ Constraints hold at the nodes only. Between nodes ``z`` is linear but ``v_p,geo^
 the limits may be exceeded by O(h^2); :func:`check_timing` measures that on a finer grid so a
 caller can refine the grid where needed.
 
-The rates ``g'`` come from exact differentiation (CasADi ``jtimes``) of
-:func:`flatpush.flatness.flat_expressions`; ``omega_p`` depends on ``zeta''''``, so ``g'`` needs
+The rates ``g'`` come from exact forward differentiation (dual numbers,
+:mod:`flatpush._forward`) of :func:`flatpush.flatness.input_expressions` along the path;
+``omega_p`` depends on ``zeta''''``, so ``g'`` needs
 the fifth path derivative. A degree-5 :class:`~flatpush.paths.BSplinePath` has a piecewise
 constant fifth derivative that jumps at the knots: a constraint of the cell that starts at a
 node uses the right limit, one of the cell that ends at the node the left limit, both exact.
@@ -48,16 +49,16 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import cache
 from typing import Any, Literal
 
-import casadi
 import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 from scipy.interpolate import BSpline
 from scipy.linalg import solveh_banded
 
+from .._forward import Dual
+from .._forward import ops as dual_ops
 from .._validate import check_array, check_int, check_positive
 from ..errors import InfeasibleError, InvalidInputError
 from ..flatness import INPUT_NAMES, flat_expressions, input_expressions
@@ -255,22 +256,6 @@ class TimingCheck:
 # unit-rate inputs and their tau-derivatives
 
 
-@cache
-def _input_rate_function() -> casadi.Function:
-    """``(D, beta, alpha) -> d u_geo / d tau``, D = [zeta, zeta', ..., zeta'''''] as 2 x 6.
-
-    Exact forward differentiation of :func:`flat_expressions`: ``d/dtau f(zeta, ..., zeta'''')
-    = sum_k (df / d zeta^(k)) zeta^(k+1)``.
-    """
-    d = casadi.SX.sym("d", 2, 6)
-    beta: Any = casadi.SX.sym("beta")  # flat_expressions takes floats or symbols alike
-    alpha: Any = casadi.SX.sym("alpha")
-    expr = flat_expressions([(d[0, k], d[1, k]) for k in range(5)], beta, alpha, ops=casadi)
-    u = casadi.vertcat(*(expr[name] for name in INPUT_NAMES))
-    du = casadi.jtimes(u, casadi.vec(d[:, :5]), casadi.vec(d[:, 1:]))
-    return casadi.Function("unit_input_rates", [d, beta, alpha], [du])
-
-
 def _speed_problem(derivs: NDArray[np.float64]) -> int | None:
     """Index of the first sample where |zeta'| vanishes (relative 1e-10), or None."""
     speed = np.hypot(derivs[1, :, 0], derivs[1, :, 1])
@@ -287,13 +272,15 @@ def _stack_inputs(expr: dict[str, Any]) -> NDArray[np.float64]:
 
 
 def _input_rates(model: SliderPusher, derivs: NDArray[np.float64]) -> NDArray[np.float64]:
-    """d u_geo / d tau from derivs of shape (6, n, 2), shape (n, 4)."""
+    """d u_geo / d tau from derivs of shape (6, n, 2), shape (n, 4): the derivative of
+    :func:`~flatpush.flatness.input_expressions` along the path, ``sum_k (du / d zeta^(k))
+    zeta^(k+1)``, by forward differentiation with that one direction."""
     n = derivs.shape[1]
     if n == 0:
         return np.zeros((0, 4))
-    blocks = np.ascontiguousarray(derivs.transpose(2, 1, 0)).reshape(2, 6 * n)
-    out = _input_rate_function()(blocks, model.beta, model.alpha)
-    return np.asarray(out, dtype=np.float64).reshape(4, n).T
+    along = [(Dual(derivs[k, :, 0], derivs[k + 1, None, :, 0]), Dual(derivs[k, :, 1], derivs[k + 1, None, :, 1])) for k in range(5)]
+    expr = input_expressions(along, model.beta, model.alpha, dual_ops)
+    return np.column_stack([expr[name].d[0] for name in INPUT_NAMES])
 
 
 def _fifth_left(path: FlatPath, tau: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -316,8 +303,8 @@ def unit_rate_inputs(
     """Inputs at unit rate ``tau_dot = 1`` along a path, and their derivatives in tau.
 
     ``u_geo`` equals ``states_inputs_along_path(model, path.derivatives(tau), 1.0)[1]``; the
-    rates ``du_geo = d u_geo / d tau`` are exact (CasADi differentiation of
-    :func:`~flatpush.flatness.flat_expressions`) and use ``zeta'''''``. With them,
+    rates ``du_geo = d u_geo / d tau`` are exact (forward differentiation of
+    :func:`~flatpush.flatness.input_expressions`) and use ``zeta'''''``. With them,
     ``d u / dt = tau_ddot u_geo + tau_dot^2 du_geo``.
 
     Parameters

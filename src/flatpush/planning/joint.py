@@ -372,7 +372,7 @@ def solve_joint(
     t0 = time.perf_counter()
     size = max(problem.model.width, problem.model.length)
     options = SCPOptions(
-        radius=0.1 * size,
+        radius=START_RADIUS * size,
         max_iter=max_iter,
         tol=tol,
         feasibility_tol=1e-7 * law.T,
@@ -386,14 +386,20 @@ def solve_joint(
     velocity = TimingLimits(limits.max_speed, limits.max_turn_rate)
     nodes = timing_nodes(problem.tau, per_cell)
     iterations = 0
+    radius: float | NDArray[np.float64] = options.radius
     for round_ in range(1 + PEAK_ROUNDS):
         joint = _Joint(problem, path, velocity, nodes, s_scale)
         opts = replace(
-            options, max_iter=max_iter - iterations, first_decrease=first_decrease if round_ == 0 else 0.0
+            options,
+            radius=radius,
+            max_iter=max_iter - iterations,
+            first_decrease=first_decrease if round_ == 0 else 0.0,
         )
         result = minimize(joint.branch_local, q, opts)
         iterations += result.iterations
         q = result.point
+        # the next round goes on from about the last round's trust region
+        radius = np.clip(4.0 * result.radius, 1e-3 * START_RADIUS * size, START_RADIUS * size)
         out = BSplinePath(problem.knots, joint.constraints.map.points(q), DEGREE)
         if result.status == "no_gain":
             break
@@ -411,6 +417,10 @@ def solve_joint(
         result.success, result.status, out, result.model.objective, iterations, time.perf_counter() - t0
     )
 
+
+#: The joint stage's first trust region, relative to the slider's larger side: the turn
+#: rate, from the path's fourth derivative, changes fast with the control points.
+START_RADIUS = 0.05
 
 #: QP solves of the joint stage's phase with the accelerations, at most.
 ACCEL_ITERATIONS = 30

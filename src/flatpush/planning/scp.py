@@ -147,6 +147,8 @@ class SCPResult:
         QP solves.
     qp_time : float
         Seconds spent in the QP solver.
+    radius : ndarray
+        The trust region's half-widths at the end (where a continuation may start).
     """
 
     model: LocalModel
@@ -154,6 +156,7 @@ class SCPResult:
     status: str
     iterations: int
     qp_time: float
+    radius: NDArray[np.float64]
 
     @property
     def point(self) -> NDArray[np.float64]:
@@ -332,4 +335,4 @@ def minimize(
             status = "stalled" if feasible else "infeasible"
             break
     ok = status in ("converged", "stalled", "no_gain") and m.violation <= opts.feasibility_tol
-    return SCPResult(m, ok, status, iterations, qp_time)
+    return SCPResult(m, ok, status, iterations, qp_time, radius0 * shrink)

@@ -18,6 +18,7 @@ the planner's verification); the table of every seed's two-step and refined T go
 from __future__ import annotations
 
 import argparse
+import json
 import platform
 import subprocess
 import sys
@@ -170,6 +171,12 @@ def main() -> None:
     parser.add_argument("--first", type=int, default=0, help="first seed")
     parser.add_argument("--refine", action="store_true", help="plan with refine=True and check each plan")
     parser.add_argument("--output", type=Path, default=RESULTS)
+    parser.add_argument(
+        "--compare",
+        type=Path,
+        default=None,
+        help="a sweep.json of another run over the same seeds: report the change of T against it",
+    )
     args = parser.parse_args()
     args.output.mkdir(parents=True, exist_ok=True)
     rows, refined = [], []
@@ -187,7 +194,7 @@ def main() -> None:
                 flush=True,
             )
             continue
-        rows.append((seed, result.status, wall, len(data["obstacles"]), result.message))
+        rows.append((seed, result.status, wall, len(data["obstacles"]), result.message, result.T))
         print(
             f"{seed:4d} {result.status:20s} {wall:6.2f} s  {len(data['obstacles']):2d} obstacles  {result.message}"
         )
@@ -210,8 +217,34 @@ def main() -> None:
         "| seed | status | wall [s] | obstacles | message |",
         "|---|---|---|---|---|",
     ]
-    lines += [f"| {s} | {st} | {w:.2f} | {n} | {m} |" for s, st, w, n, m in rows if st != "success"]
+    lines += [f"| {s} | {st} | {w:.2f} | {n} | {m} |" for s, st, w, n, m, _ in rows if st != "success"]
+    record = [{"seed": s, "status": st, "wall": w, "T": T} for s, st, w, _, _, T in rows]
+    if args.compare is not None:
+        lines += ["", *_comparison(record, json.loads(args.compare.read_text(encoding="utf-8")), args.compare)]
     (args.output / "sweep.md").write_text("\n".join(lines) + "\n")
+    (args.output / "sweep.json").write_text(json.dumps(record, indent=1) + "\n")
+
+
+def _comparison(rows: list[dict[str, Any]], other: list[dict[str, Any]], source: Path) -> list[str]:
+    """The change of T against another run's, over the seeds both planned."""
+    before = {r["seed"]: r for r in other}
+    both = [(r, before[r["seed"]]) for r in rows if r["seed"] in before]
+    ok = [(r["T"], b["T"]) for r, b in both if r["status"] == "success" and b["status"] == "success"]
+    change = np.array([t / u - 1.0 for t, u in ok])
+    walls = np.array([r["wall"] / b["wall"] for r, b in both])
+    q = np.percentile(change, [0, 10, 50, 90, 100]) if change.size else np.full(5, np.nan)
+    return [
+        f"Against `{source}` ({len(both)} seeds in both runs; {len(ok)} planned by both; the other run's "
+        f"successes {sum(b['status'] == 'success' for _, b in both)}):",
+        "",
+        "| T / T other - 1 | min | 10th pct | median | 90th pct | max |",
+        "|---|---|---|---|---|---|",
+        "| | " + " | ".join(f"{v:+.4f}" for v in q) + " |",
+        "",
+        f"Shorter on {int(np.sum(change < -1e-6))}, within 1e-6 on {int(np.sum(np.abs(change) <= 1e-6))}, "
+        f"longer on {int(np.sum(change > 1e-6))}. Wall time / the other run's: median "
+        f"{np.median(walls):.3f}, 90th percentile {np.percentile(walls, 90):.3f}.",
+    ]
 
 
 if __name__ == "__main__":

@@ -8,6 +8,8 @@ included, the same way).
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -86,13 +88,19 @@ def test_the_joint_stage_is_faster_and_stays_clear(two_blocks: dict[str, fp.Plan
 @pytest.mark.slow
 @pytest.mark.parametrize(
     ("name", "tol"),
-    [("two-blocks", 1e-3), ("default", 1e-3), ("random-8", 1e-3), ("slalom", 1e-2), ("accel-limits", 1e-2)],
+    [
+        ("two-blocks", 1e-3),
+        ("default", 1e-3),
+        ("random-8", 1e-3),
+        ("slalom", 2.5e-3),
+        ("accel-limits", 2.5e-3),
+    ],
 )
 def test_both_step1_methods_give_verified_plans_of_close_durations(name: str, tol: float) -> None:
     """IPOPT's step 1 and the sequential convex programs' reach the same joint optimum to
     0.1% where their step-1 paths lie in one basin; on slalom and accel-limits their
-    step-1 optima differ (discretised clearances have many local optima) and the joint
-    optima by up to 1%."""
+    step-1 optima differ (discretised clearances have many local optima) and so do the
+    joint optima, by up to 0.25%."""
     scenario = _scenario(name)
     scp = fp.plan(scenario)
     ipopt = fp.plan(scenario, fp.PlannerOptions(method="ipopt"))
@@ -169,3 +177,21 @@ def test_a_field_of_300_small_obstacles_plans_clear_of_every_one() -> None:
     assert plan.success, plan.message
     assert _min_clearance(plan) >= scenario.clearance - 1e-6 * 0.3
     assert plan.stats["joint"]["T"] <= plan.stats["joint"]["T_start"]
+
+
+def test_a_plan_is_bit_identical_in_a_fresh_process_and_after_other_plans() -> None:
+    """Nothing the planner keeps between calls (imported modules, cached geometry) changes
+    a plan: two-blocks planned after other plans here equals, bit for bit, the plan of a
+    fresh interpreter."""
+    script = (
+        "import sys, flatpush as fp\n"
+        "p = fp.plan(fp.load_scenario(sys.argv[1]))\n"
+        "print(p.T.hex(), *(v.hex() for v in p.path.control_points.ravel()))\n"
+    )
+    name = str(SCENARIOS / "two-blocks.yaml")
+    fresh = subprocess.run([sys.executable, "-c", script, name], capture_output=True, text=True, check=True)
+    fp.plan(default_scenario())
+    fp.replan(fp.plan(_scenario("random-4")), (0.05, 0.02))
+    here = fp.plan(fp.load_scenario(name))
+    assert here.path is not None
+    assert fresh.stdout.split() == [here.T.hex(), *(v.hex() for v in here.path.control_points.ravel())]

@@ -423,7 +423,7 @@ def solve_joint(
 START_RADIUS = 0.05
 
 #: QP solves of the joint stage's phase with the accelerations, at most.
-ACCEL_ITERATIONS = 30
+ACCEL_ITERATIONS = 100
 
 
 def _with_accelerations(

@@ -37,6 +37,9 @@ from numpy.typing import NDArray
 __all__ = ["LocalModel", "SCPOptions", "SCPResult", "minimize"]
 
 _PROXIMAL = (0.0, 1e-8, 1e-5, 1e-3)  # DAQP's proximal weights, tried in turn
+#: DAQP's iterations at most: on the first try, and on each proximal retry (whose
+#: iterations are each a QP solve), so that no degenerate QP holds up the iteration
+_ITER_LIMITS = {0.0: 10000, 1e-8: 1000, 1e-5: 1000, 1e-3: 1000}
 _ACTIVE = 1  # DAQP's flag of a row in the initial active set
 
 
@@ -180,9 +183,11 @@ def _qp_step(
     penalty: float,
     radius: NDArray[np.float64],
     warm: NDArray[np.int64],
+    deadline: float,
 ) -> _Step | None:
-    """The QP step from ``m`` with the given Hessian (None where DAQP fails),
-    warm-started on the rows whose keys are in ``warm``."""
+    """The QP step from ``m`` with the given Hessian (None where DAQP fails, within its
+    iteration limits and the ``time.perf_counter()`` deadline), warm-started on the rows
+    whose keys are in ``warm``."""
     n = m.gradient.size
     reach = np.abs(m.jacobian) @ radius
     rows = np.flatnonzero(m.rows + reach >= 0.0)  # the others hold anywhere in the box
@@ -207,7 +212,20 @@ def _qp_step(
     # where DAQP cycles on the near-parallel rows that neighbouring grid points give, its
     # proximal iterations (a strictly convex QP each) are tried, with growing weights
     for eps in _PROXIMAL:
-        x, _, flag, info = daqp.solve(H, f, A, upper, lower, sense, eps_prox=eps)
+        left = deadline - time.perf_counter()
+        if left <= 0.0:
+            return None
+        x, _, flag, info = daqp.solve(
+            H,
+            f,
+            A,
+            upper,
+            lower,
+            sense,
+            eps_prox=eps,
+            iter_limit=_ITER_LIMITS[eps],
+            time_limit=min(left, 1e6),
+        )
         if flag in (1, 2) and np.all(np.isfinite(x)):
             break
     else:
@@ -295,7 +313,7 @@ def minimize(
             status = "time_limit"
             break
         t0 = time.perf_counter()
-        step = _qp_step(m, _hessian(m, warm, lam), penalty, radius0 * shrink, warm)
+        step = _qp_step(m, _hessian(m, warm, lam), penalty, radius0 * shrink, warm, opts.deadline)
         qp_time += time.perf_counter() - t0
         if step is None:  # DAQP failed on this QP (degenerate rows): a smaller box changes it
             shrink *= 0.25

@@ -220,7 +220,10 @@ def main() -> None:
     lines += [f"| {s} | {st} | {w:.2f} | {n} | {m} |" for s, st, w, n, m, _ in rows if st != "success"]
     record = [{"seed": s, "status": st, "wall": w, "T": T} for s, st, w, _, _, T in rows]
     if args.compare is not None:
-        lines += ["", *_comparison(record, json.loads(args.compare.read_text(encoding="utf-8")), args.compare)]
+        lines += [
+            "",
+            *_comparison(record, json.loads(args.compare.read_text(encoding="utf-8")), args.compare),
+        ]
     (args.output / "sweep.md").write_text("\n".join(lines) + "\n")
     (args.output / "sweep.json").write_text(json.dumps(record, indent=1) + "\n")
 

@@ -278,7 +278,10 @@ def _input_rates(model: SliderPusher, derivs: NDArray[np.float64]) -> NDArray[np
     n = derivs.shape[1]
     if n == 0:
         return np.zeros((0, 4))
-    along = [(Dual(derivs[k, :, 0], derivs[k + 1, None, :, 0]), Dual(derivs[k, :, 1], derivs[k + 1, None, :, 1])) for k in range(5)]
+    along = [
+        (Dual(derivs[k, :, 0], derivs[k + 1, None, :, 0]), Dual(derivs[k, :, 1], derivs[k + 1, None, :, 1]))
+        for k in range(5)
+    ]
     expr = input_expressions(along, model.beta, model.alpha, dual_ops)
     return np.column_stack([expr[name].d[0] for name in INPUT_NAMES])
 

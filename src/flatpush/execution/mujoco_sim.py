@@ -29,7 +29,7 @@ The world
   substep in which the slider or the pusher touches one is counted
   (:meth:`MujocoSimulator.obstacle_contacts`).
 
-Numerics: Newton solver with a sparse Jacobian (8x faster than dense here), time step
+Numerics: Newton solver with a sparse Jacobian (much faster than dense here), time step
 1 ms, stiff contacts (solref time constant 4 steps, solimp 0.99-0.999), impratio 10. The
 study in ``bench/mujoco_study.py`` shows the results converged in the time step, the
 contact stiffness, the grid and the solver options.
@@ -240,7 +240,7 @@ class MujocoSettings:
     ----------
     grid : int or (int, int)
         Support points per side (``n x n``) or ``(nx, ny)``; 7 gives beta within 0.5% of
-        the uniform-pressure values (see the README study).
+        the uniform-pressure values (``bench/mujoco_study.py``).
     timestep : float
         Physics step [s]; :meth:`MujocoSimulator.step` splits each call into substeps no
         longer than this.

@@ -368,9 +368,8 @@ class GeometricProblem:
             Widen the bounds on ``|zeta'|`` (a regular parametrisation, relative to the
             control polygon's length) to contain the start's. For the joint refinement,
             which starts from optima: their control polygons are shorter than their
-            guesses', and bounds made afresh from them can exclude them (default's
-            first-level optimum, at the second finer level, by 0.8% of ``|zeta'|``; IPOPT
-            then left it through its restoration phase).
+            guesses', and bounds made afresh from them can exclude them, which sends
+            IPOPT into its restoration phase at the first iterate.
 
         Returns
         -------

@@ -639,9 +639,8 @@ def _refined(
         T_before = best.T
         # the rates start from the best plan's time law; a first level that does not improve
         # on the two-step plan is tried once more from its node-wise optimum (before the
-        # slow-down between the nodes), which the NLP's start is sensitive to: sweep seed 4
-        # failed in restoration from the one and reached 3.596 s from the other, and
-        # two-blocks the other way round
+        # slow-down between the nodes): the NLP's start decides whether IPOPT converges or
+        # fails in restoration, and neither start is always the better one
         node_law = best.timing.time_law if retried and level == 0 else None
         attempt(
             problem,
@@ -662,8 +661,7 @@ def _refined(
     # keeps them from degenerating where the clearance is zero; elsewhere a last solve from
     # the best refined plan drops it, for the scenario's clearance and no more: from an
     # optimum only, and within the iterations that found it (the NLP can diverge even
-    # there: on sweep seed 14 it took the 1818 iterations left without improving T, and
-    # from seed 5's failed restoration 248 iterations, 64 s, to an unverified path)
+    # there, and would otherwise spend the whole budget without improving T)
     on, found = best_on
     if found is not None and found["converged"] and on.clearance + found["clearance_margin"] > 0.0:
         attempt(

@@ -124,14 +124,13 @@ def refine_path(
     if problem.workspace is not None:
         # every grid point keeps inside the workspace: the minimum-time path moves further
         # from the start than step 1's, and a side it reaches without rows costs a restart
-        # (with the near rows only, IPOPT ended locally infeasible on random-16)
+        # or leaves IPOPT locally infeasible
         pairs = np.unique(np.vstack([pairs, problem.all_wall_pairs()]), axis=0)
     start = path.control_points
     mu_init = WARM_MU_INIT if from_optimum else MU_INIT
     # the rates' grid: at rest at both ends, with z linear in a cell, each end cell costs
-    # twice its time at full speed; on the default scenario's refined path the node-wise
-    # duration on step 1's grid alone was 0.43% above the one with graded end cells. Eight
-    # halvings (those of step 2 when the NLP's settings were chosen) leave 2^-8 of that
+    # twice its time at full speed, a sizeable share of T on step 1's coarse grid; eight
+    # halvings towards the ends leave 2^-8 of that, and step 2 re-times the result exactly
     grid = graded_ends(problem.tau, 8)
     w0 = np.sqrt(np.interp(grid, law.grid, law.z))
     rounds, iterations = 0, 0
@@ -186,9 +185,9 @@ def _backed_off(
     (``P0`` must be such a path).
 
     A round that ran into such pieces restarts from there, with lines for them and for the
-    pieces near the blend. Restarting from the round's own start lost its progress, and
-    from the exactly timed blend instead of the blended rates IPOPT failed in restoration
-    on two-blocks.
+    pieces near the blend. Restarting from the round's own start would lose its progress;
+    the blended rates, rather than an exact timing of the blend, keep the start consistent
+    with the round's iterate, from which IPOPT does not need its restoration phase.
     """
     lo, hi = 0.0, 1.0
     for _ in range(halvings):
@@ -206,9 +205,9 @@ def _into_limits(
 
     The two-step rates, interpolated onto the refinement grid, exceed the velocity limits
     inside some cells (with ``z`` linear in a cell, the interpolation cuts the exact
-    timing's concave caps). Lowering the whole profile by its worst cell started default's
-    refinement at T = 1.10 s, from interpolated rates worth 0.84 s; lowered where exceeded,
-    they start it at 0.86 s. The velocity limits grow with each node's rate, so lowering
+    timing's concave caps). Lowering only where a limit is exceeded keeps the start close to
+    the two-step duration, where lowering the whole profile by its worst cell would slow
+    all of it. The velocity limits grow with each node's rate, so lowering
     the rates of the offending nodes and cells' ends meets them in one pass. An
     acceleration limit also depends on the rates' differences (lowering single nodes made
     dents that broke it further): what it still lacks is scaled globally.
@@ -246,29 +245,20 @@ def _into_limits(
 # The refinement only shapes the path (the planner re-times it exactly and verifies it): it
 # stops once the duration has settled (relative change below 1e-6 over 10 iterations) with
 # the constraints met to 1e-7, instead of chasing the last digits of a badly conditioned
-# optimum (hundreds of iterations for 1e-3 of T). With 1e-5, the second finer level of
-# bench/compare.py's random-4 stopped after 14 iterations, above its start, and its refined T
-# stayed 1.9e-5 above the direct transcription's; with 1e-6 it takes 52 and ends 4.4e-6
-# below (1e-7 cost random-16 its second finer level; sweep seeds 0-19 gave the same T to
-# five digits with 1e-5 and 1e-6). A restoration phase that regularises the
-# Hessian beyond 1e6 has failed already, and its factorisations then take tens of seconds
-# each (MUMPS reallocating): IPOPT gives up there (never reached on the benchmark
-# scenarios' first refinement, whose results are unchanged).
+# optimum. A looser settling rule can stop a finer level before it improves on its start; a
+# tighter one spends its budget on digits that step 2 does not keep. A restoration phase
+# that regularises the Hessian beyond 1e6 has failed already, and its factorisations then
+# grow slow (MUMPS reallocating): IPOPT gives up there.
 
 #: IPOPT's initial barrier from a two-step plan. The start is feasible but far from the
-#: optimum (T drops by up to 30%): a larger barrier than step 1's suits it better. At
-#: 4a60d65 (one run each), 1e-4 helped two-blocks and the random fields but hurt
-#: accel-limits, and default ran out of budget; 3e-4 and 1e-5, tried on four scenarios,
-#: were worse on default (1e-5: a failed restoration). README, "Against the peers".
+#: optimum (T can drop by tens of percent): a larger barrier than step 1's suits it
+#: better, and a small one risks a failed restoration from such a start.
 MU_INIT = 1e-3
 #: IPOPT's initial barrier from an optimum or near one: every round after the first (the
 #: previous round's optimum, or a safe blend towards it) and the finer levels (an optimum
 #: on the coarser spline). A large barrier first pushes such a start away from its active
-#: limits: in default's second round at 1e-3, T rose from 0.634 s to 1.05 s before coming
-#: back. From 1e-6 instead (one run each, at 4a60d65 for the rounds and 0c421d7 for the
-#: levels): default 0.62061 -> 0.62019 s on step 1's spline, random-16 and random-32
-#: converged within the 60 s budget instead of reaching it, and default's first finer
-#: level no longer failed in restoration.
+#: limits, and its T far up, before it comes back; a small one keeps it near the optimum
+#: it starts from.
 WARM_MU_INIT = 1e-6
 _REFINE_IPOPT = {
     "ipopt.tol": 1e-6,
@@ -277,11 +267,9 @@ _REFINE_IPOPT = {
     "ipopt.acceptable_constr_viol_tol": 1e-7,
     "ipopt.acceptable_obj_change_tol": 1e-6,
     "ipopt.max_hessian_perturbation": 1e6,
-    # MUMPS's working space beyond its estimate. With IPOPT's default, 1000%, the linear
-    # solves spent about a fifth of their time in the kernel, and random-4's refinement
-    # took 26.7 s against 22.2-24.6 s with 20-200%, default's 64.8 s against 57.0 s with
-    # 100% (one run each, the same iterates and T). IPOPT enlarges the space where a
-    # factorisation needs more
+    # MUMPS's working space beyond its estimate. IPOPT's default, 1000%, has the linear
+    # solves spend much of their time allocating, for the same iterates; IPOPT enlarges
+    # the space where a factorisation needs more
     "ipopt.mumps_mem_percent": 100,
 }
 
@@ -297,12 +285,11 @@ class _Monitor(ca.Callback):
     ``ipopt.max_wall_time`` is checked at the main algorithm's iterations only; a
     restoration phase can run far past it. The callback is called at every iteration of
     both (the solve then ends as ``User_Requested_Stop``, with the last iterate). A solve
-    that fails can end far from where it was best: default's second finer level settled
-    at an objective of 0.6218 with its constraints met, then a barrier update led it into
-    a restoration phase that failed at 1.27. The iterate with the lowest objective among
-    those that meet every bound to :data:`FEASIBLE` is kept (``best``). CasADi passes the
-    original problem's ``x``, ``f`` and ``g`` in the restoration phase too (they matched
-    a separate evaluation to 2e-15 over default's finer levels).
+    that fails can end far from where it was best (a barrier update can lead a settled
+    solve into a restoration phase that fails much higher). The iterate with the lowest
+    objective among those that meet every bound to :data:`FEASIBLE` is kept (``best``).
+    CasADi passes the original problem's ``x``, ``f`` and ``g`` in the restoration phase
+    too.
 
     With ``progress``, it also reports IPOPT's iteration and the duration (the sum of
     ``x[durations]``) every ``every`` seconds.
@@ -387,9 +374,7 @@ def _solve(
     W = ca.SX.sym("w", n_pts)
     # the cells' durations are variables, tied to the rates by a bilinear equation, and the
     # objective is their sum: written as the sum of 2 h / (w_k + w_k+1) directly, its
-    # curvature grows as 1 / w^3 towards the resting ends: on default IPOPT stopped at the
-    # acceptable level after 551 iterations, against an optimum in 318 now (with the start
-    # of _into_limits; README)
+    # curvature grows as 1 / w^3 towards the resting ends, and IPOPT converges more slowly
     dt = ca.SX.sym("dt", n_pts - 1)
     # every limit as |expression| / bound <= 1; the velocities grow with w, the squared
     # velocities and the accelerations with z = w^2. Inside the cells z is linear in tau, and

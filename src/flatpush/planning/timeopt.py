@@ -1177,13 +1177,9 @@ def hold_between_nodes(
 
 #: How often :func:`fastest_timing` halves its first and last cells towards the ends. Where
 #: the speed may jump (no acceleration limit), each end still costs ``2^-halvings`` of a
-#: cell's time at full speed: on the default scenario's two-step path on 1000 cells, T =
-#: 0.8464823, 0.8464346 and 0.8464316 s with 8, 12 and 16 halvings; on random-2's, which
-#: runs at the speed limit almost throughout, 0.6321332, 0.6321321 and 0.6321320 s on 4000
-#: cells. With 12, the refined plans of ``bench/compare.py``'s random-2 and random-8 took
-#: 3.9e-9 and 6.6e-8 of T longer than the direct transcription, whose inputs start at full
-#: speed; with 16, 1.0e-7 and 4.2e-8 less. The end cells are then 2^-16 of one, and an
-#: integrator at rtol 1e-7 steps over them unless told of their nodes (``breaks`` of
+#: cell's time at full speed, a loss that 16 halvings bring below the digits the direct
+#: transcription resolves. The end cells are then 2^-16 of one, and an integrator at rtol
+#: 1e-7 steps over them unless told of their nodes (``breaks`` of
 #: :func:`flatpush.simulate`).
 END_HALVINGS = 16
 
@@ -1215,8 +1211,8 @@ def fastest_timing(
 
     The cells are equal, except the first and last, which are halved ``END_HALVINGS``
     times towards the ends (:func:`graded_grid`): the push starts and ends at rest, and
-    with z linear in a cell a whole cell at each end would be spent getting up to speed
-    (1.2% of T on the default scenario's path, 0.46% on two-blocks'). The greedy TOPP-RA
+    with z linear in a cell a whole cell at each end would be spent getting up to speed,
+    about a percent of T on a thousand cells. The greedy TOPP-RA
     profile is polished only where it is not provably within ``tolerance`` of the
     optimum (``gap_tolerance`` of :func:`optimal_timing`).
 

@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint figures clean
+.PHONY: demo test lint docs figures clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -19,6 +19,10 @@ demo: $(STAMP)
 figures: $(STAMP)
 	$(BIN)/flatpush figures -o flatpush-figures/
 
+# the documentation site, built strictly (any warning fails) into ./site
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
+
 lint: $(STAMP)
 	$(BIN)/ruff check src tests bench
 	$(BIN)/ruff format --check src tests bench
@@ -29,4 +33,4 @@ test: lint
 	MPLBACKEND=Agg $(BIN)/python -m pytest -q -n auto --dist loadfile src tests
 
 clean:
-	rm -rf $(VENV) flatpush-figures flatpush-demo .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) site flatpush-figures flatpush-demo .pytest_cache .mypy_cache .ruff_cache

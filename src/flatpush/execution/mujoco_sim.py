@@ -102,7 +102,7 @@ def _mujoco() -> Any:
         import mujoco
     except ImportError as exc:  # pragma: no cover - depends on the environment
         raise ImportError(
-            "the MuJoCo simulator needs the 'mujoco' package: pip install 'mujoco>=3.1'"
+            "the MuJoCo simulator needs the 'mujoco' package: pip install 'flatpush[mujoco]'"
         ) from exc
     return mujoco
 

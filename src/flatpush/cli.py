@@ -14,6 +14,7 @@ other flatpush error or a file that cannot be written.
 from __future__ import annotations
 
 import argparse
+import shutil
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import replace
@@ -145,6 +146,7 @@ def _run_plan(
     options: PlannerOptions | None = None,
     refine: bool = False,
     plots: bool = True,
+    html: bool = False,
 ) -> int:
     from .planning.planner import plan
 
@@ -155,7 +157,12 @@ def _run_plan(
     if not result.success:
         print(f"error: no feasible plan ({result.status}): {result.message}", file=sys.stderr)
         return EXIT_INFEASIBLE
-    for path in write_plan_outputs(result, output, animate and plots, plots):
+    written = write_plan_outputs(result, output, animate and plots, plots)
+    if html:
+        from .viewer import write_viewer
+
+        written.append(write_viewer(output))
+    for path in written:
         print(f"wrote {path}")
     print(result.message)
     return EXIT_OK
@@ -182,7 +189,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     print(f"scenario {args.scenario}: {len(scenario.obstacles)} obstacle(s)", flush=True)
     refine = args.refine or bool(args.refine_levels)
-    return _run_plan(scenario, args.output, args.animate, options, refine, plots=not args.no_plots)
+    return _run_plan(
+        scenario, args.output, args.animate, options, refine, plots=not args.no_plots, html=args.html
+    )
 
 
 def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
@@ -199,6 +208,11 @@ def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
         "--no-plots",
         action="store_true",
         help="write trajectory.csv and plan.json only (no PNG plots, no animation)",
+    )
+    parser.add_argument(
+        "--html",
+        action="store_true",
+        help="also write plan.html, an interactive viewer that opens offline in a browser",
     )
     parser.add_argument(
         "--time-limit",
@@ -290,6 +304,22 @@ def _animate_execution(args: argparse.Namespace, scenario: Scenario, run: Any, s
     return Path(rendered.path)
 
 
+def _write_executed_plan(args: argparse.Namespace, result: Plan | None) -> list[Path]:
+    """``trajectory.csv`` and ``plan.json`` of the executed plan, next to the execution's
+    files: made here (``result``), or copied from ``--plan DIR``."""
+    out = Path(args.output)
+    if result is not None:
+        return write_plan_outputs(result, out, plots=False)
+    source = Path(args.plan)
+    source = source if source.is_dir() else source.parent
+    written = []
+    for name in ("trajectory.csv", "plan.json"):
+        if (source / name).exists() and (source / name).resolve() != (out / name).resolve():
+            shutil.copyfile(source / name, out / name)
+            written.append(out / name)
+    return written
+
+
 def cmd_execute(args: argparse.Namespace) -> int:
     """Plan (or read a plan), execute it in a simulator with and without feedback, write the record."""
     from .execution import CONTROLLER_NAMES, ModelSimulator, execute, write_execution
@@ -313,6 +343,7 @@ def cmd_execute(args: argparse.Namespace) -> int:
         raise InvalidInputError("--true-beta: only applies to --sim model")
     if args.scenario is None and args.plan is None:
         raise InvalidInputError("SCENARIO: expected a scenario file or --plan DIR")
+    result: Plan | None = None
     if args.plan is not None:
         reference, scenario = load_plan_dir(args.plan)
         if args.scenario is not None:
@@ -401,10 +432,15 @@ def cmd_execute(args: argparse.Namespace) -> int:
     if made:  # MuJoCo's own count: physics substeps with a slider or pusher contact on an obstacle
         extra["mujoco_obstacle_contact_steps"] = made[-1].obstacle_contacts()  # type: ignore[attr-defined]
     written = write_execution(main_run, args.output, extra)
+    written += _write_executed_plan(args, result)
     fig = plot_execution(runs, scenario.obstacles, title=f"{args.controller} vs open loop ({args.sim})")
     written.append(save_figure(fig, Path(args.output) / "execution.png"))
     if args.animate:
         written.append(_animate_execution(args, scenario, main_run, made[-1] if made else None))
+    if args.html:
+        from .viewer import write_viewer
+
+        written.append(write_viewer(args.output))
     for path in written:
         print(f"wrote {path}")
     for run in runs:
@@ -464,6 +500,11 @@ def _add_execute(subparsers: argparse._SubParsersAction[_Parser]) -> None:
         help="run the plan slower by this factor in (0, 1], a margin for feedback (default: 0.8; 1: as planned)",
     )
     parser.add_argument(
+        "--html",
+        action="store_true",
+        help="also write execution.html, an interactive viewer of the plan against the execution",
+    )
+    parser.add_argument(
         "--true-beta",
         metavar="BETA",
         default=None,
@@ -472,12 +513,36 @@ def _add_execute(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     parser.set_defaults(func=cmd_execute)
 
 
+def cmd_view(args: argparse.Namespace) -> int:
+    """Write the interactive viewer of a plan or execution directory."""
+    from .viewer import write_viewer
+
+    print(f"wrote {write_viewer(args.directory, args.output)}")
+    return EXIT_OK
+
+
+def _add_view(subparsers: argparse._SubParsersAction[_Parser]) -> None:
+    parser = subparsers.add_parser(
+        "view",
+        help="write the interactive HTML viewer of a saved plan or execution",
+        description="Write DIR/plan.html for a directory of 'flatpush plan', or DIR/execution.html "
+        "(plan against execution) for one of 'flatpush execute': a self-contained page that opens "
+        "offline. Exit codes: 0 written, 2 not such a directory.",
+    )
+    parser.add_argument("directory", metavar="DIR", help="directory written by 'flatpush plan' or 'execute'")
+    parser.add_argument(
+        "-o", "--output", metavar="FILE", default=None, help="the HTML file (default: in DIR)"
+    )
+    parser.set_defaults(func=cmd_view)
+
+
 #: Registrars of the subcommands, in the order ``--help`` lists them.
 COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
     _add_plan,
     _add_demo,
     _add_figures,
     _add_execute,
+    _add_view,
 ]
 
 

@@ -1,0 +1,205 @@
+"""The interactive viewer: one self-contained HTML file for a plan or an execution.
+
+:func:`write_viewer` reads a directory written by ``flatpush plan -o DIR`` (``plan.json``
+and ``trajectory.csv``), or by ``flatpush execute -o DIR`` (the same two files of the
+executed plan, with ``execution.csv`` and ``execution.json``), and writes an HTML page
+that shows the scene to scale, the slider and pusher animated with play/pause and a time
+slider, the state and input profiles with their limits and a cursor that follows the
+time, and the plan's numbers. The data and the script are inlined: the page needs no
+network and opens from a ``file://`` URL.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import InvalidInputError
+from .io import _jsonable, read_plan_json, read_trajectory_csv
+
+__all__ = ["VIEWER_FILES", "viewer_data", "viewer_html", "write_viewer"]
+
+#: The page written for each kind of directory.
+VIEWER_FILES = {"plan": "plan.html", "execution": "execution.html"}
+
+#: Columns of ``execution.csv`` that the viewer shows, by the names it gives them.
+_EXECUTED = {
+    "x_s": "x_s",
+    "y_s": "y_s",
+    "theta_s": "theta_s",
+    "c": "c",
+    "x_p": "x_p",
+    "y_p": "y_p",
+    "theta_p": "theta_p",
+    "v_p": "v_p",
+    "omega_p": "omega_p",
+}
+
+#: Input columns, which scale with the playback speed of a slowed-down plan.
+_RATES = ("v_t", "v_n", "v_p", "omega_p")
+
+
+def _series(t: NDArray[np.float64], columns: dict[str, NDArray[np.float64]]) -> dict[str, list[float]]:
+    return {"t": t.tolist(), **{k: np.asarray(v, dtype=np.float64).tolist() for k, v in columns.items()}}
+
+
+def _read_execution(directory: Path) -> tuple[dict[str, Any], dict[str, NDArray[np.float64]]]:
+    csv, js = directory / "execution.csv", directory / "execution.json"
+    try:
+        summary = json.loads(js.read_text(encoding="utf-8"))
+        header = csv.read_text(encoding="utf-8").split("\n", 1)[0].strip().split(",")
+        table = np.loadtxt(csv, delimiter=",", skiprows=1, ndmin=2)
+    except (OSError, ValueError) as exc:
+        raise InvalidInputError(
+            f"{directory}: expected a readable execution.csv and execution.json, got {exc}"
+        ) from exc
+    missing = [name for name in ("t", *_EXECUTED.values()) if name not in header]
+    if missing or not isinstance(summary, dict):
+        raise InvalidInputError(f"{csv}: expected the columns of flatpush execute, missing {missing}")
+    columns = {name: table[:, header.index(name)] for name in ("t", *_EXECUTED.values())}
+    return summary, columns
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, bool) or value is None:
+        return str(value)
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return "inf" if math.isinf(value) else f"{value:.5g}"
+    return str(value)
+
+
+def viewer_data(directory: str | os.PathLike[str]) -> dict[str, Any]:
+    """The data the viewer shows, read from a plan or execution directory.
+
+    Parameters
+    ----------
+    directory : str or path
+        Written by ``flatpush plan -o DIR`` or ``flatpush execute -o DIR``.
+
+    Returns
+    -------
+    dict
+        ``kind`` ('plan' or 'execution'), ``scene`` (obstacles, workspace, start, goal,
+        slider and pusher sizes [m]), ``limits``, ``numbers`` (label and value pairs),
+        ``planned`` and, for an execution, ``executed`` (columns sampled in time [s]).
+
+    Raises
+    ------
+    InvalidInputError
+        When the directory holds no plan, or its files are not flatpush's.
+    """
+    from .planning.scenario import parse_scenario
+    from .trajectory import CSV_COLUMNS
+
+    where = Path(directory)
+    plan_file, traj_file = where / "plan.json", where / "trajectory.csv"
+    if not where.is_dir() or not plan_file.exists() or not traj_file.exists():
+        raise InvalidInputError(
+            f"DIR: expected a directory written by 'flatpush plan' or 'flatpush execute' "
+            f"(with plan.json and trajectory.csv), got {str(where)!r}"
+        )
+    doc = read_plan_json(plan_file)
+    scenario = parse_scenario(doc["scenario"])
+    traj = read_trajectory_csv(traj_file)
+    kind = "execution" if (where / "execution.csv").exists() else "plan"
+
+    planned = dict(zip(CSV_COLUMNS[1:], traj.as_array()[:, 1:].T, strict=True))
+    t_planned = traj.t
+    numbers: list[tuple[str, str]] = [
+        ("status", _fmt(doc.get("status"))),
+        ("T [s]", _fmt(doc.get("T"))),
+        ("path length [m]", _fmt(doc.get("path_length"))),
+    ]
+    verification = doc.get("verification") or {}
+    numbers.append(("verified", _fmt(verification.get("ok"))))
+    for step, stats in (doc.get("steps") or {}).items():
+        if isinstance(stats, dict) and isinstance(stats.get("wall_time"), (int, float)):
+            numbers.append((f"{step} wall [s]", _fmt(float(stats["wall_time"]))))
+    executed = None
+    if kind == "execution":
+        summary, columns = _read_execution(where)
+        scale = float((summary.get("settings") or {}).get("time_scale", 1.0))
+        # the controller tracks the plan slowed down by the time scale
+        t_planned = traj.t / scale
+        planned = {k: v * scale if k in _RATES else v for k, v in planned.items()}
+        executed = _series(columns["t"], {k: columns[v] for k, v in _EXECUTED.items()})
+        numbers.append(("controller", _fmt(summary.get("controller"))))
+        numbers.append(("time scale", _fmt(scale)))
+        for key in ("final_position_error", "final_heading_error", "max_deviation", "duration"):
+            if key in summary:
+                numbers.append((key.replace("_", " "), _fmt(summary[key])))
+        for key in ("contact_losses", "limit_violations", "obstacle_contacts"):
+            if key in summary:
+                numbers.append((key.replace("_", " "), _fmt(summary[key])))
+    pusher = scenario.pusher
+    limits = {
+        "c": scenario.slider.width / 2.0,
+        "v_p": pusher.max_speed,
+        "omega_p": pusher.max_turn_rate,
+        "max_accel": pusher.max_accel,
+        "max_angular_accel": pusher.max_angular_accel,
+    }
+    if pusher.max_accel is not None or pusher.max_angular_accel is not None:
+        planned["a_p"] = np.gradient(planned["v_p"], t_planned)
+        planned["alpha_p"] = np.gradient(planned["omega_p"], t_planned)
+    scene = {
+        "obstacles": [np.asarray(o).tolist() for o in scenario.obstacles],
+        "workspace": None if scenario.workspace is None else list(scenario.workspace.bounds),
+        "start": [scenario.start.x, scenario.start.y],
+        "goal": [scenario.goal.x, scenario.goal.y],
+        "width": scenario.slider.width,
+        "length": scenario.slider.length,
+        "radius": pusher.radius,
+    }
+    return _jsonable(
+        {
+            "kind": kind,
+            "title": f"flatpush {kind}: {where.resolve().name}",
+            "scene": scene,
+            "limits": limits,
+            "numbers": numbers,
+            "planned": _series(t_planned, planned),
+            "executed": executed,
+        }
+    )
+
+
+def viewer_html(data: dict[str, Any]) -> str:
+    """The viewer page for ``data`` (from :func:`viewer_data`), as one HTML document."""
+    template = resources.files("flatpush").joinpath("data/viewer.html").read_text(encoding="utf-8")
+    # ``</`` inside the inlined JSON would end its script element early
+    payload = json.dumps(data, allow_nan=False, separators=(",", ":")).replace("</", "<\\/")
+    return template.replace("__FLATPUSH_DATA__", payload).replace("__FLATPUSH_TITLE__", data["title"])
+
+
+def write_viewer(directory: str | os.PathLike[str], output: str | os.PathLike[str] | None = None) -> Path:
+    """Write the viewer of a plan or execution directory.
+
+    Parameters
+    ----------
+    directory : str or path
+        Written by ``flatpush plan -o DIR`` or ``flatpush execute -o DIR``.
+    output : str or path, optional
+        The HTML file; by default ``plan.html`` or ``execution.html`` in ``directory``.
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
+    data = viewer_data(directory)
+    target = Path(directory) / VIEWER_FILES[data["kind"]] if output is None else Path(output)
+    text = viewer_html(data)
+    tmp = target.with_name(target.name + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(target)
+    return target

@@ -17,7 +17,7 @@ shared: ratios measured in the same run are what count); SLSQP runs once (it is 
 Writes ``bench/results/compare.md`` (the tables), ``bench/results/scaling_obstacles.png`` and
 ``bench/results/scaling_grid.png``; prints the same tables.
 
-Run: ``.venv/bin/python bench/compare.py [--repeats 3] [--quick] [--no-slsqp]``
+Run: ``.venv/bin/python -m bench.compare [--repeats 3] [--quick] [--no-slsqp]``
 """
 
 from __future__ import annotations
@@ -28,7 +28,6 @@ import os
 import pickle
 import platform
 import statistics
-import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -37,22 +36,22 @@ from typing import Any
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
-if __package__ in (None, ""):  # run as a script: make ``bench`` importable
-    sys.path.insert(0, str(ROOT))
+from bench.peers.check import check_plan, plan_open_loop_error
+from bench.peers.common import Candidate, candidates
+from bench.peers.direct import DirectOptions, DirectResult, flat_path_from, open_loop_error, solve_direct
+from bench.peers.slsqp_peer import solve_slsqp_rounds
+from bench.peers.toppra_peer import solve_toppra
+from bench.refine_stats import refine_attempts
+from flatpush.planning.between_nodes import PLANNER_GAP
+from flatpush.planning.fields import random_field
+from flatpush.planning.geometric import solve_geometric
+from flatpush.planning.planner import Plan, PlannerOptions, plan
+from flatpush.planning.scenario import Scenario, default_scenario, load_scenario
+from flatpush.planning.step2 import fastest_timing
+from flatpush.planning.timeopt import optimal_timing
+from flatpush.planning.verify import verify
 
-from bench.peers.check import check_plan, plan_open_loop_error  # noqa: E402
-from bench.peers.common import Candidate, candidates, timing_limits  # noqa: E402
-from bench.peers.direct import DirectOptions, DirectResult, flat_path_from, open_loop_error, solve_direct  # noqa: E402
-from bench.peers.slsqp_peer import solve_slsqp_rounds  # noqa: E402
-from bench.peers.toppra_peer import solve_toppra  # noqa: E402
-from bench.refine_stats import refine_attempts  # noqa: E402
-from flatpush.planning.fields import random_field  # noqa: E402
-from flatpush.planning.geometric import solve_geometric  # noqa: E402
-from flatpush.planning.planner import Plan, PlannerOptions, plan  # noqa: E402
-from flatpush.planning.scenario import Scenario, default_scenario, load_scenario  # noqa: E402
-from flatpush.planning.timeopt import PLANNER_GAP, fastest_timing, optimal_timing  # noqa: E402
-from flatpush.planning.verify import verify  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 EXAMPLES = ROOT / "examples" / "scenarios"
 RESULTS = ROOT / "bench" / "results"
@@ -97,7 +96,7 @@ class Runs:
 def flatpush_step2(scenario: Scenario, path: Any, n_cells: int) -> Any:
     """flatpush's step 2 on the planner's first grid, as the planner calls it: TOPP-RA,
     polished where it is not provably within ``PLANNER_GAP`` of the optimum."""
-    model, limits = scenario.model(), timing_limits(scenario)
+    model, limits = scenario.model(), scenario.pusher.limits
     return optimal_timing(model, path, limits, n_grid=n_cells, polish=True, gap_tolerance=PLANNER_GAP)
 
 
@@ -116,8 +115,8 @@ def chosen_candidate(p: Plan, cands: list[Candidate]) -> Candidate | None:
 def timed_and_verified(
     scenario: Scenario, path: Any, n_grid: int, opts: PlannerOptions
 ) -> tuple[bool, float]:
-    """The planner's step 2 (``timeopt.fastest_timing``) and verification on a step-1 path."""
-    _, law, _ = fastest_timing(scenario.model(), path, timing_limits(scenario), opts.n_timing)
+    """The planner's step 2 (``step2.fastest_timing``) and verification on a step-1 path."""
+    _, law, _ = fastest_timing(scenario.model(), path, scenario.pusher.limits, opts.n_timing)
     if law is None:
         return False, float("inf")
     report = verify(scenario, path, law, 10 * n_grid + 1, 10 * opts.n_timing + 1)
@@ -189,7 +188,7 @@ def measure(
     for _ in range(max(repeats, 5)):
         row.step2_flat.run(lambda: flatpush_step2(sc, p.path, opts.n_timing))
         row.step2_greedy.run(
-            lambda: optimal_timing(sc.model(), p.path, timing_limits(sc), n_grid=opts.n_timing)
+            lambda: optimal_timing(sc.model(), p.path, sc.pusher.limits, n_grid=opts.n_timing)
         )
         res = solve_toppra(sc, p.path, opts.n_timing, n_geo)
         row.step2_toppra.times.append(res.wall_time)  # toppra's solve, not the verification
@@ -299,7 +298,7 @@ def _revision() -> str:
 
 def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats: int) -> str:
     lines = [
-        f"Measured by `bench/compare.py --repeats {repeats}` at revision `{_revision()}` on {platform.machine()} "
+        f"Measured by `python -m bench.compare --repeats {repeats}` at revision `{_revision()}` on {platform.machine()} "
         f"({os.cpu_count()} cores, shared), Python {platform.python_version()}, "
         f"{time.strftime('%Y-%m-%d')}. Wall times are medians of {repeats} interleaved runs "
         "(SLSQP: one run); ratios are flatpush / peer, so a wall-time ratio below 1 means "

@@ -23,7 +23,7 @@ the same path with every input scaled by 0.8: a margin for feedback on a time-op
 
 Run from the repository root::
 
-    MPLBACKEND=Agg .venv/bin/python bench/execution_study.py [--seeds 20] [--jobs 2]
+    MPLBACKEND=Agg .venv/bin/python -m bench.execution_study [--seeds 20] [--jobs 2]
 
 It prints the tables and writes ``bench/results/execution_study.md``,
 ``bench/results/execution_study.png`` and the raw numbers ``bench/results/execution_study.json``.

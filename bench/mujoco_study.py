@@ -6,7 +6,7 @@ What it measures
    equal load (:class:`flatpush.execution.mujoco_sim.MujocoSimulator`). For each n: the
    grid's least-work and limit-surface factors (``beta_from_points``) against the
    uniform-pressure values, the exact quasi-static factor of Coulomb point supports
-   ``beta(c)`` (:func:`~flatpush.execution.mujoco_sim.coulomb_beta`), and the cost of a
+   ``beta(c)`` (:func:`~flatpush.pressure.coulomb_beta`), and the cost of a
    MuJoCo step.
 2. **Quasi-static check.** Two pushes, each driven at constant pusher speeds from 0.03 to
    2 m/s (ramped up and down at ``mu g / 4``, with ``omega_p = kappa_p v_p`` so the pusher's
@@ -27,7 +27,7 @@ What it measures
 Writes ``bench/results/mujoco_study.md``, ``mujoco_study.json``, ``mujoco_quasistatic.png``,
 ``mujoco_scenarios.png`` and ``mujoco_run.gif`` (the hybrid controller on two-blocks).
 
-Run: ``.venv/bin/python bench/mujoco_study.py [--quick]`` (about 25 minutes on two shared
+Run: ``.venv/bin/python -m bench.mujoco_study [--quick]`` (about 25 minutes on two shared
 cores; --quick about 3); ``--replot`` rewrites the table and plots from the JSON.
 """
 
@@ -45,10 +45,11 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
-from flatpush.execution.mujoco_sim import MujocoSettings, MujocoSimulator, coulomb_beta, grid_points
+from flatpush.execution.mujoco_sim import MujocoSimulator
+from flatpush.execution.mujoco_world import MujocoSettings
 from flatpush.geometry import beta_limit_surface, beta_uniform
 from flatpush.model import SliderPusher, dk_rates
-from flatpush.pressure import beta_from_points
+from flatpush.pressure import beta_from_points, coulomb_beta, grid_points
 
 RESULTS = Path(__file__).resolve().parent / "results"
 SLIDER = SliderPusher(1.0, 1.0, 0.2)  # the paper's example geometry (a = b = 1, r = 0.2)
@@ -373,7 +374,7 @@ def scenario_study(
     from flatpush.execution.base import ModelSimulator
     from flatpush.execution.execute import execute
     from flatpush.execution.reference import Reference, ScaledTimeLaw
-    from flatpush.planning.scenario import PusherLimits
+    from flatpush.limits import Limits
 
     rows = []
     scen_dir = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
@@ -393,9 +394,8 @@ def scenario_study(
             continue
         vp_peak = float(np.max(p.trajectory.v_p))
         scale = min(1.0, v_max / vp_peak)
-        lim = scenario.pusher
-        limits = PusherLimits(
-            lim.radius,
+        lim = scenario.pusher.limits
+        limits = Limits(
             lim.max_speed * scale,
             lim.max_turn_rate * scale,
             None if lim.max_accel is None else lim.max_accel * scale * scale,
@@ -448,7 +448,7 @@ def scenario_study(
                     and ctrl == "hybrid"
                     and file.stem == GIF_SCENARIO
                 ):
-                    from flatpush.execution.mujoco_sim import render_gif
+                    from flatpush.execution.mujoco_render import render_gif
 
                     speedup = max(1.0, ref.T / 20.0)  # about 20 s of video
                     rendered = render_gif(sim, gif, fps=5.0, speedup=speedup, size=(480, 360))

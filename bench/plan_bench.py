@@ -198,7 +198,7 @@ from flatpush.planning.scenario import load_scenario
 scenario = load_scenario("examples/scenarios/two-blocks.yaml")
 plan = fp.plan(scenario)
 t0 = time.perf_counter()
-from flatpush.cli import write_plan_outputs
+from flatpush.io import write_plan_outputs
 import tempfile
 with tempfile.TemporaryDirectory() as out:
     write_plan_outputs(plan, out)

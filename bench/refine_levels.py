@@ -9,7 +9,7 @@ and T / direct for the plan that was kept.
 
 Writes ``bench/results/refine_levels.md`` and prints it.
 
-Run: ``.venv/bin/python bench/refine_levels.py [--levels 2] [--budget 240] [names ...]``
+Run: ``.venv/bin/python -m bench.refine_levels [--levels 2] [--budget 240] [names ...]``
 (names from ``bench/compare.py``'s scenarios; the examples by default).
 """
 
@@ -18,19 +18,16 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-if __package__ in (None, ""):  # run as a script: make ``bench`` importable
-    sys.path.insert(0, str(ROOT))
+from bench.compare import RESULTS, _revision, scenarios
+from bench.peers.check import check_plan
+from bench.peers.direct import solve_direct
+from bench.refine_stats import attempt_label, refine_attempts
+from flatpush.planning.planner import PlannerOptions, plan
 
-from bench.compare import RESULTS, _revision, scenarios  # noqa: E402
-from bench.peers.check import check_plan  # noqa: E402
-from bench.peers.direct import solve_direct  # noqa: E402
-from bench.refine_stats import attempt_label, refine_attempts  # noqa: E402
-from flatpush.planning.planner import PlannerOptions, plan  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 EXAMPLES = ("default", "two-blocks", "slalom", "accel-limits")
 
@@ -48,7 +45,7 @@ def main() -> None:
         parser.error(f"unknown scenario(s) {', '.join(unknown)}; expected some of {', '.join(known)}")
     opts = PlannerOptions(refine_levels=args.levels, refine_time_limit=args.budget)
     lines = [
-        f"Measured by `bench/refine_levels.py --levels {args.levels} --budget {args.budget:g}` at revision "
+        f"Measured by `python -m bench.refine_levels --levels {args.levels} --budget {args.budget:g}` at revision "
         f"`{_revision()}` on {platform.machine()} ({os.cpu_count()} cores, shared), Python "
         f"{platform.python_version()}, {time.strftime('%Y-%m-%d')}, one run each.",
         "",

@@ -1,6 +1,6 @@
 """Success rate of the planner on varied random scenarios.
 
-Run: ``.venv/bin/python bench/sweep.py [--seeds N] [--first K]``. Each seed draws a
+Run: ``.venv/bin/python -m bench.sweep [--seeds N] [--first K]``. Each seed draws a
 scenario unlike the examples: slider sides 0.3-1.5 m (either pressure model), pusher
 radius, speed and turn-rate limits, acceleration limits on about a third, fixed start and
 goal headings on about 60% each, a rectangular workspace of 12-30 m sides, and up to 11
@@ -21,7 +21,6 @@ import argparse
 import json
 import platform
 import subprocess
-import sys
 import time
 from collections import Counter
 from pathlib import Path
@@ -29,9 +28,6 @@ from typing import Any
 
 import numpy as np
 import shapely
-
-if __package__ in (None, ""):  # run as a script: make ``bench`` importable
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench.peers.check import check_plan
 from bench.refine_stats import attempt_label, refine_attempts
@@ -142,7 +138,7 @@ def _refine_report(rows: list[dict[str, Any]], args: argparse.Namespace) -> list
     walls = np.array([r["wall"] for r in rows])
     improved = int(np.sum(ratios > 1.0 + 1e-9))
     lines = [
-        f"Measured by `bench/sweep.py --refine --seeds {args.seeds} --first {args.first}` at revision "
+        f"Measured by `python -m bench.sweep --refine --seeds {args.seeds} --first {args.first}` at revision "
         f"`{_revision()}` on {platform.machine()}, Python {platform.python_version()}.",
         "",
         f"**{len(ok)}/{len(rows)} planned, {checked}/{len(ok)} pass the independent check**; the refinement "
@@ -208,7 +204,7 @@ def main() -> None:
         f"{counts['success']}/{len(rows)} succeeded ({summary}); wall median {np.median(walls):.2f} s, max {walls.max():.2f} s"
     )
     lines = [
-        f"Measured by `bench/sweep.py --seeds {args.seeds} --first {args.first}` at revision `{_revision()}` "
+        f"Measured by `python -m bench.sweep --seeds {args.seeds} --first {args.first}` at revision `{_revision()}` "
         f"on {platform.machine()}, Python {platform.python_version()}.",
         "",
         f"**{counts['success']}/{len(rows)} succeeded** ({summary}); wall time median "

@@ -7,7 +7,7 @@ region), with JointVelocityConstraint and, for the accelerated case, JointAccele
 includes evaluating the path and the flat maps on the grid. Durations use the same formula
 (toppra's ParametrizeConstAccel is z piecewise linear).
 
-Run: ``.venv/bin/python bench/timing_bench.py [--cells 1000] [--repeats 15]``
+Run: ``.venv/bin/python -m bench.timing_bench [--cells 1000] [--repeats 15]``
 """
 
 from __future__ import annotations
@@ -26,9 +26,10 @@ import toppra.constraint
 from scipy.integrate import cumulative_simpson
 
 from flatpush.flatness import states_inputs_along_path
+from flatpush.limits import Limits
 from flatpush.model import SliderPusher
 from flatpush.paths import BSplinePath, FlatPath, figure_eight_path
-from flatpush.planning.timeopt import TimingLimits, optimal_timing
+from flatpush.planning.timeopt import optimal_timing
 
 
 def _median_time(fn: Callable[[], float], repeats: int) -> tuple[float, float]:
@@ -48,7 +49,7 @@ def _joint_path(model: SliderPusher, path: FlatPath, grid: np.ndarray) -> object
     return toppra.SplineInterpolator(grid, np.column_stack([arc, np.unwrap(states[:, 6])])[::8])
 
 
-def _toppra(joint_path: object, grid: np.ndarray, limits: TimingLimits) -> float:
+def _toppra(joint_path: object, grid: np.ndarray, limits: Limits) -> float:
     cons = [toppra.constraint.JointVelocityConstraint(np.array([limits.max_speed, limits.max_turn_rate]))]
     if limits.has_accel_limits:
         acc = np.array([limits.max_accel, limits.max_angular_accel], dtype=float)
@@ -60,7 +61,7 @@ def _toppra(joint_path: object, grid: np.ndarray, limits: TimingLimits) -> float
     return float("inf") if traj is None else float(traj.duration)
 
 
-def _ours(model: SliderPusher, path: FlatPath, limits: TimingLimits, grid: np.ndarray, polish: bool) -> float:
+def _ours(model: SliderPusher, path: FlatPath, limits: Limits, grid: np.ndarray, polish: bool) -> float:
     return optimal_timing(model, path, limits, grid=grid, polish=polish).T
 
 
@@ -79,8 +80,8 @@ def main() -> None:
         "figure eight": figure_eight_path(),
     }
     cases = {
-        "velocity": TimingLimits(2.0, 1.5),
-        "velocity+accel": TimingLimits(2.0, 1.5, max_accel=1.0, max_angular_accel=2.0),
+        "velocity": Limits(2.0, 1.5),
+        "velocity+accel": Limits(2.0, 1.5, max_accel=1.0, max_angular_accel=2.0),
     }
     print(f"{args.cells} cells, median of {args.repeats} runs; ratio = toppra time / flatpush time")
     header = f"{'path':16s} {'limits':15s} {'T flatpush':>12s} {'T toppra':>12s} {'T rel diff':>11s}"

@@ -18,7 +18,6 @@ from flatpush.execution import (
     FlatnessController,
     FlatnessGains,
     HybridController,
-    InputLimits,
     LQRWeights,
     Measurement,
     ModelSimulator,
@@ -32,10 +31,9 @@ from flatpush.execution import (
 from flatpush.execution.controllers import _jacobians
 from flatpush.execution.metrics import count_contact_losses, execution_metrics
 from flatpush.execution.reference import ScaledTimeLaw, load_plan_dir
-from flatpush.io import write_plan_json
+from flatpush.limits import Limits
 from flatpush.paths import example_path
 from flatpush.planning import Plan, default_scenario, plan
-from flatpush.planning.scenario import PusherLimits
 from flatpush.timing import trapezoidal_speed
 from flatpush.trajectory import trajectory_from_path
 
@@ -57,7 +55,7 @@ def default_ref(default_plan: Plan) -> Reference:
 def ellipse_ref() -> Reference:
     """The paper's ellipse zeta_1 with a trapezoidal speed, and limits with accelerations."""
     path = example_path(1)
-    limits = PusherLimits(0.2, 1.6, 2.2, max_accel=1.2, max_angular_accel=3.2)  # 15 % above the plan
+    limits = Limits(1.6, 2.2, max_accel=1.2, max_angular_accel=3.2)  # 15 % above the plan
     return Reference(SQUARE, path, trapezoidal_speed(path, 24.0), limits, n_table=1201)
 
 
@@ -156,7 +154,7 @@ def test_retimed_reference_scales_the_inputs(ellipse_ref: Reference) -> None:
 
 
 def test_plan_round_trip_through_plan_json(default_plan: Plan, default_ref: Reference, tmp_path) -> None:
-    write_plan_json(default_plan, tmp_path / "plan.json")
+    default_plan.save(tmp_path)
     ref, scenario = load_plan_dir(tmp_path)
     assert scenario == default_plan.scenario
     assert ref.T == pytest.approx(default_ref.T, rel=1e-12)
@@ -192,7 +190,7 @@ def test_jacobians_agree_with_finite_differences() -> None:
 
 
 def test_input_limits_saturate_and_count() -> None:
-    lim = InputLimits(2.0, 1.0, max_accel=1.0, max_angular_accel=2.0)
+    lim = Limits(2.0, 1.0, max_accel=1.0, max_angular_accel=2.0)
     assert lim.saturate([-1.0, 0.5]).tolist() == [0.0, 0.5]  # never pulls
     assert lim.saturate([-1.0, 0.5], allow_reverse=True).tolist() == [-1.0, 0.5]
     assert_allclose(lim.saturate([2.0, 1.0], previous=[1.0, 0.0], dt=0.1), [1.1, 0.2])
@@ -200,7 +198,7 @@ def test_input_limits_saturate_and_count() -> None:
     assert lim.violations(cmds, 0.1) == 2  # a jump of v_p, then the speed bound
     assert lim.violations([[-0.1, 0.0]], 0.1, pushing=[True]) == 1
     with pytest.raises(InvalidInputError, match="max_speed: expected a finite number > 0"):
-        InputLimits(0.0, 1.0)
+        Limits(0.0, 1.0)
 
 
 def test_make_controller_lists_the_names() -> None:
@@ -292,7 +290,7 @@ def test_hybrid_hands_over_before_a_narrow_passage() -> None:
     """An error of a third of the clearance ahead hands over near an obstacle, not in the open."""
     path = example_path(1)
     law = trapezoidal_speed(path, 20.0)
-    limits = PusherLimits(0.2, 2, 2)
+    limits = Limits(2, 2)
     open_ref = Reference(SQUARE, path, law, limits, n_table=801)
     # a block a little outside the slider's sweep, beyond the ellipse's rightmost point
     x_far = float(np.max(open_ref.states[:, 0])) + 0.75
@@ -346,7 +344,7 @@ def test_metrics() -> None:
     assert count_contact_losses([0.0, np.nan, np.nan, 0.1, np.nan]) == 2
     assert count_contact_losses([np.nan, 0.0]) == 1
     path = example_path(1)
-    ref = Reference(SQUARE, path, trapezoidal_speed(path, 20.0), PusherLimits(0.2, 2, 2), n_table=401)
+    ref = Reference(SQUARE, path, trapezoidal_speed(path, 20.0), Limits(2, 2), n_table=401)
     t = np.linspace(0, ref.T, 50)
     poses = ref.states_at_time(t)[:, :3]
     m = execution_metrics(ref, t, poses, contact_losses=0, limit_violations=0)
@@ -370,7 +368,7 @@ def test_metrics_check_the_obstacles_geometrically() -> None:
     path = example_path(1)
     law = trapezoidal_speed(path, 20.0)
     inner = np.array([[-0.3, -0.3], [0.3, -0.3], [0.3, 0.3], [-0.3, 0.3]])  # inside the ellipse
-    ref = Reference(SQUARE, path, law, PusherLimits(0.2, 2, 2), n_table=401, obstacles=[inner])
+    ref = Reference(SQUARE, path, law, Limits(2, 2), n_table=401, obstacles=[inner])
     t = np.linspace(0, ref.T, 60)
     states = ref.states_at_time(t)
     m = execution_metrics(
@@ -416,7 +414,7 @@ def test_execute_validation(ellipse_ref: Reference) -> None:
 def test_cli_execute_from_a_saved_plan(default_plan: Plan, tmp_path, capsys) -> None:
     plan_dir = tmp_path / "plan"
     plan_dir.mkdir()
-    write_plan_json(default_plan, plan_dir / "plan.json")
+    default_plan.save(plan_dir)
     out = tmp_path / "run"
     code = main(["execute", "--plan", str(plan_dir), "-o", str(out), "--noise", "0.05", "--seed", "2"])
     assert code == 0
@@ -468,7 +466,7 @@ def test_cli_execute_needs_a_scenario_or_a_plan(tmp_path, capsys) -> None:
 
 
 def test_cli_execute_checks_the_plan_against_the_scenario(default_plan: Plan, tmp_path, capsys) -> None:
-    write_plan_json(default_plan, tmp_path / "plan.json")
+    default_plan.save(tmp_path)
     argv = [
         "execute",
         "examples/scenarios/two-blocks.yaml",
@@ -492,10 +490,11 @@ def test_cli_execute_without_mujoco(default_plan: Plan, tmp_path, capsys, monkey
         return real_import(name, *args, **kwargs)  # type: ignore[arg-type]
 
     monkeypatch.setattr(builtins, "__import__", no_mujoco)
-    write_plan_json(default_plan, tmp_path / "plan.json")
+    default_plan.save(tmp_path)
     code = main(["execute", "--plan", str(tmp_path), "-o", str(tmp_path / "out"), "--sim", "mujoco"])
     assert code == 1
-    assert "MuJoCo backend is not available" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "MuJoCo backend is not available" in err and "pip install 'flatpush[mujoco]'" in err
 
 
 def test_wrap_of_headings_in_measurements() -> None:

@@ -21,13 +21,10 @@ from scipy.integrate import solve_ivp
 
 import flatpush as fp
 from flatpush.errors import InvalidInputError
-from flatpush.execution.mujoco_sim import (
-    MujocoSettings,
-    coulomb_beta,
-    grid_points,
-    unicycle_step,
-)
+from flatpush.execution.mujoco_sim import unicycle_step
+from flatpush.execution.mujoco_world import MujocoSettings
 from flatpush.model import dk_rates
+from flatpush.pressure import coulomb_beta, grid_points
 
 if TYPE_CHECKING:  # imported where used at run time (see the fixture mujoco_sim)
     from flatpush.execution.mujoco_sim import MujocoSimulator
@@ -220,7 +217,8 @@ def test_obstacle_contacts_are_counted() -> None:
 @needs_mujoco
 @pytest.mark.mujoco
 def test_render_gif_reports_its_backend(tmp_path: Path) -> None:
-    from flatpush.execution.mujoco_sim import MujocoSimulator, render_gif
+    from flatpush.execution.mujoco_render import render_gif
+    from flatpush.execution.mujoco_sim import MujocoSimulator
 
     sim = MujocoSimulator(MODEL, grid=3)
     x0 = np.zeros(4)

@@ -7,31 +7,23 @@ limits, ``|c| <= a/2``, an open-loop ``solve_ivp`` rollout), not only by the pee
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 import shapely
+from bench.peers.check import check_plan
+from bench.peers.common import candidates
+from bench.peers.direct import DirectOptions, DirectResult, check_direct, solve_direct
+from bench.peers.slsqp_peer import solve_slsqp
+from bench.peers.toppra_peer import solve_toppra
 from scipy.integrate import solve_ivp
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:  # bench/ is not installed; --import-mode=importlib adds no paths
-    sys.path.insert(0, str(ROOT))
-
-from bench.peers.check import check_plan  # noqa: E402
-from bench.peers.common import candidates, timing_limits  # noqa: E402
-from bench.peers.direct import DirectOptions, DirectResult, check_direct, solve_direct  # noqa: E402
-from bench.peers.slsqp_peer import solve_slsqp  # noqa: E402
-from bench.peers.toppra_peer import solve_toppra  # noqa: E402
-
-from flatpush.flatness import states_inputs_along_path  # noqa: E402
-from flatpush.geometry import slider_outline  # noqa: E402
-from flatpush.planning.geometric import GeometricOptions, GeometricProblem  # noqa: E402
-from flatpush.planning.obstacles import Obstacles  # noqa: E402
-from flatpush.planning.planner import Plan, PlannerOptions, plan  # noqa: E402
-from flatpush.planning.scenario import Scenario, parse_scenario  # noqa: E402
-from flatpush.planning.timeopt import optimal_timing  # noqa: E402
+from flatpush.flatness import states_inputs_along_path
+from flatpush.geometry import slider_outline
+from flatpush.planning.geometric import GeometricOptions, GeometricProblem
+from flatpush.planning.obstacles import Obstacles
+from flatpush.planning.planner import Plan, PlannerOptions, plan
+from flatpush.planning.scenario import Scenario, parse_scenario
+from flatpush.planning.timeopt import optimal_timing
 
 BLOCK = [[3.5, 0.3], [4.5, 0.3], [4.5, 2.0], [3.5, 2.0]]
 COARSE = PlannerOptions(n_grid=30, n_timing=200)
@@ -139,7 +131,7 @@ def test_toppra_peer_times_the_plan_within_the_limits(flat_plan: Plan) -> None:
     assert path is not None and flat_plan.geometric is not None
     r = solve_toppra(sc, path, COARSE.n_timing, 10 * flat_plan.geometric.n_grid + 1)
     assert r.success and r.report is not None and r.report.ok
-    ours = optimal_timing(sc.model(), path, timing_limits(sc), n_grid=COARSE.n_timing)
+    ours = optimal_timing(sc.model(), path, sc.pusher.limits, n_grid=COARSE.n_timing)
     assert r.T == pytest.approx(ours.T, rel=1e-3)
     assert r.time_law is not None
     t = np.linspace(0.0, r.time_law.T, 4001)

@@ -30,14 +30,14 @@ from numpy.typing import NDArray
 
 import flatpush as fp
 from flatpush.flatness import states_inputs_along_path
-from flatpush.io import plan_to_dict
 from flatpush.planning import guesses as guesses_module
 from flatpush.planning import planner as planner_module
 from flatpush.planning.fields import random_field
 from flatpush.planning.obstacles import Obstacles
 from flatpush.planning.routes import visibility_routes
 from flatpush.planning.scenario import default_scenario, parse_scenario
-from flatpush.planning.timeopt import END_HALVINGS, TimingResult
+from flatpush.planning.step2 import END_HALVINGS
+from flatpush.planning.timeopt import TimingResult
 from flatpush.simulate import InputSignal
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
@@ -553,8 +553,8 @@ def test_same_scenario_gives_the_same_plan(planned: Callable[[str], fp.Plan], tm
     first.trajectory.to_csv(a)
     second.trajectory.to_csv(b)
     assert a.read_bytes() == b.read_bytes()
-    doc1 = json.loads(json.dumps(plan_to_dict(first)))
-    doc2 = json.loads(json.dumps(plan_to_dict(second)))
+    doc1 = json.loads(json.dumps(first.to_dict()))
+    doc2 = json.loads(json.dumps(second.to_dict()))
     assert _without_wall_times(doc1) == _without_wall_times(doc2)
     # progress: one line per step
     text = "\n".join(lines)

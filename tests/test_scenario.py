@@ -20,7 +20,7 @@ from flatpush.planning import Scenario, load_scenario, parse_scenario
 from flatpush.planning import scenario as scenario_module
 from flatpush.planning.scenario import (
     Pose,
-    PusherLimits,
+    PusherSpec,
     SliderSpec,
     Workspace,
     default_scenario,
@@ -106,7 +106,7 @@ def test_goal_in_obstacle_parses() -> None:
 def test_example_fields() -> None:
     s = load_scenario(EXAMPLES / "accel-limits.yaml")
     assert s.slider == SliderSpec(1.0, 0.6, 0.35)
-    assert s.pusher == PusherLimits(0.1, 2.0, 1.5, 1.0, 2.0)
+    assert s.pusher == PusherSpec(0.1, 2.0, 1.5, 1.0, 2.0)
     assert s.start == Pose(0.0, 0.0, -math.pi / 2)
     assert s.goal == Pose(9.0, 6.0, None)
     assert s.clearance == 0.1
@@ -220,7 +220,7 @@ def test_equality_ignores_raw_but_not_obstacles() -> None:
 def test_direct_construction_validates_and_fills_raw() -> None:
     s = Scenario(
         SliderSpec(1, 1),
-        PusherLimits(0.2, 20, 5),
+        PusherSpec(0.2, 20, 5),
         Pose(0, 0),
         Pose(8, 8),
         obstacles=(np.array([[0, 1], [1, 1], [1, 2]]),),
@@ -236,13 +236,13 @@ def test_direct_construction_validates_and_fills_raw() -> None:
     with pytest.raises(
         InvalidInputError, match=r"^slider: expected a SliderSpec, got a mapping \{'width': 1\.0\}$"
     ):
-        Scenario({"width": 1.0}, PusherLimits(0.2, 20, 5), Pose(0, 0), Pose(8, 8))  # type: ignore[arg-type]
+        Scenario({"width": 1.0}, PusherSpec(0.2, 20, 5), Pose(0, 0), Pose(8, 8))  # type: ignore[arg-type]
     with pytest.raises(
         InvalidInputError, match=r"^workspace: expected a Workspace or None, got \(0, 1, 0, 1\)$"
     ):
-        Scenario(SliderSpec(1, 1), PusherLimits(0.2, 20, 5), Pose(0, 0), Pose(8, 8), workspace=(0, 1, 0, 1))  # type: ignore[arg-type]
+        Scenario(SliderSpec(1, 1), PusherSpec(0.2, 20, 5), Pose(0, 0), Pose(8, 8), workspace=(0, 1, 0, 1))  # type: ignore[arg-type]
     with pytest.raises(InvalidInputError, match=r"^obstacles: expected a list of polygons, got 5$"):
-        Scenario(SliderSpec(1, 1), PusherLimits(0.2, 20, 5), Pose(0, 0), Pose(8, 8), obstacles=5)  # type: ignore[arg-type]
+        Scenario(SliderSpec(1, 1), PusherSpec(0.2, 20, 5), Pose(0, 0), Pose(8, 8), obstacles=5)  # type: ignore[arg-type]
 
 
 def test_pose_position_and_workspace_contains() -> None:
@@ -255,7 +255,7 @@ def test_default_scenario() -> None:
     s = default_scenario()
     assert (s.start.x, s.start.y, s.goal.x, s.goal.y) == (0.0, 0.0, 8.0, 8.0)
     assert s.slider == SliderSpec(1.0, 1.0, "uniform")
-    assert s.pusher == PusherLimits(0.2, 20.0, 5.0)
+    assert s.pusher == PusherSpec(0.2, 20.0, 5.0)
     assert s.clearance == 0.01
     assert s.workspace == Workspace(-2.0, 10.0, -2.0, 10.0)
     assert 3 <= len(s.obstacles) <= 4

@@ -23,27 +23,18 @@ from scipy.optimize import linprog, minimize
 
 from flatpush.errors import InfeasibleError, InvalidInputError
 from flatpush.flatness import states_inputs_along_path
+from flatpush.limits import Limits
 from flatpush.model import SliderPusher
 from flatpush.paths import BSplinePath, FlatPath, TrigonometricPath
-from flatpush.planning.timeopt import (
-    ACTIVE_NAMES,
-    TimingLimits,
-    TimingResult,
-    check_timing,
-    fastest_timing,
-    graded_ends,
-    graded_grid,
-    hold_between_nodes,
-    limit_ratios,
-    optimal_timing,
-    peak_limit_ratio,
-    unit_rate_inputs,
-)
+from flatpush.planning.between_nodes import check_timing, hold_between_nodes, limit_ratios, peak_limit_ratio
+from flatpush.planning.reachability import unit_rate_inputs
+from flatpush.planning.step2 import fastest_timing, graded_ends, graded_grid
+from flatpush.planning.timeopt import ACTIVE_NAMES, TimingResult, optimal_timing
 from flatpush.timing import PiecewiseZTimeLaw, piecewise_z
 
 WAYPOINTS = [[0.0, 0.0], [1.0, 0.3], [2.0, 1.2], [3.0, 1.5], [4.0, 1.0], [5.0, 1.2]]
-VELOCITY = TimingLimits(max_speed=2.0, max_turn_rate=1.5)
-ACCEL = TimingLimits(max_speed=2.0, max_turn_rate=1.5, max_accel=1.0, max_angular_accel=2.0)
+VELOCITY = Limits(max_speed=2.0, max_turn_rate=1.5)
+ACCEL = Limits(max_speed=2.0, max_turn_rate=1.5, max_accel=1.0, max_angular_accel=2.0)
 
 
 @pytest.fixture
@@ -117,7 +108,7 @@ def _sampled_joint_path(model: SliderPusher, path: FlatPath, grid: NDArray[np.fl
     return toppra.SplineInterpolator(grid, q)
 
 
-def _toppra_duration(joint_path: object, grid: NDArray[np.float64], limits: TimingLimits) -> float:
+def _toppra_duration(joint_path: object, grid: NDArray[np.float64], limits: Limits) -> float:
     cons = [toppra.constraint.JointVelocityConstraint(np.array([limits.max_speed, limits.max_turn_rate]))]
     if limits.has_accel_limits:
         acc = np.array([limits.max_accel, limits.max_angular_accel], dtype=np.float64)
@@ -369,7 +360,7 @@ def test_peak_between_nodes_is_found_at_a_knot_inside_a_cell(
     grid = np.linspace(lo, hi, 31)  # the knots fall inside cells
     knot = 4.0
     assert knot in knotted_path.breakpoints() and np.min(np.abs(grid - knot)) > 1e-3
-    limits = TimingLimits(max_speed=1e3, max_turn_rate=1e3, max_accel=1e3, max_angular_accel=1.0)
+    limits = Limits(max_speed=1e3, max_turn_rate=1e3, max_accel=1e3, max_angular_accel=1.0)
     z = 1e-2 + 0.99 * np.clip(1.0 - np.abs(grid - knot), 0.0, 1.0)
     tau = np.concatenate([np.linspace(lo, hi, 200001), [knot - 1e-10, knot + 1e-10]])
     dense = limit_ratios(model, knotted_path, limits, grid, z, tau)
@@ -384,7 +375,7 @@ def test_graded_end_cells_start_and_stop_at_rest_almost_instantly(model: SliderP
     of that."""
     x = np.linspace(0.0, 4.0, 6)
     line = BSplinePath.from_waypoints(np.column_stack([x, 0.0 * x]), degree=5, tau=x)
-    limits = TimingLimits(max_speed=2.0, max_turn_rate=1.0)
+    limits = Limits(max_speed=2.0, max_turn_rate=1.0)
     grid = graded_grid(line, 100)
     assert grid.size == 101 + 32 and grid[1] - grid[0] == pytest.approx(0.04 / 2**16)
     uniform = optimal_timing(model, line, limits, n_grid=100).raise_if_failed()
@@ -409,7 +400,7 @@ def test_uniform_scaling_slows_by_the_root_of_an_acceleration_excess(
     exactly enough, since the accelerations scale with z and the velocities with its root."""
     grid = np.linspace(*knotted_path.domain, 41)
     z = 0.5 + 0.4 * np.sin(grid)
-    loose = TimingLimits(max_speed=1e3, max_turn_rate=1e3, max_accel=1.0, max_angular_accel=1.0)
+    loose = Limits(max_speed=1e3, max_turn_rate=1e3, max_accel=1.0, max_angular_accel=1.0)
     peak = peak_limit_ratio(model, knotted_path, loose, grid, z)
     limits = replace(loose, max_accel=peak / 4.0, max_angular_accel=peak / 4.0)
     assert peak_limit_ratio(model, knotted_path, limits, grid, z) == pytest.approx(4.0, rel=1e-9)
@@ -422,7 +413,7 @@ def test_uniform_scaling_slows_by_the_root_of_an_acceleration_excess(
 
 
 @pytest.mark.parametrize("limits", [ACCEL, VELOCITY], ids=["accel", "velocity"])
-def test_as_fast_as_toppra(model: SliderPusher, path: BSplinePath, limits: TimingLimits) -> None:
+def test_as_fast_as_toppra(model: SliderPusher, path: BSplinePath, limits: Limits) -> None:
     grid = np.linspace(*path.domain, 801)
     res = optimal_timing(model, path, limits, grid=grid).raise_if_failed()
     exact = _toppra_duration(_ExactJointPath(model, path), grid, limits)
@@ -440,7 +431,7 @@ def test_as_fast_as_toppra(model: SliderPusher, path: BSplinePath, limits: Timin
 
 
 @pytest.mark.parametrize("limits", [VELOCITY, ACCEL], ids=["velocity", "accel"])
-def test_rest_to_rest_and_monotone(model: SliderPusher, path: BSplinePath, limits: TimingLimits) -> None:
+def test_rest_to_rest_and_monotone(model: SliderPusher, path: BSplinePath, limits: Limits) -> None:
     res = optimal_timing(model, path, limits, n_grid=300)
     assert isinstance(res, TimingResult) and res.success
     assert res.status == ("optimal" if res.certified else "uncertified")
@@ -489,7 +480,7 @@ def test_reversing_path_requires_pulling(model: SliderPusher) -> None:
 
 @pytest.mark.parametrize("limits", [VELOCITY, ACCEL], ids=["velocity", "accel"])
 def test_check_finds_violations_on_coarse_grids(
-    model: SliderPusher, path: BSplinePath, limits: TimingLimits
+    model: SliderPusher, path: BSplinePath, limits: Limits
 ) -> None:
     coarse = check_timing(model, path, limits, optimal_timing(model, path, limits, n_grid=15))
     fine = check_timing(model, path, limits, optimal_timing(model, path, limits, n_grid=600))
@@ -517,10 +508,10 @@ def test_check_accepts_time_law_and_scaled_limits(model: SliderPusher, path: BSp
 
 def test_validation_messages(model: SliderPusher, path: BSplinePath) -> None:
     with pytest.raises(InvalidInputError, match="max_speed: expected a finite number > 0"):
-        TimingLimits(-1.0, 1.0)
+        Limits(-1.0, 1.0)
     with pytest.raises(InvalidInputError, match="max_angular_accel: expected a finite number > 0"):
-        TimingLimits(1.0, 1.0, 1.0, 0.0)
-    with pytest.raises(InvalidInputError, match="limits: expected a TimingLimits"):
+        Limits(1.0, 1.0, 1.0, 0.0)
+    with pytest.raises(InvalidInputError, match="limits: expected a Limits"):
         optimal_timing(model, path, (1.0, 1.0))  # type: ignore[arg-type]
     with pytest.raises(InvalidInputError, match="scheme: expected 'interpolation' or 'collocation'"):
         optimal_timing(model, path, ACCEL, scheme="trapezoid")  # type: ignore[arg-type]
@@ -553,10 +544,10 @@ def test_validation_messages(model: SliderPusher, path: BSplinePath) -> None:
 
 @pytest.mark.parametrize(
     "limits",
-    [TimingLimits(2.0, 1.5, max_accel=1.0), TimingLimits(2.0, 1.5, max_angular_accel=2.0)],
+    [Limits(2.0, 1.5, max_accel=1.0), Limits(2.0, 1.5, max_angular_accel=2.0)],
     ids=["accel-only", "angular-only"],
 )
-def test_single_acceleration_limit(model: SliderPusher, path: BSplinePath, limits: TimingLimits) -> None:
+def test_single_acceleration_limit(model: SliderPusher, path: BSplinePath, limits: Limits) -> None:
     res = optimal_timing(model, path, limits, n_grid=400, polish=True).raise_if_failed()
     both = optimal_timing(model, path, ACCEL, n_grid=400, polish=True)  # exact optima: comparable
     velocity = optimal_timing(model, path, VELOCITY, n_grid=400)
@@ -593,7 +584,7 @@ def test_fastest_timing_splits_cells_instead_of_slowing_everywhere(model: Slider
     """Between-node peaks removed by splitting cells: the limits hold on a dense check, and T
     is no longer than with the uniform scaling alone."""
     path = BSplinePath.from_waypoints([[0, 0], [0, 1], [1, 2], [2, 2], [3, 3], [3, 4]])
-    limits = TimingLimits(2.0, 1.5)
+    limits = Limits(2.0, 1.5)
     uniform, law_u, scale_u = fastest_timing(model, path, limits, n_grid=40, max_splits=0)
     split, law_s, scale_s = fastest_timing(model, path, limits, n_grid=40)
     assert law_u is not None and law_s is not None and scale_u > 1.0

@@ -20,8 +20,8 @@ import pytest
 
 from flatpush.cli import main
 from flatpush.errors import InvalidInputError
-from flatpush.io import read_trajectory_csv
 from flatpush.planning.scenario import load_scenario
+from flatpush.trajectory import Trajectory
 from flatpush.viewer import viewer_data
 
 if TYPE_CHECKING:
@@ -47,7 +47,7 @@ def execution_dir(plan_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> P
 def test_plan_html_holds_the_saved_plan(plan_dir: Path) -> None:
     assert (plan_dir / "plan.html").stat().st_size > 0
     data = viewer_data(plan_dir)
-    traj = read_trajectory_csv(plan_dir / "trajectory.csv")
+    traj = Trajectory.from_csv(plan_dir / "trajectory.csv")
     scenario = load_scenario(SCENARIO)
     assert data["kind"] == "plan" and data["executed"] is None
     assert len(data["scene"]["obstacles"]) == len(scenario.obstacles)
@@ -62,7 +62,7 @@ def test_plan_html_holds_the_saved_plan(plan_dir: Path) -> None:
 def test_execution_html_shows_the_slowed_plan_against_the_run(execution_dir: Path) -> None:
     assert (execution_dir / "execution.html").stat().st_size > 0
     data = viewer_data(execution_dir)
-    traj = read_trajectory_csv(execution_dir / "trajectory.csv")
+    traj = Trajectory.from_csv(execution_dir / "trajectory.csv")
     scale = 0.8  # execute's default time scale
     assert data["kind"] == "execution"
     np.testing.assert_allclose(data["planned"]["t"], traj.t / scale)
@@ -146,7 +146,7 @@ def test_the_page_loads_animates_and_draws_in_chromium(
         assert (after["x"], after["y"]) != (before["x"], before["y"])
         assert scene_after != scene_before
         # the drawn pose is the plan's state at the slider's time, sampled independently
-        traj = read_trajectory_csv(where / "trajectory.csv")
+        traj = Trajectory.from_csv(where / "trajectory.csv")
         scale = 0.8 if kind == "execution" else 1.0
         t_plan = after["t"] * scale
         assert after["t"] == pytest.approx(0.6 * page.evaluate(f"{viewer}.end"), rel=1e-3)

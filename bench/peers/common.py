@@ -21,7 +21,6 @@ from flatpush.planning import PlannerOptions, initial_guesses
 from flatpush.planning.geometric import DEGREE, GeometricProblem
 from flatpush.planning.obstacles import Obstacles
 from flatpush.planning.scenario import Scenario
-from flatpush.planning.timed import timing_limits
 
 __all__ = [
     "Candidate",
@@ -29,7 +28,6 @@ __all__ = [
     "candidates",
     "footprints",
     "separating_lines",
-    "timing_limits",
     "workspace_tuple",
 ]
 

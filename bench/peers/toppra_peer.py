@@ -9,9 +9,9 @@ LP wrapper on the same grid as flatpush's step 2 (``PlannerOptions.n_timing`` ce
 ``sd`` is ``tau_dot`` on the nodes, so ``z = sd^2`` is a :class:`flatpush.timing.PiecewiseZTimeLaw`
 on the flat path: it is verified with :func:`flatpush.planning.verify.verify`, after the same
 post-processing for the limits between nodes as the planner applies to its own timing
-(:func:`flatpush.planning.timeopt.fastest_timing`): cells where they are exceeded are split and
+(:func:`flatpush.planning.step2.fastest_timing`): cells where they are exceeded are split and
 toppra runs again on the finer grid, up to three times, then the timing is lowered where a
-limit is still exceeded (:func:`flatpush.planning.timeopt.hold_between_nodes`).
+limit is still exceeded (:func:`flatpush.planning.between_nodes.hold_between_nodes`).
 """
 
 from __future__ import annotations
@@ -29,14 +29,13 @@ from scipy.integrate import cumulative_simpson
 from toppra.algorithm.algorithm import ParameterizationReturnCode
 
 from flatpush.flatness import states_inputs_along_path
+from flatpush.limits import Limits
 from flatpush.model import SliderPusher
 from flatpush.paths import FlatPath
+from flatpush.planning.between_nodes import hold_between_nodes
 from flatpush.planning.scenario import Scenario
-from flatpush.planning.timeopt import TimingLimits, hold_between_nodes
 from flatpush.planning.verify import VerificationReport, verify
 from flatpush.timing import PiecewiseZTimeLaw
-
-from .common import timing_limits
 
 __all__ = ["ToppraResult", "joint_path", "solve_toppra"]
 
@@ -91,7 +90,7 @@ def joint_path(model: SliderPusher, path: FlatPath, grid: NDArray[np.float64]) -
 
 
 def _parameterize(
-    q: toppra.SplineInterpolator, grid: NDArray[np.float64], limits: TimingLimits
+    q: toppra.SplineInterpolator, grid: NDArray[np.float64], limits: Limits
 ) -> tuple[bool, str, NDArray[np.float64]]:
     cons = [toppra.constraint.JointVelocityConstraint(np.array([limits.max_speed, limits.max_turn_rate]))]
     if limits.has_accel_limits:
@@ -126,7 +125,7 @@ def solve_toppra(
     n_geometry : int
         Path samples of the geometric part of the verification.
     """
-    model, limits = scenario.model(), timing_limits(scenario)
+    model, limits = scenario.model(), scenario.pusher.limits
     lo, hi = path.domain
     grid = np.linspace(lo, hi, n_cells + 1)
     t0 = time.perf_counter()
@@ -143,7 +142,7 @@ def solve_toppra(
         ok, _, sd_finer = _parameterize(joint_path(model, path, finer), finer, limits)
         return sd_finer**2 if ok and np.all(sd_finer[:-1] + sd_finer[1:] > 0) else None
 
-    # the planner's post-processing (timeopt.fastest_timing), with toppra solving the finer grids
+    # the planner's post-processing (step2.fastest_timing), with toppra solving the finer grids
     _, _, law, _ = hold_between_nodes(model, path, limits, grid, sd**2, resolve)
     report = verify(scenario, path, law, n_geometry, 10 * n_cells + 1)
     return ToppraResult(report.ok, status, T, law.T, t2 - t1, t2 - t0, grid, sd**2, law, report)

@@ -25,6 +25,7 @@ if TYPE_CHECKING:
         states_inputs_from_flat,
     )
     from .geometry import beta_limit_surface, beta_uniform
+    from .limits import Limits
     from .model import SliderPusher
     from .paths import BSplinePath, FlatPath, TrigonometricPath, example_path, figure_eight_path
     from .planning import Plan, PlannerOptions, Scenario, load_scenario, plan, replan
@@ -47,6 +48,7 @@ _LAZY = {
     "FlatPath": ".paths",
     "INPUT_NAMES": ".flatness",
     "InputSignal": ".simulate",
+    "Limits": ".limits",
     "Plan": ".planning",
     "PlannerOptions": ".planning",
     "STATE_NAMES": ".flatness",
@@ -91,6 +93,7 @@ __all__ = [
     "InfeasibleError",
     "InputSignal",
     "InvalidInputError",
+    "Limits",
     "Plan",
     "PlannerOptions",
     "Scenario",

@@ -37,8 +37,8 @@ __all__ = [
     "cmd_execute",
     "cmd_figures",
     "cmd_plan",
+    "cmd_view",
     "main",
-    "write_plan_outputs",
 ]
 
 EXIT_OK = 0
@@ -94,51 +94,6 @@ def _add_figures(subparsers: argparse._SubParsersAction[_Parser]) -> None:
 EXIT_INFEASIBLE = 3
 
 
-#: Resolution of the plots that ``flatpush plan`` writes [dots per inch].
-PLOT_DPI = 100
-
-
-def write_plan_outputs(
-    plan: Plan, outdir: str | Path, animate: bool = False, plots: bool = True
-) -> list[Path]:
-    """Write ``trajectory.csv``, ``plan.json``, ``plan.png``, ``profiles.png`` (and ``plan.gif``).
-
-    Parameters
-    ----------
-    plan : Plan
-        A successful plan.
-    outdir : str or Path
-        Created if missing.
-    animate : bool
-        Also write the animation ``plan.gif``.
-    plots : bool
-        Write the two PNG plots (and the animation); without, the CSV and the JSON only.
-
-    Returns
-    -------
-    list of Path
-        The files written.
-    """
-    from .io import write_plan_json
-
-    out = Path(outdir)
-    out.mkdir(parents=True, exist_ok=True)
-    assert plan.trajectory is not None
-    written = [out / "trajectory.csv", out / "plan.json"]
-    plan.trajectory.to_csv(written[0])
-    write_plan_json(plan, written[1])
-    if not plots:
-        return written
-    from .plotting import animate_plan, plot_plan, plot_plan_profiles, save_figure
-
-    ax = plot_plan(plan)
-    written.append(save_figure(ax.get_figure(), out / "plan.png", dpi=PLOT_DPI))  # type: ignore[arg-type]
-    written.append(save_figure(plot_plan_profiles(plan), out / "profiles.png", dpi=PLOT_DPI))
-    if animate:
-        written.append(animate_plan(plan, out / "plan.gif"))
-    return written
-
-
 def _run_plan(
     scenario: Scenario,
     output: str,
@@ -157,11 +112,9 @@ def _run_plan(
     if not result.success:
         print(f"error: no feasible plan ({result.status}): {result.message}", file=sys.stderr)
         return EXIT_INFEASIBLE
-    written = write_plan_outputs(result, output, animate and plots, plots)
-    if html:
-        from .viewer import write_viewer
+    from .io import write_plan_outputs
 
-        written.append(write_viewer(output))
+    written = write_plan_outputs(result, output, animate and plots, plots, html)
     for path in written:
         print(f"wrote {path}")
     print(result.message)
@@ -289,7 +242,8 @@ def _add_demo(subparsers: argparse._SubParsersAction[_Parser]) -> None:
 
 def _animate_execution(args: argparse.Namespace, scenario: Scenario, run: Any, sim: object | None) -> Path:
     """``execution.gif``: MuJoCo's offscreen rendering of its run, else a matplotlib drawing."""
-    from .execution.mujoco_sim import MujocoSimulator, render_gif
+    from .execution.mujoco_render import render_gif
+    from .execution.mujoco_sim import MujocoSimulator
 
     path = Path(args.output) / "execution.gif"
     speedup = max(1.0, run.metrics.duration / 20.0)  # at most ~20 s of video
@@ -309,7 +263,7 @@ def _write_executed_plan(args: argparse.Namespace, result: Plan | None) -> list[
     files: made here (``result``), or copied from ``--plan DIR``."""
     out = Path(args.output)
     if result is not None:
-        return write_plan_outputs(result, out, plots=False)
+        return result.save(out)
     source = Path(args.plan)
     source = source if source.is_dir() else source.parent
     written = []
@@ -377,7 +331,11 @@ def cmd_execute(args: argparse.Namespace) -> int:
 
             MujocoSimulator(scenario)  # mujoco is imported when the world is built
         except ImportError as exc:
-            print(f"error: --sim mujoco: the MuJoCo backend is not available ({exc})", file=sys.stderr)
+            print(
+                f"error: --sim mujoco: the MuJoCo backend is not available ({exc}); "
+                "install it with: pip install 'flatpush[mujoco]'",
+                file=sys.stderr,
+            )
             return EXIT_FAILURE
         from .execution.mujoco_sim import QUASI_STATIC_SPEED
 

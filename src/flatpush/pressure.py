@@ -9,6 +9,7 @@ and ``rho_2 ~ exp(-lambda ||q||)``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
@@ -18,11 +19,18 @@ import numpy.typing as npt
 from numpy.typing import NDArray
 from scipy.optimize import brentq
 
-from ._validate import check_array, check_positive
+from ._validate import check_array, check_int, check_positive
 from .errors import InvalidInputError
 from .geometry import rectangle_quadrature
 
-__all__ = ["MaxEntPressure", "beta_from_points", "beta_from_pressure", "maxent_pressure"]
+__all__ = [
+    "MaxEntPressure",
+    "beta_from_points",
+    "beta_from_pressure",
+    "coulomb_beta",
+    "grid_points",
+    "maxent_pressure",
+]
 
 BetaKind = Literal["least_work", "limit_surface"]
 _KINDS = ("least_work", "limit_surface")
@@ -228,3 +236,95 @@ def maxent_pressure(
     lam = x / half_diag**power
     mu = f / float(np.exp(-lam * rp) @ area)
     return MaxEntPressure(a, b, power, float(lam), float(mu), f)
+
+
+def grid_points(width: float, length: float, n: int | tuple[int, int]) -> NDArray[np.float64]:
+    """Centres of an ``nx x ny`` grid of equal cells on the slider's bottom face.
+
+    Parameters
+    ----------
+    width, length : float
+        Slider width a and length b [m].
+    n : int or (int, int)
+        Points per side (``n x n``) or ``(nx, ny)`` along the width and the length.
+
+    Returns
+    -------
+    ndarray, shape (nx * ny, 2)
+        Body-frame points [m]; their mean is the centroid.
+
+    Examples
+    --------
+    >>> grid_points(1.0, 1.0, 2).tolist()
+    [[-0.25, -0.25], [0.25, -0.25], [-0.25, 0.25], [0.25, 0.25]]
+    """
+    a = check_positive("width", width)
+    b = check_positive("length", length)
+    nx, ny = (n, n) if not isinstance(n, tuple) else n
+    nx = check_int("grid", nx, 1)
+    ny = check_int("grid", ny, 1)
+    xs = ((np.arange(nx) + 0.5) / nx - 0.5) * a
+    ys = ((np.arange(ny) + 0.5) / ny - 0.5) * b
+    gx, gy = np.meshgrid(xs, ys)
+    return np.column_stack([gx.ravel(), gy.ravel()])
+
+
+def _coulomb_ratio(q: NDArray[np.float64], w: NDArray[np.float64], omega: float) -> float:
+    """Moment over force of the Coulomb support forces for the body twist ``(0, 1, omega)``."""
+    ux = -omega * q[:, 1]
+    uy = 1.0 + omega * q[:, 0]
+    norm = np.hypot(ux, uy)
+    moving = norm > 0.0  # a point exactly at the centre of rotation carries no definite force
+    ux = np.where(moving, ux / np.where(moving, norm, 1.0), 0.0)
+    uy = np.where(moving, uy / np.where(moving, norm, 1.0), 0.0)
+    return float((w * (q[:, 0] * uy - q[:, 1] * ux)).sum() / (w * uy).sum())
+
+
+def coulomb_beta(points: npt.ArrayLike, weights: npt.ArrayLike, c: npt.ArrayLike) -> NDArray[np.float64]:
+    """The exact quasi-static geometric factor of Coulomb point supports, a function of c.
+
+    A frictionless push along the body y-axis through body ``x = c`` on a support that is
+    symmetric about both body axes, with point loads ``w_i`` and Coulomb friction, moves the
+    slider along its body y-axis (by symmetry) with ``thetadot / ydot_body = c / beta(c)^2``:
+    that is eq. (dk) with a beta that depends on c. It solves the equilibrium of the pushing
+    force with the support forces ``-mu w_i u_i`` (``u_i`` the unit velocity of point i) by
+    root finding; ``beta(0) = sqrt(sum w q_y^2 / sum w)`` (only the spread along the pushing
+    direction resists the first rotation). The ellipsoidal limit surface of the paper
+    replaces this by a constant, :func:`flatpush.pressure.beta_from_points` with
+    ``kind='limit_surface'``.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 2)
+        Support points in the body frame [m], symmetric about both axes.
+    weights : array_like, shape (n,)
+        Their normal loads (any unit).
+    c : array_like
+        Contact offsets [m].
+
+    Returns
+    -------
+    ndarray, shape of ``c``
+        beta(c) [m].
+
+    Examples
+    --------
+    >>> q = grid_points(1.0, 1.0, 9)
+    >>> np.round(coulomb_beta(q, np.ones(len(q)), [0.0, 0.25, 0.5]), 3).tolist()
+    [0.287, 0.351, 0.408]
+    """
+    q = check_array("points", points, last_dim=2)
+    w = check_array("weights", weights)
+    if w.shape != q.shape[:1] or np.any(w < 0) or not np.any(w > 0):
+        raise InvalidInputError(f"weights: expected {q.shape[0]} non-negative loads, not all zero")
+    cs = np.abs(check_array("c", c))
+    beta0 = math.sqrt(float((w * q[:, 1] ** 2).sum() / w.sum()))
+    out = np.empty(cs.shape)
+    for idx, ci in np.ndenumerate(cs):
+        if ci <= 1e-12 * (1.0 + beta0):
+            out[idx] = beta0
+            continue
+        lo, hi = math.log(ci / (100.0 * beta0 * beta0 + 1e-300)), math.log(1e12)
+        x = brentq(lambda s, ci=ci: _coulomb_ratio(q, w, math.exp(s)) - ci, lo, hi, xtol=1e-13, rtol=1e-13)
+        out[idx] = math.sqrt(ci / math.exp(x))
+    return out

@@ -59,12 +59,60 @@ class Trajectory:
         """Duration [s]."""
         return float(self.t[-1] - self.t[0])
 
-    def __getattr__(self, name: str) -> NDArray[np.float64]:
-        if name in STATE_NAMES:
-            return self.states[:, STATE_NAMES.index(name)]
-        if name in INPUT_NAMES:
-            return self.inputs[:, INPUT_NAMES.index(name)]
-        raise AttributeError(name)
+    @property
+    def x_s(self) -> NDArray[np.float64]:
+        """Slider position x [m], shape (n,)."""
+        return self.states[:, 0]
+
+    @property
+    def y_s(self) -> NDArray[np.float64]:
+        """Slider position y [m], shape (n,)."""
+        return self.states[:, 1]
+
+    @property
+    def theta_s(self) -> NDArray[np.float64]:
+        """Slider heading (unwrapped) [rad], shape (n,)."""
+        return self.states[:, 2]
+
+    @property
+    def c(self) -> NDArray[np.float64]:
+        """Contact offset along the pushed face [m], shape (n,)."""
+        return self.states[:, 3]
+
+    @property
+    def x_p(self) -> NDArray[np.float64]:
+        """Pusher position x [m], shape (n,)."""
+        return self.states[:, 4]
+
+    @property
+    def y_p(self) -> NDArray[np.float64]:
+        """Pusher position y [m], shape (n,)."""
+        return self.states[:, 5]
+
+    @property
+    def theta_p(self) -> NDArray[np.float64]:
+        """Pusher heading (unwrapped) [rad], shape (n,)."""
+        return self.states[:, 6]
+
+    @property
+    def v_t(self) -> NDArray[np.float64]:
+        """Pusher velocity along the face, in the slider's frame [m/s], shape (n,)."""
+        return self.inputs[:, 0]
+
+    @property
+    def v_n(self) -> NDArray[np.float64]:
+        """Pusher velocity normal to the face, in the slider's frame [m/s], shape (n,)."""
+        return self.inputs[:, 1]
+
+    @property
+    def v_p(self) -> NDArray[np.float64]:
+        """Pusher speed [m/s], shape (n,)."""
+        return self.inputs[:, 2]
+
+    @property
+    def omega_p(self) -> NDArray[np.float64]:
+        """Pusher turn rate [rad/s], shape (n,)."""
+        return self.inputs[:, 3]
 
     @property
     def slider_states(self) -> NDArray[np.float64]:
@@ -86,10 +134,29 @@ class Trajectory:
         return np.column_stack([self.t, self.states, self.inputs])
 
     def to_csv(self, path: str | FilePath) -> None:
-        """Write the trajectory with the header ``t,x_s,y_s,...,omega_p``."""
-        from .io import write_trajectory_csv
+        """Write the trajectory as CSV with the header :data:`CSV_COLUMNS`, one row per sample."""
+        np.savetxt(
+            path, self.as_array(), delimiter=",", header=",".join(CSV_COLUMNS), comments="", fmt="%.10g"
+        )
 
-        write_trajectory_csv(self, path)
+    @classmethod
+    def from_csv(cls, path: str | FilePath) -> Trajectory:
+        """Read a CSV written by :meth:`to_csv`.
+
+        Raises
+        ------
+        InvalidInputError
+            When the file is missing or its header is not :data:`CSV_COLUMNS`.
+        """
+        try:
+            with open(path, encoding="utf-8") as fh:
+                header = fh.readline().strip()
+            data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+        except (OSError, ValueError) as exc:
+            raise InvalidInputError(f"{path}: expected a readable trajectory CSV, got {exc}") from exc
+        if header != ",".join(CSV_COLUMNS):
+            raise InvalidInputError(f"{path}: expected the header {','.join(CSV_COLUMNS)!r}, got {header!r}")
+        return cls(data[:, 0], data[:, 1:8], data[:, 8:12])
 
 
 def trajectory_from_path(

@@ -21,8 +21,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ._json import jsonable
 from .errors import InvalidInputError
-from .io import _jsonable, read_plan_json, read_trajectory_csv
 
 __all__ = ["VIEWER_FILES", "viewer_data", "viewer_html", "write_viewer"]
 
@@ -97,7 +97,7 @@ def viewer_data(directory: str | os.PathLike[str]) -> dict[str, Any]:
     InvalidInputError
         When the directory holds no plan, or its files are not flatpush's.
     """
-    from .planning.scenario import parse_scenario
+    from .planning.result import Plan
     from .trajectory import CSV_COLUMNS
 
     where = Path(directory)
@@ -107,21 +107,20 @@ def viewer_data(directory: str | os.PathLike[str]) -> dict[str, Any]:
             f"DIR: expected a directory written by 'flatpush plan' or 'flatpush execute' "
             f"(with plan.json and trajectory.csv), got {str(where)!r}"
         )
-    doc = read_plan_json(plan_file)
-    scenario = parse_scenario(doc["scenario"])
-    traj = read_trajectory_csv(traj_file)
+    saved = Plan.load(where)
+    scenario, traj = saved.scenario, saved.trajectory
+    assert traj is not None  # trajectory.csv exists
     kind = "execution" if (where / "execution.csv").exists() else "plan"
 
     planned = dict(zip(CSV_COLUMNS[1:], traj.as_array()[:, 1:].T, strict=True))
     t_planned = traj.t
     numbers: list[tuple[str, str]] = [
-        ("status", _fmt(doc.get("status"))),
-        ("T [s]", _fmt(doc.get("T"))),
-        ("path length [m]", _fmt(doc.get("path_length"))),
+        ("status", saved.status),
+        ("T [s]", _fmt(saved.T)),
+        ("path length [m]", _fmt(saved.path_length)),
+        ("verified", _fmt(None if saved.verification is None else saved.verification.ok)),
     ]
-    verification = doc.get("verification") or {}
-    numbers.append(("verified", _fmt(verification.get("ok"))))
-    for step, stats in (doc.get("steps") or {}).items():
+    for step, stats in saved.stats.items():
         if isinstance(stats, dict) and isinstance(stats.get("wall_time"), (int, float)):
             numbers.append((f"{step} wall [s]", _fmt(float(stats["wall_time"]))))
     executed = None
@@ -160,7 +159,7 @@ def viewer_data(directory: str | os.PathLike[str]) -> dict[str, Any]:
         "length": scenario.slider.length,
         "radius": pusher.radius,
     }
-    return _jsonable(
+    return jsonable(
         {
             "kind": kind,
             "title": f"flatpush {kind}: {where.resolve().name}",

@@ -3,7 +3,7 @@
 Every controller sees a :class:`Measurement` (the measured slider pose, the pusher's pose
 from odometry, whether the pusher touches the slider) at the control rate and returns the
 pusher's unicycle command ``(v_p, omega_p)``, already within the scenario's limits
-(:class:`InputLimits`): ``0 <= v_p <= max_speed`` while pushing (the pusher cannot pull),
+(:class:`~flatpush.limits.Limits`): ``0 <= v_p <= max_speed`` while pushing (the pusher cannot pull),
 ``|omega_p| <= max_turn_rate`` and, where the scenario bounds them, the changes of both
 over one control period.
 
@@ -58,10 +58,9 @@ import numpy.typing as npt
 from numpy.typing import NDArray
 from scipy.linalg import expm
 
-from .._validate import check_array, check_fraction, check_nonnegative, check_positive
+from .._validate import check_fraction, check_nonnegative, check_positive
 from ..errors import InvalidInputError
 from ..model import dk_rates
-from ..planning.timeopt import TimingLimits
 from .base import body_coordinates
 from .reference import Reference, wrap_angle
 
@@ -71,7 +70,6 @@ __all__ = [
     "FlatnessController",
     "FlatnessGains",
     "HybridController",
-    "InputLimits",
     "LQRWeights",
     "Measurement",
     "OpenLoop",
@@ -104,78 +102,6 @@ class Measurement:
     in_contact: bool = True
 
 
-@dataclass(frozen=True)
-class InputLimits(TimingLimits):
-    """Bounds on the pusher's commands, from the scenario's :class:`PusherLimits`.
-
-    The limits of step 2 (:class:`~flatpush.planning.timeopt.TimingLimits`), with the
-    saturation of commands.
-
-    Attributes
-    ----------
-    max_speed, max_turn_rate : float
-        ``|v_p|`` [m/s] and ``|omega_p|`` [rad/s].
-    max_accel, max_angular_accel : float or None
-        Bounds on the changes of ``v_p`` and ``omega_p`` per second [m/s^2, rad/s^2].
-
-    Examples
-    --------
-    >>> lim = InputLimits(2.0, 1.0, max_accel=1.0)
-    >>> lim.saturate([3.0, -2.0], previous=[0.5, 0.0], dt=0.1).tolist()
-    [0.6, -1.0]
-    """
-
-    @classmethod
-    def from_reference(cls, reference: Reference) -> InputLimits:
-        """The limits of the reference's scenario."""
-        lim = reference.limits
-        return cls(lim.max_speed, lim.max_turn_rate, lim.max_accel, lim.max_angular_accel)
-
-    def saturate(
-        self,
-        command: npt.ArrayLike,
-        previous: npt.ArrayLike | None = None,
-        dt: float | None = None,
-        allow_reverse: bool = False,
-    ) -> NDArray[np.float64]:
-        """Clip ``(v_p, omega_p)`` to the limits; the rate bounds need ``previous`` and ``dt``.
-
-        ``v_p >= 0`` unless ``allow_reverse`` (a detached pusher may back up).
-        """
-        u = np.array(command, dtype=np.float64).reshape(2)
-        lo_v = -self.max_speed if allow_reverse else 0.0
-        lo = np.array([lo_v, -self.max_turn_rate])
-        hi = np.array([self.max_speed, self.max_turn_rate])
-        if previous is not None and dt is not None:
-            prev = np.asarray(previous, dtype=np.float64).reshape(2)
-            for j, rate in enumerate((self.max_accel, self.max_angular_accel)):
-                if rate is not None:
-                    lo[j] = max(lo[j], prev[j] - rate * dt)
-                    hi[j] = min(hi[j], prev[j] + rate * dt)
-                    if lo[j] > hi[j]:  # previous outside the box: move towards it at the rate
-                        lo[j] = hi[j] = float(np.clip(prev[j], lo[j], hi[j]))
-        return np.clip(u, lo, hi)
-
-    def violations(
-        self, commands: npt.ArrayLike, dt: float, pushing: npt.ArrayLike | None = None, tol: float = 1e-9
-    ) -> int:
-        """Number of commands (rows of an (n, 2) array) beyond a limit, rates included.
-
-        Where ``pushing`` (one flag per row) is given, a negative ``v_p`` while in contact
-        (pulling) counts too; a detached pusher may back up.
-        """
-        u = check_array("commands", commands, last_dim=2).reshape(-1, 2)
-        scale = 1.0 + tol
-        bad = (np.abs(u[:, 0]) > self.max_speed * scale) | (np.abs(u[:, 1]) > self.max_turn_rate * scale)
-        if pushing is not None:
-            bad |= (u[:, 0] < -tol) & np.asarray(pushing, dtype=bool).reshape(-1)
-        step = np.diff(u, axis=0, prepend=u[:1])
-        for j, rate in enumerate((self.max_accel, self.max_angular_accel)):
-            if rate is not None:
-                bad |= np.abs(step[:, j]) > rate * dt * scale + tol
-        return int(np.count_nonzero(bad))
-
-
 class Controller(ABC):
     """A feedback (or feedforward) law for the pusher.
 
@@ -189,7 +115,7 @@ class Controller(ABC):
         """Prepare to execute ``reference`` with control period ``dt`` [s]."""
         self.reference = reference
         self.dt = check_positive("dt", dt)
-        self.limits = InputLimits.from_reference(reference)
+        self.limits = reference.limits
         self.previous = np.zeros(2)
 
     @abstractmethod

@@ -25,11 +25,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._json import jsonable
 from .._validate import check_nonnegative, check_positive
 from ..errors import InvalidInputError
 from ..model import SliderPusher, wrap_angle
 from .base import ModelSimulator, PushSimulator
-from .controllers import CONTROLLER_NAMES, Controller, InputLimits, Measurement, make_controller
+from .controllers import CONTROLLER_NAMES, Controller, Measurement, make_controller
 from .metrics import ExecutionMetrics, count_contact_losses, execution_metrics
 from .reference import Reference
 
@@ -168,11 +169,11 @@ def execute(
     Examples
     --------
     >>> from flatpush.paths import example_path
-    >>> from flatpush.planning.scenario import PusherLimits
+    >>> from flatpush.limits import Limits
     >>> from flatpush.timing import trapezoidal_speed
     >>> p = example_path(1)
     >>> m = SliderPusher(1.0, 1.0, 0.2)
-    >>> ref = Reference(m, p, trapezoidal_speed(p, 20.0), PusherLimits(0.2, 2.0, 2.0), n_table=401)
+    >>> ref = Reference(m, p, trapezoidal_speed(p, 20.0), Limits(2.0, 2.0), n_table=401)
     >>> run = execute(ref, "tvlqr", rate=10.0, input_noise=0.05, seed=1)
     >>> run.metrics.final_position_error < 0.01
     True
@@ -233,7 +234,7 @@ def execute(
     pusher_arr[:, 2] = np.unwrap(pusher_arr[:, 2])
     losses = getattr(simulator, "contact_losses", None)
     n_losses = int(losses) if isinstance(losses, (int, np.integer)) else count_contact_losses(contact)
-    limits = InputLimits.from_reference(reference)
+    limits = reference.limits
     violations = limits.violations(commands[:-1], dt, ~np.isnan(contact[:-1])) if len(rows) > 1 else 0
     metrics = execution_metrics(
         reference,
@@ -246,21 +247,6 @@ def execute(
     return Execution(
         ctrl.name, t_arr, measured, slider, pusher_arr, contact, commands, applied_arr, metrics, reference
     )
-
-
-def _jsonable(value: Any) -> Any:
-    """Plain JSON values: numpy scalars and arrays converted, non-finite numbers as null."""
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple, np.ndarray)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        return float(value) if np.isfinite(value) else None
-    return value
 
 
 def write_execution(
@@ -291,7 +277,7 @@ def write_execution(
         comments="",
         fmt="%.10g",
     )
-    doc = _jsonable({**execution.summary(), **(extra or {})})
+    doc = jsonable({**execution.summary(), **(extra or {})})
     with open(js, "w", encoding="utf-8") as fh:
         json.dump(doc, fh, indent=2, allow_nan=False)
         fh.write("\n")

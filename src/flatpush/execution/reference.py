@@ -14,7 +14,6 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -24,14 +23,15 @@ from numpy.typing import NDArray
 from .._validate import check_array, check_fraction, check_int
 from ..errors import InvalidInputError
 from ..flatness import states_inputs_along_path
+from ..limits import Limits
 from ..model import SliderPusher, wrap_angle
-from ..paths import BSplinePath, FlatPath
+from ..paths import FlatPath
 from ..planning.verify import obstacle_clearances
-from ..timing import TimeLaw, piecewise_z
+from ..timing import TimeLaw
 
 if TYPE_CHECKING:
     from ..planning.planner import Plan
-    from ..planning.scenario import PusherLimits, Scenario
+    from ..planning.scenario import Scenario
 
 __all__ = ["Reference", "ScaledTimeLaw", "load_plan_dir", "wrap_angle"]
 
@@ -72,7 +72,7 @@ class Reference:
         The slider's path zeta(tau).
     time_law : TimeLaw
         ``tau(t)`` on ``[0, T]``.
-    limits : PusherLimits
+    limits : Limits
         The pusher's limits (speed, turn rate, optional accelerations).
     n_table : int
         Samples of the tables along tau (more are added at the time law's grid nodes).
@@ -105,10 +105,10 @@ class Reference:
     Examples
     --------
     >>> from flatpush.paths import example_path
-    >>> from flatpush.planning.scenario import PusherLimits
+    >>> from flatpush.limits import Limits
     >>> from flatpush.timing import path_time
     >>> p = example_path(1)
-    >>> ref = Reference(SliderPusher(1.0, 1.0, 0.2), p, path_time(p), PusherLimits(0.2, 2.0, 2.0))
+    >>> ref = Reference(SliderPusher(1.0, 1.0, 0.2), p, path_time(p), Limits(2.0, 2.0))
     >>> round(ref.T, 6), ref.states.shape[1]
     (20.0, 7)
     """
@@ -116,7 +116,7 @@ class Reference:
     model: SliderPusher
     path: FlatPath
     time_law: TimeLaw
-    limits: PusherLimits
+    limits: Limits
     n_table: int = 4001
     obstacles: Sequence[npt.ArrayLike] = ()
     tau: NDArray[np.float64] = field(init=False, repr=False)
@@ -179,7 +179,7 @@ class Reference:
                 f"plan: expected a plan with a path and a time law, got status {plan.status!r}"
             )
         s = plan.scenario
-        return cls(s.model(), plan.path, plan.time_law, s.pusher, n_table, s.obstacles)
+        return cls(s.model(), plan.path, plan.time_law, s.pusher.limits, n_table, s.obstacles)
 
     @classmethod
     def from_plan_dir(cls, directory: str | os.PathLike[str], n_table: int = 4001) -> Reference:
@@ -377,28 +377,9 @@ def load_plan_dir(directory: str | os.PathLike[str], n_table: int = 4001) -> tup
     -------
     (Reference, Scenario)
     """
-    from ..io import read_plan_json
-    from ..planning.scenario import parse_scenario
+    from ..planning.result import Plan
 
-    where = Path(directory)
-    file = where / "plan.json" if where.is_dir() else where
-    if not file.exists():
-        raise InvalidInputError(f"plan: expected {file} (written by 'flatpush plan -o DIR'), not found")
-    data = read_plan_json(file)
-    if not isinstance(data.get("timing"), dict) or not data.get("success", True):
-        raise InvalidInputError(f"{file}: expected the plan.json of a successful plan (with a 'timing')")
-    try:
-        spline = data["spline"]
-        path = BSplinePath(
-            np.asarray(spline["knots"], dtype=np.float64),
-            np.asarray(spline["control_points"], dtype=np.float64),
-            int(spline["degree"]),
-        )
-        law = piecewise_z(data["timing"]["grid"], data["timing"]["z"])
-    except (KeyError, TypeError, ValueError) as exc:
-        raise InvalidInputError(
-            f"{file}: expected a plan.json with a spline and a timing, got {exc}"
-        ) from exc
-    scenario = parse_scenario(data["scenario"], source=str(file))
-    reference = Reference(scenario.model(), path, law, scenario.pusher, n_table, scenario.obstacles)
-    return reference, scenario
+    saved = Plan.load(directory)
+    if saved.time_law is None or not saved.success:
+        raise InvalidInputError(f"{directory}: expected the plan.json of a successful plan (with a 'timing')")
+    return Reference.from_plan(saved, n_table), saved.scenario

@@ -35,13 +35,15 @@ from numpy.typing import NDArray
 
 from .._forward import ops2, seeded2
 from ..flatness import input_expressions
+from ..limits import Limits
 from ..model import SliderPusher
 from ..paths import BSplinePath
 from ..timing import PiecewiseZTimeLaw
 from .constraints import KIND, ControlPointMap, PathConstraints, PointOutputs, Rows, Terms
 from .geometric import DEGREE, GeometricProblem, basis_matrices
 from .scp import LocalModel, SCPOptions, SCPResult, minimize
-from .timeopt import TimingLimits, graded_grid, optimal_timing
+from .step2 import graded_grid
+from .timeopt import optimal_timing
 
 __all__ = ["JointResult", "solve_joint"]
 
@@ -87,7 +89,7 @@ class _Joint:
         self,
         problem: GeometricProblem,
         start: BSplinePath,
-        limits: TimingLimits,
+        limits: Limits,
         nodes: NDArray[np.float64],
         s_scale: float,
     ) -> None:
@@ -334,7 +336,7 @@ class _Joint:
 def solve_joint(
     problem: GeometricProblem,
     path: BSplinePath,
-    limits: TimingLimits,
+    limits: Limits,
     law: PiecewiseZTimeLaw,
     max_iter: int = 100,
     deadline: float = float("inf"),
@@ -350,7 +352,7 @@ def solve_joint(
         The geometric problem (spline, grid, obstacles, options) of ``path``.
     path : BSplinePath
         The start, on ``problem``'s spline.
-    limits : TimingLimits
+    limits : Limits
     law : PiecewiseZTimeLaw
         The start's timing (its slowness starts the iteration's).
     max_iter : int
@@ -383,7 +385,7 @@ def solve_joint(
     s_scale = law.T / max(path.length, 1e-300)
     # the path's shape under the velocity limits first, the ratios' integral on nodes
     # refined where the limits rise between them
-    velocity = TimingLimits(limits.max_speed, limits.max_turn_rate)
+    velocity = Limits(limits.max_speed, limits.max_turn_rate)
     nodes = timing_nodes(problem.tau, per_cell)
     iterations = 0
     radius: float | NDArray[np.float64] = options.radius
@@ -429,7 +431,7 @@ ACCEL_ITERATIONS = 100
 def _with_accelerations(
     problem: GeometricProblem,
     path: BSplinePath,
-    limits: TimingLimits,
+    limits: Limits,
     law: PiecewiseZTimeLaw,
     s_scale: float,
     options: SCPOptions,
@@ -455,7 +457,7 @@ PEAK_ROUNDS = 6
 def _underestimated(
     model: SliderPusher,
     path: BSplinePath,
-    limits: TimingLimits,
+    limits: Limits,
     nodes: NDArray[np.float64],
     per_cell: int = 4,
 ) -> NDArray[np.float64]:

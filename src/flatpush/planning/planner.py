@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from functools import partial
 from typing import Any
 
@@ -39,17 +39,19 @@ from ..geometry import slider_outline
 from ..model import SliderPusher
 from ..paths import BSplinePath
 from ..timing import PiecewiseZTimeLaw
-from ..trajectory import Trajectory, trajectory_from_path
+from ..trajectory import trajectory_from_path
 from .geometric import GeometricProblem, GeometricResult, solve_geometric, subdivided
 from .guesses import ROOMS, Candidate, InitialGuess, candidates, has_heading, initial_guess
 from .joint import JointResult, solve_joint
 from .obstacles import Obstacles, polygon_array
 from .options import PlannerOptions
+from .result import Plan
 from .scenario import Pose, Scenario
 from .shortest import solve_shortest
-from .timed import Timed, clearance_margin, time_and_verify, timing_limits
-from .timeopt import TimingResult, graded_grid, optimal_timing
-from .verify import VerificationReport, signed_distance
+from .step2 import graded_grid
+from .timed import Timed, clearance_margin, time_and_verify
+from .timeopt import TimingResult, optimal_timing
+from .verify import signed_distance
 
 __all__ = ["JOINT_GAIN", "Plan", "PlannerOptions", "plan"]
 
@@ -71,65 +73,6 @@ def _step1(
     if method == "scp":
         return solve_shortest(problem, start, longest=longest, deadline=deadline)
     return solve_geometric(problem, start, longest=longest, deadline=deadline)
-
-
-@dataclass(frozen=True, eq=False)
-class Plan:
-    """The result of :func:`plan`.
-
-    Attributes
-    ----------
-    success : bool
-        True when both steps succeeded and verification passed.
-    status : str
-        ``'success'``, ``'infeasible_start'``, ``'infeasible_goal'``, ``'no_route'``,
-        ``'geometric_failed'``, ``'timing_failed'``, ``'verification_failed'`` or
-        ``'time_limit'``.
-    message : str
-    T : float
-        Duration [s] (``inf`` without a timing).
-    trajectory : Trajectory or None
-        Every state and input sampled uniformly in time on [0, T].
-    path : BSplinePath or None
-        The planned path, tau in [0, 1] (step 1's, or the joint stage's where faster).
-    initial_path : BSplinePath or None
-        The initial guess of the chosen candidate.
-    geometric : GeometricResult or None
-    timing : TimingResult or None
-    time_law : PiecewiseZTimeLaw or None
-        The time law of the trajectory (after step 2's slow-down between the nodes).
-    verification : VerificationReport or None
-    scenario : Scenario
-    stats : dict
-        Wall times of each step [s], candidate routes, solver statistics.
-    """
-
-    success: bool
-    status: str
-    message: str
-    T: float
-    scenario: Scenario
-    trajectory: Trajectory | None = None
-    path: BSplinePath | None = None
-    initial_path: BSplinePath | None = None
-    geometric: GeometricResult | None = None
-    timing: TimingResult | None = None
-    time_law: PiecewiseZTimeLaw | None = None
-    verification: VerificationReport | None = None
-    stats: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def path_length(self) -> float:
-        """Arc length of the slider's path [m] (``nan`` without a path)."""
-        return self.path.length if self.path is not None else float("nan")
-
-    def raise_if_failed(self) -> Plan:
-        """Return ``self`` on success, else raise :class:`~flatpush.errors.InfeasibleError`."""
-        from ..errors import InfeasibleError
-
-        if not self.success:
-            raise InfeasibleError(f"{self.status}: {self.message}")
-        return self
 
 
 def _footprint_points(model: SliderPusher, x: float, y: float, heading: NDArray[np.float64]) -> Any:
@@ -319,7 +262,7 @@ def _joint_attempt(
         result = solve_joint(
             trial,
             start,
-            timing_limits(scenario),
+            scenario.pusher.limits,
             best.law,
             deadline=deadline,
             per_cell=settings.per_cell,
@@ -373,7 +316,7 @@ def _verified_joint(
         # clearance between grid points, solve again with a margin, from where it got
         margin = clearance_margin(margin, misses, model)
         trial = replace(problem, options=replace(problem.options, clearance_margin=margin))
-        result = solve_joint(trial, result.path, timing_limits(scenario), law, deadline=deadline)
+        result = solve_joint(trial, result.path, scenario.pusher.limits, law, deadline=deadline)
         record["iterations"] = record.get("iterations", 0) + result.iterations
     return None
 
@@ -401,7 +344,7 @@ def _joint_stage(
     t0 = time.perf_counter()
     info: dict[str, Any] = {"T_start": law.T, "levels": []}
     stats["joint"] = info
-    limits = timing_limits(scenario)
+    limits = scenario.pusher.limits
     found: list[tuple[GeometricProblem, JointResult, dict[str, Any]]] = []
     T = law.T
     # with acceleration limits a finer spline's velocity phase undoes what the coarser
@@ -452,7 +395,7 @@ def _timing_estimate(
     """The node-wise optimal timing of a path on a coarse grid (no check between the
     nodes): the joint stage's start."""
     grid = graded_grid(path, n_cells)
-    result = optimal_timing(model, path, timing_limits(scenario), grid=grid, polish=False)
+    result = optimal_timing(model, path, scenario.pusher.limits, grid=grid, polish=False)
     return result.time_law if result.success else None
 
 
@@ -538,7 +481,7 @@ def _refined(
     """
     from . import refine  # CasADi and IPOPT: loaded on first use
 
-    limits = timing_limits(scenario)
+    limits = scenario.pusher.limits
     problem, law = two_step.problem, two_step.law
     t0 = time.perf_counter()
     info: dict[str, Any] = {"T_two_step": law.T, "used": False, "attempts": []}

@@ -33,10 +33,11 @@ from scipy.sparse import csc_matrix
 
 from ..errors import InvalidInputError
 from ..flatness import flat_expressions
+from ..limits import Limits
 from ..paths import BSplinePath
 from ..timing import PiecewiseZTimeLaw, cell_duration_residuals, cell_durations
 from .geometric import DEGREE, GeometricProblem, basis_matrices, ipopt_options
-from .timeopt import TimingLimits, graded_ends
+from .step2 import graded_ends
 
 __all__ = ["RefineResult", "refine_path"]
 
@@ -70,7 +71,7 @@ def refine_path(
     problem: GeometricProblem,
     path: BSplinePath,
     law: PiecewiseZTimeLaw,
-    limits: TimingLimits,
+    limits: Limits,
     grid_factor: int = 1,
     max_iter: int = 3000,
     time_limit: float = 60.0,
@@ -89,7 +90,7 @@ def refine_path(
         refinement).
     law : PiecewiseZTimeLaw
         That plan's timing (it starts the path rate).
-    limits : TimingLimits
+    limits : Limits
     grid_factor : int
         The refinement grid is this many times finer than step 1's (the limits hold at its
         nodes and at three points inside every cell).
@@ -357,7 +358,7 @@ def _solve(
     control_points: NDArray[np.float64],
     pairs: NDArray[np.intp],
     w0: NDArray[np.float64],
-    limits: TimingLimits,
+    limits: Limits,
     max_iter: int,
     max_wall_time: float,
     mu_init: float,

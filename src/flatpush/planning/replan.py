@@ -28,7 +28,7 @@ from .obstacles import Obstacles
 from .options import PlannerOptions
 from .planner import Plan, Progress, _pose_problem, plan
 from .scenario import Pose, Scenario
-from .timed import Timed, time_and_verify, timing_limits
+from .timed import Timed, time_and_verify
 
 __all__ = ["moved_start", "replan"]
 
@@ -132,7 +132,7 @@ def replan(
     warm = BSplinePath(old.knots, _warm_points(old, pose.position), DEGREE)
     assert previous.time_law is not None
     result = solve_joint(
-        problem, warm, timing_limits(scenario), previous.time_law, deadline=t0 + opts.time_limit
+        problem, warm, scenario.pusher.limits, previous.time_law, deadline=t0 + opts.time_limit
     )
     outcome = time_and_verify(scenario, model, result.path, problem, opts.n_timing)
     if not isinstance(outcome, Timed) or not outcome.ok:

@@ -49,12 +49,13 @@ from numpy.typing import NDArray
 
 from .._validate import _is_real_scalar
 from ..errors import InvalidInputError
+from ..limits import Limits
 from ..model import SliderPusher, wrap_angle
 
 __all__ = [
     "BETA_NAMES",
     "Pose",
-    "PusherLimits",
+    "PusherSpec",
     "Scenario",
     "SliderSpec",
     "Workspace",
@@ -238,8 +239,8 @@ class SliderSpec:
 
 
 @dataclass(frozen=True)
-class PusherLimits:
-    """The pusher disk and the limits on its unicycle motion.
+class PusherSpec:
+    """The pusher disk and the limits on its unicycle motion (:attr:`limits`).
 
     Parameters
     ----------
@@ -256,8 +257,8 @@ class PusherLimits:
 
     Examples
     --------
-    >>> PusherLimits(0.2, 20, 5).max_accel is None
-    True
+    >>> PusherSpec(0.2, 20, 5).limits
+    Limits(max_speed=20.0, max_turn_rate=5.0, max_accel=None, max_angular_accel=None)
     """
 
     radius: float
@@ -276,6 +277,11 @@ class PusherLimits:
             "max_angular_accel",
             _optional_positive("pusher.max_angular_accel", self.max_angular_accel),
         )
+
+    @property
+    def limits(self) -> Limits:
+        """The limits on the pusher's inputs, as the planner and the controllers take them."""
+        return Limits(self.max_speed, self.max_turn_rate, self.max_accel, self.max_angular_accel)
 
 
 @dataclass(frozen=True)
@@ -358,7 +364,7 @@ class Scenario:
     ----------
     slider : SliderSpec
         Slider width, length and geometric factor.
-    pusher : PusherLimits
+    pusher : PusherSpec
         Pusher radius and motion limits.
     start, goal : Pose
         Slider positions [m] and optional headings [rad] (body y-axis, as in the paper).
@@ -374,13 +380,13 @@ class Scenario:
 
     Examples
     --------
-    >>> s = Scenario(SliderSpec(1, 1), PusherLimits(0.2, 20, 5), Pose(0, 0), Pose(8, 8))
+    >>> s = Scenario(SliderSpec(1, 1), PusherSpec(0.2, 20, 5), Pose(0, 0), Pose(8, 8))
     >>> s.clearance, len(s.obstacles), round(s.model().alpha, 3)
     (0.01, 0, 0.7)
     """
 
     slider: SliderSpec
-    pusher: PusherLimits
+    pusher: PusherSpec
     start: Pose
     goal: Pose
     obstacles: tuple[NDArray[np.float64], ...] = ()
@@ -389,7 +395,7 @@ class Scenario:
     raw: Mapping[str, Any] = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
-        for name, kind in (("slider", SliderSpec), ("pusher", PusherLimits), ("start", Pose), ("goal", Pose)):
+        for name, kind in (("slider", SliderSpec), ("pusher", PusherSpec), ("start", Pose), ("goal", Pose)):
             if not isinstance(getattr(self, name), kind):
                 raise InvalidInputError(
                     f"{name}: expected a {kind.__name__}, got {_show(getattr(self, name))}"
@@ -537,7 +543,7 @@ def _build(data: object) -> Scenario:
     beta = slider.get("beta")
     slider_spec = SliderSpec(slider["width"], slider["length"], "uniform" if beta is None else beta)
     pusher = _section("pusher", data["pusher"], _PUSHER_KEYS)
-    pusher_limits = PusherLimits(
+    pusher_limits = PusherSpec(
         pusher["radius"],
         pusher["max_speed"],
         pusher["max_turn_rate"],

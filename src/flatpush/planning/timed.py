@@ -14,10 +14,11 @@ from ..paths import BSplinePath
 from ..timing import PiecewiseZTimeLaw
 from .geometric import GeometricProblem
 from .scenario import Scenario
-from .timeopt import TimingLimits, TimingResult, fastest_timing
+from .step2 import fastest_timing
+from .timeopt import TimingResult
 from .verify import Check, VerificationReport, verify
 
-__all__ = ["Timed", "clearance_margin", "fine_samples", "time_and_verify", "timing_limits"]
+__all__ = ["Timed", "clearance_margin", "fine_samples", "time_and_verify"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,12 +62,6 @@ class Timed:
         return self.report.ok
 
 
-def timing_limits(scenario: Scenario) -> TimingLimits:
-    """The pusher's limits of a scenario as step 2 takes them."""
-    p = scenario.pusher
-    return TimingLimits(p.max_speed, p.max_turn_rate, p.max_accel, p.max_angular_accel)
-
-
 def fine_samples(grid: NDArray[np.float64], factor: int = 10) -> NDArray[np.float64]:
     """Every cell of a solver grid cut into ``factor``: the verification's path samples."""
     frac = np.arange(factor) / factor
@@ -83,7 +78,7 @@ def time_and_verify(
     on ``10 n_timing + 1`` time samples.
     """
     t0 = time.perf_counter()
-    timing, law, scale = fastest_timing(model, path, timing_limits(scenario), n_timing)
+    timing, law, scale = fastest_timing(model, path, scenario.pusher.limits, n_timing)
     if law is None:
         return timing
     t1 = time.perf_counter()

@@ -8,7 +8,7 @@ own bookkeeping.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -83,6 +83,27 @@ class VerificationReport:
             "rtol": RTOL,
             "checks": [asdict(c) for c in self.checks],
         }
+
+    @classmethod
+    def from_dict(cls, doc: Mapping[str, Any]) -> VerificationReport:
+        """The report of a :meth:`to_dict` document (JSON's nulls read as infinite worst values)."""
+
+        def number(value: Any) -> float:
+            return float("inf") if value is None else float(value)
+
+        checks = tuple(
+            Check(
+                str(c["name"]),
+                number(c["worst"]),
+                number(c["limit"]),
+                str(c["kind"]),
+                bool(c["ok"]),
+                number(c["at"]),
+                str(c.get("detail", "")),
+            )
+            for c in doc["checks"]
+        )
+        return cls(bool(doc["ok"]), checks, int(doc["n_geometry_samples"]), int(doc["n_time_samples"]))
 
     @property
     def failures(self) -> tuple[Check, ...]:

@@ -1,0 +1,107 @@
+"""Limits on the pusher's motion: speed, turn rate and their accelerations."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from numpy.typing import NDArray
+
+from ._validate import check_array, check_positive
+
+__all__ = ["Limits"]
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Limits on the pusher's unicycle inputs ``(v_p, omega_p)`` and their time rates.
+
+    The one limits type of flatpush: step 2 times paths under them, the joint stage and
+    the verification check them, and the controllers saturate their commands to them.
+    A scenario's :attr:`PusherSpec.limits <flatpush.planning.scenario.PusherSpec.limits>`
+    gives them.
+
+    Parameters
+    ----------
+    max_speed : float
+        ``|v_p| <= max_speed`` [m/s], > 0.
+    max_turn_rate : float
+        ``|omega_p| <= max_turn_rate`` [rad/s], > 0.
+    max_accel : float, optional
+        ``|d v_p / dt| <= max_accel`` [m/s^2], > 0; None for no limit.
+    max_angular_accel : float, optional
+        ``|d omega_p / dt| <= max_angular_accel`` [rad/s^2], > 0; None for no limit.
+
+    Examples
+    --------
+    >>> Limits(2.0, 1.5).has_accel_limits
+    False
+    >>> lim = Limits(2.0, 1.0, max_accel=1.0)
+    >>> lim.has_accel_limits
+    True
+    >>> lim.saturate([3.0, -2.0], previous=[0.5, 0.0], dt=0.1).tolist()
+    [0.6, -1.0]
+    """
+
+    max_speed: float
+    max_turn_rate: float
+    max_accel: float | None = None
+    max_angular_accel: float | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "max_speed", check_positive("max_speed", self.max_speed))
+        object.__setattr__(self, "max_turn_rate", check_positive("max_turn_rate", self.max_turn_rate))
+        for name in ("max_accel", "max_angular_accel"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, check_positive(name, value))
+
+    @property
+    def has_accel_limits(self) -> bool:
+        """Whether any acceleration limit is set (then the reachability pass is needed)."""
+        return self.max_accel is not None or self.max_angular_accel is not None
+
+    def saturate(
+        self,
+        command: npt.ArrayLike,
+        previous: npt.ArrayLike | None = None,
+        dt: float | None = None,
+        allow_reverse: bool = False,
+    ) -> NDArray[np.float64]:
+        """Clip ``(v_p, omega_p)`` to the limits; the rate bounds need ``previous`` and ``dt``.
+
+        ``v_p >= 0`` unless ``allow_reverse`` (a detached pusher may back up).
+        """
+        u = np.array(command, dtype=np.float64).reshape(2)
+        lo_v = -self.max_speed if allow_reverse else 0.0
+        lo = np.array([lo_v, -self.max_turn_rate])
+        hi = np.array([self.max_speed, self.max_turn_rate])
+        if previous is not None and dt is not None:
+            prev = np.asarray(previous, dtype=np.float64).reshape(2)
+            for j, rate in enumerate((self.max_accel, self.max_angular_accel)):
+                if rate is not None:
+                    lo[j] = max(lo[j], prev[j] - rate * dt)
+                    hi[j] = min(hi[j], prev[j] + rate * dt)
+                    if lo[j] > hi[j]:  # previous outside the box: move towards it at the rate
+                        lo[j] = hi[j] = float(np.clip(prev[j], lo[j], hi[j]))
+        return np.clip(u, lo, hi)
+
+    def violations(
+        self, commands: npt.ArrayLike, dt: float, pushing: npt.ArrayLike | None = None, tol: float = 1e-9
+    ) -> int:
+        """Number of commands (rows of an (n, 2) array) beyond a limit, rates included.
+
+        Where ``pushing`` (one flag per row) is given, a negative ``v_p`` while in contact
+        (pulling) counts too; a detached pusher may back up.
+        """
+        u = check_array("commands", commands, last_dim=2).reshape(-1, 2)
+        scale = 1.0 + tol
+        bad = (np.abs(u[:, 0]) > self.max_speed * scale) | (np.abs(u[:, 1]) > self.max_turn_rate * scale)
+        if pushing is not None:
+            bad |= (u[:, 0] < -tol) & np.asarray(pushing, dtype=bool).reshape(-1)
+        step = np.diff(u, axis=0, prepend=u[:1])
+        for j, rate in enumerate((self.max_accel, self.max_angular_accel)):
+            if rate is not None:
+                bad |= np.abs(step[:, j]) > rate * dt * scale + tol
+        return int(np.count_nonzero(bad))

@@ -1,0 +1,205 @@
+"""The result of the planner, and the files that keep it.
+
+A :class:`Plan` is saved as a directory of two files, ``trajectory.csv`` (the states and
+inputs sampled in time) and ``plan.json`` (:meth:`Plan.to_dict`: status, spline, timing,
+statistics, verification and scenario); :meth:`Plan.save` and :meth:`Plan.load` write
+and read them.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .._json import jsonable
+from .._version import __version__
+from ..errors import InfeasibleError, InvalidInputError
+from ..paths import BSplinePath
+from ..timing import PiecewiseZTimeLaw, piecewise_z
+from ..trajectory import Trajectory
+from .scenario import Scenario, parse_scenario
+from .verify import VerificationReport
+
+if TYPE_CHECKING:
+    from .geometric import GeometricResult
+    from .timeopt import TimingResult
+
+__all__ = ["PLAN_FILES", "Plan"]
+
+#: The files of a saved plan.
+PLAN_FILES = ("trajectory.csv", "plan.json")
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """The result of :func:`plan`.
+
+    Attributes
+    ----------
+    success : bool
+        True when both steps succeeded and verification passed.
+    status : str
+        ``'success'``, ``'infeasible_start'``, ``'infeasible_goal'``, ``'no_route'``,
+        ``'geometric_failed'``, ``'timing_failed'``, ``'verification_failed'`` or
+        ``'time_limit'``.
+    message : str
+    T : float
+        Duration [s] (``inf`` without a timing).
+    trajectory : Trajectory or None
+        Every state and input sampled uniformly in time on [0, T].
+    path : BSplinePath or None
+        The planned path, tau in [0, 1] (step 1's, or the joint stage's where faster).
+    initial_path : BSplinePath or None
+        The initial guess of the chosen candidate.
+    geometric : GeometricResult or None
+    timing : TimingResult or None
+    time_law : PiecewiseZTimeLaw or None
+        The time law of the trajectory (after step 2's slow-down between the nodes).
+    verification : VerificationReport or None
+    scenario : Scenario
+    stats : dict
+        Wall times of each step [s], candidate routes, solver statistics.
+    """
+
+    success: bool
+    status: str
+    message: str
+    T: float
+    scenario: Scenario
+    trajectory: Trajectory | None = None
+    path: BSplinePath | None = None
+    initial_path: BSplinePath | None = None
+    geometric: GeometricResult | None = None
+    timing: TimingResult | None = None
+    time_law: PiecewiseZTimeLaw | None = None
+    verification: VerificationReport | None = None
+    stats: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def path_length(self) -> float:
+        """Arc length of the slider's path [m] (``nan`` without a path)."""
+        return self.path.length if self.path is not None else float("nan")
+
+    def raise_if_failed(self) -> Plan:
+        """Return ``self`` on success, else raise :class:`~flatpush.errors.InfeasibleError`."""
+        if not self.success:
+            raise InfeasibleError(f"{self.status}: {self.message}")
+        return self
+
+    # -- the plan.json document and the plan directory ------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """The ``plan.json`` document: status, T [s], path length [m], the spline, the
+        timing, each stage's statistics, the verification report and the scenario."""
+        out: dict[str, Any] = {
+            "flatpush_version": __version__,
+            "status": self.status,
+            "success": self.success,
+            "message": self.message,
+            "T": self.T,
+            "path_length": self.path_length,
+        }
+        if self.path is not None:
+            out["spline"] = {
+                "degree": self.path.degree,
+                "knots": self.path.knots,
+                "control_points": self.path.control_points,
+                "domain": list(self.path.domain),
+            }
+        out["steps"] = self.stats
+        if self.time_law is not None:
+            out["timing"] = {"grid": self.time_law.grid, "z": self.time_law.z}
+        out["verification"] = None if self.verification is None else self.verification.to_dict()
+        out["scenario"] = dict(self.scenario.raw)
+        return jsonable(out)
+
+    @classmethod
+    def from_dict(cls, doc: Mapping[str, Any], source: str = "plan.json") -> Plan:
+        """The plan of a :meth:`to_dict` document, without its trajectory (see :meth:`load`)
+        and the solvers' own results.
+
+        Raises
+        ------
+        InvalidInputError
+            Naming ``source`` when the document is not a plan's.
+        """
+        try:
+            scenario = parse_scenario(doc["scenario"], source=source)
+            spline = doc.get("spline")
+            path = None
+            if spline is not None:
+                path = BSplinePath(
+                    np.asarray(spline["knots"], dtype=np.float64),
+                    np.asarray(spline["control_points"], dtype=np.float64),
+                    int(spline["degree"]),
+                )
+            timing = doc.get("timing")
+            law = None if timing is None else piecewise_z(timing["grid"], timing["z"])
+            report = doc.get("verification")
+            verification = None if report is None else VerificationReport.from_dict(report)
+            T = doc.get("T")
+            return cls(
+                success=bool(doc["success"]),
+                status=str(doc["status"]),
+                message=str(doc.get("message", "")),
+                T=float("inf") if T is None else float(T),
+                scenario=scenario,
+                path=path,
+                time_law=law,
+                verification=verification,
+                stats=dict(doc.get("steps") or {}),
+            )
+        except (KeyError, TypeError, ValueError) as exc:
+            raise InvalidInputError(
+                f"{source}: expected a plan.json written by flatpush, got {exc!r}"
+            ) from exc
+
+    def save(self, directory: str | os.PathLike[str]) -> list[Path]:
+        """Write ``trajectory.csv`` and ``plan.json`` into ``directory`` (created if missing).
+
+        Returns
+        -------
+        list of Path
+            The two files.
+        """
+        out = Path(directory)
+        out.mkdir(parents=True, exist_ok=True)
+        written = [out / PLAN_FILES[0], out / PLAN_FILES[1]]
+        if self.trajectory is None:
+            raise InvalidInputError(f"plan: expected a plan with a trajectory, got status {self.status!r}")
+        self.trajectory.to_csv(written[0])
+        with open(written[1], "w", encoding="utf-8") as fh:
+            json.dump(self.to_dict(), fh, indent=2)
+        return written
+
+    @classmethod
+    def load(cls, directory: str | os.PathLike[str]) -> Plan:
+        """The plan that :meth:`save` wrote into ``directory`` (or its ``plan.json`` file
+        itself); the trajectory is read from ``trajectory.csv`` where it is there.
+
+        Raises
+        ------
+        InvalidInputError
+            When there is no readable ``plan.json``.
+        """
+        where = Path(directory)
+        file = where / PLAN_FILES[1] if where.is_dir() else where
+        if not file.exists():
+            raise InvalidInputError(f"{file}: expected the plan.json of 'flatpush plan -o DIR', not found")
+        try:
+            with open(file, encoding="utf-8") as fh:
+                doc = json.load(fh)
+        except (OSError, json.JSONDecodeError) as exc:
+            raise InvalidInputError(f"{file}: expected a readable plan.json, got {exc}") from exc
+        if not isinstance(doc, dict):
+            raise InvalidInputError(f"{file}: expected a plan.json written by flatpush")
+        plan = cls.from_dict(doc, source=str(file))
+        csv = file.with_name(PLAN_FILES[0])
+        if csv.exists():
+            plan = replace(plan, trajectory=Trajectory.from_csv(csv))
+        return plan

@@ -24,9 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import pickle
-import platform
 import statistics
 import time
 from collections.abc import Callable, Sequence
@@ -41,6 +39,7 @@ from bench.peers.common import Candidate, candidates
 from bench.peers.direct import DirectOptions, DirectResult, flat_path_from, open_loop_error, solve_direct
 from bench.peers.slsqp_peer import solve_slsqp_rounds
 from bench.peers.toppra_peer import solve_toppra
+from bench.provenance import measured_by
 from bench.refine_stats import refine_attempts
 from flatpush.planning.between_nodes import PLANNER_GAP
 from flatpush.planning.fields import random_field
@@ -281,26 +280,10 @@ def _refine_iterations(result: Plan) -> int:
     return sum(int(a["iterations"]) for a in refine_attempts(result))
 
 
-def _revision() -> str:
-    import subprocess
-
-    try:
-        out = subprocess.run(
-            ["git", "-C", str(ROOT), "describe", "--always", "--dirty"],
-            capture_output=True,
-            text=True,
-            check=True,
-        )
-        return out.stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-
-
 def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats: int) -> str:
     lines = [
-        f"Measured by `python -m bench.compare --repeats {repeats}` at revision `{_revision()}` on {platform.machine()} "
-        f"({os.cpu_count()} cores, shared), Python {platform.python_version()}, "
-        f"{time.strftime('%Y-%m-%d')}. Wall times are medians of {repeats} interleaved runs "
+        f"{measured_by(f'python -m bench.compare --repeats {repeats}')} Wall times are medians of {repeats} "
+        "interleaved runs "
         "(SLSQP: one run); ratios are flatpush / peer, so a wall-time ratio below 1 means "
         "flatpush is faster and a T ratio above 1 means flatpush's push is slower.",
         "",

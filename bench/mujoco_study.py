@@ -45,6 +45,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
+from bench.provenance import measured_by
 from flatpush.execution.mujoco_sim import MujocoSimulator
 from flatpush.execution.mujoco_world import MujocoSettings
 from flatpush.geometry import beta_limit_surface, beta_uniform
@@ -484,7 +485,8 @@ def _fmt_speed(v: float | None, vmax: float) -> str:
 def write_markdown(res: dict[str, Any], path: Path) -> None:
     L: list[str] = []
     b1, b2 = beta_uniform(1.0, 1.0), beta_limit_surface(1.0, 1.0)
-    L.append("## MuJoCo physics validation (`bench/mujoco_study.py`)\n")
+    L.append("## MuJoCo physics validation (`python -m bench.mujoco_study`)\n")
+    L.append(measured_by("python -m bench.mujoco_study") + "\n")
     L.append(
         f"Slider a = b = 1 m, r = 0.2 m, mass {BASE.mass} kg, floor friction mu = {BASE.floor_friction}, "
         f"{BASE.grid}x{BASE.grid} sprung supports, dt = {BASE.timestep * 1e3:g} ms, elliptic cones, "

@@ -24,8 +24,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import statistics
 import subprocess
 import sys
@@ -39,6 +37,7 @@ import numpy as np
 
 import flatpush as fp
 from bench.peers.direct import solve_direct
+from bench.provenance import machine, measured_by, revision
 from flatpush.planning.fields import clutter_field, random_field
 from flatpush.planning.replan import moved_start
 from flatpush.planning.scenario import Pose, Scenario, default_scenario, load_scenario
@@ -58,25 +57,6 @@ def scenarios(quick: bool = False) -> list[tuple[str, Callable[[], Scenario]]]:
         out.append((f"random-{n}", lambda n=n: random_field(n, seed=n)))  # type: ignore[misc]
     out.append(("clutter-300", lambda: clutter_field(300, seed=0)))
     return out
-
-
-def machine() -> str:
-    """The machine and the software, for the results' first line."""
-    cores = os.cpu_count()
-    return f"{platform.machine()} ({cores} cores), {platform.processor() or 'cpu'}, Python {platform.python_version()}"
-
-
-def revision() -> str:
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True
-        )
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "src"], cwd=ROOT, capture_output=True, text=True
-        )
-        return out.stdout.strip() + (" (with changes in src)" if dirty.stdout.strip() else "")
-    except OSError:
-        return "unknown"
 
 
 @dataclass
@@ -240,8 +220,7 @@ def _report(
     repeats: int,
 ) -> str:
     lines = [
-        f"Measured by `python -m bench.plan_bench --repeats {repeats}` at revision `{revision()}` on "
-        f"{machine()}, {time.strftime('%Y-%m-%d')}. Wall times are medians over the repeats, "
+        f"{measured_by(f'python -m bench.plan_bench --repeats {repeats}')} Wall times are medians over the repeats, "
         "flatpush and the direct transcription measured one after the other in the same run.",
         "",
         "### Whole plan (API, no drawing)",

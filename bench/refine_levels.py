@@ -16,14 +16,13 @@ Run: ``.venv/bin/python -m bench.refine_levels [--levels 2] [--budget 240] [name
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import time
 from pathlib import Path
 
-from bench.compare import RESULTS, _revision, scenarios
+from bench.compare import RESULTS, scenarios
 from bench.peers.check import check_plan
 from bench.peers.direct import solve_direct
+from bench.provenance import measured_by
 from bench.refine_stats import attempt_label, refine_attempts
 from flatpush.planning.planner import PlannerOptions, plan
 
@@ -45,9 +44,8 @@ def main() -> None:
         parser.error(f"unknown scenario(s) {', '.join(unknown)}; expected some of {', '.join(known)}")
     opts = PlannerOptions(refine_levels=args.levels, refine_time_limit=args.budget)
     lines = [
-        f"Measured by `python -m bench.refine_levels --levels {args.levels} --budget {args.budget:g}` at revision "
-        f"`{_revision()}` on {platform.machine()} ({os.cpu_count()} cores, shared), Python "
-        f"{platform.python_version()}, {time.strftime('%Y-%m-%d')}, one run each.",
+        measured_by(f"python -m bench.refine_levels --levels {args.levels} --budget {args.budget:g}")
+        + " One run each.",
         "",
         "| scenario | direct T [s] | level | control points | IPOPT status | T refined [s] | verified | "
         "wall [s] | kept T [s] | kept T / direct | dense check |",

@@ -19,8 +19,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
-import subprocess
 import time
 from collections import Counter
 from pathlib import Path
@@ -30,6 +28,7 @@ import numpy as np
 import shapely
 
 from bench.peers.check import check_plan
+from bench.provenance import measured_by
 from bench.refine_stats import attempt_label, refine_attempts
 from flatpush.planning.planner import Plan, plan
 from flatpush.planning.scenario import Scenario, parse_scenario
@@ -106,12 +105,6 @@ def varied_scenario(seed: int) -> tuple[Scenario, dict[str, Any]]:
     return parse_scenario(data), data
 
 
-def _revision() -> str:
-    return subprocess.run(
-        ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True
-    ).stdout.strip()
-
-
 def _refined_row(seed: int, result: Plan, wall: float) -> dict[str, Any]:
     """One seed's refined plan: its T against the two-step T, the levels' IPOPT statuses and
     the independent check."""
@@ -138,8 +131,7 @@ def _refine_report(rows: list[dict[str, Any]], args: argparse.Namespace) -> list
     walls = np.array([r["wall"] for r in rows])
     improved = int(np.sum(ratios > 1.0 + 1e-9))
     lines = [
-        f"Measured by `python -m bench.sweep --refine --seeds {args.seeds} --first {args.first}` at revision "
-        f"`{_revision()}` on {platform.machine()}, Python {platform.python_version()}.",
+        measured_by(f"python -m bench.sweep --refine --seeds {args.seeds} --first {args.first}"),
         "",
         f"**{len(ok)}/{len(rows)} planned, {checked}/{len(ok)} pass the independent check**; the refinement "
         f"made {improved} faster. T two-step / T refined: median {np.nanmedian(ratios):.4f}, "
@@ -204,8 +196,7 @@ def main() -> None:
         f"{counts['success']}/{len(rows)} succeeded ({summary}); wall median {np.median(walls):.2f} s, max {walls.max():.2f} s"
     )
     lines = [
-        f"Measured by `python -m bench.sweep --seeds {args.seeds} --first {args.first}` at revision `{_revision()}` "
-        f"on {platform.machine()}, Python {platform.python_version()}.",
+        measured_by(f"python -m bench.sweep --seeds {args.seeds} --first {args.first}"),
         "",
         f"**{counts['success']}/{len(rows)} succeeded** ({summary}); wall time median "
         f"{np.median(walls):.2f} s, 90th percentile {np.percentile(walls, 90):.2f} s, max {walls.max():.2f} s.",

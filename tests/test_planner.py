@@ -53,13 +53,14 @@ FEASIBLE: dict[str, Callable[[], fp.Scenario]] = {
     # found by planning varied random scenarios: a cusp between grid points (step 2 failed
     # on the first, a repair failed on the second), a guess too tight for its spline, a
     # turn-rate peak between step 2's samples, a repair failing on the shortest class, a
-    # sharp turn inside one cell
+    # sharp turn inside one cell, a field without obstacles
     "turn-before-goal": lambda: fp.load_scenario(CASES / "turn-before-goal.yaml"),
     "near-cusp-field": lambda: fp.load_scenario(CASES / "near-cusp-field.yaml"),
     "wide-slider-headings": lambda: fp.load_scenario(CASES / "wide-slider-headings.yaml"),
     "narrow-turn-rate-peak": lambda: fp.load_scenario(CASES / "narrow-turn-rate-peak.yaml"),
     "turn-within-one-cell": lambda: fp.load_scenario(CASES / "turn-within-one-cell.yaml"),
     "repair-fails-next-class": lambda: fp.load_scenario(CASES / "repair-fails-next-class.yaml"),
+    "no-obstacles": lambda: fp.load_scenario(CASES / "no-obstacles.yaml"),
 }
 #: The sweep's scenarios again, from the guess with the tightest leads and arcs (the
 #: planner itself takes a roomier guess where that one turns sharply), and the fallback

@@ -342,7 +342,7 @@ class PathConstraints:
                 np.vstack([p.vertices, np.repeat(p.vertices[:1], most - p.vertices.shape[0], axis=0)])
                 for p in problem.obstacles.pieces
             ]
-        ).reshape(-1, most, 2)
+        ).reshape(len(problem.obstacles.pieces), most, 2)
         self.piece_bounds = shapely.bounds(self.pieces).reshape(-1, 4)  # xmin, ymin, xmax, ymax
         self.gap = problem.separation_gap
         self.activation = problem.options.activation_distance

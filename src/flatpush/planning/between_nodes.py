@@ -333,6 +333,7 @@ def check_timing(
     Examples
     --------
     >>> from flatpush.paths import BSplinePath
+    >>> from flatpush.planning.timeopt import optimal_timing
     >>> path = BSplinePath.from_waypoints([[0, 0], [0, 1], [1, 2], [2, 2], [3, 3], [3, 4]])
     >>> model, limits = SliderPusher(1.0, 1.0, 0.2), Limits(2.0, 1.5)
     >>> coarse = check_timing(model, path, limits, optimal_timing(model, path, limits, n_grid=20))

@@ -173,9 +173,8 @@ class FlatnessGains:
     max_travel : float or None
         Largest slider travel per control period, in slider lengths (None: no bound). The
         cascade is designed in continuous time; beyond about 0.15 slider lengths per period
-        its sampled loops need gains too low to hold the path (measured on the fast example
-        plans: 8-30 cm of deviation without the bound, 5-20 mm with it, at 1.6-2.6 times the
-        planned duration).
+        its sampled loops need gains too low to hold the path, so a fast plan is run slower
+        instead.
     """
 
     lateral: float = 1.0

@@ -33,9 +33,9 @@ from .mujoco_world import MujocoSettings, _mujoco, _quat_z, _yaw, build_xml
 __all__ = ["MujocoSimulator", "unicycle_step"]
 
 #: Pusher speed [m/s] below which MuJoCo's slider follows the exact quasi-static motion of
-#: its supports within 2% of the path length, for the default world and a 1 m slider
-#: (``bench/mujoco_study.py``: 0.26-0.27 m/s on MuJoCo 4.0.1, 0.28-0.32 m/s on 4.2.0; the
-#: lowest is kept); faster pushes are dynamic.
+#: its supports within 2% of the path length, for the default world and a 1 m slider, as
+#: ``bench/mujoco_study.py`` measures it (the lowest over the MuJoCo versions tried); faster
+#: pushes are dynamic.
 QUASI_STATIC_SPEED = 0.26
 
 

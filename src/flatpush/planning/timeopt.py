@@ -25,7 +25,7 @@ The greedy profile is optimal for the discretised problem when the largest next 
 nondecreasing in the current one at every step; the solver checks this
 (:attr:`TimingResult.certified`). It fails near points where ``omega_p`` at unit rate crosses
 zero with a nonzero rate (the dynamic singularities of TOPP): there the greedy pass can lose
-time (measured: 2 to 25 % on 64 cells, 1e-7 to 3e-5 on 1000) or stop dead (``z = 0`` at an
+time (much of it on a coarse grid, little on a fine one) or stop dead (``z = 0`` at an
 interior node; toppra stalls the same way). The discretised problem is convex (T is the
 reciprocal of a positive concave function, the constraints are linear in z), so
 ``polish=True`` solves it exactly by a log-barrier method with tridiagonal Newton steps; the
@@ -298,8 +298,7 @@ def optimal_timing(
         With acceleration limits, replace the greedy TOPP-RA profile by the exact optimum of the
         discretised (convex) problem, found by a log-barrier method, wherever the greedy pass is
         not certified optimal. The greedy pass can be suboptimal near points where ``v_p`` or
-        ``omega_p`` at unit rate crosses zero; the loss shrinks with the grid (measured: up to
-        25 % with 64 cells, about 1e-3 with 256, 1e-5 to 1e-7 with 1000). It is applied
+        ``omega_p`` at unit rate crosses zero; the loss shrinks quickly as the grid is refined. It is applied
         regardless when the greedy pass stalls (z = 0 at an interior node).
     gap_tolerance : float
         With ``polish``, keep the greedy profile where it is provably within this fraction of

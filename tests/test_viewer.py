@@ -164,3 +164,21 @@ def test_the_page_loads_animates_and_draws_in_chromium(
         assert errors == []
     finally:
         page.close()
+
+
+def test_a_plan_json_alone_is_sampled_again_and_executed_with_its_viewer(
+    plan_dir: Path, tmp_path: Path
+) -> None:
+    from flatpush.planning.result import Plan
+
+    alone = tmp_path / "json-only"
+    alone.mkdir()
+    (alone / "plan.json").write_bytes((plan_dir / "plan.json").read_bytes())
+    loaded = Plan.load(alone)
+    saved = Trajectory.from_csv(plan_dir / "trajectory.csv")
+    assert loaded.trajectory is not None
+    np.testing.assert_allclose(loaded.trajectory.as_array(), saved.as_array(), rtol=1e-8, atol=1e-9)
+    out = tmp_path / "run"
+    assert main(["execute", "--plan", str(alone / "plan.json"), "-o", str(out), "--html"]) == 0
+    assert viewer_data(out)["kind"] == "execution"
+    assert (out / "execution.html").stat().st_size > 0

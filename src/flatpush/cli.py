@@ -14,7 +14,6 @@ other flatpush error or a file that cannot be written.
 from __future__ import annotations
 
 import argparse
-import shutil
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import replace
@@ -260,18 +259,10 @@ def _animate_execution(args: argparse.Namespace, scenario: Scenario, run: Any, s
 
 def _write_executed_plan(args: argparse.Namespace, result: Plan | None) -> list[Path]:
     """``trajectory.csv`` and ``plan.json`` of the executed plan, next to the execution's
-    files: made here (``result``), or copied from ``--plan DIR``."""
-    out = Path(args.output)
-    if result is not None:
-        return result.save(out)
-    source = Path(args.plan)
-    source = source if source.is_dir() else source.parent
-    written = []
-    for name in ("trajectory.csv", "plan.json"):
-        if (source / name).exists() and (source / name).resolve() != (out / name).resolve():
-            shutil.copyfile(source / name, out / name)
-            written.append(out / name)
-    return written
+    files: made here (``result``), or read from ``--plan DIR``."""
+    from .planning.result import Plan
+
+    return (result if result is not None else Plan.load(args.plan)).save(args.output)
 
 
 def cmd_execute(args: argparse.Namespace) -> int:

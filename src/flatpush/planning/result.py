@@ -22,7 +22,8 @@ from .._version import __version__
 from ..errors import InfeasibleError, InvalidInputError
 from ..paths import BSplinePath
 from ..timing import PiecewiseZTimeLaw, piecewise_z
-from ..trajectory import Trajectory
+from ..trajectory import Trajectory, trajectory_from_path
+from .options import PlannerOptions
 from .scenario import Scenario, parse_scenario
 from .verify import VerificationReport
 
@@ -180,7 +181,8 @@ class Plan:
     @classmethod
     def load(cls, directory: str | os.PathLike[str]) -> Plan:
         """The plan that :meth:`save` wrote into ``directory`` (or its ``plan.json`` file
-        itself); the trajectory is read from ``trajectory.csv`` where it is there.
+        itself); the trajectory is read from ``trajectory.csv`` where it is there, else
+        sampled from the spline and the timing.
 
         Raises
         ------
@@ -201,5 +203,9 @@ class Plan:
         plan = cls.from_dict(doc, source=str(file))
         csv = file.with_name(PLAN_FILES[0])
         if csv.exists():
-            plan = replace(plan, trajectory=Trajectory.from_csv(csv))
+            return replace(plan, trajectory=Trajectory.from_csv(csv))
+        if plan.path is not None and plan.time_law is not None:  # sampled as the planner does
+            model, n = plan.scenario.model(), PlannerOptions.n_samples
+            trajectory = trajectory_from_path(model, plan.path, plan.time_law, n=n)
+            return replace(plan, trajectory=trajectory)
         return plan

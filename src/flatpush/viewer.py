@@ -16,13 +16,17 @@ import math
 import os
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ._json import jsonable
 from .errors import InvalidInputError
+
+if TYPE_CHECKING:
+    from .planning.result import Plan
+    from .planning.scenario import Scenario
 
 __all__ = ["VIEWER_FILES", "viewer_data", "viewer_html", "write_viewer"]
 
@@ -77,6 +81,50 @@ def _fmt(value: Any) -> str:
     return str(value)
 
 
+def _plan_numbers(saved: Plan) -> list[tuple[str, str]]:
+    numbers = [
+        ("status", saved.status),
+        ("T [s]", _fmt(saved.T)),
+        ("path length [m]", _fmt(saved.path_length)),
+        ("verified", _fmt(None if saved.verification is None else saved.verification.ok)),
+    ]
+    for step, stats in saved.stats.items():
+        if isinstance(stats, dict) and isinstance(stats.get("wall_time"), (int, float)):
+            numbers.append((f"{step} wall [s]", _fmt(float(stats["wall_time"]))))
+    return numbers
+
+
+def _execution_numbers(summary: dict[str, Any], scale: float) -> list[tuple[str, str]]:
+    numbers = [("controller", _fmt(summary.get("controller"))), ("time scale", _fmt(scale))]
+    keys = ("final_position_error", "final_heading_error", "max_deviation", "duration")
+    counts = ("contact_losses", "limit_violations", "obstacle_contacts")
+    numbers += [(key.replace("_", " "), _fmt(summary[key])) for key in (*keys, *counts) if key in summary]
+    return numbers
+
+
+def _scene(scenario: Scenario) -> dict[str, Any]:
+    return {
+        "obstacles": [np.asarray(o).tolist() for o in scenario.obstacles],
+        "workspace": None if scenario.workspace is None else list(scenario.workspace.bounds),
+        "start": [scenario.start.x, scenario.start.y],
+        "goal": [scenario.goal.x, scenario.goal.y],
+        "width": scenario.slider.width,
+        "length": scenario.slider.length,
+        "radius": scenario.pusher.radius,
+    }
+
+
+def _limits(scenario: Scenario) -> dict[str, float | None]:
+    limits = scenario.pusher.limits
+    return {
+        "c": scenario.slider.width / 2.0,
+        "v_p": limits.max_speed,
+        "omega_p": limits.max_turn_rate,
+        "max_accel": limits.max_accel,
+        "max_angular_accel": limits.max_angular_accel,
+    }
+
+
 def viewer_data(directory: str | os.PathLike[str]) -> dict[str, Any]:
     """The data the viewer shows, read from a plan or execution directory.
 
@@ -95,35 +143,24 @@ def viewer_data(directory: str | os.PathLike[str]) -> dict[str, Any]:
     Raises
     ------
     InvalidInputError
-        When the directory holds no plan, or its files are not flatpush's.
+        When the directory holds no successful plan, or its files are not flatpush's.
     """
     from .planning.result import Plan
     from .trajectory import CSV_COLUMNS
 
     where = Path(directory)
-    plan_file, traj_file = where / "plan.json", where / "trajectory.csv"
-    if not where.is_dir() or not plan_file.exists() or not traj_file.exists():
+    if not (where / "plan.json").is_file():
         raise InvalidInputError(
             f"DIR: expected a directory written by 'flatpush plan' or 'flatpush execute' "
-            f"(with plan.json and trajectory.csv), got {str(where)!r}"
+            f"(with plan.json), got {str(where)!r}"
         )
     saved = Plan.load(where)
-    scenario, traj = saved.scenario, saved.trajectory
-    assert traj is not None  # trajectory.csv exists
-    kind = "execution" if (where / "execution.csv").exists() else "plan"
-
+    if saved.trajectory is None:
+        raise InvalidInputError(f"{where / 'plan.json'}: expected a successful plan, got {saved.status!r}")
+    traj = saved.trajectory
     planned = dict(zip(CSV_COLUMNS[1:], traj.as_array()[:, 1:].T, strict=True))
-    t_planned = traj.t
-    numbers: list[tuple[str, str]] = [
-        ("status", saved.status),
-        ("T [s]", _fmt(saved.T)),
-        ("path length [m]", _fmt(saved.path_length)),
-        ("verified", _fmt(None if saved.verification is None else saved.verification.ok)),
-    ]
-    for step, stats in saved.stats.items():
-        if isinstance(stats, dict) and isinstance(stats.get("wall_time"), (int, float)):
-            numbers.append((f"{step} wall [s]", _fmt(float(stats["wall_time"]))))
-    executed = None
+    t_planned, numbers, executed = traj.t, _plan_numbers(saved), None
+    kind = "execution" if (where / "execution.csv").exists() else "plan"
     if kind == "execution":
         summary, columns = _read_execution(where)
         scale = float((summary.get("settings") or {}).get("time_scale", 1.0))
@@ -131,40 +168,16 @@ def viewer_data(directory: str | os.PathLike[str]) -> dict[str, Any]:
         t_planned = traj.t / scale
         planned = {k: v * scale if k in _RATES else v for k, v in planned.items()}
         executed = _series(columns["t"], {k: columns[v] for k, v in _EXECUTED.items()})
-        numbers.append(("controller", _fmt(summary.get("controller"))))
-        numbers.append(("time scale", _fmt(scale)))
-        for key in ("final_position_error", "final_heading_error", "max_deviation", "duration"):
-            if key in summary:
-                numbers.append((key.replace("_", " "), _fmt(summary[key])))
-        for key in ("contact_losses", "limit_violations", "obstacle_contacts"):
-            if key in summary:
-                numbers.append((key.replace("_", " "), _fmt(summary[key])))
-    pusher = scenario.pusher
-    limits = {
-        "c": scenario.slider.width / 2.0,
-        "v_p": pusher.max_speed,
-        "omega_p": pusher.max_turn_rate,
-        "max_accel": pusher.max_accel,
-        "max_angular_accel": pusher.max_angular_accel,
-    }
-    if pusher.max_accel is not None or pusher.max_angular_accel is not None:
+        numbers += _execution_numbers(summary, scale)
+    if saved.scenario.pusher.limits.has_accel_limits:
         planned["a_p"] = np.gradient(planned["v_p"], t_planned)
         planned["alpha_p"] = np.gradient(planned["omega_p"], t_planned)
-    scene = {
-        "obstacles": [np.asarray(o).tolist() for o in scenario.obstacles],
-        "workspace": None if scenario.workspace is None else list(scenario.workspace.bounds),
-        "start": [scenario.start.x, scenario.start.y],
-        "goal": [scenario.goal.x, scenario.goal.y],
-        "width": scenario.slider.width,
-        "length": scenario.slider.length,
-        "radius": pusher.radius,
-    }
     return jsonable(
         {
             "kind": kind,
             "title": f"flatpush {kind}: {where.resolve().name}",
-            "scene": scene,
-            "limits": limits,
+            "scene": _scene(saved.scenario),
+            "limits": _limits(saved.scenario),
             "numbers": numbers,
             "planned": _series(t_planned, planned),
             "executed": executed,

@@ -1,4 +1,4 @@
-"""Drawing helpers: the one module of flatpush that imports matplotlib.
+"""Drawing helpers: the one package of flatpush that imports matplotlib.
 
 matplotlib is imported inside the functions, so ``import flatpush`` stays light and no
 backend is chosen at import time (set ``MPLBACKEND=Agg`` or call ``matplotlib.use`` before

@@ -245,7 +245,8 @@ def test_cli_execute_in_mujoco_reports_contacts_and_speed(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """A fast plan in MuJoCo: the CLI says it is beyond the quasi-static range and how to slow
-    it, and execution.json carries MuJoCo's own obstacle-contact count."""
+    it, the slider slides on so the goal is not reached (exit 4, with the status), and
+    execution.json carries MuJoCo's own obstacle-contact count."""
     import json
 
     from flatpush.cli import main
@@ -259,10 +260,12 @@ def test_cli_execute_in_mujoco_reports_contacts_and_speed(
     )
     out = tmp_path / "run"
     assert (
-        main(["execute", str(scenario), "-o", str(out), "--sim", "mujoco", "--controller", "flatness"]) == 0
+        main(["execute", str(scenario), "-o", str(out), "--sim", "mujoco", "--controller", "flatness"]) == 4
     )
     err = capsys.readouterr().err
     assert "quasi-static" in err and "--time-scale" in err
     doc = json.loads((out / "execution.json").read_text())
+    assert doc["status"] in ("stalled", "contact_lost", "timeout") and f"status: {doc['status']}: " in err
+    assert doc["goal_position_error"] > doc["goal_tolerance"]
     assert doc["mujoco_obstacle_contact_steps"] == 0 and doc["obstacle_contacts"] == 0
     assert doc["min_planned_clearance"] > 0.0

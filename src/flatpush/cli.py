@@ -43,6 +43,8 @@ __all__ = [
 EXIT_OK = 0
 EXIT_FAILURE = 1
 EXIT_INVALID_INPUT = 2
+#: ``flatpush execute``: the run did not reach the goal within tolerance.
+EXIT_NOT_REACHED = 4
 
 
 class _Parser(argparse.ArgumentParser):
@@ -267,7 +269,7 @@ def _write_executed_plan(args: argparse.Namespace, result: Plan | None) -> list[
 
 def cmd_execute(args: argparse.Namespace) -> int:
     """Plan (or read a plan), execute it in a simulator with and without feedback, write the record."""
-    from .execution import CONTROLLER_NAMES, ModelSimulator, execute, write_execution
+    from .execution import CONTROLLER_NAMES, GoalTolerance, ModelSimulator, execute, judge, write_execution
     from .execution.reference import Reference, load_plan_dir
     from .model import SliderPusher
     from .plotting import plot_execution, save_figure
@@ -284,6 +286,15 @@ def cmd_execute(args: argparse.Namespace) -> int:
         raise InvalidInputError(f"--time-scale: expected a number in (0, 1], got {args.time_scale!r}")
     if args.seed is not None and args.seed < 0:
         raise InvalidInputError(f"--seed: expected an integer >= 0, got {args.seed!r}")
+    for flag, value in (
+        ("--goal-tolerance", args.goal_tolerance),
+        ("--heading-tolerance", args.heading_tolerance),
+    ):
+        if value is not None and not (value > 0 and np.isfinite(value)):
+            raise InvalidInputError(f"{flag}: expected a finite number > 0, got {value!r}")
+    tolerance = GoalTolerance(args.goal_tolerance)
+    if args.heading_tolerance is not None:
+        tolerance = replace(tolerance, heading=args.heading_tolerance)
     if args.true_beta is not None and args.sim != "model":
         raise InvalidInputError("--true-beta: only applies to --sim model")
     if args.scenario is None and args.plan is None:
@@ -375,7 +386,8 @@ def cmd_execute(args: argparse.Namespace) -> int:
         runs.append(execute(reference, "open_loop", simulator(), **common))  # type: ignore[arg-type]
     main_run = execute(reference, args.controller, simulator(), **common)  # type: ignore[arg-type]
     runs.append(main_run)
-    extra: dict[str, object] = {"settings": settings}
+    verdict = judge(main_run, scenario.goal, model.width, model.length, tolerance)
+    extra: dict[str, object] = {**verdict.to_dict(), "settings": settings}
     if len(runs) == 2:
         extra["open_loop"] = runs[0].metrics.to_dict()
     if made:  # MuJoCo's own count: physics substeps with a slider or pusher contact on an obstacle
@@ -400,19 +412,23 @@ def cmd_execute(args: argparse.Namespace) -> int:
             f"{m.contact_losses} contact loss(es), {m.limit_violations} limit violation(s), "
             f"{m.obstacle_contacts} obstacle contact(s), {m.duration:.4g} s"
         )
-    return EXIT_OK
+    print(f"status: {verdict.status}: {verdict.reason}", file=sys.stderr)
+    return EXIT_OK if verdict.reached else EXIT_NOT_REACHED
 
 
 def _add_execute(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     from .execution import CONTROLLER_NAMES
+    from .execution.verdict import HEADING_TOLERANCE, POSITION_TOLERANCE
 
     parser = subparsers.add_parser(
         "execute",
         help="execute a plan in a simulator, with feedback, against open loop",
         description="Plan SCENARIO (or read a plan with --plan DIR), execute it with the chosen controller "
         "and open loop under the same input noise, and write execution.csv, execution.json and "
-        "execution.png. Controllers: " + ", ".join(CONTROLLER_NAMES) + ". Exit codes: 0 success, "
-        "2 invalid input, 3 no feasible plan, 1 other failures (e.g. no MuJoCo).",
+        "execution.png. Controllers: " + ", ".join(CONTROLLER_NAMES) + ". Every run ends with a status "
+        "(reached, stalled, contact_lost, collided, timeout) in execution.json and on stderr. Exit codes: "
+        "0 goal reached, 4 goal not reached, 2 invalid input, 3 no feasible plan, 1 other failures "
+        "(e.g. no MuJoCo).",
     )
     parser.add_argument(
         "scenario", metavar="SCENARIO", nargs="?", help="scenario file (.yaml, .yml or .json)"
@@ -452,6 +468,21 @@ def _add_execute(subparsers: argparse._SubParsersAction[_Parser]) -> None:
         "--html",
         action="store_true",
         help="also write execution.html, an interactive viewer of the plan against the execution",
+    )
+    parser.add_argument(
+        "--goal-tolerance",
+        metavar="M",
+        type=float,
+        default=None,
+        help="largest final distance to the goal that counts as reached [m] (default: "
+        f"{100 * POSITION_TOLERANCE:g}%% of the slider's smaller side)",
+    )
+    parser.add_argument(
+        "--heading-tolerance",
+        metavar="RAD",
+        type=float,
+        default=None,
+        help=f"largest final heading error where the goal gives a heading [rad] (default: {HEADING_TOLERANCE})",
     )
     parser.add_argument(
         "--true-beta",

@@ -25,15 +25,18 @@ from .controllers import (
 from .execute import EXECUTION_CSV_COLUMNS, Execution, execute, write_execution
 from .metrics import ExecutionMetrics, execution_metrics
 from .reference import Reference, ScaledTimeLaw, wrap_angle
+from .verdict import STATUSES, GoalTolerance, Verdict, judge
 
 __all__ = [
     "CONTROLLER_NAMES",
     "EXECUTION_CSV_COLUMNS",
+    "STATUSES",
     "Controller",
     "Execution",
     "ExecutionMetrics",
     "FlatnessController",
     "FlatnessGains",
+    "GoalTolerance",
     "HybridController",
     "LQRWeights",
     "Measurement",
@@ -43,9 +46,11 @@ __all__ = [
     "Reference",
     "ScaledTimeLaw",
     "TVLQRController",
+    "Verdict",
     "body_coordinates",
     "execute",
     "execution_metrics",
+    "judge",
     "make_controller",
     "wrap_angle",
     "write_execution",

@@ -9,6 +9,7 @@ are skipped when either is missing.
 from __future__ import annotations
 
 import io
+import json
 import os
 import shutil
 from collections.abc import Iterator
@@ -63,7 +64,7 @@ def test_execution_html_shows_the_slowed_plan_against_the_run(execution_dir: Pat
     assert (execution_dir / "execution.html").stat().st_size > 0
     data = viewer_data(execution_dir)
     traj = Trajectory.from_csv(execution_dir / "trajectory.csv")
-    scale = 0.8  # execute's default time scale
+    scale = json.loads((execution_dir / "execution.json").read_text())["settings"]["time_scale"]
     assert data["kind"] == "execution"
     np.testing.assert_allclose(data["planned"]["t"], traj.t / scale)
     np.testing.assert_allclose(data["planned"]["v_p"], traj.inputs[:, 2] * scale)
@@ -147,7 +148,11 @@ def test_the_page_loads_animates_and_draws_in_chromium(
         assert scene_after != scene_before
         # the drawn pose is the plan's state at the slider's time, sampled independently
         traj = Trajectory.from_csv(where / "trajectory.csv")
-        scale = 0.8 if kind == "execution" else 1.0
+        scale = (
+            json.loads((where / "execution.json").read_text())["settings"]["time_scale"]
+            if kind == "execution"
+            else 1.0
+        )
         t_plan = after["t"] * scale
         assert after["t"] == pytest.approx(0.6 * page.evaluate(f"{viewer}.end"), rel=1e-3)
         for key, column in (("x", 0), ("y", 1), ("theta", 2)):
@@ -158,6 +163,7 @@ def test_the_page_loads_animates_and_draws_in_chromium(
         # play runs the clock forward
         page.click("#play")
         page.wait_for_function(f"{viewer}.time() > {after['t']} || !{viewer}.isPlaying()")
+        assert page.evaluate(f"{viewer}.time()") > after["t"]
         page.click("#play")
         shot = page.screenshot(full_page=True)
         assert _distinct_colours(shot) > 50

@@ -26,7 +26,7 @@ from ._version import __version__
 from .errors import FlatpushError, InvalidInputError
 
 if TYPE_CHECKING:
-    from .planning.planner import Plan, PlannerOptions
+    from .planning.planner import PlannerOptions
     from .planning.scenario import Scenario
 
 __all__ = [
@@ -259,18 +259,10 @@ def _animate_execution(args: argparse.Namespace, scenario: Scenario, run: Any, s
     return Path(rendered.path)
 
 
-def _write_executed_plan(args: argparse.Namespace, result: Plan | None) -> list[Path]:
-    """``trajectory.csv`` and ``plan.json`` of the executed plan, next to the execution's
-    files: made here (``result``), or read from ``--plan DIR``."""
-    from .planning.result import Plan
-
-    return (result if result is not None else Plan.load(args.plan)).save(args.output)
-
-
 def cmd_execute(args: argparse.Namespace) -> int:
     """Plan (or read a plan), execute it in a simulator with and without feedback, write the record."""
     from .execution import CONTROLLER_NAMES, GoalTolerance, ModelSimulator, execute, judge, write_execution
-    from .execution.reference import Reference, load_plan_dir
+    from .execution.reference import Reference
     from .model import SliderPusher
     from .plotting import plot_execution, save_figure
 
@@ -292,16 +284,16 @@ def cmd_execute(args: argparse.Namespace) -> int:
     ):
         if value is not None and not (value > 0 and np.isfinite(value)):
             raise InvalidInputError(f"{flag}: expected a finite number > 0, got {value!r}")
-    tolerance = GoalTolerance(args.goal_tolerance)
-    if args.heading_tolerance is not None:
-        tolerance = replace(tolerance, heading=args.heading_tolerance)
+    tolerance = GoalTolerance(args.goal_tolerance, args.heading_tolerance)
     if args.true_beta is not None and args.sim != "model":
         raise InvalidInputError("--true-beta: only applies to --sim model")
     if args.scenario is None and args.plan is None:
         raise InvalidInputError("SCENARIO: expected a scenario file or --plan DIR")
-    result: Plan | None = None
     if args.plan is not None:
-        reference, scenario = load_plan_dir(args.plan)
+        from .planning.result import Plan
+
+        result = Plan.load(args.plan)
+        reference, scenario = Reference.from_plan(result), result.scenario
         if args.scenario is not None:
             from .planning.scenario import load_scenario
 
@@ -393,7 +385,7 @@ def cmd_execute(args: argparse.Namespace) -> int:
     if made:  # MuJoCo's own count: physics substeps with a slider or pusher contact on an obstacle
         extra["mujoco_obstacle_contact_steps"] = made[-1].obstacle_contacts()  # type: ignore[attr-defined]
     written = write_execution(main_run, args.output, extra)
-    written += _write_executed_plan(args, result)
+    written += result.save(args.output)  # the executed plan, for the viewer
     fig = plot_execution(runs, scenario.obstacles, title=f"{args.controller} vs open loop ({args.sim})")
     written.append(save_figure(fig, Path(args.output) / "execution.png"))
     if args.animate:
@@ -481,7 +473,7 @@ def _add_execute(subparsers: argparse._SubParsersAction[_Parser]) -> None:
         "--heading-tolerance",
         metavar="RAD",
         type=float,
-        default=None,
+        default=HEADING_TOLERANCE,
         help=f"largest final heading error where the goal gives a heading [rad] (default: {HEADING_TOLERANCE})",
     )
     parser.add_argument(

@@ -151,7 +151,7 @@ class Trajectory:
         try:
             with open(path, encoding="utf-8") as fh:
                 header = fh.readline().strip()
-            data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+                data = np.loadtxt(fh, delimiter=",", ndmin=2)
         except (OSError, ValueError) as exc:
             raise InvalidInputError(f"{path}: expected a readable trajectory CSV, got {exc}") from exc
         if header != ",".join(CSV_COLUMNS):

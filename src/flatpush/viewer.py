@@ -50,8 +50,11 @@ _EXECUTED = {
 _RATES = ("v_t", "v_n", "v_p", "omega_p")
 
 
-def _series(t: NDArray[np.float64], columns: dict[str, NDArray[np.float64]]) -> dict[str, list[float]]:
-    return {"t": t.tolist(), **{k: np.asarray(v, dtype=np.float64).tolist() for k, v in columns.items()}}
+def _series(
+    t: NDArray[np.float64], columns: dict[str, NDArray[np.float64]]
+) -> dict[str, NDArray[np.float64]]:
+    """Columns by name with their times ``t`` (made JSON by :func:`~flatpush._json.jsonable`)."""
+    return {"t": t, **columns}
 
 
 def _read_execution(directory: Path) -> tuple[dict[str, Any], dict[str, NDArray[np.float64]]]:
@@ -104,7 +107,7 @@ def _execution_numbers(summary: dict[str, Any], scale: float) -> list[tuple[str,
 
 def _scene(scenario: Scenario) -> dict[str, Any]:
     return {
-        "obstacles": [np.asarray(o).tolist() for o in scenario.obstacles],
+        "obstacles": list(scenario.obstacles),
         "workspace": None if scenario.workspace is None else list(scenario.workspace.bounds),
         "start": [scenario.start.x, scenario.start.y],
         "goal": [scenario.goal.x, scenario.goal.y],

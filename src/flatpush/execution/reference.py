@@ -174,9 +174,9 @@ class Reference:
     @classmethod
     def from_plan(cls, plan: Plan, n_table: int = 4001) -> Reference:
         """The reference of a successful :class:`~flatpush.planning.planner.Plan`."""
-        if plan.path is None or plan.time_law is None:
+        if not plan.success or plan.path is None or plan.time_law is None:
             raise InvalidInputError(
-                f"plan: expected a plan with a path and a time law, got status {plan.status!r}"
+                f"plan: expected a successful plan with a path and a time law, got status {plan.status!r}"
             )
         s = plan.scenario
         return cls(s.model(), plan.path, plan.time_law, s.pusher.limits, n_table, s.obstacles)
@@ -380,6 +380,4 @@ def load_plan_dir(directory: str | os.PathLike[str], n_table: int = 4001) -> tup
     from ..planning.result import Plan
 
     saved = Plan.load(directory)
-    if saved.time_law is None or not saved.success:
-        raise InvalidInputError(f"{directory}: expected the plan.json of a successful plan (with a 'timing')")
     return Reference.from_plan(saved, n_table), saved.scenario

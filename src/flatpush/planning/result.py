@@ -168,11 +168,11 @@ class Plan:
         list of Path
             The two files.
         """
+        if self.trajectory is None:
+            raise InvalidInputError(f"plan: expected a plan with a trajectory, got status {self.status!r}")
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
         written = [out / PLAN_FILES[0], out / PLAN_FILES[1]]
-        if self.trajectory is None:
-            raise InvalidInputError(f"plan: expected a plan with a trajectory, got status {self.status!r}")
         self.trajectory.to_csv(written[0])
         with open(written[1], "w", encoding="utf-8") as fh:
             json.dump(self.to_dict(), fh, indent=2)

@@ -181,6 +181,7 @@ def step1_problem(
         GeometricOptions(
             n_grid=n_grid or max(options.n_grid, 6 * n_control),
             clearance_margin=margin,
+            contact_margin=max(GeometricOptions.contact_margin, scenario.margins.contact),
             activation_distance=max(model.width, model.length),
         ),
         knots,

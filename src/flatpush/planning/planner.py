@@ -670,6 +670,10 @@ def plan(
         )
     if options is not None and not isinstance(options, PlannerOptions):
         raise InvalidInputError(f"options: expected PlannerOptions, got {type(options).__name__}")
+    if scenario.margins.limits > 0.0:
+        # the margined limits are the planning problem; the plan keeps the scenario, whose
+        # full limits are the controller's to use
+        return replace(plan(scenario.for_planning(), options, progress, refine), scenario=scenario)
     opts = options or PlannerOptions()
     say = progress or (lambda _msg: None)
     t_start = time.perf_counter()

@@ -10,6 +10,7 @@ A scenario is a YAML (or JSON) mapping::
     obstacles:                         # optional, default []: polygons as [x, y] vertex lists
       - [[2.0, 2.5], [4.5, 2.5], [4.5, 4.0], [2.0, 4.0]]
     workspace: {xmin: -2, xmax: 10, ymin: -2, ymax: 10}   # optional
+    margins: {contact: 0.3, limits: 0.2}   # optional, default 0: shares kept free for feedback
 
 Units are metres, seconds and radians. ``heading`` is the slider's heading theta_s as in
 the paper: the direction of the body y-axis, which is the direction of pushing, so a
@@ -17,6 +18,11 @@ slider at heading ``theta`` moves along ``(-sin theta, cos theta)`` (heading 0 p
 towards +y). It is the conventional x-axis heading minus pi/2
 (:func:`flatpush.model.heading_from_x_axis`). A missing heading leaves it free for the
 planner.
+
+``margins`` reserves a share of the contact offset's range ``|c| <= a/2`` and of every
+pusher limit for feedback: the plan keeps ``|c| <= (1 - contact) a/2`` and its inputs
+within ``(1 - limits)`` times each limit, so that a controller executing it has that much
+authority left where the model is wrong. One number sets both shares.
 
 Optional keys may also be given as ``null``, which means the same as leaving them out.
 Obstacles may be convex or not, in either orientation, and may repeat the first vertex at
@@ -37,7 +43,7 @@ import math
 import os
 import re
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -54,6 +60,8 @@ from ..model import SliderPusher, wrap_angle
 
 __all__ = [
     "BETA_NAMES",
+    "MAX_MARGIN",
+    "Margins",
     "Pose",
     "PusherSpec",
     "Scenario",
@@ -77,10 +85,11 @@ slider counts as already at the goal's position."""
 _DEFAULT_SOURCE = "<scenario>"
 
 _TOP_REQUIRED = ("slider", "pusher", "start", "goal")
-_TOP_OPTIONAL = ("clearance", "obstacles", "workspace")
+_TOP_OPTIONAL = ("clearance", "obstacles", "workspace", "margins")
 _SLIDER_KEYS = (("width", "length"), ("beta",))
 _PUSHER_KEYS = (("radius", "max_speed", "max_turn_rate"), ("max_accel", "max_angular_accel"))
 _POSE_KEYS = (("x", "y"), ("heading",))
+_MARGIN_KEYS = ((), ("contact", "limits"))
 _WORKSPACE_KEYS = (("xmin", "xmax", "ymin", "ymax"), ())
 _SUFFIXES = (".yaml", ".yml", ".json")
 
@@ -283,6 +292,20 @@ class PusherSpec:
         """The limits on the pusher's inputs, as the planner and the controllers take them."""
         return Limits(self.max_speed, self.max_turn_rate, self.max_accel, self.max_angular_accel)
 
+    def scaled(self, factor: float) -> PusherSpec:
+        """The same pusher with every limit multiplied by ``factor`` > 0."""
+
+        def times(value: float | None) -> float | None:
+            return None if value is None else factor * value
+
+        return PusherSpec(
+            self.radius,
+            factor * self.max_speed,
+            factor * self.max_turn_rate,
+            times(self.max_accel),
+            times(self.max_angular_accel),
+        )
+
 
 @dataclass(frozen=True)
 class Pose:
@@ -312,6 +335,65 @@ class Pose:
     def position(self) -> NDArray[np.float64]:
         """``(x, y)`` as an array of shape (2,) [m]."""
         return np.array([self.x, self.y], dtype=np.float64)
+
+
+MAX_MARGIN = 0.9
+"""The largest share of a range that :class:`Margins` may reserve."""
+
+
+@dataclass(frozen=True)
+class Margins:
+    """Shares of the contact range and of the pusher's limits that a plan leaves free.
+
+    Attributes
+    ----------
+    contact : float
+        Share of ``a/2`` kept free: the plan keeps ``|c| <= (1 - contact) a/2``, in
+        ``[0, MAX_MARGIN]``.
+    limits : float
+        Share of every pusher limit (speed, turn rate, accelerations) kept free, in
+        ``[0, MAX_MARGIN]``.
+
+    Examples
+    --------
+    >>> Margins(0.3, 0.2).scale
+    0.8
+    >>> Margins(contact=1.0)
+    Traceback (most recent call last):
+        ...
+    flatpush.errors.InvalidInputError: margins.contact: expected a number in [0, 0.9], got 1.0
+    """
+
+    contact: float = 0.0
+    limits: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("contact", "limits"):
+            value = _number(f"margins.{name}", getattr(self, name), finite_hint=f" in [0, {MAX_MARGIN:g}]")
+            if not 0.0 <= value <= MAX_MARGIN:
+                raise InvalidInputError(f"margins.{name}: expected a number in [0, {MAX_MARGIN:g}], got {value!r}")
+            object.__setattr__(self, name, value)
+
+    @property
+    def scale(self) -> float:
+        """The factor on every pusher limit, ``1 - limits``."""
+        return 1.0 - self.limits
+
+    @property
+    def any(self) -> bool:
+        """Whether either share is set."""
+        return self.contact > 0.0 or self.limits > 0.0
+
+
+def _margins(value: object) -> Margins:
+    if _is_real_scalar(value):
+        return Margins(value, value)  # type: ignore[arg-type]
+    if not isinstance(value, Mapping):
+        raise InvalidInputError(
+            f"margins: expected a number or a mapping with keys contact, limits, got {_show(value)}"
+        )
+    sec = _section("margins", value, _MARGIN_KEYS)
+    return Margins(sec.get("contact", 0.0) or 0.0, sec.get("limits", 0.0) or 0.0)
 
 
 @dataclass(frozen=True)
@@ -374,6 +456,8 @@ class Scenario:
         Least distance [m] to keep between the slider and every obstacle, >= 0.
     workspace : Workspace or None
         Rectangle that contains start and goal; None for the unbounded plane.
+    margins : Margins
+        Shares of the contact range and of the limits the plan leaves to feedback.
     raw : mapping
         The mapping the scenario was parsed from (for plan records); for a scenario built
         directly, its :meth:`to_dict`.
@@ -392,6 +476,7 @@ class Scenario:
     obstacles: tuple[NDArray[np.float64], ...] = ()
     clearance: float = DEFAULT_CLEARANCE
     workspace: Workspace | None = None
+    margins: Margins = Margins()
     raw: Mapping[str, Any] = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
@@ -402,6 +487,8 @@ class Scenario:
                 )
         if self.workspace is not None and not isinstance(self.workspace, Workspace):
             raise InvalidInputError(f"workspace: expected a Workspace or None, got {_show(self.workspace)}")
+        if not isinstance(self.margins, Margins):
+            raise InvalidInputError(f"margins: expected a Margins, got {_show(self.margins)}")
         object.__setattr__(self, "clearance", _number("clearance", self.clearance, ">= 0"))
         obstacles = self.obstacles
         if isinstance(obstacles, (str, bytes)) or not isinstance(obstacles, (Sequence, np.ndarray)):
@@ -450,6 +537,7 @@ class Scenario:
             and self.goal == other.goal
             and self.clearance == other.clearance
             and self.workspace == other.workspace
+            and self.margins == other.margins
             and len(self.obstacles) == len(other.obstacles)
             and all(np.array_equal(p, q) for p, q in zip(self.obstacles, other.obstacles, strict=True))
         )
@@ -507,7 +595,37 @@ class Scenario:
         if self.workspace is not None:
             ws = self.workspace
             out["workspace"] = {"xmin": ws.xmin, "xmax": ws.xmax, "ymin": ws.ymin, "ymax": ws.ymax}
+        if self.margins.any:
+            out["margins"] = {"contact": self.margins.contact, "limits": self.margins.limits}
         return out
+
+    def with_margins(self, margins: Margins) -> Scenario:
+        """The same scenario with other :attr:`margins` (its :attr:`raw` rewritten to match)."""
+        if not isinstance(margins, Margins):
+            raise InvalidInputError(f"margins: expected a Margins, got {_show(margins)}")
+        raw = {key: value for key, value in self.raw.items() if key != "margins"}
+        if margins.any:
+            raw["margins"] = {"contact": margins.contact, "limits": margins.limits}
+        return replace(self, margins=margins, raw=raw)
+
+    def with_pusher(self, pusher: PusherSpec) -> Scenario:
+        """The same scenario with another pusher (its :attr:`raw` rewritten to match)."""
+        if not isinstance(pusher, PusherSpec):
+            raise InvalidInputError(f"pusher: expected a PusherSpec, got {_show(pusher)}")
+        moved = replace(self, pusher=pusher, raw={})
+        return replace(moved, raw={**self.raw, "pusher": moved.raw["pusher"]})
+
+    def for_planning(self) -> Scenario:
+        """The problem the planner solves: every pusher limit scaled by ``margins.scale``.
+
+        The contact share stays in :attr:`margins` (step 1 and the joint stage read it);
+        the limits share is spent, so that the result is its own planning problem.
+        """
+        if self.margins.limits == 0.0:
+            return self
+        return replace(
+            self, pusher=self.pusher.scaled(self.margins.scale), margins=Margins(self.margins.contact), raw={}
+        )
 
 
 # --------------------------------------------------------------------------------------
@@ -562,6 +680,7 @@ def _build(data: object) -> Scenario:
     if workspace is not None:
         ws = _section("workspace", workspace, _WORKSPACE_KEYS)
         workspace = Workspace(ws["xmin"], ws["xmax"], ws["ymin"], ws["ymax"])
+    margins = data.get("margins")
     return Scenario(
         slider=slider_spec,
         pusher=pusher_limits,
@@ -570,6 +689,7 @@ def _build(data: object) -> Scenario:
         obstacles=tuple(obstacles),
         clearance=clearance,
         workspace=workspace,
+        margins=Margins() if margins is None else _margins(margins),
         raw=copy.deepcopy(dict(data)),
     )
 

@@ -19,6 +19,7 @@ from flatpush.model import SliderPusher
 from flatpush.planning import Scenario, load_scenario, parse_scenario
 from flatpush.planning import scenario as scenario_module
 from flatpush.planning.scenario import (
+    Margins,
     Pose,
     PusherSpec,
     SliderSpec,
@@ -27,7 +28,14 @@ from flatpush.planning.scenario import (
 )
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
-VALID_EXAMPLES = ["accel-limits.yaml", "goal-in-obstacle.yaml", "slalom.yaml", "two-blocks.yaml"]
+VALID_EXAMPLES = [
+    "accel-limits.yaml",
+    "goal-in-obstacle.yaml",
+    "slalom.yaml",
+    "tabletop.yaml",
+    "two-blocks.yaml",
+    "u-turn.yaml",
+]
 
 
 def base() -> dict[str, Any]:
@@ -423,7 +431,7 @@ def test_source_prefix() -> None:
 # one test per validation message
 # --------------------------------------------------------------------------------------
 
-TOP_KEYS = "slider, pusher, start, goal, clearance, obstacles, workspace"
+TOP_KEYS = "slider, pusher, start, goal, clearance, obstacles, workspace, margins"
 PUSHER_KEYS = "radius, max_speed, max_turn_rate, max_accel, max_angular_accel"
 
 
@@ -678,3 +686,37 @@ def test_messages_are_one_line() -> None:
         with pytest.raises(InvalidInputError) as info:
             parse_scenario(data)
         assert "\n" not in str(info.value)
+
+
+def test_margins_parse_as_a_number_or_a_mapping() -> None:
+    both = parse_scenario({**base(), "margins": 0.25})
+    assert both.margins == Margins(0.25, 0.25)
+    one = parse_scenario({**base(), "margins": {"contact": 0.4}})
+    assert one.margins == Margins(0.4, 0.0)
+    assert parse_scenario(one.to_dict()) == one
+    assert parse_scenario(base()).margins == Margins()
+
+
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [
+        (1.0, "margins.contact: expected a number in [0, 0.9], got 1.0"),
+        ({"limits": -0.1}, "margins.limits: expected a number in [0, 0.9], got -0.1"),
+        ({"speed": 0.1}, "margins.speed: unknown key (expected one of: contact, limits)"),
+        ("lots", "margins: expected a number or a mapping with keys contact, limits, got 'lots'"),
+    ],
+)
+def test_bad_margins_are_refused(value: object, message: str) -> None:
+    with pytest.raises(InvalidInputError) as err:
+        parse_scenario({**base(), "margins": value})
+    assert str(err.value) == message
+
+
+def test_for_planning_scales_every_limit_once() -> None:
+    data = base()
+    data["pusher"] = {**data["pusher"], "max_accel": 10.0, "max_angular_accel": 4.0}
+    s = parse_scenario({**data, "margins": {"contact": 0.3, "limits": 0.2}})
+    inner = s.for_planning()
+    assert inner.pusher.limits == s.pusher.scaled(0.8).limits
+    assert inner.margins == Margins(0.3, 0.0)
+    assert inner.for_planning() is inner

@@ -10,8 +10,8 @@
 from __future__ import annotations
 
 from .base import ModelSimulator, PushSimulator, body_coordinates
+from .adaptation import BetaEstimator
 from .controllers import (
-    CONTROLLER_NAMES,
     Controller,
     FlatnessController,
     FlatnessGains,
@@ -20,17 +20,20 @@ from .controllers import (
     Measurement,
     OpenLoop,
     TVLQRController,
-    make_controller,
 )
 from .execute import EXECUTION_CSV_COLUMNS, Execution, execute, write_execution
 from .metrics import ExecutionMetrics, execution_metrics
+from .mpc import MPCController, MPCSettings
 from .reference import Reference, ScaledTimeLaw, wrap_angle
+from .registry import CONTROLLER_NAMES, DEFAULT_CONTROLLER, make_controller
 from .verdict import STATUSES, GoalTolerance, Verdict, judge
 
 __all__ = [
     "CONTROLLER_NAMES",
+    "DEFAULT_CONTROLLER",
     "EXECUTION_CSV_COLUMNS",
     "STATUSES",
+    "BetaEstimator",
     "Controller",
     "Execution",
     "ExecutionMetrics",
@@ -39,6 +42,8 @@ __all__ = [
     "GoalTolerance",
     "HybridController",
     "LQRWeights",
+    "MPCController",
+    "MPCSettings",
     "Measurement",
     "ModelSimulator",
     "OpenLoop",

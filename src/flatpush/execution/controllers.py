@@ -41,7 +41,8 @@ both strengths: median 3.2 mm, 90th percentile 0.124 m, 39/320, median 1.28 T. T
 remaining failures are plans that a 30 % heavier-turning slider cannot follow at all
 (curvature beyond ``a / (2 beta^2)``); every controller misses those.
 
-Select one by name with :func:`make_controller` (:data:`CONTROLLER_NAMES`).
+Select one by name with :func:`flatpush.execution.registry.make_controller`; the default,
+the receding-horizon controller, is in :mod:`flatpush.execution.mpc`.
 """
 
 from __future__ import annotations
@@ -65,7 +66,6 @@ from .base import body_coordinates
 from .reference import Reference, wrap_angle
 
 __all__ = [
-    "CONTROLLER_NAMES",
     "Controller",
     "FlatnessController",
     "FlatnessGains",
@@ -74,7 +74,6 @@ __all__ = [
     "Measurement",
     "OpenLoop",
     "TVLQRController",
-    "make_controller",
 ]
 
 _TOL = 1e-9
@@ -615,36 +614,3 @@ class HybridController(Controller):
         out = active.command(measurement)
         self.previous = active.previous
         return out
-
-
-_CONTROLLERS: dict[str, type[Controller]] = {
-    OpenLoop.name: OpenLoop,
-    FlatnessController.name: FlatnessController,
-    TVLQRController.name: TVLQRController,
-    HybridController.name: HybridController,
-}
-
-#: Names accepted by :func:`make_controller` (and ``flatpush execute --controller``).
-CONTROLLER_NAMES: tuple[str, ...] = tuple(_CONTROLLERS)
-
-
-def make_controller(name: str) -> Controller:
-    """A controller by name, with its default settings.
-
-    Parameters
-    ----------
-    name : str
-        One of :data:`CONTROLLER_NAMES`: ``'open_loop'``, ``'flatness'``, ``'tvlqr'``.
-
-    Examples
-    --------
-    >>> make_controller("flatness").name
-    'flatness'
-    >>> make_controller("pid")
-    Traceback (most recent call last):
-    ...
-    flatpush.errors.InvalidInputError: controller: expected one of open_loop, flatness, tvlqr, hybrid, got 'pid'
-    """
-    if name not in _CONTROLLERS:
-        raise InvalidInputError(f"controller: expected one of {', '.join(CONTROLLER_NAMES)}, got {name!r}")
-    return _CONTROLLERS[name]()

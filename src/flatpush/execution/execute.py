@@ -30,7 +30,8 @@ from .._validate import check_nonnegative, check_positive
 from ..errors import InvalidInputError
 from ..model import SliderPusher, wrap_angle
 from .base import ModelSimulator, PushSimulator
-from .controllers import CONTROLLER_NAMES, Controller, Measurement, make_controller
+from .controllers import Controller, Measurement
+from .registry import CONTROLLER_NAMES, DEFAULT_CONTROLLER, make_controller
 from .metrics import ExecutionMetrics, count_contact_losses, execution_metrics
 from .reference import Reference
 
@@ -116,7 +117,7 @@ def _controller(controller: str | Controller) -> Controller:
 
 def execute(
     reference: Reference,
-    controller: str | Controller = "hybrid",
+    controller: str | Controller = DEFAULT_CONTROLLER,
     simulator: PushSimulator | None = None,
     *,
     true_model: SliderPusher | None = None,

@@ -1,0 +1,420 @@
+"""Receding-horizon control of a planned push: a constrained QP on the next seconds of the plan.
+
+At every solve the controller
+
+1. locates the measured slider on the plan: the nearest point of the path (searched near
+   the last one, never going back), whose planned time ``t_0`` starts the horizon. The
+   plan is thus re-timed by the slider's progress, not by the clock: a slider that lags
+   is not chased by a reference running away from it;
+2. linearises eq. (dk) driven by the pusher along the remaining plan over ``N`` steps of
+   length ``h`` (CasADi Jacobians with the slider's current beta estimate, exact
+   zero-order-hold discretisation), from the measured state
+   ``(x_s, y_s, theta_s, c, theta_p)``;
+3. solves a dense QP (DAQP, warm-started on the last active set) for the input deviations
+   from the plan: Bryson-weighted state errors over the horizon, ten times at its end,
+   input deviations and their changes; subject to the pusher's limits (``0 <= v_p``: the
+   pusher cannot pull), the bounds on their changes where the scenario has them, the
+   contact offset within ``contact_share * a/2`` and the slider within the plan's
+   clearance to the obstacles sideways; the state bounds are soft (an exact penalty), so
+   every QP is feasible;
+4. applies the first input; between solves (every ``solve_every`` control periods, once
+   per period by default) it plays the optimised sequence on.
+
+The flat output enters through the reference: by Theorem 2 the states along the path do
+not depend on the timing, so the horizon's reference is the plan's states at the
+progress-shifted times. :class:`MPCController` also hands its measurements to a
+:class:`~flatpush.execution.adaptation.BetaEstimator` and linearises with the estimate.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from functools import cache
+from typing import Any, ClassVar
+
+import casadi
+import daqp
+import numpy as np
+from numpy.typing import NDArray
+from scipy.linalg import expm
+
+from .._validate import check_fraction, check_int, check_positive
+from ..model import dk_rates
+from .adaptation import BetaEstimator
+from .base import body_coordinates
+from .controllers import Controller, Measurement
+from .reference import Reference, wrap_angle
+
+__all__ = ["MPCController", "MPCSettings"]
+
+_ACTIVE = 1  # DAQP's flag of a constraint in the starting working set
+_BIG = 1e30
+
+
+@dataclass(frozen=True)
+class MPCSettings:
+    """Settings of :class:`MPCController`.
+
+    Attributes
+    ----------
+    steps : int
+        Steps ``N`` of the horizon.
+    horizon : float
+        Length of the horizon in slider lengths of planned travel (at the plan's mean
+        speed), at least ``steps`` control periods and at most the plan's duration.
+    solve_every : int
+        Control periods per solve; between solves the optimised inputs are played.
+    position, heading, contact, pusher_heading : float
+        Tolerated state errors (Bryson's rule): position in slider lengths, headings [rad],
+        contact as a share of a/2.
+    input_share : float
+        Tolerated input deviations, as a share of the limits.
+    smoothness : float
+        Weight of input changes relative to input deviations.
+    terminal : float
+        Factor on the state weights at the horizon's end.
+    lead : float
+        The horizon starts at most this many slider lengths of planned travel ahead of
+        the slider's progress along the path (see :meth:`MPCController._locate`).
+    contact_share : float
+        ``|c| <= contact_share * a/2`` over the horizon (soft).
+    penalty : float
+        Exact-penalty weight of the soft bounds, per unit of violation in tolerated units.
+    end_tolerance : float
+        The execution ends once the plan's end is reached and the slider is this close to
+        the goal, in slider lengths (or has passed it).
+    max_duration_factor : float
+        The execution stops at ``max_duration_factor * T + 1 s`` at the latest.
+    """
+
+    steps: int = 15
+    horizon: float = 1.5
+    solve_every: int = 1
+    position: float = 0.02
+    heading: float = 0.05
+    contact: float = 0.3
+    pusher_heading: float = 0.5
+    input_share: float = 0.3
+    smoothness: float = 0.1
+    terminal: float = 10.0
+    lead: float = 0.1
+    contact_share: float = 0.95
+    penalty: float = 1e3
+    end_tolerance: float = 0.005
+    max_duration_factor: float = 2.0
+
+    def __post_init__(self) -> None:
+        check_int("steps", self.steps, 2)
+        check_int("solve_every", self.solve_every, 1)
+        for name in (
+            "horizon",
+            "position",
+            "heading",
+            "contact",
+            "pusher_heading",
+            "input_share",
+            "terminal",
+            "lead",
+            "penalty",
+            "end_tolerance",
+            "max_duration_factor",
+        ):
+            object.__setattr__(self, name, check_positive(name, getattr(self, name)))
+        object.__setattr__(self, "contact_share", check_fraction("contact_share", self.contact_share))
+        if not self.smoothness >= 0.0:
+            raise ValueError(f"smoothness: expected a number >= 0, got {self.smoothness!r}")
+
+
+@cache
+def _linearisation(alpha: float) -> Any:
+    """CasADi function ``(x, u, beta) -> (A, B)`` of eq. (dk) driven by the pusher."""
+    x = casadi.SX.sym("x", 5)
+    u = casadi.SX.sym("u", 2)
+    beta = casadi.SX.sym("beta")
+    phi = x[4] - x[2]
+    v_t, v_n = -u[0] * casadi.sin(phi), u[0] * casadi.cos(phi)
+    rates = dk_rates(x[2], x[3], v_t, v_n, beta, alpha, sin=casadi.sin, cos=casadi.cos)
+    f = casadi.vertcat(*rates, u[1])
+    return casadi.Function("dk_lin", [x, u, beta], [casadi.jacobian(f, x), casadi.jacobian(f, u)])
+
+
+def _pusher_driven_rates(x: NDArray[np.float64], u: NDArray[np.float64], beta: float, alpha: float) -> Any:
+    """Eq. (dk) driven by the pusher, ``(x_s, y_s, theta_s, c, theta_p)`` rates, shape (n, 5)."""
+    phi = x[:, 4] - x[:, 2]
+    rates = dk_rates(x[:, 2], x[:, 3], -u[:, 0] * np.sin(phi), u[:, 0] * np.cos(phi), beta, alpha)
+    return np.column_stack([*rates, u[:, 1]])
+
+
+def _step(x: NDArray[np.float64], u: NDArray[np.float64], beta: float, alpha: float, h: float) -> Any:
+    """States after ``h`` [s] of constant inputs from each row of ``x`` (RK4, 4 substeps)."""
+    dt = h / 4.0
+    for _ in range(4):
+        k1 = _pusher_driven_rates(x, u, beta, alpha)
+        k2 = _pusher_driven_rates(x + 0.5 * dt * k1, u, beta, alpha)
+        k3 = _pusher_driven_rates(x + 0.5 * dt * k2, u, beta, alpha)
+        k4 = _pusher_driven_rates(x + dt * k3, u, beta, alpha)
+        x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x
+
+
+@dataclass(frozen=True, eq=False)
+class _Horizon:
+    """The plan over one horizon: times, reference states and inputs, and its matrices."""
+
+    times: NDArray[np.float64]  # (N + 1,) planned times of the nodes [s]
+    x_ref: NDArray[np.float64]  # (N + 1, 5)
+    u_ref: NDArray[np.float64]  # (N, 2)
+    a_d: NDArray[np.float64]  # (N, 5, 5)
+    b_d: NDArray[np.float64]  # (N, 5, 2)
+    drift: NDArray[np.float64]  # (N, 5) the model's step from each node under u_ref, less the plan's
+    normals: NDArray[np.float64]  # (N + 1, 2) left normals of the path
+    clearance: NDArray[np.float64]  # (N + 1,) the plan's clearance [m]
+
+
+@dataclass(eq=False)
+class MPCController(Controller):
+    """Receding-horizon QP control along the plan, re-timed by progress (see the module notes).
+
+    Parameters
+    ----------
+    settings : MPCSettings
+    adapt : bool
+        Estimate beta online (:class:`~flatpush.execution.adaptation.BetaEstimator`) and
+        linearise with the estimate.
+
+    Attributes
+    ----------
+    solve_times : list of float
+        Wall time of every solve [s]: the linearisation, the QP and its set-up.
+    beta_history : list of float
+        The beta used at every solve [m].
+
+    Examples
+    --------
+    >>> MPCController().name
+    'mpc'
+    """
+
+    name: ClassVar[str] = "mpc"
+    settings: MPCSettings = field(default_factory=MPCSettings)
+    adapt: bool = True
+
+    def start(self, reference: Reference, dt: float) -> None:
+        super().start(reference, dt)
+        ref, s = reference, self.settings
+        self.sigma = float(ref.tau[0])
+        self.progress = 0.0  # planned time at the slider's progress [s]
+        self.clock = -dt  # planned time of the horizon's start [s]
+        self.estimator = BetaEstimator(ref.model.beta, ref.model.contact_limit, ref.model.length)
+        self.solve_times: list[float] = []
+        self.failures = 0  # QPs DAQP did not solve (the plan's inputs were applied)
+        self.beta_history: list[float] = []
+        self.plan_u: NDArray[np.float64] = np.zeros((0, 2))
+        self.plan_k = 0
+        self._warm: NDArray[np.int32] | None = None
+        t = np.linspace(0.0, ref.T, max(4001, ref.tau.size))
+        tau_t = ref.tau_at_time(t)
+        keep = np.concatenate([[True], np.diff(tau_t) > 0.0])
+        self._t_of_tau = (tau_t[keep], t[keep])
+        mean_speed = max(ref.length / max(ref.T, 1e-9), 1e-9)
+        span = s.horizon * ref.model.length / mean_speed
+        self.h = float(np.clip(span / s.steps, dt, max(ref.T / s.steps, dt)))
+        m, lim, length = ref.model, self.limits, ref.model.length
+        tol_x = np.array(
+            [s.position * length, s.position * length, s.heading, s.contact * m.contact_limit, s.pusher_heading]
+        )
+        self.q = 1.0 / tol_x**2
+        tol_u = s.input_share * np.array([lim.max_speed, lim.max_turn_rate])
+        self.r = 1.0 / tol_u**2
+        self.finish_reason = ""
+
+    # -- progress along the plan -----------------------------------------------------------
+    def _locate(self, pose: NDArray[np.float64]) -> float:
+        """The planned time that starts the horizon [s].
+
+        It is the clock, held between the slider's progress (the planned time at its
+        nearest point of the path) and ``lead`` slider lengths of planned travel ahead of
+        it: a lagging slider is not chased by a reference running away, and a slider that
+        stops still sees the plan move on.
+        """
+        ref = self.reference
+        tau, _ = ref.project(pose[:2], self.sigma)
+        self.sigma = max(self.sigma, tau)
+        tau_k, t_k = self._t_of_tau
+        self.progress = max(self.progress, float(np.interp(self.sigma, tau_k, t_k)))
+        ahead_arc = float(ref.arc_at(self.sigma)) + self.settings.lead * ref.model.length
+        ahead_tau = float(np.interp(ahead_arc, ref.arc, ref.tau))
+        ahead = float(np.interp(ahead_tau, tau_k, t_k))
+        self.clock = float(np.clip(self.clock + self.dt, self.progress, max(self.progress, ahead)))
+        return self.clock
+
+    def finished(self, measurement: Measurement) -> bool:
+        ref, s = self.reference, self.settings
+        if measurement.t >= s.max_duration_factor * ref.T + 1.0:
+            self.finish_reason = "time cap"
+            return True
+        if self.clock < ref.T - self.dt:
+            return False
+        goal = ref.states[-1]
+        gap = measurement.slider_pose[:2] - goal[:2]
+        tangent = np.array([-math.sin(goal[2]), math.cos(goal[2])])
+        if float(np.hypot(*gap)) <= s.end_tolerance * ref.model.length:
+            self.finish_reason = "at the goal"
+            return True
+        if float(gap @ tangent) >= 0.0:
+            self.finish_reason = "past the goal"
+            return True
+        return False
+
+    # -- the horizon -----------------------------------------------------------------------
+    def _horizon(self, t0: float, beta: float) -> _Horizon:
+        ref, n, h = self.reference, self.settings.steps, self.h
+        times = t0 + h * np.arange(n + 1)
+        states = ref.states_at_time(np.minimum(times, ref.T))
+        x_ref = states[:, [0, 1, 2, 3, 6]]
+        # the mean planned inputs over each step (Simpson), zero past the plan's end
+        sub = times[:-1, None] + h * np.linspace(0.0, 1.0, 5)[None, :]
+        w = np.array([1.0, 4.0, 2.0, 4.0, 1.0]) / 12.0
+        inputs = ref.inputs_at_time(np.minimum(sub, ref.T))[..., 2:]
+        inputs[sub >= ref.T] = 0.0
+        u_ref = np.einsum("j,kjc->kc", w, inputs)
+        mid = ref.states_at_time(np.minimum(times[:-1] + 0.5 * h, ref.T))[:, [0, 1, 2, 3, 6]]
+        jac = _linearisation(ref.model.alpha).map(n)
+        a_c, b_c = jac(mid.T, u_ref.T, np.full((1, n), beta))
+        a_c = np.asarray(a_c).reshape(5, n, 5).transpose(1, 0, 2)
+        b_c = np.asarray(b_c).reshape(5, n, 2).transpose(1, 0, 2)
+        big = np.zeros((n, 7, 7))
+        big[:, :5, :5], big[:, :5, 5:] = a_c * h, b_c * h
+        phi = expm(big)
+        heading = x_ref[:, 2]
+        normals = np.column_stack([-np.cos(heading), -np.sin(heading)])
+        tau = ref.tau_at_time(np.minimum(times, ref.T))
+        clearance = np.interp(tau, ref.tau, ref.clearance)
+        # where the estimate differs from the plan's beta, the plan is no trajectory of the
+        # model any more: the prediction carries the difference
+        drift = _step(x_ref[:-1], u_ref, beta, ref.model.alpha, h) - x_ref[1:]
+        return _Horizon(times, x_ref, u_ref, phi[:, :5, :5], phi[:, :5, 5:], drift, normals, clearance)
+
+    # -- the QP ----------------------------------------------------------------------------
+    def _solve(self, x0: NDArray[np.float64], hz: _Horizon) -> NDArray[np.float64]:
+        """The optimised inputs over the horizon, shape (N, 2)."""
+        s, lim, m = self.settings, self.limits, self.reference.model
+        n = s.steps
+        nu = 2 * n
+        err0 = x0 - hz.x_ref[0]
+        err0[[2, 4]] = wrap_angle(err0[[2, 4]])
+        # prediction: e_{k+1} = A_k e_k + B_k du_k + d_k, stacked as e = free + G du (k = 1..N),
+        # plus the drift: free = the errors without corrections
+        free = np.empty((n, 5))
+        G = np.zeros((n, 5, nu))
+        e = err0
+        for k in range(n):
+            e = hz.a_d[k] @ e + hz.drift[k]
+            free[k] = e
+            if k > 0:
+                G[k] = hz.a_d[k] @ G[k - 1]
+            G[k, :, 2 * k : 2 * k + 2] = hz.b_d[k]
+        weights = np.tile(self.q, (n, 1))
+        weights[-1] *= s.terminal
+        Gw = G * weights[:, :, None]
+        H = np.einsum("kia,kib->ab", Gw, G)
+        f = np.einsum("kia,ki->a", Gw, free)
+        r = np.tile(self.r, n)
+        D = np.eye(nu) - np.eye(nu, k=-2)  # input changes (the first against the last command)
+        H += np.diag(r) + s.smoothness * (D.T * r) @ D
+        prev_dev = np.zeros(nu)
+        prev_dev[:2] = self.previous - hz.u_ref[0]
+        f -= s.smoothness * (D.T * r) @ prev_dev
+        # soft state bounds: rows of (contact, corridor) per node, one slack per family
+        c_row = G[:, 3, :]  # (N, nu)
+        c_free = hz.x_ref[1:, 3] + free[:, 3]
+        c_cap = s.contact_share * m.contact_limit
+        lat_row = np.einsum("kj,kja->ka", hz.normals[1:], G[:, :2, :])
+        lat_free = np.einsum("kj,kj->k", hz.normals[1:], free[:, :2])
+        room = np.where(np.isfinite(hz.clearance[1:]), np.maximum(hz.clearance[1:], 0.0), _BIG)
+        rows = [c_row, -c_row, lat_row, -lat_row]
+        bounds = [c_cap - c_free, c_cap + c_free, room - lat_free, room + lat_free]
+        scales = [1.0 / (s.contact * m.contact_limit)] * 2 + [1.0 / (s.position * m.length)] * 2
+        n_soft = len(rows)
+        A = np.zeros((n * n_soft, nu + n_soft))
+        upper = np.empty(n * n_soft)
+        for i, (row, bound) in enumerate(zip(rows, bounds, strict=True)):
+            A[i * n : (i + 1) * n, :nu] = row
+            A[i * n : (i + 1) * n, nu + i] = -1.0 / scales[i]
+            upper[i * n : (i + 1) * n] = bound
+        # rate bounds on consecutive inputs, where the scenario has them
+        extra_rows, extra_up, extra_lo = [], [], []
+        for j, bound in enumerate((lim.max_accel, lim.max_angular_accel)):
+            if bound is None:
+                continue
+            step = np.zeros((n, nu + n_soft))
+            step[:, j : nu : 2] = D[j::2, j::2]
+            delta_ref = np.diff(np.concatenate([[self.previous[j]], hz.u_ref[:, j]]))
+            room_k = np.full(n, bound * self.h)
+            room_k[0] = bound * self.dt
+            extra_rows.append(step)
+            extra_up.append(room_k - delta_ref)
+            extra_lo.append(-room_k - delta_ref)
+        # simple bounds on the inputs (deviations from the plan) and the slacks
+        u_lo = np.column_stack([np.zeros(n), np.full(n, -lim.max_turn_rate)]) - hz.u_ref
+        u_hi = np.column_stack([np.full(n, lim.max_speed), np.full(n, lim.max_turn_rate)]) - hz.u_ref
+        H_full = np.zeros((nu + n_soft, nu + n_soft))
+        H_full[:nu, :nu] = H
+        H_full[nu:, nu:] = 1e-6 * np.eye(n_soft)
+        f_full = np.concatenate([f, np.full(n_soft, s.penalty)])
+        A_all = np.vstack([A, *extra_rows]) if extra_rows else A
+        upper_all = np.concatenate([u_hi.ravel(), np.full(n_soft, _BIG), upper, *extra_up])
+        lower_all = np.concatenate(
+            [u_lo.ravel(), np.zeros(n_soft), np.full(upper.size, -_BIG), *extra_lo]
+        )
+        sense = np.zeros(upper_all.size, dtype=np.int32)
+        if self._warm is not None and self._warm.size == sense.size:
+            sense[:] = self._warm
+        for eps in (0.0, 1e-6):  # DAQP's proximal iterations where the active set cycles
+            x, _, flag, info = daqp.solve(H_full, f_full, A_all, upper_all, lower_all, sense, eps_prox=eps)
+            if flag in (1, 2) and np.all(np.isfinite(x)):
+                break
+            sense[:] = 0
+        else:
+            self._warm = None
+            self.failures += 1
+            return np.clip(hz.u_ref, [0.0, -lim.max_turn_rate], [lim.max_speed, lim.max_turn_rate])
+        self._warm = np.where(np.asarray(info["lam"]) != 0.0, _ACTIVE, 0).astype(np.int32)
+        return hz.u_ref + x[:nu].reshape(n, 2)
+
+    # -- the control law -------------------------------------------------------------------
+    def command(self, measurement: Measurement) -> NDArray[np.float64]:
+        pose, pusher = measurement.slider_pose, measurement.pusher_pose
+        c = float(body_coordinates(pose, pusher[:2])[0])
+        if self.adapt:
+            self.estimator.update(measurement.t, pose, c, measurement.in_contact)
+        if self.plan_k % self.settings.solve_every == 0 or self.plan_u.size == 0:
+            t_wall = time.perf_counter()
+            t0 = self._locate(pose)
+            beta = self.estimator.beta if self.adapt else self.reference.model.beta
+            hz = self._horizon(t0, beta)
+            x0 = np.array([pose[0], pose[1], pose[2], c, pusher[2]])
+            self.plan_u = self._solve(x0, hz)
+            self.plan_k = 0
+            self.solve_times.append(time.perf_counter() - t_wall)
+            self.beta_history.append(beta)
+        else:
+            self._locate(pose)
+        node = min(int(self.plan_k * self.dt / self.h + 1e-9), self.plan_u.shape[0] - 1)
+        u = self.plan_u[node]
+        self.plan_k += 1
+        return self._saturate(u)
+
+    def solve_time_stats(self) -> dict[str, float]:
+        """Median, 95th percentile and maximum of the solve times [s], and their count."""
+        t = np.asarray(self.solve_times)
+        if t.size == 0:
+            return {"solves": 0, "median": math.nan, "p95": math.nan, "max": math.nan}
+        return {
+            "solves": int(t.size),
+            "median": float(np.median(t)),
+            "p95": float(np.percentile(t, 95)),
+            "max": float(np.max(t)),
+        }

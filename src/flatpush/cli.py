@@ -27,7 +27,7 @@ from .errors import FlatpushError, InvalidInputError
 
 if TYPE_CHECKING:
     from .planning.planner import PlannerOptions
-    from .planning.scenario import Scenario
+    from .planning.scenario import Margins, Scenario
 
 __all__ = [
     "COMMANDS",
@@ -95,6 +95,34 @@ def _add_figures(subparsers: argparse._SubParsersAction[_Parser]) -> None:
 EXIT_INFEASIBLE = 3
 
 
+def _add_margin_options(parser: argparse.ArgumentParser, default: str) -> None:
+    for flag, what in (("--contact-margin", "of |c| <= a/2"), ("--limit-margin", "of every pusher limit")):
+        parser.add_argument(
+            flag,
+            metavar="SHARE",
+            type=float,
+            default=None,
+            help=f"share {what} the plan leaves free for feedback, in [0, 0.9] (default: {default})",
+        )
+
+
+def _margins(args: argparse.Namespace, scenario: Scenario | None = None) -> Margins | None:
+    """The margins of ``--contact-margin`` and ``--limit-margin`` (the other one from
+    ``scenario``'s margins, or 0), or None when neither is given."""
+    from .planning.scenario import Margins
+
+    if args.contact_margin is None and args.limit_margin is None:
+        return None
+    base = scenario.margins if scenario is not None else Margins()
+    for flag, value in (("--contact-margin", args.contact_margin), ("--limit-margin", args.limit_margin)):
+        if value is not None and not 0.0 <= value <= 0.9:
+            raise InvalidInputError(f"{flag}: expected a share in [0, 0.9], got {value!r}")
+    return Margins(
+        base.contact if args.contact_margin is None else args.contact_margin,
+        base.limits if args.limit_margin is None else args.limit_margin,
+    )
+
+
 def _run_plan(
     scenario: Scenario,
     output: str,
@@ -140,7 +168,11 @@ def cmd_plan(args: argparse.Namespace) -> int:
         options = replace(options, refine_time_limit=args.refine_budget)
     if args.refine_iterations is not None:
         options = replace(options, refine_max_iter=args.refine_iterations)
+    _margins(args)  # checked before the scenario is read
     scenario = load_scenario(args.scenario)
+    margins = _margins(args, scenario)
+    if margins is not None:
+        scenario = scenario.with_margins(margins)
     print(f"scenario {args.scenario}: {len(scenario.obstacles)} obstacle(s)", flush=True)
     refine = args.refine or bool(args.refine_levels)
     return _run_plan(
@@ -187,6 +219,7 @@ def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
         action="store_true",
         help="optimise path and timing jointly after the two-step plan (slower; kept only if faster)",
     )
+    _add_margin_options(parser, "the scenario's margins, or 0")
     parser.add_argument(
         "--refine-levels",
         metavar="N",
@@ -289,9 +322,12 @@ def cmd_execute(args: argparse.Namespace) -> int:
         raise InvalidInputError("--true-beta: only applies to --sim model")
     if args.scenario is None and args.plan is None:
         raise InvalidInputError("SCENARIO: expected a scenario file or --plan DIR")
+    margins = _margins(args)  # checked before anything is read
     if args.plan is not None:
         from .planning.result import Plan
 
+        if margins is not None:
+            raise InvalidInputError("--contact-margin, --limit-margin: apply when planning, not with --plan")
         result = Plan.load(args.plan)
         reference, scenario = Reference.from_plan(result), result.scenario
         if args.scenario is not None:
@@ -303,11 +339,29 @@ def cmd_execute(args: argparse.Namespace) -> int:
                 )
         print(f"plan {args.plan}: T = {reference.T:.4g} s, path length {reference.length:.4g} m", flush=True)
     else:
+        from .execution.setup import execution_scenario, quasi_static_speed
         from .planning.planner import plan
         from .planning.scenario import load_scenario
 
         scenario = load_scenario(args.scenario)
-        result = plan(scenario)
+        margins = _margins(args, scenario)
+        cap = None
+        if args.sim == "mujoco":
+            cap = quasi_static_speed(min(scenario.slider.width, scenario.slider.length))
+        planned = execution_scenario(scenario, margins, cap)
+        kept = planned.margins
+        print(
+            f"planning for execution: margins of {100 * kept.contact:g}% of |c| <= a/2 and {100 * kept.limits:g}% "
+            "of every pusher limit kept for feedback",
+            flush=True,
+        )
+        if planned.pusher.max_speed < scenario.pusher.max_speed:
+            print(
+                f"--sim mujoco: pusher speed capped at {planned.pusher.max_speed:.3g} m/s, where MuJoCo's "
+                "push of this slider is quasi-static (bench/results/mujoco_study.md)",
+                flush=True,
+            )
+        result = plan(planned)
         if not result.success:
             print(f"error: no feasible plan ({result.status}): {result.message}", file=sys.stderr)
             return EXIT_INFEASIBLE
@@ -319,6 +373,7 @@ def cmd_execute(args: argparse.Namespace) -> int:
 
     model = reference.model
     made: list[object] = []
+    time_scale = args.time_scale
     if args.sim == "mujoco":
         try:
             from .execution.mujoco_sim import MujocoSimulator
@@ -331,16 +386,16 @@ def cmd_execute(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
             return EXIT_FAILURE
-        from .execution.mujoco_sim import QUASI_STATIC_SPEED
+        from .execution.setup import quasi_static_speed
 
-        fastest = args.time_scale * float(np.max(np.abs(reference.unit_inputs[:, 2] * reference.rate)))
-        if fastest > QUASI_STATIC_SPEED:
+        limit = quasi_static_speed(min(model.width, model.length))
+        fastest = time_scale * float(np.max(np.abs(reference.unit_inputs[:, 2] * reference.rate)))
+        if fastest > limit * (1.0 + 1e-9):
+            time_scale *= limit / fastest
             print(
-                f"note: the pusher moves at up to {fastest:.3g} m/s, above the ~{QUASI_STATIC_SPEED} m/s "
-                "below which MuJoCo's push is quasi-static (bench/results/mujoco_study.md): the slider "
-                f"will slide on; --time-scale {0.5 * QUASI_STATIC_SPEED / fastest * args.time_scale:.2g} "
-                "runs the plan at half that speed",
-                file=sys.stderr,
+                f"--sim mujoco: the plan runs at time scale {time_scale:.3g}, so that the pusher stays "
+                f"below {limit:.3g} m/s, where MuJoCo's push of this slider is quasi-static",
+                flush=True,
             )
 
         def simulator() -> object:
@@ -367,12 +422,13 @@ def cmd_execute(args: argparse.Namespace) -> int:
         "rate": args.rate,
         "input_noise": args.noise,
         "seed": args.seed,
-        "time_scale": args.time_scale,
+        "time_scale": time_scale,
         "plan_T": reference.T,
+        "margins": {"contact": result.scenario.margins.contact, "limits": result.scenario.margins.limits},
         "beta_plan": model.beta,
         "beta_true": None if args.sim != "model" else true_model.beta,
     }
-    common = {"rate": args.rate, "input_noise": args.noise, "seed": args.seed, "time_scale": args.time_scale}
+    common = {"rate": args.rate, "input_noise": args.noise, "seed": args.seed, "time_scale": time_scale}
     runs = []
     if args.controller != "open_loop":
         runs.append(execute(reference, "open_loop", simulator(), **common))  # type: ignore[arg-type]
@@ -409,7 +465,7 @@ def cmd_execute(args: argparse.Namespace) -> int:
 
 
 def _add_execute(subparsers: argparse._SubParsersAction[_Parser]) -> None:
-    from .execution import CONTROLLER_NAMES
+    from .execution import CONTROLLER_NAMES, DEFAULT_CONTROLLER
     from .execution.verdict import HEADING_TOLERANCE, POSITION_TOLERANCE
 
     parser = subparsers.add_parser(
@@ -428,8 +484,9 @@ def _add_execute(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     parser.add_argument("-o", "--output", metavar="DIR", required=True, help="output directory")
     parser.add_argument("--plan", metavar="DIR", help="execute the plan saved by 'flatpush plan -o DIR'")
     parser.add_argument(
-        "--controller", metavar="NAME", default="hybrid", help="controller (default: %(default)s)"
+        "--controller", metavar="NAME", default=DEFAULT_CONTROLLER, help="controller (default: %(default)s)"
     )
+    _add_margin_options(parser, "the scenario's margins, or DEFAULT_MARGINS of flatpush.execution.setup")
     parser.add_argument(
         "--sim", choices=("model", "mujoco"), default="model", help="simulator (default: %(default)s)"
     )
@@ -453,8 +510,9 @@ def _add_execute(subparsers: argparse._SubParsersAction[_Parser]) -> None:
         "--time-scale",
         metavar="S",
         type=float,
-        default=0.8,
-        help="run the plan slower by this factor in (0, 1], a margin for feedback (default: 0.8; 1: as planned)",
+        default=1.0,
+        help="run the plan slower by this factor in (0, 1] (default: 1, as planned: the plan's margins "
+        "leave feedback its share of every limit)",
     )
     parser.add_argument(
         "--html",

@@ -35,7 +35,7 @@ def dk_rates(
     c: Any,
     v_t: Any,
     v_n: Any,
-    beta: float,
+    beta: Any,
     alpha: float,
     sin: Callable[[Any], Any] = np.sin,
     cos: Callable[[Any], Any] = np.cos,
@@ -46,8 +46,10 @@ def dk_rates(
     ----------
     theta, c, v_t, v_n : array_like or casadi symbol
         Slider heading [rad], contact offset [m], tangential and normal input [m/s].
-    beta, alpha : float
-        Geometric factor [m] and ``b/2 + r`` [m].
+    beta : float or casadi symbol
+        Geometric factor [m].
+    alpha : float
+        ``b/2 + r`` [m].
     sin, cos : callable
         The backend's functions (``numpy.sin`` or ``casadi.sin``).
 

@@ -9,8 +9,8 @@
 
 from __future__ import annotations
 
-from .base import ModelSimulator, PushSimulator, body_coordinates
 from .adaptation import BetaEstimator
+from .base import ModelSimulator, PushSimulator, body_coordinates
 from .controllers import (
     Controller,
     FlatnessController,

@@ -60,7 +60,6 @@ from numpy.typing import NDArray
 from scipy.linalg import expm
 
 from .._validate import check_fraction, check_nonnegative, check_positive
-from ..errors import InvalidInputError
 from ..model import dk_rates
 from .base import body_coordinates
 from .reference import Reference, wrap_angle
@@ -124,6 +123,10 @@ class Controller(ABC):
     def finished(self, measurement: Measurement) -> bool:
         """Whether the execution is over (by default: the planned duration has passed)."""
         return measurement.t >= self.reference.T - 1e-9
+
+    def report(self) -> dict[str, Any]:
+        """What the controller has to say about its run (solve times, say), for execution.json."""
+        return {}
 
     def _saturate(self, u: npt.ArrayLike, allow_reverse: bool = False) -> NDArray[np.float64]:
         out = self.limits.saturate(u, self.previous, self.dt, allow_reverse)

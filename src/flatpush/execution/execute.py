@@ -18,7 +18,7 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -31,9 +31,9 @@ from ..errors import InvalidInputError
 from ..model import SliderPusher, wrap_angle
 from .base import ModelSimulator, PushSimulator
 from .controllers import Controller, Measurement
-from .registry import CONTROLLER_NAMES, DEFAULT_CONTROLLER, make_controller
 from .metrics import ExecutionMetrics, count_contact_losses, execution_metrics
 from .reference import Reference
+from .registry import CONTROLLER_NAMES, DEFAULT_CONTROLLER, make_controller
 
 __all__ = ["EXECUTION_CSV_COLUMNS", "Execution", "execute", "write_execution"]
 
@@ -81,6 +81,8 @@ class Execution:
         The inputs the pusher received: commands plus input noise.
     metrics : ExecutionMetrics
     reference : Reference
+    report : dict
+        The controller's own account (:meth:`Controller.report`): solve times, recoveries.
     """
 
     controller: str
@@ -93,6 +95,7 @@ class Execution:
     applied: NDArray[np.float64]
     metrics: ExecutionMetrics
     reference: Reference
+    report: dict[str, Any] = field(default_factory=dict)
 
     def as_array(self) -> NDArray[np.float64]:
         """All columns of :data:`EXECUTION_CSV_COLUMNS`, shape (n, 15)."""
@@ -102,7 +105,7 @@ class Execution:
 
     def summary(self) -> dict[str, Any]:
         """The JSON document of ``execution.json``: controller, settings and metrics."""
-        return {"controller": self.controller, **self.metrics.to_dict()}
+        return {"controller": self.controller, **self.metrics.to_dict(), "controller_report": self.report}
 
 
 def _controller(controller: str | Controller) -> Controller:
@@ -125,7 +128,7 @@ def execute(
     input_noise: float = 0.0,
     measurement_noise: Sequence[float] = (0.0, 0.0),
     seed: int | None = None,
-    time_scale: float = 0.8,
+    time_scale: float = 1.0,
     max_duration: float | None = None,
 ) -> Execution:
     """Execute a planned push in a simulator under a controller.
@@ -153,11 +156,10 @@ def execute(
     time_scale : float
         Run the plan slower by this factor in (0, 1] (:meth:`Reference.retimed`): the same
         path with every input scaled by it, which leaves feedback a margin of ``1 - scale``
-        on the velocity limits and about ``1 - scale^2`` on the acceleration limits of a
-        time-optimal plan. Applies to every controller, open loop included. The default 0.8
-        is what the TV-LQR part of the default controller needs on the example plans
-        (``bench/results/execution_study.md``);
-        1 runs the plan as planned.
+        on the velocity limits and about ``1 - scale^2`` on the acceleration limits. Applies
+        to every controller, open loop included. 1 (the default) runs the plan as planned:
+        a plan made with margins (:func:`~flatpush.execution.setup.execution_scenario`)
+        already leaves feedback its share of every limit.
     max_duration : float, optional
         Stop after this time [s] at the latest; by default the controller decides (the
         planned T for open loop and TV-LQR, at most ``2 T + 1 s`` for the re-timing
@@ -246,7 +248,17 @@ def execute(
         pusher_positions=pusher_arr[:, :2],
     )
     return Execution(
-        ctrl.name, t_arr, measured, slider, pusher_arr, contact, commands, applied_arr, metrics, reference
+        ctrl.name,
+        t_arr,
+        measured,
+        slider,
+        pusher_arr,
+        contact,
+        commands,
+        applied_arr,
+        metrics,
+        reference,
+        ctrl.report(),
     )
 
 

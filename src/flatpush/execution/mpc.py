@@ -24,13 +24,18 @@ The flat output enters through the reference: by Theorem 2 the states along the 
 not depend on the timing, so the horizon's reference is the plan's states at the
 progress-shifted times. :class:`MPCController` also hands its measurements to a
 :class:`~flatpush.execution.adaptation.BetaEstimator` and linearises with the estimate.
+
+When the pusher has left the face (detached and off the face line for two control
+periods), the controller replans from the resting slider to the goal with the estimated
+beta, drives the pusher around the slider back to the replanned contact offset
+(:mod:`flatpush.execution.recovery`) and tracks the new plan from there.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cache
 from typing import Any, ClassVar
 
@@ -41,10 +46,13 @@ from numpy.typing import NDArray
 from scipy.linalg import expm
 
 from .._validate import check_fraction, check_int, check_positive
+from ..errors import InvalidInputError
 from ..model import dk_rates
+from ..planning.options import PlannerOptions
 from .adaptation import BetaEstimator
 from .base import body_coordinates
 from .controllers import Controller, Measurement
+from .recovery import TransitFollower, plan_transit
 from .reference import Reference, wrap_angle
 
 __all__ = ["MPCController", "MPCSettings"]
@@ -63,7 +71,8 @@ class MPCSettings:
         Steps ``N`` of the horizon.
     horizon : float
         Length of the horizon in slider lengths of planned travel (at the plan's mean
-        speed), at least ``steps`` control periods and at most the plan's duration.
+        speed), long enough to reverse the turn rate (and the speed) under their rate
+        bounds, at least ``steps`` control periods and at most the plan's duration.
     solve_every : int
         Control periods per solve; between solves the optimised inputs are played.
     position, heading, contact, pusher_heading : float
@@ -82,9 +91,15 @@ class MPCSettings:
         ``|c| <= contact_share * a/2`` over the horizon (soft).
     penalty : float
         Exact-penalty weight of the soft bounds, per unit of violation in tolerated units.
+    lost_gap : float
+        A detached pusher farther than this from the face line, in slider lengths (or
+        beside the face), has lost the contact.
     end_tolerance : float
         The execution ends once the plan's end is reached and the slider is this close to
         the goal, in slider lengths (or has passed it).
+    settle_time : float
+        After the plan's end, the execution ends once the slider has come no closer to
+        the goal for this long [s].
     max_duration_factor : float
         The execution stops at ``max_duration_factor * T + 1 s`` at the latest.
     """
@@ -102,7 +117,9 @@ class MPCSettings:
     lead: float = 0.1
     contact_share: float = 0.95
     penalty: float = 1e3
+    lost_gap: float = 0.02
     end_tolerance: float = 0.005
+    settle_time: float = 0.5
     max_duration_factor: float = 2.0
 
     def __post_init__(self) -> None:
@@ -118,7 +135,9 @@ class MPCSettings:
             "terminal",
             "lead",
             "penalty",
+            "lost_gap",
             "end_tolerance",
+            "settle_time",
             "max_duration_factor",
         ):
             object.__setattr__(self, name, check_positive(name, getattr(self, name)))
@@ -182,7 +201,16 @@ class MPCController(Controller):
     settings : MPCSettings
     adapt : bool
         Estimate beta online (:class:`~flatpush.execution.adaptation.BetaEstimator`) and
-        linearise with the estimate.
+        linearise (and replan) with the estimate.
+    recover : bool
+        When the pusher has left the face, drive it around the resting slider back into
+        contact (:mod:`flatpush.execution.recovery`).
+    replan : bool
+        Before a recovery, replan from the slider's pose to the goal
+        (:func:`flatpush.planning.replan.replan`, warm-started from the plan); without
+        it (or where it fails) the old plan is taken up where the slider left it.
+    replan_time : float
+        Wall-clock budget of a replan [s].
 
     Attributes
     ----------
@@ -190,6 +218,9 @@ class MPCController(Controller):
         Wall time of every solve [s]: the linearisation, the QP and its set-up.
     beta_history : list of float
         The beta used at every solve [m].
+    recoveries : list of dict
+        Every recovery: its time, reason, whether it replanned, the replan's wall time
+        (spent standing still) and the transit's length.
 
     Examples
     --------
@@ -200,17 +231,37 @@ class MPCController(Controller):
     name: ClassVar[str] = "mpc"
     settings: MPCSettings = field(default_factory=MPCSettings)
     adapt: bool = True
+    recover: bool = True
+    replan: bool = True
+    replan_time: float = 5.0
 
     def start(self, reference: Reference, dt: float) -> None:
         super().start(reference, dt)
-        ref, s = reference, self.settings
+        self.estimator = BetaEstimator(
+            reference.model.beta, reference.model.contact_limit, reference.model.length
+        )
+        self.solve_times: list[float] = []
+        self.beta_history: list[float] = []
+        self.failures = 0  # QPs DAQP did not solve (the plan's inputs were applied)
+        self.slack = np.zeros(4)  # the soft bounds' violations at the last solve (tolerated units)
+        self.recoveries: list[dict[str, Any]] = []
+        self.finish_reason = ""
+        self._transit: TransitFollower | None = None
+        self._pending: Reference | None = None  # the replanned reference, once in contact
+        self._hold = 0  # control periods of standing still (a replan's computing time)
+        self._detached = 0  # control periods detached beyond the face
+        self._given_up = False
+        self._time_cap = self.settings.max_duration_factor * reference.T + 1.0
+        self._follow(reference)
+
+    def _follow(self, reference: Reference) -> None:
+        """Track ``reference`` from its start: the tables and weights of its horizon."""
+        self.reference = reference
+        ref, s, dt = reference, self.settings, self.dt
         self.sigma = float(ref.tau[0])
         self.progress = 0.0  # planned time at the slider's progress [s]
         self.clock = -dt  # planned time of the horizon's start [s]
-        self.estimator = BetaEstimator(ref.model.beta, ref.model.contact_limit, ref.model.length)
-        self.solve_times: list[float] = []
-        self.failures = 0  # QPs DAQP did not solve (the plan's inputs were applied)
-        self.beta_history: list[float] = []
+        self._best_end, self._best_end_t = math.inf, math.inf  # closest to the goal after the end
         self.plan_u: NDArray[np.float64] = np.zeros((0, 2))
         self.plan_k = 0
         self._warm: NDArray[np.int32] | None = None
@@ -220,15 +271,25 @@ class MPCController(Controller):
         self._t_of_tau = (tau_t[keep], t[keep])
         mean_speed = max(ref.length / max(ref.T, 1e-9), 1e-9)
         span = s.horizon * ref.model.length / mean_speed
+        # under bounds on the input rates, the horizon sees a turn rate (a speed) reversed
+        if self.limits.max_angular_accel is not None:
+            span = max(span, 2.0 * self.limits.max_turn_rate / self.limits.max_angular_accel)
+        if self.limits.max_accel is not None:
+            span = max(span, self.limits.max_speed / self.limits.max_accel)
         self.h = float(np.clip(span / s.steps, dt, max(ref.T / s.steps, dt)))
         m, lim, length = ref.model, self.limits, ref.model.length
         tol_x = np.array(
-            [s.position * length, s.position * length, s.heading, s.contact * m.contact_limit, s.pusher_heading]
+            [
+                s.position * length,
+                s.position * length,
+                s.heading,
+                s.contact * m.contact_limit,
+                s.pusher_heading,
+            ]
         )
         self.q = 1.0 / tol_x**2
         tol_u = s.input_share * np.array([lim.max_speed, lim.max_turn_rate])
         self.r = 1.0 / tol_u**2
-        self.finish_reason = ""
 
     # -- progress along the plan -----------------------------------------------------------
     def _locate(self, pose: NDArray[np.float64]) -> float:
@@ -252,7 +313,9 @@ class MPCController(Controller):
 
     def finished(self, measurement: Measurement) -> bool:
         ref, s = self.reference, self.settings
-        if measurement.t >= s.max_duration_factor * ref.T + 1.0:
+        if self._given_up:
+            return True
+        if measurement.t >= self._time_cap:
             self.finish_reason = "time cap"
             return True
         if self.clock < ref.T - self.dt:
@@ -265,6 +328,13 @@ class MPCController(Controller):
             return True
         if float(gap @ tangent) >= 0.0:
             self.finish_reason = "past the goal"
+            return True
+        # the plan is over and the slider comes no closer: stop where it is
+        error = float(np.hypot(*gap))
+        if error < self._best_end - 0.1 * s.end_tolerance * ref.model.length:
+            self._best_end, self._best_end_t = error, measurement.t
+        if measurement.t - self._best_end_t >= s.settle_time:
+            self.finish_reason = "settled"
             return True
         return False
 
@@ -350,7 +420,7 @@ class MPCController(Controller):
             if bound is None:
                 continue
             step = np.zeros((n, nu + n_soft))
-            step[:, j : nu : 2] = D[j::2, j::2]
+            step[:, j:nu:2] = D[j::2, j::2]
             delta_ref = np.diff(np.concatenate([[self.previous[j]], hz.u_ref[:, j]]))
             room_k = np.full(n, bound * self.h)
             room_k[0] = bound * self.dt
@@ -366,9 +436,7 @@ class MPCController(Controller):
         f_full = np.concatenate([f, np.full(n_soft, s.penalty)])
         A_all = np.vstack([A, *extra_rows]) if extra_rows else A
         upper_all = np.concatenate([u_hi.ravel(), np.full(n_soft, _BIG), upper, *extra_up])
-        lower_all = np.concatenate(
-            [u_lo.ravel(), np.zeros(n_soft), np.full(upper.size, -_BIG), *extra_lo]
-        )
+        lower_all = np.concatenate([u_lo.ravel(), np.zeros(n_soft), np.full(upper.size, -_BIG), *extra_lo])
         sense = np.zeros(upper_all.size, dtype=np.int32)
         if self._warm is not None and self._warm.size == sense.size:
             sense[:] = self._warm
@@ -382,12 +450,33 @@ class MPCController(Controller):
             self.failures += 1
             return np.clip(hz.u_ref, [0.0, -lim.max_turn_rate], [lim.max_speed, lim.max_turn_rate])
         self._warm = np.where(np.asarray(info["lam"]) != 0.0, _ACTIVE, 0).astype(np.int32)
+        self.slack = x[nu:]
         return hz.u_ref + x[:nu].reshape(n, 2)
 
     # -- the control law -------------------------------------------------------------------
     def command(self, measurement: Measurement) -> NDArray[np.float64]:
         pose, pusher = measurement.slider_pose, measurement.pusher_pose
-        c = float(body_coordinates(pose, pusher[:2])[0])
+        q = body_coordinates(pose, pusher[:2])
+        m = self.reference.model
+        if self._hold > 0:  # the pusher stands still while a replan computes
+            self._hold -= 1
+            return self._saturate([0.0, 0.0], allow_reverse=True)
+        if self._transit is not None:
+            if not (measurement.in_contact and self._transit.touching):
+                return self._saturate(self._transit.command(pusher, self.dt), allow_reverse=True)
+            self._transit = None  # back in contact: on with the replanned push
+            self._follow(self._pending or self.reference)
+            self._pending = None
+            cap = measurement.t + self.settings.max_duration_factor * self.reference.T + 1.0
+            self._time_cap = max(self._time_cap, cap)
+        gap = -(q[1] + m.alpha)
+        off_face = abs(q[0]) > m.contact_limit or gap > self.settings.lost_gap * m.length
+        self._detached = self._detached + 1 if (not measurement.in_contact and off_face) else 0
+        far = abs(q[0]) > m.contact_limit + m.pusher_radius or gap > 5.0 * self.settings.lost_gap * m.length
+        if self.recover and (self._detached >= 2 or (self._detached and far)):
+            self._recover(measurement, "contact lost")
+            return self._saturate([0.0, 0.0], allow_reverse=True)
+        c = float(q[0])
         if self.adapt:
             self.estimator.update(measurement.t, pose, c, measurement.in_contact)
         if self.plan_k % self.settings.solve_every == 0 or self.plan_u.size == 0:
@@ -406,6 +495,77 @@ class MPCController(Controller):
         u = self.plan_u[node]
         self.plan_k += 1
         return self._saturate(u)
+
+    # -- recovery --------------------------------------------------------------------------
+    def _recover(self, measurement: Measurement, reason: str) -> None:
+        """Replan from the resting slider, then drive the pusher around it into contact.
+
+        The replan's computing time is spent standing still (``_hold``), so that the
+        simulated run pays for it as a robot would.
+        """
+        pose, pusher = measurement.slider_pose, measurement.pusher_pose
+        t_wall = time.perf_counter()
+        fresh = self._replanned(pose)
+        wall = time.perf_counter() - t_wall
+        ref = fresh or self.reference
+        # back to the new plan's start, or onto the old plan where the slider left it
+        target = fresh.states[0] if fresh is not None else ref.states_at(self.sigma)
+        heading = float(pose[2] + (target[6] - target[2]))  # the plan's pusher heading, relatively
+        transit = plan_transit(ref.model, pose, pusher[:2], float(target[3]), ref.obstacles, heading=heading)
+        self.recoveries.append(
+            {
+                "t": measurement.t,
+                "reason": reason,
+                "replanned": fresh is not None,
+                "replan_wall_time": wall,
+                "transit_length": None if transit is None else transit.length,
+            }
+        )
+        self._detached = 0
+        self._hold = math.ceil(wall / self.dt)
+        if transit is None:
+            self.finish_reason = "no transit back to the face"
+            self._transit = None
+            self._given_up = True
+            return
+        self._transit = TransitFollower(transit, self.limits)
+        self._pending = fresh
+        # the way back gets three times what it should take, turns on the spot included
+        self._time_cap = max(self._time_cap, measurement.t + wall + 3.0 * self._transit.duration() + 1.0)
+
+    def _replanned(self, pose: NDArray[np.float64]) -> Reference | None:
+        """A plan from the slider's pose to the goal (with the estimated beta), or None."""
+        plan = self.reference.source
+        if not self.replan or plan is None:
+            return None
+        from ..planning.replan import replan
+        from ..planning.scenario import Pose, SliderSpec
+
+        scenario = plan.scenario
+        if self.adapt and abs(self.estimator.beta / self.reference.model.beta - 1.0) > 0.02:
+            spec = SliderSpec(scenario.slider.width, scenario.slider.length, self.estimator.beta)
+            scenario = replace(scenario, slider=spec, raw={})
+        start = Pose(float(pose[0]), float(pose[1]), float(pose[2]))
+        try:
+            fresh = replan(
+                replace(plan, scenario=scenario), start, PlannerOptions(time_limit=self.replan_time)
+            )
+        except InvalidInputError:  # e.g. the slider already at the goal
+            return None
+        if not fresh.success:
+            return None
+        return Reference.from_plan(fresh, self.reference.n_table).retimed(self.reference.time_scale)
+
+    def report(self) -> dict[str, Any]:
+        """Solve times [s], QP failures, the beta estimate [m], recoveries, why it ended."""
+        return {
+            "solve_time": self.solve_time_stats(),
+            "qp_failures": self.failures,
+            "beta_plan": self.reference.model.beta,
+            "beta_estimate": self.estimator.beta,
+            "recoveries": self.recoveries,
+            "finish": self.finish_reason,
+        }
 
     def solve_time_stats(self) -> dict[str, float]:
         """Median, 95th percentile and maximum of the solve times [s], and their count."""

@@ -32,12 +32,6 @@ from .mujoco_world import MujocoSettings, _mujoco, _quat_z, _yaw, build_xml
 
 __all__ = ["MujocoSimulator", "unicycle_step"]
 
-#: Pusher speed [m/s] below which MuJoCo's slider follows the exact quasi-static motion of
-#: its supports within 2% of the path length, for the default world and a 1 m slider, as
-#: ``bench/mujoco_study.py`` measures it (the lowest over the MuJoCo versions tried); faster
-#: pushes are dynamic.
-QUASI_STATIC_SPEED = 0.26
-
 
 def unicycle_step(pose: npt.ArrayLike, v_p: float, omega_p: float, dt: float) -> NDArray[np.float64]:
     """Exact unicycle motion over ``dt`` at constant ``(v_p, omega_p)`` (body y-axis heading).

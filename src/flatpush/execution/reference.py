@@ -79,6 +79,9 @@ class Reference:
     obstacles : sequence of array_like, shape (n_i, 2)
         The scenario's obstacle polygons [m] (none by default): the controllers that keep
         clear of them and the execution metrics read them.
+    source : Plan, optional
+        The plan this reference was made from (:meth:`from_plan`): a controller that
+        replans starts from it.
 
     Attributes
     ----------
@@ -119,6 +122,7 @@ class Reference:
     limits: Limits
     n_table: int = 4001
     obstacles: Sequence[npt.ArrayLike] = ()
+    source: Plan | None = field(default=None, repr=False)
     tau: NDArray[np.float64] = field(init=False, repr=False)
     states: NDArray[np.float64] = field(init=False, repr=False)
     unit_inputs: NDArray[np.float64] = field(init=False, repr=False)
@@ -179,12 +183,17 @@ class Reference:
                 f"plan: expected a successful plan with a path and a time law, got status {plan.status!r}"
             )
         s = plan.scenario
-        return cls(s.model(), plan.path, plan.time_law, s.pusher.limits, n_table, s.obstacles)
+        return cls(s.model(), plan.path, plan.time_law, s.pusher.limits, n_table, s.obstacles, plan)
 
     @classmethod
     def from_plan_dir(cls, directory: str | os.PathLike[str], n_table: int = 4001) -> Reference:
         """Read ``plan.json`` from a directory written by ``flatpush plan`` (or the file itself)."""
         return load_plan_dir(directory, n_table)[0]
+
+    @property
+    def time_scale(self) -> float:
+        """The factor the plan's time law runs slower by (1 as planned)."""
+        return float(self.time_law.scale) if isinstance(self.time_law, ScaledTimeLaw) else 1.0
 
     def retimed(self, time_scale: float) -> Reference:
         """The same path run slower: the time law scaled by ``time_scale`` in (0, 1]."""
@@ -194,7 +203,7 @@ class Reference:
         if scale not in self._retimed:  # kept, so that controllers can cache their designs
             law = ScaledTimeLaw(self.time_law, scale)
             self._retimed[scale] = Reference(
-                self.model, self.path, law, self.limits, self.n_table, self.obstacles
+                self.model, self.path, law, self.limits, self.n_table, self.obstacles, self.source
             )
         return self._retimed[scale]
 

@@ -104,6 +104,9 @@ def replan(
         raise InvalidInputError("previous: expected a successful Plan")
     if options is not None and not isinstance(options, PlannerOptions):
         raise InvalidInputError(f"options: expected PlannerOptions, got {type(options).__name__}")
+    if previous.scenario.margins.limits > 0.0:  # as in plan(): the margined limits are the problem
+        inner = replace(previous, scenario=previous.scenario.for_planning())
+        return replace(replan(inner, start, options, progress), scenario=previous.scenario)
     opts = options or PlannerOptions()
     say = progress or (lambda _msg: None)
     t0 = time.perf_counter()

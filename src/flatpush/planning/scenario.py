@@ -371,7 +371,9 @@ class Margins:
         for name in ("contact", "limits"):
             value = _number(f"margins.{name}", getattr(self, name), finite_hint=f" in [0, {MAX_MARGIN:g}]")
             if not 0.0 <= value <= MAX_MARGIN:
-                raise InvalidInputError(f"margins.{name}: expected a number in [0, {MAX_MARGIN:g}], got {value!r}")
+                raise InvalidInputError(
+                    f"margins.{name}: expected a number in [0, {MAX_MARGIN:g}], got {value!r}"
+                )
             object.__setattr__(self, name, value)
 
     @property

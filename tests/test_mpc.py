@@ -1,0 +1,201 @@
+"""The receding-horizon controller, the beta estimate and the recovery transit."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+
+from flatpush import SliderPusher
+from flatpush.execution import (
+    BetaEstimator,
+    Measurement,
+    ModelSimulator,
+    MPCController,
+    MPCSettings,
+    Reference,
+    body_coordinates,
+    execute,
+    judge,
+)
+from flatpush.execution.recovery import TransitFollower, plan_transit, slider_polygon
+from flatpush.execution.setup import DEFAULT_MARGINS, execution_scenario, quasi_static_speed
+from flatpush.limits import Limits
+from flatpush.planning import Plan, default_scenario, load_scenario, plan
+from flatpush.planning.scenario import Margins
+
+SQUARE = SliderPusher(1.0, 1.0, 0.2)
+
+
+@pytest.fixture(scope="module")
+def margined_plan() -> Plan:
+    """The built-in scenario planned for execution (the default margins)."""
+    return plan(execution_scenario(default_scenario())).raise_if_failed()
+
+
+@pytest.fixture(scope="module")
+def margined_ref(margined_plan: Plan) -> Reference:
+    return Reference.from_plan(margined_plan)
+
+
+def _start_measurement(ref: Reference) -> Measurement:
+    x = ref.states[0]
+    return Measurement(0.0, x[:3].copy(), x[[4, 5, 6]].copy(), True)
+
+
+def test_on_the_plan_the_first_solve_keeps_the_plan(margined_ref: Reference) -> None:
+    """A warm start on a feasible plan stays feasible: from the plan's own start the QP
+    needs no slack and keeps (nearly) the plan's inputs."""
+    ctrl = MPCController(adapt=False)
+    dt = 0.02
+    ctrl.start(margined_ref, dt)
+    u = ctrl.command(_start_measurement(margined_ref))
+    assert ctrl.failures == 0 and np.all(ctrl.slack <= 1e-9)
+    planned = margined_ref.mean_inputs(0.0, ctrl.h)
+    lim = margined_ref.limits
+    assert abs(u[0] - planned[0]) <= 0.05 * lim.max_speed
+    assert abs(u[1] - planned[1]) <= 0.05 * lim.max_turn_rate
+    # and it stays so along an exact execution
+    run = execute(margined_ref, ctrl, seed=0)
+    assert ctrl.failures == 0
+    assert run.metrics.max_deviation < 0.01 and run.metrics.final_position_error < 0.01
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_commands_respect_the_limits_under_noise_and_mismatch(margined_ref: Reference, seed: int) -> None:
+    true = SliderPusher(1.0, 1.0, 0.2, 1.3 * margined_ref.model.beta)
+    ctrl = MPCController()
+    run = execute(margined_ref, ctrl, true_model=true, input_noise=0.1, seed=seed)
+    lim, u = margined_ref.limits, run.commands[:-1]
+    pushing = ~np.isnan(run.contact[:-1])
+    assert np.all(np.abs(u[:, 0]) <= lim.max_speed + 1e-9)
+    assert np.all(np.abs(u[:, 1]) <= lim.max_turn_rate + 1e-9)
+    assert np.all(u[pushing, 0] >= -1e-9)
+    assert run.metrics.limit_violations == 0
+    verdict = judge(run, default_scenario().goal, 1.0, 1.0)
+    assert verdict.status == "reached", verdict.reason
+    stats = ctrl.solve_time_stats()
+    assert stats["solves"] >= len(run.t) - 1  # one solve per control period
+
+
+def test_rate_limits_are_kept() -> None:
+    sc = execution_scenario(load_scenario("examples/scenarios/accel-limits.yaml"))
+    ref = Reference.from_plan(plan(sc).raise_if_failed())
+    run = execute(ref, "mpc", input_noise=0.05, seed=2)
+    lim, u, dt = ref.limits, run.commands[:-1], 1.0 / 50.0
+    assert lim.max_accel is not None and lim.max_angular_accel is not None
+    assert np.all(np.abs(np.diff(u[:, 0])) <= lim.max_accel * dt + 1e-9)
+    assert np.all(np.abs(np.diff(u[:, 1])) <= lim.max_angular_accel * dt + 1e-9)
+    assert judge(run, sc.goal, sc.slider.width, sc.slider.length).status == "reached"
+
+
+def test_beta_estimate_finds_the_true_slider(margined_ref: Reference) -> None:
+    true = SliderPusher(1.0, 1.0, 0.2, 1.25 * margined_ref.model.beta)
+    ctrl = MPCController()
+    execute(margined_ref, ctrl, true_model=true, seed=0)
+    # the plan turns little: the fit weighs the prior too, but has moved most of the way
+    assert abs(ctrl.estimator.beta - true.beta) < 0.5 * abs(margined_ref.model.beta - true.beta)
+
+
+def test_beta_estimator_validation_and_prior() -> None:
+    est = BetaEstimator(0.4, 0.5, 1.0)
+    assert est.update(0.0, [0.0, 0.0, 0.0], 0.1, True) == 0.4  # one pose: nothing to fit yet
+    assert est.update(0.1, [0.0, 0.1, 0.1], 0.1, False) == 0.4  # detached: skipped
+    assert est.update(0.2, [0.0, 0.2, 0.0], 0.0, True) == 0.4  # after a detachment: a new start
+    assert est.update(0.3, [0.0, 0.3, 0.0], 0.0, True) == pytest.approx(0.4)  # c = 0 says nothing
+    est.update(0.4, [0.0, 0.4, 0.1], 0.2, True)
+    assert est.beta < 0.4  # turning faster than beta = 0.4 would
+
+
+def _pusher_clearance(model: SliderPusher, slider_pose, points, obstacles) -> float:
+    """Least distance of the pusher's centre to the slider and the obstacles, less its radius."""
+    shapes = [slider_polygon(model, slider_pose), *[shapely.Polygon(p) for p in obstacles]]
+    return (
+        min(float(shapely.distance(shapely.Point(p), s)) for p in points for s in shapes)
+        - model.pusher_radius
+    )
+
+
+def test_transit_goes_around_the_slider_and_the_obstacles() -> None:
+    pose = np.array([0.0, 0.0, 0.0])
+    wall = np.array([[-1.5, -1.2], [1.5, -1.2], [1.5, -1.0], [-1.5, -1.0]])  # under the slider
+    start = np.array([0.0, 1.0])  # behind the slider's back face
+    tr = plan_transit(SQUARE, pose, start, 0.1, (wall,), gap=0.05)
+    assert tr is not None
+    assert np.allclose(tr.contact, [0.1, -0.7])
+    # the way is free: the disk keeps clear of the slider and the wall all along
+    dense = np.vstack(
+        [np.linspace(a, b, 50) for a, b in zip(tr.waypoints[:-1], tr.waypoints[1:], strict=True)]
+    )
+    assert _pusher_clearance(SQUARE, pose, dense[1:], (wall,)) > 0.0
+    assert shapely.LineString(tr.waypoints).length == pytest.approx(tr.length)
+
+
+def test_transit_is_none_where_the_face_is_blocked() -> None:
+    wall = np.array([[-1.0, -0.9], [1.0, -0.9], [1.0, -0.6], [-1.0, -0.6]])  # against the face
+    assert plan_transit(SQUARE, [0.0, 0.0, 0.0], [0.0, 1.0], 0.0, (wall,)) is None
+
+
+def test_transit_follower_ends_in_contact_on_the_face() -> None:
+    """Driven in the model simulator, the pusher goes round and touches the face at the offset."""
+    sim = ModelSimulator(SQUARE)
+    pose = np.array([0.0, 0.0, 0.3])
+    sim.reset([*pose, 0.0], [1.2, 0.6, 2.0])  # detached, beside and behind the slider
+    tr = plan_transit(SQUARE, pose, [1.2, 0.6], -0.2)
+    assert tr is not None
+    follower = TransitFollower(tr, Limits(1.0, 2.0))
+    dt, seen = 0.02, []
+    for _ in range(2000):
+        if sim.contact() is not None and follower.touching:
+            break
+        u = follower.command(sim.pusher_pose(), dt)
+        sim.step(float(u[0]), float(u[1]), dt)
+        seen.append(sim.pusher_pose()[:2])
+    assert sim.contact() == pytest.approx(-0.2, abs=0.02)
+    # the slider rested until the touch (which pushes it for the rest of one period)
+    assert np.allclose(sim.slider_pose(), pose, atol=0.1 * 1.0 * dt)
+    assert _pusher_clearance(SQUARE, pose, np.array(seen[:-5]), ()) > -1e-6
+
+
+def test_mpc_recovers_a_lost_contact() -> None:
+    """The pusher starts beside the slider: the controller replans, goes round the slider
+    (clear of it and of the wall), and pushes on to the goal."""
+    sc = execution_scenario(load_scenario("examples/scenarios/u-turn.yaml"))
+    ref = Reference.from_plan(plan(sc).raise_if_failed())
+
+    class Beside(ModelSimulator):
+        def reset(self, slider_state, pusher_pose) -> None:  # type: ignore[no-untyped-def]
+            super().reset(slider_state, [0.6, 0.2, 0.0])  # right of the slider, off its face
+
+    ctrl = MPCController()
+    run = execute(ref, ctrl, Beside(ref.model))
+    assert ctrl.recoveries and ctrl.recoveries[0]["reason"] == "contact lost"
+    assert ctrl.recoveries[0]["replanned"]
+    verdict = judge(run, sc.goal, sc.slider.width, sc.slider.length)
+    assert verdict.status == "reached", verdict.reason
+    assert run.metrics.obstacle_contacts == 0
+    # the pusher never overlapped the slider on its way round (in contact it touches the face)
+    body = np.array([body_coordinates(s, p[:2]) for s, p in zip(run.slider, run.pusher, strict=True)])
+    inside = (np.abs(body[:, 0]) < 0.5 * sc.slider.width + sc.pusher.radius - 1e-6) & (
+        np.abs(body[:, 1]) < 0.5 * sc.slider.length + sc.pusher.radius - 1e-6
+    )
+    corner = np.hypot(
+        np.maximum(np.abs(body[:, 0]) - 0.5 * sc.slider.width, 0.0),
+        np.maximum(np.abs(body[:, 1]) - 0.5 * sc.slider.length, 0.0),
+    )
+    assert not np.any(inside & (corner < sc.pusher.radius - 1e-6))
+
+
+def test_settings_and_setup() -> None:
+    with pytest.raises(Exception, match="steps"):
+        MPCSettings(steps=1)
+    assert quasi_static_speed(1.0) == pytest.approx(0.26)
+    sc = default_scenario()
+    assert execution_scenario(sc).margins == DEFAULT_MARGINS
+    own = sc.with_margins(Margins(0.1, 0.1))
+    assert execution_scenario(own).margins == Margins(0.1, 0.1)
+    capped = execution_scenario(sc, max_speed=0.2)
+    assert capped.pusher.max_speed == 0.2 and capped.raw["pusher"]["max_speed"] == 0.2
+    assert math.isclose(execution_scenario(sc, max_speed=1e3).pusher.max_speed, sc.pusher.max_speed)

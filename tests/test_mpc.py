@@ -166,7 +166,7 @@ def test_mpc_recovers_a_lost_contact() -> None:
     ref = Reference.from_plan(plan(sc).raise_if_failed())
 
     class Beside(ModelSimulator):
-        def reset(self, slider_state, pusher_pose) -> None:  # type: ignore[no-untyped-def]
+        def reset(self, slider_state, pusher_pose) -> None:
             super().reset(slider_state, [0.6, 0.2, 0.0])  # right of the slider, off its face
 
     ctrl = MPCController()

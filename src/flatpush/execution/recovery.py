@@ -187,15 +187,15 @@ class TransitFollower:
     def __post_init__(self) -> None:
         self.index = 1  # the waypoint driven to
         self.touching = False
-        if self.touch_speed is None:
-            self.touch_speed = 0.1 * min(self.limits.max_speed, self.transit.size)
+        given = self.touch_speed
+        self.touch = 0.1 * min(self.limits.max_speed, self.transit.size) if given is None else float(given)
 
     def duration(self) -> float:
         """The time the transit should take [s]: its length at the transit speed, and its
         turns on the spot (at most a half turn at each waypoint and at the face)."""
         lim, tr = self.limits, self.transit
         turns = (tr.waypoints.shape[0] + 1) * math.pi / lim.max_turn_rate
-        touch = float(np.hypot(*(tr.contact - tr.waypoints[-1]))) / float(self.touch_speed)
+        touch = float(np.hypot(*(tr.contact - tr.waypoints[-1]))) / self.touch
         return tr.length / (self.speed_share * lim.max_speed) + turns + touch
 
     def command(self, pusher_pose: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
@@ -207,7 +207,7 @@ class TransitFollower:
         if self.touching:  # turn to the contact heading, then move into the face
             err = float(wrap_angle(tr.heading - pusher_pose[2]))
             omega = float(np.clip(turn_gain * err, -lim.max_turn_rate, lim.max_turn_rate))
-            speed = float(self.touch_speed) if abs(err) < 0.02 else 0.0
+            speed = self.touch if abs(err) < 0.02 else 0.0
             return np.array([speed, omega])
         target = tr.waypoints[self.index]
         gap = target - pusher_pose[:2]

@@ -18,8 +18,14 @@ Example 1), for 20 seeds; the same seed gives every controller the same noise. C
     Plan with beta_1; the slider stands on four feet near its corners (Gaussian pressure
     bumps at 0.38 a, 0.38 b): +30-32 %.
 
-Each controller runs the plan as planned (time scale 1) and 20 % slower (time scale 0.8,
-the same path with every input scaled by 0.8: a margin for feedback on a time-optimal plan).
+Configurations (controller, plan, time scale): the default of ``flatpush execute``, the
+receding-horizon controller ``mpc`` on the plan made for execution (the default margins of
+:mod:`flatpush.execution.setup`: 45 % of ``|c| <= a/2`` and 20 % of every limit kept
+free) as planned; every controller on that margined plan; and the four older controllers
+on the time-optimal plan without margins, as planned (time scale 1) and 20 % slower (time
+scale 0.8, the same path with every input scaled by 0.8). Every run is judged as
+``flatpush execute`` judges it (:func:`flatpush.execution.judge`: reached within 5 % of
+the slider's smaller side and 0.05 rad where the goal gives a heading).
 
 Run from the repository root::
 
@@ -43,7 +49,8 @@ from typing import Any
 import numpy as np
 
 from bench.provenance import measured_by
-from flatpush.execution import Reference, execute, make_controller
+from flatpush.execution import Reference, execute, judge, make_controller
+from flatpush.execution.setup import execution_scenario
 from flatpush.model import SliderPusher
 from flatpush.planning import default_scenario, load_scenario, parse_scenario, plan
 from flatpush.planning.scenario import Scenario
@@ -51,16 +58,26 @@ from flatpush.pressure import beta_from_pressure
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "bench" / "results"
-SCENARIOS = ("two-blocks", "slalom", "accel-limits", "default")
+SCENARIOS = ("two-blocks", "slalom", "accel-limits", "default", "u-turn")
 CASES = ("noise", "beta2", "rim", "feet")
-CONTROLLERS = ("open_loop", "tvlqr", "flatness", "hybrid")
-TIME_SCALES = (1.0, 0.8)
+CONTROLLERS = ("mpc", "open_loop", "tvlqr", "flatness", "hybrid")
+#: (controller, plan, time scale): plan "margined" is made for execution, "plain" is not
+CONFIGS: tuple[tuple[str, str, float], ...] = (
+    ("mpc", "margined", 1.0),
+    *((c, "margined", 1.0) for c in CONTROLLERS[1:]),
+    *((c, "plain", s) for c in CONTROLLERS[1:] for s in (1.0, 0.8)),
+)
 METRICS = ("final_position_error", "final_heading_error", "max_deviation")
 SIGMA = 0.05
 RATE = 50.0
 FAIL_DISTANCE = 0.1  # a run "fails" when it ends this far [m] from the goal
 
-_REFERENCES: dict[tuple[str, str], tuple[Reference, SliderPusher]] = {}
+_REFERENCES: dict[tuple[str, str, str], tuple[Reference, SliderPusher, Scenario]] = {}
+
+
+def label(config: tuple[str, str, float]) -> str:
+    """``controller@plan@scale``, the key of a configuration in the record."""
+    return "@".join(map(str, config))
 
 
 def _scenario(name: str) -> Scenario:
@@ -110,58 +127,75 @@ def true_model(case: str, model: SliderPusher) -> SliderPusher:
 
 
 def prepare(scenarios: tuple[str, ...], cases: tuple[str, ...]) -> dict[str, dict[str, Any]]:
-    """Plan every scenario as given and with beta_1; fill the module's reference table."""
+    """Plan every scenario as given and with beta_1, each without and with the execution
+    margins; fill the module's reference table."""
     info: dict[str, dict[str, Any]] = {}
     for name in scenarios:
         base = _scenario(name)
-        plans = {"own": plan(base)}
+        bases = {"own": base}
         if any(c != "noise" for c in cases):
-            plans["beta1"] = plan(_with_beta(base, "uniform"))
+            bases["beta1"] = _with_beta(base, "uniform")
         info[name] = {}
-        for key, p in plans.items():
-            p.raise_if_failed()
-            info[name][key] = {"T": p.T, "beta": p.scenario.model().beta, "length": p.path_length}
-        for case in cases:
-            ref = Reference.from_plan(plans["own" if case == "noise" else "beta1"])
-            _REFERENCES[(name, case)] = (ref, true_model(case, ref.model))
-            info[name].setdefault("beta_true", {})[case] = _REFERENCES[(name, case)][1].beta
+        for key, sc in bases.items():
+            for kind, planned in (("plain", sc), ("margined", execution_scenario(sc))):
+                p = plan(planned).raise_if_failed()
+                info[name][f"{key}|{kind}"] = {
+                    "T": p.T,
+                    "beta": p.scenario.model().beta,
+                    "length": p.path_length,
+                }
+                for case in cases:
+                    if (case == "noise") == (key == "own"):
+                        ref = Reference.from_plan(p)
+                        _REFERENCES[(name, case, kind)] = (ref, true_model(case, ref.model), base)
+                        info[name].setdefault("beta_true", {})[case] = _REFERENCES[(name, case, kind)][1].beta
         print(
-            f"planned {name}: T = {plans['own'].T:.3f} s"
-            + (f" (beta_1 plan: {plans['beta1'].T:.3f} s)" if "beta1" in plans else ""),
+            f"planned {name}: T = {info[name]['own|plain']['T']:.3f} s, margined "
+            f"{info[name]['own|margined']['T']:.3f} s",
             flush=True,
         )
     return info
 
 
 def _task(
-    job: tuple[str, str, str, float, int],
-) -> tuple[tuple[str, str, str, float], list[dict[str, float]]]:
-    name, case, controller, scale, n_seeds = job
-    ref, model = _REFERENCES[(name, case)]
+    job: tuple[str, str, tuple[str, str, float], int],
+) -> tuple[tuple[str, str, str], list[dict[str, Any]]]:
+    name, case, config, n_seeds = job
+    controller, kind, scale = config
+    ref, model, scenario = _REFERENCES[(name, case, kind)]
     ctrl = make_controller(controller)  # one instance for every seed: TV-LQR keeps its design
     rows = []
     for seed in range(n_seeds):
         run = execute(ref, ctrl, true_model=model, rate=RATE, input_noise=SIGMA, seed=seed, time_scale=scale)
-        rows.append(run.metrics.to_dict())
-    return (name, case, controller, scale), rows
+        verdict = judge(run, scenario.goal, scenario.slider.width, scenario.slider.length)
+        row: dict[str, Any] = {**run.metrics.to_dict(), "status": verdict.status}
+        solve = run.report.get("solve_time")
+        if solve is not None:
+            row["solve_median"], row["solve_p95"], row["solve_max"] = (
+                solve["median"],
+                solve["p95"],
+                solve["max"],
+            )
+        rows.append(row)
+    return (name, case, label(config)), rows
 
 
 def run_study(n_seeds: int, jobs: int, scenarios: tuple[str, ...], cases: tuple[str, ...]) -> dict[str, Any]:
-    """Every scenario x case x controller x time scale, ``n_seeds`` seeds each."""
+    """Every scenario x case x configuration, ``n_seeds`` seeds each."""
     info = prepare(scenarios, cases)
-    tasks = [
-        (s, c, k, ts, n_seeds) for s in scenarios for c in cases for k in CONTROLLERS for ts in TIME_SCALES
-    ]
+    tasks = [(s, c, k, n_seeds) for s in scenarios for c in cases for k in CONFIGS]
     start = time.perf_counter()
-    results: dict[str, list[dict[str, float]]] = {}
+    results: dict[str, list[dict[str, Any]]] = {}
     if jobs > 1:
         with mp.get_context("fork").Pool(jobs) as pool:
-            for key, rows in pool.imap_unordered(_task, tasks):
-                results["|".join(map(str, key))] = rows
+            for done, (key, rows) in enumerate(pool.imap_unordered(_task, tasks), 1):
+                results["|".join(key)] = rows
+                print(f"[{done}/{len(tasks)}] {' '.join(key)}", flush=True)
     else:
-        for task in tasks:
+        for done, task in enumerate(tasks, 1):
             key, rows = _task(task)
-            results["|".join(map(str, key))] = rows
+            results["|".join(key)] = rows
+            print(f"[{done}/{len(tasks)}] {' '.join(key)}", flush=True)
     print(f"{len(tasks) * n_seeds} executions in {time.perf_counter() - start:.0f} s", flush=True)
     return {"seeds": n_seeds, "sigma": SIGMA, "rate": RATE, "plans": info, "runs": results}
 
@@ -171,77 +205,109 @@ def _stats(rows: list[dict[str, float]], metric: str) -> tuple[float, float]:
     return float(np.median(v)), float(np.percentile(v, 90))
 
 
-def _fails(rows: list[dict[str, float]]) -> int:
+def _fails(rows: list[dict[str, Any]]) -> int:
     return sum(1 for r in rows if r["final_position_error"] > FAIL_DISTANCE or r["progress"] < 0.99)
 
 
-def _touching(rows: list[dict[str, float]]) -> int:
+def _reached(rows: list[dict[str, Any]]) -> int:
+    return sum(1 for r in rows if r["status"] == "reached")
+
+
+def _touching(rows: list[dict[str, Any]]) -> int:
     """Runs in which the slider or the pusher touched an obstacle (checked on the true poses)."""
     return sum(1 for r in rows if r.get("obstacle_contacts", 0) > 0)
 
 
+def _duration(rows: list[dict[str, Any]], scale: float) -> float:
+    return float(np.median([r["duration"] / (r["planned_duration"] * scale) for r in rows]))
+
+
+def _configs(runs: dict[str, Any]) -> list[tuple[str, str, float]]:
+    present = {k.split("|")[2] for k in runs}
+    return [c for c in CONFIGS if label(c) in present]
+
+
 def tables(data: dict[str, Any]) -> str:
-    """The markdown report: one table per scenario, then the summary over all of them."""
+    """The markdown report: the summary over all scenarios, then one table per scenario."""
     runs = data["runs"]
     scenarios = list(dict.fromkeys(k.split("|")[0] for k in runs))
     cases = list(dict.fromkeys(k.split("|")[1] for k in runs))
+    configs = _configs(runs)
     out = [
         "# Execution study: open loop vs feedback under noise and model mismatch",
         "",
         f"Quasi-static model, {data['rate']:.0f} Hz measurement and control, input noise sigma "
         f"{data['sigma']} on (v_p, omega_p) per period, {data['seeds']} seeds per cell (the same "
-        "noise for every controller). Cells: median / 90th percentile. pos: final position error "
-        "[m]; head: final heading error [rad]; dev: max distance to the planned path [m]; fail: "
-        f"runs ending > {FAIL_DISTANCE} m from the goal or short of the path's end; loss: median "
-        "contact losses; obst: runs in which the slider or the pusher touched an obstacle (their "
-        "true poses against the obstacle polygons, at every control instant); T/T_plan: median "
-        "duration over the plan's (time scale 1).",
+        "noise for every controller). Plan: margined (made for execution, the default margins) "
+        "or plain (time-optimal, no margins); scale: the time scale it runs at. reached: runs "
+        "judged reached (5 % of the smaller side, 0.05 rad where the goal gives a heading); "
+        "cells: median / 90th percentile; pos: final position error [m]; head: final heading "
+        "error [rad]; dev: max distance to the planned path [m]; fail: runs ending > "
+        f"{FAIL_DISTANCE} m from the goal or short of the path's end; loss: median contact "
+        "losses; obst: runs in which the slider or the pusher touched an obstacle (their true "
+        "poses against the obstacle polygons, at every control instant); T/T_plan: median "
+        "duration over the duration of the plan it runs (at its time scale).",
         "",
         measured_by(f"python -m bench.execution_study --seeds {data['seeds']}"),
         "",
+        "## Summary over all scenarios and cases",
+        "",
+        "| controller | plan | scale | reached | median pos | 90th pos | median dev | 90th dev | fail | obst "
+        "| median T/T_plan |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
+    for config in configs:
+        rows = [r for k, v in runs.items() if k.endswith(f"|{label(config)}") for r in v]
+        pos, dev = _stats(rows, "final_position_error"), _stats(rows, "max_deviation")
+        ctrl, kind, scale = config
+        out.append(
+            f"| {ctrl} | {kind} | {scale} | {_reached(rows)}/{len(rows)} | {pos[0]:.3g} | {pos[1]:.3g} "
+            f"| {dev[0]:.3g} | {dev[1]:.3g} | {_fails(rows)}/{len(rows)} | {_touching(rows)}/{len(rows)} "
+            f"| {_duration(rows, scale):.2f} |"
+        )
+    mpc = [r for k, v in runs.items() if "|mpc@" in k for r in v]
+    if mpc:
+        med = np.median([r["solve_median"] for r in mpc])
+        p95 = np.percentile([r["solve_p95"] for r in mpc], 50)
+        top = max(r["solve_max"] for r in mpc)
+        out += [
+            "",
+            f"mpc solve times [ms] (one QP per control period, its set-up included): median of the runs' "
+            f"medians {1e3 * med:.2f}, median of their 95th percentiles {1e3 * p95:.2f}, largest "
+            f"{1e3 * top:.1f} (several runs shared the machine's two cores).",
+        ]
+    out.append("")
     for name in scenarios:
         p = data["plans"][name]
-        own = p["own"]
-        line = f"## {name}: plan T = {own['T']:.3f} s, path {own['length']:.2f} m, beta = {own['beta']:.4f}"
-        if "beta1" in p:
+        own, marg = p["own|plain"], p["own|margined"]
+        line = (
+            f"## {name}: plan T = {own['T']:.3f} s (margined {marg['T']:.3f} s), path {own['length']:.2f} m, "
+            f"beta = {own['beta']:.4f}"
+        )
+        if "beta1|plain" in p:
             bt = ", ".join(f"{c} {b:.4f}" for c, b in p["beta_true"].items() if c != "noise")
-            line += f"; mismatch plans with beta_1 = {p['beta1']['beta']:.4f} (T = {p['beta1']['T']:.3f} s), true beta: {bt}"
-        out += [line, ""]
-        out.append("| case | controller | scale | pos | head | dev | fail | loss | obst | T/T_plan |")
-        out.append("|---|---|---|---|---|---|---|---|---|---|")
-        for case in cases:
-            for ctrl in CONTROLLERS:
-                for scale in TIME_SCALES:
-                    rows = runs.get(f"{name}|{case}|{ctrl}|{scale}")
-                    if rows is None:
-                        continue
-                    cells = [" / ".join(f"{v:.3g}" for v in _stats(rows, m)) for m in METRICS]
-                    loss = float(np.median([r["contact_losses"] for r in rows]))
-                    dur = float(np.median([r["duration"] / (r["planned_duration"] * scale) for r in rows]))
-                    out.append(
-                        f"| {case} | {ctrl} | {scale} | {' | '.join(cells)} | {_fails(rows)}/{len(rows)} "
-                        f"| {loss:.0f} | {_touching(rows)} | {dur:.2f} |"
-                    )
-        out.append("")
-    out += ["## Summary over all scenarios and cases", ""]
-    out.append(
-        "| controller | scale | median pos | 90th pos | median dev | 90th dev | fail | obst "
-        "| median T/T_plan |"
-    )
-    out.append("|---|---|---|---|---|---|---|---|---|")
-    for ctrl in CONTROLLERS:
-        for scale in TIME_SCALES:
-            rows = [r for k, v in runs.items() if k.endswith(f"|{ctrl}|{scale}") for r in v]
-            if not rows:
-                continue
-            pos, dev = _stats(rows, "final_position_error"), _stats(rows, "max_deviation")
-            dur = float(np.median([r["duration"] / (r["planned_duration"] * scale) for r in rows]))
-            out.append(
-                f"| {ctrl} | {scale} | {pos[0]:.3g} | {pos[1]:.3g} | {dev[0]:.3g} | {dev[1]:.3g} "
-                f"| {_fails(rows)}/{len(rows)} | {_touching(rows)}/{len(rows)} | {dur:.2f} |"
+            line += (
+                f"; mismatch plans with beta_1 = {p['beta1|plain']['beta']:.4f} (T = {p['beta1|plain']['T']:.3f} s, "
+                f"margined {p['beta1|margined']['T']:.3f} s), true beta: {bt}"
             )
-    out.append("")
+        out += [line, ""]
+        out.append(
+            "| case | controller | plan | scale | reached | pos | head | dev | fail | loss | obst | T/T_plan |"
+        )
+        out.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
+        for case in cases:
+            for config in configs:
+                rows = runs.get(f"{name}|{case}|{label(config)}")
+                if rows is None:
+                    continue
+                ctrl, kind, scale = config
+                cells = [" / ".join(f"{v:.3g}" for v in _stats(rows, m)) for m in METRICS]
+                loss = float(np.median([r["contact_losses"] for r in rows]))
+                out.append(
+                    f"| {case} | {ctrl} | {kind} | {scale} | {_reached(rows)}/{len(rows)} | {' | '.join(cells)} "
+                    f"| {_fails(rows)}/{len(rows)} | {loss:.0f} | {_touching(rows)} | {_duration(rows, scale):.2f} |"
+                )
+        out.append("")
     return "\n".join(out)
 
 
@@ -252,18 +318,26 @@ def figure(data: dict[str, Any], path: Path) -> Path:
     runs = data["runs"]
     scenarios = list(dict.fromkeys(k.split("|")[0] for k in runs))
     cases = list(dict.fromkeys(k.split("|")[1] for k in runs))
-    fig = Figure(figsize=(15, 3.0 * len(scenarios) + 0.8), layout="constrained")
+    configs = _configs(runs)
+    fig = Figure(figsize=(16, 3.0 * len(scenarios) + 1.2), layout="constrained")
     axes = fig.subplots(len(scenarios), len(METRICS), squeeze=False)
-    series = [(c, s) for c in CONTROLLERS for s in TIME_SCALES]
-    colors = {"open_loop": "tab:red", "tvlqr": "tab:orange", "flatness": "tab:blue", "hybrid": "tab:green"}
-    width = 0.8 / len(series)
+    colors = {
+        "mpc": "tab:purple",
+        "open_loop": "tab:red",
+        "tvlqr": "tab:orange",
+        "flatness": "tab:blue",
+        "hybrid": "tab:green",
+    }
+    markers = {("margined", 1.0): "o", ("plain", 1.0): "s", ("plain", 0.8): "^"}
+    width = 0.8 / len(configs)
     rng = np.random.default_rng(0)
     for i, name in enumerate(scenarios):
         for j, metric in enumerate(METRICS):
             ax = axes[i, j]
-            for k, (ctrl, scale) in enumerate(series):
+            for k, config in enumerate(configs):
+                ctrl, kind, scale = config
                 for x, case in enumerate(cases):
-                    rows = runs.get(f"{name}|{case}|{ctrl}|{scale}")
+                    rows = runs.get(f"{name}|{case}|{label(config)}")
                     if rows is None:
                         continue
                     v = np.maximum([r[metric] for r in rows], 1e-5)
@@ -273,9 +347,11 @@ def figure(data: dict[str, Any], path: Path) -> Path:
                         v,
                         s=6,
                         color=colors[ctrl],
-                        alpha=0.35 if scale == 1.0 else 0.8,
-                        marker="o" if scale == 1.0 else "^",
-                        label=f"{ctrl}, time scale {scale}" if (x == 0 and i == 0 and j == 0) else None,
+                        alpha=0.5,
+                        marker=markers.get((kind, scale), "o"),
+                        label=f"{ctrl}, {kind} plan, scale {scale}"
+                        if (x == 0 and i == 0 and j == 0)
+                        else None,
                     )
                     ax.plot([pos - 0.45 * width, pos + 0.45 * width], [np.median(v)] * 2, color="k", lw=1.2)
             ax.set_yscale("log")
@@ -285,7 +361,7 @@ def figure(data: dict[str, Any], path: Path) -> Path:
                 ax.set_title(metric.replace("_", " ") + (" [rad]" if "heading" in metric else " [m]"))
             if j == 0:
                 ax.set_ylabel(name)
-    fig.legend(loc="outside lower center", ncol=len(series), fontsize=8)
+    fig.legend(loc="outside lower center", ncol=5, fontsize=8)
     fig.suptitle(
         f"execution study: {data['seeds']} seeds, sigma {data['sigma']} on (v_p, omega_p), "
         f"{data['rate']:.0f} Hz (black bars: medians)"

@@ -18,14 +18,15 @@ What it measures
    path length. The 2% speed is where that error first exceeds 2% (log-log interpolation).
 3. **Convergence.** The curved push at 0.1 and 0.5 m/s under other time steps (contact time
    constant held), contact time constants, grids and solver options.
-4. **Scenarios.** Every example scenario that plans is executed open loop and closed loop
-   (flatness, TV-LQR and hybrid controllers) in MuJoCo and in the quasi-static model, the
-   plan slowed down uniformly (``ScaledTimeLaw``, and the pusher's limits scaled alike) so
-   that its fastest pusher speed is half the 2% speed of 2, then run by ``execute`` at 0.8
-   of that. Obstacle contacts are counted in MuJoCo.
+4. **Scenarios.** Every example scenario and every test scenario that plans is run in
+   MuJoCo as ``flatpush execute SCENARIO --sim mujoco`` runs it: planned with the default
+   execution margins and the pusher's speed capped at the quasi-static speed for the
+   slider's size (:func:`flatpush.execution.setup.quasi_static_speed`), executed at time
+   scale 1 by the receding-horizon controller (the default) and by the four others, and
+   judged as the CLI judges it. Obstacle contacts are MuJoCo's own count.
 
 Writes ``bench/results/mujoco_study.md``, ``mujoco_study.json``, ``mujoco_quasistatic.png``,
-``mujoco_scenarios.png`` and ``mujoco_run.gif`` (the hybrid controller on two-blocks).
+``mujoco_scenarios.png`` and ``mujoco_run.gif`` (the default controller on u-turn).
 
 Run: ``.venv/bin/python -m bench.mujoco_study [--quick]`` (about 25 minutes on two shared
 cores; --quick about 3); ``--replot`` rewrites the table and plots from the JSON.
@@ -56,8 +57,8 @@ RESULTS = Path(__file__).resolve().parent / "results"
 SLIDER = SliderPusher(1.0, 1.0, 0.2)  # the paper's example geometry (a = b = 1, r = 0.2)
 DT_CTRL = 0.01  # command period of the quasi-static study [s]
 THRESHOLD = 0.02  # "holds within 2% of path length"
-FEEDBACK_MARGIN = 0.8  # execute()'s time scale: the plan at 0.8 of its (slowed) speed
-GIF_SCENARIO = "two-blocks"  # the closed-loop run rendered to bench/results/mujoco_run.gif
+CONTROLLERS = ["mpc", "open_loop", "flatness", "tvlqr", "hybrid"]
+GIF_SCENARIO = "u-turn"  # the closed-loop run rendered to bench/results/mujoco_run.gif
 BASE = MujocoSettings()
 
 
@@ -368,105 +369,113 @@ def convergence_study(speeds: list[float], quick: bool) -> list[dict[str, Any]]:
 # --------------------------------------------------------------------------------------
 
 
-def scenario_study(
-    v_max: float, controllers: list[str], names: list[str] | None, gif: Path | None = None
-) -> list[dict[str, Any]]:
+def _scenario_files(names: list[str] | None) -> list[Path]:
+    """The example scenarios and the test scenarios, ``names`` only where given."""
+    root = Path(__file__).resolve().parent.parent
+    files = sorted((root / "examples" / "scenarios").glob("*.yaml")) + sorted(
+        (root / "tests" / "scenarios").glob("*.yaml")
+    )
+    return [f for f in files if not names or f.stem in names]
+
+
+def _default_run(job: tuple[str, str, bool]) -> dict[str, Any]:
+    """One scenario and controller, planned and run as ``flatpush execute --sim mujoco`` does."""
     from flatpush import load_scenario, plan
-    from flatpush.execution.base import ModelSimulator
-    from flatpush.execution.execute import execute
-    from flatpush.execution.reference import Reference, ScaledTimeLaw
-    from flatpush.limits import Limits
+    from flatpush.execution import Reference, execute, judge
+    from flatpush.execution.setup import execution_scenario, quasi_static_speed
 
-    rows = []
-    scen_dir = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
-    files = sorted(scen_dir.glob("*.yaml"))
-    for file in files:
-        if names and file.stem not in names:
-            continue
-        try:
-            scenario = load_scenario(file)
-        except Exception as exc:  # the invalid example
-            reason = str(exc).split(": ", 1)[-1]  # drop the file path
-            rows.append({"scenario": file.stem, "status": f"not a valid scenario ({reason})"})
-            continue
-        p = plan(scenario)
-        if not p.success or p.trajectory is None or p.time_law is None or p.path is None:
-            rows.append({"scenario": file.stem, "status": f"no plan: {p.status}"})
-            continue
-        vp_peak = float(np.max(p.trajectory.v_p))
-        scale = min(1.0, v_max / vp_peak)
-        lim = scenario.pusher.limits
-        limits = Limits(
-            lim.max_speed * scale,
-            lim.max_turn_rate * scale,
-            None if lim.max_accel is None else lim.max_accel * scale * scale,
-            None if lim.max_angular_accel is None else lim.max_angular_accel * scale * scale,
-        )
-        law = ScaledTimeLaw(p.time_law, scale)
-        ref = Reference(scenario.model(), p.path, law, limits, obstacles=scenario.obstacles)
-        for sim_name in ("model", "mujoco"):
-            for ctrl in controllers:
-                if sim_name == "model" and ctrl in ("tvlqr", "hybrid"):
-                    continue
-                sim: Any = (
-                    MujocoSimulator(scenario) if sim_name == "mujoco" else ModelSimulator(scenario.model())
-                )
-                t0 = time.perf_counter()
-                run = execute(ref, ctrl, sim, time_scale=FEEDBACK_MARGIN)
-                wall = time.perf_counter() - t0
-                m = run.metrics
-                row = {
-                    "scenario": file.stem,
-                    "status": "ok",
-                    "simulator": sim_name,
-                    "controller": ctrl,
-                    "plan_T": p.T,
-                    "plan_vp_peak": vp_peak,
-                    "time_scale": scale,
-                    "T": ref.T,
-                    "length": p.path_length,
-                    "final_position_error": m.final_position_error,
-                    "final_heading_error": m.final_heading_error,
-                    "max_deviation": m.max_deviation,
-                    "rms_deviation": m.rms_deviation,
-                    "contact_losses": m.contact_losses,
-                    "progress": m.progress,
-                    "duration": m.duration,
-                    "obstacle_contacts": sim.obstacle_contacts() if sim_name == "mujoco" else None,
-                    "obstacle_contact_geoms": sorted({g for _, g in sim.obstacle_contact_log()})
-                    if sim_name == "mujoco"
-                    else [],
-                    "min_clearance": m.min_clearance,
-                    "min_planned_clearance": m.min_planned_clearance,
-                    "wall": wall,
-                    "path": run.slider[::10, :2].tolist(),
-                    "planned": ref.states[::10, :2].tolist(),
-                    "obstacles": [o.tolist() for o in scenario.obstacles],
-                }
-                if (
-                    gif is not None
-                    and sim_name == "mujoco"
-                    and ctrl == "hybrid"
-                    and file.stem == GIF_SCENARIO
-                ):
-                    from flatpush.execution.mujoco_render import render_gif
+    file, ctrl, want_gif = Path(job[0]), job[1], job[2]
+    folder = file.parent.parent.name + "/" + file.parent.name
+    row: dict[str, Any] = {"scenario": file.stem, "folder": folder, "controller": ctrl}
+    try:
+        scenario = load_scenario(file)
+    except Exception as exc:  # the invalid example
+        return {**row, "status": f"not a valid scenario ({str(exc).split(': ', 1)[-1]})"}
+    cap = quasi_static_speed(min(scenario.slider.width, scenario.slider.length))
+    planned = execution_scenario(scenario, max_speed=cap)
+    p = plan(planned)
+    if not p.success:
+        return {**row, "status": f"no plan: {p.status}"}
+    ref = Reference.from_plan(p)
+    sim = MujocoSimulator(scenario)
+    t0 = time.perf_counter()
+    run = execute(ref, ctrl, sim)
+    wall = time.perf_counter() - t0
+    verdict = judge(run, scenario.goal, scenario.slider.width, scenario.slider.length)
+    m = run.metrics
+    row.update(
+        status="ok",
+        verdict=verdict.status,
+        reason=verdict.reason,
+        speed_cap=min(cap, scenario.pusher.max_speed),
+        T=ref.T,
+        length=p.path_length,
+        duration=m.duration,
+        final_position_error=m.final_position_error,
+        final_heading_error=m.final_heading_error,
+        goal_tolerance=verdict.position_tolerance,
+        max_deviation=m.max_deviation,
+        contact_losses=m.contact_losses,
+        obstacle_contacts=sim.obstacle_contacts(),
+        obstacle_contact_geoms=sorted({g for _, g in sim.obstacle_contact_log()}),
+        min_clearance=m.min_clearance,
+        min_planned_clearance=m.min_planned_clearance,
+        solve_time=run.report.get("solve_time"),
+        recoveries=len(run.report.get("recoveries", [])),
+        wall=wall,
+        path=run.slider[::10, :2].tolist(),
+        planned=ref.states[::10, :2].tolist(),
+        obstacles=[o.tolist() for o in scenario.obstacles],
+    )
+    if want_gif:
+        from flatpush.execution.mujoco_render import render_gif
 
-                    speedup = max(1.0, ref.T / 20.0)  # about 20 s of video
-                    rendered = render_gif(sim, gif, fps=5.0, speedup=speedup, size=(480, 360))
-                    row["gif"] = {
-                        "path": rendered.path.name,
-                        "backend": rendered.backend,
-                        "frames": rendered.frames,
-                        "message": rendered.message,
-                        "scenario": file.stem,
-                    }
-                rows.append(row)
-                print(
-                    f"{file.stem:14s} {sim_name:6s} {ctrl:9s} scale {scale:.4f} T {ref.T:7.1f} s  "
-                    f"final {m.final_position_error:.3f} m  max dev {m.max_deviation:.3f} m  "
-                    f"obstacle contacts {row['obstacle_contacts']}  wall {wall:.1f} s"
-                )
-    return rows
+        speedup = max(1.0, ref.T / 20.0)  # about 20 s of video
+        gif = RESULTS / "mujoco_run.gif"
+        rendered = render_gif(sim, gif, fps=5.0, speedup=speedup, size=(480, 360))
+        row["gif"] = {
+            "path": rendered.path.name,
+            "backend": rendered.backend,
+            "frames": rendered.frames,
+            "message": rendered.message,
+            "scenario": file.stem,
+        }
+    print(
+        f"{file.stem:24s} {ctrl:9s} {verdict.status:12s} T {ref.T:7.1f} s run {m.duration:7.1f} s "
+        f"final {m.final_position_error:.4f} m obstacle contacts {row['obstacle_contacts']} wall {wall:.0f} s",
+        flush=True,
+    )
+    return row
+
+
+def scenario_study(
+    controllers: list[str], names: list[str] | None, jobs: int, gif: bool
+) -> list[dict[str, Any]]:
+    """Every example and test scenario that plans, in MuJoCo, as ``flatpush execute --sim
+    mujoco`` runs it: planned with the execution margins and the quasi-static speed cap,
+    run at time scale 1 by each controller."""
+    import multiprocessing as mp
+
+    tasks = [
+        (str(f), c, gif and c == "mpc" and f.stem == GIF_SCENARIO)
+        for f in _scenario_files(names)
+        for c in controllers
+    ]
+    if jobs > 1:
+        with mp.get_context("fork").Pool(jobs) as pool:
+            rows = pool.map(_default_run, tasks, chunksize=1)
+    else:
+        rows = [_default_run(t) for t in tasks]
+    # a scenario that does not plan is one row, not one per controller
+    seen: set[str] = set()
+    out = []
+    for r in rows:
+        if r["status"] != "ok":
+            if r["scenario"] in seen:
+                continue
+            seen.add(r["scenario"])
+        out.append(r)
+    return out
 
 
 # --------------------------------------------------------------------------------------
@@ -566,43 +575,66 @@ def write_markdown(res: dict[str, Any], path: Path) -> None:
         )
         L.append(f"| {r['label']} | {cells} | {r[keys[0]]['ms_per_step']:.3f} |")
     if res.get("scenarios"):
-        L.append("\n### Example scenarios, open and closed loop\n")
-        gifs = [r["gif"] for r in res["scenarios"] if "gif" in r]
+        rows = res["scenarios"]
+        ok = [r for r in rows if r["status"] == "ok"]
+        L.append("\n### Scenarios as `flatpush execute --sim mujoco` runs them\n")
+        L.append(
+            "Every example scenario and every test scenario that plans: planned with the default "
+            "execution margins (45 % of |c| <= a/2 and 20 % of every pusher limit kept for feedback) "
+            "and the pusher's speed capped at the quasi-static speed for the slider's smaller side, "
+            "executed at time scale 1 at 50 Hz, judged as the CLI judges (reached: within 5 % of the "
+            "smaller side, and 0.05 rad where the goal gives a heading). T is the margined plan's "
+            "duration, 'run' the execution's. Obstacle contacts are MuJoCo's (physics substeps with a "
+            "slider or pusher contact on an obstacle geom); the least clearance is the signed distance "
+            "of the slider's rectangle and the pusher's disk to the obstacles at the recorded poses "
+            "(shapely), and along the plan. Solve times: the receding-horizon controller's QP per "
+            "control period, set-up included, median / 95th percentile / largest, with other runs "
+            "sharing the machine's two cores.\n"
+        )
+        gifs = [r["gif"] for r in rows if "gif" in r]
         if gifs:
             g = gifs[0]
             L.append(
-                f"Rendered run: `{g['path']}` ({g['scenario']}, hybrid controller, {g['frames']} frames, backend {g['backend']}: {g['message']}).\n"
+                f"Rendered run: `{g['path']}` ({g['scenario']}, mpc, {g['frames']} frames, backend "
+                f"{g['backend']}: {g['message']}).\n"
             )
+        for ctrl in CONTROLLERS:
+            mine = [r for r in ok if r["controller"] == ctrl]
+            if not mine:
+                continue
+            reached = sum(r["verdict"] == "reached" for r in mine)
+            clean = sum(r["obstacle_contacts"] == 0 for r in mine)
+            fast = sum(r["duration"] <= 1.5 * r["T"] for r in mine)
+            L.append(
+                f"* **{ctrl}**: reached {reached}/{len(mine)}, no obstacle contact {clean}/{len(mine)}, "
+                f"run <= 1.5 T {fast}/{len(mine)}."
+            )
+        L.append("")
         L.append(
-            f"Plans slowed down uniformly so that the fastest planned pusher speed is {res['v_scenario']:.2f} m/s "
-            "(half the 2% speed above; the planned speeds are far above the quasi-static range), the "
-            "pusher's limits scaled alike, then executed at 0.8 of that speed (execute's margin for "
-            "feedback). T is the slowed plan's duration, 'run' the execution's. Obstacle contacts are "
-            "MuJoCo's (physics substeps with a slider or pusher contact on an obstacle geom); the least "
-            "clearance is the signed distance of the slider's rectangle and the pusher's disk to the "
-            "obstacles at the recorded poses (shapely), and along the plan.\n"
-        )
-        L.append(
-            "| scenario | simulator | controller | time scale | T [s] | run [s] | final pos err [m] | "
-            "final heading err [rad] | max dev [m] | rms dev [m] | progress | contact losses | "
-            "obstacle contacts (geoms) | least clearance: run / plan [mm] | wall [s] |"
+            "| scenario | controller | status | speed cap [m/s] | T [s] | run / T | final pos err [m] (tol.) | "
+            "final heading err [rad] | max dev [m] | contact losses | recoveries | obstacle contacts | "
+            "least clearance: run / plan [mm] | solve [ms] | wall [s] |"
         )
         L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
-        for r in res["scenarios"]:
+        for r in rows:
             if r["status"] != "ok":
-                L.append(f"| {r['scenario']} | - | - | - | - | - | {r['status']} | | | | | | | | |")
+                L.append(f"| {r['scenario']} | - | {r['status']} | | | | | | | | | | | | |")
                 continue
             clear = "-"
             if r.get("min_clearance") is not None and r.get("min_planned_clearance") is not None:
                 clear = f"{1e3 * r['min_clearance']:.1f} / {1e3 * r['min_planned_clearance']:.1f}"
-            oc = "-" if r["obstacle_contacts"] is None else str(r["obstacle_contacts"])
+            oc = str(r["obstacle_contacts"])
             if r.get("obstacle_contact_geoms"):
                 oc += f" ({', '.join(r['obstacle_contact_geoms'])})"
+            st = r.get("solve_time")
+            solve = (
+                "-" if not st else f"{1e3 * st['median']:.1f} / {1e3 * st['p95']:.1f} / {1e3 * st['max']:.0f}"
+            )
             L.append(
-                f"| {r['scenario']} | {r['simulator']} | {r['controller']} | {r['time_scale']:.4f} | {r['T']:.1f} | "
-                f"{r['duration']:.1f} | "
-                f"{r['final_position_error']:.3f} | {r['final_heading_error']:.3f} | {r['max_deviation']:.3f} | "
-                f"{r['rms_deviation']:.3f} | {r['progress']:.3f} | {r['contact_losses']} | {oc} | {clear} | {r['wall']:.1f} |"
+                f"| {r['scenario']} | {r['controller']} | {r['verdict']} | {r['speed_cap']:.3g} | {r['T']:.1f} | "
+                f"{r['duration'] / r['T']:.2f} | {r['final_position_error']:.4f} ({r['goal_tolerance']:.3g}) | "
+                f"{r['final_heading_error']:.3f} | {r['max_deviation']:.3f} | {r['contact_losses']} | "
+                f"{r['recoveries']} | {oc} | {clear} | {solve} | {r['wall']:.0f} |"
             )
     path.write_text("\n".join(L) + "\n")
 
@@ -673,12 +705,16 @@ def plot_scenarios(rows: list[dict[str, Any]], path: Path) -> None:
     import matplotlib.pyplot as plt
     from matplotlib.patches import Polygon
 
-    ok = [r for r in rows if r["status"] == "ok" and r["simulator"] == "mujoco"]
-    names = sorted({r["scenario"] for r in ok})
+    ok = [r for r in rows if r["status"] == "ok"]
+    names = list(dict.fromkeys(r["scenario"] for r in ok))
     if not names:
         return
-    fig, axes = plt.subplots(1, len(names), figsize=(5 * len(names), 5), squeeze=False)
-    for ax, name in zip(axes[0], names, strict=True):
+    cols = min(4, len(names))
+    n_rows = math.ceil(len(names) / cols)
+    fig, axes = plt.subplots(n_rows, cols, figsize=(5 * cols, 5 * n_rows), squeeze=False)
+    for ax in axes.ravel()[len(names) :]:
+        ax.set_visible(False)
+    for ax, name in zip(axes.ravel(), names, strict=False):
         runs = [r for r in ok if r["scenario"] == name]
         for poly in runs[0]["obstacles"]:
             ax.add_patch(Polygon(poly, closed=True, color="0.6"))
@@ -688,7 +724,7 @@ def plot_scenarios(rows: list[dict[str, Any]], path: Path) -> None:
             p = np.array(r["path"])
             ax.plot(p[:, 0], p[:, 1], label=f"MuJoCo, {r['controller']}")
         ax.set_aspect("equal")
-        ax.set_title(f"{name} (time scale {runs[0]['time_scale']:.3g})")
+        ax.set_title(f"{name} (MuJoCo, speed cap {runs[0]['speed_cap']:.3g} m/s)")
         ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=2)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
@@ -729,6 +765,7 @@ def main() -> None:
         "--replot", action="store_true", help="rewrite the table and plots from mujoco_study.json"
     )
     ap.add_argument("--out", type=Path, default=RESULTS)
+    ap.add_argument("--jobs", type=int, default=2, help="processes of the scenario runs")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     if args.replot:
@@ -748,12 +785,7 @@ def main() -> None:
     dyn_ok = [v for v in dyn if v]
     res["v_scenario"] = 0.5 * min(dyn_ok) if dyn_ok else 0.25
     if not args.skip_scenarios:
-        res["scenarios"] = scenario_study(
-            res["v_scenario"],
-            ["open_loop", "flatness", "tvlqr", "hybrid"],
-            args.scenarios,
-            args.out / "mujoco_run.gif",
-        )
+        res["scenarios"] = scenario_study(CONTROLLERS, args.scenarios, args.jobs, gif=args.out == RESULTS)
     res["wall_total"] = time.perf_counter() - start
     write_outputs(res, args.out)
     print(f"wrote {args.out / 'mujoco_study.md'} in {res['wall_total']:.0f} s")

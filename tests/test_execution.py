@@ -202,10 +202,11 @@ def test_input_limits_saturate_and_count() -> None:
 
 
 def test_make_controller_lists_the_names() -> None:
-    assert set(CONTROLLER_NAMES) == {"open_loop", "flatness", "tvlqr", "hybrid"}
+    assert set(CONTROLLER_NAMES) == {"mpc", "open_loop", "flatness", "tvlqr", "hybrid"}
     assert make_controller("tvlqr").name == "tvlqr"
     with pytest.raises(
-        InvalidInputError, match="controller: expected one of open_loop, flatness, tvlqr, hybrid, got 'pid'"
+        InvalidInputError,
+        match="controller: expected one of mpc, open_loop, flatness, tvlqr, hybrid, got 'pid'",
     ):
         make_controller("pid")
     with pytest.raises(InvalidInputError, match=r"step_fraction: expected a number in \(0, 1\]"):
@@ -214,7 +215,7 @@ def test_make_controller_lists_the_names() -> None:
         LQRWeights(position=-1.0)
 
 
-@pytest.mark.parametrize("controller", ["flatness", "tvlqr", "hybrid"])
+@pytest.mark.parametrize("controller", ["flatness", "tvlqr", "hybrid", "mpc"])
 def test_closed_loop_beats_open_loop_under_noise(default_ref: Reference, controller: str) -> None:
     """The paper's Example 1 noise (sigma 0.05 on the inputs): feedback by a wide margin."""
     for seed in range(2):
@@ -237,7 +238,8 @@ def test_closed_loop_beats_open_loop_under_mismatch(default_ref: Reference) -> N
 
 
 @pytest.mark.parametrize(
-    ("controller", "seed"), [("open_loop", 0), ("flatness", 0), ("flatness", 1), ("tvlqr", 0)]
+    ("controller", "seed"),
+    [("open_loop", 0), ("flatness", 0), ("flatness", 1), ("tvlqr", 0), ("mpc", 0), ("mpc", 1)],
 )
 def test_commands_stay_within_the_limits(ellipse_ref: Reference, controller: str, seed: int) -> None:
     """Heavy noise and a 25 % heavier slider: every command within speed, turn and rate limits."""
@@ -274,15 +276,16 @@ def test_flatness_controller_retimes_instead_of_saturating(default_ref: Referenc
 
 
 def test_hybrid_hands_over_when_tvlqr_loses_the_plan(default_ref: Reference) -> None:
-    """A slider 40 % heavier to turn than planned: TV-LQR drifts, the path follower takes over."""
+    """A slider 40 % heavier to turn than planned: TV-LQR drifts, the path follower takes over
+    (at the time scale 0.8 the hybrid is designed for)."""
     true = SliderPusher(1.0, 1.0, 0.2, 1.4 * default_ref.model.beta)
     ctrl = HybridController()
-    run = execute(default_ref, ctrl, true_model=true, input_noise=0.05, seed=0)
+    run = execute(default_ref, ctrl, true_model=true, input_noise=0.05, seed=0, time_scale=0.8)
     assert ctrl.switched_at is not None and 0.0 < ctrl.switched_at < default_ref.T / 0.8
-    alone = execute(default_ref, "tvlqr", true_model=true, input_noise=0.05, seed=0)
+    alone = execute(default_ref, "tvlqr", true_model=true, input_noise=0.05, seed=0, time_scale=0.8)
     assert run.metrics.max_deviation < 0.8 * alone.metrics.max_deviation
     calm = HybridController()
-    execute(default_ref, calm, input_noise=0.05, seed=0)
+    execute(default_ref, calm, input_noise=0.05, seed=0, time_scale=0.8)
     assert calm.switched_at is None  # no mismatch: TV-LQR all the way
 
 
@@ -399,9 +402,9 @@ def test_execute_validation(ellipse_ref: Reference) -> None:
     with pytest.raises(InvalidInputError, match="seed: expected an integer >= 0"):
         execute(ellipse_ref, "open_loop", seed=-1)
     with pytest.raises(
-        InvalidInputError, match="controller: expected one of open_loop, flatness, tvlqr, hybrid"
+        InvalidInputError, match="controller: expected one of mpc, open_loop, flatness, tvlqr, hybrid"
     ):
-        execute(ellipse_ref, "mpc")
+        execute(ellipse_ref, "pid")
     with pytest.raises(InvalidInputError, match="reference: expected a Reference"):
         execute("plan", "open_loop")  # type: ignore[arg-type]
     with pytest.raises(InvalidInputError, match="simulator: expected a PushSimulator"):
@@ -419,8 +422,8 @@ def test_cli_execute_from_a_saved_plan(default_plan: Plan, tmp_path, capsys) -> 
     code = main(["execute", "--plan", str(plan_dir), "-o", str(out), "--noise", "0.05", "--seed", "2"])
     assert code == 0
     doc = json.loads((out / "execution.json").read_text())
-    assert doc["controller"] == "hybrid" and doc["settings"]["seed"] == 2
-    assert doc["settings"]["time_scale"] == 0.8
+    assert doc["controller"] == "mpc" and doc["settings"]["seed"] == 2
+    assert doc["settings"]["time_scale"] == 1.0
     for key in (
         "final_position_error",
         "rms_deviation",
@@ -444,11 +447,13 @@ def test_cli_execute_from_a_saved_plan(default_plan: Plan, tmp_path, capsys) -> 
     [
         (
             ["--controller", "pid"],
-            "--controller: expected one of open_loop, flatness, tvlqr, hybrid, got 'pid'",
+            "--controller: expected one of mpc, open_loop, flatness, tvlqr, hybrid, got 'pid'",
         ),
         (["--noise", "-1"], "--noise: expected a number >= 0"),
         (["--rate", "0"], "--rate: expected a number > 0"),
         (["--time-scale", "2"], r"--time-scale: expected a number in \(0, 1\]"),
+        (["--contact-margin", "0.95"], r"--contact-margin: expected a share in \[0, 0.9\], got 0.95"),
+        (["--limit-margin", "-0.1"], r"--limit-margin: expected a share in \[0, 0.9\], got -0.1"),
         (["--true-beta", "heavy"], "--true-beta: expected 'uniform', 'limit_surface' or a number > 0"),
     ],
 )

@@ -199,3 +199,23 @@ def test_settings_and_setup() -> None:
     capped = execution_scenario(sc, max_speed=0.2)
     assert capped.pusher.max_speed == 0.2 and capped.raw["pusher"]["max_speed"] == 0.2
     assert math.isclose(execution_scenario(sc, max_speed=1e3).pusher.max_speed, sc.pusher.max_speed)
+
+
+def test_cli_plan_keeps_the_margins(tmp_path) -> None:
+    """`plan --contact-margin --limit-margin`: the saved plan records them and keeps to them."""
+    import json
+
+    from flatpush.cli import main
+    from flatpush.trajectory import Trajectory
+
+    out = tmp_path / "plan"
+    argv = ["plan", "examples/scenarios/slalom.yaml", "-o", str(out), "--no-plots"]
+    assert main([*argv, "--contact-margin", "0.3", "--limit-margin", "0.2"]) == 0
+    doc = json.loads((out / "plan.json").read_text())
+    assert doc["scenario"]["margins"] == {"contact": 0.3, "limits": 0.2}
+    sc = load_scenario("examples/scenarios/slalom.yaml")
+    traj = Trajectory.from_csv(out / "trajectory.csv")
+    assert np.max(np.abs(traj.v_p)) <= 0.8 * sc.pusher.max_speed * (1 + 1e-6)
+    assert np.max(np.abs(traj.omega_p)) <= 0.8 * sc.pusher.max_turn_rate * (1 + 1e-6)
+    assert np.max(np.abs(traj.c)) <= 0.7 * 0.5 * sc.slider.width * 1.01  # kept on step 1's grid
+    assert np.max(np.abs(traj.c)) > 0.6 * 0.5 * sc.slider.width  # the slalom turns as hard as it may

@@ -240,32 +240,53 @@ def test_render_gif_reports_its_backend(tmp_path: Path) -> None:
         render_gif(sim, tmp_path / "run.mp4", backend="matplotlib")
 
 
+_SHORT = (
+    "slider: {width: 1.0, length: 1.0, beta: uniform}\n"
+    "pusher: {radius: 0.2, max_speed: 2.0, max_turn_rate: 2.0}\n"
+    "start: {x: 0.0, y: 0.0, heading: 0.0}\ngoal: {x: 1.5, y: 0.0, heading: 0.0}\n"
+    "obstacles:\n  - [[0.5, 1.5], [1.0, 1.5], [1.0, 2.0], [0.5, 2.0]]\n"
+)
+
+
 @pytest.mark.mujoco
-def test_cli_execute_in_mujoco_reports_contacts_and_speed(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    """A fast plan in MuJoCo: the CLI says it is beyond the quasi-static range and how to slow
-    it, the slider slides on so the goal is not reached (exit 4, with the status), and
-    execution.json carries MuJoCo's own obstacle-contact count."""
+@pytest.mark.slow
+def test_cli_execute_in_mujoco_reaches_the_goal(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The default run in MuJoCo: planned with margins, capped at the quasi-static speed
+    (and saying so), executed by the receding-horizon controller, it reaches the goal
+    without touching the obstacle, within 1.5 times the margined plan's duration."""
     import json
 
     from flatpush.cli import main
+    from flatpush.execution.setup import quasi_static_speed
 
     scenario = tmp_path / "short.yaml"
-    scenario.write_text(
-        "slider: {width: 1.0, length: 1.0, beta: uniform}\n"
-        "pusher: {radius: 0.2, max_speed: 2.0, max_turn_rate: 2.0}\n"
-        "start: {x: 0.0, y: 0.0, heading: 0.0}\ngoal: {x: 1.5, y: 0.0, heading: 0.0}\n"
-        "obstacles:\n  - [[0.5, 1.5], [1.0, 1.5], [1.0, 2.0], [0.5, 2.0]]\n"
-    )
+    scenario.write_text(_SHORT)
     out = tmp_path / "run"
-    assert (
-        main(["execute", str(scenario), "-o", str(out), "--sim", "mujoco", "--controller", "flatness"]) == 4
-    )
-    err = capsys.readouterr().err
-    assert "quasi-static" in err and "--time-scale" in err
+    assert main(["execute", str(scenario), "-o", str(out), "--sim", "mujoco"]) == 0
+    captured = capsys.readouterr()
+    assert f"pusher speed capped at {quasi_static_speed(1.0):.3g} m/s" in captured.out
     doc = json.loads((out / "execution.json").read_text())
-    assert doc["status"] in ("stalled", "contact_lost", "timeout") and f"status: {doc['status']}: " in err
-    assert doc["goal_position_error"] > doc["goal_tolerance"]
+    assert doc["controller"] == "mpc" and doc["status"] == "reached"
+    assert "status: reached: " in captured.err
+    assert doc["goal_position_error"] <= doc["goal_tolerance"]
     assert doc["mujoco_obstacle_contact_steps"] == 0 and doc["obstacle_contacts"] == 0
-    assert doc["min_planned_clearance"] > 0.0
+    assert doc["duration"] <= 1.5 * doc["settings"]["plan_T"]
+    assert doc["settings"]["margins"] == {"contact": 0.45, "limits": 0.2}
+    assert doc["controller_report"]["solve_time"]["solves"] > 0
+
+
+@pytest.mark.mujoco
+def test_cli_execute_in_mujoco_slows_a_fast_saved_plan(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A plan saved at full speed runs in MuJoCo slowed into the quasi-static range, and says so."""
+    from flatpush.cli import main
+
+    scenario = tmp_path / "short.yaml"
+    scenario.write_text(_SHORT)
+    assert main(["plan", str(scenario), "-o", str(tmp_path / "plan"), "--no-plots"]) == 0
+    capsys.readouterr()
+    run = ["execute", "--plan", str(tmp_path / "plan"), "-o", str(tmp_path / "run"), "--sim", "mujoco"]
+    code = main([*run, "--controller", "open_loop"])
+    assert code in (0, 4)
+    assert "so that the pusher stays below 0.26 m/s" in capsys.readouterr().out

@@ -41,7 +41,7 @@ def plan_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(scope="module")
 def execution_dir(plan_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("execution")
-    assert main(["execute", "--plan", str(plan_dir), "-o", str(out), "--html"]) == 0
+    assert main(["execute", "--plan", str(plan_dir), "-o", str(out), "--html", "--time-scale", "0.8"]) == 0
     return out
 
 
@@ -70,7 +70,7 @@ def test_execution_html_shows_the_slowed_plan_against_the_run(execution_dir: Pat
     np.testing.assert_allclose(data["planned"]["v_p"], traj.inputs[:, 2] * scale)
     executed = np.loadtxt(execution_dir / "execution.csv", delimiter=",", skiprows=1)
     np.testing.assert_array_equal(data["executed"]["x_s"], executed[:, 7])
-    assert dict(data["numbers"])["controller"] == "hybrid"
+    assert dict(data["numbers"])["controller"] == "mpc"
 
 
 def test_view_rewrites_the_page_and_refuses_other_directories(plan_dir: Path, tmp_path: Path) -> None:

@@ -1,9 +1,10 @@
 """Execution of planned pushes: simulators, feedback controllers, the run loop, metrics.
 
 >>> from flatpush.planning import plan, load_scenario  # doctest: +SKIP
->>> from flatpush.execution import Reference, execute  # doctest: +SKIP
->>> ref = Reference.from_plan(plan(load_scenario("examples/scenarios/two-blocks.yaml")))  # doctest: +SKIP
->>> run = execute(ref, "flatness", input_noise=0.05, seed=1)  # doctest: +SKIP
+>>> from flatpush.execution import Reference, execute, execution_scenario  # doctest: +SKIP
+>>> scenario = execution_scenario(load_scenario("examples/scenarios/two-blocks.yaml"))  # doctest: +SKIP
+>>> ref = Reference.from_plan(plan(scenario))  # margins for feedback  # doctest: +SKIP
+>>> run = execute(ref, input_noise=0.05, seed=1)  # the receding-horizon controller  # doctest: +SKIP
 >>> run.metrics.final_position_error  # doctest: +SKIP
 """
 
@@ -26,11 +27,13 @@ from .metrics import ExecutionMetrics, execution_metrics
 from .mpc import MPCController, MPCSettings
 from .reference import Reference, ScaledTimeLaw, wrap_angle
 from .registry import CONTROLLER_NAMES, DEFAULT_CONTROLLER, make_controller
+from .setup import DEFAULT_MARGINS, execution_scenario, quasi_static_speed
 from .verdict import STATUSES, GoalTolerance, Verdict, judge
 
 __all__ = [
     "CONTROLLER_NAMES",
     "DEFAULT_CONTROLLER",
+    "DEFAULT_MARGINS",
     "EXECUTION_CSV_COLUMNS",
     "STATUSES",
     "BetaEstimator",
@@ -55,8 +58,10 @@ __all__ = [
     "body_coordinates",
     "execute",
     "execution_metrics",
+    "execution_scenario",
     "judge",
     "make_controller",
+    "quasi_static_speed",
     "wrap_angle",
     "write_execution",
 ]

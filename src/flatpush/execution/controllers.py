@@ -26,7 +26,7 @@ over one control period.
   proportional to the slider speed ``u``: where a command would exceed a limit, ``u`` is
   lowered until it does not, and the plan's clock runs slower by the same factor (the time
   law re-timed online: it keeps the path and costs only time).
-* :class:`HybridController` (``'hybrid'``, the default) runs TV-LQR and hands over, once,
+* :class:`HybridController` (``'hybrid'``) runs TV-LQR and hands over, once,
   to the flatness controller when the time-indexed tracking breaks down.
 
 Why the hybrid (``bench/results/execution_study.md``: 4 scenarios x {noise, beta_2, rim

@@ -107,9 +107,9 @@ class MPCSettings:
     steps: int = 15
     horizon: float = 1.5
     solve_every: int = 1
-    position: float = 0.02
-    heading: float = 0.05
-    contact: float = 0.3
+    position: float = 0.01
+    heading: float = 0.03
+    contact: float = 1.0
     pusher_heading: float = 0.5
     input_share: float = 0.3
     smoothness: float = 0.1

@@ -59,6 +59,7 @@ __all__ = ["MPCController", "MPCSettings"]
 
 _ACTIVE = 1  # DAQP's flag of a constraint in the starting working set
 _BIG = 1e30
+_N_SOFT = 4  # soft bound families: c above, c below, sideways left, right
 
 
 @dataclass(frozen=True)
@@ -178,6 +179,11 @@ def _step(x: NDArray[np.float64], u: NDArray[np.float64], beta: float, alpha: fl
     return x
 
 
+def _changes(n: int) -> NDArray[np.float64]:
+    """The differences of consecutive inputs ``(v_p, omega_p)`` over ``n`` steps, (2n, 2n)."""
+    return np.eye(2 * n) - np.eye(2 * n, k=-2)
+
+
 @dataclass(frozen=True, eq=False)
 class _Horizon:
     """The plan over one horizon: times, reference states and inputs, and its matrices."""
@@ -190,6 +196,29 @@ class _Horizon:
     drift: NDArray[np.float64]  # (N, 5) the model's step from each node under u_ref, less the plan's
     normals: NDArray[np.float64]  # (N + 1, 2) left normals of the path
     clearance: NDArray[np.float64]  # (N + 1,) the plan's clearance [m]
+
+
+def _prediction(hz: _Horizon, err0: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The errors over the horizon as ``free + G du``: ``e_{k+1} = A_k e_k + B_k du_k + d_k``.
+
+    Returns
+    -------
+    free : ndarray, shape (N, 5)
+        The errors at nodes 1..N without corrections (from ``err0``, with the drift).
+    G : ndarray, shape (N, 5, 2N)
+        Their sensitivity to the input corrections ``du``.
+    """
+    n = hz.u_ref.shape[0]
+    free = np.empty((n, 5))
+    G = np.zeros((n, 5, 2 * n))
+    e = err0
+    for k in range(n):
+        e = hz.a_d[k] @ e + hz.drift[k]
+        free[k] = e
+        if k > 0:
+            G[k] = hz.a_d[k] @ G[k - 1]
+        G[k, :, 2 * k : 2 * k + 2] = hz.b_d[k]
+    return free, G
 
 
 @dataclass(eq=False)
@@ -370,78 +399,17 @@ class MPCController(Controller):
     # -- the QP ----------------------------------------------------------------------------
     def _solve(self, x0: NDArray[np.float64], hz: _Horizon) -> NDArray[np.float64]:
         """The optimised inputs over the horizon, shape (N, 2)."""
-        s, lim, m = self.settings, self.limits, self.reference.model
-        n = s.steps
-        nu = 2 * n
+        lim, n = self.limits, self.settings.steps
         err0 = x0 - hz.x_ref[0]
         err0[[2, 4]] = wrap_angle(err0[[2, 4]])
-        # prediction: e_{k+1} = A_k e_k + B_k du_k + d_k, stacked as e = free + G du (k = 1..N),
-        # plus the drift: free = the errors without corrections
-        free = np.empty((n, 5))
-        G = np.zeros((n, 5, nu))
-        e = err0
-        for k in range(n):
-            e = hz.a_d[k] @ e + hz.drift[k]
-            free[k] = e
-            if k > 0:
-                G[k] = hz.a_d[k] @ G[k - 1]
-            G[k, :, 2 * k : 2 * k + 2] = hz.b_d[k]
-        weights = np.tile(self.q, (n, 1))
-        weights[-1] *= s.terminal
-        Gw = G * weights[:, :, None]
-        H = np.einsum("kia,kib->ab", Gw, G)
-        f = np.einsum("kia,ki->a", Gw, free)
-        r = np.tile(self.r, n)
-        D = np.eye(nu) - np.eye(nu, k=-2)  # input changes (the first against the last command)
-        H += np.diag(r) + s.smoothness * (D.T * r) @ D
-        prev_dev = np.zeros(nu)
-        prev_dev[:2] = self.previous - hz.u_ref[0]
-        f -= s.smoothness * (D.T * r) @ prev_dev
-        # soft state bounds: rows of (contact, corridor) per node, one slack per family
-        c_row = G[:, 3, :]  # (N, nu)
-        c_free = hz.x_ref[1:, 3] + free[:, 3]
-        c_cap = s.contact_share * m.contact_limit
-        lat_row = np.einsum("kj,kja->ka", hz.normals[1:], G[:, :2, :])
-        lat_free = np.einsum("kj,kj->k", hz.normals[1:], free[:, :2])
-        room = np.where(np.isfinite(hz.clearance[1:]), np.maximum(hz.clearance[1:], 0.0), _BIG)
-        rows = [c_row, -c_row, lat_row, -lat_row]
-        bounds = [c_cap - c_free, c_cap + c_free, room - lat_free, room + lat_free]
-        scales = [1.0 / (s.contact * m.contact_limit)] * 2 + [1.0 / (s.position * m.length)] * 2
-        n_soft = len(rows)
-        A = np.zeros((n * n_soft, nu + n_soft))
-        upper = np.empty(n * n_soft)
-        for i, (row, bound) in enumerate(zip(rows, bounds, strict=True)):
-            A[i * n : (i + 1) * n, :nu] = row
-            A[i * n : (i + 1) * n, nu + i] = -1.0 / scales[i]
-            upper[i * n : (i + 1) * n] = bound
-        # rate bounds on consecutive inputs, where the scenario has them
-        extra_rows, extra_up, extra_lo = [], [], []
-        for j, bound in enumerate((lim.max_accel, lim.max_angular_accel)):
-            if bound is None:
-                continue
-            step = np.zeros((n, nu + n_soft))
-            step[:, j:nu:2] = D[j::2, j::2]
-            delta_ref = np.diff(np.concatenate([[self.previous[j]], hz.u_ref[:, j]]))
-            room_k = np.full(n, bound * self.h)
-            room_k[0] = bound * self.dt
-            extra_rows.append(step)
-            extra_up.append(room_k - delta_ref)
-            extra_lo.append(-room_k - delta_ref)
-        # simple bounds on the inputs (deviations from the plan) and the slacks
-        u_lo = np.column_stack([np.zeros(n), np.full(n, -lim.max_turn_rate)]) - hz.u_ref
-        u_hi = np.column_stack([np.full(n, lim.max_speed), np.full(n, lim.max_turn_rate)]) - hz.u_ref
-        H_full = np.zeros((nu + n_soft, nu + n_soft))
-        H_full[:nu, :nu] = H
-        H_full[nu:, nu:] = 1e-6 * np.eye(n_soft)
-        f_full = np.concatenate([f, np.full(n_soft, s.penalty)])
-        A_all = np.vstack([A, *extra_rows]) if extra_rows else A
-        upper_all = np.concatenate([u_hi.ravel(), np.full(n_soft, _BIG), upper, *extra_up])
-        lower_all = np.concatenate([u_lo.ravel(), np.zeros(n_soft), np.full(upper.size, -_BIG), *extra_lo])
-        sense = np.zeros(upper_all.size, dtype=np.int32)
+        free, G = _prediction(hz, err0)
+        H, f = self._objective(hz, free, G)
+        A, upper, lower = self._constraints(hz, free, G)
+        sense = np.zeros(upper.size, dtype=np.int32)
         if self._warm is not None and self._warm.size == sense.size:
             sense[:] = self._warm
         for eps in (0.0, 1e-6):  # DAQP's proximal iterations where the active set cycles
-            x, _, flag, info = daqp.solve(H_full, f_full, A_all, upper_all, lower_all, sense, eps_prox=eps)
+            x, _, flag, info = daqp.solve(H, f, A, upper, lower, sense, eps_prox=eps)
             if flag in (1, 2) and np.all(np.isfinite(x)):
                 break
             sense[:] = 0
@@ -450,8 +418,78 @@ class MPCController(Controller):
             self.failures += 1
             return np.clip(hz.u_ref, [0.0, -lim.max_turn_rate], [lim.max_speed, lim.max_turn_rate])
         self._warm = np.where(np.asarray(info["lam"]) != 0.0, _ACTIVE, 0).astype(np.int32)
-        self.slack = x[nu:]
-        return hz.u_ref + x[:nu].reshape(n, 2)
+        self.slack = x[2 * n :]
+        return hz.u_ref + x[: 2 * n].reshape(n, 2)
+
+    def _objective(
+        self, hz: _Horizon, free: NDArray[np.float64], G: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``H, f`` of the QP over ``(du, slacks)``: the weighted errors, the corrections and
+        their changes (the first against the last command), and the slacks' exact penalty."""
+        s = self.settings
+        n, nu = s.steps, 2 * s.steps
+        weights = np.tile(self.q, (n, 1))
+        weights[-1] *= s.terminal
+        Gw = G * weights[:, :, None]
+        r = np.tile(self.r, n)
+        D = _changes(n)
+        prev_dev = np.zeros(nu)
+        prev_dev[:2] = self.previous - hz.u_ref[0]
+        H = np.zeros((nu + _N_SOFT, nu + _N_SOFT))
+        H[:nu, :nu] = np.einsum("kia,kib->ab", Gw, G) + (np.diag(r) + s.smoothness * (D.T * r) @ D)
+        H[nu:, nu:] = 1e-6 * np.eye(_N_SOFT)  # the slacks' cost is linear: a little curvature
+        f = np.concatenate(
+            [
+                np.einsum("kia,ki->a", Gw, free) - s.smoothness * (D.T * r) @ prev_dev,
+                np.full(_N_SOFT, s.penalty),
+            ]
+        )
+        return H, f
+
+    def _constraints(
+        self, hz: _Horizon, free: NDArray[np.float64], G: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """DAQP's ``A, upper, lower``: simple bounds on the inputs (as corrections of the
+        plan's) and the slacks; soft rows on the contact offset and the sideways error per
+        node, one slack per family; the bounds on the input changes where the scenario
+        has them."""
+        s, lim, m = self.settings, self.limits, self.reference.model
+        n, nu = s.steps, 2 * s.steps
+        c_row, c_free = G[:, 3, :], hz.x_ref[1:, 3] + free[:, 3]
+        c_cap = s.contact_share * m.contact_limit
+        lat_row = np.einsum("kj,kja->ka", hz.normals[1:], G[:, :2, :])
+        lat_free = np.einsum("kj,kj->k", hz.normals[1:], free[:, :2])
+        room = np.where(np.isfinite(hz.clearance[1:]), np.maximum(hz.clearance[1:], 0.0), _BIG)
+        soft = (
+            (c_row, c_cap - c_free, 1.0 / (s.contact * m.contact_limit)),
+            (-c_row, c_cap + c_free, 1.0 / (s.contact * m.contact_limit)),
+            (lat_row, room - lat_free, 1.0 / (s.position * m.length)),
+            (-lat_row, room + lat_free, 1.0 / (s.position * m.length)),
+        )
+        A = np.zeros((n * _N_SOFT, nu + _N_SOFT))
+        upper = np.empty(n * _N_SOFT)
+        for i, (row, bound, per_unit) in enumerate(soft):
+            A[i * n : (i + 1) * n, :nu] = row
+            A[i * n : (i + 1) * n, nu + i] = -1.0 / per_unit  # a slack counts in tolerated units
+            upper[i * n : (i + 1) * n] = bound
+        rows, ups, los = [A], [upper], [np.full(upper.size, -_BIG)]
+        D = _changes(n)
+        for j, bound in enumerate((lim.max_accel, lim.max_angular_accel)):
+            if bound is None:
+                continue
+            step = np.zeros((n, nu + _N_SOFT))
+            step[:, j:nu:2] = D[j::2, j::2]
+            delta_ref = np.diff(np.concatenate([[self.previous[j]], hz.u_ref[:, j]]))
+            room_k = np.full(n, bound * self.h)
+            room_k[0] = bound * self.dt
+            rows.append(step)
+            ups.append(room_k - delta_ref)
+            los.append(-room_k - delta_ref)
+        u_lo = np.column_stack([np.zeros(n), np.full(n, -lim.max_turn_rate)]) - hz.u_ref
+        u_hi = np.column_stack([np.full(n, lim.max_speed), np.full(n, lim.max_turn_rate)]) - hz.u_ref
+        upper_all = np.concatenate([u_hi.ravel(), np.full(_N_SOFT, _BIG), *ups])
+        lower_all = np.concatenate([u_lo.ravel(), np.zeros(_N_SOFT), *los])
+        return np.vstack(rows), upper_all, lower_all
 
     # -- the control law -------------------------------------------------------------------
     def command(self, measurement: Measurement) -> NDArray[np.float64]:

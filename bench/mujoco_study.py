@@ -495,7 +495,7 @@ def write_markdown(res: dict[str, Any], path: Path) -> None:
     L: list[str] = []
     b1, b2 = beta_uniform(1.0, 1.0), beta_limit_surface(1.0, 1.0)
     L.append("## MuJoCo physics validation (`python -m bench.mujoco_study`)\n")
-    L.append(measured_by("python -m bench.mujoco_study") + "\n")
+    L.append(res.get("measured", measured_by("python -m bench.mujoco_study")) + "\n")
     L.append(
         f"Slider a = b = 1 m, r = 0.2 m, mass {BASE.mass} kg, floor friction mu = {BASE.floor_friction}, "
         f"{BASE.grid}x{BASE.grid} sprung supports, dt = {BASE.timestep * 1e3:g} ms, elliptic cones, "
@@ -578,6 +578,8 @@ def write_markdown(res: dict[str, Any], path: Path) -> None:
         rows = res["scenarios"]
         ok = [r for r in rows if r["status"] == "ok"]
         L.append("\n### Scenarios as `flatpush execute --sim mujoco` runs them\n")
+        if "scenarios_measured" in res:
+            L.append(res["scenarios_measured"] + "\n")
         L.append(
             "Every example scenario and every test scenario that plans: planned with the default "
             "execution margins (45 % of |c| <= a/2 and 20 % of every pusher limit kept for feedback) "
@@ -766,15 +768,34 @@ def main() -> None:
     )
     ap.add_argument("--out", type=Path, default=RESULTS)
     ap.add_argument("--jobs", type=int, default=2, help="processes of the scenario runs")
+    ap.add_argument(
+        "--only-scenarios",
+        action="store_true",
+        help="run the scenarios again, keeping the physics sections (and their provenance) of mujoco_study.json",
+    )
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     if args.replot:
         write_outputs(json.loads((args.out / "mujoco_study.json").read_text()), args.out)
         return
     start = time.perf_counter()
+    if args.only_scenarios:
+        res = json.loads((args.out / "mujoco_study.json").read_text())
+        if "measured" not in res:  # a record older than the key: its report's line says
+            old = (args.out / "mujoco_study.md").read_text().splitlines()
+            res["measured"] = next(line for line in old if line.startswith("Measured by"))
+        res["scenarios"] = scenario_study(CONTROLLERS, args.scenarios, args.jobs, gif=args.out == RESULTS)
+        res["scenarios_measured"] = measured_by("python -m bench.mujoco_study --only-scenarios")
+        write_outputs(res, args.out)
+        print(f"wrote {args.out / 'mujoco_study.md'} in {time.perf_counter() - start:.0f} s")
+        return
     speeds = [0.1, 0.5, 1.5] if args.quick else [0.03, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0]
     grids = [3, 5, 7] if args.quick else [3, 5, 7, 9, 11, 15]
-    res: dict[str, Any] = {"mujoco_version": version("mujoco"), "settings": BASE.__dict__}
+    res: dict[str, Any] = {
+        "mujoco_version": version("mujoco"),
+        "settings": BASE.__dict__,
+        "measured": measured_by("python -m bench.mujoco_study"),
+    }
     res["grid"] = grid_study(grids)
     res["speed"] = speed_study(speeds)
     res["convergence"] = convergence_study([0.1, 0.5], args.quick)

@@ -779,6 +779,7 @@ def main() -> None:
         write_outputs(json.loads((args.out / "mujoco_study.json").read_text()), args.out)
         return
     start = time.perf_counter()
+    res: dict[str, Any]
     if args.only_scenarios:
         res = json.loads((args.out / "mujoco_study.json").read_text())
         if "measured" not in res:  # a record older than the key: its report's line says
@@ -791,7 +792,7 @@ def main() -> None:
         return
     speeds = [0.1, 0.5, 1.5] if args.quick else [0.03, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0]
     grids = [3, 5, 7] if args.quick else [3, 5, 7, 9, 11, 15]
-    res: dict[str, Any] = {
+    res = {
         "mujoco_version": version("mujoco"),
         "settings": BASE.__dict__,
         "measured": measured_by("python -m bench.mujoco_study"),

@@ -27,6 +27,7 @@ from .errors import FlatpushError, InvalidInputError
 
 if TYPE_CHECKING:
     from .planning.planner import PlannerOptions
+    from .planning.result import Plan
     from .planning.scenario import Margins, Scenario
 
 __all__ = [
@@ -292,6 +293,61 @@ def _animate_execution(args: argparse.Namespace, scenario: Scenario, run: Any, s
     return Path(rendered.path)
 
 
+def _plan_for_execution(args: argparse.Namespace) -> Plan:
+    """The saved plan of ``--plan`` (checked against SCENARIO where both are given), or a
+    plan of SCENARIO made for execution: with margins, and capped at MuJoCo's quasi-static
+    speed with ``--sim mujoco``; each choice said on stdout."""
+    from .execution.setup import execution_scenario, quasi_static_speed
+    from .planning.planner import plan
+    from .planning.result import Plan
+    from .planning.scenario import load_scenario
+
+    if args.plan is not None:
+        saved = Plan.load(args.plan)
+        if args.scenario is not None and load_scenario(args.scenario) != saved.scenario:
+            raise InvalidInputError(
+                f"--plan: the plan in {args.plan} was made for another scenario than {args.scenario}"
+            )
+        return saved
+    scenario = load_scenario(args.scenario)
+    cap = None
+    if args.sim == "mujoco":
+        cap = quasi_static_speed(min(scenario.slider.width, scenario.slider.length))
+    planned = execution_scenario(scenario, _margins(args, scenario), cap)
+    kept = planned.margins
+    print(
+        f"planning for execution: margins of {100 * kept.contact:g}% of |c| <= a/2 and {100 * kept.limits:g}% "
+        "of every pusher limit kept for feedback",
+        flush=True,
+    )
+    if planned.pusher.max_speed < scenario.pusher.max_speed:
+        print(
+            f"--sim mujoco: pusher speed capped at {planned.pusher.max_speed:.3g} m/s, where MuJoCo's "
+            "push of this slider is quasi-static (bench/results/mujoco_study.md)",
+            flush=True,
+        )
+    return plan(planned)
+
+
+def _quasi_static_time_scale(reference: Any, time_scale: float) -> float:
+    """``time_scale``, lowered (and said so) where the pusher would outrun MuJoCo's
+    quasi-static speed for the slider."""
+    from .execution.setup import quasi_static_speed
+
+    model = reference.model
+    limit = quasi_static_speed(min(model.width, model.length))
+    fastest = time_scale * float(np.max(np.abs(reference.unit_inputs[:, 2] * reference.rate)))
+    if fastest <= limit * (1.0 + 1e-9):
+        return time_scale
+    slower = time_scale * limit / fastest
+    print(
+        f"--sim mujoco: the plan runs at time scale {slower:.3g}, so that the pusher stays "
+        f"below {limit:.3g} m/s, where MuJoCo's push of this slider is quasi-static",
+        flush=True,
+    )
+    return slower
+
+
 def cmd_execute(args: argparse.Namespace) -> int:
     """Plan (or read a plan), execute it in a simulator with and without feedback, write the record."""
     from .execution import CONTROLLER_NAMES, GoalTolerance, ModelSimulator, execute, judge, write_execution
@@ -323,53 +379,18 @@ def cmd_execute(args: argparse.Namespace) -> int:
     if args.scenario is None and args.plan is None:
         raise InvalidInputError("SCENARIO: expected a scenario file or --plan DIR")
     margins = _margins(args)  # checked before anything is read
-    if args.plan is not None:
-        from .planning.result import Plan
-
-        if margins is not None:
-            raise InvalidInputError("--contact-margin, --limit-margin: apply when planning, not with --plan")
-        result = Plan.load(args.plan)
-        reference, scenario = Reference.from_plan(result), result.scenario
-        if args.scenario is not None:
-            from .planning.scenario import load_scenario
-
-            if load_scenario(args.scenario) != scenario:
-                raise InvalidInputError(
-                    f"--plan: the plan in {args.plan} was made for another scenario than {args.scenario}"
-                )
-        print(f"plan {args.plan}: T = {reference.T:.4g} s, path length {reference.length:.4g} m", flush=True)
-    else:
-        from .execution.setup import execution_scenario, quasi_static_speed
-        from .planning.planner import plan
-        from .planning.scenario import load_scenario
-
-        scenario = load_scenario(args.scenario)
-        margins = _margins(args, scenario)
-        cap = None
-        if args.sim == "mujoco":
-            cap = quasi_static_speed(min(scenario.slider.width, scenario.slider.length))
-        planned = execution_scenario(scenario, margins, cap)
-        kept = planned.margins
-        print(
-            f"planning for execution: margins of {100 * kept.contact:g}% of |c| <= a/2 and {100 * kept.limits:g}% "
-            "of every pusher limit kept for feedback",
-            flush=True,
-        )
-        if planned.pusher.max_speed < scenario.pusher.max_speed:
-            print(
-                f"--sim mujoco: pusher speed capped at {planned.pusher.max_speed:.3g} m/s, where MuJoCo's "
-                "push of this slider is quasi-static (bench/results/mujoco_study.md)",
-                flush=True,
-            )
-        result = plan(planned)
-        if not result.success:
-            print(f"error: no feasible plan ({result.status}): {result.message}", file=sys.stderr)
-            return EXIT_INFEASIBLE
-        reference = Reference.from_plan(result)
-        print(
-            f"planned {args.scenario}: T = {reference.T:.4g} s, path length {reference.length:.4g} m",
-            flush=True,
-        )
+    if args.plan is not None and margins is not None:
+        raise InvalidInputError("--contact-margin, --limit-margin: apply when planning, not with --plan")
+    result = _plan_for_execution(args)
+    if not result.success:
+        print(f"error: no feasible plan ({result.status}): {result.message}", file=sys.stderr)
+        return EXIT_INFEASIBLE
+    reference, scenario = Reference.from_plan(result), result.scenario
+    print(
+        f"{'plan ' + args.plan if args.plan else 'planned ' + args.scenario}: T = {reference.T:.4g} s, "
+        f"path length {reference.length:.4g} m",
+        flush=True,
+    )
 
     model = reference.model
     made: list[object] = []
@@ -386,17 +407,7 @@ def cmd_execute(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
             return EXIT_FAILURE
-        from .execution.setup import quasi_static_speed
-
-        limit = quasi_static_speed(min(model.width, model.length))
-        fastest = time_scale * float(np.max(np.abs(reference.unit_inputs[:, 2] * reference.rate)))
-        if fastest > limit * (1.0 + 1e-9):
-            time_scale *= limit / fastest
-            print(
-                f"--sim mujoco: the plan runs at time scale {time_scale:.3g}, so that the pusher stays "
-                f"below {limit:.3g} m/s, where MuJoCo's push of this slider is quasi-static",
-                flush=True,
-            )
+        time_scale = _quasi_static_time_scale(reference, time_scale)
 
         def simulator() -> object:
             made.append(MujocoSimulator(scenario))

@@ -22,8 +22,8 @@ What it measures
    MuJoCo as ``flatpush execute SCENARIO --sim mujoco`` runs it: planned with the default
    execution margins and the pusher's speed capped at the quasi-static speed for the
    slider's size (:func:`flatpush.execution.setup.quasi_static_speed`), executed at time
-   scale 1 by the receding-horizon controller (the default) and by the four others, and
-   judged as the CLI judges it. Obstacle contacts are MuJoCo's own count.
+   scale 1 by the receding-horizon controller (the default) and, on the examples, by the
+   four others, and judged as the CLI judges it. Obstacle contacts are MuJoCo's own count.
 
 Writes ``bench/results/mujoco_study.md``, ``mujoco_study.json``, ``mujoco_quasistatic.png``,
 ``mujoco_scenarios.png`` and ``mujoco_run.gif`` (the default controller on u-turn).
@@ -453,13 +453,15 @@ def scenario_study(
 ) -> list[dict[str, Any]]:
     """Every example and test scenario that plans, in MuJoCo, as ``flatpush execute --sim
     mujoco`` runs it: planned with the execution margins and the quasi-static speed cap,
-    run at time scale 1 by each controller."""
+    run at time scale 1 by the default controller, and on the examples by every one of
+    ``controllers``."""
     import multiprocessing as mp
 
+    # the default controller on every scenario, the others on the examples
     tasks = [
         (str(f), c, gif and c == "mpc" and f.stem == GIF_SCENARIO)
         for f in _scenario_files(names)
-        for c in controllers
+        for c in (controllers if f.parent.parent.name == "examples" else ["mpc"])
     ]
     if jobs > 1:
         with mp.get_context("fork").Pool(jobs) as pool:

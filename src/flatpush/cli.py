@@ -261,10 +261,9 @@ def _animate_execution(args: argparse.Namespace, scenario: Scenario, run: Any, s
 
 def cmd_execute(args: argparse.Namespace) -> int:
     """Plan (or read a plan), execute it in a simulator with and without feedback, write the record."""
-    from .execution import CONTROLLER_NAMES, GoalTolerance, ModelSimulator, execute, judge, write_execution
+    from .execution import CONTROLLER_NAMES, ExecutionSettings, GoalTolerance, execute_reference
     from .execution.reference import Reference
-    from .model import SliderPusher
-    from .plotting import plot_execution, save_figure
+    from .io import write_execution_outputs
 
     if args.controller not in CONTROLLER_NAMES:
         raise InvalidInputError(
@@ -317,8 +316,6 @@ def cmd_execute(args: argparse.Namespace) -> int:
             flush=True,
         )
 
-    model = reference.model
-    made: list[object] = []
     if args.sim == "mujoco":
         try:
             from .execution.mujoco_sim import MujocoSimulator
@@ -342,54 +339,29 @@ def cmd_execute(args: argparse.Namespace) -> int:
                 "runs the plan at half that speed",
                 file=sys.stderr,
             )
-
-        def simulator() -> object:
-            made.append(MujocoSimulator(scenario))
-            return made[-1]
-    else:
-        beta: str | float | None = args.true_beta
-        if beta is not None and beta not in ("uniform", "limit_surface"):
-            try:
-                beta = float(beta)
-            except ValueError:
-                raise InvalidInputError(
-                    f"--true-beta: expected 'uniform', 'limit_surface' or a number > 0, got {beta!r}"
-                ) from None
-        true_model = (
-            model if beta is None else SliderPusher(model.width, model.length, model.pusher_radius, beta)
-        )
-
-        def simulator() -> object:
-            return ModelSimulator(true_model)
-
-    settings = {
-        "simulator": args.sim,
-        "rate": args.rate,
-        "input_noise": args.noise,
-        "seed": args.seed,
-        "time_scale": args.time_scale,
-        "plan_T": reference.T,
-        "beta_plan": model.beta,
-        "beta_true": None if args.sim != "model" else true_model.beta,
-    }
-    common = {"rate": args.rate, "input_noise": args.noise, "seed": args.seed, "time_scale": args.time_scale}
-    runs = []
-    if args.controller != "open_loop":
-        runs.append(execute(reference, "open_loop", simulator(), **common))  # type: ignore[arg-type]
-    main_run = execute(reference, args.controller, simulator(), **common)  # type: ignore[arg-type]
-    runs.append(main_run)
-    verdict = judge(main_run, scenario.goal, model.width, model.length, tolerance)
-    extra: dict[str, object] = {**verdict.to_dict(), "settings": settings}
-    if len(runs) == 2:
-        extra["open_loop"] = runs[0].metrics.to_dict()
-    if made:  # MuJoCo's own count: physics substeps with a slider or pusher contact on an obstacle
-        extra["mujoco_obstacle_contact_steps"] = made[-1].obstacle_contacts()  # type: ignore[attr-defined]
-    written = write_execution(main_run, args.output, extra)
-    written += result.save(args.output)  # the executed plan, for the viewer
-    fig = plot_execution(runs, scenario.obstacles, title=f"{args.controller} vs open loop ({args.sim})")
-    written.append(save_figure(fig, Path(args.output) / "execution.png"))
+    beta: str | float | None = args.true_beta
+    if beta is not None and beta not in ("uniform", "limit_surface"):
+        try:
+            beta = float(beta)
+        except ValueError:
+            raise InvalidInputError(
+                f"--true-beta: expected 'uniform', 'limit_surface' or a number > 0, got {beta!r}"
+            ) from None
+    settings = ExecutionSettings(
+        controller=args.controller,
+        simulator=args.sim,
+        rate=args.rate,
+        input_noise=args.noise,
+        seed=args.seed,
+        time_scale=args.time_scale,
+        tolerance=tolerance,
+        true_beta=beta,
+    )
+    session = execute_reference(reference, scenario, settings)
+    runs, verdict = session.runs, session.verdict
+    written = write_execution_outputs(session, result, args.output)
     if args.animate:
-        written.append(_animate_execution(args, scenario, main_run, made[-1] if made else None))
+        written.append(_animate_execution(args, scenario, session.main, session.simulator))
     if args.html:
         from .viewer import write_viewer
 

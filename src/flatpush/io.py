@@ -1,9 +1,10 @@
-"""The output directory of ``flatpush plan``: the plan's own files and its drawings.
+"""The output directories of ``flatpush plan`` and ``flatpush execute``: the files and drawings.
 
 The plan's two files, ``trajectory.csv`` and ``plan.json``, are written and read by
-:meth:`flatpush.planning.result.Plan.save` and :meth:`~flatpush.planning.result.Plan.load`;
-this module adds the plots, the animation and the interactive viewer, which sit at the
-edge of the package with the command line.
+:meth:`flatpush.planning.result.Plan.save` and :meth:`~flatpush.planning.result.Plan.load`,
+an execution's two, ``execution.csv`` and ``execution.json``, by
+:func:`flatpush.execution.write_execution`; this module adds the plots, the animation and
+the interactive viewer, which sit at the edge of the package with the command line.
 """
 
 from __future__ import annotations
@@ -12,9 +13,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
+    from .execution.session import ExecutionSession
     from .planning.result import Plan
 
-__all__ = ["PLOT_DPI", "write_plan_outputs"]
+__all__ = ["PLOT_DPI", "write_execution_outputs", "write_plan_outputs"]
 
 #: Resolution of the plots that ``flatpush plan`` writes [dots per inch].
 PLOT_DPI = 100
@@ -58,4 +60,44 @@ def write_plan_outputs(
         from .viewer import write_viewer
 
         written.append(write_viewer(out))
+    return written
+
+
+def write_execution_outputs(
+    session: ExecutionSession, plan: Plan, outdir: str | Path, plots: bool = True
+) -> list[Path]:
+    """Write ``execution.csv``, ``execution.json``, the executed plan's ``trajectory.csv`` and
+    ``plan.json`` (for the viewer), and ``execution.png``: what ``flatpush execute`` writes.
+
+    Parameters
+    ----------
+    session : ExecutionSession
+        The runs of :func:`flatpush.execution.execute_reference`.
+    plan : Plan
+        The plan that was executed.
+    outdir : str or Path
+        Created if missing.
+    plots : bool
+        Write ``execution.png``, the runs drawn against the plan among the obstacles.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    from .execution.execute import write_execution
+
+    out = Path(outdir)
+    written = write_execution(session.main, out, session.record)
+    written += plan.save(out)
+    if plots:
+        from .plotting import plot_execution, save_figure
+
+        what = session.settings
+        fig = plot_execution(
+            list(session.runs),
+            plan.scenario.obstacles,
+            title=f"{what.controller} vs open loop ({what.simulator})",
+        )
+        written.append(save_figure(fig, out / "execution.png"))
     return written

@@ -25,15 +25,19 @@ from .controllers import (
 from .execute import EXECUTION_CSV_COLUMNS, Execution, execute, write_execution
 from .metrics import ExecutionMetrics, execution_metrics
 from .reference import Reference, ScaledTimeLaw, wrap_angle
+from .session import SIMULATOR_NAMES, ExecutionSession, ExecutionSettings, execute_reference
 from .verdict import STATUSES, GoalTolerance, Verdict, judge
 
 __all__ = [
     "CONTROLLER_NAMES",
     "EXECUTION_CSV_COLUMNS",
+    "SIMULATOR_NAMES",
     "STATUSES",
     "Controller",
     "Execution",
     "ExecutionMetrics",
+    "ExecutionSession",
+    "ExecutionSettings",
     "FlatnessController",
     "FlatnessGains",
     "GoalTolerance",
@@ -49,6 +53,7 @@ __all__ = [
     "Verdict",
     "body_coordinates",
     "execute",
+    "execute_reference",
     "execution_metrics",
     "judge",
     "make_controller",

@@ -16,7 +16,14 @@ import pytest
 SRC = Path(__file__).resolve().parents[1] / "src"
 
 #: Modules at the edge: they may import anything, and nothing outside them imports them.
-EDGE = ("flatpush.cli", "flatpush.io", "flatpush.viewer", "flatpush.figures", "flatpush.plotting")
+EDGE = (
+    "flatpush.cli",
+    "flatpush.io",
+    "flatpush.viewer",
+    "flatpush.figures",
+    "flatpush.plotting",
+    "flatpush.batch",
+)
 
 
 def _modules() -> dict[str, Path]:

@@ -17,6 +17,7 @@ from ._version import __version__
 from .errors import FlatpushError, InfeasibleError, InvalidInputError, SolverError
 
 if TYPE_CHECKING:
+    from .batch import batch
     from .flatness import (
         INPUT_NAMES,
         STATE_NAMES,
@@ -58,6 +59,7 @@ _LAZY = {
     "TimeLaw": ".timing",
     "Trajectory": ".trajectory",
     "TrigonometricPath": ".paths",
+    "batch": ".batch",
     "beta_from_points": ".pressure",
     "beta_from_pressure": ".pressure",
     "beta_limit_surface": ".geometry",
@@ -104,6 +106,7 @@ __all__ = [
     "Trajectory",
     "TrigonometricPath",
     "__version__",
+    "batch",
     "beta_from_points",
     "beta_from_pressure",
     "beta_limit_surface",

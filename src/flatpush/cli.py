@@ -8,7 +8,8 @@ command is one more pair and one more entry.
 Exit codes: 0 on success, 2 for invalid input (including usage errors; the message is
 printed as ``error: <message>`` on stderr, without a traceback, and nothing is written),
 3 when no feasible plan exists (the message says which step failed and why), 1 for any
-other flatpush error or a file that cannot be written.
+other flatpush error or a file that cannot be written; ``batch`` returns 0 once the batch
+ran (each input's outcome is in its row) and 130 when interrupted.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ if TYPE_CHECKING:
 __all__ = [
     "COMMANDS",
     "build_parser",
+    "cmd_batch",
     "cmd_demo",
     "cmd_execute",
     "cmd_figures",
@@ -45,6 +47,8 @@ EXIT_FAILURE = 1
 EXIT_INVALID_INPUT = 2
 #: ``flatpush execute``: the run did not reach the goal within tolerance.
 EXIT_NOT_REACHED = 4
+#: Interrupted by Ctrl-C (128 + SIGINT, as a shell reports it).
+EXIT_INTERRUPTED = 130
 
 
 class _Parser(argparse.ArgumentParser):
@@ -480,6 +484,103 @@ def _add_view(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     parser.set_defaults(func=cmd_view)
 
 
+def cmd_batch(args: argparse.Namespace) -> int:
+    """Plan (and execute) many scenarios on Dask's workers; write their folders and the table."""
+    from .batch import BatchInterrupted, require_extra, run_batch
+
+    try:
+        require_extra()
+    except ImportError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_INVALID_INPUT
+    if args.sim is not None and not args.execute:
+        raise InvalidInputError("--sim: only applies with --execute")
+    if args.workers is not None and args.workers < 1:
+        raise InvalidInputError(f"--workers: expected an integer >= 1, got {args.workers}")
+    if args.workers is not None and args.scheduler is not None:
+        raise InvalidInputError(
+            "--workers: only applies without --scheduler (the cluster has its own workers)"
+        )
+    try:
+        report = run_batch(
+            args.inputs,
+            args.output,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            execute=args.execute,
+            sim=args.sim or "model",
+            refine=args.refine,
+            plots=args.plots,
+        )
+    except (BatchInterrupted, KeyboardInterrupt) as exc:
+        done = (
+            f"{exc.done} of {exc.total} inputs done and kept; " if isinstance(exc, BatchInterrupted) else ""
+        )
+        print(f"interrupted: {done}run the same command again to resume", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    print(report.summary())
+    for name in ("results.parquet", "results.csv"):
+        print(f"wrote {report.output / name}")
+    return EXIT_OK
+
+
+def _add_batch(subparsers: argparse._SubParsersAction[_Parser]) -> None:
+    parser = subparsers.add_parser(
+        "batch",
+        help="plan many scenarios in parallel, locally or on a Dask cluster, resumably",
+        description="Plan every input on Dask's workers (a local cluster of one worker process per core "
+        "by default) and write, under DIR, one folder per input with the files of 'flatpush plan' "
+        "(and of 'flatpush execute' with --execute) and the table DIR/results.parquet and "
+        "DIR/results.csv, one row per input. Running it again skips the inputs already done with the "
+        "same options. Exit codes: 0 the batch ran (each input's outcome is in its row), 2 invalid "
+        "input (nothing written), 130 interrupted (a rerun resumes). Needs the 'batch' extra.",
+    )
+    parser.add_argument(
+        "inputs",
+        metavar="INPUTS",
+        nargs="+",
+        help="scenario files, folders of them (*.yaml, *.yml, *.json), or random:N_OBSTACLES:SEED_FROM-SEED_TO "
+        "(random fields, seeds inclusive; random:N_OBSTACLES:SEED for one)",
+    )
+    parser.add_argument("-o", "--output", metavar="DIR", required=True, help="output directory")
+    parser.add_argument(
+        "--workers",
+        metavar="N",
+        type=int,
+        default=None,
+        help="worker processes of the local cluster, one thread each (default: one per core)",
+    )
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        default=None,
+        help="address of a running Dask scheduler (e.g. tcp://host:8786) whose workers run the tasks; "
+        "DIR must be a folder they can all write",
+    )
+    parser.add_argument(
+        "--execute",
+        action="store_true",
+        help="also execute each plan as 'flatpush execute' does (hybrid controller against open loop)",
+    )
+    parser.add_argument(
+        "--sim",
+        choices=("model", "mujoco"),
+        default=None,
+        help="simulator of the executions, with --execute (default: model)",
+    )
+    parser.add_argument(
+        "--refine",
+        action="store_true",
+        help="optimise path and timing jointly after the two-step plan (slower; kept only if faster)",
+    )
+    parser.add_argument(
+        "--plots",
+        action="store_true",
+        help="also write the PNG plots of each input (off by default, for throughput)",
+    )
+    parser.set_defaults(func=cmd_batch)
+
+
 #: Registrars of the subcommands, in the order ``--help`` lists them.
 COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
     _add_plan,
@@ -487,6 +588,7 @@ COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
     _add_figures,
     _add_execute,
     _add_view,
+    _add_batch,
 ]
 
 

@@ -118,10 +118,10 @@ class BatchReport:
     def summary(self) -> str:
         """Counts per status, the wall time and the throughput, in two or three lines."""
         statuses = ", ".join(f"{k} {v}" for k, v in self.counts().items())
-        rate = self.ran / self.wall_s if self.wall_s > 0 else float("nan")
+        speed = f", {self.ran / self.wall_s:.3g} inputs/s" if self.ran and self.wall_s > 0 else ""
         lines = [
             f"{len(self.rows)} inputs: {self.ran} run, {self.skipped} done before; {statuses}",
-            f"wall {self.wall_s:.1f} s, {rate:.3g} inputs/s",
+            f"wall {self.wall_s:.1f} s{speed}",
         ]
         if self.execute:
             executed = Counter(row.exec_status for row in self.rows if row.exec_status is not None)

@@ -30,6 +30,7 @@ from bench.peers.check import check_plan
 
 import flatpush
 from flatpush.batch import COLUMNS, EXECUTION_COLUMNS, EXTRA_MESSAGE, BatchRow, resolve_inputs, run_batch
+from flatpush.batch.runner import local_cluster
 from flatpush.cli import main
 from flatpush.planning.result import Plan
 from flatpush.planning.scenario import load_scenario
@@ -89,11 +90,9 @@ def _files(folder: Path) -> dict[str, int]:
 @pytest.fixture(scope="module")
 def client() -> Iterator[Any]:
     """A local cluster of two worker processes, one thread each, on the loopback interface."""
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import Client
 
-    cluster = LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
-    )
+    cluster = local_cluster(2)
     with Client(cluster) as connected:
         yield connected
     cluster.close()

@@ -33,7 +33,7 @@ from .task import remove_leftovers, run_task
 
 if TYPE_CHECKING:
     import pyarrow as pa
-    from distributed import Client
+    from distributed import Client, LocalCluster
     from distributed.deploy import Cluster
 
 __all__ = [
@@ -42,6 +42,7 @@ __all__ = [
     "BatchInterrupted",
     "BatchReport",
     "batch",
+    "local_cluster",
     "require_extra",
     "run_batch",
 ]
@@ -154,11 +155,34 @@ def _sigint_ignored() -> Iterator[None]:
         signal.signal(signal.SIGINT, previous)
 
 
+def local_cluster(workers: int | None = None) -> LocalCluster:
+    """The local cluster of a batch: ``workers`` processes (default: one per core), one
+    thread each, on the loopback interface, without a dashboard.
+
+    Dask starts its workers with ``MALLOC_TRIM_THRESHOLD_`` set, so that glibc returns freed
+    memory to the system at once; the planner's many small allocations then run about 1.5x
+    slower, and its tasks hold little memory, so the batch's workers start without it.
+    """
+    import dask
+    from dask.distributed import LocalCluster
+
+    environ = dict(dask.config.get("distributed.nanny.pre-spawn-environ", default={}))
+    environ.pop("MALLOC_TRIM_THRESHOLD_", None)
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+        return LocalCluster(
+            n_workers=workers or _cores(),
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+        )
+
+
 @contextlib.contextmanager
 def _client(workers: int | None, scheduler: str | Client | Cluster | None) -> Iterator[Client]:
     """A client of the given scheduler, or of a local cluster of ``workers`` processes; what
     this opens it closes."""
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import Client
 
     from .plugin import IgnoreInterrupts
 
@@ -170,13 +194,7 @@ def _client(workers: int | None, scheduler: str | Client | Cluster | None) -> It
             yield client
         return
     with _sigint_ignored():
-        cluster = LocalCluster(
-            n_workers=workers or _cores(),
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-        )
+        cluster = local_cluster(workers)
     try:
         with Client(cluster) as client:
             client.register_plugin(IgnoreInterrupts())

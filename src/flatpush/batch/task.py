@@ -13,8 +13,8 @@ import contextlib
 import json
 import os
 import shutil
-import tempfile
 import time
+import uuid
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -94,10 +94,18 @@ def _outcome(item: BatchInput, options: BatchOptions, folder: Path) -> BatchRow:
     )
 
 
+def _fresh_folder(parent: Path, prefix: str, name: str) -> Path:
+    """A new folder ``parent/<prefix><name>-<random>``, with the permissions of any folder
+    made here (the umask's), since it becomes the input's folder."""
+    folder = parent / f"{prefix}{name}-{uuid.uuid4().hex}"
+    folder.mkdir()
+    return folder
+
+
 def _move_into_place(folder: Path, target: Path) -> None:
     """Rename ``folder`` to ``target``, replacing an older ``target``: a folder cannot be
     renamed onto a non-empty one, so the older one moves aside first and is removed after."""
-    aside = Path(tempfile.mkdtemp(prefix=f"{LEFTOVER_PREFIXES[1]}{target.name}-", dir=target.parent))
+    aside = _fresh_folder(target.parent, LEFTOVER_PREFIXES[1], target.name)
     try:
         for attempt in range(3):
             with contextlib.suppress(FileNotFoundError):
@@ -132,7 +140,7 @@ def run_task(item: BatchInput, options: BatchOptions, root: str, digest: str) ->
     """
     t0 = time.perf_counter()
     base = Path(root)
-    folder = Path(tempfile.mkdtemp(prefix=f"{LEFTOVER_PREFIXES[0]}{item.name}-", dir=base))
+    folder = _fresh_folder(base, LEFTOVER_PREFIXES[0], item.name)
     try:
         row = replace(_outcome(item, options, folder), wall_s=time.perf_counter() - t0)
         with open(folder / RECORD_FILE, "w", encoding="utf-8") as fh:

@@ -21,6 +21,7 @@ nav:
   - Scenario format: scenario.md
   - How the planner works: planner.md
   - Execution and physics checks: execution.md
+  - Many scenarios (batch): batch.md
   - Corrections to the paper: corrections.md
   - Benchmarks: benchmarks.md
   - API reference: api.md

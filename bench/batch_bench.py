@@ -3,9 +3,9 @@
 Run from the repository's root: ``.venv/bin/python -m bench.batch_bench [--fields 100]
 [--obstacles 16] [--workers 2]``. On the random fields ``random:OBSTACLES:0-(FIELDS-1)``:
 
-1. **Serial**: every input's task (:func:`flatpush.batch.task.run_task`: plan, write its
+1. **Serial**: every input's task (:func:`flatpush.batching.task.run_task`: plan, write its
    files, no plots) in this one process, without Dask, after the planner's imports.
-2. **Batch, warm**: :func:`flatpush.batch.run_batch` on a local cluster of ``--workers``
+2. **Batch, warm**: :func:`flatpush.batching.run_batch` on a local cluster of ``--workers``
    processes that is already up, each worker's imports done: the throughput.
 3. **Batch, cold**: :func:`flatpush.batch` as the command line runs it, its own cluster's
    start included.
@@ -62,9 +62,9 @@ def _warm_up() -> bool:
 
 def _serial(spec: str, folder: Path) -> dict[str, Any]:
     """Every input's task in this process, one after the other."""
-    from flatpush.batch.inputs import resolve_inputs
-    from flatpush.batch.options import BatchOptions
-    from flatpush.batch.task import run_task
+    from flatpush.batching.inputs import resolve_inputs
+    from flatpush.batching.options import BatchOptions
+    from flatpush.batching.task import run_task
 
     _warm_up()
     folder.mkdir(parents=True)
@@ -83,8 +83,8 @@ def _warm(spec: str, folder: Path, workers: int) -> dict[str, Any]:
     """The batch on a cluster that is up, each worker's imports done."""
     from dask.distributed import Client
 
-    from flatpush.batch import run_batch
-    from flatpush.batch.runner import local_cluster
+    from flatpush.batching import run_batch
+    from flatpush.batching.runner import local_cluster
 
     cluster = local_cluster(workers)
     try:
@@ -173,7 +173,7 @@ def _seeds(text: str) -> range:
 
 def sweep(seeds: range, workers: int, results: Path, folder: Path) -> list[str]:
     """The varied scenarios of ``seeds``, written as files, batched as a folder."""
-    from flatpush.batch import run_batch
+    from flatpush.batching import run_batch
 
     scenarios = folder / "scenarios"
     scenarios.mkdir(parents=True, exist_ok=True)

@@ -29,8 +29,9 @@ import yaml
 from bench.peers.check import check_plan
 
 import flatpush
-from flatpush.batch import COLUMNS, EXECUTION_COLUMNS, EXTRA_MESSAGE, BatchRow, resolve_inputs, run_batch
-from flatpush.batch.runner import local_cluster
+import flatpush.batching.inputs
+from flatpush.batching import COLUMNS, EXECUTION_COLUMNS, EXTRA_MESSAGE, BatchRow, resolve_inputs, run_batch
+from flatpush.batching.runner import local_cluster
 from flatpush.cli import main
 from flatpush.planning.result import Plan
 from flatpush.planning.scenario import load_scenario
@@ -221,7 +222,7 @@ def test_a_changed_input_or_version_runs_again(tmp_path: Path, monkeypatch: pyte
     assert run_batch([bad], tmp_path / "out", progress=False).ran == 0
     bad.write_text("slider: 2\n", encoding="utf-8")
     assert run_batch([bad], tmp_path / "out", progress=False).ran == 1
-    monkeypatch.setattr(sys.modules["flatpush.batch.inputs"], "__version__", "0.0.0-other")
+    monkeypatch.setattr(flatpush.batching.inputs, "__version__", "0.0.0-other")
     assert run_batch([bad], tmp_path / "out", progress=False).ran == 1
 
 

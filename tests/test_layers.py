@@ -22,7 +22,7 @@ EDGE = (
     "flatpush.viewer",
     "flatpush.figures",
     "flatpush.plotting",
-    "flatpush.batch",
+    "flatpush.batching",
 )
 
 

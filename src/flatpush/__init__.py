@@ -17,7 +17,7 @@ from ._version import __version__
 from .errors import FlatpushError, InfeasibleError, InvalidInputError, SolverError
 
 if TYPE_CHECKING:
-    from .batch import batch
+    from .batching import batch
     from .flatness import (
         INPUT_NAMES,
         STATE_NAMES,
@@ -59,7 +59,7 @@ _LAZY = {
     "TimeLaw": ".timing",
     "Trajectory": ".trajectory",
     "TrigonometricPath": ".paths",
-    "batch": ".batch",
+    "batch": ".batching",
     "beta_from_points": ".pressure",
     "beta_from_pressure": ".pressure",
     "beta_limit_surface": ".geometry",

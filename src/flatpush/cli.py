@@ -486,7 +486,7 @@ def _add_view(subparsers: argparse._SubParsersAction[_Parser]) -> None:
 
 def cmd_batch(args: argparse.Namespace) -> int:
     """Plan (and execute) many scenarios on Dask's workers; write their folders and the table."""
-    from .batch import BatchInterrupted, require_extra, run_batch
+    from .batching import BatchInterrupted, require_extra, run_batch
 
     try:
         require_extra()

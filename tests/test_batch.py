@@ -290,9 +290,9 @@ def test_ctrl_c_exits_130_and_the_next_run_resumes(client: Any, tmp_path: Path) 
 # --- execution --------------------------------------------------------------------------------------
 
 
-def test_execute_adds_the_execution_files_and_columns(client: Any, tmp_path: Path) -> None:
+def test_execute_and_plots_add_their_files_and_columns(client: Any, tmp_path: Path) -> None:
     inputs = ["random:2:0", str(EXAMPLES / "goal-in-obstacle.yaml")]
-    report = run_batch(inputs, tmp_path / "out", scheduler=client, execute=True, progress=False)
+    report = run_batch(inputs, tmp_path / "out", scheduler=client, execute=True, plots=True, progress=False)
     table = pq.read_table(tmp_path / "out" / "results.parquet")
     assert tuple(table.column_names) == COLUMNS + EXECUTION_COLUMNS
     done, infeasible = report.rows
@@ -301,9 +301,9 @@ def test_execute_adds_the_execution_files_and_columns(client: Any, tmp_path: Pat
     assert done.exec_final_position_error == doc["final_position_error"]
     assert done.exec_final_heading_error == doc["final_heading_error"]
     assert done.exec_duration == doc["duration"]
-    assert {"execution.csv", "execution.json", "plan.json", "trajectory.csv"} <= {
-        p.name for p in (tmp_path / "out" / done.output_dir).iterdir()
-    }
+    written = sorted(p.name for p in (tmp_path / "out" / done.output_dir).iterdir())
+    plan_files = ["plan.json", "plan.png", "profiles.png", "trajectory.csv"]
+    assert written == sorted(["batch.json", "execution.csv", "execution.json", "execution.png", *plan_files])
     assert infeasible.exit_code == 3 and infeasible.exec_status is None
 
 

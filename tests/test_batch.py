@@ -229,6 +229,22 @@ def test_a_changed_input_or_version_runs_again(tmp_path: Path, monkeypatch: pyte
 # --- nothing lost ---------------------------------------------------------------------------------
 
 
+def test_a_folder_moves_into_place_whole(tmp_path: Path) -> None:
+    """The task's folder replaces the older one; a task whose folder is gone leaves the
+    older one as it was."""
+    from flatpush.batching.task import _move_into_place
+
+    for text in ("old", "new"):
+        folder = tmp_path / f".tmp-{text}"
+        folder.mkdir()
+        (folder / "plan.json").write_text(text, encoding="utf-8")
+        _move_into_place(folder, tmp_path / "a")
+    with pytest.raises(FileNotFoundError):
+        _move_into_place(tmp_path / ".tmp-gone", tmp_path / "a")
+    assert [p.name for p in tmp_path.iterdir()] == ["a"]
+    assert (tmp_path / "a" / "plan.json").read_text(encoding="utf-8") == "new"
+
+
 def test_a_worker_killed_mid_run_loses_nothing(client: Any, tmp_path: Path) -> None:
     """At the first finished input, the worker busy with another is killed (SIGKILL): its
     task runs again elsewhere, and the table still has every input exactly once."""

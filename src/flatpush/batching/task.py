@@ -105,18 +105,20 @@ def _fresh_folder(parent: Path, prefix: str, name: str) -> Path:
 def _move_into_place(folder: Path, target: Path) -> None:
     """Rename ``folder`` to ``target``, replacing an older ``target``: a folder cannot be
     renamed onto a non-empty one, so the older one moves aside first and is removed after."""
+    if not folder.is_dir():  # gone (removed as a leftover): keep whatever ``target`` holds
+        raise FileNotFoundError(f"{folder}: the task's folder is gone")
     aside = _fresh_folder(target.parent, LEFTOVER_PREFIXES[1], target.name)
     try:
         for attempt in range(3):
-            with contextlib.suppress(FileNotFoundError):
-                os.replace(target, aside / str(attempt))
             try:
                 os.replace(folder, target)
                 return
             except OSError:
                 if not target.exists():
                     raise
-                # another attempt of the same input put its folder there meanwhile: go round
+            # an older folder, or another attempt's of the same input: move it aside, go round
+            with contextlib.suppress(FileNotFoundError):
+                os.replace(target, aside / str(attempt))
         raise OSError(f"{target}: cannot replace the folder, other tasks keep writing it")
     finally:
         shutil.rmtree(aside, ignore_errors=True)

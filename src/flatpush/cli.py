@@ -533,7 +533,8 @@ def _add_batch(subparsers: argparse._SubParsersAction[_Parser]) -> None:
         "(and of 'flatpush execute' with --execute) and the table DIR/results.parquet and "
         "DIR/results.csv, one row per input. Running it again skips the inputs already done with the "
         "same options. Exit codes: 0 the batch ran (each input's outcome is in its row), 2 invalid "
-        "input (nothing written), 130 interrupted (a rerun resumes). Needs the 'batch' extra.",
+        "input (nothing written), 1 no scheduler reached or DIR not writable, 130 interrupted (a "
+        "rerun resumes). Needs the 'batch' extra.",
     )
     parser.add_argument(
         "inputs",

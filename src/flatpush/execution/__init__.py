@@ -27,6 +27,7 @@ from .metrics import ExecutionMetrics, execution_metrics
 from .mpc import MPCController, MPCSettings
 from .reference import Reference, ScaledTimeLaw, wrap_angle
 from .registry import CONTROLLER_NAMES, DEFAULT_CONTROLLER, make_controller
+from .session import SIMULATOR_NAMES, ExecutionSession, ExecutionSettings, execute_reference
 from .setup import DEFAULT_MARGINS, execution_scenario, quasi_static_speed
 from .verdict import STATUSES, GoalTolerance, Verdict, judge
 
@@ -35,11 +36,14 @@ __all__ = [
     "DEFAULT_CONTROLLER",
     "DEFAULT_MARGINS",
     "EXECUTION_CSV_COLUMNS",
+    "SIMULATOR_NAMES",
     "STATUSES",
     "BetaEstimator",
     "Controller",
     "Execution",
     "ExecutionMetrics",
+    "ExecutionSession",
+    "ExecutionSettings",
     "FlatnessController",
     "FlatnessGains",
     "GoalTolerance",
@@ -57,6 +61,7 @@ __all__ = [
     "Verdict",
     "body_coordinates",
     "execute",
+    "execute_reference",
     "execution_metrics",
     "execution_scenario",
     "judge",

@@ -18,8 +18,9 @@ class BatchOptions:
     Attributes
     ----------
     execute : bool
-        Also execute each plan as ``flatpush execute`` does (hybrid controller against open
-        loop, its default settings) and write the execution's files.
+        Also execute each input as ``flatpush execute`` does (planned with the execution
+        margins, the default controller against open loop, its default settings) and write
+        the execution's files.
     sim : str
         The simulator of the executions, ``'model'`` or ``'mujoco'``.
     refine : bool

@@ -49,7 +49,7 @@ class BetaEstimator:
     --------
     >>> est = BetaEstimator(0.5, 0.5, 1.0)
     >>> for k in range(200):  # a slider turning as if beta were 0.6
-    ...     est.update(0.02 * k, [0.0, 0.01 * k, 0.01 * k * 0.25 / 0.36], 0.25, True)
+    ...     _ = est.update(0.02 * k, [0.0, 0.01 * k, 0.01 * k * 0.25 / 0.36], 0.25, True)
     >>> round(est.beta, 2)
     0.6
     """

@@ -113,9 +113,11 @@ def plan_transit(
     Examples
     --------
     >>> m = SliderPusher(1.0, 1.0, 0.2)
-    >>> tr = plan_transit(m, [0.0, 0.0, 0.0], [0.0, 1.0], 0.0)
-    >>> tr.waypoints[-1].round(3).tolist(), tr.contact.round(3).tolist()
-    [[0.0, -0.8], [0.0, -0.7]]
+    >>> tr = plan_transit(m, [0.0, 0.0, 0.0], [0.0, 1.0], 0.0)  # from behind the slider
+    >>> tr.waypoints.round(3).tolist()  # round a corner, to the approach point
+    [[0.0, 1.0], [0.8, 0.8], [0.8, -0.8], [0.0, -0.8]]
+    >>> tr.contact.round(3).tolist()
+    [0.0, -0.7]
     >>> round(tr.heading, 6)
     0.0
     """

@@ -9,6 +9,7 @@ import pytest
 import shapely
 
 from flatpush import SliderPusher
+from flatpush.errors import InvalidInputError
 from flatpush.execution import (
     BetaEstimator,
     Measurement,
@@ -189,8 +190,10 @@ def test_mpc_recovers_a_lost_contact() -> None:
 
 
 def test_settings_and_setup() -> None:
-    with pytest.raises(Exception, match="steps"):
+    with pytest.raises(InvalidInputError, match="steps"):
         MPCSettings(steps=1)
+    with pytest.raises(InvalidInputError, match="smoothness: expected a finite number >= 0"):
+        MPCSettings(smoothness=-1.0)
     assert quasi_static_speed(1.0) == pytest.approx(0.26)
     sc = default_scenario()
     assert execution_scenario(sc).margins == DEFAULT_MARGINS

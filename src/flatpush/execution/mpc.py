@@ -45,7 +45,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import expm
 
-from .._validate import check_fraction, check_int, check_positive
+from .._validate import check_fraction, check_int, check_nonnegative, check_positive
 from ..errors import InvalidInputError
 from ..model import dk_rates
 from ..planning.options import PlannerOptions
@@ -143,8 +143,7 @@ class MPCSettings:
         ):
             object.__setattr__(self, name, check_positive(name, getattr(self, name)))
         object.__setattr__(self, "contact_share", check_fraction("contact_share", self.contact_share))
-        if not self.smoothness >= 0.0:
-            raise ValueError(f"smoothness: expected a number >= 0, got {self.smoothness!r}")
+        object.__setattr__(self, "smoothness", check_nonnegative("smoothness", self.smoothness))
 
 
 @cache

@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 from scipy.sparse import csr_array
 from scipy.sparse.csgraph import dijkstra
 
+from ..geometry import slider_outline
 from ..limits import Limits
 from ..model import SliderPusher, wrap_angle
 
@@ -33,10 +34,7 @@ __all__ = ["Transit", "TransitFollower", "plan_transit", "slider_polygon"]
 def slider_polygon(model: SliderPusher, slider_pose: npt.ArrayLike) -> shapely.Polygon:
     """The slider's rectangle in the world at ``(x_s, y_s, theta_s)``."""
     x, y, theta = (float(v) for v in np.asarray(slider_pose, dtype=np.float64)[:3])
-    a2, b2 = 0.5 * model.width, 0.5 * model.length
-    corners = np.array([[-a2, -b2], [a2, -b2], [a2, b2], [-a2, b2]])
-    rot = np.array([[math.cos(theta), -math.sin(theta)], [math.sin(theta), math.cos(theta)]])
-    return shapely.Polygon(corners @ rot.T + [x, y])
+    return shapely.Polygon(slider_outline(x, y, theta, model.width, model.length))
 
 
 def _to_world(slider_pose: NDArray[np.float64], body: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -43,7 +43,11 @@ class BetaEstimator:
     memory : float
         Travel over which old measurements fade by ``1/e``, in slider lengths.
     bounds : (float, float)
-        The estimate stays within these factors of the prior.
+        The estimate stays within these factors of the prior: a trust region. Above, a
+        slider whose support lies towards its rim has a larger beta, up to its
+        half-diagonal (1.7 times a uniform square's). Below, the fit of one constant beta to a slider whose response
+        changes with the offset is biased towards small values (wide sliders in MuJoCo
+        show it); the estimate undercuts the plan's by 15 % at most.
 
     Examples
     --------
@@ -59,7 +63,7 @@ class BetaEstimator:
     length: float = 1.0
     prior_travel: float = 0.05
     memory: float = 3.0
-    bounds: tuple[float, float] = (0.6, 1.7)
+    bounds: tuple[float, float] = (0.85, 1.7)
     _prior_k: float = field(init=False)
     _num: float = field(init=False, default=0.0)
     _den: float = field(init=False, default=0.0)

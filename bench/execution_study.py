@@ -21,7 +21,8 @@ Example 1), for 20 seeds; the same seed gives every controller the same noise. C
 Configurations (controller, plan, time scale): the default of ``flatpush execute``, the
 receding-horizon controller ``mpc`` on the plan made for execution (the default margins of
 :mod:`flatpush.execution.setup`: 45 % of ``|c| <= a/2`` and 20 % of every limit kept
-free) as planned; every controller on that margined plan; and the four older controllers
+free) as planned; the flat-output spline MPC ``flat_mpc`` and every other controller on
+that margined plan; and the four older controllers
 on the time-optimal plan without margins, as planned (time scale 1) and 20 % slower (time
 scale 0.8, the same path with every input scaled by 0.8). Every run is judged as
 ``flatpush execute`` judges it (:func:`flatpush.execution.judge`: reached within 5 % of
@@ -64,6 +65,7 @@ CONTROLLERS = ("mpc", "open_loop", "tvlqr", "flatness", "hybrid")
 #: (controller, plan, time scale): plan "margined" is made for execution, "plain" is not
 CONFIGS: tuple[tuple[str, str, float], ...] = (
     ("mpc", "margined", 1.0),
+    ("flat_mpc", "margined", 1.0),
     *((c, "margined", 1.0) for c in CONTROLLERS[1:]),
     *((c, "plain", s) for c in CONTROLLERS[1:] for s in (1.0, 0.8)),
 )
@@ -265,15 +267,17 @@ def tables(data: dict[str, Any]) -> str:
             f"| {dev[0]:.3g} | {dev[1]:.3g} | {_fails(rows)}/{len(rows)} | {_touching(rows)}/{len(rows)} "
             f"| {_duration(rows, scale):.2f} |"
         )
-    mpc = [r for k, v in runs.items() if "|mpc@" in k for r in v]
-    if mpc:
-        med = np.median([r["solve_median"] for r in mpc])
-        p95 = np.percentile([r["solve_p95"] for r in mpc], 50)
-        top = max(r["solve_max"] for r in mpc)
+    for name in ("mpc", "flat_mpc"):
+        solved = [r for k, v in runs.items() if f"|{name}@" in k for r in v]
+        if not solved:
+            continue
+        med = np.median([r["solve_median"] for r in solved])
+        p95 = np.percentile([r["solve_p95"] for r in solved], 50)
+        top = max(r["solve_max"] for r in solved)
         out += [
             "",
-            f"mpc solve times [ms] (one QP per control period, its set-up included): median of the runs' "
-            f"medians {1e3 * med:.2f}, median of their 95th percentiles {1e3 * p95:.2f}, largest "
+            f"{name} solve times [ms] (one QP per control period, its set-up included): median of the "
+            f"runs' medians {1e3 * med:.2f}, median of their 95th percentiles {1e3 * p95:.2f}, largest "
             f"{1e3 * top:.1f} (several runs shared the machine's two cores).",
         ]
     out.append("")
@@ -323,6 +327,7 @@ def figure(data: dict[str, Any], path: Path) -> Path:
     axes = fig.subplots(len(scenarios), len(METRICS), squeeze=False)
     colors = {
         "mpc": "tab:purple",
+        "flat_mpc": "tab:brown",
         "open_loop": "tab:red",
         "tvlqr": "tab:orange",
         "flatness": "tab:blue",

@@ -202,11 +202,11 @@ def test_input_limits_saturate_and_count() -> None:
 
 
 def test_make_controller_lists_the_names() -> None:
-    assert set(CONTROLLER_NAMES) == {"mpc", "open_loop", "flatness", "tvlqr", "hybrid"}
+    assert set(CONTROLLER_NAMES) == {"mpc", "open_loop", "flatness", "tvlqr", "hybrid", "flat_mpc"}
     assert make_controller("tvlqr").name == "tvlqr"
     with pytest.raises(
         InvalidInputError,
-        match="controller: expected one of mpc, open_loop, flatness, tvlqr, hybrid, got 'pid'",
+        match="controller: expected one of mpc, open_loop, flatness, tvlqr, hybrid, flat_mpc, got 'pid'",
     ):
         make_controller("pid")
     with pytest.raises(InvalidInputError, match=r"step_fraction: expected a number in \(0, 1\]"):
@@ -402,7 +402,8 @@ def test_execute_validation(ellipse_ref: Reference) -> None:
     with pytest.raises(InvalidInputError, match="seed: expected an integer >= 0"):
         execute(ellipse_ref, "open_loop", seed=-1)
     with pytest.raises(
-        InvalidInputError, match="controller: expected one of mpc, open_loop, flatness, tvlqr, hybrid"
+        InvalidInputError,
+        match="controller: expected one of mpc, open_loop, flatness, tvlqr, hybrid, flat_mpc",
     ):
         execute(ellipse_ref, "pid")
     with pytest.raises(InvalidInputError, match="reference: expected a Reference"):
@@ -447,7 +448,7 @@ def test_cli_execute_from_a_saved_plan(default_plan: Plan, tmp_path, capsys) -> 
     [
         (
             ["--controller", "pid"],
-            "--controller: expected one of mpc, open_loop, flatness, tvlqr, hybrid, got 'pid'",
+            "--controller: expected one of mpc, open_loop, flatness, tvlqr, hybrid, flat_mpc, got 'pid'",
         ),
         (["--noise", "-1"], "--noise: expected a number >= 0"),
         (["--rate", "0"], "--rate: expected a number > 0"),

@@ -41,7 +41,7 @@ STATE_NAMES = ("x_s", "y_s", "theta_s", "c", "x_p", "y_p", "theta_p")
 INPUT_NAMES = ("v_t", "v_n", "v_p", "omega_p")
 
 
-def input_expressions(derivs: Any, beta: float, alpha: float, ops: ModuleType | Any = np) -> dict[str, Any]:
+def input_expressions(derivs: Any, beta: Any, alpha: float, ops: ModuleType | Any = np) -> dict[str, Any]:
     """The inputs and the contact offset as functions of zeta's derivatives, for any backend.
 
     Parameters
@@ -93,7 +93,7 @@ def input_expressions(derivs: Any, beta: float, alpha: float, ops: ModuleType | 
     }
 
 
-def flat_expressions(derivs: Any, beta: float, alpha: float, ops: ModuleType | Any = np) -> dict[str, Any]:
+def flat_expressions(derivs: Any, beta: Any, alpha: float, ops: ModuleType | Any = np) -> dict[str, Any]:
     """States and inputs as functions of zeta and its derivatives, for any backend.
 
     Parameters
@@ -103,7 +103,7 @@ def flat_expressions(derivs: Any, beta: float, alpha: float, ops: ModuleType | A
         0 to 4 with respect to time (or to the path coordinate, for unit-rate inputs), each
         component an array or a CasADi symbol.
     beta, alpha : float
-        The model's geometric factor and ``b/2 + r`` [m].
+        The model's geometric factor and ``b/2 + r`` [m]; beta may be a CasADi symbol.
     ops : module
         Provides ``sqrt``, ``arctan2`` or ``atan2``, ``sin`` and ``cos`` (numpy or casadi).
 

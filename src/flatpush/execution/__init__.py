@@ -23,6 +23,7 @@ from .controllers import (
     TVLQRController,
 )
 from .execute import EXECUTION_CSV_COLUMNS, Execution, execute, write_execution
+from .flat_mpc import FlatMPCController
 from .metrics import ExecutionMetrics, execution_metrics
 from .mpc import MPCController, MPCSettings
 from .reference import Reference, ScaledTimeLaw, wrap_angle
@@ -44,6 +45,7 @@ __all__ = [
     "ExecutionMetrics",
     "ExecutionSession",
     "ExecutionSettings",
+    "FlatMPCController",
     "FlatnessController",
     "FlatnessGains",
     "GoalTolerance",

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from ..errors import InvalidInputError
 from .controllers import Controller, FlatnessController, HybridController, OpenLoop, TVLQRController
+from .flat_mpc import FlatMPCController
 from .mpc import MPCController
 
 __all__ = ["CONTROLLER_NAMES", "DEFAULT_CONTROLLER", "make_controller"]
@@ -14,6 +15,7 @@ _CONTROLLERS: dict[str, type[Controller]] = {
     FlatnessController.name: FlatnessController,
     TVLQRController.name: TVLQRController,
     HybridController.name: HybridController,
+    FlatMPCController.name: FlatMPCController,
 }
 
 #: Names accepted by :func:`make_controller` (and ``flatpush execute --controller``).
@@ -38,7 +40,7 @@ def make_controller(name: str) -> Controller:
     >>> make_controller("pid")
     Traceback (most recent call last):
     ...
-    flatpush.errors.InvalidInputError: controller: expected one of mpc, open_loop, flatness, tvlqr, hybrid, got 'pid'
+    flatpush.errors.InvalidInputError: controller: expected one of mpc, open_loop, flatness, tvlqr, hybrid, flat_mpc, got 'pid'
     """
     if name not in _CONTROLLERS:
         raise InvalidInputError(f"controller: expected one of {', '.join(CONTROLLER_NAMES)}, got {name!r}")

@@ -35,7 +35,7 @@ Progress, recovery and the beta estimate are those of
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cache
 from typing import Any, ClassVar
 
@@ -48,7 +48,7 @@ from scipy.interpolate import BSpline
 from .._validate import check_int
 from ..flatness import flat_expressions
 from ..paths import clamped_uniform_knots
-from .mpc import MPCController
+from .mpc import MPCController, MPCSettings
 from .reference import wrap_angle
 
 __all__ = ["FlatMPCController"]
@@ -89,6 +89,12 @@ class _SplineHorizon:
     clearance: NDArray[np.float64]  # (N + 1,) the plan's clearance [m]
 
 
+def _flat_settings() -> MPCSettings:
+    """The defaults of :class:`FlatMPCController`: a looser heading and input deviations,
+    and little weight on input changes, as the spline's smoothness already holds them."""
+    return MPCSettings(heading=0.1, input_share=1.0, smoothness=0.01)
+
+
 def _basis(knots: NDArray[np.float64], tau: NDArray[np.float64], n_control: int) -> NDArray[np.float64]:
     """The B-spline basis and its tau-derivatives of orders 0 to 4 at ``tau``, (5, n, M)."""
     spline = BSpline(knots, np.eye(n_control), _DEGREE, extrapolate=False)
@@ -107,7 +113,9 @@ class FlatMPCController(MPCController):
     ----------
     settings : MPCSettings
         As for :class:`~flatpush.execution.mpc.MPCController`; ``steps`` nodes over
-        ``horizon`` slider lengths of planned travel.
+        ``horizon`` slider lengths of planned travel. The defaults tolerate heading errors
+        of 0.1 rad and input deviations of the full limits, with a weight of 0.01 on input
+        changes.
     control_points : int
         Control points ``M`` of the correction spline per coordinate (at least 6).
     adapt, recover, replan, replan_time
@@ -120,6 +128,7 @@ class FlatMPCController(MPCController):
     """
 
     name: ClassVar[str] = "flat_mpc"
+    settings: MPCSettings = field(default_factory=_flat_settings)
     control_points: int = 9
 
     def __post_init__(self) -> None:

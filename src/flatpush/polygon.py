@@ -1,0 +1,322 @@
+"""Convex polygon sliders, and pushing one on face k as the paper's model in a face frame.
+
+The body frame has its origin at the centre of mass (uniform pressure: the area centroid);
+the vertices ``v_0 .. v_{n-1}`` run counter-clockwise and face k is the edge from ``v_k`` to
+``v_{k+1}``. With the edge's direction ``e_k``, its outward normal ``n_k = (e_y, -e_x)``
+and its distance ``h_k = n_k . v_k > 0`` from the centre of mass, the face frame ``F_k``
+has x-axis ``e_k`` and y-axis ``-n_k`` (the direction the pusher pushes): it is the body
+frame turned by ``psi_k = atan2(n_x, -n_y)``.
+
+An ellipsoidal limit surface ``diag(1, 1, 1/beta^2)`` about the centre of mass does not
+change under that rotation, so pushing face k is eq. (dk) in the face frame, with
+
+* ``alpha_k = h_k + r`` in place of ``b/2 + r``;
+* the face frame's heading ``theta_F = theta_s + psi_k`` in place of the slider's;
+* the contact offset ``c`` along ``e_k`` from the foot ``f_k = h_k n_k`` of the
+  perpendicular from the centre of mass: the contact point is ``f_k + c e_k`` and the
+  pusher's centre ``f_k + c e_k + r n_k`` in the body frame; ``c`` ranges over
+  ``[c_min, c_max] = [(v_k - f_k) . e_k, (v_{k+1} - f_k) . e_k]``, which need not contain 0.
+
+The flat output is still the centre of mass, so the flat maps of :mod:`flatpush.flatness`
+give ``theta_F`` and ``c`` with ``alpha_k``, and ``theta_s = theta_F - psi_k``. Face 0 of the
+rectangle ``(-a/2, -b/2), (a/2, -b/2), (a/2, b/2), (-a/2, b/2)`` has ``psi_0 = 0`` and
+``h_0 = b/2``: the paper's model itself.
+
+Under uniform pressure the geometric factors follow face by face from the triangle between
+the centre of mass and the face, in polar coordinates about the centre of mass
+(``q = h sec(u)`` on the face, ``c = h tan(u)``): its area ``h (c_max - c_min) / 2``, its
+polar moment ``[h^3 c / 4 + h c^3 / 12]`` and its first moment of distance
+``[h (c sqrt(h^2 + c^2) + h^2 asinh(c / h)) / 6]``, each taken from ``c_min`` to ``c_max``.
+Then ``beta_1 = sqrt(J / A)`` (least work: the radius of gyration) and ``beta_2 = M / A``
+(limit surface: the mean distance from the centre of mass).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from numpy.typing import NDArray
+
+from ._validate import check_array, check_int, check_positive
+from .errors import InvalidInputError
+from .geometry import rotation_matrix
+from .model import dk_rates
+
+__all__ = ["CENTROID_TOLERANCE", "ConvexPolygon", "Face", "FaceModel"]
+
+#: A polygon whose centroid lies farther than this share of its size (the largest distance
+#: between two vertices) from the body frame's origin is refused.
+CENTROID_TOLERANCE = 1e-3
+
+
+@dataclass(frozen=True)
+class Face:
+    """Face k of a convex polygon, in the body frame.
+
+    Attributes
+    ----------
+    index : int
+        k: the edge from vertex k to vertex k+1.
+    direction : ndarray, shape (2,)
+        ``e_k``, unit vector from ``v_k`` to ``v_{k+1}``.
+    normal : ndarray, shape (2,)
+        ``n_k``, the outward unit normal.
+    distance : float
+        ``h_k`` [m], from the centre of mass to the face's line.
+    psi : float
+        ``psi_k`` [rad], the face frame's rotation from the body frame.
+    c_min, c_max : float
+        The contact offsets [m] of ``v_k`` and ``v_{k+1}``, along ``e_k`` from the foot
+        of the perpendicular.
+    """
+
+    index: int
+    direction: NDArray[np.float64]
+    normal: NDArray[np.float64]
+    distance: float
+    psi: float
+    c_min: float
+    c_max: float
+
+    @property
+    def foot(self) -> NDArray[np.float64]:
+        """``f_k = h_k n_k`` [m], the foot of the perpendicular from the centre of mass."""
+        return self.distance * self.normal
+
+    def alpha(self, pusher_radius: float) -> float:
+        """``h_k + r`` [m], eq. (dk)'s alpha for this face."""
+        return self.distance + check_positive("pusher_radius", pusher_radius)
+
+    def contact_point(self, c: npt.ArrayLike) -> NDArray[np.float64]:
+        """The contact point ``f_k + c e_k`` in the body frame [m], shape ``c.shape + (2,)``."""
+        cc = np.asarray(c, dtype=np.float64)[..., None]
+        return self.foot + cc * self.direction
+
+    def pusher_centre(self, c: npt.ArrayLike, pusher_radius: float) -> NDArray[np.float64]:
+        """The pusher's centre ``f_k + c e_k + r n_k`` in the body frame [m]."""
+        return self.contact_point(c) + check_positive("pusher_radius", pusher_radius) * self.normal
+
+
+def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.asarray(a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0])
+
+
+@dataclass(frozen=True, eq=False)
+class ConvexPolygon:
+    """A convex polygon slider, vertices counter-clockwise about its centre of mass.
+
+    Parameters
+    ----------
+    vertices : array_like, shape (n, 2)
+        Body-frame vertices [m], counter-clockwise, n >= 3; the area centroid at the origin
+        (within :data:`CENTROID_TOLERANCE` of the size), strictly convex (no three
+        vertices on a line).
+
+    Raises
+    ------
+    InvalidInputError
+        For fewer than three vertices, repeated vertices, a zero area, a clockwise order,
+        a non-convex polygon or one whose centroid is off the origin (the message gives
+        the centroid).
+
+    Examples
+    --------
+    >>> box = ConvexPolygon.rectangle(1.0, 0.5)
+    >>> f = box.face(0)
+    >>> f.psi, f.distance, f.c_min, f.c_max
+    (0.0, 0.25, -0.5, 0.5)
+    >>> round(box.face(2).psi, 6), round(box.face(1).psi, 6)
+    (3.141593, 1.570796)
+    >>> ConvexPolygon([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    Traceback (most recent call last):
+    ...
+    flatpush.errors.InvalidInputError: slider.polygon: expected the area centroid at the origin (the body frame's origin is the centre of mass), got a centroid at (0.333, 0.333)
+    """
+
+    vertices: NDArray[np.float64]
+    faces: tuple[Face, ...] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        v = check_array("slider.polygon", self.vertices, last_dim=2)
+        if v.ndim != 2 or v.shape[0] < 3:
+            raise InvalidInputError(
+                f"slider.polygon: expected at least 3 vertices [[x, y], ...], got shape {v.shape}"
+            )
+        v = v.copy()
+        v.setflags(write=False)
+        object.__setattr__(self, "vertices", v)
+        edges = np.roll(v, -1, axis=0) - v
+        lengths = np.hypot(edges[:, 0], edges[:, 1])
+        size = self.size
+        if np.any(lengths <= 1e-9 * max(size, 1e-300)):
+            k = int(np.argmin(lengths))
+            raise InvalidInputError(
+                f"slider.polygon: expected distinct consecutive vertices, got vertex {(k + 1) % len(v)} "
+                f"equal to vertex {k}"
+            )
+        area = self.area
+        if abs(area) <= 1e-9 * size * size:
+            raise InvalidInputError(
+                f"slider.polygon: expected a polygon with an area, got an area of {area:.3g} m^2"
+            )
+        if area < 0.0:
+            raise InvalidInputError(
+                "slider.polygon: expected the vertices counter-clockwise, got them clockwise"
+            )
+        turns = _cross(edges, np.roll(edges, -1, axis=0)) / (lengths * np.roll(lengths, -1))
+        if np.any(turns <= 1e-9):
+            k = int(np.argmin(turns))
+            kind = "three vertices on a line" if abs(turns[k]) <= 1e-9 else "a reflex angle"
+            raise InvalidInputError(
+                f"slider.polygon: expected a convex polygon (convex sliders only, for now), got {kind} "
+                f"at vertex {(k + 1) % len(v)}"
+            )
+        centroid = self.centroid
+        if math.hypot(*centroid) > CENTROID_TOLERANCE * size:
+            raise InvalidInputError(
+                "slider.polygon: expected the area centroid at the origin (the body frame's origin is the "
+                f"centre of mass), got a centroid at ({centroid[0]:.3g}, {centroid[1]:.3g})"
+            )
+        object.__setattr__(self, "faces", tuple(self._face(k) for k in range(len(v))))
+
+    @classmethod
+    def rectangle(cls, width: float, length: float) -> ConvexPolygon:
+        """The rectangle of today's sliders: face 0 is the pushed face ``y = -b/2``."""
+        a = 0.5 * check_positive("width", width)
+        b = 0.5 * check_positive("length", length)
+        return cls(np.array([[-a, -b], [a, -b], [a, b], [-a, b]]))
+
+    @property
+    def size(self) -> float:
+        """The largest distance between two vertices [m]."""
+        v = self.vertices
+        d = v[:, None, :] - v[None, :, :]
+        return float(np.sqrt(np.max(np.einsum("ijk,ijk->ij", d, d))))
+
+    @property
+    def area(self) -> float:
+        """Signed area [m^2] (positive counter-clockwise), by the shoelace formula."""
+        v = self.vertices
+        return 0.5 * float(np.sum(_cross(v, np.roll(v, -1, axis=0))))
+
+    @property
+    def centroid(self) -> NDArray[np.float64]:
+        """The area centroid [m], shape (2,)."""
+        v, w = self.vertices, np.roll(self.vertices, -1, axis=0)
+        cross = _cross(v, w)
+        return np.asarray(((v + w) * cross[:, None]).sum(axis=0) / (6.0 * self.area))
+
+    def _face(self, k: int) -> Face:
+        v0, v1 = self.vertices[k], self.vertices[(k + 1) % len(self.vertices)]
+        e = (v1 - v0) / math.hypot(*(v1 - v0))
+        n = np.array([e[1], -e[0]])
+        h = float(n @ v0)
+        foot = h * n
+        psi = math.atan2(n[0], -n[1])
+        e.setflags(write=False)
+        n.setflags(write=False)
+        return Face(k, e, n, h, psi, float((v0 - foot) @ e), float((v1 - foot) @ e))
+
+    def face(self, k: int) -> Face:
+        """Face ``k`` (0 to n-1)."""
+        k = check_int("face", k, 0)
+        if k >= len(self.faces):
+            raise InvalidInputError(f"face: expected an index below {len(self.faces)}, got {k}")
+        return self.faces[k]
+
+    def _moments(self) -> tuple[float, float, float]:
+        """Area, polar moment and first moment of distance about the origin, face by face."""
+        area = polar = first = 0.0
+        for f in self.faces:
+            h = f.distance
+
+            def polar_at(c: float, h: float = h) -> float:
+                return h**3 * c / 4.0 + h * c**3 / 12.0
+
+            def first_at(c: float, h: float = h) -> float:
+                return h * (c * math.hypot(h, c) + h * h * math.asinh(c / h)) / 6.0
+
+            area += 0.5 * h * (f.c_max - f.c_min)
+            polar += polar_at(f.c_max) - polar_at(f.c_min)
+            first += first_at(f.c_max) - first_at(f.c_min)
+        return area, polar, first
+
+    def beta_uniform(self) -> float:
+        """beta_1 under uniform pressure, ``sqrt(J / A)``: the radius of gyration [m]."""
+        area, polar, _ = self._moments()
+        return math.sqrt(polar / area)
+
+    def beta_limit_surface(self) -> float:
+        """beta_2 under uniform pressure, the mean distance of the area from the centre [m]."""
+        area, _, first = self._moments()
+        return first / area
+
+    def outline(self, x_s: npt.ArrayLike, y_s: npt.ArrayLike, theta_s: npt.ArrayLike) -> NDArray[np.float64]:
+        """World coordinates of the vertices at slider poses, shape ``(..., n, 2)``."""
+        rot = rotation_matrix(theta_s)
+        centre = np.stack(np.broadcast_arrays(np.asarray(x_s, float), np.asarray(y_s, float)), -1)
+        return np.einsum("...ij,kj->...ki", rot, self.vertices) + centre[..., None, :]
+
+
+@dataclass(frozen=True)
+class FaceModel:
+    """Eq. (dk) for a polygon pushed on one face: the paper's model in the face frame.
+
+    Parameters
+    ----------
+    face : Face
+    beta : float
+        Geometric factor [m].
+    pusher_radius : float
+        r [m].
+
+    Examples
+    --------
+    >>> box = ConvexPolygon.rectangle(1.0, 1.0)
+    >>> m = FaceModel(box.face(2), 0.4, 0.2)
+    >>> m.alpha, round(m.face_heading(0.0), 6)
+    (0.7, 3.141593)
+    """
+
+    face: Face
+    beta: float
+    pusher_radius: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "beta", check_positive("beta", self.beta))
+        object.__setattr__(self, "pusher_radius", check_positive("pusher_radius", self.pusher_radius))
+
+    @property
+    def alpha(self) -> float:
+        """``h_k + r`` [m]."""
+        return self.face.alpha(self.pusher_radius)
+
+    def face_heading(self, theta_s: Any) -> Any:
+        """``theta_F = theta_s + psi_k`` [rad]."""
+        return theta_s + self.face.psi
+
+    def slider_heading(self, theta_f: Any) -> Any:
+        """``theta_s = theta_F - psi_k`` [rad]."""
+        return theta_f - self.face.psi
+
+    def rates(
+        self, theta_s: Any, c: Any, v_t: Any, v_n: Any, sin: Any = np.sin, cos: Any = np.cos
+    ) -> tuple[Any, Any, Any, Any]:
+        """``(xdot_s, ydot_s, thetadot_s, cdot)`` of eq. (dk) on this face, for numpy arrays
+        or CasADi symbols (pass ``casadi.sin``, ``casadi.cos``); ``v_t``, ``v_n`` are the
+        pusher's velocity along ``e_k`` and ``-n_k`` [m/s]."""
+        return dk_rates(self.face_heading(theta_s), c, v_t, v_n, self.beta, self.alpha, sin=sin, cos=cos)
+
+    def pusher_position(
+        self, x_s: npt.ArrayLike, y_s: npt.ArrayLike, theta_s: npt.ArrayLike, c: npt.ArrayLike
+    ) -> NDArray[np.float64]:
+        """The pusher's centre in the world [m], shape ``(..., 2)``: the slider's pose applied
+        to :meth:`Face.pusher_centre`."""
+        body = self.face.pusher_centre(c, self.pusher_radius)
+        rot = rotation_matrix(theta_s)
+        centre = np.stack(np.broadcast_arrays(np.asarray(x_s, float), np.asarray(y_s, float)), -1)
+        return np.einsum("...ij,...j->...i", rot, body) + centre

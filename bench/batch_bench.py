@@ -5,9 +5,11 @@ Run from the repository's root: ``.venv/bin/python -m bench.batch_bench [--field
 
 1. **Serial**: every input's task (:func:`flatpush.batching.task.run_task`: plan, write its
    files, no plots) in this one process, without Dask, after the planner's imports.
-2. **Batch, warm**: :func:`flatpush.batching.run_batch` on a local cluster of ``--workers``
+2. **Plain processes**: the same tasks on a ``multiprocessing`` pool of ``--workers``
+   processes, without Dask: the ceiling that the machine's cores give.
+3. **Batch, warm**: :func:`flatpush.batching.run_batch` on a local cluster of ``--workers``
    processes that is already up, each worker's imports done: the throughput.
-3. **Batch, cold**: :func:`flatpush.batch` as the command line runs it, its own cluster's
+4. **Batch, cold**: :func:`flatpush.batch` as the command line runs it, its own cluster's
    start included.
 
 Also each worker's memory (peak resident set size, and after its imports before any task)
@@ -22,6 +24,7 @@ the batch: it writes each seed's scenario file into a folder and batches that fo
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import resource
 import statistics
@@ -107,6 +110,41 @@ def _warm(spec: str, folder: Path, workers: int) -> dict[str, Any]:
     }
 
 
+def _plain_task(job: tuple[Any, str, str]) -> float:
+    from flatpush.batching.options import BatchOptions
+    from flatpush.batching.task import run_task
+
+    item, folder, digest = job
+    t = time.perf_counter()
+    run_task(item, BatchOptions(), folder, digest)
+    return time.perf_counter() - t
+
+
+def _plain(spec: str, folder: Path, workers: int) -> dict[str, Any]:
+    """The same tasks on a pool of ``workers`` plain processes (multiprocessing, no Dask),
+    each process's imports done first: what the machine's cores give by themselves."""
+    import multiprocessing as mp
+
+    from flatpush.batching.inputs import resolve_inputs
+    from flatpush.batching.options import BatchOptions
+
+    folder.mkdir(parents=True)
+    items = resolve_inputs([spec])
+    key = BatchOptions().to_dict()
+    jobs = [(item, str(folder), item.digest(key)) for item in items]
+    with mp.get_context("spawn").Pool(workers) as pool:
+        pool.map(_warm_up_job, range(workers), chunksize=1)
+        t0 = time.perf_counter()
+        walls = pool.map(_plain_task, jobs, chunksize=1)
+        wall = time.perf_counter() - t0
+    return {"wall": wall, "tasks": walls, "n": len(items)}
+
+
+def _warm_up_job(_: int) -> bool:
+    time.sleep(0.5)  # long enough that every process of the pool gets one
+    return _warm_up()
+
+
 def _cold(spec: str, folder: Path, workers: int) -> dict[str, Any]:
     """:func:`flatpush.batch` with its own local cluster, its start included."""
     import flatpush
@@ -128,6 +166,9 @@ def throughput(fields: int, obstacles: int, workers: int, results: Path) -> list
         loads["serial"] = _load()
         serial = _serial(spec, Path(tmp) / "serial")
         print(f"serial: {serial['wall']:.1f} s for {serial['n']} inputs", flush=True)
+        loads["plain"] = _load()
+        plain = _plain(spec, Path(tmp) / "plain", workers)
+        print(f"{workers} plain processes: {plain['wall']:.1f} s", flush=True)
         loads["warm"] = _load()
         warm = _warm(spec, Path(tmp) / "warm", workers)
         print(f"batch, warm cluster: {warm['wall']:.1f} s ({warm['statuses']})", flush=True)
@@ -149,6 +190,8 @@ def throughput(fields: int, obstacles: int, workers: int, results: Path) -> list
         "| run | wall [s] | inputs/s | against serial | load average before |",
         "|---|---|---|---|---|",
         f"| serial, one process, no Dask | {serial['wall']:.1f} | {n / serial['wall']:.2f} | 1.00 | {loads['serial']} |",
+        f"| {workers} plain processes (multiprocessing), no Dask | {plain['wall']:.1f} | {n / plain['wall']:.2f} | "
+        f"{serial['wall'] / plain['wall']:.2f} | {loads['plain']} |",
         f"| batch, {workers} workers, cluster up | {warm['wall']:.1f} | {n / warm['wall']:.2f} | "
         f"{ratio_warm:.2f} | {loads['warm']} |",
         f"| batch, {workers} workers, cluster started by the batch | {cold['wall']:.1f} | {n / cold['wall']:.2f} | "
@@ -156,7 +199,8 @@ def throughput(fields: int, obstacles: int, workers: int, results: Path) -> list
         "",
         f"Per task (one input: plan and write `trajectory.csv`, `plan.json`, `batch.json`), on a worker: "
         f"median {statistics.median(warm['tasks']):.2f} s, 90th percentile {_pct(warm['tasks'], 0.9):.2f} s, "
-        f"max {max(warm['tasks']):.2f} s; in the serial process median {statistics.median(serial['tasks']):.2f} s.",
+        f"max {max(warm['tasks']):.2f} s; in a plain process median {statistics.median(plain['tasks']):.2f} s; "
+        f"in the serial process median {statistics.median(serial['tasks']):.2f} s.",
         "",
         f"Memory per worker process: {max(warm['idle_mb']):.0f} MB resident after its imports, before any "
         f"task; peak {max(warm['peak_mb']):.0f} MB over the batch (largest of the {workers} workers). The "
@@ -169,6 +213,28 @@ def throughput(fields: int, obstacles: int, workers: int, results: Path) -> list
 def _seeds(text: str) -> range:
     first, _, last = text.partition("-")
     return range(int(first), int(last or first) + 1)
+
+
+def _against_sweep(rows: Any) -> str:
+    """How the batch's rows compare with ``bench/results/sweep.json`` (``bench.sweep``'s
+    serial run): the same status, and the relative change of T, seed by seed."""
+    recorded = {r["seed"]: r for r in json.loads((RESULTS / "sweep.json").read_text(encoding="utf-8"))}
+    same_status, compared, changes = 0, 0, []
+    for row in rows:
+        seed = int(Path(row.scenario).stem.split("-")[-1])
+        old = recorded.get(seed)
+        if old is None:
+            continue
+        compared += 1
+        same_status += old["status"] == row.status
+        if row.T is not None and old.get("T") is not None:
+            changes.append(abs(row.T - old["T"]) / old["T"])
+    identical = sum(c == 0.0 for c in changes)
+    return (
+        f"Against `bench/results/sweep.json` (the serial sweep), seed by seed: the same status "
+        f"{same_status}/{compared}; T compared on {len(changes)}, bit-identical on {identical}, "
+        f"largest relative change {max(changes, default=0.0):.2g}."
+    )
 
 
 def sweep(seeds: range, workers: int, results: Path, folder: Path) -> list[str]:
@@ -187,8 +253,11 @@ def sweep(seeds: range, workers: int, results: Path, folder: Path) -> list[str]:
     walls = [r.wall_s for r in report.rows if r.wall_s == r.wall_s]
     counts = Counter(r.status for r in report.rows)
     command = f"python -m bench.batch_bench --sweep {seeds.start}-{seeds.stop - 1} --workers {workers}"
+    same = _against_sweep(report.rows)
     lines = [
         measured_by(command),
+        "",
+        same,
         "",
         f"**{counts['success']}/{len(report.rows)} planned** through `flatpush batch` "
         f"({', '.join(f'{k} {v}' for k, v in report.counts().items())}); {report.ran} run, "

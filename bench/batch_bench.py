@@ -219,7 +219,7 @@ def _against_sweep(rows: Any) -> str:
     """How the batch's rows compare with ``bench/results/sweep.json`` (``bench.sweep``'s
     serial run): the same status, and the relative change of T, seed by seed."""
     recorded = {r["seed"]: r for r in json.loads((RESULTS / "sweep.json").read_text(encoding="utf-8"))}
-    same_status, compared, changes = 0, 0, []
+    same_status, compared, changes, moved = 0, 0, [], []
     for row in rows:
         seed = int(Path(row.scenario).stem.split("-")[-1])
         old = recorded.get(seed)
@@ -229,12 +229,17 @@ def _against_sweep(rows: Any) -> str:
         same_status += old["status"] == row.status
         if row.T is not None and old.get("T") is not None:
             changes.append(abs(row.T - old["T"]) / old["T"])
+            if row.T != old["T"]:
+                moved.append(f"seed {seed}: {old['T']:.6g} s serially, {row.T:.6g} s in the batch")
     identical = sum(c == 0.0 for c in changes)
-    return (
+    text = (
         f"Against `bench/results/sweep.json` (the serial sweep), seed by seed: the same status "
         f"{same_status}/{compared}; T compared on {len(changes)}, bit-identical on {identical}, "
         f"largest relative change {max(changes, default=0.0):.2g}."
     )
+    if moved:
+        text += " T differs on " + "; ".join(moved) + "."
+    return text
 
 
 def sweep(seeds: range, workers: int, results: Path, folder: Path) -> list[str]:

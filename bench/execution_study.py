@@ -22,9 +22,9 @@ Configurations (controller, plan, time scale): the default of ``flatpush execute
 receding-horizon controller ``mpc`` on the plan made for execution (the default margins of
 :mod:`flatpush.execution.setup`: 45 % of ``|c| <= a/2`` and 20 % of every limit kept
 free) as planned; the flat-output spline MPC ``flat_mpc`` and every other controller on
-that margined plan; and the four older controllers
-on the time-optimal plan without margins, as planned (time scale 1) and 20 % slower (time
-scale 0.8, the same path with every input scaled by 0.8). Every run is judged as
+that margined plan; and the four older controllers on the time-optimal plan without
+margins, as planned (time scale 1) and 20 % slower (time scale 0.8, the same path with
+every input scaled by 0.8). Every run is judged as
 ``flatpush execute`` judges it (:func:`flatpush.execution.judge`: reached within 5 % of
 the slider's smaller side and 0.05 rad where the goal gives a heading).
 

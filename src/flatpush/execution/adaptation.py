@@ -45,9 +45,9 @@ class BetaEstimator:
     bounds : (float, float)
         The estimate stays within these factors of the prior: a trust region. Above, a
         slider whose support lies towards its rim has a larger beta, up to its
-        half-diagonal (1.7 times a uniform square's). Below, the fit of one constant beta to a slider whose response
-        changes with the offset is biased towards small values (wide sliders in MuJoCo
-        show it); the estimate undercuts the plan's by 15 % at most.
+        half-diagonal (1.7 times a uniform square's). Below, the fit of one constant beta
+        to a slider whose response changes with the offset is biased towards small values
+        (wide sliders in MuJoCo show it); the estimate undercuts the plan's by 15 % at most.
 
     Examples
     --------

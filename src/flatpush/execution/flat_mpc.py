@@ -141,8 +141,8 @@ class FlatMPCController(MPCController):
         A node advances at the clock's rate (over the first control period its mean there,
         as the command is held), or at the plan's own rate where it is higher (a slider
         lagging behind a clock that has reached the plan's end), and then fast enough to
-        reach the path's end by the horizon's end. The push ends at the path's end: the step that
-        reaches it slows to land there, and the rate is 0 after.
+        reach the path's end by the horizon's end. The push ends at the path's end: the
+        step that reaches it slows to land there, and the rate is 0 after.
         """
         ref, n, h, dt = self.reference, self.settings.steps, self.h, self.dt
         lo, hi = ref.domain

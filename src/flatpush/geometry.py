@@ -18,6 +18,7 @@ from ._validate import check_int, check_positive
 __all__ = [
     "beta_limit_surface",
     "beta_uniform",
+    "body_points_at",
     "rectangle_quadrature",
     "rotation_matrix",
     "slider_outline",
@@ -127,6 +128,27 @@ def rotation_matrix(theta: npt.ArrayLike) -> NDArray[np.float64]:
     return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
 
 
+def body_points_at(
+    x_s: npt.ArrayLike, y_s: npt.ArrayLike, theta_s: npt.ArrayLike, body: npt.ArrayLike
+) -> NDArray[np.float64]:
+    """World coordinates ``R(theta_s) q + (x_s, y_s)`` of body-frame points at slider poses.
+
+    Parameters
+    ----------
+    x_s, y_s, theta_s : array_like, shape (...)
+        Slider poses [m, m, rad].
+    body : array_like, shape (k, 2)
+        Points in the body frame [m].
+
+    Returns
+    -------
+    ndarray, shape (..., k, 2)
+    """
+    rot = rotation_matrix(theta_s)
+    centre = np.stack(np.broadcast_arrays(np.asarray(x_s, float), np.asarray(y_s, float)), -1)
+    return np.einsum("...ij,kj->...ki", rot, np.asarray(body, dtype=np.float64)) + centre[..., None, :]
+
+
 def slider_outline(
     x_s: npt.ArrayLike, y_s: npt.ArrayLike, theta_s: npt.ArrayLike, width: float, length: float
 ) -> NDArray[np.float64]:
@@ -145,7 +167,4 @@ def slider_outline(
         Corners in counter-clockwise order, starting at the bottom-left (body frame).
     """
     a, b = 0.5 * width, 0.5 * length
-    body = np.array([[-a, -b], [a, -b], [a, b], [-a, b]])
-    rot = rotation_matrix(theta_s)
-    centre = np.stack(np.broadcast_arrays(np.asarray(x_s, float), np.asarray(y_s, float)), -1)
-    return np.einsum("...ij,kj->...ki", rot, body) + centre[..., None, :]
+    return body_points_at(x_s, y_s, theta_s, [[-a, -b], [a, -b], [a, b], [-a, b]])

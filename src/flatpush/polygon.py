@@ -43,7 +43,7 @@ from numpy.typing import NDArray
 
 from ._validate import check_array, check_int, check_positive
 from .errors import InvalidInputError
-from .geometry import rotation_matrix
+from .geometry import body_points_at, rotation_matrix
 from .model import dk_rates
 
 __all__ = ["CENTROID_TOLERANCE", "ConvexPolygon", "Face", "FaceModel"]
@@ -257,9 +257,7 @@ class ConvexPolygon:
 
     def outline(self, x_s: npt.ArrayLike, y_s: npt.ArrayLike, theta_s: npt.ArrayLike) -> NDArray[np.float64]:
         """World coordinates of the vertices at slider poses, shape ``(..., n, 2)``."""
-        rot = rotation_matrix(theta_s)
-        centre = np.stack(np.broadcast_arrays(np.asarray(x_s, float), np.asarray(y_s, float)), -1)
-        return np.einsum("...ij,kj->...ki", rot, self.vertices) + centre[..., None, :]
+        return body_points_at(x_s, y_s, theta_s, self.vertices)
 
 
 @dataclass(frozen=True)

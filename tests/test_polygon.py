@@ -139,3 +139,35 @@ def test_a_face_whose_foot_lies_beside_it_cannot_push_straight() -> None:
 def test_bad_polygons_are_refused(vertices: list[list[float]], message: str) -> None:
     with pytest.raises(InvalidInputError, match="slider.polygon: " + message):
         ConvexPolygon(np.asarray(vertices))
+
+
+@pytest.mark.parametrize("shape", ["rectangle", "pentagon", "triangle"])
+def test_uniform_pressure_by_quadrature_gives_the_closed_forms(shape: str) -> None:
+    poly = {
+        "rectangle": ConvexPolygon.rectangle(0.7, 0.5),
+        "pentagon": regular(5, 0.6),
+        "triangle": ConvexPolygon(centred([[0, 0], [1.0, 0], [0.3, 0.8]])),
+    }[shape]
+    _, weights = poly.quadrature()
+    assert weights.sum() == pytest.approx(poly.area, rel=1e-13)
+    uniform = lambda x, y: np.ones_like(x)  # noqa: E731
+    assert poly.beta_from_pressure(uniform, "least_work") == pytest.approx(poly.beta_uniform(), rel=1e-12)
+    assert poly.beta_from_pressure(uniform, "limit_surface") == pytest.approx(
+        poly.beta_limit_surface(), rel=1e-9
+    )
+
+
+def test_a_pressure_over_a_polygon_against_a_fine_grid() -> None:
+    poly = regular(5, 0.6)
+    rim = lambda x, y: 1.0 + 3.0 * (x * x + y * y) / 0.36  # noqa: E731  (centred: the pentagon is symmetric)
+    lo, hi = poly.vertices.min(0), poly.vertices.max(0)
+    g = np.stack(np.meshgrid(*(np.linspace(a, b, 801) for a, b in zip(lo, hi, strict=True))), -1).reshape(
+        -1, 2
+    )
+    q = g[shapely.contains_xy(shapely.Polygon(poly.vertices), g[:, 0], g[:, 1])]
+    w = rim(q[:, 0], q[:, 1])
+    r2 = q[:, 0] ** 2 + q[:, 1] ** 2
+    assert poly.beta_from_pressure(rim, "least_work") == pytest.approx(math.sqrt(w @ r2 / w.sum()), rel=2e-3)
+    assert poly.beta_from_pressure(rim, "limit_surface") == pytest.approx(w @ np.sqrt(r2) / w.sum(), rel=2e-3)
+    with pytest.raises(InvalidInputError, match="centre of pressure"):
+        poly.beta_from_pressure(lambda x, y: 1.0 + x, "least_work")

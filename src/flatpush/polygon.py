@@ -34,6 +34,7 @@ Then ``beta_1 = sqrt(J / A)`` (least work: the radius of gyration) and ``beta_2 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -45,6 +46,7 @@ from ._validate import check_array, check_int, check_positive
 from .errors import InvalidInputError
 from .geometry import body_points_at, rotation_matrix
 from .model import dk_rates
+from .pressure import BetaKind, beta_from_points
 
 __all__ = ["CENTROID_TOLERANCE", "ConvexPolygon", "Face", "FaceModel"]
 
@@ -254,6 +256,51 @@ class ConvexPolygon:
         """beta_2 under uniform pressure, the mean distance of the area from the centre [m]."""
         area, _, first = self._moments()
         return first / area
+
+    def quadrature(self, n: int = 24) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Quadrature nodes and weights on the polygon: each face's triangle with the centre
+        of mass, mapped from the unit square with ``n`` Gauss-Legendre nodes per axis and
+        collapsed at the centre, so that integrands with a kink there (``||q||``) converge.
+
+        Returns
+        -------
+        points : ndarray, shape (n_faces n^2, 2)
+            Body-frame coordinates [m].
+        weights : ndarray, shape (n_faces n^2,)
+            Area weights [m^2]; they sum to the area.
+        """
+        n = check_int("n", n, 2)
+        x, w = np.polynomial.legendre.leggauss(n)
+        u, wu = 0.5 * (x + 1.0), 0.5 * w
+        v, nxt = self.vertices, np.roll(self.vertices, -1, axis=0)
+        det = _cross(v, nxt)  # twice each triangle's area
+        along = v[:, None, :] + u[None, :, None] * (nxt - v)[:, None, :]  # (faces, n, 2) on the face
+        points = u[None, :, None, None] * along[:, None, :, :]  # (faces, n radial, n along, 2)
+        weights = det[:, None, None] * (u * wu)[None, :, None] * wu[None, None, :]
+        return points.reshape(-1, 2), weights.ravel()
+
+    def beta_from_pressure(
+        self,
+        rho: Callable[[NDArray[np.float64], NDArray[np.float64]], npt.ArrayLike],
+        kind: BetaKind = "least_work",
+        n: int = 24,
+    ) -> float:
+        """beta [m] of a pressure ``rho(qx, qy)`` over the polygon (see
+        :func:`flatpush.pressure.beta_from_points`), by :meth:`quadrature`.
+
+        Examples
+        --------
+        >>> box = ConvexPolygon.rectangle(1.0, 2.0)
+        >>> round(box.beta_from_pressure(lambda x, y: np.ones_like(x), "limit_surface"), 7)
+        0.5932334
+        """
+        if not callable(rho):
+            raise InvalidInputError(f"rho: expected a callable rho(qx, qy), got {rho!r}")
+        q, area = self.quadrature(n)
+        values = np.broadcast_to(np.asarray(rho(q[:, 0], q[:, 1]), dtype=np.float64), area.shape)
+        if not np.all(np.isfinite(values)):
+            raise InvalidInputError("rho: expected finite values over the polygon")
+        return beta_from_points(q, values * area, kind, scale=self.size)
 
     def outline(self, x_s: npt.ArrayLike, y_s: npt.ArrayLike, theta_s: npt.ArrayLike) -> NDArray[np.float64]:
         """World coordinates of the vertices at slider poses, shape ``(..., n, 2)``."""

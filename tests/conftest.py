@@ -9,6 +9,7 @@ errors in the maps behind interpolation errors.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pytest
@@ -62,3 +63,20 @@ def exact_inputs() -> Callable[..., Callable[[float], NDArray[np.float64]]]:
         return u
 
     return make
+
+
+@pytest.fixture(scope="module")
+def margined_plan() -> fp.Plan:
+    """The built-in scenario planned for execution (the default margins)."""
+    from flatpush.execution.setup import execution_scenario
+    from flatpush.planning import default_scenario
+
+    return fp.plan(execution_scenario(default_scenario())).raise_if_failed()
+
+
+@pytest.fixture(scope="module")
+def margined_ref(margined_plan: fp.Plan) -> Any:
+    """The :class:`~flatpush.execution.Reference` of :func:`margined_plan`."""
+    from flatpush.execution import Reference
+
+    return Reference.from_plan(margined_plan)

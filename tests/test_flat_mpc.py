@@ -10,17 +10,7 @@ from flatpush.execution import Measurement, Reference, execute, judge
 from flatpush.execution.flat_mpc import FlatMPCController
 from flatpush.execution.registry import make_controller
 from flatpush.execution.setup import execution_scenario
-from flatpush.planning import Plan, default_scenario, load_scenario, plan
-
-
-@pytest.fixture(scope="module")
-def margined_plan() -> Plan:
-    return plan(execution_scenario(default_scenario())).raise_if_failed()
-
-
-@pytest.fixture(scope="module")
-def margined_ref(margined_plan: Plan) -> Reference:
-    return Reference.from_plan(margined_plan)
+from flatpush.planning import load_scenario, plan
 
 
 def _on_plan(ref: Reference, t: float) -> Measurement:

@@ -24,21 +24,10 @@ from flatpush.execution import (
 from flatpush.execution.recovery import TransitFollower, plan_transit, slider_polygon
 from flatpush.execution.setup import DEFAULT_MARGINS, execution_scenario, quasi_static_speed
 from flatpush.limits import Limits
-from flatpush.planning import Plan, default_scenario, load_scenario, plan
+from flatpush.planning import default_scenario, load_scenario, plan
 from flatpush.planning.scenario import Margins
 
 SQUARE = SliderPusher(1.0, 1.0, 0.2)
-
-
-@pytest.fixture(scope="module")
-def margined_plan() -> Plan:
-    """The built-in scenario planned for execution (the default margins)."""
-    return plan(execution_scenario(default_scenario())).raise_if_failed()
-
-
-@pytest.fixture(scope="module")
-def margined_ref(margined_plan: Plan) -> Reference:
-    return Reference.from_plan(margined_plan)
 
 
 def _start_measurement(ref: Reference) -> Measurement:

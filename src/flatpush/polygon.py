@@ -107,6 +107,16 @@ def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64
     return np.asarray(a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0])
 
 
+def _polar_moment(h: float, c: float) -> float:
+    """``int r^2 dA`` over the triangle from the centre to the face's foot and offset ``c``."""
+    return h**3 * c / 4.0 + h * c**3 / 12.0
+
+
+def _distance_moment(h: float, c: float) -> float:
+    """``int r dA`` over the same triangle."""
+    return h * (c * math.hypot(h, c) + h * h * math.asinh(c / h)) / 6.0
+
+
 @dataclass(frozen=True, eq=False)
 class ConvexPolygon:
     """A convex polygon slider, vertices counter-clockwise about its centre of mass.
@@ -234,17 +244,9 @@ class ConvexPolygon:
         """Area, polar moment and first moment of distance about the origin, face by face."""
         area = polar = first = 0.0
         for f in self.faces:
-            h = f.distance
-
-            def polar_at(c: float, h: float = h) -> float:
-                return h**3 * c / 4.0 + h * c**3 / 12.0
-
-            def first_at(c: float, h: float = h) -> float:
-                return h * (c * math.hypot(h, c) + h * h * math.asinh(c / h)) / 6.0
-
-            area += 0.5 * h * (f.c_max - f.c_min)
-            polar += polar_at(f.c_max) - polar_at(f.c_min)
-            first += first_at(f.c_max) - first_at(f.c_min)
+            area += 0.5 * f.distance * (f.c_max - f.c_min)
+            polar += _polar_moment(f.distance, f.c_max) - _polar_moment(f.distance, f.c_min)
+            first += _distance_moment(f.distance, f.c_max) - _distance_moment(f.distance, f.c_min)
         return area, polar, first
 
     def beta_uniform(self) -> float:

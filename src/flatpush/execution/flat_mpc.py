@@ -19,9 +19,10 @@ is the slider's centre zeta (paper section 3). At every solve the controller
    measured state (five equalities: position, heading, contact offset, pusher heading),
    the deviations from the plan's flat output and their states are weighted by Bryson's
    rule (ten times at the horizon's end), as are the input deviations and their changes;
-   the pusher's limits and their rates are hard, the contact offset within
-   ``contact_share * a/2`` and the corridor of the plan's clearance are soft;
-5. applies the optimised spline's inputs at the slider's node.
+   the contact offset within ``contact_share * a/2``, the corridor of the plan's
+   clearance, the pusher's limits and their rates are soft (an exact penalty), so that
+   every QP is feasible; the command is saturated on the limits in any case;
+5. applies the optimised spline's inputs over the first control period (their mean there).
 
 The spline is written in the path coordinate, not in time, because the flat map is singular
 where the slider rests (``zeta dot = 0``, the heading is undefined): along a regular path
@@ -83,6 +84,8 @@ class _SplineHorizon:
     position: NDArray[np.float64]  # (N + 1, 2, 2M) position corrections per unknown
     flat: NDArray[np.float64]  # (N + 1, 5) the flat map of the plan's path at the nodes
     flat_gain: NDArray[np.float64]  # (N + 1, 5, 2M) its sensitivity to the unknowns
+    inputs: NDArray[np.float64]  # (N + 1, 2) the plan's (v_p, omega_p) at the nodes' rates
+    input_gain: NDArray[np.float64]  # (N + 1, 2, 2M) their sensitivity to the unknowns
     zeta: NDArray[np.float64]  # (N + 1, 2) the plan's flat output at the nodes [m]
     target: NDArray[np.float64]  # (N + 1, 2) the plan's flat output at the nodes' times [m]
     normals: NDArray[np.float64]  # (N + 1, 2) left normals of the path
@@ -185,13 +188,16 @@ class FlatMPCController(MPCController):
             per_axis[:, :, a, :, a] = basis[1:].transpose(1, 0, 2)
             position[:, a, :, a] = basis[0]
         select = per_axis.reshape(n + 1, 8, 2 * m)
+        flat_gain = np.einsum("kyd,kdz->kyz", gain, select)
         heading = flat[:, 0]
         normals = np.column_stack([-np.cos(heading), -np.sin(heading)])
         return _SplineHorizon(
             rate=rate,
             position=position.reshape(n + 1, 2, 2 * m),
             flat=flat,
-            flat_gain=np.einsum("kyd,kdz->kyz", gain, select),
+            flat_gain=flat_gain,
+            inputs=flat[:, 3:] * rate[:, None],
+            input_gain=flat_gain[:, 3:, :] * rate[:, None, None],
             zeta=derivs[0],
             target=ref.states_at_time(np.minimum(t0 + self.h * np.arange(n + 1), ref.T))[:, :2],
             normals=normals,
@@ -220,22 +226,24 @@ class FlatMPCController(MPCController):
         else:
             self._warm = None
             self.failures += 1
-            u = hz.flat[:n, 3:] * hz.rate[:n, None]
-            return np.clip(u, [0.0, -lim.max_turn_rate], [lim.max_speed, lim.max_turn_rate])
+            return np.clip(hz.inputs[:n], [0.0, -lim.max_turn_rate], [lim.max_speed, lim.max_turn_rate])
         z = z * scale
         lam = np.asarray(info["lam"])
         self._warm = np.where(lam != 0.0, _ACTIVE, 0).astype(np.int32)
         self.slack = z[nz:]
-        u = self._inputs(hz, z[:nz])
+        u = hz.inputs + hz.input_gain @ z[:nz]
         # the command held over the first control period: at the mean rate there (node 0's),
         # the unit-rate inputs half-way, which vary linearly from node to node
         u[0] += (u[1] / max(hz.rate[1], 1e-12) * hz.rate[0] - u[0]) * min(self.dt / (2.0 * self.h), 0.5)
         return u[:n]
 
-    @staticmethod
-    def _inputs(hz: _SplineHorizon, z: NDArray[np.float64]) -> NDArray[np.float64]:
-        """``(v_p, omega_p)`` at every node for the unknowns ``z``, shape (N + 1, 2)."""
-        return (hz.flat[:, 3:] + hz.flat_gain[:, 3:, :] @ z) * hz.rate[:, None]
+    def _input_changes(self, hz: _SplineHorizon) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The input changes ``u_0 - previous, u_1 - u_0, ...`` over the horizon as
+        ``base + rows z``: ``rows`` (N, 2, 2M), ``base`` (N, 2)."""
+        n, nz = self.settings.steps, 2 * self.control_points
+        rows = hz.input_gain[:n] - np.concatenate([np.zeros((1, 2, nz)), hz.input_gain[: n - 1]])
+        base = hz.inputs[:n] - np.concatenate([self.previous[None, :], hz.inputs[: n - 1]])
+        return rows, base
 
     def _spline_objective(self, hz: _SplineHorizon) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``H, f`` over ``(z, slacks)``: the weighted state deviations at nodes 1..N, the
@@ -243,16 +251,13 @@ class FlatMPCController(MPCController):
         s, n, nz = self.settings, self.settings.steps, 2 * self.control_points
         # state deviations: position (2), heading, contact offset, pusher heading
         rows = np.concatenate([hz.position[1:], hz.flat_gain[1:, [0, 1, 2], :]], axis=1)  # (N, 5, nz)
-        weights = np.tile(self.q[[0, 1, 2, 3, 4]], (n, 1))
+        weights = np.tile(self.q, (n, 1))
         weights[-1] *= s.terminal
         H = np.zeros((nz + _N_SOFT, nz + _N_SOFT))
         H[:nz, :nz] = np.einsum("kia,ki,kib->ab", rows, weights, rows)
-        du = hz.flat_gain[:n, 3:, :] * hz.rate[:n, None, None]  # (N, 2, nz) input deviations
+        du = hz.input_gain[:n]  # input deviations
         H[:nz, :nz] += np.einsum("kia,i,kib->ab", du, self.r, du)
-        # changes: u_0 - previous, u_k - u_{k-1}
-        base = hz.flat[:n, 3:] * hz.rate[:n, None]
-        change_rows = du - np.concatenate([np.zeros((1, 2, nz)), du[:-1]])
-        change_base = base - np.concatenate([self.previous[None, :], base[:-1]])
+        change_rows, change_base = self._input_changes(hz)
         H[:nz, :nz] += s.smoothness * np.einsum("kia,i,kib->ab", change_rows, self.r, change_rows)
         H[nz:, nz:] = 1e-6 * np.eye(_N_SOFT)
         # the nodes' positions lag (or lead) the plan at their times by ``offset``
@@ -270,31 +275,22 @@ class FlatMPCController(MPCController):
     def _spline_constraints(
         self, x0: NDArray[np.float64], hz: _SplineHorizon
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int32]]:
-        """DAQP's ``A, upper, lower, sense``: the measured start (equalities), the limits and
-        their rates where the pusher moves, the soft contact and corridor rows."""
+        """DAQP's ``A, upper, lower, sense``: the measured start (equalities); soft rows on
+        the contact offset, the corridor, the limits where the pusher moves and the rates."""
         s, lim, m = self.settings, self.limits, self.reference.model
         n, nz = s.steps, 2 * self.control_points
         width = nz + _N_SOFT
-        blocks: list[tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], int]] = []
-
-        def add(
-            rows: NDArray[np.float64], up: NDArray[np.float64], lo: NDArray[np.float64], flag: int = 0
-        ) -> None:
-            full = np.zeros((rows.shape[0], width))
-            full[:, : rows.shape[1]] = rows
-            blocks.append((full, up, lo, flag))
-
         # the spline starts at the measured state
-        start = np.concatenate([hz.position[0], hz.flat_gain[0, [0, 1, 2], :]])
+        start = np.zeros((5, width))
+        start[:, :nz] = np.concatenate([hz.position[0], hz.flat_gain[0, [0, 1, 2], :]])
         gap = np.concatenate(
             [
                 x0[:2] - hz.zeta[0],
                 [wrap_angle(x0[2] - hz.flat[0, 0]), x0[3] - hz.flat[0, 1], wrap_angle(x0[4] - hz.flat[0, 2])],
             ]
         )
-        add(start, gap, gap, _EQUALITY)
-        du = hz.flat_gain[:, 3:, :] * hz.rate[:, None, None]
-        base = hz.flat[:, 3:] * hz.rate[:, None]
+        blocks = [(start, gap, gap, _EQUALITY)]
+        du, base = hz.input_gain, hz.inputs
 
         def soft(family: int, rows: NDArray[np.float64], bound: NDArray[np.float64], tol: float) -> None:
             """``rows z <= bound + tol * slack[family]``."""
@@ -320,15 +316,14 @@ class FlatMPCController(MPCController):
         soft(6, -du[moving, 0], base[moving, 0], s.input_share * lim.max_speed)
         soft(7, du[moving, 1], lim.max_turn_rate - base[moving, 1], s.input_share * lim.max_turn_rate)
         soft(7, -du[moving, 1], lim.max_turn_rate + base[moving, 1], s.input_share * lim.max_turn_rate)
+        change_rows, change_base = self._input_changes(hz)
         for j, bound in enumerate((lim.max_accel, lim.max_angular_accel)):
-            rows = du[:n, j] - np.concatenate([np.zeros((1, nz)), du[: n - 1, j]])
-            delta = base[:n, j] - np.concatenate([[self.previous[j]], base[: n - 1, j]])
             if bound is None:
                 continue
             step = np.full(n, bound * self.h)
             step[0] = bound * self.dt
-            soft(4 + j, rows, step - delta, bound * self.h)
-            soft(4 + j, -rows, step + delta, bound * self.h)
+            soft(4 + j, change_rows[:, j], step - change_base[:, j], bound * self.h)
+            soft(4 + j, -change_rows[:, j], step + change_base[:, j], bound * self.h)
         A = np.vstack([b[0] for b in blocks])
         upper = np.concatenate([np.full(nz, _BIG), np.full(_N_SOFT, _BIG), *(b[1] for b in blocks)])
         lower = np.concatenate([np.full(nz, -_BIG), np.zeros(_N_SOFT), *(b[2] for b in blocks)])

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from ._validate import check_array, check_nonnegative, check_positive
 from .errors import InvalidInputError
-from .geometry import beta_limit_surface, beta_uniform
+from .geometry import beta_limit_surface, beta_uniform, body_points_at
 
 __all__ = ["BetaModel", "SliderPusher", "dk_rates", "heading_from_x_axis", "heading_to_x_axis", "wrap_angle"]
 
@@ -87,7 +87,13 @@ def heading_from_x_axis(heading: npt.ArrayLike) -> NDArray[np.float64]:
 
 @dataclass(frozen=True, init=False)
 class SliderPusher:
-    """Parameters of a rectangular slider pushed by a disk, and the model's maps.
+    """Parameters of a slider pushed by a disk on one face, and the model's maps.
+
+    The slider is a rectangle pushed on its face ``y = -b/2``, or, built by
+    :meth:`from_outline` (:meth:`flatpush.polygon.ConvexPolygon.pushed_on`), any convex
+    polygon pushed on one of its faces. Its frame is then the face frame: the pushed face
+    lies on ``y = -face_distance`` with the contact offset c along x, measured from the
+    foot of the perpendicular dropped from the centre of mass.
 
     Parameters
     ----------
@@ -109,6 +115,12 @@ class SliderPusher:
         The geometric factor [m].
     beta_model : str
         ``'uniform'``, ``'limit_surface'`` or ``'given'``.
+    outline : tuple of (x, y)
+        The slider's vertices in its frame [m], counter-clockwise.
+    contact_range : tuple of 2 floats
+        The contact offsets ``(c_min, c_max)`` that keep contact [m]: ``(-a/2, a/2)``.
+    face_distance : float
+        Distance from the centre of mass to the pushed face's line, b/2 [m].
 
     Examples
     --------
@@ -122,6 +134,9 @@ class SliderPusher:
     pusher_radius: float
     beta: float
     beta_model: BetaModel
+    outline: tuple[tuple[float, float], ...]
+    contact_range: tuple[float, float]
+    face_distance: float
 
     def __init__(
         self, width: float, length: float, pusher_radius: float, beta: str | float = "uniform"
@@ -146,21 +161,98 @@ class SliderPusher:
         object.__setattr__(self, "pusher_radius", r)
         object.__setattr__(self, "beta", value)
         object.__setattr__(self, "beta_model", model)
+        object.__setattr__(
+            self, "outline", ((-a / 2, -b / 2), (a / 2, -b / 2), (a / 2, b / 2), (-a / 2, b / 2))
+        )
+        object.__setattr__(self, "contact_range", (-a / 2, a / 2))
+        object.__setattr__(self, "face_distance", b / 2)
+
+    @classmethod
+    def from_outline(
+        cls,
+        outline: npt.ArrayLike,
+        contact_range: tuple[float, float],
+        pusher_radius: float,
+        beta: float,
+        beta_model: BetaModel = "given",
+    ) -> SliderPusher:
+        """A convex slider pushed on the face ``y = -h`` of its frame.
+
+        Parameters
+        ----------
+        outline : array_like, shape (n, 2)
+            Vertices in the face frame [m], counter-clockwise, the centre of mass at the
+            origin; the pushed face is the edge on the lowest line ``y = -h``.
+        contact_range : (float, float)
+            ``(c_min, c_max)`` [m], the pushed face's ends, with ``c_min < 0 < c_max``.
+        pusher_radius : float
+            r [m].
+        beta : float
+            The geometric factor [m], computed for the polygon.
+        beta_model : str
+            How beta was computed, for the records.
+
+        Notes
+        -----
+        ``width`` and ``length`` are the outline's extents along x and y, the scales the
+        planner's tolerances use; ``alpha`` is ``h + r``.
+        """
+        q = np.asarray(outline, dtype=np.float64)
+        lo, hi = (float(v) for v in contact_range)
+        if not lo < 0.0 < hi:
+            raise InvalidInputError(f"contact_range: expected c_min < 0 < c_max, got ({lo:g}, {hi:g})")
+        out = cls(float(np.ptp(q[:, 0])), float(np.ptp(q[:, 1])), pusher_radius, check_positive("beta", beta))
+        object.__setattr__(out, "beta_model", beta_model)
+        object.__setattr__(out, "outline", tuple((float(x), float(y)) for x, y in q))
+        object.__setattr__(out, "contact_range", (lo, hi))
+        object.__setattr__(out, "face_distance", float(-q[:, 1].min()))
+        return out
+
+    @property
+    def vertices(self) -> NDArray[np.float64]:
+        """:attr:`outline` as an array, shape (n, 2) [m]."""
+        return np.array(self.outline, dtype=np.float64)
+
+    def outline_at(self, x: npt.ArrayLike, y: npt.ArrayLike, theta: npt.ArrayLike) -> NDArray[np.float64]:
+        """World coordinates of the outline's vertices at poses ``(x, y, theta)`` of the
+        slider's frame, shape ``(..., n, 2)`` [m]."""
+        return body_points_at(x, y, theta, self.vertices)
+
+    @property
+    def box_corners(self) -> NDArray[np.float64]:
+        """The corners of the outline's bounding box in the slider's frame, shape (4, 2)
+        [m], counter-clockwise from ``(x_min, y_min)``: the rectangle itself for a
+        rectangle, and a conservative stand-in for any other polygon in the planner's
+        collision rows."""
+        q = self.vertices
+        (x0, y0), (x1, y1) = q.min(axis=0), q.max(axis=0)
+        return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+
+    @property
+    def circumradius(self) -> float:
+        """The largest distance from the centre of mass to a vertex [m]."""
+        return float(np.max(np.hypot(*self.vertices.T)))
+
+    def contact_bounds(self, margin: float = 0.0) -> tuple[float, float]:
+        """``(c_min, c_max)`` each shrunk towards the foot by the share ``margin`` [m]."""
+        lo, hi = self.contact_range
+        return lo * (1.0 - margin), hi * (1.0 - margin)
 
     @property
     def alpha(self) -> float:
         """Distance from the centroid to the pusher's centre along the body y-axis, b/2 + r [m]."""
-        return 0.5 * self.length + self.pusher_radius
+        return self.face_distance + self.pusher_radius
 
     @property
     def contact_limit(self) -> float:
-        """Largest contact offset that keeps contact, a/2 [m]."""
-        return 0.5 * self.width
+        """Largest contact offset that keeps contact, a/2 [m] (the larger of ``|c_min|`` and
+        ``c_max``)."""
+        return max(-self.contact_range[0], self.contact_range[1])
 
     @property
     def max_curvature(self) -> float:
         """Largest curvature of the slider path that keeps ``|c| <= a/2``, a / (2 beta^2) [1/m]."""
-        return self.width / (2.0 * self.beta**2)
+        return self.contact_limit / self.beta**2
 
     def dynamics(self, state: npt.ArrayLike, inputs: npt.ArrayLike) -> NDArray[np.float64]:
         """Eq. (dk): the state rate for given states and inputs.

@@ -278,12 +278,12 @@ def simulate(
         raise InvalidInputError(f"x0: expected shape (4,) = (x_s, y_s, theta_s, c), got {x.shape}")
     span = _span(t_span, inputs)
     signal, jumps = _signal(inputs, span, noise_sigma, noise_intervals, seed, breaks)
-    a2 = model.contact_limit
+    lo, hi = model.contact_range
 
     def rhs(t: float, y: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
         return model.dynamics(y, u)
 
-    events = [lambda t, y: a2 - abs(y[3]), lambda t, y: signal(t)[1] + _SEPARATION_TOL]
+    events = [lambda t, y: min(y[3] - lo, hi - y[3]), lambda t, y: signal(t)[1] + _SEPARATION_TOL]
     return _finish(model, x, signal, span, jumps, events, rhs, t_eval, rtol, atol, 4)
 
 
@@ -316,13 +316,13 @@ def simulate_pusher(
         raise InvalidInputError("theta_p0: expected a scalar heading [rad]")
     span = _span(t_span, pusher_inputs)
     signal, jumps = _signal(pusher_inputs, span, noise_sigma, noise_intervals, seed, breaks)
-    a2 = model.contact_limit
+    lo, hi = model.contact_range
 
     def rhs(t: float, y: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
         return model.pusher_driven_dynamics(y, u)
 
     events = [
-        lambda t, y: a2 - abs(y[3]),
+        lambda t, y: min(y[3] - lo, hi - y[3]),
         lambda t, y: signal(t)[0] * np.cos(y[4] - y[2]) + _SEPARATION_TOL,
     ]
     return _finish(model, np.append(x, float(th)), signal, span, jumps, events, rhs, t_eval, rtol, atol, 5)

@@ -204,8 +204,6 @@ def _render_matplotlib(
     from matplotlib.figure import Figure
     from matplotlib.patches import Circle, Polygon
 
-    from ..geometry import slider_outline
-
     mdl = sim.model
     lookat, span = _camera_for(sim, hist)
     dpi = 100
@@ -217,7 +215,7 @@ def _render_matplotlib(
         for poly in sim.obstacles:
             ax.add_patch(Polygon(poly, closed=True, color="0.55"))
         ax.plot(hist[: k + 1, 1], hist[: k + 1, 2], color="tab:orange", lw=1)
-        corners = slider_outline(row[1], row[2], row[3], mdl.width, mdl.length)
+        corners = mdl.outline_at(row[1], row[2], row[3])
         ax.add_patch(Polygon(corners, closed=True, fc="tab:orange", ec="k", alpha=0.8))
         ax.add_patch(Circle((row[4], row[5]), max(mdl.pusher_radius, 0.01), fc="tab:blue", ec="k"))
         ax.set_xlim(lookat[0] - 0.5 * span, lookat[0] + 0.5 * span)

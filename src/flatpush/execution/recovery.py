@@ -24,7 +24,6 @@ from numpy.typing import NDArray
 from scipy.sparse import csr_array
 from scipy.sparse.csgraph import dijkstra
 
-from ..geometry import slider_outline
 from ..limits import Limits
 from ..model import SliderPusher, wrap_angle
 
@@ -34,7 +33,7 @@ __all__ = ["Transit", "TransitFollower", "plan_transit", "slider_polygon"]
 def slider_polygon(model: SliderPusher, slider_pose: npt.ArrayLike) -> shapely.Polygon:
     """The slider's rectangle in the world at ``(x_s, y_s, theta_s)``."""
     x, y, theta = (float(v) for v in np.asarray(slider_pose, dtype=np.float64)[:3])
-    return shapely.Polygon(slider_outline(x, y, theta, model.width, model.length))
+    return shapely.Polygon(model.outline_at(x, y, theta))
 
 
 def _to_world(slider_pose: NDArray[np.float64], body: NDArray[np.float64]) -> NDArray[np.float64]:

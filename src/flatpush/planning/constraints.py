@@ -333,7 +333,7 @@ class PathConstraints:
         self.seeds = np.stack([b @ z for b in self.basis for z in (self.map.zx, self.map.zy)])
         self.length0 = float(np.sum(np.linalg.norm(np.diff(start_points, axis=0), axis=1)))
         self.speed2_bounds = np.array([0.25 * self.length0, 2.5 * self.length0]) ** 2
-        self.cmax = problem.model.contact_limit * (1.0 - problem.options.contact_margin)
+        self.c_bounds = problem.model.contact_bounds(problem.options.contact_margin)
         self.pieces = np.array([shapely.Polygon(p.vertices) for p in problem.obstacles.pieces], dtype=object)
         # the pieces' vertices, each padded to the most vertices by repeating its first
         most = max((p.vertices.shape[0] for p in problem.obstacles.pieces), default=0)
@@ -383,9 +383,11 @@ class PathConstraints:
         )
 
     def contact_rows(self, fp: FootprintModel) -> Rows:
-        """``|c| <= a/2 (1 - contact margin)`` [m]."""
+        """``c_min (1 - contact margin) <= c <= c_max (1 - contact margin)`` [m]."""
         rows = self._pointwise(fp, _C, [1.0, -1.0])
-        return Rows.of(1, rows.values - self.cmax, rows.jacobian, rows.terms)
+        n = rows.values.size // 2
+        lo, hi = self.c_bounds
+        return Rows.of(1, rows.values - np.repeat([hi, -lo], n), rows.jacobian, rows.terms)
 
     def speed_rows(self, fp: FootprintModel) -> Rows:
         """The regular parametrisation, as bounds on ``|zeta'|`` (to first order) [m]."""

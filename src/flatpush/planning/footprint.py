@@ -23,9 +23,9 @@ __all__ = ["Footprint", "body_corners", "footprint_expressions"]
 
 
 def body_corners(model: SliderPusher) -> NDArray[np.float64]:
-    """The slider's corners in its body frame, shape (4, 2) [m], counter-clockwise."""
-    a, b = 0.5 * model.width, 0.5 * model.length
-    return np.array([[-a, -b], [a, -b], [a, b], [-a, b]])
+    """The slider's corners in its body frame, shape (4, 2) [m], counter-clockwise: its
+    bounding box (:attr:`flatpush.model.SliderPusher.box_corners`)."""
+    return model.box_corners
 
 
 @dataclass(frozen=True, eq=False)

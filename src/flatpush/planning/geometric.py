@@ -36,6 +36,7 @@ from scipy.sparse import csc_matrix
 
 from ..model import SliderPusher
 from ..paths import BSplinePath, clamped_uniform_knots
+from .footprint import body_corners
 from .obstacles import Obstacles
 
 if TYPE_CHECKING:
@@ -154,11 +155,6 @@ def basis_matrices(
     return mats
 
 
-def _body_points(model: SliderPusher) -> NDArray[np.float64]:
-    a, b = 0.5 * model.width, 0.5 * model.length
-    return np.array([[-a, -b], [a, -b], [a, b], [-a, b]])
-
-
 @dataclass(eq=False)
 class GeometricProblem:
     """The step-1 NLP for one route, built once and re-solved as pairs are added."""
@@ -210,7 +206,7 @@ class GeometricProblem:
         s = np.hypot(d1[:, 0], d1[:, 1])
         cos_t, sin_t = d1[:, 1] / s, -d1[:, 0] / s
         c = self.model.beta**2 * (d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]) / s**3
-        body = _body_points(self.model)
+        body = body_corners(self.model)
         rot = np.stack([np.stack([cos_t, -sin_t], -1), np.stack([sin_t, cos_t], -1)], -2)
         corners = np.einsum("nij,kj->nki", rot, body) + z[:, None, :]
         pusher = z + np.einsum("nij,nj->ni", rot, np.stack([c, np.full_like(c, -self.model.alpha)], -1))
@@ -397,7 +393,7 @@ class GeometricProblem:
         cos_t, sin_t = d1[:, 1] / s, -d1[:, 0] / s
         cross = d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]
         c = model.beta**2 * cross / (s2 * s)
-        body = _body_points(model)
+        body = body_corners(model)
         px = [z[:, 0] + cos_t * qx - sin_t * qy for qx, qy in body]
         py = [z[:, 1] + sin_t * qx + cos_t * qy for qx, qy in body]
         pus_x = z[:, 0] + cos_t * c + sin_t * model.alpha
@@ -442,8 +438,7 @@ class GeometricProblem:
             chord2 = step[:, 0] ** 2 + step[:, 1] ** 2
             add(dot, 0.0, np.inf)
             add(dot / (s[:-1] * s[1:]) + 0.5 * kappa2 * chord2, 1.0, np.inf)
-        cmax = model.contact_limit * (1.0 - opts.contact_margin)
-        add(c, -cmax, cmax)
+        add(c, *model.contact_bounds(opts.contact_margin))
         # workspace, at the grid points near its sides
         if self.workspace is not None:
             m = self.clearance + opts.clearance_margin

@@ -62,7 +62,7 @@ def candidates(scenario: Scenario, model: SliderPusher, options: PlannerOptions)
     (room to turn), by its inscribed radius (the least any route needs), and in between."""
     clr = scenario.clearance
     inscribed = 0.5 * min(model.width, model.length) + clr
-    reach = max(float(np.hypot(0.5 * model.width, 0.5 * model.length)), model.alpha + model.pusher_radius)
+    reach = max(model.circumradius, model.alpha + model.pusher_radius)
     levels = [reach + clr, 0.5 * (reach + inscribed) + clr, inscribed]
     ws = None if scenario.workspace is None else scenario.workspace.bounds
     polygons = tuple(shapely.Polygon(v) for v in scenario.obstacles)

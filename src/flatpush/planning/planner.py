@@ -35,7 +35,6 @@ import shapely
 from numpy.typing import NDArray
 
 from ..errors import InvalidInputError
-from ..geometry import slider_outline
 from ..model import SliderPusher
 from ..paths import BSplinePath
 from ..timing import PiecewiseZTimeLaw
@@ -76,10 +75,8 @@ def _step1(
 
 
 def _footprint_points(model: SliderPusher, x: float, y: float, heading: NDArray[np.float64]) -> Any:
-    """Slider rectangles and pusher disks (contact at the face centre) for several headings."""
-    corners = slider_outline(
-        np.full_like(heading, x), np.full_like(heading, y), heading, model.width, model.length
-    )
+    """Slider outlines and pusher disks (contact at the foot, c = 0) for several headings."""
+    corners = model.outline_at(np.full_like(heading, x), np.full_like(heading, y), heading)
     sliders = shapely.polygons(corners)
     pusher = np.column_stack([x + model.alpha * np.sin(heading), y - model.alpha * np.cos(heading)])
     disks = shapely.buffer(shapely.points(pusher), max(model.pusher_radius, 1e-9), quad_segs=16)
@@ -98,7 +95,7 @@ def _pose_problem(name: str, pose: Pose, scenario: Scenario, model: SliderPusher
     free = np.ones(headings.size, dtype=bool)
     blocking = -1
     # only obstacles within the footprint's reach (and the clearance) can touch it
-    reach = float(np.hypot(0.5 * model.width, 0.5 * model.length)) + model.alpha + model.pusher_radius
+    reach = model.circumradius + model.alpha + model.pusher_radius
     near = np.flatnonzero(shapely.distance(polygons, point) < reach + scenario.clearance)
     for i in near.tolist():
         obstacle = polygons[i]

@@ -18,7 +18,6 @@ import shapely
 from numpy.typing import NDArray
 
 from ..flatness import INPUT_NAMES, states_inputs_along_path
-from ..geometry import slider_outline
 from ..model import SliderPusher, wrap_angle
 from ..paths import FlatPath
 from ..timing import TimeLaw
@@ -173,9 +172,7 @@ def obstacle_clearances(
     """
     poses = np.asarray(slider_poses, dtype=np.float64).reshape(-1, 3)
     centres = np.asarray(pusher_positions, dtype=np.float64).reshape(-1, 2)
-    sliders = shapely.polygons(
-        slider_outline(poses[:, 0], poses[:, 1], poses[:, 2], model.width, model.length)
-    )
+    sliders = shapely.polygons(model.outline_at(poses[:, 0], poses[:, 1], poses[:, 2]))
     disks = shapely.points(centres)
     d_slider = np.empty((len(obstacles), poses.shape[0]))
     d_pusher = np.empty_like(d_slider)
@@ -207,9 +204,7 @@ def least_clearances(
     polygons = polygon_array(obstacles)
     bodies = (
         (
-            shapely.polygons(
-                slider_outline(poses[:, 0], poses[:, 1], poses[:, 2], model.width, model.length)
-            ),
+            shapely.polygons(model.outline_at(poses[:, 0], poses[:, 1], poses[:, 2])),
             0.0,
         ),
         (shapely.points(centres), model.pusher_radius),
@@ -239,7 +234,11 @@ def geometry_checks(
     c = states[:, 3]
     pusher = states[:, 4:6]
     scale = max(model.width, model.length)
-    checks = [_check("contact |c|", np.abs(c), tau, model.contact_limit, "max", model.contact_limit)]
+    # c within the face [c_min, c_max]: its distance from the face's middle against the half
+    # face (|c| <= a/2 on a rectangle)
+    lo, hi = model.contact_range
+    middle, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    checks = [_check("contact |c|", np.abs(c - middle), tau, half, "max", half)]
     r = model.pusher_radius
     clr = scenario.clearance
     slider, slider_at, pushed, pushed_at = least_clearances(model, scenario.obstacles, states[:, :3], pusher)
@@ -251,7 +250,7 @@ def geometry_checks(
             )
     if scenario.workspace is not None:
         w = scenario.workspace
-        corners = slider_outline(states[:, 0], states[:, 1], states[:, 2], model.width, model.length)
+        corners = model.outline_at(states[:, 0], states[:, 1], states[:, 2])
         margin = np.minimum.reduce(
             [
                 corners[..., 0].min(1) - w.xmin,

@@ -9,7 +9,6 @@ import numpy as np
 
 from .._validate import _is_real_scalar, check_int
 from ..errors import InvalidInputError
-from ..geometry import slider_outline
 
 if TYPE_CHECKING:
     from ..planning.planner import Plan
@@ -150,7 +149,7 @@ def animate_plan(
     # once the axis is hidden for the frames)
     clock = fig.text(0.5, 1.0, "", ha="center", va="bottom", fontsize="small", family="monospace")
 
-    corners = slider_outline(frames[:, 0], frames[:, 1], frames[:, 2], model.width, model.length)
+    corners = model.outline_at(frames[:, 0], frames[:, 1], frames[:, 2])
     heads = np.column_stack([-np.sin(frames[:, 2]), np.cos(frames[:, 2])])
     fronts = frames[:, :2] + 0.5 * model.length * heads
     centres = model.pusher_position(frames[:, :4])

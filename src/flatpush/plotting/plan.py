@@ -168,7 +168,7 @@ def _scene_limits(
     ws = scenario.workspace
     if ws is not None:
         pts.append(np.array([[ws.xmin, ws.ymin], [ws.xmax, ws.ymax]]))
-    reach = max(float(np.hypot(0.5 * model.width, 0.5 * model.length)), model.alpha + model.pusher_radius)
+    reach = max(model.circumradius, model.alpha + model.pusher_radius)
     if plan.trajectory is not None:
         xy = plan.trajectory.states[:, :2]
         pts.extend([xy - reach, xy + reach])

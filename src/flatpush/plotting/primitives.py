@@ -14,7 +14,6 @@ from numpy.typing import NDArray
 from .._validate import check_int
 from ..errors import InvalidInputError
 from ..flatness import STATE_NAMES
-from ..geometry import slider_outline
 from ..model import SliderPusher
 
 if TYPE_CHECKING:
@@ -222,7 +221,7 @@ def draw_slider(
     ax = _axes(ax)
     pose = _rows("poses", poses, 3)
     n = pose.shape[0]
-    corners = slider_outline(pose[:, 0], pose[:, 1], pose[:, 2], model.width, model.length)
+    corners = model.outline_at(pose[:, 0], pose[:, 1], pose[:, 2])
     edge = _rgba(color, alpha, n)
     face = edge.copy()
     face[:, 3] *= fill

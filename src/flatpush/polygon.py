@@ -45,7 +45,7 @@ from numpy.typing import NDArray
 from ._validate import check_array, check_int, check_positive
 from .errors import InvalidInputError
 from .geometry import body_points_at, rotation_matrix
-from .model import dk_rates
+from .model import BetaModel, SliderPusher, dk_rates
 from .pressure import BetaKind, beta_from_points
 
 __all__ = ["CENTROID_TOLERANCE", "ConvexPolygon", "Face", "FaceModel"]
@@ -303,6 +303,53 @@ class ConvexPolygon:
         if not np.all(np.isfinite(values)):
             raise InvalidInputError("rho: expected finite values over the polygon")
         return beta_from_points(q, values * area, kind, scale=self.size)
+
+    def beta(self, beta: str | float) -> tuple[float, BetaModel]:
+        """The geometric factor [m] of a scenario's ``beta`` option for this polygon, and
+        its model name: ``'uniform'`` (beta_1), ``'limit_surface'`` (beta_2) or a number."""
+        if beta == "uniform":
+            return self.beta_uniform(), "uniform"
+        if beta == "limit_surface":
+            return self.beta_limit_surface(), "limit_surface"
+        if isinstance(beta, str):
+            raise InvalidInputError(
+                f"beta: expected 'uniform', 'limit_surface' or a number > 0, got {beta!r}"
+            )
+        return check_positive("beta", beta), "given"
+
+    def pushed_on(self, k: int, pusher_radius: float, beta: str | float = "uniform") -> SliderPusher:
+        """The model of pushing face ``k``: eq. (dk) in the face frame ``F_k``.
+
+        Its outline is the polygon turned by ``-psi_k`` (face k on ``y = -h_k``), its
+        contact range ``[c_min, c_max]`` and its alpha ``h_k + r``. Headings of its states
+        are the face frame's, ``theta_F = theta_s + psi_k``.
+
+        Raises
+        ------
+        InvalidInputError
+            Where the face's contact range does not contain its foot (``c_min < 0 < c_max``
+            fails): that face cannot push straight.
+
+        Examples
+        --------
+        >>> box = ConvexPolygon.rectangle(1.0, 0.5)
+        >>> side = box.pushed_on(1, 0.1)
+        >>> side.width, side.length, side.contact_range, round(side.alpha, 6)
+        (0.5, 1.0, (-0.25, 0.25), 0.6)
+        """
+        face = self.face(k)
+        value, model = self.beta(beta)
+        outline = self.vertices @ rotation_matrix(-face.psi).T
+        return SliderPusher.from_outline(
+            np.roll(outline, -k, axis=0), (face.c_min, face.c_max), pusher_radius, value, model
+        )
+
+    def pushable(self, k: int) -> bool:
+        """Whether face ``k``'s contact range contains its foot, with a tenth of the face to
+        spare on either side: a push on it can go straight."""
+        f = self.face(k)
+        spare = 0.1 * (f.c_max - f.c_min)
+        return f.c_min < -spare and f.c_max > spare
 
     def outline(self, x_s: npt.ArrayLike, y_s: npt.ArrayLike, theta_s: npt.ArrayLike) -> NDArray[np.float64]:
         """World coordinates of the vertices at slider poses, shape ``(..., n, 2)``."""

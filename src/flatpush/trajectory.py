@@ -18,7 +18,11 @@ from .timing import TimeLaw
 
 __all__ = ["CSV_COLUMNS", "Trajectory", "trajectory_from_path"]
 
-CSV_COLUMNS = ("t", *STATE_NAMES, *INPUT_NAMES)
+CSV_COLUMNS = ("t", *STATE_NAMES, *INPUT_NAMES, "face")
+"""The columns of ``trajectory.csv``: time, states, inputs and the face in contact."""
+
+#: The face column's value during a transit, when the pusher touches no face.
+TRANSIT_FACE = -1
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,12 +40,16 @@ class Trajectory:
         ``v_t, v_n, v_p, omega_p`` [m/s, m/s, m/s, rad/s].
     tau : ndarray, shape (n,), optional
         Path coordinate of each sample, when made from a path.
+    face : ndarray of int, shape (n,), optional
+        The pushed face's index at each sample, :data:`TRANSIT_FACE` (-1) during a
+        transit (where ``c`` is NaN and ``v_t = v_n = 0``); None for face 0 throughout.
     """
 
     t: NDArray[np.float64]
     states: NDArray[np.float64]
     inputs: NDArray[np.float64]
     tau: NDArray[np.float64] | None = None
+    face: NDArray[np.int64] | None = None
 
     def __post_init__(self) -> None:
         t = check_array("t", self.t)
@@ -53,6 +61,15 @@ class Trajectory:
                 f"states, inputs: expected shapes ({n}, 7) and ({n}, 4), got "
                 f"{np.shape(self.states)} and {np.shape(self.inputs)}"
             )
+        if self.face is not None and np.shape(self.face) != (n,):
+            raise InvalidInputError(f"face: expected shape ({n},), got {np.shape(self.face)}")
+
+    @property
+    def faces(self) -> NDArray[np.int64]:
+        """The pushed face at each sample, shape (n,): -1 during a transit."""
+        if self.face is None:
+            return np.zeros(self.t.shape, dtype=np.int64)
+        return np.asarray(self.face, dtype=np.int64)
 
     @property
     def T(self) -> float:
@@ -130,8 +147,8 @@ class Trajectory:
         return self.inputs[:, 2:]
 
     def as_array(self) -> NDArray[np.float64]:
-        """All columns of :data:`CSV_COLUMNS`, shape (n, 12)."""
-        return np.column_stack([self.t, self.states, self.inputs])
+        """All columns of :data:`CSV_COLUMNS`, shape (n, 13)."""
+        return np.column_stack([self.t, self.states, self.inputs, self.faces])
 
     def to_csv(self, path: str | FilePath) -> None:
         """Write the trajectory as CSV with the header :data:`CSV_COLUMNS`, one row per sample."""
@@ -154,9 +171,11 @@ class Trajectory:
                 data = np.loadtxt(fh, delimiter=",", ndmin=2)
         except (OSError, ValueError) as exc:
             raise InvalidInputError(f"{path}: expected a readable trajectory CSV, got {exc}") from exc
+        if header == ",".join(CSV_COLUMNS[:-1]):  # written before the face column
+            return cls(data[:, 0], data[:, 1:8], data[:, 8:12])
         if header != ",".join(CSV_COLUMNS):
             raise InvalidInputError(f"{path}: expected the header {','.join(CSV_COLUMNS)!r}, got {header!r}")
-        return cls(data[:, 0], data[:, 1:8], data[:, 8:12])
+        return cls(data[:, 0], data[:, 1:8], data[:, 8:12], face=data[:, 12].astype(np.int64))
 
 
 def trajectory_from_path(

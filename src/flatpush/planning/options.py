@@ -59,6 +59,10 @@ class PlannerOptions:
         time), each from the best plan of the previous one, while each improves T and the
         budget lasts; 0 refines on step 1's spline only. A smooth spline approaches a
         bang-bang turn rate only with more knots.
+    face_switching : bool or None
+        Search over the slider's faces, with pusher transits between pushes
+        (:mod:`flatpush.planning.faces`): True always, False never (face 0 only), None
+        (default) for polygon sliders and scenarios that give ``pusher_start``.
     refine_timing_factor : int
         The joint refinement times every path, the two-step one first, on this many times
         ``n_timing`` cells (verified on 10x as many time samples): z linear in each cell
@@ -79,6 +83,7 @@ class PlannerOptions:
     refine_time_limit: float = 240.0
     refine_levels: int = 2
     refine_timing_factor: int = 4
+    face_switching: bool | None = None
 
     def __post_init__(self) -> None:
         for name, minimum in (
@@ -97,5 +102,9 @@ class PlannerOptions:
         check_positive("PlannerOptions.refine_time_limit", self.refine_time_limit)
         if self.method not in METHODS:
             raise InvalidInputError(f"PlannerOptions.method: expected one of {METHODS}, got {self.method!r}")
+        if self.face_switching not in (None, True, False):
+            raise InvalidInputError(
+                f"PlannerOptions.face_switching: expected None, True or False, got {self.face_switching!r}"
+            )
         if not isinstance(self.joint, bool):
             raise InvalidInputError(f"PlannerOptions.joint: expected True or False, got {self.joint!r}")

@@ -673,6 +673,12 @@ def plan(
         return replace(plan(scenario.for_planning(), options, progress, refine), scenario=scenario)
     opts = options or PlannerOptions()
     say = progress or (lambda _msg: None)
+    if opts.face_switching or (
+        opts.face_switching is None and (scenario.slider.is_polygon or scenario.pusher_start is not None)
+    ):
+        from .faces import plan_faces  # faces plans each push with this function
+
+        return plan_faces(scenario, replace(opts, face_switching=True), say)
     t_start = time.perf_counter()
     deadline = t_start + opts.time_limit
     model = scenario.model()

@@ -9,6 +9,7 @@ and read them.
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
@@ -31,10 +32,50 @@ if TYPE_CHECKING:
     from .geometric import GeometricResult
     from .timeopt import TimingResult
 
-__all__ = ["PLAN_FILES", "Plan"]
+__all__ = ["PLAN_FILES", "Plan", "Segment"]
 
 #: The files of a saved plan.
 PLAN_FILES = ("trajectory.csv", "plan.json")
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One segment of a plan: a push on one face, or a transit of the pusher.
+
+    Attributes
+    ----------
+    kind : {'push', 'transit'}
+    face : int
+        The pushed face; -1 for a transit (as the ``face`` column of ``trajectory.csv``).
+    t_start, t_end : float
+        [s].
+    to_face : int
+        The face the segment pushes or the transit reaches.
+    """
+
+    kind: str
+    face: int
+    t_start: float
+    t_end: float
+    to_face: int = 0
+
+    def to_dict(self) -> dict[str, Any]:
+        """The segment's entry in ``plan.json``."""
+        return {
+            "kind": self.kind,
+            "face": self.face,
+            "t_start": self.t_start,
+            "t_end": self.t_end,
+            "to_face": self.to_face,
+        }
+
+    @classmethod
+    def from_dict(cls, doc: Mapping[str, Any]) -> Segment:
+        """The segment of a :meth:`to_dict` entry."""
+        face = int(doc["face"])
+        return cls(
+            str(doc["kind"]), face, float(doc["t_start"]), float(doc["t_end"]), int(doc.get("to_face", face))
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -66,6 +107,12 @@ class Plan:
     scenario : Scenario
     stats : dict
         Wall times of each step [s], candidate routes, solver statistics.
+    segments : tuple of Segment
+        The pushes and transits in turn; empty for one push on face 0 (see
+        :attr:`all_segments`).
+    pushes : tuple of Plan
+        A multi-face plan's pushes, each planned in its face's frame
+        (:func:`flatpush.planning.faces.face_scenario`); empty otherwise.
     """
 
     success: bool
@@ -81,6 +128,15 @@ class Plan:
     time_law: PiecewiseZTimeLaw | None = None
     verification: VerificationReport | None = None
     stats: dict[str, Any] = field(default_factory=dict)
+    segments: tuple[Segment, ...] = ()
+    pushes: tuple[Plan, ...] = ()
+
+    @property
+    def all_segments(self) -> tuple[Segment, ...]:
+        """:attr:`segments`, or one push on face 0 over [0, T] for a single-face plan."""
+        if self.segments or not math.isfinite(self.T):
+            return self.segments
+        return (Segment("push", 0, 0.0, self.T, 0),)
 
     @property
     def path_length(self) -> float:
@@ -112,6 +168,7 @@ class Plan:
                 "control_points": self.path.control_points,
                 "domain": list(self.path.domain),
             }
+        out["segments"] = [seg.to_dict() for seg in self.all_segments]
         out["steps"] = self.stats
         if self.time_law is not None:
             out["timing"] = {"grid": self.time_law.grid, "z": self.time_law.z}
@@ -154,6 +211,7 @@ class Plan:
                 time_law=law,
                 verification=verification,
                 stats=dict(doc.get("steps") or {}),
+                segments=tuple(Segment.from_dict(x) for x in doc.get("segments") or ()),
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise InvalidInputError(

@@ -3,9 +3,12 @@
 A scenario is a YAML (or JSON) mapping::
 
     slider: {width: 1.0, length: 1.0, beta: uniform}   # beta: uniform | limit_surface | number > 0
+    # or a convex polygon, vertices counter-clockwise about its centre of mass:
+    # slider: {polygon: [[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]], beta: uniform}
     pusher: {radius: 0.2, max_speed: 20.0, max_turn_rate: 5.0}  # optional: max_accel, max_angular_accel
     start: {x: 0.0, y: 0.0}            # optional: heading [rad]
-    goal: {x: 8.0, y: 8.0, heading: 0.0}
+    goal: {x: 8.0, y: 8.0, heading: 0.0}   # or only a heading: turned where it starts
+    pusher_start: {x: 0.0, y: -0.7, heading: 0.0}   # optional: by default in contact with face 0
     clearance: 0.01                    # optional, default 0.01 [m]
     obstacles:                         # optional, default []: polygons as [x, y] vertex lists
       - [[2.0, 2.5], [4.5, 2.5], [4.5, 4.0], [2.0, 4.0]]
@@ -18,6 +21,12 @@ slider at heading ``theta`` moves along ``(-sin theta, cos theta)`` (heading 0 p
 towards +y). It is the conventional x-axis heading minus pi/2
 (:func:`flatpush.model.heading_from_x_axis`). A missing heading leaves it free for the
 planner.
+
+A rectangle of width a and length b is the polygon ``(-a/2, -b/2), (a/2, -b/2), (a/2, b/2),
+(-a/2, b/2)``; face k runs from vertex k to vertex k + 1, and face 0 is the one pushed
+without face switching. A polygon slider's heading is its body frame's rotation
+(the same as a rectangle's for face 0). Its centroid must lie within
+:data:`flatpush.polygon.CENTROID_TOLERANCE` of its size from the origin.
 
 ``margins`` reserves a share of the contact offset's range ``|c| <= a/2`` and of every
 pusher limit for feedback: the plan keeps ``|c| <= (1 - contact) a/2`` and its inputs
@@ -57,6 +66,7 @@ from .._validate import _is_real_scalar
 from ..errors import InvalidInputError
 from ..limits import Limits
 from ..model import SliderPusher, wrap_angle
+from ..polygon import ConvexPolygon
 
 __all__ = [
     "BETA_NAMES",
@@ -64,6 +74,7 @@ __all__ = [
     "Margins",
     "Pose",
     "PusherSpec",
+    "PusherStart",
     "Scenario",
     "SliderSpec",
     "Workspace",
@@ -85,8 +96,9 @@ slider counts as already at the goal's position."""
 _DEFAULT_SOURCE = "<scenario>"
 
 _TOP_REQUIRED = ("slider", "pusher", "start", "goal")
-_TOP_OPTIONAL = ("clearance", "obstacles", "workspace", "margins")
-_SLIDER_KEYS = (("width", "length"), ("beta",))
+_TOP_OPTIONAL = ("clearance", "obstacles", "workspace", "margins", "pusher_start")
+_SLIDER_KEYS = ((), ("width", "length", "polygon", "beta"))
+_PUSHER_START_KEYS = (("x", "y", "heading"), ())
 _PUSHER_KEYS = (("radius", "max_speed", "max_turn_rate"), ("max_accel", "max_angular_accel"))
 _POSE_KEYS = (("x", "y"), ("heading",))
 _MARGIN_KEYS = ((), ("contact", "limits"))
@@ -213,6 +225,17 @@ def _polygon(path: str, value: object) -> NDArray[np.float64]:
     return verts
 
 
+def _convex(path: str, value: object) -> ConvexPolygon:
+    """The slider's polygon: a simple polygon (:func:`_polygon`) that is convex,
+    counter-clockwise and centred on its centroid (:class:`ConvexPolygon`)."""
+    verts = _polygon(path, value)
+    try:
+        return ConvexPolygon(np.array(verts))
+    except InvalidInputError as exc:
+        text = str(exc)
+        raise InvalidInputError(text if text.startswith(path) else f"{path}: {text}") from None
+
+
 # --------------------------------------------------------------------------------------
 # the data
 # --------------------------------------------------------------------------------------
@@ -220,31 +243,76 @@ def _polygon(path: str, value: object) -> NDArray[np.float64]:
 
 @dataclass(frozen=True)
 class SliderSpec:
-    """The slider: a rectangle of width a (the pushed face) and length b.
+    """The slider: a rectangle of width a (the pushed face) and length b, or a polygon.
 
     Parameters
     ----------
     width : float
-        Slider width a [m], > 0.
+        Slider width a [m], > 0; for a polygon, its extent along the body x-axis.
     length : float
-        Slider length b [m] along the direction of pushing, > 0.
+        Slider length b [m] along the direction of pushing, > 0; for a polygon, its extent
+        along the body y-axis.
     beta : {'uniform', 'limit_surface'} or float
-        Geometric factor (see :class:`flatpush.model.SliderPusher`), default ``'uniform'``.
+        Geometric factor (see :class:`flatpush.model.SliderPusher`), default ``'uniform'``,
+        computed for the polygon where one is given.
+    polygon : tuple of (x, y), optional
+        Convex polygon vertices [m], counter-clockwise about the centre of mass
+        (:class:`flatpush.polygon.ConvexPolygon`); ``width`` and ``length`` then follow
+        from it (build one with :meth:`of_polygon`).
+    face : int
+        The face :meth:`Scenario.model` pushes, 0 by default (the planner's face search
+        sets it for each push).
 
     Examples
     --------
     >>> SliderSpec(1, 1)
-    SliderSpec(width=1.0, length=1.0, beta='uniform')
+    SliderSpec(width=1.0, length=1.0, beta='uniform', polygon=None, face=0)
+    >>> SliderSpec.of_polygon([[-1, -1], [2, -1], [-1, 2]]).width
+    3.0
     """
 
     width: float
     length: float
     beta: str | float = "uniform"
+    polygon: tuple[tuple[float, float], ...] | None = None
+    face: int = 0
 
     def __post_init__(self) -> None:
+        if self.polygon is not None:
+            shape = _convex("slider.polygon", self.polygon)
+            extent = np.ptp(shape.vertices, axis=0)
+            object.__setattr__(self, "polygon", tuple((float(x), float(y)) for x, y in shape.vertices))
+            object.__setattr__(self, "width", float(extent[0]))
+            object.__setattr__(self, "length", float(extent[1]))
         object.__setattr__(self, "width", _number("slider.width", self.width, "> 0"))
         object.__setattr__(self, "length", _number("slider.length", self.length, "> 0"))
         object.__setattr__(self, "beta", _beta("slider.beta", self.beta))
+        if not isinstance(self.face, int) or not 0 <= self.face < len(self.shape.vertices):
+            raise InvalidInputError(
+                f"slider.face: expected a face index of the slider, got {_show(self.face)}"
+            )
+
+    @classmethod
+    def of_polygon(cls, vertices: Any, beta: str | float = "uniform") -> SliderSpec:
+        """The slider of a convex polygon's vertices [m]."""
+        return cls(1.0, 1.0, beta, polygon=vertices)
+
+    @property
+    def shape(self) -> ConvexPolygon:
+        """The slider as a :class:`~flatpush.polygon.ConvexPolygon` (a rectangle's four
+        corners where no polygon is given)."""
+        if self.polygon is None:
+            return ConvexPolygon.rectangle(self.width, self.length)
+        return ConvexPolygon(np.array(self.polygon))
+
+    @property
+    def is_polygon(self) -> bool:
+        """Whether the slider was given as a polygon."""
+        return self.polygon is not None
+
+    def on_face(self, k: int) -> SliderSpec:
+        """The same slider, pushed on face ``k``."""
+        return replace(self, face=k)
 
 
 @dataclass(frozen=True)
@@ -399,6 +467,28 @@ def _margins(value: object) -> Margins:
 
 
 @dataclass(frozen=True)
+class PusherStart:
+    """Where the pusher starts: its centre [m] and heading [rad] (its body y-axis).
+
+    Examples
+    --------
+    >>> PusherStart(0, -0.7, 0)
+    PusherStart(x=0.0, y=-0.7, heading=0.0)
+    """
+
+    x: float
+    y: float
+    heading: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "x", _number("pusher_start.x", self.x))
+        object.__setattr__(self, "y", _number("pusher_start.y", self.y))
+        object.__setattr__(
+            self, "heading", _number("pusher_start.heading", self.heading, finite_hint=" (radians)")
+        )
+
+
+@dataclass(frozen=True)
 class Workspace:
     """The axis-aligned rectangle ``[xmin, xmax] x [ymin, ymax]`` [m] the slider stays in.
 
@@ -460,6 +550,8 @@ class Scenario:
         Rectangle that contains start and goal; None for the unbounded plane.
     margins : Margins
         Shares of the contact range and of the limits the plan leaves to feedback.
+    pusher_start : PusherStart or None
+        Where the pusher starts; None for in contact with face 0 where the plan starts.
     raw : mapping
         The mapping the scenario was parsed from (for plan records); for a scenario built
         directly, its :meth:`to_dict`.
@@ -479,6 +571,7 @@ class Scenario:
     clearance: float = DEFAULT_CLEARANCE
     workspace: Workspace | None = None
     margins: Margins = Margins()
+    pusher_start: PusherStart | None = None
     raw: Mapping[str, Any] = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
@@ -491,6 +584,10 @@ class Scenario:
             raise InvalidInputError(f"workspace: expected a Workspace or None, got {_show(self.workspace)}")
         if not isinstance(self.margins, Margins):
             raise InvalidInputError(f"margins: expected a Margins, got {_show(self.margins)}")
+        if self.pusher_start is not None and not isinstance(self.pusher_start, PusherStart):
+            raise InvalidInputError(
+                f"pusher_start: expected a PusherStart or None, got {_show(self.pusher_start)}"
+            )
         object.__setattr__(self, "clearance", _number("clearance", self.clearance, ">= 0"))
         obstacles = self.obstacles
         if isinstance(obstacles, (str, bytes)) or not isinstance(obstacles, (Sequence, np.ndarray)):
@@ -540,6 +637,7 @@ class Scenario:
             and self.clearance == other.clearance
             and self.workspace == other.workspace
             and self.margins == other.margins
+            and self.pusher_start == other.pusher_start
             and len(self.obstacles) == len(other.obstacles)
             and all(np.array_equal(p, q) for p, q in zip(self.obstacles, other.obstacles, strict=True))
         )
@@ -547,14 +645,19 @@ class Scenario:
     __hash__ = None  # type: ignore[assignment]
 
     def model(self) -> SliderPusher:
-        """The slider-pusher model ``SliderPusher(width, length, radius, beta)``.
+        """The slider-pusher model ``SliderPusher(width, length, radius, beta)``, or for a
+        polygon, or another face than 0, the model of pushing :attr:`SliderSpec.face`
+        (:meth:`flatpush.polygon.ConvexPolygon.pushed_on`, in the face's frame).
 
         Examples
         --------
         >>> round(default_scenario().model().beta, 4)
         0.4082
         """
-        return SliderPusher(self.slider.width, self.slider.length, self.pusher.radius, self.slider.beta)
+        spec = self.slider
+        if spec.polygon is None and spec.face == 0:
+            return SliderPusher(spec.width, spec.length, self.pusher.radius, spec.beta)
+        return spec.shape.pushed_on(spec.face, self.pusher.radius, spec.beta)
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-serialisable mapping in the scenario schema; parsing it gives an equal scenario.
@@ -587,7 +690,11 @@ class Scenario:
         if self.pusher.max_angular_accel is not None:
             pusher["max_angular_accel"] = self.pusher.max_angular_accel
         out: dict[str, Any] = {
-            "slider": {"width": self.slider.width, "length": self.slider.length, "beta": self.slider.beta},
+            "slider": (
+                {"polygon": [list(v) for v in self.slider.polygon], "beta": self.slider.beta}
+                if self.slider.polygon is not None
+                else {"width": self.slider.width, "length": self.slider.length, "beta": self.slider.beta}
+            ),
             "pusher": pusher,
             "start": pose(self.start),
             "goal": pose(self.goal),
@@ -599,6 +706,9 @@ class Scenario:
             out["workspace"] = {"xmin": ws.xmin, "xmax": ws.xmax, "ymin": ws.ymin, "ymax": ws.ymax}
         if self.margins.any:
             out["margins"] = {"contact": self.margins.contact, "limits": self.margins.limits}
+        if self.pusher_start is not None:
+            p = self.pusher_start
+            out["pusher_start"] = {"x": p.x, "y": p.y, "heading": p.heading}
         return out
 
     def with_margins(self, margins: Margins) -> Scenario:
@@ -635,7 +745,11 @@ class Scenario:
 # --------------------------------------------------------------------------------------
 
 
-def _pose(path: str, value: object) -> Pose:
+def _pose(path: str, value: object, at: Pose | None = None) -> Pose:
+    """A pose; with ``at``, one that gives only a heading stands at ``at``'s position."""
+    if at is not None and isinstance(value, Mapping) and "heading" in value and not {"x", "y"} & set(value):
+        _section(path, value, ((), ("heading",)))
+        return Pose(at.x, at.y, _number(f"{path}.heading", value["heading"], finite_hint=" (radians)"))
     sec = _section(path, value, _POSE_KEYS)
     x = _number(f"{path}.x", sec["x"])
     y = _number(f"{path}.y", sec["y"])
@@ -643,6 +757,23 @@ def _pose(path: str, value: object) -> Pose:
     if heading is not None:
         heading = _number(f"{path}.heading", heading, finite_hint=" (radians)")
     return Pose(x, y, heading)
+
+
+def _slider(value: object) -> SliderSpec:
+    sec = _section("slider", value, _SLIDER_KEYS)
+    beta = sec.get("beta")
+    beta = "uniform" if beta is None else beta
+    if "polygon" in sec:
+        for key in ("width", "length"):
+            if key in sec:
+                raise InvalidInputError(
+                    f"slider.{key}: expected either width and length or a polygon, not both"
+                )
+        return SliderSpec.of_polygon(_convex("slider.polygon", sec["polygon"]).vertices, beta)
+    for key in ("width", "length"):
+        if key not in sec:
+            raise InvalidInputError(f"slider.{key}: missing required key (or give slider.polygon)")
+    return SliderSpec(sec["width"], sec["length"], beta)
 
 
 def _build(data: object) -> Scenario:
@@ -659,9 +790,7 @@ def _build(data: object) -> Scenario:
     for key in _TOP_REQUIRED:
         if key not in data:
             raise InvalidInputError(f"{key}: missing required section")
-    slider = _section("slider", data["slider"], _SLIDER_KEYS)
-    beta = slider.get("beta")
-    slider_spec = SliderSpec(slider["width"], slider["length"], "uniform" if beta is None else beta)
+    slider_spec = _slider(data["slider"])
     pusher = _section("pusher", data["pusher"], _PUSHER_KEYS)
     pusher_limits = PusherSpec(
         pusher["radius"],
@@ -671,7 +800,11 @@ def _build(data: object) -> Scenario:
         pusher.get("max_angular_accel"),
     )
     start = _pose("start", data["start"])
-    goal = _pose("goal", data["goal"])
+    goal = _pose("goal", data["goal"], at=start)
+    pusher_start = data.get("pusher_start")
+    if pusher_start is not None:
+        ps = _section("pusher_start", pusher_start, _PUSHER_START_KEYS)
+        pusher_start = PusherStart(ps["x"], ps["y"], ps["heading"])
     clearance = data.get("clearance")
     clearance = DEFAULT_CLEARANCE if clearance is None else clearance
     obstacles = data.get("obstacles")
@@ -692,6 +825,7 @@ def _build(data: object) -> Scenario:
         clearance=clearance,
         workspace=workspace,
         margins=Margins() if margins is None else _margins(margins),
+        pusher_start=pusher_start,
         raw=copy.deepcopy(dict(data)),
     )
 

@@ -1,0 +1,490 @@
+"""Plans that switch faces: pushes on the faces of a polygon, joined by pusher transits.
+
+A push on face k is the paper's problem in the face frame (:meth:`ConvexPolygon.pushed_on`),
+planned by :func:`flatpush.planning.planner.plan` with the start and goal headings turned
+by ``psi_k``; its states' headings are turned back by ``-psi_k``. A transit moves the
+pusher around the resting slider to the next push's contact (:mod:`.transit`).
+
+The search considers
+
+* one push, on any face the contact range lets go straight (:meth:`ConvexPolygon.pushable`);
+* two pushes on different faces, switching at a pose from a coarse grid around the start
+  and the goal: positions on two rings and headings every 30 degrees, with the start's and
+  the goal's;
+
+each preceded by a transit where the pusher does not start on the first face. It ranks the
+candidates by an estimate of their time (Dubins paths of each face's least turning radius,
+timed at the pusher's limits, plus each transit's exact time about a slider on its own),
+plans the most promising ones exactly, segment by segment, and keeps the fastest that
+passes verification (:func:`verify_segments`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+
+from ..model import SliderPusher
+from ..trajectory import TRANSIT_FACE, Trajectory
+from .dubins import dubins_length
+from .options import PlannerOptions
+from .result import Plan, Segment
+from .scenario import Pose, Scenario
+from .transit import TransitMotion, transit_motion
+from .verify import Check, VerificationReport, least_clearances
+
+__all__ = ["face_scenario", "plan_faces", "verify_segments"]
+
+#: Candidates planned exactly, at most, after the single pushes.
+EXACT_CANDIDATES = 2
+
+#: Headings of the switching poses' grid [rad].
+SWITCH_HEADINGS = np.deg2rad(np.arange(0.0, 360.0, 30.0))
+
+#: Share of each face's contact range the estimate's turning radius uses.
+ESTIMATE_CONTACT_SHARE = 0.8
+
+
+def face_scenario(scenario: Scenario, k: int, start: Pose, goal: Pose) -> Scenario:
+    """The push on face ``k`` from ``start`` to ``goal`` (slider headings): the scenario
+    whose model is face k's, its headings the face frame's (``theta_s + psi_k``)."""
+    psi = scenario.slider.shape.face(k).psi
+
+    def turned(p: Pose) -> Pose:
+        return Pose(p.x, p.y, None if p.heading is None else p.heading + psi)
+
+    return replace(
+        scenario,
+        slider=scenario.slider.on_face(k),
+        start=turned(start),
+        goal=turned(goal),
+        pusher_start=None,
+        raw={},
+    )
+
+
+@dataclass(frozen=True)
+class _Candidate:
+    """A sequence of pushes: their faces and the slider poses between them."""
+
+    faces: tuple[int, ...]
+    poses: tuple[Pose, ...]
+    estimate: float
+
+
+@dataclass(frozen=True, eq=False)
+class _Piece:
+    """One planned segment, its trajectory in the slider's (body) headings."""
+
+    kind: str
+    face: int
+    trajectory: Trajectory
+    plan: Plan | None = None
+    motion: TransitMotion | None = None
+
+
+def _direction(theta: float | None, psi: float, fallback: float) -> float:
+    """The direction of motion (from the x-axis) of a push at slider heading ``theta``."""
+    return fallback if theta is None else theta + psi + 0.5 * math.pi
+
+
+class _Search:
+    """The face search of one scenario."""
+
+    def __init__(self, scenario: Scenario, options: PlannerOptions, say: Any, deadline: float) -> None:
+        self.scenario, self.options, self.say, self.deadline = scenario, options, say, deadline
+        self.shape = scenario.slider.shape
+        self.faces = [k for k in range(len(self.shape.vertices)) if self.shape.pushable(k)]
+        self.models = {k: scenario.slider.on_face(k) for k in self.faces}
+        r = scenario.pusher.radius
+        self.face_models: dict[int, SliderPusher] = {
+            k: self.shape.pushed_on(k, r, scenario.slider.beta) for k in self.faces
+        }
+        self.lim = scenario.for_planning().pusher.limits
+        self.gap = max(1.5 * scenario.clearance, 0.05 * min(scenario.slider.width, scenario.slider.length))
+        self.switch_cost = {
+            (a, b): self._transit_estimate(a, b) for a in self.faces for b in self.faces if a != b
+        }
+        self.failures: list[str] = []
+
+    # -- estimates -------------------------------------------------------------------------
+    def _radius(self, k: int) -> float:
+        m = self.face_models[k]
+        lo, hi = m.contact_range
+        return m.beta**2 / (ESTIMATE_CONTACT_SHARE * min(-lo, hi))
+
+    def _transit_estimate(self, a: int, b: int) -> float:
+        """The transit from face a to face b of a slider on its own, at c = 0 [s]."""
+        ma, mb = self.face_models[a], self.face_models[b]
+        psi_a, psi_b = self.shape.face(a).psi, self.shape.face(b).psi
+        start = [ma.alpha * math.sin(psi_a), -ma.alpha * math.cos(psi_a), psi_a]
+        motion = transit_motion(mb, [0.0, 0.0, psi_b], start, 0.0, psi_b, self.lim, gap=self.gap)
+        return math.inf if motion is None else motion.T
+
+    def _push_estimate(self, k: int, a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Estimated push times [s] on face k between rows ``(x, y, phi)`` of a and b."""
+        R = self._radius(k)
+        d = dubins_length(a, b, R)
+        lim = self.lim
+        arc = d.turning * R
+        t = (d.length - arc) / lim.max_speed + d.turning * max(R / lim.max_speed, 1.0 / lim.max_turn_rate)
+        if lim.max_accel is not None:
+            t = t + 2.0 * lim.max_speed / lim.max_accel
+        return np.asarray(t)
+
+    def _lead_estimate(self, k: int) -> float:
+        """The transit before a first push on face k [s]: none where the pusher is on it."""
+        if self.scenario.pusher_start is None:
+            return 0.0 if k == 0 else self.switch_cost.get((0, k), math.inf)
+        return 0.5 * max(self.switch_cost.values(), default=0.0)
+
+    def candidates(self) -> list[_Candidate]:
+        """Every sequence, by increasing estimate; the single pushes first where equal."""
+        s, g = self.scenario.start, self.scenario.goal
+        chord = math.atan2(g.y - s.y, g.x - s.x)
+        out: list[_Candidate] = []
+        free_start = s.heading is None and self.scenario.pusher_start is None
+        size = self.shape.size
+        # a push needs a route between two positions: a turn in place takes two pushes
+        apart = math.hypot(g.x - s.x, g.y - s.y) > 0.25 * size
+        for k in self.faces if apart else ():
+            if free_start and k != 0:
+                continue
+            psi = self.shape.face(k).psi
+            a = np.array([s.x, s.y, _direction(s.heading, psi, chord)])
+            b = np.array([g.x, g.y, _direction(g.heading, psi, chord)])
+            out.append(_Candidate((k,), (s, g), float(self._push_estimate(k, a, b)) + self._lead_estimate(k)))
+        if s.heading is None or not self.options.face_switching:
+            return sorted(out, key=lambda c: c.estimate)
+        span = max(math.hypot(g.x - s.x, g.y - s.y), size)
+        mid = np.array([0.5 * (s.x + g.x), 0.5 * (s.y + g.y)])
+        ring = np.deg2rad(np.arange(0.0, 360.0, 45.0))
+        centres = [mid] + [
+            mid + rho * np.array([math.cos(u), math.sin(u)]) for rho in (0.5 * span, span) for u in ring
+        ]
+        headings = np.unique(
+            np.concatenate([SWITCH_HEADINGS, [s.heading] + ([] if g.heading is None else [g.heading])])
+        )
+        centres = [
+            q
+            for q in centres
+            if min(math.hypot(q[0] - s.x, q[1] - s.y), math.hypot(q[0] - g.x, q[1] - g.y)) > 0.25 * size
+        ]
+        grid = np.array([[x, y, h] for x, y in centres for h in headings])
+        for k1 in self.faces:
+            for k2 in self.faces:
+                if k1 == k2:
+                    continue
+                p1, p2 = self.shape.face(k1).psi, self.shape.face(k2).psi
+                a = np.array([s.x, s.y, _direction(s.heading, p1, chord)])
+                b = np.array([g.x, g.y, _direction(g.heading, p2, chord)])
+                m1 = np.column_stack([grid[:, :2], grid[:, 2] + p1 + 0.5 * math.pi])
+                m2 = np.column_stack([grid[:, :2], grid[:, 2] + p2 + 0.5 * math.pi])
+                est = self._push_estimate(k1, a[None], m1) + self._push_estimate(k2, m2, b[None])
+                est = est + self.switch_cost[(k1, k2)] + self._lead_estimate(k1)
+                for i in np.argsort(est)[:4]:
+                    mid_pose = Pose(float(grid[i, 0]), float(grid[i, 1]), float(grid[i, 2]))
+                    out.append(_Candidate((k1, k2), (s, mid_pose, g), float(est[i])))
+        return sorted(out, key=lambda c: (c.estimate, len(c.faces)))
+
+    # -- exact plans -----------------------------------------------------------------------
+    def _push(self, k: int, start: Pose, goal: Pose) -> _Piece | None:
+        remaining = self.deadline - time.perf_counter()
+        if remaining <= 0.0:
+            return None
+        from .planner import plan  # the planner dispatches polygon scenarios here
+
+        opts = replace(self.options, time_limit=remaining, face_switching=False)
+        try:
+            sub = plan(face_scenario(self.scenario, k, start, goal), opts)
+        except Exception as exc:  # an infeasible sub-problem, e.g. the same pose twice
+            self.failures.append(f"push on face {k}: {exc}")
+            return None
+        if not sub.success or sub.trajectory is None:
+            self.failures.append(f"push on face {k}: {sub.status} ({sub.message})")
+            return None
+        traj = sub.trajectory
+        states = traj.states.copy()
+        states[:, 2] -= self.shape.face(k).psi
+        body = Trajectory(traj.t, states, traj.inputs, face=np.full(traj.t.shape, k, dtype=np.int64))
+        return _Piece("push", k, body, plan=sub)
+
+    def _transit(
+        self, k: int, slider: NDArray[np.float64], pusher: NDArray[np.float64], nxt: _Piece
+    ) -> _Piece | None:
+        """The transit to the contact where push ``nxt`` on face k starts."""
+        psi = self.shape.face(k).psi
+        c0, heading0 = float(nxt.trajectory.c[0]), float(nxt.trajectory.theta_p[0])
+        pose = np.array([slider[0], slider[1], slider[2] + psi])
+        motion = transit_motion(
+            self.face_models[k], pose, pusher, c0, heading0, self.lim, self.scenario.obstacles, self.gap
+        )
+        if motion is None:
+            self.failures.append(f"transit to face {k}: no collision-free way")
+            return None
+        n = max(51, math.ceil(motion.T / 0.01) + 1)
+        t = np.linspace(0.0, motion.T, n)
+        pose_p, rates = motion.sample(t)
+        states = np.column_stack(
+            [np.tile(slider[:3], (n, 1)), np.full(n, np.nan), pose_p[:, :2], pose_p[:, 2]]
+        )
+        inputs = np.column_stack([np.zeros((n, 2)), rates])
+        traj = Trajectory(t, states, inputs, face=np.full(n, TRANSIT_FACE, dtype=np.int64))
+        return _Piece("transit", k, traj, motion=motion)
+
+    def evaluate(self, cand: _Candidate) -> list[_Piece] | None:
+        """The segments of a candidate, planned exactly, or None."""
+        pushes: list[_Piece] = []
+        for i, k in enumerate(cand.faces):
+            piece = self._push(k, cand.poses[i], cand.poses[i + 1])
+            if piece is None:
+                return None
+            pushes.append(piece)
+        pieces: list[_Piece] = []
+        ps = self.scenario.pusher_start
+        first = pushes[0]
+        if ps is not None or first.face != 0:
+            s0 = first.trajectory.states[0]
+            if ps is not None:
+                pusher = np.array([ps.x, ps.y, ps.heading])
+            else:  # on face 0 at its foot, pushing along its normal
+                m0 = self.face_models.get(0) or self.shape.pushed_on(
+                    0, self.scenario.pusher.radius, self.scenario.slider.beta
+                )
+                psi0 = self.shape.face(0).psi
+                th = s0[2] + psi0
+                pusher = np.array([s0[0] + m0.alpha * math.sin(th), s0[1] - m0.alpha * math.cos(th), th])
+            lead = self._transit(first.face, s0, pusher, first)
+            if lead is None:
+                return None
+            pieces.append(lead)
+        for i, push in enumerate(pushes):
+            pieces.append(push)
+            if i + 1 < len(pushes):
+                end = push.trajectory.states[-1]
+                way = self._transit(pushes[i + 1].face, end[:3], end[4:7], pushes[i + 1])
+                if way is None:
+                    return None
+                pieces.append(way)
+        return pieces
+
+
+def _assemble(pieces: list[_Piece]) -> tuple[Trajectory, tuple[Segment, ...]]:
+    """One trajectory of the segments in turn, and the segments' times."""
+    t, states, inputs, faces, segments = [], [], [], [], []
+    t0 = 0.0
+    for piece in pieces:
+        tr = piece.trajectory
+        t.append(tr.t + t0)
+        states.append(tr.states)
+        inputs.append(tr.inputs)
+        faces.append(tr.faces)
+        t1 = t0 + tr.T
+        face = piece.face if piece.kind == "push" else TRANSIT_FACE
+        segments.append(Segment(piece.kind, face, t0, t1, to_face=piece.face))
+        t0 = t1
+    st = np.vstack(states)
+    st[:, 2] = np.unwrap(st[:, 2])
+    st[:, 6] = np.unwrap(st[:, 6])
+    traj = Trajectory(np.concatenate(t), st, np.vstack(inputs), face=np.concatenate(faces))
+    return traj, tuple(segments)
+
+
+def verify_segments(
+    scenario: Scenario, trajectory: Trajectory, segments: tuple[Segment, ...], pushes: list[Plan]
+) -> VerificationReport:
+    """Check a multi-face plan on its samples, independently of how it was planned.
+
+    On every sample: the slider's polygon and the pusher's disk clear every obstacle by
+    the clearance, and the disk does not overlap the slider. During each push the disk
+    touches the named face within its ends. During each transit the slider rests. The
+    pusher's speed, turn rate and (by finite differences) accelerations keep the limits.
+    Each push's own model replay and limits are its sub-plan's verification.
+    """
+    shape = scenario.slider.shape
+    states, inputs, faces = trajectory.states, trajectory.inputs, trajectory.faces
+    r = scenario.pusher.radius
+    size = shape.size
+    tol = 1e-6 * size
+    body = SliderPusher.from_outline(shape.vertices, (-1.0, 1.0), r, 1.0)  # the body frame's outline
+    checks: list[Check] = []
+    slider_d, slider_at, pusher_d, pusher_at = least_clearances(
+        body, scenario.obstacles, states[:, :3], states[:, 4:6]
+    )
+    for i in range(len(scenario.obstacles)):
+        for name, least, at in (("slider", slider_d[i], slider_at[i]), ("pusher", pusher_d[i], pusher_at[i])):
+            ok = bool(least >= scenario.clearance - 1e-6 * size)
+            checks.append(
+                Check(
+                    f"obstacle {i}: {name} clearance",
+                    float(least),
+                    scenario.clearance,
+                    "min",
+                    ok,
+                    float(trajectory.t[at]),
+                )
+            )
+    polys = shapely.polygons(body.outline_at(states[:, 0], states[:, 1], states[:, 2]))
+    gap = shapely.distance(polys, shapely.points(states[:, 4:6])) - r
+    inside = shapely.contains(polys, shapely.points(states[:, 4:6]))
+    gap = np.where(inside, -r, gap)
+    k = int(np.argmin(gap))
+    checks.append(
+        Check(
+            "pusher-slider penetration",
+            float(gap[k]),
+            0.0,
+            "min",
+            bool(gap[k] >= -1e-6 * size),
+            float(trajectory.t[k]),
+        )
+    )
+    for seg in segments:
+        sel = (
+            (trajectory.t >= seg.t_start - 1e-12) & (trajectory.t <= seg.t_end + 1e-12) & (faces == seg.face)
+        )
+        if seg.kind == "push":
+            f = shape.face(seg.face)
+            th = states[sel, 2]
+            rel = states[sel, 4:6] - states[sel, :2]
+            cos, sin = np.cos(th), np.sin(th)
+            local = np.column_stack([cos * rel[:, 0] + sin * rel[:, 1], -sin * rel[:, 0] + cos * rel[:, 1]])
+            off = local @ f.normal - (f.distance + r)
+            along = local @ f.direction
+            dev = float(np.max(np.abs(off)))
+            out = float(np.max(np.maximum(f.c_min - along, along - f.c_max)))
+            at = float(seg.t_start)
+            checks.append(
+                Check(
+                    f"push {seg.t_start:.3f}-{seg.t_end:.3f} s: contact on face {seg.face}",
+                    dev,
+                    0.0,
+                    "max",
+                    dev <= 1e-6 * size,
+                    at,
+                )
+            )
+            checks.append(
+                Check(
+                    f"push {seg.t_start:.3f}-{seg.t_end:.3f} s: |c| within face {seg.face}",
+                    out,
+                    0.0,
+                    "max",
+                    out <= 1e-6 * size,
+                    at,
+                )
+            )
+        else:
+            still = states[sel, :3]
+            moved = float(np.max(np.abs(still - still[0]))) if still.size else 0.0
+            checks.append(
+                Check(
+                    f"transit {seg.t_start:.3f}-{seg.t_end:.3f} s: slider at rest",
+                    moved,
+                    0.0,
+                    "max",
+                    moved <= tol,
+                    float(seg.t_start),
+                )
+            )
+    lim = scenario.pusher.limits
+    for name, values, bound in (
+        ("speed |v_p|", inputs[:, 2], lim.max_speed),
+        ("turn rate |omega_p|", inputs[:, 3], lim.max_turn_rate),
+    ):
+        k = int(np.argmax(np.abs(values)))
+        checks.append(
+            Check(
+                name,
+                float(abs(values[k])),
+                bound,
+                "max",
+                bool(abs(values[k]) <= bound * (1 + 1e-6)),
+                float(trajectory.t[k]),
+            )
+        )
+    for p in pushes:
+        assert p.verification is not None
+        checks += [
+            replace(c, name=f"face {p.scenario.slider.face} push: {c.name}") for c in p.verification.checks
+        ]
+    ok = all(c.ok for c in checks)
+    return VerificationReport(ok, tuple(checks), trajectory.t.size, trajectory.t.size)
+
+
+def plan_faces(scenario: Scenario, options: PlannerOptions, say: Any) -> Plan:
+    """The fastest plan of up to two pushes on any faces, with the transits between them."""
+    t_start = time.perf_counter()
+    deadline = t_start + options.time_limit
+    search = _Search(scenario, options, say, deadline)
+    stats: dict[str, Any] = {"faces": search.faces}
+    if not search.faces:
+        return Plan(
+            False, "no_sequence", "no face of the slider can push straight", math.inf, scenario, stats=stats
+        )
+    cands = search.candidates()
+    say(f"face search: {len(cands)} candidate sequences over faces {search.faces}")
+    best: tuple[float, list[_Piece]] | None = None
+    tried = 0
+    singles = [c for c in cands if len(c.faces) == 1]
+    doubles = [c for c in cands if len(c.faces) > 1]
+    for cand in singles + doubles:
+        if time.perf_counter() > deadline:
+            break
+        if len(cand.faces) > 1:
+            if tried >= EXACT_CANDIDATES or (best is not None and cand.estimate > best[0]):
+                continue
+            tried += 1
+        pieces = search.evaluate(cand)
+        if pieces is None:
+            continue
+        total = sum(p.trajectory.T for p in pieces)
+        say(
+            f"faces {list(cand.faces)}: {len(pieces)} segments, T = {total:.4f} s (estimate {cand.estimate:.3f} s)"
+        )
+        if best is None or total < best[0]:
+            best = (total, pieces)
+    stats["wall_time_total"] = time.perf_counter() - t_start
+    stats["face_candidates"] = len(cands)
+    if best is None:
+        why = "; ".join(dict.fromkeys(search.failures)) or "the time limit ran out"
+        return Plan(
+            False,
+            "no_sequence",
+            f"no sequence of pushes and transits within the search limits: {why}",
+            math.inf,
+            scenario,
+            stats=stats,
+        )
+    total, pieces = best
+    trajectory, segments = _assemble(pieces)
+    pushes = [p.plan for p in pieces if p.plan is not None]
+    report = verify_segments(scenario, trajectory, segments, pushes)
+    stats["segments"] = [s.to_dict() for s in segments]
+    if report.ok:
+        kinds = ", ".join(f"{s.kind} {s.face}" if s.kind == "push" else "transit" for s in segments)
+        status, message = "success", f"planned {len(segments)} segments ({kinds}) in T = {trajectory.T:.4f} s"
+    else:
+        worst = report.failures[0]
+        status, message = (
+            "verification_failed",
+            f"verification failed: {worst.name} = {worst.worst:.6g} against limit {worst.limit:.6g}",
+        )
+    return Plan(
+        report.ok,
+        status,
+        message,
+        trajectory.T,
+        scenario,
+        trajectory=trajectory,
+        verification=report,
+        stats=stats,
+        segments=segments,
+        pushes=tuple(pushes),
+    )

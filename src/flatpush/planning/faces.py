@@ -437,8 +437,10 @@ def plan_faces(scenario: Scenario, options: PlannerOptions, say: Any) -> Plan:
     for cand in singles + doubles:
         if time.perf_counter() > deadline:
             break
+        if best is not None and cand.estimate > best[0]:
+            continue
         if len(cand.faces) > 1:
-            if tried >= EXACT_CANDIDATES or (best is not None and cand.estimate > best[0]):
+            if tried >= EXACT_CANDIDATES:
                 continue
             tried += 1
         pieces = search.evaluate(cand)

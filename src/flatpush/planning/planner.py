@@ -673,12 +673,32 @@ def plan(
         return replace(plan(scenario.for_planning(), options, progress, refine), scenario=scenario)
     opts = options or PlannerOptions()
     say = progress or (lambda _msg: None)
+    from .faces import plan_faces  # faces plans each push with this function
+
+    switching = replace(opts, face_switching=True)
     if opts.face_switching or (
         opts.face_switching is None and (scenario.slider.is_polygon or scenario.pusher_start is not None)
     ):
-        from .faces import plan_faces  # faces plans each push with this function
+        return plan_faces(scenario, switching, say)
+    t_start = time.perf_counter()
+    single = _plan_face0(scenario, opts, say, refine)
+    if single.success or opts.face_switching is False or single.status in _NO_FACE_SWITCH_REPAIRS:
+        return single
+    left = opts.time_limit - (time.perf_counter() - t_start)
+    if left <= 0.0:
+        return single
+    say(f"{single.message}; searching over the slider's faces")
+    switched = plan_faces(scenario, replace(switching, time_limit=left), say)
+    return switched if switched.success else single
 
-        return plan_faces(scenario, replace(opts, face_switching=True), say)
+
+#: Failures of a push on face 0 that no other face repairs (a pose that collides with the
+#: pusher on face 0 may be free with the pusher on another).
+_NO_FACE_SWITCH_REPAIRS = ("time_limit",)
+
+
+def _plan_face0(scenario: Scenario, opts: PlannerOptions, say: Progress, refine: bool) -> Plan:
+    """The plan of one push on face 0, by the two steps."""
     t_start = time.perf_counter()
     deadline = t_start + opts.time_limit
     model = scenario.model()

@@ -1,0 +1,228 @@
+"""Polygon sliders with face switching: scenarios, transits, multi-face plans and outputs.
+
+Every plan is checked here against the model (the pushes simulated from the plan's
+inputs) and the geometry (shapely distances of the sampled slider and pusher), not
+against the planner's own report.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+from scipy.integrate import solve_ivp
+from scipy.interpolate import interp1d
+
+import flatpush as fp
+from flatpush.cli import main
+from flatpush.errors import InvalidInputError
+from flatpush.limits import Limits
+from flatpush.planning.options import PlannerOptions
+from flatpush.planning.scenario import parse_scenario
+from flatpush.planning.transit import transit_motion
+from flatpush.polygon import ConvexPolygon, FaceModel
+from flatpush.trajectory import Trajectory
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
+BOX = [[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]]
+
+
+def _run(argv: list[str]) -> tuple[int, str, str]:
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(argv)
+    return code, out.getvalue(), err.getvalue()
+
+
+def _scenario(**changes: object) -> dict[str, object]:
+    base: dict[str, object] = {
+        "slider": {"polygon": BOX},
+        "pusher": {"radius": 0.2, "max_speed": 2.0, "max_turn_rate": 3.0},
+        "start": {"x": 0.0, "y": 0.0, "heading": 0.0},
+        "goal": {"heading": math.pi / 2},
+    }
+    base.update(changes)
+    return base
+
+
+@pytest.fixture(scope="module")
+def turned() -> fp.Plan:
+    """The box turned by 90 degrees in place."""
+    plan = fp.plan(fp.load_scenario(EXAMPLES / "box-turn-in-place.yaml"))
+    assert plan.success, plan.message
+    return plan
+
+
+# -- the scenario ----------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("polygon", "message"),
+    [
+        ([[-1, -1], [1, -1], [0, 0], [1, 1], [-1, 1]], "expected a convex polygon"),
+        ([[0, 0], [1, 0], [0, 1]], "got a centroid at (0.333, 0.333)"),
+        ([[0, 0], [1, 1], [2, 2]], "degenerate polygon"),
+        ([[-1, -1], [-1, 1], [1, 1], [1, -1]], "counter-clockwise"),
+    ],
+)
+def test_bad_polygons_exit_2(tmp_path: Path, polygon: list[list[float]], message: str) -> None:
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(_scenario(slider={"polygon": polygon})), encoding="utf-8")
+    code, _, err = _run(["plan", str(path), "-o", str(tmp_path / "out")])
+    assert code == 2 and "slider.polygon" in err and message in err and "Traceback" not in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_polygon_and_width_exclude_each_other() -> None:
+    with pytest.raises(InvalidInputError, match="slider.width: expected either width and length or a polygon"):
+        parse_scenario(_scenario(slider={"polygon": BOX, "width": 1.0}))
+    with pytest.raises(InvalidInputError, match="pusher_start.heading: missing required key"):
+        parse_scenario(_scenario(pusher_start={"x": 0.0, "y": -0.7}))
+
+
+def test_goal_of_a_heading_only_stands_at_the_start() -> None:
+    s = parse_scenario(_scenario(start={"x": 1.0, "y": 2.0, "heading": 0.0}))
+    assert (s.goal.x, s.goal.y, s.goal.heading) == (1.0, 2.0, math.pi / 2)
+    assert parse_scenario(s.to_dict()) == s
+
+
+# -- the model on face k ---------------------------------------------------------------------
+def test_rectangle_face_0_is_todays_model() -> None:
+    today = fp.SliderPusher(1.0, 0.6, 0.2, beta="uniform")
+    face0 = ConvexPolygon.rectangle(1.0, 0.6).pushed_on(0, 0.2, "uniform")
+    assert face0.outline == today.outline and face0.contact_range == today.contact_range
+    assert face0.alpha == today.alpha and math.isclose(face0.beta, today.beta, rel_tol=1e-12)
+
+
+def test_rectangle_on_face_0_plans_as_before() -> None:
+    s = fp.load_scenario(EXAMPLES / "two-blocks.yaml")
+    default = fp.plan(s)
+    single = fp.plan(s, PlannerOptions(face_switching=False))
+    assert default.success and default.T == single.T and default.segments == ()
+    assert [seg.kind for seg in default.all_segments] == ["push"]
+
+
+# -- transits --------------------------------------------------------------------------------
+def test_transit_avoids_slider_and_obstacle_within_the_limits() -> None:
+    box = ConvexPolygon.rectangle(1.0, 1.0)
+    model = box.pushed_on(2, 0.2)  # the far face
+    psi = box.face(2).psi
+    wall = [[0.8, -0.3], [2.0, -0.3], [2.0, 2.0], [0.8, 2.0]]  # blocks the way round the right
+    lim = Limits(1.0, 2.0, 3.0, 6.0)
+    motion = transit_motion(model, [0.0, 0.0, psi], [0.0, -0.7, 0.0], 0.0, psi, lim, [wall])
+    assert motion is not None
+    t = np.linspace(0.0, motion.T, 4001)
+    pose, rates = motion.sample(t)
+    disks = shapely.buffer(shapely.points(pose[:, :2]), 0.2 - 1e-9)
+    slider = shapely.Polygon(box.vertices)
+    assert np.all(shapely.distance(disks, shapely.Polygon(wall)) > 0.0)
+    touching = shapely.area(shapely.intersection(disks, slider))
+    assert np.max(touching) < 1e-9  # never overlaps the slider: at most touches it
+    assert np.allclose(pose[-1, :2], [0.0, 0.7]) and abs(math.remainder(pose[-1, 2] - psi, 2 * math.pi)) < 1e-12
+    assert np.max(np.abs(rates[:, 0])) <= 1.0 + 1e-12 and np.max(np.abs(rates[:, 1])) <= 2.0 + 1e-12
+    accel = np.abs(np.diff(rates, axis=0)) / np.diff(t)[:, None]
+    assert np.max(accel[:, 0]) <= 3.0 * 1.01 and np.max(accel[:, 1]) <= 6.0 * 1.01
+    # the path goes round the left, where the wall leaves room
+    assert np.min(pose[:, 0]) < -0.5
+
+
+def test_transit_blocked_is_none() -> None:
+    box = ConvexPolygon.rectangle(1.0, 1.0)
+    cage = [[-0.5, 0.51], [0.5, 0.51], [0.5, 2.0], [-0.5, 2.0]]  # the far face against a wall
+    lim = Limits(1.0, 2.0)
+    assert transit_motion(box.pushed_on(2, 0.2), [0, 0, math.pi], [0, -0.7, 0], 0.0, math.pi, lim, [cage]) is None
+
+
+# -- multi-face plans ------------------------------------------------------------------------
+def _check_plan(plan: fp.Plan) -> None:
+    """Independent checks of a multi-face plan: the goal, the geometry, the model."""
+    s, traj = plan.scenario, plan.trajectory
+    assert traj is not None
+    shape = s.slider.shape
+    end = traj.states[-1]
+    assert math.hypot(end[0] - s.goal.x, end[1] - s.goal.y) < 1e-6 * shape.size
+    if s.goal.heading is not None:
+        assert abs(math.remainder(end[2] - s.goal.heading, 2 * math.pi)) < 1e-6
+    polys = shapely.polygons(
+        np.einsum(
+            "nij,kj->nki",
+            np.stack([np.cos(traj.theta_s), -np.sin(traj.theta_s), np.sin(traj.theta_s), np.cos(traj.theta_s)], -1).reshape(-1, 2, 2),
+            shape.vertices,
+        )
+        + traj.states[:, None, :2]
+    )
+    disks = shapely.buffer(shapely.points(traj.states[:, 4:6]), s.pusher.radius, quad_segs=32)
+    assert np.max(shapely.area(shapely.intersection(polys, disks))) < 1e-6 * shape.size**2
+    for obstacle in s.obstacles:
+        ob = shapely.Polygon(obstacle)
+        assert np.min(shapely.distance(polys, ob)) >= s.clearance * (1 - 1e-6)
+        assert np.min(shapely.distance(disks, ob)) >= s.clearance * (1 - 1e-3)
+    assert np.max(np.abs(traj.v_p)) <= s.pusher.max_speed * (1 + 1e-6)
+    assert np.max(np.abs(traj.omega_p)) <= s.pusher.max_turn_rate * (1 + 1e-6)
+    beta = s.model().beta
+    for seg in plan.all_segments:
+        inside = (traj.t >= seg.t_start) & (traj.t <= seg.t_end) & (traj.faces == seg.face)
+        if seg.kind == "transit":
+            assert np.all(np.isnan(traj.c[inside])) and np.all(traj.contact_inputs[inside] == 0.0)
+            assert np.ptp(traj.states[inside, :3], axis=0).max() == 0.0
+            continue
+        # the push replayed through eq. (dk) of its face, from the plan's inputs
+        t, x, u = traj.t[inside], traj.states[inside, :4], traj.contact_inputs[inside]
+        model = FaceModel(shape.face(seg.face), beta, s.pusher.radius)
+        ui = interp1d(t, u, axis=0)
+
+        def rhs(tt: float, y: np.ndarray, m: FaceModel = model, ui: interp1d = ui) -> list[float]:
+            vt, vn = ui(tt)
+            return list(m.rates(y[2], y[3], vt, vn))
+
+        sim = solve_ivp(rhs, (t[0], t[-1]), x[0], t_eval=t, rtol=1e-9, atol=1e-11, max_step=(t[-1] - t[0]) / 400)
+        err = np.abs(sim.y.T - x)
+        assert np.max(err[:, :2]) < 0.02 * shape.size and np.max(err[:, 2]) < 0.02, np.max(err, axis=0)
+
+
+def test_box_turned_in_place(turned: fp.Plan) -> None:
+    kinds = [seg.kind for seg in turned.all_segments]
+    assert kinds == ["push", "transit", "push"]
+    assert turned.verification is not None and turned.verification.ok
+    _check_plan(turned)
+
+
+def test_box_into_slot_goes_sideways() -> None:
+    plan = fp.plan(fp.load_scenario(EXAMPLES / "box-into-slot.yaml"))
+    assert plan.success, plan.message
+    pushes = [seg.face for seg in plan.all_segments if seg.kind == "push"]
+    assert pushes == [3]  # the left face: the box moves along +x at heading 0
+    _check_plan(plan)
+
+
+def test_no_sequence_exits_3(tmp_path: Path) -> None:
+    box = [[2.0, -2.0], [3.0, -2.0], [3.0, 2.0], [2.0, 2.0]]
+    walled = [[-3.0, -3.0], [3.0, -3.0], [3.0, -2.5], [-3.0, -2.5]]
+    ring = [box, walled, [[-3, 2.5], [3, 2.5], [3, 3], [-3, 3]], [[-3, -2.5], [-2.5, -2.5], [-2.5, 2.5], [-3, 2.5]]]
+    data = _scenario(goal={"x": 4.5, "y": 0.0, "heading": 0.0}, obstacles=ring)
+    path = tmp_path / "closed.json"
+    path.write_text(json.dumps(data), encoding="utf-8")
+    code, _, err = _run(["plan", str(path), "-o", str(tmp_path / "out"), "--no-plots"])
+    assert code == 3 and "Traceback" not in err and "error: no feasible plan" in err, err
+
+
+def test_segments_in_plan_json_and_csv(turned: fp.Plan, tmp_path: Path) -> None:
+    turned.save(tmp_path)
+    doc = json.loads((tmp_path / "plan.json").read_text(encoding="utf-8"))
+    segments = doc["segments"]
+    assert [s["kind"] for s in segments] == ["push", "transit", "push"]
+    assert segments[0]["t_start"] == 0.0 and math.isclose(segments[-1]["t_end"], doc["T"])
+    assert all(a["t_end"] == b["t_start"] for a, b in zip(segments, segments[1:], strict=False))
+    with open(tmp_path / "trajectory.csv", encoding="utf-8") as fh:
+        header = fh.readline().strip().split(",")
+    assert header[-1] == "face" and header[:-1] == ["t", "x_s", "y_s", "theta_s", "c", "x_p", "y_p", "theta_p", "v_t", "v_n", "v_p", "omega_p"]
+    back = Trajectory.from_csv(tmp_path / "trajectory.csv")
+    transit = back.faces == -1
+    assert transit.any() and np.all(np.isnan(back.c[transit])) and np.all(back.v_t[transit] == 0.0)
+    assert set(back.faces[~transit].tolist()) == {s["face"] for s in segments if s["kind"] == "push"}
+    loaded = fp.Plan.load(tmp_path)
+    assert [s.kind for s in loaded.segments] == ["push", "transit", "push"]

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import itertools
 import json
 import math
 from pathlib import Path
@@ -78,9 +79,11 @@ def test_bad_polygons_exit_2(tmp_path: Path, polygon: list[list[float]], message
 
 
 def test_polygon_and_width_exclude_each_other() -> None:
-    with pytest.raises(InvalidInputError, match="slider.width: expected either width and length or a polygon"):
+    with pytest.raises(
+        InvalidInputError, match=r"slider\.width: expected either width and length or a polygon"
+    ):
         parse_scenario(_scenario(slider={"polygon": BOX, "width": 1.0}))
-    with pytest.raises(InvalidInputError, match="pusher_start.heading: missing required key"):
+    with pytest.raises(InvalidInputError, match=r"pusher_start\.heading: missing required key"):
         parse_scenario(_scenario(pusher_start={"x": 0.0, "y": -0.7}))
 
 
@@ -122,7 +125,9 @@ def test_transit_avoids_slider_and_obstacle_within_the_limits() -> None:
     assert np.all(shapely.distance(disks, shapely.Polygon(wall)) > 0.0)
     touching = shapely.area(shapely.intersection(disks, slider))
     assert np.max(touching) < 1e-9  # never overlaps the slider: at most touches it
-    assert np.allclose(pose[-1, :2], [0.0, 0.7]) and abs(math.remainder(pose[-1, 2] - psi, 2 * math.pi)) < 1e-12
+    assert (
+        np.allclose(pose[-1, :2], [0.0, 0.7]) and abs(math.remainder(pose[-1, 2] - psi, 2 * math.pi)) < 1e-12
+    )
     assert np.max(np.abs(rates[:, 0])) <= 1.0 + 1e-12 and np.max(np.abs(rates[:, 1])) <= 2.0 + 1e-12
     accel = np.abs(np.diff(rates, axis=0)) / np.diff(t)[:, None]
     assert np.max(accel[:, 0]) <= 3.0 * 1.01 and np.max(accel[:, 1]) <= 6.0 * 1.01
@@ -134,7 +139,10 @@ def test_transit_blocked_is_none() -> None:
     box = ConvexPolygon.rectangle(1.0, 1.0)
     cage = [[-0.5, 0.51], [0.5, 0.51], [0.5, 2.0], [-0.5, 2.0]]  # the far face against a wall
     lim = Limits(1.0, 2.0)
-    assert transit_motion(box.pushed_on(2, 0.2), [0, 0, math.pi], [0, -0.7, 0], 0.0, math.pi, lim, [cage]) is None
+    assert (
+        transit_motion(box.pushed_on(2, 0.2), [0, 0, math.pi], [0, -0.7, 0], 0.0, math.pi, lim, [cage])
+        is None
+    )
 
 
 # -- multi-face plans ------------------------------------------------------------------------
@@ -150,7 +158,9 @@ def _check_plan(plan: fp.Plan) -> None:
     polys = shapely.polygons(
         np.einsum(
             "nij,kj->nki",
-            np.stack([np.cos(traj.theta_s), -np.sin(traj.theta_s), np.sin(traj.theta_s), np.cos(traj.theta_s)], -1).reshape(-1, 2, 2),
+            np.stack(
+                [np.cos(traj.theta_s), -np.sin(traj.theta_s), np.sin(traj.theta_s), np.cos(traj.theta_s)], -1
+            ).reshape(-1, 2, 2),
             shape.vertices,
         )
         + traj.states[:, None, :2]
@@ -179,7 +189,9 @@ def _check_plan(plan: fp.Plan) -> None:
             vt, vn = ui(tt)
             return list(m.rates(y[2], y[3], vt, vn))
 
-        sim = solve_ivp(rhs, (t[0], t[-1]), x[0], t_eval=t, rtol=1e-9, atol=1e-11, max_step=(t[-1] - t[0]) / 400)
+        sim = solve_ivp(
+            rhs, (t[0], t[-1]), x[0], t_eval=t, rtol=1e-9, atol=1e-11, max_step=(t[-1] - t[0]) / 400
+        )
         err = np.abs(sim.y.T - x)
         assert np.max(err[:, :2]) < 0.02 * shape.size and np.max(err[:, 2]) < 0.02, np.max(err, axis=0)
 
@@ -202,7 +214,12 @@ def test_box_into_slot_goes_sideways() -> None:
 def test_no_sequence_exits_3(tmp_path: Path) -> None:
     box = [[2.0, -2.0], [3.0, -2.0], [3.0, 2.0], [2.0, 2.0]]
     walled = [[-3.0, -3.0], [3.0, -3.0], [3.0, -2.5], [-3.0, -2.5]]
-    ring = [box, walled, [[-3, 2.5], [3, 2.5], [3, 3], [-3, 3]], [[-3, -2.5], [-2.5, -2.5], [-2.5, 2.5], [-3, 2.5]]]
+    ring = [
+        box,
+        walled,
+        [[-3, 2.5], [3, 2.5], [3, 3], [-3, 3]],
+        [[-3, -2.5], [-2.5, -2.5], [-2.5, 2.5], [-3, 2.5]],
+    ]
     data = _scenario(goal={"x": 4.5, "y": 0.0, "heading": 0.0}, obstacles=ring)
     path = tmp_path / "closed.json"
     path.write_text(json.dumps(data), encoding="utf-8")
@@ -216,10 +233,23 @@ def test_segments_in_plan_json_and_csv(turned: fp.Plan, tmp_path: Path) -> None:
     segments = doc["segments"]
     assert [s["kind"] for s in segments] == ["push", "transit", "push"]
     assert segments[0]["t_start"] == 0.0 and math.isclose(segments[-1]["t_end"], doc["T"])
-    assert all(a["t_end"] == b["t_start"] for a, b in zip(segments, segments[1:], strict=False))
+    assert all(a["t_end"] == b["t_start"] for a, b in itertools.pairwise(segments))
     with open(tmp_path / "trajectory.csv", encoding="utf-8") as fh:
         header = fh.readline().strip().split(",")
-    assert header[-1] == "face" and header[:-1] == ["t", "x_s", "y_s", "theta_s", "c", "x_p", "y_p", "theta_p", "v_t", "v_n", "v_p", "omega_p"]
+    assert header[-1] == "face" and header[:-1] == [
+        "t",
+        "x_s",
+        "y_s",
+        "theta_s",
+        "c",
+        "x_p",
+        "y_p",
+        "theta_p",
+        "v_t",
+        "v_n",
+        "v_p",
+        "omega_p",
+    ]
     back = Trajectory.from_csv(tmp_path / "trajectory.csv")
     transit = back.faces == -1
     assert transit.any() and np.all(np.isnan(back.c[transit])) and np.all(back.v_t[transit] == 0.0)

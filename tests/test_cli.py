@@ -27,7 +27,7 @@ from scipy.interpolate import BSpline
 from flatpush.cli import main
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
-CSV_HEADER = "t,x_s,y_s,theta_s,c,x_p,y_p,theta_p,v_t,v_n,v_p,omega_p"
+CSV_HEADER = "t,x_s,y_s,theta_s,c,x_p,y_p,theta_p,v_t,v_n,v_p,omega_p,face"
 OUTPUTS = ("trajectory.csv", "plan.json", "plan.png", "profiles.png")
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -111,7 +111,7 @@ def test_plan_writes_all_five_files(two_blocks: dict[str, Any]) -> None:
 def test_trajectory_csv_has_the_header_and_spans_0_to_T(two_blocks: dict[str, Any]) -> None:
     header, rows = _csv(two_blocks["dir"] / "trajectory.csv")
     assert header == CSV_HEADER
-    assert rows.shape[0] >= 500 and rows.shape[1] == 12
+    assert rows.shape[0] >= 500 and rows.shape[1] == 13
     assert np.all(np.isfinite(rows))
     t = rows[:, 0]
     assert t[0] == 0.0

@@ -30,9 +30,13 @@ from flatpush.planning.scenario import (
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
 VALID_EXAMPLES = [
     "accel-limits.yaml",
+    "box-into-slot.yaml",
+    "box-turn-in-place.yaml",
     "goal-in-obstacle.yaml",
+    "pentagon-half-turn.yaml",
     "slalom.yaml",
     "tabletop.yaml",
+    "triangle-around-block.yaml",
     "two-blocks.yaml",
     "u-turn.yaml",
 ]
@@ -431,7 +435,7 @@ def test_source_prefix() -> None:
 # one test per validation message
 # --------------------------------------------------------------------------------------
 
-TOP_KEYS = "slider, pusher, start, goal, clearance, obstacles, workspace, margins"
+TOP_KEYS = "slider, pusher, start, goal, clearance, obstacles, workspace, margins, pusher_start"
 PUSHER_KEYS = "radius, max_speed, max_turn_rate, max_accel, max_angular_accel"
 
 
@@ -451,7 +455,7 @@ def test_missing_section(section: str) -> None:
 @pytest.mark.parametrize("section", ["slider", "pusher", "start", "goal", "workspace"])
 def test_section_not_a_mapping(section: str) -> None:
     keys = {
-        "slider": "width, length, beta",
+        "slider": "width, length, polygon, beta",
         "pusher": PUSHER_KEYS,
         "start": "x, y, heading",
         "goal": "x, y, heading",

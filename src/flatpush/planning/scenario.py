@@ -772,7 +772,7 @@ def _slider(value: object) -> SliderSpec:
         return SliderSpec.of_polygon(_convex("slider.polygon", sec["polygon"]).vertices, beta)
     for key in ("width", "length"):
         if key not in sec:
-            raise InvalidInputError(f"slider.{key}: missing required key (or give slider.polygon)")
+            raise InvalidInputError(f"slider.{key}: missing required key")
     return SliderSpec(sec["width"], sec["length"], beta)
 
 

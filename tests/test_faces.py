@@ -256,3 +256,20 @@ def test_segments_in_plan_json_and_csv(turned: fp.Plan, tmp_path: Path) -> None:
     assert set(back.faces[~transit].tolist()) == {s["face"] for s in segments if s["kind"] == "push"}
     loaded = fp.Plan.load(tmp_path)
     assert [s.kind for s in loaded.segments] == ["push", "transit", "push"]
+
+
+def test_plots_and_viewer_show_faces_and_transits(turned: fp.Plan, tmp_path: Path) -> None:
+    from flatpush.plotting.plan import plot_plan
+    from flatpush.plotting.profiles import plot_plan_profiles
+    from flatpush.viewer import viewer_data
+
+    ax = plot_plan(turned)
+    assert "pusher transit (slider at rest)" in ax.get_legend_handles_labels()[1]
+    assert "3 segments: push 0, transit, push 1" in ax.get_title()
+    fig = plot_plan_profiles(turned)
+    assert "c within the pushed face" in fig.get_suptitle()
+    turned.save(tmp_path)
+    data = viewer_data(tmp_path)
+    assert data["scene"]["outline"] == BOX
+    faces, c = data["planned"]["face"], data["planned"]["c"]
+    assert -1 in faces and all((v is None) == (f == -1) for v, f in zip(c, faces, strict=True))

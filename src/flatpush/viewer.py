@@ -113,14 +113,22 @@ def _scene(scenario: Scenario) -> dict[str, Any]:
         "goal": [scenario.goal.x, scenario.goal.y],
         "width": scenario.slider.width,
         "length": scenario.slider.length,
+        "outline": scenario.slider.shape.vertices.tolist(),
         "radius": scenario.pusher.radius,
     }
+
+
+def _contact_limit(scenario: Scenario) -> float:
+    """The bound drawn on |c|: a/2, or a polygon's largest offset on any face [m]."""
+    if not scenario.slider.is_polygon:
+        return scenario.slider.width / 2.0
+    return max(max(-f.c_min, f.c_max) for f in scenario.slider.shape.faces)
 
 
 def _limits(scenario: Scenario) -> dict[str, float | None]:
     limits = scenario.pusher.limits
     return {
-        "c": scenario.slider.width / 2.0,
+        "c": _contact_limit(scenario),
         "v_p": limits.max_speed,
         "omega_p": limits.max_turn_rate,
         "max_accel": limits.max_accel,

@@ -143,6 +143,15 @@ class Plan:
         """Arc length of the slider's path [m] (``nan`` without a path)."""
         return self.path.length if self.path is not None else float("nan")
 
+    @property
+    def extent(self) -> str:
+        """What the plan covers, for titles: ``'path length 12.130 m'``, or for a plan with
+        face switches its segments, e.g. ``'3 segments: push 0, transit, push 1'``."""
+        if not self.segments:
+            return f"path length {self.path_length:.3f} m"
+        kinds = ", ".join(f"push {s.face}" if s.kind == "push" else "transit" for s in self.segments)
+        return f"{len(self.segments)} segments: {kinds}"
+
     def raise_if_failed(self) -> Plan:
         """Return ``self`` on success, else raise :class:`~flatpush.errors.InfeasibleError`."""
         if not self.success:

@@ -659,6 +659,20 @@ class Scenario:
             return SliderPusher(spec.width, spec.length, self.pusher.radius, spec.beta)
         return spec.shape.pushed_on(spec.face, self.pusher.radius, spec.beta)
 
+    def body_model(self) -> SliderPusher:
+        """The slider in its body frame, the frame of a plan's headings: :meth:`model` for
+        a rectangle; for a polygon, its vertices as given, with face 0's contact range
+        where it contains the foot (its outline is what drawings and geometry use)."""
+        if not self.slider.is_polygon:
+            return replace(self, slider=self.slider.on_face(0)).model()
+        shape = self.slider.shape
+        f = shape.face(0)
+        contact = (f.c_min, f.c_max) if f.c_min < 0.0 < f.c_max else (-shape.size, shape.size)
+        face0 = shape.pushed_on(0, self.pusher.radius, self.slider.beta)
+        return SliderPusher.from_outline(
+            shape.vertices, contact, self.pusher.radius, face0.beta, face0.beta_model
+        )
+
     def to_dict(self) -> dict[str, Any]:
         """A JSON-serialisable mapping in the scenario schema; parsing it gives an equal scenario.
 

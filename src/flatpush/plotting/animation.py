@@ -120,7 +120,7 @@ def animate_plan(
     else:
         pace = f"fast forward: {speed:.2g}× real time"
 
-    model = plan.scenario.model()
+    model = plan.scenario.body_model()
     lo, hi = _scene_limits(plan, model, 0.3)
     w, h = np.maximum(hi - lo, 1e-6)
     side = 5.0 if w >= h else 5.5
@@ -151,15 +151,23 @@ def animate_plan(
 
     corners = model.outline_at(frames[:, 0], frames[:, 1], frames[:, 2])
     heads = np.column_stack([-np.sin(frames[:, 2]), np.cos(frames[:, 2])])
-    fronts = frames[:, :2] + 0.5 * model.length * heads
-    centres = model.pusher_position(frames[:, :4])
+    marks = np.stack([frames[:, :2], frames[:, :2] + 0.5 * model.length * heads], axis=1)
+    if plan.segments:  # the face in contact instead of the front, none in a transit
+        k = traj.faces[np.clip(np.searchsorted(traj.t, times, side="right") - 1, 0, traj.t.size - 1)]
+        n_v = corners.shape[1]
+        rows = np.arange(n_motion)
+        edges = np.stack(
+            [corners[rows, np.maximum(k, 0)], corners[rows, (np.maximum(k, 0) + 1) % n_v]], axis=1
+        )
+        marks = np.where((k >= 0)[:, None, None], edges, np.nan)
+    centres = frames[:, 4:6]
     reach = model.pusher_radius if model.pusher_radius > 0 else 0.1 * model.length
     tips = centres + reach * np.column_stack([-np.sin(frames[:, 6]), np.cos(frames[:, 6])])
     k_trail = np.searchsorted(traj.t, times, side="right")
 
     def update(i: int) -> None:
         outline.set_verts([corners[i]])  # type: ignore[attr-defined]
-        front.set_segments([np.stack([frames[i, :2], fronts[i]])])  # type: ignore[attr-defined]
+        front.set_segments([marks[i]])  # type: ignore[attr-defined]
         disk.set_offsets(centres[i : i + 1])
         heading.set_segments([np.stack([centres[i], tips[i]])])  # type: ignore[attr-defined]
         k = int(k_trail[i])

@@ -20,6 +20,7 @@ if TYPE_CHECKING:
 from .primitives import (
     _equal_aspect,
     _rgba,
+    draw_faces,
     draw_flat_path,
     draw_polygons,
     draw_pusher,
@@ -223,7 +224,7 @@ def plot_plan(plan: Plan, ax: Axes | None = None, *, n_snapshots: int | None = N
     >>> len([c for c in ax.collections if c.get_gid() == OBSTACLE_GID][0].get_paths())
     4
     """
-    model = plan.scenario.model()
+    model = plan.scenario.body_model()
     if ax is None:
         lo, hi = _scene_limits(plan, model, 0.3)
         w, h = np.maximum(hi - lo, 1e-6)
@@ -257,15 +258,27 @@ def plot_plan(plan: Plan, ax: Axes | None = None, *, n_snapshots: int | None = N
     subtitle = ""
     traj = plan.trajectory
     if traj is not None:
+        moving = traj.faces < 0
         ax.plot(
-            traj.x_p,
-            traj.y_p,
+            np.where(moving, np.nan, traj.x_p),
+            np.where(moving, np.nan, traj.y_p),
             color=_PUSHER_COLOR,
             linestyle=":",
             linewidth=1.3,
             label="pusher centre path",
             zorder=2.6,
         )
+        if np.any(moving):
+            ax.plot(
+                np.where(moving, traj.x_p, np.nan),
+                np.where(moving, traj.y_p, np.nan),
+                color=_PUSHER_COLOR,
+                linestyle="--",
+                linewidth=1.0,
+                alpha=0.7,
+                label="pusher transit (slider at rest)",
+                zorder=2.6,
+            )
         k = (
             check_int("n_snapshots", n_snapshots, 1)
             if n_snapshots is not None
@@ -275,6 +288,15 @@ def plot_plan(plan: Plan, ax: Axes | None = None, *, n_snapshots: int | None = N
         alpha = np.linspace(0.35, 1.0, idx.size) if idx.size > 1 else np.ones(1)
         draw_slider(model, traj.states[idx], ax, color=_SLIDER_COLOR, alpha=alpha)
         draw_pusher(model, traj.states[idx], ax, headings=traj.theta_p[idx], color=_PUSHER_COLOR, alpha=alpha)
+        if plan.segments:
+            draw_faces(
+                plan.scenario.slider.shape,
+                traj.states[idx],
+                traj.faces[idx],
+                ax,
+                color=_SLIDER_COLOR,
+                alpha=alpha,
+            )
         handles, labels = ax.get_legend_handles_labels()
         for handle, text in (
             legend_handle(
@@ -294,12 +316,12 @@ def plot_plan(plan: Plan, ax: Axes | None = None, *, n_snapshots: int | None = N
         dt = traj.T / (idx.size - 1) if idx.size > 1 else 0.0
         subtitle = f"\n{idx.size} snapshots equidistant in time, every {dt:.3g} s"
     if plan.success:
-        title = f"Plan: T = {plan.T:.4g} s, path length {plan.path_length:.3f} m"
+        title = f"Plan: T = {plan.T:.4g} s, {plan.extent}"
     else:
         message = plan.message if len(plan.message) <= 70 else plan.message[:67] + "..."
         title = f"Plan failed ({plan.status}): {message}"
         if np.isfinite(plan.T):
-            title += f"\nT = {plan.T:.4g} s, path length {plan.path_length:.3f} m"
+            title += f"\nT = {plan.T:.4g} s, {plan.extent}"
     ax.set_title(title + subtitle, fontsize="medium")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")

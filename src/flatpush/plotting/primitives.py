@@ -15,6 +15,7 @@ from .._validate import check_int
 from ..errors import InvalidInputError
 from ..flatness import STATE_NAMES
 from ..model import SliderPusher
+from ..polygon import ConvexPolygon
 
 if TYPE_CHECKING:
     from matplotlib.artist import Artist
@@ -27,6 +28,7 @@ if TYPE_CHECKING:
 __all__ = [
     "LIMIT_COLOR",
     "QUANTITY_LABELS",
+    "draw_faces",
     "draw_flat_path",
     "draw_polygons",
     "draw_pusher",
@@ -263,7 +265,8 @@ def draw_pusher(
         Supplies the radius r and the contact geometry.
     states : array_like, shape (..., >= 4)
         ``(x_s, y_s, theta_s, c)`` in the first four columns; the disk is centred at
-        ``p_s + R(theta_s) (c, -(b/2 + r))`` (:meth:`SliderPusher.pusher_position`).
+        ``p_s + R(theta_s) (c, -(b/2 + r))`` (:meth:`SliderPusher.pusher_position`), or
+        at ``(x_p, y_p)`` in columns 4 and 5 where given (a trajectory's states).
     ax : matplotlib Axes, optional
         Target; the current Axes by default.
     headings : array_like, shape (n,), optional
@@ -302,7 +305,7 @@ def draw_pusher(
 
     ax = _axes(ax)
     x = _rows("states", states, 4)
-    centres = model.pusher_position(x[:, :4])
+    centres = x[:, 4:6] if x.shape[1] >= 6 else model.pusher_position(x[:, :4])
     n = centres.shape[0]
     r = model.pusher_radius
     edge = _rgba(color, alpha, n)
@@ -335,6 +338,52 @@ def draw_pusher(
         segs = np.stack([centres, tip], axis=1)
         ax.add_collection(LineCollection(list(segs), colors=edge, linewidths=linewidth, zorder=zorder))
     _equal_aspect(ax)
+    return ax
+
+
+def draw_faces(
+    shape: ConvexPolygon,
+    poses: npt.ArrayLike,
+    faces: npt.ArrayLike,
+    ax: Axes | None = None,
+    *,
+    color: Any = "C0",
+    alpha: npt.ArrayLike = 1.0,
+    linewidth: float = 3.5,
+    zorder: float = 2.9,
+) -> Axes:
+    """Draw the face in contact, thick, at slider poses: face k from vertex k to k + 1.
+
+    Parameters
+    ----------
+    shape : ConvexPolygon
+    poses : array_like, shape (n, >= 3)
+        ``(x_s, y_s, theta_s)`` [m, m, rad].
+    faces : array_like of int, shape (n,)
+        The face in contact at each pose; -1 (a transit) draws nothing.
+    ax, color, alpha, linewidth, zorder
+        As :func:`draw_slider`.
+
+    Returns
+    -------
+    Axes
+    """
+    from matplotlib.collections import LineCollection
+
+    ax = _axes(ax)
+    pose = _rows("poses", poses, 3)
+    k = np.asarray(faces, dtype=np.int64).ravel()
+    edge = _rgba(color, alpha, pose.shape[0])
+    pushed = k >= 0
+    if np.any(pushed):
+        corners = shape.outline(pose[pushed, 0], pose[pushed, 1], pose[pushed, 2])
+        n = corners.shape[1]
+        rows = np.arange(corners.shape[0])
+        segs = np.stack([corners[rows, k[pushed]], corners[rows, (k[pushed] + 1) % n]], axis=1)
+        ax.add_collection(
+            LineCollection(list(segs), colors=edge[pushed], linewidths=linewidth, zorder=zorder),
+            autolim=False,
+        )
     return ax
 
 

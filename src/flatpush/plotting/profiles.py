@@ -206,8 +206,27 @@ def _peak_note(ax: Axes, text: str) -> None:
     ax.set_title(text, loc="right", fontsize="x-small", pad=2.0)
 
 
+def _contact_bound(plan: Plan, axes: Mapping[str, Axes]) -> str:
+    """Draw each push's contact range over its span and shade the transits; the text of
+    the contact bound for the title."""
+    model = plan.scenario.body_model()
+    if not plan.segments:
+        return f"|c| ≤ a/2 = {model.contact_limit:g} m"
+    shape = plan.scenario.slider.shape
+    for seg in plan.segments:
+        if seg.kind == "push":
+            f = shape.face(seg.face)
+            axes["c"].hlines(
+                [f.c_min, f.c_max], seg.t_start, seg.t_end, colors=LIMIT_COLOR, linestyles="--", linewidth=1.0
+            )
+        else:
+            for other in axes.values():
+                other.axvspan(seg.t_start, seg.t_end, color="0.85", alpha=0.5, lw=0, zorder=0)
+    return "c within the pushed face, grey: transits"
+
+
 def _abs_peak(name: str, unit: str, values: NDArray[np.float64], bound: float | None) -> str:
-    peak = float(np.max(np.abs(values)))
+    peak = float(np.nanmax(np.abs(values)))
     if bound is None:
         return f"max |{name}| = {peak:.4g} {unit} (no limit)"
     return f"max |{name}| = {peak:.4g} {unit} = {100.0 * peak / bound:.1f} % of {bound:g}"
@@ -251,7 +270,7 @@ def plot_plan_profiles(plan: Plan, fig: Figure | None = None) -> Figure:
     flatpush.errors.InvalidInputError: plot_plan_profiles: expected a plan with a trajectory, got one with status 'no_route' (no route)
     """
     traj = _plan_trajectory(plan, "plot_plan_profiles")
-    model = plan.scenario.model()
+    model = plan.scenario.body_model()
     pusher = plan.scenario.pusher
     accel = pusher.max_accel is not None or pusher.max_angular_accel is not None
     states, inputs = ("theta_s", "c", "theta_p"), INPUT_NAMES
@@ -267,11 +286,14 @@ def plot_plan_profiles(plan: Plan, fig: Figure | None = None) -> Figure:
         "omega_p": pusher.max_turn_rate,
         "v_n": (0.0, None),
     }
+    if plan.segments:  # each push's own face range, drawn over its span below
+        limits["c"] = None
     plot_profiles(traj, model, limits, axes, states=states, inputs=inputs, color="C0")
+    contact = _contact_bound(plan, axes)
     legend = axes[states[0]].get_legend()
     if legend is not None:  # a lone "limit" entry on an unlimited panel: the title explains the dashes
         legend.remove()
-    _peak_note(axes["c"], _abs_peak("c", "m", traj.c, model.contact_limit))
+    _peak_note(axes["c"], _abs_peak("c", "m", traj.c, None if plan.segments else model.contact_limit))
     _peak_note(axes["v_p"], _abs_peak("v_p", "m/s", traj.v_p, pusher.max_speed))
     _peak_note(axes["omega_p"], _abs_peak("ω_p", "rad/s", traj.omega_p, pusher.max_turn_rate))
     _peak_note(axes["v_n"], f"min v_n = {float(np.min(traj.v_n)):.3g} m/s (limit ≥ 0)")
@@ -314,7 +336,7 @@ def plot_plan_profiles(plan: Plan, fig: Figure | None = None) -> Figure:
     bounds = [
         f"|v_p| ≤ {pusher.max_speed:g} m/s",
         f"|ω_p| ≤ {pusher.max_turn_rate:g} rad/s",
-        f"|c| ≤ a/2 = {model.contact_limit:g} m",
+        contact,
         "v_n ≥ 0",
     ]
     if pusher.max_accel is not None:
@@ -323,7 +345,6 @@ def plot_plan_profiles(plan: Plan, fig: Figure | None = None) -> Figure:
         bounds.append(f"|dω_p/dt| ≤ {pusher.max_angular_accel:g} rad/s²")
     status = "" if plan.success else f" [{plan.status}]"
     fig.suptitle(
-        f"Plan profiles{status}: T = {plan.T:.4g} s, path length {plan.path_length:.3f} m\n"
-        f"dashed red: limits ({', '.join(bounds)})"
+        f"Plan profiles{status}: T = {plan.T:.4g} s, {plan.extent}\ndashed red: limits ({', '.join(bounds)})"
     )
     return fig

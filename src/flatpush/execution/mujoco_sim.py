@@ -27,8 +27,7 @@ from ..pressure import BetaKind, beta_from_points
 
 if TYPE_CHECKING:
     from ..planning.scenario import Scenario
-from ..pressure import grid_points
-from .mujoco_world import MujocoSettings, _mujoco, _quat_z, _yaw, build_xml
+from .mujoco_world import MujocoSettings, _mujoco, _quat_z, _yaw, build_xml, support_points
 
 __all__ = ["MujocoSimulator", "unicycle_step"]
 
@@ -114,7 +113,7 @@ class MujocoSimulator:
             workspace = None
             ends: list[NDArray[np.float64]] = []
         elif hasattr(source, "model") and hasattr(source, "obstacles"):
-            model = source.model()
+            model = source.body_model()
             polys = source.obstacles if obstacles is None else obstacles
             workspace = source.workspace
             ends = [source.start.position[None, :], source.goal.position[None, :]]
@@ -353,7 +352,7 @@ class MujocoSimulator:
 
     def grid_points(self) -> NDArray[np.float64]:
         """The support points in the slider's body frame, shape (n, 2) [m]."""
-        return grid_points(self.model.width, self.model.length, self.settings.grid)
+        return support_points(self.model, self.settings.grid)
 
     def grid_beta(self, kind: BetaKind = "limit_surface") -> float:
         """Geometric factor of the support grid (equal loads): eq. (dk)'s beta for this slider."""

@@ -55,7 +55,7 @@ if TYPE_CHECKING:
     pass
 from ..pressure import grid_points
 
-__all__ = ["MujocoSettings"]
+__all__ = ["MujocoSettings", "support_points"]
 
 PusherMode = Literal["joint", "mocap"]
 
@@ -214,6 +214,47 @@ def _convex_pieces(poly: NDArray[np.float64]) -> list[NDArray[np.float64]]:
     return convex_pieces(poly)
 
 
+def _is_box(model: SliderPusher) -> bool:
+    """Whether the model's outline is its centred width x length rectangle."""
+    a, b = 0.5 * model.width, 0.5 * model.length
+    return model.vertices.shape == (4, 2) and bool(
+        np.allclose(model.vertices, [[-a, -b], [a, -b], [a, b], [-a, b]], rtol=0.0, atol=1e-12 * max(a, b))
+    )
+
+
+def support_points(model: SliderPusher, grid: int) -> NDArray[np.float64]:
+    """The slider's supports in its body frame, shape (n, 2) [m].
+
+    A rectangle's are the centres of ``grid x grid`` equal cells. A polygon's are the
+    centres of the cells of a grid over its bounding box that lie inside it, about
+    ``grid^2`` of them, shifted so that their mean is the centre of mass: with legs of
+    equal stiffness, each then carries an equal load.
+    """
+    if _is_box(model):
+        return grid_points(model.width, model.length, grid)
+    import shapely
+
+    q = model.vertices
+    poly = shapely.Polygon(q)
+    n = max(grid, math.ceil(grid * math.sqrt(model.width * model.length / poly.area)))
+    lo = q.min(axis=0)
+    pts = lo + grid_points(model.width, model.length, n) + 0.5 * np.array([model.width, model.length])
+    pts = pts[shapely.contains_xy(poly, pts[:, 0], pts[:, 1])]
+    return pts - pts.mean(axis=0)
+
+
+def _polygon_inertia(vertices: NDArray[np.float64], mass: float, h: float) -> tuple[float, float, float]:
+    """Principal-axis moments ``(I_xx, I_yy, I_zz)`` of a uniform prism about its centre,
+    from the second moments of area of its fan of triangles about the origin."""
+    v, w = vertices, np.roll(vertices, -1, axis=0)
+    cross = v[:, 0] * w[:, 1] - w[:, 0] * v[:, 1]
+    area = 0.5 * float(np.sum(cross))
+    sxx = float(np.sum(cross * (v[:, 0] ** 2 + v[:, 0] * w[:, 0] + w[:, 0] ** 2))) / 12.0
+    syy = float(np.sum(cross * (v[:, 1] ** 2 + v[:, 1] * w[:, 1] + w[:, 1] ** 2))) / 12.0
+    mx, my = mass * sxx / area, mass * syy / area
+    return my + mass * h * h / 12.0, mx + mass * h * h / 12.0, mx + my
+
+
 def build_xml(
     model: SliderPusher,
     obstacles: Sequence[NDArray[np.float64]],
@@ -229,9 +270,19 @@ def build_xml(
     solref = f"{tc:.6g} 1"
     solimp = "0.99 0.999 0.001 0.5 2"
     zc = rf + 0.5 * h  # height of the box centre above the floor at first touch
-    pts = grid_points(a, b, s.grid)
+    pts = support_points(model, s.grid)
     m = s.mass
-    inertia = (m * (b * b + h * h) / 12.0, m * (a * a + h * h) / 12.0, m * (a * a + b * b) / 12.0)
+    box = _is_box(model)
+    if box:
+        inertia = (m * (b * b + h * h) / 12.0, m * (a * a + h * h) / 12.0, m * (a * a + b * b) / 12.0)
+        slider_shape = f'type="box" size="{0.5 * a:.6g} {0.5 * b:.6g} {0.5 * h:.6g}"'
+    else:  # a prism of the polygon, its mesh in the body frame
+        inertia = _polygon_inertia(model.vertices, m, h)
+        q = model.vertices
+        prism = np.vstack(
+            [np.column_stack([q, np.full(len(q), -0.5 * h)]), np.column_stack([q, np.full(len(q), 0.5 * h)])]
+        )
+        slider_shape = 'type="mesh" mesh="slider"'
     mu = s.floor_friction
     xmin, xmax, ymin, ymax = extent
     cx, cy = 0.5 * (xmin + xmax), 0.5 * (ymin + ymax)
@@ -276,6 +327,8 @@ def build_xml(
                 f'    <geom name="obstacle{i}_{j}" type="mesh" mesh="obstacle{i}_{j}" contype="0" '
                 f'conaffinity="4" condim="3" friction="{mu:.6g} 0 0" rgba="0.55 0.35 0.3 1"/>'
             )
+    if not box:
+        meshes.append(f'    <mesh name="slider" vertex="{_fmt(prism.ravel())}"/>')
     asset_meshes = "\n".join(meshes)
     obstacle_geoms = "\n".join(geoms)
     if s.pusher == "mocap":
@@ -330,9 +383,9 @@ def build_xml(
     <body name="slider" pos="0 0 {zc:.6g}">
       <freejoint name="slider"/>
       <inertial pos="0 0 0" mass="{m:.6g}" diaginertia="{_fmt(inertia)}"/>
-      <geom name="slider" type="box" size="{0.5 * a:.6g} {0.5 * b:.6g} {0.5 * h:.6g}" contype="4"
+      <geom name="slider" {slider_shape} contype="4"
             conaffinity="0" condim="3" friction="{mu:.6g} 0 0" rgba="0.95 0.65 0.2 1"/>
-      <site name="face" pos="0 {-0.5 * b:.6g} 0" size="{0.2 * h:.6g}" rgba="0.8 0.1 0.1 1"/>
+      <site name="face" pos="0 {-model.face_distance:.6g} 0" size="{0.2 * h:.6g}" rgba="0.8 0.1 0.1 1"/>
 {feet}
     </body>
 {pusher_body}

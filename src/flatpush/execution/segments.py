@@ -1,0 +1,203 @@
+"""Execution of a plan that switches faces, segment by segment.
+
+A multi-face plan (:func:`flatpush.planning.faces.plan_faces`) is a sequence of pushes,
+each a plan in its face's frame, joined by pusher transits. :func:`execute_segments`
+runs it in a simulator that models every face, such as MuJoCo's prism
+(:class:`~flatpush.execution.mujoco_sim.MujocoSimulator`):
+
+* a **push** runs the chosen controller on the push's own reference. The controller sees
+  the slider in the face's frame: its measured heading turned by ``psi_k``, so that the
+  pushed face is the model's ``y = -alpha`` face;
+* a **transit** is planned again from the measured poses, the slider resting where the
+  last push left it (:func:`flatpush.planning.transit.transit_motion`), to where the next
+  push starts, and run as a pusher-only motion: its time-optimal speed and turn-rate
+  profiles, averaged over each control period. It ends with the pusher touching the face.
+
+The record holds one row per control instant across all segments.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .._validate import check_positive
+from ..errors import InvalidInputError
+from ..model import wrap_angle
+from ..planning.transit import transit_motion
+from .base import PushSimulator
+from .controllers import Measurement
+from .reference import Reference
+from .registry import DEFAULT_CONTROLLER, make_controller
+
+if TYPE_CHECKING:
+    from ..planning.result import Plan
+
+__all__ = ["SEGMENT_CSV_COLUMNS", "SegmentExecution", "execute_segments"]
+
+#: Columns of a multi-face run's ``execution.csv``.
+SEGMENT_CSV_COLUMNS = ("t", "x_s", "y_s", "theta_s", "x_p", "y_p", "theta_p", "v_p_cmd", "omega_p_cmd", "face")
+
+#: Sub-intervals of a control period over which a transit's rates are averaged.
+_AVERAGE_POINTS = 16
+
+
+@dataclass(frozen=True, eq=False)
+class SegmentExecution:
+    """A run of a multi-face plan.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n,)
+        Control instants [s].
+    slider : ndarray, shape (n, 3)
+        True slider poses ``(x_s, y_s, theta_s)``, heading in the body frame.
+    pusher : ndarray, shape (n, 3)
+        Pusher poses.
+    commands : ndarray, shape (n, 2)
+        ``(v_p, omega_p)`` held over each period (zero in the last row).
+    face : ndarray of int, shape (n,)
+        The face being pushed, -1 during a transit.
+    segments : tuple of dict
+        For each segment: its kind, face, start and end time [s] and, for a push, the
+        controller's report.
+    status : str
+        ``'completed'``, or ``'transit_blocked'`` where no transit reached the next face.
+    """
+
+    t: NDArray[np.float64]
+    slider: NDArray[np.float64]
+    pusher: NDArray[np.float64]
+    commands: NDArray[np.float64]
+    face: NDArray[np.int64]
+    segments: tuple[dict[str, Any], ...]
+    status: str
+
+    def errors(self, goal_x: float, goal_y: float, goal_heading: float | None) -> tuple[float, float]:
+        """The final position error [m] and heading error [rad] (0 without a goal heading)."""
+        end = self.slider[-1]
+        heading = 0.0 if goal_heading is None else abs(float(wrap_angle(end[2] - goal_heading)))
+        return float(math.hypot(end[0] - goal_x, end[1] - goal_y)), heading
+
+    def as_array(self) -> NDArray[np.float64]:
+        """All columns of :data:`SEGMENT_CSV_COLUMNS`, shape (n, 10)."""
+        return np.column_stack([self.t, self.slider, self.pusher, self.commands, self.face])
+
+
+def _transit_commands(motion: Any, t0: float, dt: float) -> NDArray[np.float64]:
+    """The transit's ``(v_p, omega_p)`` averaged over ``[t0, t0 + dt]``."""
+    s = t0 + dt * (np.arange(_AVERAGE_POINTS) + 0.5) / _AVERAGE_POINTS
+    _, rates = motion.sample(np.clip(s, 0.0, motion.T))
+    rates[s > motion.T] = 0.0
+    return np.asarray(rates.mean(axis=0))
+
+
+def execute_segments(
+    plan: Plan,
+    simulator: PushSimulator,
+    controller: str = DEFAULT_CONTROLLER,
+    rate: float = 50.0,
+) -> SegmentExecution:
+    """Run a multi-face plan in ``simulator``, each push under ``controller``.
+
+    Parameters
+    ----------
+    plan : Plan
+        A successful plan with :attr:`~flatpush.planning.result.Plan.segments` and
+        :attr:`~flatpush.planning.result.Plan.pushes`.
+    simulator : PushSimulator
+        One that models pushes on every face (MuJoCo).
+    controller : str
+        The controller of each push, a name of :data:`~flatpush.execution.CONTROLLER_NAMES`.
+    rate : float
+        Control rate [Hz].
+
+    Returns
+    -------
+    SegmentExecution
+    """
+    if not plan.success or not plan.segments or plan.trajectory is None:
+        raise InvalidInputError(f"plan: expected a successful plan with segments, got status {plan.status!r}")
+    dt = 1.0 / check_positive("rate", rate)
+    scenario = plan.scenario
+    shape = scenario.slider.shape
+    first = plan.trajectory.states[0]
+    simulator.reset(first[:4], first[4:7])
+    lim = scenario.pusher.limits
+    gap = max(1.5 * scenario.clearance, 0.05 * min(scenario.slider.width, scenario.slider.length))
+    rows: list[tuple[float, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], int]] = []
+    report: list[dict[str, Any]] = []
+    t = 0.0
+    pushes = iter(plan.pushes)
+    upcoming = list(plan.pushes)
+    status = "completed"
+
+    def record(cmd: NDArray[np.float64], face: int) -> None:
+        rows.append((t, simulator.slider_pose().copy(), simulator.pusher_pose().copy(), cmd, face))
+
+    for seg in plan.segments:
+        t_begin = t
+        if seg.kind == "transit":
+            nxt = upcoming[0]
+            assert nxt.trajectory is not None
+            k = nxt.scenario.slider.face
+            psi = shape.face(k).psi
+            pose = simulator.slider_pose()
+            motion = transit_motion(
+                nxt.scenario.model(),
+                [pose[0], pose[1], pose[2] + psi],
+                simulator.pusher_pose(),
+                float(nxt.trajectory.c[0]),
+                float(nxt.trajectory.theta_p[0]),
+                lim,
+                scenario.obstacles,
+                gap,
+            )
+            if motion is None:
+                status = "transit_blocked"
+                report.append({"kind": "transit", "face": -1, "t_start": t_begin, "t_end": t, "status": status})
+                break
+            for j in range(max(1, math.ceil(motion.T / dt - 1e-9))):
+                cmd = _transit_commands(motion, j * dt, dt)
+                record(cmd, -1)
+                simulator.step(float(cmd[0]), float(cmd[1]), dt)
+                t += dt
+            report.append({"kind": "transit", "face": -1, "t_start": t_begin, "t_end": t, "length": motion.length})
+            continue
+        sub = next(pushes)
+        upcoming.pop(0)
+        k = sub.scenario.slider.face
+        psi = shape.face(k).psi
+        reference = Reference.from_plan(sub)
+        ctrl = make_controller(controller)
+        ctrl.start(reference, dt)
+        local, stop = 0.0, 4.0 * reference.T + 10.0
+        while True:
+            pose = simulator.slider_pose()
+            meas = Measurement(local, pose + np.array([0.0, 0.0, psi]), simulator.pusher_pose(), simulator.contact() is not None)
+            if local >= stop - 1e-9 or ctrl.finished(meas):
+                break
+            cmd = np.asarray(ctrl.command(meas), dtype=np.float64)
+            record(cmd, k)
+            simulator.step(float(cmd[0]), float(cmd[1]), dt)
+            local += dt
+            t += dt
+        report.append({"kind": "push", "face": k, "t_start": t_begin, "t_end": t, "controller": ctrl.report()})
+    record(np.zeros(2), -1 if not rows else rows[-1][4])
+    slider = np.array([r[1] for r in rows])
+    slider[:, 2] = np.unwrap(slider[:, 2])
+    pusher = np.array([r[2] for r in rows])
+    pusher[:, 2] = np.unwrap(pusher[:, 2])
+    return SegmentExecution(
+        np.array([r[0] for r in rows]),
+        slider,
+        pusher,
+        np.array([r[3] for r in rows]),
+        np.array([r[4] for r in rows], dtype=np.int64),
+        tuple(report),
+        status,
+    )

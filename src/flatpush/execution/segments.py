@@ -40,7 +40,18 @@ if TYPE_CHECKING:
 __all__ = ["SEGMENT_CSV_COLUMNS", "SegmentExecution", "execute_segments"]
 
 #: Columns of a multi-face run's ``execution.csv``.
-SEGMENT_CSV_COLUMNS = ("t", "x_s", "y_s", "theta_s", "x_p", "y_p", "theta_p", "v_p_cmd", "omega_p_cmd", "face")
+SEGMENT_CSV_COLUMNS = (
+    "t",
+    "x_s",
+    "y_s",
+    "theta_s",
+    "x_p",
+    "y_p",
+    "theta_p",
+    "v_p_cmd",
+    "omega_p_cmd",
+    "face",
+)
 
 #: Sub-intervals of a control period over which a transit's rates are averaged.
 _AVERAGE_POINTS = 16
@@ -126,7 +137,7 @@ def execute_segments(
     scenario = plan.scenario
     shape = scenario.slider.shape
     first = plan.trajectory.states[0]
-    simulator.reset(first[:4], first[4:7])
+    simulator.reset(np.nan_to_num(first[:4]), first[4:7])  # c is NaN where a transit starts
     lim = scenario.pusher.limits
     gap = max(1.5 * scenario.clearance, 0.05 * min(scenario.slider.width, scenario.slider.length))
     rows: list[tuple[float, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], int]] = []
@@ -159,14 +170,18 @@ def execute_segments(
             )
             if motion is None:
                 status = "transit_blocked"
-                report.append({"kind": "transit", "face": -1, "t_start": t_begin, "t_end": t, "status": status})
+                report.append(
+                    {"kind": "transit", "face": -1, "t_start": t_begin, "t_end": t, "status": status}
+                )
                 break
             for j in range(max(1, math.ceil(motion.T / dt - 1e-9))):
                 cmd = _transit_commands(motion, j * dt, dt)
                 record(cmd, -1)
                 simulator.step(float(cmd[0]), float(cmd[1]), dt)
                 t += dt
-            report.append({"kind": "transit", "face": -1, "t_start": t_begin, "t_end": t, "length": motion.length})
+            report.append(
+                {"kind": "transit", "face": -1, "t_start": t_begin, "t_end": t, "length": motion.length}
+            )
             continue
         sub = next(pushes)
         upcoming.pop(0)
@@ -178,7 +193,12 @@ def execute_segments(
         local, stop = 0.0, 4.0 * reference.T + 10.0
         while True:
             pose = simulator.slider_pose()
-            meas = Measurement(local, pose + np.array([0.0, 0.0, psi]), simulator.pusher_pose(), simulator.contact() is not None)
+            meas = Measurement(
+                local,
+                pose + np.array([0.0, 0.0, psi]),
+                simulator.pusher_pose(),
+                simulator.contact() is not None,
+            )
             if local >= stop - 1e-9 or ctrl.finished(meas):
                 break
             cmd = np.asarray(ctrl.command(meas), dtype=np.float64)
@@ -186,7 +206,9 @@ def execute_segments(
             simulator.step(float(cmd[0]), float(cmd[1]), dt)
             local += dt
             t += dt
-        report.append({"kind": "push", "face": k, "t_start": t_begin, "t_end": t, "controller": ctrl.report()})
+        report.append(
+            {"kind": "push", "face": k, "t_start": t_begin, "t_end": t, "controller": ctrl.report()}
+        )
     record(np.zeros(2), -1 if not rows else rows[-1][4])
     slider = np.array([r[1] for r in rows])
     slider[:, 2] = np.unwrap(slider[:, 2])

@@ -41,8 +41,10 @@ from .verify import Check, VerificationReport, least_clearances
 
 __all__ = ["face_scenario", "plan_faces", "verify_segments"]
 
-#: Candidates planned exactly, at most, after the single pushes.
+#: Multi-face candidates planned exactly, at most, after the single pushes: the search
+#: stops after this many that succeed, or after :data:`MAX_ATTEMPTS` attempts.
 EXACT_CANDIDATES = 2
+MAX_ATTEMPTS = 8
 
 #: Headings of the switching poses' grid [rad].
 SWITCH_HEADINGS = np.deg2rad(np.arange(0.0, 360.0, 30.0))
@@ -431,7 +433,7 @@ def plan_faces(scenario: Scenario, options: PlannerOptions, say: Any) -> Plan:
     cands = search.candidates()
     say(f"face search: {len(cands)} candidate sequences over faces {search.faces}")
     best: tuple[float, list[_Piece]] | None = None
-    tried = 0
+    planned = attempts = 0
     singles = [c for c in cands if len(c.faces) == 1]
     doubles = [c for c in cands if len(c.faces) > 1]
     for cand in singles + doubles:
@@ -440,12 +442,13 @@ def plan_faces(scenario: Scenario, options: PlannerOptions, say: Any) -> Plan:
         if best is not None and cand.estimate > best[0]:
             continue
         if len(cand.faces) > 1:
-            if tried >= EXACT_CANDIDATES:
+            if planned >= EXACT_CANDIDATES or attempts >= MAX_ATTEMPTS:
                 continue
-            tried += 1
+            attempts += 1
         pieces = search.evaluate(cand)
         if pieces is None:
             continue
+        planned += len(cand.faces) > 1
         total = sum(p.trajectory.T for p in pieces)
         say(
             f"faces {list(cand.faces)}: {len(pieces)} segments, T = {total:.4f} s (estimate {cand.estimate:.3f} s)"

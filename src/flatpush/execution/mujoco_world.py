@@ -222,12 +222,12 @@ def _is_box(model: SliderPusher) -> bool:
     )
 
 
-def support_points(model: SliderPusher, grid: int) -> NDArray[np.float64]:
+def support_points(model: SliderPusher, grid: int | tuple[int, int]) -> NDArray[np.float64]:
     """The slider's supports in its body frame, shape (n, 2) [m].
 
-    A rectangle's are the centres of ``grid x grid`` equal cells. A polygon's are the
-    centres of the cells of a grid over its bounding box that lie inside it, about
-    ``grid^2`` of them, shifted so that their mean is the centre of mass: with legs of
+    A rectangle's are the centres of ``grid x grid`` (or ``nx x ny``) equal cells. A
+    polygon's are the centres of the cells of a grid over its bounding box that lie inside
+    it, about as many, shifted so that their mean is the centre of mass: with legs of
     equal stiffness, each then carries an equal load.
     """
     if _is_box(model):
@@ -236,7 +236,8 @@ def support_points(model: SliderPusher, grid: int) -> NDArray[np.float64]:
 
     q = model.vertices
     poly = shapely.Polygon(q)
-    n = max(grid, math.ceil(grid * math.sqrt(model.width * model.length / poly.area)))
+    side = math.sqrt(grid[0] * grid[1]) if isinstance(grid, tuple) else grid
+    n = math.ceil(side * math.sqrt(model.width * model.length / poly.area))
     lo = q.min(axis=0)
     pts = lo + grid_points(model.width, model.length, n) + 0.5 * np.array([model.width, model.length])
     pts = pts[shapely.contains_xy(poly, pts[:, 0], pts[:, 1])]

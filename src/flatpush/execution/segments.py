@@ -25,12 +25,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .._validate import check_positive
+from .._validate import check_nonnegative, check_positive
 from ..errors import InvalidInputError
 from ..model import wrap_angle
 from ..planning.transit import transit_motion
-from .base import PushSimulator
+from .base import PushSimulator, body_coordinates
 from .controllers import Measurement
+from .execute import EXECUTION_CSV_COLUMNS
 from .reference import Reference
 from .registry import DEFAULT_CONTROLLER, make_controller
 
@@ -39,19 +40,9 @@ if TYPE_CHECKING:
 
 __all__ = ["SEGMENT_CSV_COLUMNS", "SegmentExecution", "execute_segments"]
 
-#: Columns of a multi-face run's ``execution.csv``.
-SEGMENT_CSV_COLUMNS = (
-    "t",
-    "x_s",
-    "y_s",
-    "theta_s",
-    "x_p",
-    "y_p",
-    "theta_p",
-    "v_p_cmd",
-    "omega_p_cmd",
-    "face",
-)
+#: Columns of a multi-face run's ``execution.csv``: those of a single push, and the face
+#: pushed (-1 in a transit), along which ``c`` is measured.
+SEGMENT_CSV_COLUMNS = (*EXECUTION_CSV_COLUMNS, "face")
 
 #: Sub-intervals of a control period over which a transit's rates are averaged.
 _AVERAGE_POINTS = 16
@@ -71,6 +62,10 @@ class SegmentExecution:
         Pusher poses.
     commands : ndarray, shape (n, 2)
         ``(v_p, omega_p)`` held over each period (zero in the last row).
+    applied : ndarray, shape (n, 2)
+        The commands with the input noise, as the pusher ran them.
+    contact : ndarray, shape (n,)
+        The contact offset along the pushed face [m], NaN while not touching it.
     face : ndarray of int, shape (n,)
         The face being pushed, -1 during a transit.
     segments : tuple of dict
@@ -84,6 +79,8 @@ class SegmentExecution:
     slider: NDArray[np.float64]
     pusher: NDArray[np.float64]
     commands: NDArray[np.float64]
+    applied: NDArray[np.float64]
+    contact: NDArray[np.float64]
     face: NDArray[np.int64]
     segments: tuple[dict[str, Any], ...]
     status: str
@@ -95,8 +92,20 @@ class SegmentExecution:
         return float(math.hypot(end[0] - goal_x, end[1] - goal_y)), heading
 
     def as_array(self) -> NDArray[np.float64]:
-        """All columns of :data:`SEGMENT_CSV_COLUMNS`, shape (n, 10)."""
-        return np.column_stack([self.t, self.slider, self.pusher, self.commands, self.face])
+        """All columns of :data:`SEGMENT_CSV_COLUMNS`, shape (n, 16); the measured pose is
+        the true one."""
+        return np.column_stack(
+            [
+                self.t,
+                self.slider,
+                self.commands,
+                self.contact,
+                self.slider,
+                self.pusher,
+                self.applied,
+                self.face,
+            ]
+        )
 
 
 def _transit_commands(motion: Any, t0: float, dt: float) -> NDArray[np.float64]:
@@ -112,6 +121,8 @@ def execute_segments(
     simulator: PushSimulator,
     controller: str = DEFAULT_CONTROLLER,
     rate: float = 50.0,
+    input_noise: float = 0.0,
+    seed: int | None = None,
 ) -> SegmentExecution:
     """Run a multi-face plan in ``simulator``, each push under ``controller``.
 
@@ -126,6 +137,11 @@ def execute_segments(
         The controller of each push, a name of :data:`~flatpush.execution.CONTROLLER_NAMES`.
     rate : float
         Control rate [Hz].
+    input_noise : float
+        Standard deviation of the Gaussian noise on ``v_p`` [m/s] and ``omega_p`` [rad/s],
+        one draw per control period, in pushes and transits alike.
+    seed : int, optional
+        Seed of the noise.
 
     Returns
     -------
@@ -134,29 +150,37 @@ def execute_segments(
     if not plan.success or not plan.segments or plan.trajectory is None:
         raise InvalidInputError(f"plan: expected a successful plan with segments, got status {plan.status!r}")
     dt = 1.0 / check_positive("rate", rate)
+    sigma = check_nonnegative("input_noise", input_noise)
+    rng = np.random.default_rng(seed)
     scenario = plan.scenario
     shape = scenario.slider.shape
     first = plan.trajectory.states[0]
     simulator.reset(np.nan_to_num(first[:4]), first[4:7])  # c is NaN where a transit starts
-    lim = scenario.pusher.limits
     gap = max(1.5 * scenario.clearance, 0.05 * min(scenario.slider.width, scenario.slider.length))
-    rows: list[tuple[float, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], int]] = []
+    rows: list[tuple[Any, ...]] = []
     report: list[dict[str, Any]] = []
-    t = 0.0
-    pushes = iter(plan.pushes)
-    upcoming = list(plan.pushes)
+    clock = {"t": 0.0}
+
+    def run(cmd: NDArray[np.float64], face: int, psi: float) -> None:
+        """Record the state and the command, then step with the noisy command."""
+        pose, pusher = simulator.slider_pose().copy(), simulator.pusher_pose().copy()
+        c = np.nan
+        if face >= 0 and simulator.contact() is not None:
+            c = float(body_coordinates(pose + np.array([0.0, 0.0, psi]), pusher[:2])[0])
+        applied = cmd + sigma * rng.standard_normal(2) if sigma > 0 else cmd.copy()
+        rows.append((clock["t"], pose, pusher, cmd, applied, c, face))
+        simulator.step(float(applied[0]), float(applied[1]), dt)
+        clock["t"] += dt
+
     status = "completed"
-
-    def record(cmd: NDArray[np.float64], face: int) -> None:
-        rows.append((t, simulator.slider_pose().copy(), simulator.pusher_pose().copy(), cmd, face))
-
+    pushes = list(plan.pushes)
     for seg in plan.segments:
-        t_begin = t
+        t_begin = clock["t"]
+        nxt = pushes[0]
+        k = nxt.scenario.slider.face
+        psi = shape.face(k).psi
         if seg.kind == "transit":
-            nxt = upcoming[0]
             assert nxt.trajectory is not None
-            k = nxt.scenario.slider.face
-            psi = shape.face(k).psi
             pose = simulator.slider_pose()
             motion = transit_motion(
                 nxt.scenario.model(),
@@ -164,62 +188,49 @@ def execute_segments(
                 simulator.pusher_pose(),
                 float(nxt.trajectory.c[0]),
                 float(nxt.trajectory.theta_p[0]),
-                lim,
+                scenario.pusher.limits,
                 scenario.obstacles,
                 gap,
             )
             if motion is None:
                 status = "transit_blocked"
-                report.append(
-                    {"kind": "transit", "face": -1, "t_start": t_begin, "t_end": t, "status": status}
-                )
+                report.append({"kind": "transit", "face": -1, "t_start": t_begin, "t_end": t_begin})
                 break
             for j in range(max(1, math.ceil(motion.T / dt - 1e-9))):
-                cmd = _transit_commands(motion, j * dt, dt)
-                record(cmd, -1)
-                simulator.step(float(cmd[0]), float(cmd[1]), dt)
-                t += dt
-            report.append(
-                {"kind": "transit", "face": -1, "t_start": t_begin, "t_end": t, "length": motion.length}
-            )
+                run(_transit_commands(motion, j * dt, dt), -1, 0.0)
+            report.append({"kind": "transit", "face": -1, "t_start": t_begin, "t_end": clock["t"]})
             continue
-        sub = next(pushes)
-        upcoming.pop(0)
-        k = sub.scenario.slider.face
-        psi = shape.face(k).psi
-        reference = Reference.from_plan(sub)
+        pushes.pop(0)
+        reference = Reference.from_plan(nxt)
         ctrl = make_controller(controller)
         ctrl.start(reference, dt)
-        local, stop = 0.0, 4.0 * reference.T + 10.0
+        stop = t_begin + 4.0 * reference.T + 10.0
         while True:
             pose = simulator.slider_pose()
+            touching = simulator.contact() is not None
             meas = Measurement(
-                local,
-                pose + np.array([0.0, 0.0, psi]),
-                simulator.pusher_pose(),
-                simulator.contact() is not None,
+                clock["t"] - t_begin, pose + np.array([0.0, 0.0, psi]), simulator.pusher_pose(), touching
             )
-            if local >= stop - 1e-9 or ctrl.finished(meas):
+            if clock["t"] >= stop - 1e-9 or ctrl.finished(meas):
                 break
-            cmd = np.asarray(ctrl.command(meas), dtype=np.float64)
-            record(cmd, k)
-            simulator.step(float(cmd[0]), float(cmd[1]), dt)
-            local += dt
-            t += dt
+            run(np.asarray(ctrl.command(meas), dtype=np.float64), k, psi)
         report.append(
-            {"kind": "push", "face": k, "t_start": t_begin, "t_end": t, "controller": ctrl.report()}
+            {"kind": "push", "face": k, "t_start": t_begin, "t_end": clock["t"], "controller": ctrl.report()}
         )
-    record(np.zeros(2), -1 if not rows else rows[-1][4])
+    pose, pusher = simulator.slider_pose().copy(), simulator.pusher_pose().copy()
+    rows.append((clock["t"], pose, pusher, np.zeros(2), np.zeros(2), np.nan, rows[-1][6] if rows else -1))
     slider = np.array([r[1] for r in rows])
     slider[:, 2] = np.unwrap(slider[:, 2])
-    pusher = np.array([r[2] for r in rows])
-    pusher[:, 2] = np.unwrap(pusher[:, 2])
+    pusher_poses = np.array([r[2] for r in rows])
+    pusher_poses[:, 2] = np.unwrap(pusher_poses[:, 2])
     return SegmentExecution(
         np.array([r[0] for r in rows]),
         slider,
-        pusher,
+        pusher_poses,
         np.array([r[3] for r in rows]),
-        np.array([r[4] for r in rows], dtype=np.int64),
+        np.array([r[4] for r in rows]),
+        np.array([r[5] for r in rows]),
+        np.array([r[6] for r in rows], dtype=np.int64),
         tuple(report),
         status,
     )

@@ -273,3 +273,32 @@ def test_plots_and_viewer_show_faces_and_transits(turned: fp.Plan, tmp_path: Pat
     assert data["scene"]["outline"] == BOX
     faces, c = data["planned"]["face"], data["planned"]["c"]
     assert -1 in faces and all((v is None) == (f == -1) for v, f in zip(c, faces, strict=True))
+
+
+def test_execute_switching_plan_needs_mujoco(tmp_path: Path) -> None:
+    code, _, err = _run(["execute", str(EXAMPLES / "box-into-slot.yaml"), "-o", str(tmp_path / "out")])
+    assert code == 2 and "--sim: the plan switches faces" in err and "Traceback" not in err, err
+
+
+def test_box_into_slot_closed_loop_in_mujoco(tmp_path: Path) -> None:
+    """The transit and the sideways push, run in MuJoCo: the goal within 5% of the size."""
+    pytest.importorskip("mujoco")
+    out = tmp_path / "run"
+    code, _, err = _run(["execute", str(EXAMPLES / "box-into-slot.yaml"), "--sim", "mujoco", "-o", str(out)])
+    assert code == 0, err
+    with open(out / "execution.csv", encoding="utf-8") as fh:
+        header = fh.readline().strip().split(",")
+    table = np.loadtxt(out / "execution.csv", delimiter=",", skiprows=1, ndmin=2)
+    col = {name: table[:, i] for i, name in enumerate(header)}
+    assert header[-1] == "face" and set(np.unique(col["face"]).tolist()) == {-1.0, 3.0}
+    # independently of the run's own report: the final pose against the goal
+    scenario = fp.load_scenario(EXAMPLES / "box-into-slot.yaml")
+    error = math.hypot(col["x_s"][-1] - scenario.goal.x, col["y_s"][-1] - scenario.goal.y)
+    assert error <= 0.05 * scenario.slider.shape.size
+    assert abs(math.remainder(col["theta_s"][-1] - scenario.goal.heading, 2 * math.pi)) <= 0.05
+    # the slider rests during the transit: it moves less than a millimetre
+    transit = col["face"] == -1
+    assert np.ptp(col["x_s"][transit]) < 1e-3 and np.ptp(col["y_s"][transit]) < 1e-3
+    doc = json.loads((out / "execution.json").read_text(encoding="utf-8"))
+    assert doc["status"] == "reached" and doc["obstacle_contacts"] == 0
+    assert [s["kind"] for s in doc["segments"]] == ["transit", "push"]

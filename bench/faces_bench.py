@@ -1,0 +1,179 @@
+"""Plans that switch faces: the examples, the planning time, the regression, MuJoCo.
+
+Run from the repository's root: ``.venv/bin/python -m bench.faces_bench [--repeats N] [--mujoco]``.
+
+Sections, each measured in this one run on this machine (named in the output):
+
+1. **The face-switching examples** (``examples/scenarios/{box-turn-in-place,
+   pentagon-half-turn, triangle-around-block, box-into-slot}.yaml``), planned by
+   :func:`flatpush.plan` with its defaults: the segments, T, the verification, and the
+   median wall time over repeats. Beside it, the same run's time of planning each push of
+   the chosen sequence alone (the two-step planner in its face's frame, no search): the
+   search's cost on top of the pushes it keeps.
+2. **Regression** on the examples that plan without face switching: T of today's
+   single-face plan (``face_switching=False``), of the default (face 0 first, the face
+   search only where face 0 fails) and of the face search forced on
+   (``face_switching=True``), which keeps a multi-face plan only where it is faster.
+3. With ``--mujoco``: each face-switching example as ``flatpush execute --sim mujoco``
+   runs it (planned with the execution margins and MuJoCo's quasi-static speed cap, run
+   segment by segment under the default controller): the final errors against the
+   targets of 5% of the slider's size and 0.05 rad.
+
+Writes ``bench/results/faces_bench.md`` (revision, machine and date in its first line) and
+prints the same tables.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import time
+from pathlib import Path
+
+import flatpush as fp
+from bench.provenance import measured_by
+from flatpush.planning.faces import face_scenario
+from flatpush.planning.options import PlannerOptions
+from flatpush.planning.scenario import Pose, load_scenario
+
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = ROOT / "examples" / "scenarios"
+RESULTS = ROOT / "bench" / "results"
+
+SWITCHING = ("box-turn-in-place", "pentagon-half-turn", "triangle-around-block", "box-into-slot")
+SINGLE = ("two-blocks", "slalom", "accel-limits", "tabletop", "u-turn")
+
+
+def _timed(scenario: fp.Scenario, options: PlannerOptions | None = None) -> tuple[fp.Plan, float]:
+    t0 = time.perf_counter()
+    plan = fp.plan(scenario, options)
+    return plan, time.perf_counter() - t0
+
+
+def _pushes_alone(plan: fp.Plan) -> float:
+    """Wall time [s] of planning the plan's pushes again, each alone in its face's frame."""
+    total = 0.0
+    for push in plan.pushes:
+        s = push.scenario
+        psi = s.slider.shape.face(s.slider.face).psi
+        start = Pose(s.start.x, s.start.y, None if s.start.heading is None else s.start.heading - psi)
+        goal = Pose(s.goal.x, s.goal.y, None if s.goal.heading is None else s.goal.heading - psi)
+        alone = face_scenario(plan.scenario, s.slider.face, start, goal)
+        _, wall = _timed(alone, PlannerOptions(face_switching=False))
+        total += wall
+    return total
+
+
+def examples(repeats: int) -> list[str]:
+    lines = [
+        "## The face-switching examples",
+        "",
+        f"Median wall time over {repeats} plans; *pushes alone*: the same run's time of planning the chosen "
+        "pushes again, each on its own (no search).",
+        "",
+        "| scenario | status | segments | T [s] | verified | plan wall [s] (median) | pushes alone [s] |",
+        "|---|---|---|---:|---|---:|---:|",
+    ]
+    three: list[float] = []
+    for name in SWITCHING:
+        scenario = load_scenario(EXAMPLES / f"{name}.yaml")
+        runs = [_timed(scenario) for _ in range(repeats)]
+        plan = runs[0][0]
+        wall = statistics.median(w for _, w in runs)
+        alone = _pushes_alone(plan) if plan.success else math.nan
+        ok = plan.verification is not None and plan.verification.ok
+        kinds = ", ".join(f"{s.kind} {s.face}" if s.kind == "push" else "transit" for s in plan.all_segments)
+        lines.append(f"| {name} | {plan.status} | {kinds} | {plan.T:.4f} | {ok} | {wall:.2f} | {alone:.2f} |")
+        if len(plan.all_segments) == 3:
+            three.append(wall)
+        print(lines[-1], flush=True)
+    if three:
+        lines += [
+            "",
+            f"Median wall time of the {len(three)} three-segment plans: {statistics.median(three):.2f} s.",
+        ]
+    return lines
+
+
+def regression() -> list[str]:
+    lines = [
+        "## Regression: the examples without face switching",
+        "",
+        "| scenario | T, face 0 only [s] | T, default [s] | T, face search forced [s] | forced search returns |",
+        "|---|---:|---:|---:|---|",
+    ]
+    for name in SINGLE:
+        scenario = load_scenario(EXAMPLES / f"{name}.yaml")
+        single, _ = _timed(scenario, PlannerOptions(face_switching=False))
+        default, _ = _timed(scenario)
+        forced, _ = _timed(scenario, PlannerOptions(face_switching=True))
+        what = forced.extent if forced.segments and len(forced.segments) > 1 else "one push"
+        if forced.segments and len(forced.segments) == 1:
+            what = f"one push on face {forced.segments[0].face}"
+        lines.append(f"| {name} | {single.T:.4f} | {default.T:.4f} | {forced.T:.4f} | {what} |")
+        print(lines[-1], flush=True)
+    return lines
+
+
+def mujoco() -> list[str]:
+    from flatpush.execution.mujoco_sim import MujocoSimulator
+    from flatpush.execution.segments import execute_segments
+    from flatpush.execution.setup import execution_scenario, quasi_static_speed
+
+    lines = [
+        "## MuJoCo, closed loop (default controller, segment by segment)",
+        "",
+        "| scenario | plan | T [s] | run [s] | position error [m] | / size | heading error [rad] | "
+        "obstacle contacts | within 5% and 0.05 rad |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---|",
+    ]
+    for name in SWITCHING:
+        scenario = load_scenario(EXAMPLES / f"{name}.yaml")
+        cap = quasi_static_speed(min(scenario.slider.width, scenario.slider.length))
+        plan = fp.plan(execution_scenario(scenario, None, cap))
+        if not plan.success:
+            lines.append(f"| {name} | {plan.status} | | | | | | | no |")
+            continue
+        sim = MujocoSimulator(plan.scenario)
+        if plan.segments:
+            run = execute_segments(plan, sim)
+            pos, head = run.errors(scenario.goal.x, scenario.goal.y, scenario.goal.heading)
+            duration = float(run.t[-1])
+        else:  # one push on face 0: the execution every single-face plan gets
+            from flatpush.execution import ExecutionSettings, execute_reference
+            from flatpush.execution.reference import Reference
+
+            session = execute_reference(
+                Reference.from_plan(plan), plan.scenario, ExecutionSettings(simulator="mujoco")
+            )
+            m = session.main.metrics
+            pos, head, duration = m.final_position_error, m.final_heading_error, m.duration
+        size = scenario.slider.shape.size
+        ok = pos <= 0.05 * size and head <= 0.05
+        lines.append(
+            f"| {name} | {plan.extent} | {plan.T:.2f} | {duration:.2f} | {pos:.4f} | {pos / size:.2%} | {head:.4f} | "
+            f"{sim.obstacle_contacts()} | {'yes' if ok else 'no'} |"
+        )
+        print(lines[-1], flush=True)
+    return lines
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5, help="plans per example for the median (default 5)")
+    parser.add_argument("--mujoco", action="store_true", help="also run the examples closed loop in MuJoCo")
+    args = parser.parse_args()
+    command = "python -m bench.faces_bench" + (f" --repeats {args.repeats}" if args.repeats != 5 else "")
+    command += " --mujoco" if args.mujoco else ""
+    lines = ["# Face switching", "", measured_by(command), ""]
+    lines += [*examples(args.repeats), "", *regression()]
+    if args.mujoco:
+        lines += ["", *mujoco()]
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / "faces_bench.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    print(f"wrote {RESULTS / 'faces_bench.md'}")
+
+
+if __name__ == "__main__":
+    main()

@@ -20,6 +20,7 @@ nav:
   - Getting started: getting-started.md
   - Scenario format: scenario.md
   - How the planner works: planner.md
+  - Polygon sliders and face switching: faces.md
   - Execution and physics checks: execution.md
   - Many scenarios (batch): batch.md
   - Corrections to the paper: corrections.md

@@ -302,3 +302,17 @@ def test_box_into_slot_closed_loop_in_mujoco(tmp_path: Path) -> None:
     doc = json.loads((out / "execution.json").read_text(encoding="utf-8"))
     assert doc["status"] == "reached" and doc["obstacle_contacts"] == 0
     assert [s["kind"] for s in doc["segments"]] == ["transit", "push"]
+
+
+def test_saved_plan_keeps_its_pushes(turned: fp.Plan, tmp_path: Path) -> None:
+    turned.save(tmp_path)
+    loaded = fp.Plan.load(tmp_path)
+    assert [p.scenario.slider.face for p in loaded.pushes] == [p.scenario.slider.face for p in turned.pushes]
+    for again, push in zip(loaded.pushes, turned.pushes, strict=True):
+        assert again.trajectory is not None and push.trajectory is not None
+        assert math.isclose(again.T, push.T, rel_tol=1e-12)
+        np.testing.assert_allclose(
+            again.trajectory.states[[0, -1]], push.trajectory.states[[0, -1]], atol=1e-9
+        )
+    with pytest.raises(InvalidInputError, match="switches faces"):
+        fp.replan(turned, (0.01, 0.0))

@@ -55,20 +55,9 @@ ESTIMATE_CONTACT_SHARE = 0.8
 
 def face_scenario(scenario: Scenario, k: int, start: Pose, goal: Pose) -> Scenario:
     """The push on face ``k`` from ``start`` to ``goal`` (slider headings): the scenario
-    whose model is face k's, its headings the face frame's (``theta_s + psi_k``)."""
-    psi = scenario.slider.shape.face(k).psi
-
-    def turned(p: Pose) -> Pose:
-        return Pose(p.x, p.y, None if p.heading is None else p.heading + psi)
-
-    return replace(
-        scenario,
-        slider=scenario.slider.on_face(k),
-        start=turned(start),
-        goal=turned(goal),
-        pusher_start=None,
-        raw={},
-    )
+    whose model is face k's, its headings the face frame's (``theta_s + psi_k``;
+    :meth:`Scenario.pushed_on_face`)."""
+    return scenario.pushed_on_face(k, start, goal)
 
 
 @dataclass(frozen=True)
@@ -298,6 +287,46 @@ def _assemble(pieces: list[_Piece]) -> tuple[Trajectory, tuple[Segment, ...]]:
     return traj, tuple(segments)
 
 
+def _worst(name: str, values: NDArray[np.float64], t: NDArray[np.float64], limit: float, tol: float) -> Check:
+    """The check that ``values`` (at times ``t``) stay at most ``limit`` up to ``tol``."""
+    k = int(np.argmax(values))
+    return Check(name, float(values[k]), limit, "max", bool(values[k] <= limit + tol), float(t[k]))
+
+
+def _push_checks(shape: Any, seg: Segment, traj: Trajectory, radius: float, tol: float) -> list[Check]:
+    """The disk touches face ``seg.face`` within its ends, from the sampled poses alone."""
+    f = shape.face(seg.face)
+    x, t = traj.states, traj.t
+    th = x[:, 2]
+    rel = x[:, 4:6] - x[:, :2]
+    local = np.column_stack(
+        [np.cos(th) * rel[:, 0] + np.sin(th) * rel[:, 1], -np.sin(th) * rel[:, 0] + np.cos(th) * rel[:, 1]]
+    )
+    gap = np.abs(local @ f.normal - (f.distance + radius))
+    along = local @ f.direction
+    name = f"push {seg.t_start:.3f}-{seg.t_end:.3f} s"
+    return [
+        _worst(f"{name}: contact on face {seg.face}", gap, t, 0.0, tol),
+        _worst(
+            f"{name}: |c| within face {seg.face}", np.maximum(f.c_min - along, along - f.c_max), t, 0.0, tol
+        ),
+    ]
+
+
+def _transit_checks(seg: Segment, traj: Trajectory, lim: Any, tol: float) -> list[Check]:
+    """The slider rests; the pusher's accelerations (finite differences) keep their limits."""
+    name = f"transit {seg.t_start:.3f}-{seg.t_end:.3f} s"
+    moved = np.max(np.abs(traj.states[:, :3] - traj.states[0, :3]), axis=1)
+    checks = [_worst(f"{name}: slider at rest", moved, traj.t, 0.0, tol)]
+    step = np.diff(traj.t)
+    keep = step > 0.0
+    for label, column, bound in (("dv_p/dt", 2, lim.max_accel), ("domega_p/dt", 3, lim.max_angular_accel)):
+        if bound is not None and np.any(keep):
+            rate = np.abs(np.diff(traj.inputs[:, column]))[keep] / step[keep]
+            checks.append(_worst(f"{name}: |{label}|", rate, traj.t[1:][keep], bound, 1e-6 * bound))
+    return checks
+
+
 def verify_segments(
     scenario: Scenario, trajectory: Trajectory, segments: tuple[Segment, ...], pushes: list[Plan]
 ) -> VerificationReport:
@@ -305,23 +334,23 @@ def verify_segments(
 
     On every sample: the slider's polygon and the pusher's disk clear every obstacle by
     the clearance, and the disk does not overlap the slider. During each push the disk
-    touches the named face within its ends. During each transit the slider rests. The
-    pusher's speed, turn rate and (by finite differences) accelerations keep the limits.
-    Each push's own model replay and limits are its sub-plan's verification.
+    touches the named face within its ends. During each transit the slider rests and the
+    pusher's accelerations keep their limits. The pusher's speed and turn rate keep their
+    limits throughout. Each push's own model replay and limits on fine grids are its
+    sub-plan's verification, included here.
     """
     shape = scenario.slider.shape
-    states, inputs, faces = trajectory.states, trajectory.inputs, trajectory.faces
+    states, t = trajectory.states, trajectory.t
     r = scenario.pusher.radius
-    size = shape.size
-    tol = 1e-6 * size
-    body = SliderPusher.from_outline(shape.vertices, (-1.0, 1.0), r, 1.0)  # the body frame's outline
+    tol = 1e-6 * shape.size
+    body = scenario.body_model()
     checks: list[Check] = []
     slider_d, slider_at, pusher_d, pusher_at = least_clearances(
         body, scenario.obstacles, states[:, :3], states[:, 4:6]
     )
     for i in range(len(scenario.obstacles)):
         for name, least, at in (("slider", slider_d[i], slider_at[i]), ("pusher", pusher_d[i], pusher_at[i])):
-            ok = bool(least >= scenario.clearance - 1e-6 * size)
+            ok = bool(least >= scenario.clearance - tol)
             checks.append(
                 Check(
                     f"obstacle {i}: {name} clearance",
@@ -329,95 +358,33 @@ def verify_segments(
                     scenario.clearance,
                     "min",
                     ok,
-                    float(trajectory.t[at]),
+                    float(t[at]),
                 )
             )
     polys = shapely.polygons(body.outline_at(states[:, 0], states[:, 1], states[:, 2]))
-    gap = shapely.distance(polys, shapely.points(states[:, 4:6])) - r
-    inside = shapely.contains(polys, shapely.points(states[:, 4:6]))
-    gap = np.where(inside, -r, gap)
-    k = int(np.argmin(gap))
-    checks.append(
-        Check(
-            "pusher-slider penetration",
-            float(gap[k]),
-            0.0,
-            "min",
-            bool(gap[k] >= -1e-6 * size),
-            float(trajectory.t[k]),
-        )
-    )
+    centres = shapely.points(states[:, 4:6])
+    gap = np.where(shapely.contains(polys, centres), -r, shapely.distance(polys, centres) - r)
+    checks.append(_worst("pusher-slider penetration", -gap, t, 0.0, tol))
+    faces = trajectory.faces
     for seg in segments:
-        sel = (
-            (trajectory.t >= seg.t_start - 1e-12) & (trajectory.t <= seg.t_end + 1e-12) & (faces == seg.face)
-        )
+        inside = (t >= seg.t_start - 1e-12) & (t <= seg.t_end + 1e-12) & (faces == seg.face)
+        part = Trajectory(t[inside], states[inside], trajectory.inputs[inside])
         if seg.kind == "push":
-            f = shape.face(seg.face)
-            th = states[sel, 2]
-            rel = states[sel, 4:6] - states[sel, :2]
-            cos, sin = np.cos(th), np.sin(th)
-            local = np.column_stack([cos * rel[:, 0] + sin * rel[:, 1], -sin * rel[:, 0] + cos * rel[:, 1]])
-            off = local @ f.normal - (f.distance + r)
-            along = local @ f.direction
-            dev = float(np.max(np.abs(off)))
-            out = float(np.max(np.maximum(f.c_min - along, along - f.c_max)))
-            at = float(seg.t_start)
-            checks.append(
-                Check(
-                    f"push {seg.t_start:.3f}-{seg.t_end:.3f} s: contact on face {seg.face}",
-                    dev,
-                    0.0,
-                    "max",
-                    dev <= 1e-6 * size,
-                    at,
-                )
-            )
-            checks.append(
-                Check(
-                    f"push {seg.t_start:.3f}-{seg.t_end:.3f} s: |c| within face {seg.face}",
-                    out,
-                    0.0,
-                    "max",
-                    out <= 1e-6 * size,
-                    at,
-                )
-            )
+            checks += _push_checks(shape, seg, part, r, tol)
         else:
-            still = states[sel, :3]
-            moved = float(np.max(np.abs(still - still[0]))) if still.size else 0.0
-            checks.append(
-                Check(
-                    f"transit {seg.t_start:.3f}-{seg.t_end:.3f} s: slider at rest",
-                    moved,
-                    0.0,
-                    "max",
-                    moved <= tol,
-                    float(seg.t_start),
-                )
-            )
+            checks += _transit_checks(seg, part, scenario.pusher.limits, tol)
     lim = scenario.pusher.limits
-    for name, values, bound in (
-        ("speed |v_p|", inputs[:, 2], lim.max_speed),
-        ("turn rate |omega_p|", inputs[:, 3], lim.max_turn_rate),
+    for name, column, bound in (
+        ("speed |v_p|", 2, lim.max_speed),
+        ("turn rate |omega_p|", 3, lim.max_turn_rate),
     ):
-        k = int(np.argmax(np.abs(values)))
-        checks.append(
-            Check(
-                name,
-                float(abs(values[k])),
-                bound,
-                "max",
-                bool(abs(values[k]) <= bound * (1 + 1e-6)),
-                float(trajectory.t[k]),
-            )
-        )
+        checks.append(_worst(name, np.abs(trajectory.inputs[:, column]), t, bound, 1e-6 * bound))
     for p in pushes:
         assert p.verification is not None
         checks += [
             replace(c, name=f"face {p.scenario.slider.face} push: {c.name}") for c in p.verification.checks
         ]
-    ok = all(c.ok for c in checks)
-    return VerificationReport(ok, tuple(checks), trajectory.t.size, trajectory.t.size)
+    return VerificationReport(all(c.ok for c in checks), tuple(checks), t.size, t.size)
 
 
 def plan_faces(scenario: Scenario, options: PlannerOptions, say: Any) -> Plan:

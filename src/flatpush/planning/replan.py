@@ -100,6 +100,11 @@ def replan(
     >>> first = fp.plan(fp.load_scenario("examples/scenarios/two-blocks.yaml"))  # doctest: +SKIP
     >>> again = fp.replan(first, (0.3, -0.2))  # doctest: +SKIP
     """
+    if isinstance(previous, Plan) and previous.segments:
+        raise InvalidInputError(
+            f"previous: expected a plan of one push, got one that switches faces ({previous.extent}); "
+            "plan it again with flatpush.plan"
+        )
     if not isinstance(previous, Plan) or not previous.success or previous.path is None:
         raise InvalidInputError("previous: expected a successful Plan")
     if options is not None and not isinstance(options, PlannerOptions):

@@ -25,7 +25,7 @@ from ..paths import BSplinePath
 from ..timing import PiecewiseZTimeLaw, piecewise_z
 from ..trajectory import Trajectory, trajectory_from_path
 from .options import PlannerOptions
-from .scenario import Scenario, parse_scenario
+from .scenario import Pose, Scenario, parse_scenario
 from .verify import VerificationReport
 
 if TYPE_CHECKING:
@@ -36,6 +36,37 @@ __all__ = ["PLAN_FILES", "Plan", "Segment"]
 
 #: The files of a saved plan.
 PLAN_FILES = ("trajectory.csv", "plan.json")
+
+
+def _spline_doc(path: BSplinePath) -> dict[str, Any]:
+    return {
+        "degree": path.degree,
+        "knots": path.knots,
+        "control_points": path.control_points,
+        "domain": list(path.domain),
+    }
+
+
+def _spline_of(doc: Mapping[str, Any]) -> BSplinePath:
+    return BSplinePath(
+        np.asarray(doc["knots"], dtype=np.float64),
+        np.asarray(doc["control_points"], dtype=np.float64),
+        int(doc["degree"]),
+    )
+
+
+def _pose_doc(pose: Pose, turn: float) -> dict[str, Any]:
+    """A pose's entry, its heading turned by ``turn`` (from a face frame to the body's)."""
+    return {"x": pose.x, "y": pose.y, "heading": None if pose.heading is None else pose.heading + turn}
+
+
+def _push_of(scenario: Scenario, entry: Mapping[str, Any]) -> Plan:
+    """A push of a multi-face plan, from its ``segments`` entry of ``plan.json``."""
+    start, goal = (Pose(entry[k]["x"], entry[k]["y"], entry[k]["heading"]) for k in ("start", "goal"))
+    face = scenario.pushed_on_face(int(entry["face"]), start, goal)
+    path, law = _spline_of(entry["spline"]), piecewise_z(entry["timing"]["grid"], entry["timing"]["z"])
+    trajectory = trajectory_from_path(face.model(), path, law, n=PlannerOptions.n_samples)
+    return Plan(True, "success", "", law.T, face, trajectory=trajectory, path=path, time_law=law)
 
 
 @dataclass(frozen=True)
@@ -171,13 +202,20 @@ class Plan:
             "path_length": self.path_length,
         }
         if self.path is not None:
-            out["spline"] = {
-                "degree": self.path.degree,
-                "knots": self.path.knots,
-                "control_points": self.path.control_points,
-                "domain": list(self.path.domain),
-            }
-        out["segments"] = [seg.to_dict() for seg in self.all_segments]
+            out["spline"] = _spline_doc(self.path)
+        segments = [seg.to_dict() for seg in self.all_segments]
+        pushes = iter(self.pushes)
+        for entry in segments if self.pushes else ():  # each push's own plan, to execute it again
+            if entry["kind"] == "push":
+                push = next(pushes)
+                assert push.path is not None and push.time_law is not None
+                psi = self.scenario.slider.shape.face(entry["face"]).psi
+                entry["spline"] = _spline_doc(push.path)
+                entry["timing"] = {"grid": push.time_law.grid, "z": push.time_law.z}
+                entry["start"], entry["goal"] = (
+                    _pose_doc(pose, -psi) for pose in (push.scenario.start, push.scenario.goal)
+                )
+        out["segments"] = segments
         out["steps"] = self.stats
         if self.time_law is not None:
             out["timing"] = {"grid": self.time_law.grid, "z": self.time_law.z}
@@ -198,15 +236,15 @@ class Plan:
         try:
             scenario = parse_scenario(doc["scenario"], source=source)
             spline = doc.get("spline")
-            path = None
-            if spline is not None:
-                path = BSplinePath(
-                    np.asarray(spline["knots"], dtype=np.float64),
-                    np.asarray(spline["control_points"], dtype=np.float64),
-                    int(spline["degree"]),
-                )
+            path = None if spline is None else _spline_of(spline)
             timing = doc.get("timing")
             law = None if timing is None else piecewise_z(timing["grid"], timing["z"])
+            entries = list(doc.get("segments") or ())
+            pushes = tuple(
+                _push_of(scenario, entry)
+                for entry in entries
+                if entry["kind"] == "push" and "spline" in entry
+            )
             report = doc.get("verification")
             verification = None if report is None else VerificationReport.from_dict(report)
             T = doc.get("T")
@@ -220,7 +258,8 @@ class Plan:
                 time_law=law,
                 verification=verification,
                 stats=dict(doc.get("steps") or {}),
-                segments=tuple(Segment.from_dict(x) for x in doc.get("segments") or ()),
+                segments=tuple(Segment.from_dict(x) for x in entries) if pushes else (),
+                pushes=pushes,
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise InvalidInputError(

@@ -659,6 +659,24 @@ class Scenario:
             return SliderPusher(spec.width, spec.length, self.pusher.radius, spec.beta)
         return spec.shape.pushed_on(spec.face, self.pusher.radius, spec.beta)
 
+    def pushed_on_face(self, k: int, start: Pose, goal: Pose) -> Scenario:
+        """The push on face ``k`` from ``start`` to ``goal`` (slider headings): the scenario
+        whose :meth:`model` is face k's and whose headings are the face frame's,
+        ``theta_s + psi_k``; the pusher starts in contact."""
+        psi = self.slider.shape.face(k).psi
+
+        def turned(p: Pose) -> Pose:
+            return Pose(p.x, p.y, None if p.heading is None else p.heading + psi)
+
+        return replace(
+            self,
+            slider=self.slider.on_face(k),
+            start=turned(start),
+            goal=turned(goal),
+            pusher_start=None,
+            raw={},
+        )
+
     def body_model(self) -> SliderPusher:
         """The slider in its body frame, the frame of a plan's headings: :meth:`model` for
         a rectangle; for a polygon, its vertices as given, with face 0's contact range

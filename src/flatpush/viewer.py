@@ -70,7 +70,8 @@ def _read_execution(directory: Path) -> tuple[dict[str, Any], dict[str, NDArray[
     missing = [name for name in ("t", *_EXECUTED.values()) if name not in header]
     if missing or not isinstance(summary, dict):
         raise InvalidInputError(f"{csv}: expected the columns of flatpush execute, missing {missing}")
-    columns = {name: table[:, header.index(name)] for name in ("t", *_EXECUTED.values())}
+    names = ("t", *_EXECUTED.values(), *(("face",) if "face" in header else ()))
+    columns = {name: table[:, header.index(name)] for name in names}
     return summary, columns
 
 
@@ -178,7 +179,10 @@ def viewer_data(directory: str | os.PathLike[str]) -> dict[str, Any]:
         # the controller tracks the plan slowed down by the time scale
         t_planned = traj.t / scale
         planned = {k: v * scale if k in _RATES else v for k, v in planned.items()}
-        executed = _series(columns["t"], {k: columns[v] for k, v in _EXECUTED.items()})
+        shown = {k: columns[v] for k, v in _EXECUTED.items()}
+        if "face" in columns:  # a run that switches faces
+            shown["face"] = columns["face"]
+        executed = _series(columns["t"], shown)
         numbers += _execution_numbers(summary, scale)
     if saved.scenario.pusher.limits.has_accel_limits:
         planned["a_p"] = np.gradient(planned["v_p"], t_planned)

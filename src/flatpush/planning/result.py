@@ -181,7 +181,7 @@ class Plan:
         if not self.segments:
             return f"path length {self.path_length:.3f} m"
         kinds = ", ".join(f"push {s.face}" if s.kind == "push" else "transit" for s in self.segments)
-        return f"{len(self.segments)} segments: {kinds}"
+        return f"{len(self.segments)} segment{'s' if len(self.segments) > 1 else ''}: {kinds}"
 
     def raise_if_failed(self) -> Plan:
         """Return ``self`` on success, else raise :class:`~flatpush.errors.InfeasibleError`."""

@@ -90,7 +90,7 @@ CSV_REPLAY_TOL = {name: 2e-2 for name in REPLAYED if name not in EXAMPLES}
 EXACT_TOL = {name: 1e-4 for name in REPLAYED if name not in EXAMPLES}
 
 RTOL = 1e-6  # relative tolerance on every limit and clearance
-CSV_HEADER = "t,x_s,y_s,theta_s,c,x_p,y_p,theta_p,v_t,v_n,v_p,omega_p"
+CSV_HEADER = "t,x_s,y_s,theta_s,c,x_p,y_p,theta_p,v_t,v_n,v_p,omega_p,face"
 
 # the paper's slider, for the infeasible cases
 _PAPER = {

@@ -334,7 +334,7 @@ class ConvexPolygon:
         --------
         >>> box = ConvexPolygon.rectangle(1.0, 0.5)
         >>> side = box.pushed_on(1, 0.1)
-        >>> side.width, side.length, side.contact_range, round(side.alpha, 6)
+        >>> round(side.width, 9), round(side.length, 9), side.contact_range, round(side.alpha, 9)
         (0.5, 1.0, (-0.25, 0.25), 0.6)
         """
         face = self.face(k)

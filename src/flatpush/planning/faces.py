@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -48,6 +49,9 @@ MAX_ATTEMPTS = 8
 
 #: Headings of the switching poses' grid [rad].
 SWITCH_HEADINGS = np.deg2rad(np.arange(0.0, 360.0, 30.0))
+
+#: The planner of one push: ``plan_push(scenario, options) -> Plan``.
+PushPlanner = Callable[[Scenario, PlannerOptions], Plan]
 
 #: Share of each face's contact range the estimate's turning radius uses.
 ESTIMATE_CONTACT_SHARE = 0.8
@@ -88,8 +92,10 @@ def _direction(theta: float | None, psi: float, fallback: float) -> float:
 class _Search:
     """The face search of one scenario."""
 
-    def __init__(self, scenario: Scenario, options: PlannerOptions, say: Any, deadline: float) -> None:
-        self.scenario, self.options, self.say, self.deadline = scenario, options, say, deadline
+    def __init__(
+        self, scenario: Scenario, options: PlannerOptions, plan_push: PushPlanner, deadline: float
+    ) -> None:
+        self.scenario, self.options, self.plan_push, self.deadline = scenario, options, plan_push, deadline
         self.shape = scenario.slider.shape
         self.faces = [k for k in range(len(self.shape.vertices)) if self.shape.pushable(k)]
         self.models = {k: scenario.slider.on_face(k) for k in self.faces}
@@ -189,11 +195,9 @@ class _Search:
         remaining = self.deadline - time.perf_counter()
         if remaining <= 0.0:
             return None
-        from .planner import plan  # the planner dispatches polygon scenarios here
-
         opts = replace(self.options, time_limit=remaining, face_switching=False)
         try:
-            sub = plan(face_scenario(self.scenario, k, start, goal), opts)
+            sub = self.plan_push(face_scenario(self.scenario, k, start, goal), opts)
         except Exception as exc:  # an infeasible sub-problem, e.g. the same pose twice
             self.failures.append(f"push on face {k}: {exc}")
             return None
@@ -387,11 +391,24 @@ def verify_segments(
     return VerificationReport(all(c.ok for c in checks), tuple(checks), t.size, t.size)
 
 
-def plan_faces(scenario: Scenario, options: PlannerOptions, say: Any) -> Plan:
-    """The fastest plan of up to two pushes on any faces, with the transits between them."""
+def plan_faces(scenario: Scenario, options: PlannerOptions, say: Any, plan_push: PushPlanner) -> Plan:
+    """The fastest plan of up to two pushes on any faces, with the transits between them.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    options : PlannerOptions
+        The budget ``time_limit`` covers the whole search; each push gets what is left.
+    say : callable
+        Called with a line of progress text.
+    plan_push : callable
+        ``plan_push(scenario, options) -> Plan``: the planner of one push on the face of
+        ``scenario.slider.face`` (:func:`flatpush.planning.planner.plan` with
+        ``face_switching=False``).
+    """
     t_start = time.perf_counter()
     deadline = t_start + options.time_limit
-    search = _Search(scenario, options, say, deadline)
+    search = _Search(scenario, options, plan_push, deadline)
     stats: dict[str, Any] = {"faces": search.faces}
     if not search.faces:
         return Plan(

@@ -39,6 +39,7 @@ from ..model import SliderPusher
 from ..paths import BSplinePath
 from ..timing import PiecewiseZTimeLaw
 from ..trajectory import trajectory_from_path
+from .faces import plan_faces
 from .geometric import GeometricProblem, GeometricResult, solve_geometric, subdivided
 from .guesses import ROOMS, Candidate, InitialGuess, candidates, has_heading, initial_guess
 from .joint import JointResult, solve_joint
@@ -673,13 +674,11 @@ def plan(
         return replace(plan(scenario.for_planning(), options, progress, refine), scenario=scenario)
     opts = options or PlannerOptions()
     say = progress or (lambda _msg: None)
-    from .faces import plan_faces  # faces plans each push with this function
-
     switching = replace(opts, face_switching=True)
     if opts.face_switching or (
         opts.face_switching is None and (scenario.slider.is_polygon or scenario.pusher_start is not None)
     ):
-        return plan_faces(scenario, switching, say)
+        return plan_faces(scenario, switching, say, plan)
     t_start = time.perf_counter()
     single = _plan_face0(scenario, opts, say, refine)
     if single.success or opts.face_switching is False or single.status in _NO_FACE_SWITCH_REPAIRS:
@@ -688,7 +687,7 @@ def plan(
     if left <= 0.0:
         return single
     say(f"{single.message}; searching over the slider's faces")
-    switched = plan_faces(scenario, replace(switching, time_limit=left), say)
+    switched = plan_faces(scenario, replace(switching, time_limit=left), say, plan)
     return switched if switched.success else single
 
 

@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 from .._validate import check_nonnegative, check_positive
 from ..errors import InvalidInputError
 from ..model import wrap_angle
-from ..planning.transit import transit_motion
+from ..planning.transit import transit_gap, transit_motion
 from .base import PushSimulator, body_coordinates
 from .controllers import Measurement
 from .execute import EXECUTION_CSV_COLUMNS
@@ -156,7 +156,7 @@ def execute_segments(
     shape = scenario.slider.shape
     first = plan.trajectory.states[0]
     simulator.reset(np.nan_to_num(first[:4]), first[4:7])  # c is NaN where a transit starts
-    gap = max(1.5 * scenario.clearance, 0.05 * min(scenario.slider.width, scenario.slider.length))
+    gap = transit_gap(scenario.clearance, min(scenario.slider.width, scenario.slider.length))
     rows: list[tuple[Any, ...]] = []
     report: list[dict[str, Any]] = []
     clock = {"t": 0.0}

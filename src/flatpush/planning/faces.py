@@ -37,7 +37,7 @@ from .dubins import dubins_length
 from .options import PlannerOptions
 from .result import Plan, Segment
 from .scenario import Pose, Scenario
-from .transit import TransitMotion, transit_motion
+from .transit import transit_gap, transit_motion
 from .verify import Check, VerificationReport, least_clearances
 
 __all__ = ["face_scenario", "plan_faces", "verify_segments"]
@@ -81,7 +81,6 @@ class _Piece:
     face: int
     trajectory: Trajectory
     plan: Plan | None = None
-    motion: TransitMotion | None = None
 
 
 def _direction(theta: float | None, psi: float, fallback: float) -> float:
@@ -98,13 +97,12 @@ class _Search:
         self.scenario, self.options, self.plan_push, self.deadline = scenario, options, plan_push, deadline
         self.shape = scenario.slider.shape
         self.faces = [k for k in range(len(self.shape.vertices)) if self.shape.pushable(k)]
-        self.models = {k: scenario.slider.on_face(k) for k in self.faces}
         r = scenario.pusher.radius
         self.face_models: dict[int, SliderPusher] = {
             k: self.shape.pushed_on(k, r, scenario.slider.beta) for k in self.faces
         }
         self.lim = scenario.for_planning().pusher.limits
-        self.gap = max(1.5 * scenario.clearance, 0.05 * min(scenario.slider.width, scenario.slider.length))
+        self.gap = transit_gap(scenario.clearance, min(scenario.slider.width, scenario.slider.length))
         self.switch_cost = {
             (a, b): self._transit_estimate(a, b) for a in self.faces for b in self.faces if a != b
         }
@@ -142,23 +140,41 @@ class _Search:
         return 0.5 * max(self.switch_cost.values(), default=0.0)
 
     def candidates(self) -> list[_Candidate]:
-        """Every sequence, by increasing estimate; the single pushes first where equal."""
+        """Every sequence, by increasing estimate; the single pushes first where equal.
+
+        Two pushes need the start's heading (the first push's start and the transits
+        depend on it)."""
+        out = self._single_pushes()
+        if self.scenario.start.heading is not None and self.options.face_switching:
+            out += self._two_pushes()
+        return sorted(out, key=lambda c: (c.estimate, len(c.faces)))
+
+    def _single_pushes(self) -> list[_Candidate]:
+        """One push on each face, where start and goal positions differ (a push needs a
+        route between two positions: a turn in place takes two pushes). With the start's
+        heading free and the pusher on face 0, only face 0."""
         s, g = self.scenario.start, self.scenario.goal
         chord = math.atan2(g.y - s.y, g.x - s.x)
-        out: list[_Candidate] = []
         free_start = s.heading is None and self.scenario.pusher_start is None
-        size = self.shape.size
-        # a push needs a route between two positions: a turn in place takes two pushes
-        apart = math.hypot(g.x - s.x, g.y - s.y) > 0.25 * size
-        for k in self.faces if apart else ():
+        out: list[_Candidate] = []
+        if math.hypot(g.x - s.x, g.y - s.y) <= 0.25 * self.shape.size:
+            return out
+        for k in self.faces:
             if free_start and k != 0:
                 continue
             psi = self.shape.face(k).psi
             a = np.array([s.x, s.y, _direction(s.heading, psi, chord)])
             b = np.array([g.x, g.y, _direction(g.heading, psi, chord)])
             out.append(_Candidate((k,), (s, g), float(self._push_estimate(k, a, b)) + self._lead_estimate(k)))
-        if s.heading is None or not self.options.face_switching:
-            return sorted(out, key=lambda c: c.estimate)
+        return out
+
+    def _two_pushes(self) -> list[_Candidate]:
+        """Two pushes on different faces, through the switching poses of the coarse grid:
+        the four best of each face pair by the estimate."""
+        s, g = self.scenario.start, self.scenario.goal
+        assert s.heading is not None
+        chord = math.atan2(g.y - s.y, g.x - s.x)
+        size = self.shape.size
         span = max(math.hypot(g.x - s.x, g.y - s.y), size)
         mid = np.array([0.5 * (s.x + g.x), 0.5 * (s.y + g.y)])
         ring = np.deg2rad(np.arange(0.0, 360.0, 45.0))
@@ -174,6 +190,7 @@ class _Search:
             if min(math.hypot(q[0] - s.x, q[1] - s.y), math.hypot(q[0] - g.x, q[1] - g.y)) > 0.25 * size
         ]
         grid = np.array([[x, y, h] for x, y in centres for h in headings])
+        out: list[_Candidate] = []
         for k1 in self.faces:
             for k2 in self.faces:
                 if k1 == k2:
@@ -188,7 +205,7 @@ class _Search:
                 for i in np.argsort(est)[:4]:
                     mid_pose = Pose(float(grid[i, 0]), float(grid[i, 1]), float(grid[i, 2]))
                     out.append(_Candidate((k1, k2), (s, mid_pose, g), float(est[i])))
-        return sorted(out, key=lambda c: (c.estimate, len(c.faces)))
+        return out
 
     # -- exact plans -----------------------------------------------------------------------
     def _push(self, k: int, start: Pose, goal: Pose) -> _Piece | None:
@@ -231,7 +248,7 @@ class _Search:
         )
         inputs = np.column_stack([np.zeros((n, 2)), rates])
         traj = Trajectory(t, states, inputs, face=np.full(n, TRANSIT_FACE, dtype=np.int64))
-        return _Piece("transit", k, traj, motion=motion)
+        return _Piece("transit", k, traj)
 
     def evaluate(self, cand: _Candidate) -> list[_Piece] | None:
         """The segments of a candidate, planned exactly, or None."""
@@ -248,13 +265,12 @@ class _Search:
             s0 = first.trajectory.states[0]
             if ps is not None:
                 pusher = np.array([ps.x, ps.y, ps.heading])
-            else:  # on face 0 at its foot, pushing along its normal
-                m0 = self.face_models.get(0) or self.shape.pushed_on(
-                    0, self.scenario.pusher.radius, self.scenario.slider.beta
-                )
-                psi0 = self.shape.face(0).psi
-                th = s0[2] + psi0
-                pusher = np.array([s0[0] + m0.alpha * math.sin(th), s0[1] - m0.alpha * math.cos(th), th])
+            else:  # on face 0, at its foot where the face holds it, pushing along its normal
+                f0 = self.shape.face(0)
+                centre = f0.pusher_centre(min(max(0.0, f0.c_min), f0.c_max), self.scenario.pusher.radius)
+                c, sn = math.cos(s0[2]), math.sin(s0[2])
+                xy = s0[:2] + np.array([c * centre[0] - sn * centre[1], sn * centre[0] + c * centre[1]])
+                pusher = np.array([xy[0], xy[1], s0[2] + f0.psi])
             lead = self._transit(first.face, s0, pusher, first)
             if lead is None:
                 return None

@@ -36,6 +36,7 @@ __all__ = [
     "plan_transit",
     "rest_to_rest",
     "slider_polygon",
+    "transit_gap",
     "transit_motion",
 ]
 
@@ -170,6 +171,12 @@ def plan_transit(
         order.append(int(pred[order[-1]]))
     waypoints = nodes[order[::-1]]
     return Transit(waypoints, contact, pose.copy(), c, theta, float(dist[1]), min(model.width, model.length))
+
+
+def transit_gap(clearance: float, smaller_side: float) -> float:
+    """The distance [m] a transit keeps from the slider and the obstacles: one and a half
+    times the clearance, and at least a twentieth of the slider's smaller side."""
+    return max(1.5 * clearance, 0.05 * smaller_side)
 
 
 def rest_to_rest(distance: float, max_rate: float, max_accel: float | None) -> float:

@@ -266,8 +266,8 @@ class TransitMotion:
         return float(np.sum(np.hypot(*np.diff(self.waypoints, axis=0).T)))
 
     def sample(self, t: npt.ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """The pusher's ``(x_p, y_p, theta_p)`` and ``(v_p, omega_p)`` at times ``t`` in
-        [0, T] [s], shapes (m, 3) and (m, 2)."""
+        """The pusher's ``(x_p, y_p, theta_p)`` and ``(v_p, omega_p)`` at times ``t`` [s]
+        in ``[0, T]``, shapes (m, 3) and (m, 2)."""
         tt = np.atleast_1d(np.asarray(t, dtype=np.float64))
         pose = np.zeros((tt.size, 3))
         rates = np.zeros((tt.size, 2))

@@ -9,8 +9,8 @@ The search considers
 
 * one push, on any face the contact range lets go straight (:meth:`ConvexPolygon.pushable`);
 * two pushes on different faces, switching at a pose from a coarse grid around the start
-  and the goal: positions on two rings and headings every 30 degrees, with the start's and
-  the goal's;
+  and the goal: positions on two rings (:data:`SWITCH_RINGS`) and headings every 30
+  degrees, with the start's and the goal's;
 
 each preceded by a transit where the pusher does not start on the first face. It ranks the
 candidates by an estimate of their time (Dubins paths of each face's least turning radius,
@@ -46,6 +46,11 @@ __all__ = ["face_scenario", "plan_faces", "verify_segments"]
 #: stops after this many that succeed, or after :data:`MAX_ATTEMPTS` attempts.
 EXACT_CANDIDATES = 2
 MAX_ATTEMPTS = 8
+
+#: Radii of the switching poses' rings about the middle of start and goal, in units of
+#: the larger of their distance and the slider's size. Closer switching poses make short
+#: pushes with large turns, which take step 1 far longer to plan, if it plans them at all.
+SWITCH_RINGS = np.array([1.0, 2.0])
 
 #: Headings of the switching poses' grid [rad].
 SWITCH_HEADINGS = np.deg2rad(np.arange(0.0, 360.0, 30.0))
@@ -107,6 +112,7 @@ class _Search:
             (a, b): self._transit_estimate(a, b) for a in self.faces for b in self.faces if a != b
         }
         self.failures: list[str] = []
+        self._pushes: dict[tuple[int, Pose, Pose], _Piece | None] = {}  # pushes shared by candidates
 
     # -- estimates -------------------------------------------------------------------------
     def _radius(self, k: int) -> float:
@@ -179,7 +185,7 @@ class _Search:
         mid = np.array([0.5 * (s.x + g.x), 0.5 * (s.y + g.y)])
         ring = np.deg2rad(np.arange(0.0, 360.0, 45.0))
         centres = [mid] + [
-            mid + rho * np.array([math.cos(u), math.sin(u)]) for rho in (0.5 * span, span) for u in ring
+            mid + rho * np.array([math.cos(u), math.sin(u)]) for rho in SWITCH_RINGS * span for u in ring
         ]
         headings = np.unique(
             np.concatenate([SWITCH_HEADINGS, [s.heading] + ([] if g.heading is None else [g.heading])])
@@ -209,6 +215,13 @@ class _Search:
 
     # -- exact plans -----------------------------------------------------------------------
     def _push(self, k: int, start: Pose, goal: Pose) -> _Piece | None:
+        """The push on face k from ``start`` to ``goal``, planned once per search."""
+        key = (k, start, goal)
+        if key not in self._pushes:
+            self._pushes[key] = self._plan_push(k, start, goal)
+        return self._pushes[key]
+
+    def _plan_push(self, k: int, start: Pose, goal: Pose) -> _Piece | None:
         remaining = self.deadline - time.perf_counter()
         if remaining <= 0.0:
             return None

@@ -179,7 +179,7 @@ class Plan:
         """What the plan covers, for titles: ``'path length 12.130 m'``, or for a plan with
         face switches its segments, e.g. ``'3 segments: push 0, transit, push 1'``."""
         if not self.segments:
-            return f"path length {self.path_length:.3f} m"
+            return f"path length {self.path_length:.3f} m" if self.path is not None else "no path"
         kinds = ", ".join(f"push {s.face}" if s.kind == "push" else "transit" for s in self.segments)
         return f"{len(self.segments)} segment{'s' if len(self.segments) > 1 else ''}: {kinds}"
 

@@ -686,10 +686,8 @@ class Scenario:
         shape = self.slider.shape
         f = shape.face(0)
         contact = (f.c_min, f.c_max) if f.c_min < 0.0 < f.c_max else (-shape.size, shape.size)
-        face0 = shape.pushed_on(0, self.pusher.radius, self.slider.beta)
-        return SliderPusher.from_outline(
-            shape.vertices, contact, self.pusher.radius, face0.beta, face0.beta_model
-        )
+        beta, kind = shape.beta(self.slider.beta)
+        return SliderPusher.from_outline(shape.vertices, contact, self.pusher.radius, beta, kind)
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-serialisable mapping in the scenario schema; parsing it gives an equal scenario.

@@ -14,7 +14,10 @@ Sections, each measured in this one run on this machine (named in the output):
    single-face plan (``face_switching=False``), of the default (face 0 first, the face
    search only where face 0 fails) and of the face search forced on
    (``face_switching=True``), which keeps a multi-face plan only where it is faster.
-3. With ``--mujoco``: each face-switching example as ``flatpush execute --sim mujoco``
+3. **Random polygons** (``--random N``, default 24): convex polygons of 3 to 7 vertices
+   about 1 m across, each turned in place, or pushed to a random pose or position, some
+   past a block: the plan's status, segments and verification, with a 30 s budget.
+4. With ``--mujoco``: each face-switching example as ``flatpush execute --sim mujoco``
    runs it (planned with the execution margins and MuJoCo's quasi-static speed cap, run
    segment by segment under the default controller): the final errors against the
    targets of 5% of the slider's size and 0.05 rad.
@@ -31,11 +34,15 @@ import statistics
 import time
 from pathlib import Path
 
+import numpy as np
+import shapely
+from shapely.geometry.polygon import orient
+
 import flatpush as fp
 from bench.provenance import measured_by
 from flatpush.planning.faces import face_scenario
 from flatpush.planning.options import PlannerOptions
-from flatpush.planning.scenario import Pose, load_scenario
+from flatpush.planning.scenario import Pose, load_scenario, parse_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples" / "scenarios"
@@ -116,6 +123,68 @@ def regression() -> list[str]:
     return lines
 
 
+def _random_scenario(rng: np.random.Generator) -> fp.Scenario:
+    """A convex polygon (its centroid at the origin), a start heading, and a goal: a
+    heading only (turn in place), a pose, or a position, past a block half the time."""
+    n = int(rng.integers(3, 8))
+    angles = np.sort(rng.uniform(0.0, 2.0 * np.pi, n))
+    radii = rng.uniform(0.3, 0.6, n)
+    points = np.column_stack([radii * np.cos(angles), radii * np.sin(angles)])
+    hull = shapely.MultiPoint(points).convex_hull
+    vertices = np.asarray(orient(hull, 1.0).exterior.coords)[:-1]  # counter-clockwise
+    vertices = np.round(vertices - np.asarray(hull.centroid.coords)[0], 6)
+    kind = int(rng.integers(0, 3))
+    start = {"x": 0.0, "y": 0.0, "heading": float(rng.uniform(-np.pi, np.pi))}
+    goal: dict[str, float] = {"heading": float(rng.uniform(-np.pi, np.pi))}
+    obstacles: list[list[list[float]]] = []
+    if kind > 0:
+        x, y = float(rng.uniform(-3.0, 3.0)), float(rng.uniform(1.0, 4.0))
+        goal = {"x": x, "y": y, **({"heading": goal["heading"]} if kind == 1 else {})}
+        if rng.uniform() < 0.5:
+            mx, my = 0.5 * x, 0.5 * y
+            obstacles = [
+                [[mx - 0.4, my - 0.2], [mx + 0.4, my - 0.2], [mx + 0.4, my + 0.2], [mx - 0.4, my + 0.2]]
+            ]
+    return parse_scenario(
+        {
+            "slider": {"polygon": vertices.tolist()},
+            "pusher": {"radius": 0.1, "max_speed": 1.0, "max_turn_rate": 3.0},
+            "start": start,
+            "goal": goal,
+            "obstacles": obstacles,
+        }
+    )
+
+
+def random_polygons(count: int, seed: int = 0) -> list[str]:
+    rng = np.random.default_rng(seed)
+    lines = [
+        f"## {count} random polygons (seed {seed})",
+        "",
+        "| # | vertices | goal | status | segments | T [s] | verified | wall [s] |",
+        "|---:|---:|---|---|---|---:|---|---:|",
+    ]
+    ok = 0
+    for i in range(count):
+        scenario = _random_scenario(rng)
+        goal = (
+            "heading"
+            if scenario.goal.x == scenario.start.x
+            else ("pose" if scenario.goal.heading is not None else "position")
+        )
+        goal += ", past a block" if scenario.obstacles else ""
+        plan, wall = _timed(scenario, PlannerOptions(time_limit=30.0))
+        verified = plan.verification is not None and plan.verification.ok
+        ok += plan.success and verified
+        lines.append(
+            f"| {i} | {len(scenario.slider.shape.vertices)} | {goal} | {plan.status} | {plan.extent if plan.success else ''} | "
+            f"{plan.T:.3f} | {verified} | {wall:.1f} |"
+        )
+        print(lines[-1], flush=True)
+    lines += ["", f"Planned and verified: {ok} of {count}."]
+    return lines
+
+
 def mujoco() -> list[str]:
     from flatpush.execution.mujoco_sim import MujocoSimulator
     from flatpush.execution.segments import execute_segments
@@ -162,12 +231,16 @@ def mujoco() -> list[str]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5, help="plans per example for the median (default 5)")
+    parser.add_argument("--random", type=int, default=24, help="random polygon scenarios (default 24)")
     parser.add_argument("--mujoco", action="store_true", help="also run the examples closed loop in MuJoCo")
     args = parser.parse_args()
     command = "python -m bench.faces_bench" + (f" --repeats {args.repeats}" if args.repeats != 5 else "")
+    command += f" --random {args.random}" if args.random != 24 else ""
     command += " --mujoco" if args.mujoco else ""
     lines = ["# Face switching", "", measured_by(command), ""]
     lines += [*examples(args.repeats), "", *regression()]
+    if args.random:
+        lines += ["", *random_polygons(args.random)]
     if args.mujoco:
         lines += ["", *mujoco()]
     RESULTS.mkdir(parents=True, exist_ok=True)

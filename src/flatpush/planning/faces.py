@@ -15,8 +15,8 @@ The search considers
 each preceded by a transit where the pusher does not start on the first face. It ranks the
 candidates by an estimate of their time (Dubins paths of each face's least turning radius,
 timed at the pusher's limits, plus each transit's exact time about a slider on its own),
-plans the most promising ones exactly, segment by segment, and keeps the fastest that
-passes verification (:func:`verify_segments`).
+plans the most promising ones exactly, segment by segment, keeps the fastest and
+verifies it on its samples (:func:`verify_segments`).
 """
 
 from __future__ import annotations

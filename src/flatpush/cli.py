@@ -352,6 +352,22 @@ def _quasi_static_time_scale(reference: Any, time_scale: float) -> float:
     return slower
 
 
+def _mujoco_world(scenario: Any) -> Any:
+    """The MuJoCo world of a scenario, or None (said on stderr) where MuJoCo is missing;
+    building the world imports mujoco."""
+    try:
+        from .execution.mujoco_sim import MujocoSimulator
+
+        return MujocoSimulator(scenario)
+    except ImportError as exc:
+        print(
+            f"error: --sim mujoco: the MuJoCo backend is not available ({exc}); "
+            "install it with: pip install 'flatpush[mujoco]'",
+            file=sys.stderr,
+        )
+        return None
+
+
 def cmd_execute(args: argparse.Namespace) -> int:
     """Plan (or read a plan), execute it in a simulator with and without feedback, write the record."""
     from .execution import CONTROLLER_NAMES, ExecutionSettings, GoalTolerance, execute_reference
@@ -399,16 +415,7 @@ def cmd_execute(args: argparse.Namespace) -> int:
 
     time_scale = args.time_scale
     if args.sim == "mujoco":
-        try:
-            from .execution.mujoco_sim import MujocoSimulator
-
-            MujocoSimulator(scenario)  # mujoco is imported when the world is built
-        except ImportError as exc:
-            print(
-                f"error: --sim mujoco: the MuJoCo backend is not available ({exc}); "
-                "install it with: pip install 'flatpush[mujoco]'",
-                file=sys.stderr,
-            )
+        if _mujoco_world(scenario) is None:
             return EXIT_FAILURE
         time_scale = _quasi_static_time_scale(reference, time_scale)
     beta: str | float | None = args.true_beta
@@ -454,10 +461,7 @@ def cmd_execute(args: argparse.Namespace) -> int:
 
 def _execute_segments(args: argparse.Namespace, result: Plan, tolerance: Any) -> int:
     """``flatpush execute`` of a plan that switches faces: in MuJoCo, segment by segment."""
-    import json
-
-    from ._json import jsonable
-    from .execution.segments import SEGMENT_CSV_COLUMNS, execute_segments
+    from .execution.segments import execute_segments, write_segment_execution
 
     if args.sim != "mujoco":
         raise InvalidInputError(
@@ -466,58 +470,29 @@ def _execute_segments(args: argparse.Namespace, result: Plan, tolerance: Any) ->
         )
     if args.time_scale != 1.0:
         raise InvalidInputError("--time-scale: expected 1 for a plan that switches faces")
-    try:
-        from .execution.mujoco_sim import MujocoSimulator
-
-        sim = MujocoSimulator(result.scenario)
-    except ImportError as exc:
-        print(
-            f"error: --sim mujoco: the MuJoCo backend is not available ({exc}); "
-            "install it with: pip install 'flatpush[mujoco]'",
-            file=sys.stderr,
-        )
+    sim = _mujoco_world(result.scenario)
+    if sim is None:
         return EXIT_FAILURE
     print(f"planned {args.scenario or args.plan}: T = {result.T:.4g} s, {result.extent}", flush=True)
     run = execute_segments(result, sim, args.controller, args.rate, args.noise, args.seed)
-    s = result.scenario
-    position, heading = run.errors(s.goal.x, s.goal.y, s.goal.heading)
-    allowed = tolerance.position_for(s.slider.width, s.slider.length)
-    reached = run.status == "completed" and position <= allowed and heading <= tolerance.heading
-    status = "reached" if reached else ("transit_blocked" if run.status != "completed" else "not_reached")
-    reason = (
-        f"final position error {position:.4g} m (tolerance {allowed:.4g} m), heading error {heading:.4g} rad "
-        f"(tolerance {tolerance.heading:.4g} rad), {sim.obstacle_contacts()} obstacle contact(s)"
-    )
-    out = Path(args.output)
-    out.mkdir(parents=True, exist_ok=True)
-    csv, js = out / "execution.csv", out / "execution.json"
-    np.savetxt(
-        csv, run.as_array(), delimiter=",", header=",".join(SEGMENT_CSV_COLUMNS), comments="", fmt="%.10g"
-    )
-    doc = {
+    verdict = run.judge(result.scenario, tolerance, sim.obstacle_contacts())
+    record = {
         "controller": args.controller,
-        "simulator": "mujoco",
-        "status": status,
-        "reason": reason,
-        "final_position_error": position,
-        "final_heading_error": heading,
-        "obstacle_contacts": sim.obstacle_contacts(),
-        "duration": float(run.t[-1]),
         "planned_T": result.T,
-        "segments": list(run.segments),
         "settings": {"rate": args.rate, "input_noise": args.noise, "seed": args.seed},
     }
-    js.write_text(json.dumps(jsonable(doc), indent=2, allow_nan=False) + "\n", encoding="utf-8")
-    written = [csv, js, *result.save(out)]
+    out = Path(args.output)
+    written = write_segment_execution(run, verdict, out, record)
+    written += result.save(out)
     if args.html:
         from .viewer import write_viewer
 
         written.append(write_viewer(out))
     for path in written:
         print(f"wrote {path}")
-    print(f"{args.controller}: {reason}, {run.t[-1]:.4g} s")
-    print(f"status: {status}: {reason}", file=sys.stderr)
-    return EXIT_OK if reached else EXIT_NOT_REACHED
+    print(f"{args.controller}: {verdict['reason']}, {run.t[-1]:.4g} s")
+    print(f"status: {verdict['status']}: {verdict['reason']}", file=sys.stderr)
+    return EXIT_OK if verdict["status"] == "reached" else EXIT_NOT_REACHED
 
 
 def _add_execute(subparsers: argparse._SubParsersAction[_Parser]) -> None:

@@ -18,13 +18,17 @@ The record holds one row per control instant across all segments.
 
 from __future__ import annotations
 
+import json
 import math
+import os
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from .._json import jsonable
 from .._validate import check_nonnegative, check_positive
 from ..errors import InvalidInputError
 from ..model import wrap_angle
@@ -37,8 +41,10 @@ from .registry import DEFAULT_CONTROLLER, make_controller
 
 if TYPE_CHECKING:
     from ..planning.result import Plan
+    from ..planning.scenario import Scenario
+    from .verdict import GoalTolerance
 
-__all__ = ["SEGMENT_CSV_COLUMNS", "SegmentExecution", "execute_segments"]
+__all__ = ["SEGMENT_CSV_COLUMNS", "SegmentExecution", "execute_segments", "write_segment_execution"]
 
 #: Columns of a multi-face run's ``execution.csv``: those of a single push, and the face
 #: pushed (-1 in a transit), along which ``c`` is measured.
@@ -90,6 +96,31 @@ class SegmentExecution:
         end = self.slider[-1]
         heading = 0.0 if goal_heading is None else abs(float(wrap_angle(end[2] - goal_heading)))
         return float(math.hypot(end[0] - goal_x, end[1] - goal_y)), heading
+
+    def judge(
+        self, scenario: Scenario, tolerance: GoalTolerance, obstacle_contacts: int = 0
+    ) -> dict[str, Any]:
+        """The run against the scenario's goal: ``status`` (``'reached'``, ``'not_reached'``
+        or ``'transit_blocked'``), ``reason``, the final errors [m, rad] and the obstacle
+        contacts (as the simulator counted them)."""
+        goal = scenario.goal
+        position, heading = self.errors(goal.x, goal.y, goal.heading)
+        allowed = tolerance.position_for(scenario.slider.width, scenario.slider.length)
+        if self.status != "completed":
+            status = self.status
+        else:
+            status = "reached" if position <= allowed and heading <= tolerance.heading else "not_reached"
+        reason = (
+            f"final position error {position:.4g} m (tolerance {allowed:.4g} m), heading error "
+            f"{heading:.4g} rad (tolerance {tolerance.heading:.4g} rad), {obstacle_contacts} obstacle contact(s)"
+        )
+        return {
+            "status": status,
+            "reason": reason,
+            "final_position_error": position,
+            "final_heading_error": heading,
+            "obstacle_contacts": obstacle_contacts,
+        }
 
     def as_array(self) -> NDArray[np.float64]:
         """All columns of :data:`SEGMENT_CSV_COLUMNS`, shape (n, 16); the measured pose is
@@ -234,3 +265,24 @@ def execute_segments(
         tuple(report),
         status,
     )
+
+
+def write_segment_execution(
+    run: SegmentExecution, verdict: dict[str, Any], directory: str | os.PathLike[str], extra: dict[str, Any]
+) -> list[Path]:
+    """Write ``execution.csv`` (:data:`SEGMENT_CSV_COLUMNS`) and ``execution.json`` (the
+    verdict, the duration, the segments and ``extra``) into ``directory``."""
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    csv, js = out / "execution.csv", out / "execution.json"
+    header = ",".join(SEGMENT_CSV_COLUMNS)
+    np.savetxt(csv, run.as_array(), delimiter=",", header=header, comments="", fmt="%.10g")
+    doc = {
+        **verdict,
+        "simulator": "mujoco",
+        "duration": float(run.t[-1]),
+        "segments": list(run.segments),
+        **extra,
+    }
+    js.write_text(json.dumps(jsonable(doc), indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    return [csv, js]

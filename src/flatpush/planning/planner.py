@@ -642,6 +642,11 @@ def plan(
 ) -> Plan:
     """Plan the fastest collision-free push of a scenario.
 
+    A rectangle is pushed on face 0 by the two steps; where that fails, and always for a
+    polygon slider or a given ``pusher_start``, the face search of
+    :func:`flatpush.planning.faces.plan_faces` plans pushes on several faces joined by
+    pusher transits (``options.face_switching`` overrides the choice).
+
     Parameters
     ----------
     scenario : Scenario

@@ -119,8 +119,8 @@ class Plan:
         True when both steps succeeded and verification passed.
     status : str
         ``'success'``, ``'infeasible_start'``, ``'infeasible_goal'``, ``'no_route'``,
-        ``'geometric_failed'``, ``'timing_failed'``, ``'verification_failed'`` or
-        ``'time_limit'``.
+        ``'geometric_failed'``, ``'timing_failed'``, ``'verification_failed'``,
+        ``'time_limit'`` or, from the face search, ``'no_sequence'``.
     message : str
     T : float
         Duration [s] (``inf`` without a timing).

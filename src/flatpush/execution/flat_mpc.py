@@ -300,13 +300,13 @@ class FlatMPCController(MPCController):
             blocks.append((full, bound, np.full(rows.shape[0], -_BIG), 0))
 
         # soft: the contact offset within the face, the slider within the corridor
-        c_cap = s.contact_share * m.contact_limit
+        c_lo, c_hi = (s.contact_share * c for c in m.contact_range)  # the face's own ends
         c_rows, c_base = hz.flat_gain[1:, 1, :], hz.flat[1:, 1]
         lat_rows = np.einsum("kj,kja->ka", hz.normals[1:], hz.position[1:])  # off the plan's path
         room = np.where(np.isfinite(hz.clearance[1:]), np.maximum(hz.clearance[1:], 0.0), _BIG)
         tol_c, tol_p = s.contact * m.contact_limit, s.position * m.length
-        soft(0, c_rows, c_cap - c_base, tol_c)
-        soft(1, -c_rows, c_cap + c_base, tol_c)
+        soft(0, c_rows, c_hi - c_base, tol_c)
+        soft(1, -c_rows, c_base - c_lo, tol_c)
         soft(2, lat_rows, room, tol_p)
         soft(3, -lat_rows, room, tol_p)
         # soft too, so that every QP is feasible (the command is saturated in any case): the

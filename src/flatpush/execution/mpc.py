@@ -89,7 +89,8 @@ class MPCSettings:
         The horizon starts at most this many slider lengths of planned travel ahead of
         the slider's progress along the path (see :meth:`MPCController._locate`).
     contact_share : float
-        ``|c| <= contact_share * a/2`` over the horizon (soft).
+        ``c`` within ``contact_share`` times the face's ends (``|c| <= contact_share * a/2`` on a
+        rectangle) over the horizon (soft).
     penalty : float
         Exact-penalty weight of the soft bounds, per unit of violation in tolerated units.
     lost_gap : float
@@ -455,13 +456,13 @@ class MPCController(Controller):
         s, lim, m = self.settings, self.limits, self.reference.model
         n, nu = s.steps, 2 * s.steps
         c_row, c_free = G[:, 3, :], hz.x_ref[1:, 3] + free[:, 3]
-        c_cap = s.contact_share * m.contact_limit
+        c_lo, c_hi = (s.contact_share * c for c in m.contact_range)  # the face's own ends
         lat_row = np.einsum("kj,kja->ka", hz.normals[1:], G[:, :2, :])
         lat_free = np.einsum("kj,kj->k", hz.normals[1:], free[:, :2])
         room = np.where(np.isfinite(hz.clearance[1:]), np.maximum(hz.clearance[1:], 0.0), _BIG)
         soft = (
-            (c_row, c_cap - c_free, 1.0 / (s.contact * m.contact_limit)),
-            (-c_row, c_cap + c_free, 1.0 / (s.contact * m.contact_limit)),
+            (c_row, c_hi - c_free, 1.0 / (s.contact * m.contact_limit)),
+            (-c_row, c_free - c_lo, 1.0 / (s.contact * m.contact_limit)),
             (lat_row, room - lat_free, 1.0 / (s.position * m.length)),
             (-lat_row, room + lat_free, 1.0 / (s.position * m.length)),
         )

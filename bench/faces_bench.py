@@ -40,9 +40,8 @@ from shapely.geometry.polygon import orient
 
 import flatpush as fp
 from bench.provenance import measured_by
-from flatpush.planning.faces import face_scenario
 from flatpush.planning.options import PlannerOptions
-from flatpush.planning.scenario import Pose, load_scenario, parse_scenario
+from flatpush.planning.scenario import load_scenario, parse_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples" / "scenarios"
@@ -60,16 +59,7 @@ def _timed(scenario: fp.Scenario, options: PlannerOptions | None = None) -> tupl
 
 def _pushes_alone(plan: fp.Plan) -> float:
     """Wall time [s] of planning the plan's pushes again, each alone in its face's frame."""
-    total = 0.0
-    for push in plan.pushes:
-        s = push.scenario
-        psi = s.slider.shape.face(s.slider.face).psi
-        start = Pose(s.start.x, s.start.y, None if s.start.heading is None else s.start.heading - psi)
-        goal = Pose(s.goal.x, s.goal.y, None if s.goal.heading is None else s.goal.heading - psi)
-        alone = face_scenario(plan.scenario, s.slider.face, start, goal)
-        _, wall = _timed(alone, PlannerOptions(face_switching=False))
-        total += wall
-    return total
+    return sum(_timed(push.scenario, PlannerOptions(face_switching=False))[1] for push in plan.pushes)
 
 
 def examples(repeats: int) -> list[str]:

@@ -316,3 +316,38 @@ def test_saved_plan_keeps_its_pushes(turned: fp.Plan, tmp_path: Path) -> None:
         )
     with pytest.raises(InvalidInputError, match="switches faces"):
         fp.replan(turned, (0.01, 0.0))
+
+
+def _drive(word: str, pieces: np.ndarray, radius: float) -> np.ndarray:
+    """The end pose of a car path of three pieces (L, R arcs by angle, S by length) from the origin."""
+    pose = np.zeros(3)
+    for letter, amount in zip(word, pieces, strict=True):
+        if letter == "S":
+            pose = pose + np.array([amount * math.cos(pose[2]), amount * math.sin(pose[2]), 0.0])
+            continue
+        side = 1.0 if letter == "L" else -1.0
+        centre = pose[:2] + side * radius * np.array([-math.sin(pose[2]), math.cos(pose[2])])
+        heading = pose[2] + side * amount
+        pose = np.array(
+            [*(centre + side * radius * np.array([math.sin(heading), -math.cos(heading)])), heading]
+        )
+    return pose
+
+
+def test_dubins_never_longer_than_a_path_that_reaches_the_goal(rng: np.random.Generator) -> None:
+    """Random paths of the six words: the shortest Dubins length is at most theirs, and
+    a straight drive or a half turn is found exactly."""
+    from flatpush.planning.dubins import dubins_length
+
+    radius = 0.7
+    for i in range(300):
+        word = ("LSL", "RSR", "LSR", "RSL", "RLR", "LRL")[i % 6]
+        pieces = rng.uniform(0.1, 2.0, 3)
+        if word[1] != "S":
+            pieces[1] = rng.uniform(math.pi + 0.1, 2 * math.pi - 0.1)
+        length = sum(p if w == "S" else p * radius for w, p in zip(word, pieces, strict=True))
+        goal = _drive(word, pieces, radius)
+        assert float(dubins_length([0.0, 0.0, 0.0], goal, radius).length) <= length + 1e-9
+    assert math.isclose(float(dubins_length([0, 0, 0], [3, 0, 0], radius).length), 3.0)
+    half = dubins_length([0, 0, 0], [0, 2 * radius, math.pi], radius)
+    assert math.isclose(float(half.length), math.pi * radius) and math.isclose(float(half.turning), math.pi)

@@ -31,6 +31,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
+from ..geometry import body_points_at
 from ..model import SliderPusher
 from ..trajectory import TRANSIT_FACE, Trajectory
 from .dubins import dubins_length
@@ -124,7 +125,7 @@ class _Search:
         """The transit from face a to face b of a slider on its own, at c = 0 [s]."""
         ma, mb = self.face_models[a], self.face_models[b]
         psi_a, psi_b = self.shape.face(a).psi, self.shape.face(b).psi
-        start = [ma.alpha * math.sin(psi_a), -ma.alpha * math.cos(psi_a), psi_a]
+        start = [*ma.pusher_position([0.0, 0.0, psi_a, 0.0]), psi_a]
         motion = transit_motion(mb, [0.0, 0.0, psi_b], start, 0.0, psi_b, self.lim, gap=self.gap)
         return math.inf if motion is None else motion.T
 
@@ -281,8 +282,7 @@ class _Search:
             else:  # on face 0, at its foot where the face holds it, pushing along its normal
                 f0 = self.shape.face(0)
                 centre = f0.pusher_centre(min(max(0.0, f0.c_min), f0.c_max), self.scenario.pusher.radius)
-                c, sn = math.cos(s0[2]), math.sin(s0[2])
-                xy = s0[:2] + np.array([c * centre[0] - sn * centre[1], sn * centre[0] + c * centre[1]])
+                xy = body_points_at(s0[0], s0[1], s0[2], [centre])[0]
                 pusher = np.array([xy[0], xy[1], s0[2] + f0.psi])
             lead = self._transit(first.face, s0, pusher, first)
             if lead is None:

@@ -248,12 +248,15 @@ class TransitMotion:
     limits : Limits
     slider_pose : ndarray, shape (3,)
         The resting slider's ``(x_s, y_s, theta_s)``.
+    start : ndarray, shape (3,)
+        The pusher's ``(x_p, y_p, theta_p)`` where the transit starts.
     """
 
     waypoints: NDArray[np.float64]
     moves: tuple[Move, ...]
     limits: Limits
     slider_pose: NDArray[np.float64]
+    start: NDArray[np.float64]
 
     @property
     def T(self) -> float:
@@ -273,7 +276,7 @@ class TransitMotion:
         rates = np.zeros((tt.size, 2))
         t0 = 0.0
         lim = self.limits
-        pose[:] = self.moves[0].start if self.moves else [*self.waypoints[-1], 0.0]
+        pose[:] = self.start  # where no move has begun, and throughout a transit without moves
         for move in self.moves:
             inside = (tt >= t0) & (tt <= t0 + move.duration) if move.duration > 0 else tt == t0
             local = tt[inside] - t0
@@ -388,4 +391,6 @@ def transit_motion(
     keep = np.concatenate([[True], np.hypot(*np.diff(points, axis=0).T) > 1e-12])
     points = points[keep]
     moves = _moves(points, float(start[2]), float(contact_heading), limits)
-    return TransitMotion(points, moves, limits, np.asarray(slider_pose, dtype=np.float64).copy())
+    return TransitMotion(
+        points, moves, limits, np.asarray(slider_pose, dtype=np.float64).copy(), start.copy()
+    )

@@ -397,3 +397,32 @@ def test_a_time_limit_that_runs_out_exits_3_and_writes_nothing(tmp_path: Path) -
     code, _, err = _run(["plan", str(SCENARIOS / "two-blocks.yaml"), "-o", str(out), "--time-limit", "1e-6"])
     assert code == 3 and "(time_limit)" in err and "time limit of 1e-06 s ran out" in err
     assert not out.exists()
+
+
+# --- output paths: a file in the way or a folder that cannot be written, exit 2 --------------
+
+
+@pytest.mark.parametrize("command", ["plan", "execute", "demo", "figures", "batch"])
+def test_an_output_path_that_is_a_file_exits_2_naming_it(tmp_path: Path, command: str) -> None:
+    taken = tmp_path / "taken.txt"
+    taken.write_text("keep me", encoding="utf-8")
+    scenario = [] if command in ("demo", "figures") else [str(SCENARIOS / "two-blocks.yaml")]
+    for out, needle in ((taken, "an existing file"), (taken / "sub", "is an existing file")):
+        code, stdout, err = _run([command, *scenario, "-o", str(out)])
+        _assert_clean_error(code, err, 2, "-o/--output", str(taken), needle)
+        assert stdout == ""
+    assert taken.read_text(encoding="utf-8") == "keep me"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["taken.txt"]
+
+
+@pytest.mark.skipif(not Path("/sys").is_dir(), reason="needs a folder that even root cannot write")
+def test_an_output_folder_that_cannot_be_written_exits_2() -> None:
+    for out in ("/sys", "/sys/flatpush-out"):
+        code, stdout, err = _run(["plan", str(SCENARIOS / "two-blocks.yaml"), "-o", out])
+        _assert_clean_error(code, err, 2, "-o/--output", "expected a writable directory", "/sys")
+        assert stdout == "" and not Path("/sys/flatpush-out").exists()
+
+
+def test_view_refuses_a_folder_as_its_file(tmp_path: Path) -> None:
+    code, _, err = _run(["view", str(tmp_path), "-o", str(tmp_path)])
+    _assert_clean_error(code, err, 2, "expected an HTML file", "an existing directory")

@@ -7,6 +7,9 @@ names the parameter and what was expected, and returns the cleaned value.
 from __future__ import annotations
 
 import math
+import os
+import tempfile
+from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
@@ -83,3 +86,31 @@ def check_array(
     if not np.all(np.isfinite(arr)):
         raise InvalidInputError(f"{name}: expected finite numbers, got non-finite values")
     return arr
+
+
+def check_output_dir(name: str, path: str | os.PathLike[str]) -> Path:
+    """Return ``path`` as a :class:`~pathlib.Path` to a directory that can be written.
+
+    The directory may exist or not; where it does not, its nearest existing ancestor must be
+    a writable directory, in which it would be created. Nothing is left behind: whether the
+    directory can be written is probed with a temporary file that is removed at once.
+    """
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise InvalidInputError(f"{name}: expected a directory, got {str(out)!r}, an existing file")
+    base = out
+    while not base.exists() and base != base.parent:
+        base = base.parent
+    if not base.is_dir():
+        raise InvalidInputError(
+            f"{name}: cannot create the directory {str(out)!r}: {str(base)!r} is an existing file"
+        )
+    try:
+        with tempfile.TemporaryFile(dir=base):
+            pass
+    except OSError as exc:
+        what = "write to" if base == out else f"create {str(out)!r} in"
+        raise InvalidInputError(
+            f"{name}: expected a writable directory, cannot {what} {str(base)!r} ({exc.strerror})"
+        ) from None
+    return out

@@ -5,11 +5,12 @@ command is a pair of functions, ``_add_<name>(subparsers)`` registering its opti
 ``cmd_<name>(args) -> int`` running it; :data:`COMMANDS` lists the registrars, so a new
 command is one more pair and one more entry.
 
-Exit codes: 0 on success, 2 for invalid input (including usage errors; the message is
-printed as ``error: <message>`` on stderr, without a traceback, and nothing is written),
-3 when no feasible plan exists (the message says which step failed and why), 1 for any
-other flatpush error or a file that cannot be written; ``batch`` returns 0 once the batch
-ran (each input's outcome is in its row) and 130 when interrupted.
+Exit codes: 0 on success, 2 for invalid input (including usage errors and an output
+directory that is an existing file or cannot be written; the message is printed as
+``error: <message>`` on stderr, without a traceback, and nothing is written), 3 when no
+feasible plan exists (the message says which step failed and why), 4 when ``execute``'s
+run does not reach the goal, 1 for any other flatpush error; ``batch`` returns 0 once the
+batch ran (each input's outcome is in its row) and 130 when interrupted.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from typing import TYPE_CHECKING, Any, NoReturn
 import numpy as np
 
 from ._version import __version__
+from ._validate import check_output_dir
 from .errors import FlatpushError, InvalidInputError
 
 if TYPE_CHECKING:
@@ -646,7 +648,7 @@ def _add_batch(subparsers: argparse._SubParsersAction[_Parser]) -> None:
         "(and of 'flatpush execute' with --execute) and the table DIR/results.parquet and "
         "DIR/results.csv, one row per input. Running it again skips the inputs already done with the "
         "same options. Exit codes: 0 the batch ran (each input's outcome is in its row), 2 invalid "
-        "input (nothing written), 1 no scheduler reached or DIR not writable, 130 interrupted (a "
+        "input or a DIR that is a file or cannot be written (nothing written), 1 no scheduler reached, 130 interrupted (a "
         "rerun resumes). Needs the 'batch' extra.",
     )
     parser.add_argument(
@@ -706,6 +708,20 @@ COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
 ]
 
 
+def _check_output(args: argparse.Namespace) -> None:
+    """Refuse, before any work, an output directory that is an existing file or cannot be
+    written (``view -o`` names a file: its folder is checked)."""
+    output = getattr(args, "output", None)
+    if output is None:
+        return
+    if args.command == "view":
+        if Path(output).is_dir():
+            raise InvalidInputError(f"-o/--output: expected an HTML file, got {output!r}, an existing directory")
+        check_output_dir("-o/--output", Path(output).parent)
+    else:
+        check_output_dir("-o/--output", output)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand of :data:`COMMANDS`."""
     parser = _Parser(
@@ -745,6 +761,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return EXIT_OK
         return exc.code if isinstance(exc.code, int) else EXIT_INVALID_INPUT
     try:
+        _check_output(args)
         return int(args.func(args))
     except InvalidInputError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .._json import jsonable
+from .._validate import check_output_dir
 from .._version import __version__
 from ..errors import InfeasibleError, InvalidInputError
 from ..paths import BSplinePath
@@ -276,7 +277,7 @@ class Plan:
         """
         if self.trajectory is None:
             raise InvalidInputError(f"plan: expected a plan with a trajectory, got status {self.status!r}")
-        out = Path(directory)
+        out = check_output_dir("directory", directory)
         out.mkdir(parents=True, exist_ok=True)
         written = [out / PLAN_FILES[0], out / PLAN_FILES[1]]
         self.trajectory.to_csv(written[0])

@@ -24,8 +24,8 @@ from typing import TYPE_CHECKING, Any, NoReturn
 
 import numpy as np
 
-from ._version import __version__
 from ._validate import check_output_dir
+from ._version import __version__
 from .errors import FlatpushError, InvalidInputError
 
 if TYPE_CHECKING:
@@ -716,7 +716,9 @@ def _check_output(args: argparse.Namespace) -> None:
         return
     if args.command == "view":
         if Path(output).is_dir():
-            raise InvalidInputError(f"-o/--output: expected an HTML file, got {output!r}, an existing directory")
+            raise InvalidInputError(
+                f"-o/--output: expected an HTML file, got {output!r}, an existing directory"
+            )
         check_output_dir("-o/--output", Path(output).parent)
     else:
         check_output_dir("-o/--output", output)

@@ -12,12 +12,14 @@ import shapely
 
 import flatpush as fp
 from flatpush.geometry import slider_outline
-from flatpush.planning import PlannerOptions
+from flatpush.planning import PlannerOptions, clock
 from flatpush.planning import refine as refine_module
 from flatpush.planning.fields import random_field
 from flatpush.planning.geometric import GeometricProblem
 from flatpush.planning.obstacles import Obstacles
 from flatpush.planning.refine import RefineResult
+
+from tests.clocks import TickingClock
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
 
@@ -99,13 +101,19 @@ def test_refined_inputs_reproduce_the_states(plans: tuple[fp.Plan, fp.Plan]) -> 
     assert err <= 5e-3 * refined.path_length
 
 
-def test_refinement_keeps_to_its_time_budget(plans: tuple[fp.Plan, fp.Plan]) -> None:
-    """A budget far too short for IPOPT (it needs hundreds of iterations here): IPOPT stops
-    at the budget, and the plan still comes back verified, no slower than the two-step plan."""
+def test_refinement_keeps_to_its_time_budget(
+    plans: tuple[fp.Plan, fp.Plan], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """On a stand-in clock that advances 0.1 s at each reading, a budget of 2 s passes
+    after a few IPOPT iterations (it needs hundreds here), whatever the machine's speed:
+    IPOPT stops at the budget, and the plan still comes back verified, no slower than the
+    two-step plan."""
     two_step, _ = plans
-    rushed = fp.plan(two_step.scenario, replace(IPOPT, refine_time_limit=0.5), refine=True)
+    monkeypatch.setattr(clock, "now", TickingClock(0.1))
+    opts = replace(IPOPT, time_limit=1e9, refine_time_limit=2.0)
+    rushed = fp.plan(two_step.scenario, opts, refine=True)
     info = rushed.stats["refine"]
-    assert info["attempts"][0]["status"] == "Maximum_WallTime_Exceeded"
+    assert info["attempts"] and info["attempts"][0]["status"] == "Maximum_WallTime_Exceeded"
     assert rushed.success and rushed.verification is not None and rushed.verification.ok
     assert rushed.T <= two_step.T * (1 + 1e-12)
 

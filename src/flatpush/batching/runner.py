@@ -155,6 +155,53 @@ def _sigint_ignored() -> Iterator[None]:
         signal.signal(signal.SIGINT, previous)
 
 
+class _AfterInterrupt(logging.Filter):
+    """Drops every record once Ctrl-C has arrived."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.interrupted = False
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not self.interrupted
+
+
+@contextlib.contextmanager
+def _shutdown_noise_dropped() -> Iterator[None]:
+    """From Ctrl-C on, drop what Dask's event loop logs while it cancels its pending calls
+    (the tracebacks of its own shutdown, not of any task: those are the rows' errors).
+
+    The mark is set by the signal handler itself, before the interrupt propagates, so that
+    no record of the shutdown comes before it; the filter stays once it is set."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    import distributed  # noqa: F401  (sets up the handlers of its loggers)
+
+    drop = _AfterInterrupt()
+    # Dask's own handlers, which its child loggers' records reach too
+    handlers = [
+        h
+        for name in ("distributed", "tornado", "tornado.application")
+        for h in logging.getLogger(name).handlers
+    ]
+
+    def interrupted(signum: int, frame: Any) -> None:
+        drop.interrupted = True
+        signal.default_int_handler(signum, frame)
+
+    for handler in handlers:
+        handler.addFilter(drop)
+    previous = signal.signal(signal.SIGINT, interrupted)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if not drop.interrupted:
+            for handler in handlers:
+                handler.removeFilter(drop)
+
+
 def local_cluster(workers: int | None = None) -> LocalCluster:
     """The local cluster of a batch: ``workers`` processes (default: one per core), one
     thread each, on the loopback interface, without a dashboard.
@@ -341,7 +388,7 @@ def run_batch(
                 report(run_task(item, options, str(root), digests[item.name]))
         remote = [item for item in todo if item.error is None]
         if remote:
-            with _client(workers, scheduler) as client:
+            with _shutdown_noise_dropped(), _client(workers, scheduler) as client:
                 lost = _run_remote(client, remote, options, root, digests, report)
     except KeyboardInterrupt:
         done = sum(read_record(root / item.name, digests[item.name]) is not None for item in items)

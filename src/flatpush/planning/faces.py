@@ -22,7 +22,6 @@ verifies it on its samples (:func:`verify_segments`).
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
@@ -34,6 +33,7 @@ from numpy.typing import NDArray
 from ..geometry import body_points_at
 from ..model import SliderPusher
 from ..trajectory import TRANSIT_FACE, Trajectory
+from . import clock
 from .dubins import dubins_length
 from .options import PlannerOptions
 from .result import Plan, Segment
@@ -223,7 +223,7 @@ class _Search:
         return self._pushes[key]
 
     def _plan_push(self, k: int, start: Pose, goal: Pose) -> _Piece | None:
-        remaining = self.deadline - time.perf_counter()
+        remaining = self.deadline - clock.now()
         if remaining <= 0.0:
             return None
         opts = replace(self.options, time_limit=remaining, face_switching=False)
@@ -435,7 +435,7 @@ def plan_faces(scenario: Scenario, options: PlannerOptions, say: Any, plan_push:
         ``scenario.slider.face`` (:func:`flatpush.planning.planner.plan` with
         ``face_switching=False``).
     """
-    t_start = time.perf_counter()
+    t_start = clock.now()
     deadline = t_start + options.time_limit
     search = _Search(scenario, options, plan_push, deadline)
     stats: dict[str, Any] = {"faces": search.faces}
@@ -450,7 +450,7 @@ def plan_faces(scenario: Scenario, options: PlannerOptions, say: Any, plan_push:
     singles = [c for c in cands if len(c.faces) == 1]
     doubles = [c for c in cands if len(c.faces) > 1]
     for cand in singles + doubles:
-        if time.perf_counter() > deadline:
+        if clock.now() > deadline:
             break
         if best is not None and cand.estimate > best[0]:
             continue
@@ -468,7 +468,7 @@ def plan_faces(scenario: Scenario, options: PlannerOptions, say: Any, plan_push:
         )
         if best is None or total < best[0]:
             best = (total, pieces)
-    stats["wall_time_total"] = time.perf_counter() - t_start
+    stats["wall_time_total"] = clock.now() - t_start
     stats["face_candidates"] = len(cands)
     if best is None:
         why = "; ".join(dict.fromkeys(search.failures)) or "the time limit ran out"

@@ -22,7 +22,6 @@ The objective is the path length plus the paper's regularisation ``gamma int |ze
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
@@ -36,6 +35,7 @@ from scipy.sparse import csc_matrix
 
 from ..model import SliderPusher
 from ..paths import BSplinePath, clamped_uniform_knots
+from . import clock
 from .footprint import body_corners
 from .obstacles import Obstacles
 
@@ -497,14 +497,14 @@ class GeometricProblem:
         deadline: float = float("inf"),
     ) -> tuple[GeometricResult, NDArray[np.float64]]:
         """Solve the NLP from an initial guess, stopping at ``deadline`` (a
-        ``time.perf_counter()`` value); returns the result and the lines found."""
+        ``clock.now()`` value); returns the result and the lines found."""
         import casadi as ca
 
-        t0 = time.perf_counter()
+        t0 = clock.now()
         nlp = self.build(initial_control_points, pairs, hyperplanes)
         options = ipopt_options(self.options.max_iter)
         if np.isfinite(deadline):
-            options["ipopt.max_wall_time"] = max(deadline - time.perf_counter(), 1e-3)
+            options["ipopt.max_wall_time"] = max(deadline - clock.now(), 1e-3)
         solver = ca.nlpsol(
             "geometric", "ipopt", {"x": nlp.x, "f": nlp.length + nlp.regularisation, "g": nlp.g}, options
         )
@@ -521,7 +521,7 @@ class GeometricProblem:
             path=path,
             length=path.length,
             iterations=int(stats.get("iter_count", 0)),
-            wall_time=time.perf_counter() - t0,
+            wall_time=clock.now() - t0,
             n_variables=int(nlp.x.numel()),
             n_constraints=int(nlp.g.numel()),
             n_pairs=nlp.n_pairs,
@@ -619,7 +619,7 @@ def solve_geometric(
     deadline: float = float("inf"),
 ) -> GeometricResult:
     """Solve ``problem`` from an initial guess, adding separating lines where the path went,
-    until ``deadline`` (a ``time.perf_counter()`` value).
+    until ``deadline`` (a ``clock.now()`` value).
 
     Pairs are activated near the initial guess (within a window of grid points); after each
     solve, pieces that came near the new path are added and the NLP is solved again, from

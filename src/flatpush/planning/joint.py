@@ -27,7 +27,6 @@ exact step 2 and verifies it.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -39,6 +38,7 @@ from ..limits import Limits
 from ..model import SliderPusher
 from ..paths import BSplinePath
 from ..timing import PiecewiseZTimeLaw
+from . import clock
 from .constraints import KIND, ControlPointMap, PathConstraints, PointOutputs, Rows, Terms
 from .geometric import DEGREE, GeometricProblem, basis_matrices
 from .scp import LocalModel, SCPOptions, SCPResult, minimize
@@ -358,7 +358,7 @@ def solve_joint(
     max_iter : int
         QP solves at most.
     deadline : float
-        ``time.perf_counter()`` value after which the iterations stop.
+        ``clock.now()`` value after which the iterations stop.
     per_cell : int
         The timing nodes cut every cell of the problem's grid into this many.
     first_decrease : float
@@ -371,7 +371,7 @@ def solve_joint(
     -------
     JointResult
     """
-    t0 = time.perf_counter()
+    t0 = clock.now()
     size = max(problem.model.width, problem.model.length)
     options = SCPOptions(
         radius=START_RADIUS * size,
@@ -416,7 +416,7 @@ def solve_joint(
             result, out = _with_accelerations(problem, out, limits, start.time_law, s_scale, options)
             iterations += result.iterations
     return JointResult(
-        result.success, result.status, out, result.model.objective, iterations, time.perf_counter() - t0
+        result.success, result.status, out, result.model.objective, iterations, clock.now() - t0
     )
 
 

@@ -24,7 +24,6 @@ whole plan runs within ``PlannerOptions.time_limit``.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from functools import partial
@@ -39,6 +38,7 @@ from ..model import SliderPusher
 from ..paths import BSplinePath
 from ..timing import PiecewiseZTimeLaw
 from ..trajectory import trajectory_from_path
+from . import clock
 from .faces import plan_faces
 from .geometric import GeometricProblem, GeometricResult, solve_geometric, subdivided
 from .guesses import ROOMS, Candidate, InitialGuess, candidates, has_heading, initial_guess
@@ -161,11 +161,11 @@ def _timed_and_repaired(
     """
     problem = guess.problem
     for repair in range(opts.max_repairs + 1):
-        stats["wall_time_geometric"] = time.perf_counter() - t0
-        t1 = time.perf_counter()
+        stats["wall_time_geometric"] = clock.now() - t0
+        t1 = clock.now()
         outcome = time_and_verify(scenario, model, geo.path, problem, opts.n_timing)
-        stats["wall_time_timing"] = time.perf_counter() - t1
-        last = repair == opts.max_repairs or time.perf_counter() > deadline
+        stats["wall_time_timing"] = clock.now() - t1
+        last = repair == opts.max_repairs or clock.now() > deadline
         if isinstance(outcome, TimingResult):
             if outcome.status not in _DEFECTS_BETWEEN_POINTS or last:
                 return fail(
@@ -208,7 +208,7 @@ def _timed_and_repaired(
             f"{reason}; re-solving step 1 on a finer grid (clearance margin {margin:.2e} m, "
             f"contact margin {contact_margin:.3f})"
         )
-        t0 = time.perf_counter()
+        t0 = clock.now()
         singular = contact_over > 1.0
         finer = replace(
             problem.options,
@@ -277,7 +277,7 @@ def _joint_attempt(
         if outcome.ok:
             return outcome
         misses = [c for c in outcome.report.failures if c.kind == "min" and "clearance" in c.name]
-        if not misses or time.perf_counter() > deadline:
+        if not misses or clock.now() > deadline:
             return None
         # a minimum-time path runs close to the obstacles: where it dips below the
         # clearance between grid points, solve again with a margin, from where it got
@@ -308,7 +308,7 @@ def _verified_joint(
         if outcome.ok:
             return outcome
         misses = [c for c in outcome.report.failures if c.kind == "min" and "clearance" in c.name]
-        if not misses or repair == opts.max_repairs or time.perf_counter() > deadline:
+        if not misses or repair == opts.max_repairs or clock.now() > deadline:
             return None
         # a minimum-time path runs close to the obstacles: where it dips below the
         # clearance between grid points, solve again with a margin, from where it got
@@ -339,7 +339,7 @@ def _joint_stage(
     stage's own timing model; with acceleration limits, one level. Only the fastest path is timed exactly and verified, and the
     next fastest where it fails.
     """
-    t0 = time.perf_counter()
+    t0 = clock.now()
     info: dict[str, Any] = {"T_start": law.T, "levels": []}
     stats["joint"] = info
     limits = scenario.pusher.limits
@@ -349,13 +349,13 @@ def _joint_stage(
     # one's acceleration phase found: one level only
     levels = 1 if limits.has_accel_limits else opts.joint_levels
     for level in range(1, levels + 1):
-        if time.perf_counter() > deadline:
+        if clock.now() > deadline:
             info["stopped"] = "time_limit"
             break
         problem = subdivided(problem)
         # a finer spline goes on only where its first step promises a tenth of the gain
         probe = 0.1 * JOINT_GAIN if level > 1 else 0.0
-        t1 = time.perf_counter()
+        t1 = clock.now()
         result = solve_joint(problem, problem.fit(path), limits, law, deadline=deadline, first_decrease=probe)
         record: dict[str, Any] = {
             "level": level,
@@ -363,7 +363,7 @@ def _joint_stage(
             "status": result.status,
             "iterations": result.iterations,
             "T_estimate": result.T_estimate,
-            "wall_time": time.perf_counter() - t1,
+            "wall_time": clock.now() - t1,
         }
         info["levels"].append(record)
         say(
@@ -383,7 +383,7 @@ def _joint_stage(
         if best is not None:
             break
     info["T"] = None if best is None else best.T
-    info["wall_time"] = time.perf_counter() - t0
+    info["wall_time"] = clock.now() - t0
     return best
 
 
@@ -414,7 +414,7 @@ def _scp_refined(
     on ``opts.refine_timing_factor`` times step 2's cells. The refinement stops at
     ``opts.refine_time_limit``.
     """
-    t0 = time.perf_counter()
+    t0 = clock.now()
     deadline = min(deadline, t0 + opts.refine_time_limit)
     two_step = stats.get("joint", {}).get("T_start", start.T)
     info: dict[str, Any] = {"T_two_step": two_step, "T_start": start.T, "used": False, "attempts": []}
@@ -428,19 +428,19 @@ def _scp_refined(
     info["T_start_fine_timing"] = best.T
     problem = best.problem
     for level in range(opts.refine_levels + 1):
-        if time.perf_counter() > deadline:
+        if clock.now() > deadline:
             break
         if level:
             problem = subdivided(problem)
         record: dict[str, Any] = {"level": level, "n_control": problem.n_control}
         info["attempts"].append(record)
-        t1 = time.perf_counter()
+        t1 = clock.now()
         outcome = _joint_attempt(scenario, model, problem, best, opts, deadline, record, settings)
-        record["wall_time"] = time.perf_counter() - t1
+        record["wall_time"] = clock.now() - t1
         verdict = "no verified path" if outcome is None else f"T = {outcome.T:.4f} s, verified"
         say(
             f"refinement level {level} ({problem.n_control} control points): {record.get('status')}, "
-            f"{record.get('iterations', 0)} iterations, {verdict} ({time.perf_counter() - t0:.1f} s)"
+            f"{record.get('iterations', 0)} iterations, {verdict} ({clock.now() - t0:.1f} s)"
         )
         if outcome is None or outcome.T >= best.T:
             break
@@ -448,7 +448,7 @@ def _scp_refined(
         info["used"] = True
     info["status"] = info["attempts"][-1].get("status", "not_run") if info["attempts"] else "not_run"
     info["T_two_step_over_T_refined"] = two_step / best.T
-    info["wall_time"] = time.perf_counter() - t0
+    info["wall_time"] = clock.now() - t0
     say(
         f"refinement: {info['status']}, T = {best.T:.4f} s (two-step {two_step:.4f} s, ratio "
         f"{info['T_two_step_over_T_refined']:.4f}) ({info['wall_time']:.2f} s)"
@@ -481,7 +481,7 @@ def _refined(
 
     limits = scenario.pusher.limits
     problem, law = two_step.problem, two_step.law
-    t0 = time.perf_counter()
+    t0 = clock.now()
     info: dict[str, Any] = {"T_two_step": law.T, "used": False, "attempts": []}
     stats["refine"] = info
     fine = replace(opts, n_timing=opts.refine_timing_factor * opts.n_timing)
@@ -498,7 +498,7 @@ def _refined(
     info["T_two_step_fine_timing"] = best.T
     say(
         f"refinement: the start path on {fine.n_timing} timing cells, T = {best.T:.4f} s "
-        f"({time.perf_counter() - t0:.1f} s)"
+        f"({clock.now() - t0:.1f} s)"
     )
     used = 0  # IPOPT iterations
     # the spline of the best refined plan, and its attempt's record (None: the two-step plan)
@@ -520,7 +520,7 @@ def _refined(
         ``max_iter`` IPOPT iterations and the budgets."""
         nonlocal best, best_on, used
         for _ in range(1 + repairs):
-            left = opts.refine_time_limit - (time.perf_counter() - t0)
+            left = opts.refine_time_limit - (clock.now() - t0)
             iterations_left = min(opts.refine_max_iter - used, max_iter)
             if left <= 0.0 or iterations_left <= 0:
                 return
@@ -553,11 +553,11 @@ def _refined(
             finite = np.all(np.isfinite(ref.path.control_points))
             outcome = timed_and_verified(ref.path, problem) if finite else None
             if outcome is None:
-                say(f"{head}, its path cannot be timed ({time.perf_counter() - t0:.1f} s)")
+                say(f"{head}, its path cannot be timed ({clock.now() - t0:.1f} s)")
                 return
             entry.update(T_refined=outcome.T, verified=outcome.ok)
             verdict = "verified" if outcome.ok else "not verified"
-            say(f"{head}, T = {outcome.T:.4f} s, {verdict} ({time.perf_counter() - t0:.1f} s)")
+            say(f"{head}, T = {outcome.T:.4f} s, {verdict} ({clock.now() - t0:.1f} s)")
             if outcome.ok:
                 if outcome.T < best.T:
                     best, best_on = outcome, (problem, entry)
@@ -621,7 +621,7 @@ def _refined(
     found = best_on[1] or (info["attempts"][-1] if info["attempts"] else None)
     info["status"] = "not_run" if found is None else found["status"]
     info["T_two_step_over_T_refined"] = law.T / best.T
-    info["wall_time"] = time.perf_counter() - t0
+    info["wall_time"] = clock.now() - t0
     say(
         f"refinement: {info['status']}, T = {best.T:.4f} s (two-step {law.T:.4f} s, ratio "
         f"{info['T_two_step_over_T_refined']:.4f}) ({info['wall_time']:.2f} s)"
@@ -631,7 +631,7 @@ def _refined(
 
 def _heard(say: Progress, label: str, t0: float, line: str) -> None:
     """A progress line of a refinement solve, with its label and the time since ``t0``."""
-    say(f"{label}: {line} ({time.perf_counter() - t0:.1f} s)")
+    say(f"{label}: {line} ({clock.now() - t0:.1f} s)")
 
 
 def plan(
@@ -684,11 +684,11 @@ def plan(
         opts.face_switching is None and (scenario.slider.is_polygon or scenario.pusher_start is not None)
     ):
         return plan_faces(scenario, switching, say, plan)
-    t_start = time.perf_counter()
+    t_start = clock.now()
     single = _plan_face0(scenario, opts, say, refine)
     if single.success or opts.face_switching is False or single.status in _NO_FACE_SWITCH_REPAIRS:
         return single
-    left = opts.time_limit - (time.perf_counter() - t_start)
+    left = opts.time_limit - (clock.now() - t_start)
     if left <= 0.0:
         return single
     say(f"{single.message}; searching over the slider's faces")
@@ -703,13 +703,13 @@ _NO_FACE_SWITCH_REPAIRS = ("time_limit",)
 
 def _plan_face0(scenario: Scenario, opts: PlannerOptions, say: Progress, refine: bool) -> Plan:
     """The plan of one push on face 0, by the two steps."""
-    t_start = time.perf_counter()
+    t_start = clock.now()
     deadline = t_start + opts.time_limit
     model = scenario.model()
     stats: dict[str, Any] = {}
 
     def fail(status: str, message: str, **extra: Any) -> Plan:
-        stats["wall_time_total"] = time.perf_counter() - t_start
+        stats["wall_time_total"] = clock.now() - t_start
         return Plan(False, status, message, float("inf"), scenario, stats=stats, **extra)
 
     def out_of_time(stage: str) -> Plan:
@@ -723,20 +723,20 @@ def _plan_face0(scenario: Scenario, opts: PlannerOptions, say: Progress, refine:
         if why is not None:
             return fail(status, why)
 
-    t0 = time.perf_counter()
+    t0 = clock.now()
     found = candidates(scenario, model, opts)
-    stats["wall_time_routes"] = time.perf_counter() - t0
+    stats["wall_time_routes"] = clock.now() - t0
     stats["candidates"] = [{"bound": c.bound, "guess_length": c.route.length} for c in found]
     if not found:
         return fail("no_route", "no route is wide enough for the slider between start and goal")
     say(
         f"routes: {len(found)} homotopy class(es), shortest bound {found[0].bound:.3f} m ({stats['wall_time_routes']:.2f} s)"
     )
-    if time.perf_counter() > deadline:
+    if clock.now() > deadline:
         return out_of_time("while finding the routes")
 
     obstacles = Obstacles.from_vertices(list(scenario.obstacles))
-    t0 = time.perf_counter()
+    t0 = clock.now()
     solved: list[tuple[GeometricResult, InitialGuess]] = []
     tried: list[dict[str, Any]] = []
     # with a heading given, a guess whose leads and turn-around arcs are too tight for its
@@ -747,7 +747,7 @@ def _plan_face0(scenario: Scenario, opts: PlannerOptions, say: Progress, refine:
             break
         for k, cand in enumerate(found[: opts.max_candidates]):
             shortest = min((r[0].length for r in solved), default=np.inf)
-            if cand.bound >= shortest or time.perf_counter() > deadline:
+            if cand.bound >= shortest or clock.now() > deadline:
                 break
             result, guess = _solve_candidate(
                 scenario, model, obstacles, cand, opts, room=room, longest=shortest, deadline=deadline
@@ -770,14 +770,14 @@ def _plan_face0(scenario: Scenario, opts: PlannerOptions, say: Progress, refine:
                 solved.append((result, guess))
     stats["geometric_candidates"] = tried
     if not solved:
-        stats["wall_time_geometric"] = time.perf_counter() - t0
-        if time.perf_counter() > deadline:
+        stats["wall_time_geometric"] = clock.now() - t0
+        if clock.now() > deadline:
             return out_of_time("during step 1 (geometric)")
         statuses = ", ".join(t["status"] for t in tried)
         return fail("geometric_failed", f"step 1 (geometric) failed on every candidate route ({statuses})")
 
     ordered = sorted(solved, key=lambda r: r[0].length)
-    stats["wall_time_geometric"] = time.perf_counter() - t0
+    stats["wall_time_geometric"] = clock.now() - t0
     joint: Timed | None = None
     if opts.joint:  # from the shortest path, timed roughly: only its result is timed exactly
         geo, guess = ordered[0]
@@ -833,7 +833,7 @@ def _plan_face0(scenario: Scenario, opts: PlannerOptions, say: Progress, refine:
         elif refine:
             best = _scp_refined(scenario, model, best, opts, stats, say, deadline)
     trajectory = trajectory_from_path(model, best.path, best.law, n=max(opts.n_samples, 501))
-    stats["wall_time_total"] = time.perf_counter() - t_start
+    stats["wall_time_total"] = clock.now() - t_start
     report = best.report
     if report.ok:
         status, message = "success", f"planned a push of {best.path.length:.3f} m in T = {best.T:.4f} s"
@@ -841,7 +841,7 @@ def _plan_face0(scenario: Scenario, opts: PlannerOptions, say: Progress, refine:
         worst = report.failures[0]
         status = "verification_failed"
         message = f"verification failed: {worst.name} = {worst.worst:.6g} against limit {worst.limit:.6g}"
-        if time.perf_counter() > deadline:  # the repairs were cut short
+        if clock.now() > deadline:  # the repairs were cut short
             status, message = "time_limit", f"the time limit of {opts.time_limit:g} s ran out; {message}"
     return Plan(
         report.ok,

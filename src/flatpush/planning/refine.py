@@ -21,7 +21,6 @@ the exact step 2 and verifies it, and keeps whichever of the two plans is faster
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
@@ -36,6 +35,7 @@ from ..flatness import flat_expressions
 from ..limits import Limits
 from ..paths import BSplinePath
 from ..timing import PiecewiseZTimeLaw, cell_duration_residuals, cell_durations
+from . import clock
 from .geometric import DEGREE, GeometricProblem, basis_matrices, ipopt_options
 from .step2 import graded_ends
 
@@ -112,7 +112,7 @@ def refine_path(
     -------
     RefineResult
     """
-    t0 = time.perf_counter()
+    t0 = clock.now()
     opts = replace(problem.options, n_grid=grid_factor * problem.options.n_grid)
     problem = replace(problem, options=opts)
     if path.control_points.shape[0] != problem.n_control:
@@ -137,19 +137,14 @@ def refine_path(
     rounds, iterations = 0, 0
     while True:
         rounds += 1
-        budget = max(time_limit - (time.perf_counter() - t0), 1.0)
+        budget = max(time_limit - (clock.now() - t0), 1.0)
         heard = None if progress is None else _prefixed(progress, f"round {rounds}: ")
         P, w, stats = _solve(
             problem, grid, start, pairs, w0, limits, max_iter - iterations, budget, mu_init, heard
         )
         iterations += int(stats.get("iter_count", 0))
         extra, crossed = problem.missing_pairs(P, pairs)
-        if (
-            extra.shape[0] == 0
-            or rounds == 4
-            or time.perf_counter() - t0 >= time_limit
-            or iterations >= max_iter
-        ):
+        if extra.shape[0] == 0 or rounds == 4 or clock.now() - t0 >= time_limit or iterations >= max_iter:
             break
         if crossed:
             P, w = _backed_off(problem, pairs, start, w0, P, w)
@@ -163,7 +158,7 @@ def refine_path(
     ok = bool(stats.get("success", False)) and extra.shape[0] == 0  # CasADi: acceptable counts
     T_est = float(np.sum(cell_durations(np.diff(grid), w)))
     return RefineResult(
-        ok, status, BSplinePath(problem.knots, P, DEGREE), T_est, iterations, time.perf_counter() - t0
+        ok, status, BSplinePath(problem.knots, P, DEGREE), T_est, iterations, clock.now() - t0
     )
 
 
@@ -311,7 +306,7 @@ class _Monitor(ca.Callback):
         self.best_f = np.inf
         self.progress, self.durations, self.every = progress, durations, every
         self.calls = 0
-        self.next_line = time.perf_counter() + every
+        self.next_line = clock.now() + every
         self.construct("refine_monitor", {})
 
     def get_n_in(self) -> int:
@@ -338,7 +333,7 @@ class _Monitor(ca.Callback):
         if worst <= FEASIBLE and f[0] < self.best_f:
             self.best, self.best_f = x, float(f[0])
         self.calls += 1
-        now = time.perf_counter()
+        now = clock.now()
         if self.progress is not None and now >= self.next_line:
             T = float(np.sum(x[self.durations]))
             self.progress(f"iteration {self.calls - 1}, the iterate's T = {T:.4f} s on the refinement grid")
@@ -447,7 +442,7 @@ def _solve(
     g_all = ca.vertcat(*g)
     bounds = (lbx, ubx, np.concatenate(lbg), np.concatenate(ubg))
     durations = slice(x.numel() - 2 * n_pts + 1, x.numel() - n_pts)
-    monitor = _Monitor(bounds, time.perf_counter() + max_wall_time, progress, durations)
+    monitor = _Monitor(bounds, clock.now() + max_wall_time, progress, durations)
     solver = ca.nlpsol(
         "refine",
         "ipopt",

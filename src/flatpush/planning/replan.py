@@ -10,7 +10,6 @@ old route, say), it plans from scratch.
 
 from __future__ import annotations
 
-import time
 from dataclasses import replace
 from typing import Any
 
@@ -21,6 +20,7 @@ from .._validate import check_finite
 from ..errors import InvalidInputError
 from ..paths import BSplinePath
 from ..trajectory import trajectory_from_path
+from . import clock
 from .geometric import DEGREE
 from .guesses import step1_problem
 from .joint import solve_joint
@@ -114,7 +114,7 @@ def replan(
         return replace(replan(inner, start, options, progress), scenario=previous.scenario)
     opts = options or PlannerOptions()
     say = progress or (lambda _msg: None)
-    t0 = time.perf_counter()
+    t0 = clock.now()
     pose = _as_pose(start)
     scenario = moved_start(previous.scenario, pose)
     model = scenario.model()
@@ -122,7 +122,7 @@ def replan(
     def cold(why: str) -> Plan:
         say(f"replan: {why}; planning from scratch")
         result = plan(scenario, opts, progress)
-        result.stats["replan"] = {"mode": "cold", "reason": why, "wall_time": time.perf_counter() - t0}
+        result.stats["replan"] = {"mode": "cold", "reason": why, "wall_time": clock.now() - t0}
         return result
 
     why = _pose_problem("start", scenario.start, scenario, model)
@@ -145,7 +145,7 @@ def replan(
     outcome = time_and_verify(scenario, model, result.path, problem, opts.n_timing)
     if not isinstance(outcome, Timed) or not outcome.ok:
         return cold(f"the warm start gave no verified path ({result.status})")
-    wall = time.perf_counter() - t0
+    wall = clock.now() - t0
     say(
         f"replan: warm start, {result.status} in {result.iterations} iterations, T = {outcome.T:.4f} s ({wall:.3f} s)"
     )

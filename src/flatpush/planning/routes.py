@@ -9,7 +9,6 @@ kept, so the planner's fallbacks explore different ways around the obstacles.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
@@ -20,6 +19,8 @@ from numpy.typing import NDArray
 from scipy.sparse import csr_array
 from scipy.sparse.csgraph import dijkstra
 from shapely.geometry import Polygon, box
+
+from . import clock
 
 __all__ = [
     "Route",
@@ -205,7 +206,7 @@ class _Graph:
 
 def _yen(graph: _Graph, k: int, length: Callable[[list[int]], float], deadline: float) -> Iterator[list[int]]:
     """The shortest loopless paths from node 0 to node 1 in order (Yen's algorithm), up to
-    ``k`` of them, as many as there are before ``deadline`` (a ``time.perf_counter()``
+    ``k`` of them, as many as there are before ``deadline`` (a ``clock.now()``
     value); each is found when the caller asks for it."""
     first = graph.shortest(0, 1)
     if first is None:
@@ -213,7 +214,7 @@ def _yen(graph: _Graph, k: int, length: Callable[[list[int]], float], deadline: 
     found = [first]
     yield first
     pending: list[tuple[float, list[int]]] = []
-    while len(found) < k and time.perf_counter() < deadline:
+    while len(found) < k and clock.now() < deadline:
         last = found[-1]
         for s in range(len(last) - 1):
             root = last[: s + 1]
@@ -288,7 +289,7 @@ def visibility_routes(
     k_paths : int
         Number of shortest paths enumerated to find them.
     deadline : float
-        ``time.perf_counter()`` value after which no further path is enumerated.
+        ``clock.now()`` value after which no further path is enumerated.
 
     Returns
     -------

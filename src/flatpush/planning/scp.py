@@ -26,13 +26,14 @@ shrinks the box.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import daqp
 import numpy as np
 from numpy.typing import NDArray
+
+from . import clock
 
 __all__ = ["LocalModel", "SCPOptions", "SCPResult", "minimize"]
 
@@ -112,7 +113,7 @@ class SCPOptions:
         to ``max_penalty``.
     max_penalty : float
     deadline : float
-        ``time.perf_counter()`` value after which no new iteration starts (inf: none).
+        ``clock.now()`` value after which no new iteration starts (inf: none).
     first_decrease : float
         Stop at once, as ``'no_gain'``, where the first QP step predicts a decrease of the
         merit below this fraction of ``|f|``: the start is near an optimum already (the
@@ -186,7 +187,7 @@ def _qp_step(
     deadline: float,
 ) -> _Step | None:
     """The QP step from ``m`` with the given Hessian (None where DAQP fails, within its
-    iteration limits and the ``time.perf_counter()`` deadline), warm-started on the rows
+    iteration limits and the ``clock.now()`` deadline), warm-started on the rows
     whose keys are in ``warm``."""
     n = m.gradient.size
     reach = np.abs(m.jacobian) @ radius
@@ -212,7 +213,7 @@ def _qp_step(
     # where DAQP cycles on the near-parallel rows that neighbouring grid points give, its
     # proximal iterations (a strictly convex QP each) are tried, with growing weights
     for eps in _PROXIMAL:
-        left = deadline - time.perf_counter()
+        left = deadline - clock.now()
         if left <= 0.0:
             return None
         x, _, flag, info = daqp.solve(
@@ -309,12 +310,12 @@ def minimize(
     iterations = 0
     while iterations < opts.max_iter:
         iterations += 1
-        if time.perf_counter() > opts.deadline:
+        if clock.now() > opts.deadline:
             status = "time_limit"
             break
-        t0 = time.perf_counter()
+        t0 = clock.now()
         step = _qp_step(m, _hessian(m, warm, lam), penalty, radius0 * shrink, warm, opts.deadline)
-        qp_time += time.perf_counter() - t0
+        qp_time += clock.now() - t0
         if step is None:  # DAQP failed on this QP (degenerate rows): a smaller box changes it
             shrink *= 0.25
             if shrink < opts.min_radius:

@@ -17,13 +17,13 @@ verification checks; where both lie on the same side of the piece the two agree.
 
 from __future__ import annotations
 
-import time
 from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..paths import BSplinePath
+from . import clock
 from .constraints import FootprintModel, PathConstraints
 from .geometric import DEGREE, GeometricProblem, GeometricResult, kinked
 from .scp import LocalModel, SCPOptions, minimize
@@ -88,14 +88,14 @@ def solve_shortest(
     longest : float
         Length of the shortest path solved so far [m].
     deadline : float
-        ``time.perf_counter()`` value after which the iterations stop.
+        ``clock.now()`` value after which the iterations stop.
 
     Returns
     -------
     GeometricResult
         ``status`` is that of :func:`flatpush.planning.scp.minimize`.
     """
-    t0 = time.perf_counter()
+    t0 = clock.now()
     P0 = np.asarray(initial_control_points, dtype=np.float64)
     step = _Step1(problem, P0)
     q0 = step.map.unknowns(P0)
@@ -115,7 +115,7 @@ def solve_shortest(
         path=path,
         length=path.length,
         iterations=result.iterations,
-        wall_time=time.perf_counter() - t0,
+        wall_time=clock.now() - t0,
         n_variables=step.map.size,
         n_constraints=int(result.model.rows.size),
         n_pairs=step.n_pairs,
@@ -132,5 +132,5 @@ def solve_shortest(
             )
         again = replace(problem, options=replace(problem.options, tangent_rows=True))
         res = solve_shortest(again, P0, longest, deadline)
-        return replace(res, iterations=res.iterations + out.iterations, wall_time=time.perf_counter() - t0)
+        return replace(res, iterations=res.iterations + out.iterations, wall_time=clock.now() - t0)
     return out

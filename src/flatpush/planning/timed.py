@@ -3,7 +3,6 @@ planner produces and compares."""
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,6 +11,7 @@ from numpy.typing import NDArray
 from ..model import SliderPusher
 from ..paths import BSplinePath
 from ..timing import PiecewiseZTimeLaw
+from . import clock
 from .geometric import GeometricProblem
 from .scenario import Scenario
 from .step2 import fastest_timing
@@ -77,13 +77,13 @@ def time_and_verify(
     The geometry is verified on the problem's grid with every cell cut in ten, the limits
     on ``10 n_timing + 1`` time samples.
     """
-    t0 = time.perf_counter()
+    t0 = clock.now()
     timing, law, scale = fastest_timing(model, path, scenario.pusher.limits, n_timing)
     if law is None:
         return timing
-    t1 = time.perf_counter()
+    t1 = clock.now()
     report = verify(scenario, path, law, fine_samples(problem.tau), 10 * n_timing + 1)
-    return Timed(path, problem, timing, law, scale, report, t1 - t0, time.perf_counter() - t1)
+    return Timed(path, problem, timing, law, scale, report, t1 - t0, clock.now() - t1)
 
 
 def clearance_margin(margin: float, misses: list[Check], model: SliderPusher) -> float:

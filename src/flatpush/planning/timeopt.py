@@ -46,7 +46,6 @@ node uses the right limit, one of the cell that ends at the node the left limit,
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -61,6 +60,7 @@ from ..limits import Limits
 from ..model import SliderPusher, wrap_angle
 from ..paths import FlatPath
 from ..timing import PiecewiseZTimeLaw, piecewise_z
+from . import clock
 from .reachability import (
     _OMEGA_P,
     _V_P,
@@ -264,7 +264,7 @@ def _failure(
         certified=False,
         optimality_gap=math.nan,
         newton_steps=0,
-        wall_time=time.perf_counter() - start,
+        wall_time=clock.now() - start,
     )
 
 
@@ -326,7 +326,7 @@ def optimal_timing(
     >>> fast.success, slow.success, bool(slow.T > fast.T), float(slow.z[0]), float(slow.z[-1])
     (True, True, True, 0.0, 0.0)
     """
-    start = time.perf_counter()
+    start = clock.now()
     if not isinstance(limits, Limits):
         raise InvalidInputError(f"limits: expected a Limits, got {type(limits).__name__}")
     if scheme not in ("interpolation", "collocation"):
@@ -462,5 +462,5 @@ def optimal_timing(
         certified=certified,
         optimality_gap=gap,
         newton_steps=steps,
-        wall_time=time.perf_counter() - start,
+        wall_time=clock.now() - start,
     )

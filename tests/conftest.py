@@ -80,3 +80,26 @@ def margined_ref(margined_plan: fp.Plan) -> Any:
     from flatpush.execution import Reference
 
     return Reference.from_plan(margined_plan)
+
+
+class StandInClock:
+    """A stand-in for the planner's clock (:func:`flatpush.planning.clock.now`): it
+    advances by ``step`` seconds at each reading (0: it stands still until a test moves
+    ``t``), so that a budget runs out at a chosen point, whatever the machine's load."""
+
+    def __init__(self) -> None:
+        self.t, self.step = 0.0, 0.0
+
+    def __call__(self) -> float:
+        self.t += self.step
+        return self.t
+
+
+@pytest.fixture
+def planner_clock(monkeypatch: pytest.MonkeyPatch) -> StandInClock:
+    """The planner's clock replaced, for this test, by a :class:`StandInClock`."""
+    from flatpush.planning import clock
+
+    stand_in = StandInClock()
+    monkeypatch.setattr(clock, "now", stand_in)
+    return stand_in

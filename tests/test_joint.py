@@ -19,13 +19,11 @@ import shapely
 
 import flatpush as fp
 from flatpush.flatness import states_inputs_along_path
-from flatpush.planning import clock
 from flatpush.planning import planner as planner_module
 from flatpush.planning.fields import clutter_field, random_field
 from flatpush.planning.replan import moved_start
 from flatpush.planning.scenario import Pose, default_scenario
 from flatpush.planning.verify import least_clearances, obstacle_clearances
-from tests.clocks import StoppedClock
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
 
@@ -148,24 +146,22 @@ def test_a_time_limit_that_runs_out_reports_it() -> None:
 
 
 def test_a_time_limit_that_cuts_the_joint_stage_keeps_the_verified_two_step_plan(
-    monkeypatch: pytest.MonkeyPatch,
+    monkeypatch: pytest.MonkeyPatch, planner_clock: Any
 ) -> None:
     """The planner's clock stands still until the joint stage starts, then jumps past the
     time limit: the joint stage stops at once, and the verified two-step plan comes back,
     on any machine."""
     scenario = _scenario("two-blocks")
     two_step = fp.plan(scenario, fp.PlannerOptions(joint=False))
-    stopped = StoppedClock()
-    monkeypatch.setattr(clock, "now", stopped)
     real = planner_module.solve_joint
 
     def past_the_limit(*args: Any, **kwargs: Any) -> Any:
-        stopped.t += 1e6
+        planner_clock.t += 1e6
         return real(*args, **kwargs)
 
     monkeypatch.setattr(planner_module, "solve_joint", past_the_limit)
     cut = fp.plan(scenario, fp.PlannerOptions(time_limit=60.0))
-    assert stopped.t >= 1e6  # the joint stage started
+    assert planner_clock.t >= 1e6  # the joint stage started
     assert cut.success and cut.verification is not None and cut.verification.ok
     assert cut.T == pytest.approx(two_step.T, rel=1e-9)
     assert cut.stats["joint"]["levels"][0]["status"] == "time_limit"

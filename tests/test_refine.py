@@ -12,14 +12,12 @@ import shapely
 
 import flatpush as fp
 from flatpush.geometry import slider_outline
-from flatpush.planning import PlannerOptions, clock
+from flatpush.planning import PlannerOptions
 from flatpush.planning import refine as refine_module
 from flatpush.planning.fields import random_field
 from flatpush.planning.geometric import GeometricProblem
 from flatpush.planning.obstacles import Obstacles
 from flatpush.planning.refine import RefineResult
-
-from tests.clocks import TickingClock
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
 
@@ -101,15 +99,13 @@ def test_refined_inputs_reproduce_the_states(plans: tuple[fp.Plan, fp.Plan]) -> 
     assert err <= 5e-3 * refined.path_length
 
 
-def test_refinement_keeps_to_its_time_budget(
-    plans: tuple[fp.Plan, fp.Plan], monkeypatch: pytest.MonkeyPatch
-) -> None:
+def test_refinement_keeps_to_its_time_budget(plans: tuple[fp.Plan, fp.Plan], planner_clock: Any) -> None:
     """On a stand-in clock that advances 0.1 s at each reading, a budget of 2 s passes
     after a few IPOPT iterations (it needs hundreds here), whatever the machine's speed:
     IPOPT stops at the budget, and the plan still comes back verified, no slower than the
     two-step plan."""
     two_step, _ = plans
-    monkeypatch.setattr(clock, "now", TickingClock(0.1))
+    planner_clock.step = 0.1
     opts = replace(IPOPT, time_limit=1e9, refine_time_limit=2.0)
     rushed = fp.plan(two_step.scenario, opts, refine=True)
     info = rushed.stats["refine"]

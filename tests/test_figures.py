@@ -90,7 +90,7 @@ def test_figures_command_on_a_file_is_an_input_error(
     target.write_text("x")
     assert main(["figures", "-o", str(target), "--only", "beta"]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("error: outdir: expected a directory")
+    assert err.startswith("error: -o/--output: expected a directory") and str(target) in err
     assert "Traceback" not in err
 
 

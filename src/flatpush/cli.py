@@ -102,6 +102,36 @@ def _add_figures(subparsers: argparse._SubParsersAction[_Parser]) -> None:
 EXIT_INFEASIBLE = 3
 
 
+def _positive_number(expected: str) -> Callable[[str], float]:
+    """An argparse type: a finite number > 0, refused with ``expected`` otherwise."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = float("nan")
+        if not (value > 0 and np.isfinite(value)):
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
+        return value
+
+    return parse
+
+
+def _integer_at_least(minimum: int) -> Callable[[str], int]:
+    """An argparse type: an integer >= ``minimum``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = minimum - 1
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {text!r}")
+        return value
+
+    return parse
+
+
 def _add_margin_options(parser: argparse.ArgumentParser, default: str) -> None:
     for flag, what in (("--contact-margin", "of |c| <= a/2"), ("--limit-margin", "of every pusher limit")):
         parser.add_argument(
@@ -148,6 +178,7 @@ def _run_plan(
     if not result.success:
         print(f"error: no feasible plan ({result.status}): {result.message}", file=sys.stderr)
         return EXIT_INFEASIBLE
+    _warn_of_replay(result, options)
     from .io import write_plan_outputs
 
     written = write_plan_outputs(result, output, animate and plots, plots, html)
@@ -155,6 +186,27 @@ def _run_plan(
         print(f"wrote {path}")
     print(result.message)
     return EXIT_OK
+
+
+def _warn_of_replay(result: Plan, options: PlannerOptions | None) -> None:
+    """Say on stderr, with the numbers, where the rows of trajectory.csv do not replay
+    their motion within the tolerances (a coarse ``--rate`` or ``--samples``)."""
+    report = result.verification
+    if report is None:
+        return
+    how = "the default rows" if options is None else options.sampling.describe()
+    for entry in report.replay:
+        e = entry.error
+        if e.ok:
+            continue
+        print(
+            f"warning: trajectory.csv at {how}: the rows of the push on face {entry.face} "
+            f"({entry.t_start:.3f}-{entry.t_end:.3f} s) replay eq. (dk) from row to row to within "
+            f"{e.position:.3g} m and {e.heading:.3g} rad, {e.position / e.position_tolerance:.3g}x and "
+            f"{e.heading / e.heading_tolerance:.3g}x the tolerances ({e.position_tolerance:.3g} m, "
+            f"{e.heading_tolerance:.3g} rad); without --rate and --samples the rows keep them",
+            file=sys.stderr,
+        )
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
@@ -175,6 +227,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         options = replace(options, refine_time_limit=args.refine_budget)
     if args.refine_iterations is not None:
         options = replace(options, refine_max_iter=args.refine_iterations)
+    options = replace(options, sample_rate=args.rate, n_samples=args.samples)
     _margins(args)  # checked before the scenario is read
     scenario = load_scenario(args.scenario)
     margins = _margins(args, scenario)
@@ -197,6 +250,23 @@ def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     parser.add_argument("scenario", metavar="SCENARIO", help="scenario file (.yaml, .yml or .json)")
     parser.add_argument("-o", "--output", metavar="DIR", required=True, help="output directory")
     parser.add_argument("--animate", action="store_true", help="also write plan.gif")
+    rows = parser.add_mutually_exclusive_group()
+    rows.add_argument(
+        "--rate",
+        metavar="HZ",
+        type=_positive_number("a finite number of Hz > 0"),
+        default=None,
+        help="rows of trajectory.csv at this rate, from t = 0, and one at T (default: uniform rows, "
+        "as many as a replay of eq. (dk) from row to row needs to stay within 1e-4 of the slider's "
+        "size and 1e-3 rad, at least 1001)",
+    )
+    rows.add_argument(
+        "--samples",
+        metavar="N",
+        type=_integer_at_least(2),
+        default=None,
+        help="this many rows of trajectory.csv, uniform on [0, T] (default: as for --rate)",
+    )
     parser.add_argument(
         "--no-plots",
         action="store_true",
@@ -335,14 +405,16 @@ def _plan_for_execution(args: argparse.Namespace) -> Plan:
     return plan(planned)
 
 
-def _quasi_static_time_scale(reference: Any, time_scale: float) -> float:
-    """``time_scale``, lowered (and said so) where the pusher would outrun MuJoCo's
-    quasi-static speed for the slider."""
+def _quasi_static_time_scale(plan: Plan, time_scale: float) -> float:
+    """``time_scale``, lowered (and said so) where the pusher would push faster than
+    MuJoCo's quasi-static speed for the slider."""
     from .execution.setup import quasi_static_speed
 
-    model = reference.model
-    limit = quasi_static_speed(min(model.width, model.length))
-    fastest = time_scale * float(np.max(np.abs(reference.unit_inputs[:, 2] * reference.rate)))
+    body = plan.scenario.body_model()
+    limit = quasi_static_speed(min(body.width, body.length))
+    assert plan.trajectory is not None
+    pushing = plan.trajectory.faces >= 0
+    fastest = time_scale * float(np.max(np.abs(plan.trajectory.v_p[pushing]), initial=0.0))
     if fastest <= limit * (1.0 + 1e-9):
         return time_scale
     slower = time_scale * limit / fastest
@@ -372,8 +444,7 @@ def _mujoco_world(scenario: Any) -> Any:
 
 def cmd_execute(args: argparse.Namespace) -> int:
     """Plan (or read a plan), execute it in a simulator with and without feedback, write the record."""
-    from .execution import CONTROLLER_NAMES, ExecutionSettings, GoalTolerance, execute_reference
-    from .execution.reference import Reference
+    from .execution import CONTROLLER_NAMES, ExecutionSettings, GoalTolerance, execute_plan
     from .io import write_execution_outputs
 
     if args.controller not in CONTROLLER_NAMES:
@@ -406,20 +477,17 @@ def cmd_execute(args: argparse.Namespace) -> int:
     if not result.success:
         print(f"error: no feasible plan ({result.status}): {result.message}", file=sys.stderr)
         return EXIT_INFEASIBLE
-    if result.segments:
-        return _execute_segments(args, result, tolerance)
-    reference, scenario = Reference.from_plan(result), result.scenario
+    scenario = result.scenario
     print(
-        f"{'plan ' + args.plan if args.plan else 'planned ' + args.scenario}: T = {reference.T:.4g} s, "
-        f"path length {reference.length:.4g} m",
+        f"{'plan ' + args.plan if args.plan else 'planned ' + args.scenario}: T = {result.T:.4g} s, "
+        f"{result.extent}",
         flush=True,
     )
-
     time_scale = args.time_scale
     if args.sim == "mujoco":
         if _mujoco_world(scenario) is None:
             return EXIT_FAILURE
-        time_scale = _quasi_static_time_scale(reference, time_scale)
+        time_scale = _quasi_static_time_scale(result, time_scale)
     beta: str | float | None = args.true_beta
     if beta is not None and beta not in ("uniform", "limit_surface"):
         try:
@@ -438,7 +506,7 @@ def cmd_execute(args: argparse.Namespace) -> int:
         tolerance=tolerance,
         true_beta=beta,
     )
-    session = execute_reference(reference, scenario, settings)
+    session = execute_plan(result, scenario, settings)
     runs, verdict = session.runs, session.verdict
     written = write_execution_outputs(session, result, args.output)
     if args.animate:
@@ -451,50 +519,15 @@ def cmd_execute(args: argparse.Namespace) -> int:
         print(f"wrote {path}")
     for run in runs:
         m = run.metrics
+        replans = sum(1 for seg in run.segments if seg["kind"] == "replan")
         print(
             f"{run.controller}: final position error {m.final_position_error:.4g} m, heading error "
             f"{m.final_heading_error:.4g} rad, max path deviation {m.max_deviation:.4g} m, "
             f"{m.contact_losses} contact loss(es), {m.limit_violations} limit violation(s), "
-            f"{m.obstacle_contacts} obstacle contact(s), {m.duration:.4g} s"
+            f"{m.obstacle_contacts} obstacle contact(s), {replans} replan(s) of the rest, {m.duration:.4g} s"
         )
     print(f"status: {verdict.status}: {verdict.reason}", file=sys.stderr)
     return EXIT_OK if verdict.reached else EXIT_NOT_REACHED
-
-
-def _execute_segments(args: argparse.Namespace, result: Plan, tolerance: Any) -> int:
-    """``flatpush execute`` of a plan that switches faces: in MuJoCo, segment by segment."""
-    from .execution.segments import execute_segments, write_segment_execution
-
-    if args.sim != "mujoco":
-        raise InvalidInputError(
-            f"--sim: the plan switches faces ({result.extent}), which only MuJoCo simulates; "
-            "expected --sim mujoco"
-        )
-    if args.time_scale != 1.0:
-        raise InvalidInputError("--time-scale: expected 1 for a plan that switches faces")
-    sim = _mujoco_world(result.scenario)
-    if sim is None:
-        return EXIT_FAILURE
-    print(f"planned {args.scenario or args.plan}: T = {result.T:.4g} s, {result.extent}", flush=True)
-    run = execute_segments(result, sim, args.controller, args.rate, args.noise, args.seed)
-    verdict = run.judge(result.scenario, tolerance, sim.obstacle_contacts())
-    record = {
-        "controller": args.controller,
-        "planned_T": result.T,
-        "settings": {"rate": args.rate, "input_noise": args.noise, "seed": args.seed},
-    }
-    out = Path(args.output)
-    written = write_segment_execution(run, verdict, out, record)
-    written += result.save(out)
-    if args.html:
-        from .viewer import write_viewer
-
-        written.append(write_viewer(out))
-    for path in written:
-        print(f"wrote {path}")
-    print(f"{args.controller}: {verdict['reason']}, {run.t[-1]:.4g} s")
-    print(f"status: {verdict['status']}: {verdict['reason']}", file=sys.stderr)
-    return EXIT_OK if verdict["status"] == "reached" else EXIT_NOT_REACHED
 
 
 def _add_execute(subparsers: argparse._SubParsersAction[_Parser]) -> None:
@@ -507,7 +540,9 @@ def _add_execute(subparsers: argparse._SubParsersAction[_Parser]) -> None:
         description="Plan SCENARIO (or read a plan with --plan DIR), execute it with the chosen controller "
         "and open loop under the same input noise, and write execution.csv, execution.json and "
         "execution.png. Controllers: " + ", ".join(CONTROLLER_NAMES) + ". Every run ends with a status "
-        "(reached, stalled, contact_lost, collided, timeout) in execution.json and on stderr. Exit codes: "
+        "(reached, stalled, contact_lost, collided, timeout, transit_blocked) in execution.json and on "
+        "stderr. A plan that switches faces runs segment by segment, in either simulator; where a push "
+        "ends off its planned end pose, the rest is planned again from where the slider is. Exit codes: "
         "0 goal reached, 4 goal not reached, 2 invalid input, 3 no feasible plan, 1 other failures "
         "(e.g. no MuJoCo).",
     )

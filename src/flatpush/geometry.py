@@ -19,6 +19,7 @@ __all__ = [
     "beta_limit_surface",
     "beta_uniform",
     "body_points_at",
+    "distances_to_polyline",
     "rectangle_quadrature",
     "rotation_matrix",
     "slider_outline",
@@ -168,3 +169,37 @@ def slider_outline(
     """
     a, b = 0.5 * width, 0.5 * length
     return body_points_at(x_s, y_s, theta_s, [[-a, -b], [a, -b], [a, b], [-a, b]])
+
+
+def distances_to_polyline(polyline: npt.ArrayLike, points: npt.ArrayLike) -> NDArray[np.float64]:
+    """Distance of each point to a polyline [m].
+
+    Parameters
+    ----------
+    polyline : array_like, shape (m, 2)
+        Its vertices in order, m >= 1.
+    points : array_like, shape (n, 2)
+
+    Returns
+    -------
+    ndarray, shape (n,)
+
+    Examples
+    --------
+    >>> distances_to_polyline([[0.0, 0.0], [1.0, 0.0]], [[0.5, 2.0], [3.0, 0.0]]).tolist()
+    [2.0, 2.0]
+    """
+    xy = np.asarray(polyline, dtype=np.float64).reshape(-1, 2)
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    if xy.shape[0] == 1:
+        xy = np.vstack([xy, xy])
+    a, d = xy[:-1], np.diff(xy, axis=0)
+    len2 = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
+    out = np.empty(p.shape[0])
+    for start in range(0, p.shape[0], 256):  # chunks bound the (chunk, segments) arrays
+        q = p[start : start + 256]
+        rel = q[:, None, :] - a[None, :, :]
+        w = np.clip(np.einsum("ijk,jk->ij", rel, d) / len2, 0.0, 1.0)
+        gap = rel - w[..., None] * d[None, :, :]
+        out[start : start + 256] = np.sqrt(np.min(np.einsum("ijk,ijk->ij", gap, gap), axis=1))
+    return out

@@ -72,7 +72,7 @@ def write_execution_outputs(
     Parameters
     ----------
     session : ExecutionSession
-        The runs of :func:`flatpush.execution.execute_reference`.
+        The runs of :func:`flatpush.execution.execute_plan`.
     plan : Plan
         The plan that was executed.
     outdir : str or Path

@@ -9,14 +9,15 @@ import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
-from ._validate import check_array, check_int
+from ._validate import check_array, check_int, check_positive
 from .errors import InvalidInputError
 from .flatness import INPUT_NAMES, STATE_NAMES, states_inputs_along_path
 from .model import SliderPusher
 from .paths import FlatPath
-from .timing import TimeLaw
+from .replay import MAX_ROWS, MIN_ROWS, ReplayError, replay_error, rows_for
+from .timing import PiecewiseZTimeLaw, TimeLaw
 
-__all__ = ["CSV_COLUMNS", "Trajectory", "trajectory_from_path"]
+__all__ = ["CSV_COLUMNS", "Sampling", "Trajectory", "ramp_ends", "sampled_push", "trajectory_from_path"]
 
 CSV_COLUMNS = ("t", *STATE_NAMES, *INPUT_NAMES, "face")
 """The columns of ``trajectory.csv``: time, states, inputs and the face in contact."""
@@ -226,3 +227,110 @@ def trajectory_from_path(
     states[:, 2] = np.unwrap(states[:, 2])
     states[:, 6] = np.unwrap(states[:, 6])
     return Trajectory(times, states, inputs, tau)
+
+
+@dataclass(frozen=True)
+class Sampling:
+    """How a plan's table is sampled in time.
+
+    Attributes
+    ----------
+    rate : float or None
+        Rows at ``t = k / rate`` [Hz], and one at the end.
+    rows : int or None
+        This many rows, uniform on ``[0, T]``.
+
+    With neither (the default), rows uniform in time and as many as a replay of eq. (dk)
+    from each row to the next needs to stay within its tolerances
+    (:mod:`flatpush.replay`), at least :data:`~flatpush.replay.MIN_ROWS`. Without
+    acceleration limits a plan leaves rest and comes back to it within one cell of its
+    time law, far shorter than a row (the optimum starts and stops at full speed): there
+    the default adds a row at the end of the start's ramp and one at the start of the
+    stop's, so that no row interval holds a jump of the inputs.
+    """
+
+    rate: float | None = None
+    rows: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.rate is not None and self.rows is not None:
+            raise InvalidInputError(
+                f"sampling: expected a rate or a number of rows, not both (got {self.rate!r} and {self.rows!r})"
+            )
+        if self.rate is not None:
+            object.__setattr__(self, "rate", check_positive("sampling rate", self.rate))
+        if self.rows is not None:
+            check_int("sampling rows", self.rows, 2)
+
+    @property
+    def automatic(self) -> bool:
+        """Whether the rows are chosen for the replay's tolerances."""
+        return self.rate is None and self.rows is None
+
+    def times(self, T: float, rows: int = MIN_ROWS, timing: TimeLaw | None = None) -> NDArray[np.float64]:
+        """The row times on ``[0, T]`` [s]; where :attr:`automatic`, ``rows`` uniform ones
+        and the ramps' ends of ``timing``."""
+        if self.rate is not None:
+            t = np.arange(0.0, T, 1.0 / self.rate)
+            return t if t.size and T - t[-1] <= 1e-9 * max(T, 1.0) else np.append(t, T)
+        if self.rows is not None:
+            return np.linspace(0.0, T, self.rows)
+        t = np.linspace(0.0, T, rows)
+        return t if timing is None else np.union1d(t, ramp_ends(timing, t[1] - t[0]))
+
+    def describe(self) -> str:
+        """A few words for messages: ``'10 Hz'``, ``'201 rows'`` or ``'the default rows'``."""
+        if self.rate is not None:
+            return f"{self.rate:g} Hz"
+        return f"{self.rows} rows" if self.rows is not None else "the default rows"
+
+
+def ramp_ends(timing: TimeLaw, spacing: float) -> NDArray[np.float64]:
+    """The end of the start's ramp and the start of the stop's [s], where either takes less
+    than half of ``spacing`` (the rows' spacing [s]): the times at which a plan without
+    acceleration limits has left rest and is about to come back to it (the first and last
+    cells of a :class:`~flatpush.timing.PiecewiseZTimeLaw`); empty for other time laws."""
+    if not isinstance(timing, PiecewiseZTimeLaw) or timing.times.size <= 2:
+        return np.empty(0)
+    ends = np.array([timing.times[1], timing.times[-2]])
+    return ends[np.array([ends[0], timing.T - ends[1]]) < 0.5 * spacing]
+
+
+def sampled_push(
+    model: SliderPusher, path: FlatPath, timing: TimeLaw, sampling: Sampling | None = None
+) -> tuple[Trajectory, ReplayError]:
+    """A push's table sampled as ``sampling`` says, and how closely its rows replay it.
+
+    Parameters
+    ----------
+    model : SliderPusher
+    path : FlatPath
+    timing : TimeLaw
+    sampling : Sampling, optional
+        By default, as many uniform rows as the replay's tolerances need.
+
+    Returns
+    -------
+    Trajectory
+    ReplayError
+        Of the rows returned: outside its tolerances only where ``sampling`` fixes the rows
+        too coarsely, or where even :data:`~flatpush.replay.MAX_ROWS` do not suffice.
+
+    Examples
+    --------
+    >>> from flatpush.paths import example_path
+    >>> from flatpush.timing import path_time
+    >>> p = example_path(1)
+    >>> traj, replay = sampled_push(SliderPusher(1.0, 1.0, 0.2), p, path_time(p))
+    >>> traj.t.size >= 1001, replay.ok
+    (True, True)
+    """
+    how = sampling or Sampling()
+    rows = MIN_ROWS
+    while True:
+        traj = trajectory_from_path(model, path, timing, t=how.times(timing.T, rows, timing))
+        error = replay_error(model, traj.t, traj.states, traj.inputs)
+        more = rows_for(error, rows)
+        if not how.automatic or more == rows or rows >= MAX_ROWS:
+            return traj, error
+        rows = more

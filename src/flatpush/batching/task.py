@@ -76,13 +76,11 @@ def _outcome(item: BatchInput, options: BatchOptions, folder: Path) -> BatchRow:
     write_plan_outputs(result, folder, plots=options.plots)
     if not options.execute:
         return _row(item, "success", result.message, result.T, result.path_length)
-    from ..execution import ExecutionSettings, Reference, execute_reference
+    from ..execution import ExecutionSettings, execute_plan
     from ..io import write_execution_outputs
 
     try:
-        session = execute_reference(
-            Reference.from_plan(result), scenario, ExecutionSettings(simulator=options.sim)
-        )
+        session = execute_plan(result, scenario, ExecutionSettings(simulator=options.sim))
     except Exception as exc:  # the plan stands; the execution's failure is reported beside it
         message = f"{result.message}; execution failed: {_failure(exc)}"
         return _row(item, "success", message, result.T, result.path_length, exec_status="error")

@@ -1,10 +1,10 @@
 """Execution of planned pushes: simulators, feedback controllers, the run loop, metrics.
 
 >>> from flatpush.planning import plan, load_scenario  # doctest: +SKIP
->>> from flatpush.execution import Reference, execute, execution_scenario  # doctest: +SKIP
+>>> from flatpush.execution import execute, execution_scenario  # doctest: +SKIP
 >>> scenario = execution_scenario(load_scenario("examples/scenarios/two-blocks.yaml"))  # doctest: +SKIP
->>> ref = Reference.from_plan(plan(scenario))  # margins for feedback  # doctest: +SKIP
->>> run = execute(ref, input_noise=0.05, seed=1)  # the receding-horizon controller  # doctest: +SKIP
+>>> planned = plan(scenario)  # with margins for feedback  # doctest: +SKIP
+>>> run = execute(planned, input_noise=0.05, seed=1)  # the receding-horizon controller  # doctest: +SKIP
 >>> run.metrics.final_position_error  # doctest: +SKIP
 """
 
@@ -24,11 +24,11 @@ from .controllers import (
 )
 from .execute import EXECUTION_CSV_COLUMNS, Execution, execute, write_execution
 from .flat_mpc import FlatMPCController
-from .metrics import ExecutionMetrics, execution_metrics
+from .metrics import ExecutionMetrics, PlannedMotion, execution_metrics
 from .mpc import MPCController, MPCSettings
 from .reference import Reference, ScaledTimeLaw, wrap_angle
 from .registry import CONTROLLER_NAMES, DEFAULT_CONTROLLER, make_controller
-from .session import SIMULATOR_NAMES, ExecutionSession, ExecutionSettings, execute_reference
+from .session import SIMULATOR_NAMES, ExecutionSession, ExecutionSettings, execute_plan
 from .setup import DEFAULT_MARGINS, execution_scenario, quasi_static_speed
 from .verdict import STATUSES, GoalTolerance, Verdict, judge
 
@@ -56,6 +56,7 @@ __all__ = [
     "Measurement",
     "ModelSimulator",
     "OpenLoop",
+    "PlannedMotion",
     "PushSimulator",
     "Reference",
     "ScaledTimeLaw",
@@ -63,7 +64,7 @@ __all__ = [
     "Verdict",
     "body_coordinates",
     "execute",
-    "execute_reference",
+    "execute_plan",
     "execution_metrics",
     "execution_scenario",
     "judge",

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 import numpy.typing as npt
@@ -39,7 +39,9 @@ from scipy.integrate import solve_ivp
 
 from .._validate import check_array, check_finite, check_positive
 from ..errors import InvalidInputError
+from ..geometry import body_points_at
 from ..model import SliderPusher, dk_rates
+from ..polygon import ConvexPolygon
 
 __all__ = [
     "ModelSimulator",
@@ -136,19 +138,59 @@ def body_coordinates(slider_pose: npt.ArrayLike, point: npt.ArrayLike) -> NDArra
     return np.stack([ct * dx + st * dy, -st * dx + ct * dy], axis=-1)
 
 
+@dataclass(frozen=True)
+class _FaceGeometry:
+    """Face k of the simulated outline, as the contact model needs it (body frame)."""
+
+    index: int
+    psi: float
+    alpha: float
+    c_min: float
+    c_max: float
+    foot: NDArray[np.float64]
+    direction: NDArray[np.float64]
+    normal: NDArray[np.float64]
+
+    def pusher_centre(self, c: float, radius: float) -> NDArray[np.float64]:
+        """The pusher's centre touching the face at offset ``c``, body frame [m]."""
+        return self.foot + c * self.direction + radius * self.normal
+
+    def gap(self, q: NDArray[np.float64]) -> float:
+        """How far the disk centred at body point ``q`` is off the face's line, outwards [m]."""
+        return float(self.normal @ q) - self.alpha
+
+    def along(self, q: NDArray[np.float64]) -> float:
+        """The offset of body point ``q`` along the face from its foot [m]."""
+        return float(self.direction @ (q - self.foot))
+
+
+def _faces_of(model: SliderPusher) -> tuple[_FaceGeometry, ...]:
+    """Every face of the model's outline (its body frame: the pushed face is face 0)."""
+    shape = ConvexPolygon(model.vertices)
+    r = model.pusher_radius
+    return tuple(
+        _FaceGeometry(f.index, f.psi, f.distance + r, f.c_min, f.c_max, f.foot, f.direction, f.normal)
+        for f in shape.faces
+    )
+
+
 @dataclass(eq=False)
 class ModelSimulator:
-    """The quasi-static model (eq. (dk)) as a :class:`PushSimulator`, with contact loss.
+    """The quasi-static model (eq. (dk)) as a :class:`PushSimulator`, on every face, with
+    contact loss.
 
     The "true" model may differ from the one a plan was made with (e.g. another beta):
-    pass it here and give the controller the plan's model.
+    pass it here and give the controller the plan's model. The pusher pushes whichever
+    face of the model's outline it touches (:mod:`flatpush.polygon`: face k is eq. (dk) in
+    its face frame, with ``alpha_k = h_k + r`` and the face's own contact range); the
+    model's own pushed face, ``y = -alpha``, is face 0.
 
     Parameters
     ----------
     model : SliderPusher
         The simulated slider and pusher.
     reattach : bool
-        Whether a detached pusher makes contact again when it returns to the face
+        Whether a detached pusher makes contact again when it returns to a face
         (see the module docstring).
     rtol, atol : float
         Tolerances of the DOP853 integrator.
@@ -163,8 +205,12 @@ class ModelSimulator:
     >>> sim = ModelSimulator(SliderPusher(1.0, 1.0, 0.2))
     >>> sim.reset([0.0, 0.0, 0.0, 0.0], [0.0, -0.7, 0.0])
     >>> sim.step(0.5, 0.0, 1.0)
-    >>> sim.slider_pose().round(6).tolist(), sim.contact()
-    ([0.0, 0.5, 0.0], 0.0)
+    >>> sim.slider_pose().round(6).tolist(), sim.contact(), sim.contact_face()
+    ([0.0, 0.5, 0.0], 0.0, 0)
+    >>> sim.reset([0.0, 0.0, 0.0, 0.0], [0.7, 0.0, np.pi / 2])  # on face 1, pushing along -x
+    >>> sim.step(0.5, 0.0, 1.0)
+    >>> (sim.slider_pose().round(6) + 0.0).tolist(), sim.contact_face()
+    ([-0.5, 0.0, 0.0], 1)
     """
 
     model: SliderPusher
@@ -177,30 +223,31 @@ class ModelSimulator:
             raise InvalidInputError(f"model: expected a SliderPusher, got {self.model!r}")
         self.rtol = check_positive("rtol", self.rtol)
         self.atol = check_positive("atol", self.atol)
-        self._slider = np.zeros(4)  # x_s, y_s, theta_s, c (c meaningful in contact only)
+        self._faces = _faces_of(self.model)
+        self._slider = np.zeros(4)  # x_s, y_s, theta_s, c (c along the face in contact)
         self._pusher = np.array([0.0, -self.model.alpha, 0.0])
-        self._in_contact = True
+        self._face: int | None = 0
         self.contact_losses = 0
         self.time = 0.0
 
     # -- PushSimulator -------------------------------------------------------------------
     def reset(self, slider_state: npt.ArrayLike, pusher_pose: npt.ArrayLike) -> None:
-        """Start from a slider state; the pusher touches the face if it is close to it.
+        """Start from a slider state; the pusher touches a face if it is close to it.
 
-        The contact offset is taken from the poses (body x of the pusher centre); the
-        pusher starts in contact when its body y is within 1e-6 m of ``-alpha`` and
-        ``|c| <= a/2``, detached otherwise. ``slider_state[3]`` is not used.
+        The pusher starts in contact with the face whose line its disk touches within
+        1e-6 m, within the face's ends, and detached where there is none; the contact
+        offset is taken from the poses. ``slider_state[3]`` is not used.
         """
         x = check_slider_state(slider_state)
         p = check_pusher_pose(pusher_pose)
         q = body_coordinates(x[:3], p[:2])
-        self._slider = np.array([x[0], x[1], x[2], q[0]])
+        self._slider = np.array([x[0], x[1], x[2], 0.0])
         self._pusher = p.copy()
-        self._in_contact = bool(
-            abs(q[1] + self.model.alpha) <= 1e-6 and abs(q[0]) <= self.model.contact_limit
-        )
-        if self._in_contact:
-            self._sync_pusher()
+        self._face = None
+        touching = [f for f in self._faces if abs(f.gap(q)) <= 1e-6 and f.c_min <= f.along(q) <= f.c_max]
+        if touching:
+            face = min(touching, key=lambda f: abs(f.gap(q)))
+            self._attach(face, face.along(q))
         self.contact_losses = 0
         self.time = 0.0
 
@@ -211,7 +258,8 @@ class ModelSimulator:
         for _ in range(8):  # mode switches within one step; more would be chattering
             if remaining <= 0.0:
                 break
-            used = self._contact_phase(u, remaining) if self._in_contact else self._free_phase(u, remaining)
+            in_contact = self._face is not None
+            used = self._contact_phase(u, remaining) if in_contact else self._free_phase(u, remaining)
             remaining -= used
         else:
             if remaining > 0.0:  # give up switching: finish the step detached
@@ -227,37 +275,52 @@ class ModelSimulator:
         return self._pusher.copy()
 
     def contact(self) -> float | None:
-        """The contact offset ``c`` [m], ``None`` while the pusher is detached."""
-        return float(self._slider[3]) if self._in_contact else None
+        """The contact offset ``c`` [m] along the face in contact, ``None`` while detached."""
+        return float(self._slider[3]) if self._face is not None else None
+
+    def contact_face(self) -> int | None:
+        """The face in contact (0: the model's own pushed face), ``None`` while detached."""
+        return self._face
 
     # -- modes ---------------------------------------------------------------------------
+    def _attach(self, face: _FaceGeometry, c: float) -> None:
+        self._face = face.index
+        self._slider[3] = c
+        self._sync_pusher()
+
     def _sync_pusher(self) -> None:
-        self._pusher[:2] = self.model.pusher_position(self._slider)
+        assert self._face is not None
+        face = self._faces[self._face]
+        centre = face.pusher_centre(float(self._slider[3]), self.model.pusher_radius)
+        x, y, theta = self._slider[:3]
+        self._pusher[:2] = body_points_at(x, y, theta, centre[None, :])[0]
 
     def _contact_phase(self, u: NDArray[np.float64], duration: float) -> float:
         """Integrate in contact; return the time used (less than duration on detachment)."""
-        m = self.model
+        assert self._face is not None
+        face = self._faces[self._face]
         y0 = np.append(self._slider, self._pusher[2])
-        v_n0 = u[0] * np.cos(y0[4] - y0[2])
-        if v_n0 < -_SEPARATION_TOL or abs(y0[3]) > m.contact_limit:
+        v_n0 = u[0] * np.cos(y0[4] - y0[2] - face.psi)
+        if v_n0 < -_SEPARATION_TOL or not face.c_min <= y0[3] <= face.c_max:
             self._detach()
             return 0.0
 
-        beta, alpha, v_p, omega_p = m.beta, m.alpha, float(u[0]), float(u[1])
+        beta, alpha, psi, v_p, omega_p = self.model.beta, face.alpha, face.psi, float(u[0]), float(u[1])
 
         def rhs(t: float, y: NDArray[np.float64]) -> NDArray[np.float64]:
-            # SliderPusher.pusher_driven_dynamics on one state, without its per-call checks
-            phi = y[4] - y[2]
+            # SliderPusher.pusher_driven_dynamics in the face frame, without its per-call checks
+            theta_f = y[2] + psi
+            phi = y[4] - theta_f
             rates = dk_rates(
-                y[2], y[3], -v_p * math.sin(phi), v_p * math.cos(phi), beta, alpha, math.sin, math.cos
+                theta_f, y[3], -v_p * math.sin(phi), v_p * math.cos(phi), beta, alpha, math.sin, math.cos
             )
             return np.array([*rates, omega_p])
 
         def edge(t: float, y: NDArray[np.float64]) -> float:
-            return m.contact_limit - abs(y[3])
+            return min(y[3] - face.c_min, face.c_max - y[3])
 
         def separation(t: float, y: NDArray[np.float64]) -> float:
-            return float(u[0] * np.cos(y[4] - y[2]) + _SEPARATION_TOL)
+            return float(u[0] * np.cos(y[4] - y[2] - psi) + _SEPARATION_TOL)
 
         events = [edge, separation]
         for ev in events:
@@ -278,56 +341,61 @@ class ModelSimulator:
         return duration
 
     def _detach(self) -> None:
-        self._in_contact = False
+        self._face = None
         self.contact_losses += 1
 
     def _free_phase(self, u: NDArray[np.float64], duration: float, allow_reattach: bool = True) -> float:
-        """Move the pusher freely (the slider at rest); return the time used."""
-        m = self.model
+        """Move the pusher freely (the slider at rest); return the time used.
+
+        Contact is made where the disk reaches a face's line from outside within the face's
+        ends; a line crossed beside its face is passed, and not watched again this step.
+        """
         s = self._slider[:3].copy()
 
         def rhs(t: float, y: NDArray[np.float64]) -> NDArray[np.float64]:
             return np.array([-u[0] * np.sin(y[2]), u[0] * np.cos(y[2]), u[1]])
 
-        def touch(t: float, y: NDArray[np.float64]) -> float:
-            q = body_coordinates(s, y[:2])
-            return float(q[1] + m.alpha)  # crosses 0 upwards when the pusher reaches the face line
+        def touch(face: _FaceGeometry) -> Any:
+            def event(t: float, y: NDArray[np.float64]) -> float:
+                return face.gap(body_coordinates(s, y[:2]))  # falls through 0 onto the line
 
-        touch.terminal = True  # type: ignore[attr-defined]
-        touch.direction = 1  # type: ignore[attr-defined]
+            event.terminal = True  # type: ignore[attr-defined]
+            event.direction = -1  # type: ignore[attr-defined]
+            return event
+
         reattach = allow_reattach and self.reattach
         q0 = body_coordinates(s, self._pusher[:2])
-        # Leaving the face line at the start must not count as touching it.
-        start_away = q0[1] + m.alpha < -1e-12
-        sol = solve_ivp(
-            rhs,
-            (0.0, duration),
-            self._pusher,
-            method="DOP853",
-            rtol=self.rtol,
-            atol=self.atol,
-            events=[touch] if reattach and start_away else None,
-        )
-        if sol.status == -1:
-            raise InvalidInputError(f"simulation failed: {sol.message}")
-        self._pusher = sol.y[:, -1].copy()
-        if sol.status == 1:
+        # lines the disk is off (outside of) can be reached; leaving a line is not touching it
+        watched = [f for f in self._faces if f.gap(q0) > 1e-12] if reattach else []
+        elapsed = 0.0
+        while True:
+            events = [touch(f) for f in watched]
+            sol = solve_ivp(
+                rhs,
+                (0.0, duration - elapsed),
+                self._pusher,
+                method="DOP853",
+                rtol=self.rtol,
+                atol=self.atol,
+                events=events or None,
+            )
+            if sol.status == -1:
+                raise InvalidInputError(f"simulation failed: {sol.message}")
+            self._pusher = sol.y[:, -1].copy()
+            if sol.status != 1:
+                break
+            elapsed += float(sol.t[-1])
+            hit = next(f for f, times in zip(watched, sol.t_events, strict=True) if times.size)
             q = body_coordinates(s, self._pusher[:2])
-            used = float(sol.t[-1])
-            if abs(q[0]) <= m.contact_limit:
-                self._slider[3] = q[0]
-                self._in_contact = True
-                self._sync_pusher()
-                return used
-            # Beside the face: it passes the face line without touching; finish the step.
-            if duration - used > 0.0:
-                self._free_phase(u, duration - used, allow_reattach=False)
-            return duration
-        if reattach and not start_away:
-            # On the face line (just detached): re-contact only if now moving into the face.
+            if hit.c_min <= hit.along(q) <= hit.c_max:
+                self._attach(hit, hit.along(q))
+                return elapsed
+            watched.remove(hit)  # beside the face: its line is passed
+        if reattach:
+            # on a face's line (just detached): contact again only if now moving into the face
             q = body_coordinates(s, self._pusher[:2])
-            if abs(q[0]) <= m.contact_limit and q[1] + m.alpha > 0.0:
-                self._slider[3] = q[0]
-                self._in_contact = True
-                self._sync_pusher()
+            for f in self._faces:
+                if -1e-9 <= f.gap(q0) <= 1e-12 and f.gap(q) < 0.0 and f.c_min <= f.along(q) <= f.c_max:
+                    self._attach(f, f.along(q))
+                    break
         return duration

@@ -1,43 +1,66 @@
 """The execution loop: measure, command with a zero-order hold, disturb, step, record.
 
-At each control instant ``t_k = k / rate`` the loop reads the simulator (the slider pose,
-with optional Gaussian measurement noise, the pusher pose from odometry, whether the
-pusher touches the face), asks the controller for ``(v_p, omega_p)`` (within the limits),
-adds optional input noise (one Gaussian draw per control period and input, the actuator
-error of the paper's Example 1, which acts on the plant and is not part of the command)
-and holds the result for one period. The record holds one row per control instant, the
-last one at the end with a zero command.
+One loop runs every plan, segment by segment: a plan on face 0 is one push; a plan that
+switches faces (:func:`flatpush.planning.faces.plan_faces`) is pushes joined by transits.
 
-Noise comes from ``numpy.random.SeedSequence(seed)``: the input noise and the
-measurement noise use separate streams, so executions of one plan with different
+* A **push** on face k runs the controller on the push's own reference, which lives in
+  the face's frame: the controller sees the slider's measured heading turned by
+  ``psi_k``, so that the pushed face is the model's ``y = -alpha`` face (face 0 of a
+  rectangle: no turn at all). At each control instant ``t_k = k / rate`` the loop reads
+  the simulator (the slider pose, with optional Gaussian measurement noise, the pusher
+  pose from odometry, whether the pusher touches the slider), asks the controller for
+  ``(v_p, omega_p)`` (within the limits), adds optional input noise (one Gaussian draw
+  per control period and input, the actuator error of the paper's Example 1, which acts
+  on the plant and is not part of the command) and holds the result for one period.
+* A **transit** is planned again from the measured poses, the slider resting where the
+  last push left it (:func:`flatpush.planning.transit.transit_motion`), to where the next
+  push starts, and run as a pusher-only motion: its time-optimal speed and turn-rate
+  profiles, averaged over each control period. Where no transit reaches the next face,
+  the run ends with status ``'transit_blocked'``.
+* A push that ends off its planned end pose (by more than the goal tolerance) has
+  **fallen behind**: with ``replan`` (closed-loop controllers), the rest of the plan is
+  planned again from the measured poses, the faces searched again
+  (:func:`flatpush.planning.planner.plan` with the pusher where it is), and the run goes
+  on with the new segments, :data:`MAX_SEGMENT_REPLANS` times at most.
+
+The record holds one row per control instant across all segments, the last one at the end
+with a zero command. Noise comes from ``numpy.random.SeedSequence(seed)``: the input noise
+and the measurement noise use separate streams, so executions of one plan with different
 controllers but the same seed see the same input disturbance period by period.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .._json import jsonable
-from .._validate import check_nonnegative, check_positive
+from .._validate import check_nonnegative, check_output_dir, check_positive
 from ..errors import InvalidInputError
 from ..model import SliderPusher, wrap_angle
-from .base import ModelSimulator, PushSimulator
+from ..planning.transit import transit_gap, transit_motion
+from .base import ModelSimulator, PushSimulator, body_coordinates
 from .controllers import Controller, Measurement
-from .metrics import ExecutionMetrics, count_contact_losses, execution_metrics
+from .metrics import ExecutionMetrics, PlannedMotion, count_contact_losses, execution_metrics
 from .reference import Reference
 from .registry import CONTROLLER_NAMES, DEFAULT_CONTROLLER, make_controller
+from .verdict import GoalTolerance
 
-__all__ = ["EXECUTION_CSV_COLUMNS", "Execution", "execute", "write_execution"]
+if TYPE_CHECKING:
+    from ..planning.result import Plan
+    from ..planning.scenario import Scenario
 
-#: Columns of ``execution.csv``.
+__all__ = ["EXECUTION_CSV_COLUMNS", "MAX_SEGMENT_REPLANS", "Execution", "execute", "write_execution"]
+
+#: Columns of ``execution.csv``: the face column is the face pushed, -1 in a transit.
 EXECUTION_CSV_COLUMNS = (
     "t",
     "x_s_meas",
@@ -54,7 +77,19 @@ EXECUTION_CSV_COLUMNS = (
     "theta_p",
     "v_p",
     "omega_p",
+    "face",
 )
+
+#: Replans of the rest of a plan after pushes that fell behind, at most, in one run.
+MAX_SEGMENT_REPLANS = 3
+
+#: Sub-intervals of a control period over which a transit's rates are averaged.
+_AVERAGE_POINTS = 16
+
+#: The run stops at this many times the planned duration, plus :data:`_HARD_STOP_EXTRA`,
+#: whatever the controllers say.
+_HARD_STOP_FACTOR = 4.0
+_HARD_STOP_EXTRA = 10.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,21 +103,32 @@ class Execution:
     t : ndarray, shape (n,)
         Control instants and the final time [s].
     measured : ndarray, shape (n, 3)
-        Measured slider poses ``(x_s, y_s, theta_s)``.
+        Measured slider poses ``(x_s, y_s, theta_s)``, body-frame headings.
     slider : ndarray, shape (n, 3)
         True slider poses.
     pusher : ndarray, shape (n, 3)
         Pusher poses ``(x_p, y_p, theta_p)``.
     contact : ndarray, shape (n,)
-        Contact offset ``c`` [m], NaN while detached.
+        Contact offset ``c`` along the pushed face [m], NaN while detached or in a transit.
     commands : ndarray, shape (n, 2)
         Commanded ``(v_p, omega_p)`` held from each instant to the next (zero on the last row).
     applied : ndarray, shape (n, 2)
         The inputs the pusher received: commands plus input noise.
+    face : ndarray of int, shape (n,)
+        The face pushed at each instant, -1 during a transit.
     metrics : ExecutionMetrics
     reference : Reference
+        The first push's reference.
+    planned : PlannedMotion
+        The plan's slider poses over all its pushes, which the metrics measure against.
     report : dict
-        The controller's own account (:meth:`Controller.report`): solve times, recoveries.
+        The controller's own account (:meth:`Controller.report`) of the last push.
+    segments : tuple of dict
+        Each segment run: its kind, face, start and end time [s], and for a push the
+        controller's report; a replan of the rest of the plan is an entry of kind
+        ``'replan'`` with its status.
+    status : str
+        ``'completed'``, or ``'transit_blocked'`` where no transit reached the next face.
     """
 
     controller: str
@@ -93,19 +139,38 @@ class Execution:
     contact: NDArray[np.float64]
     commands: NDArray[np.float64]
     applied: NDArray[np.float64]
+    face: NDArray[np.int64]
     metrics: ExecutionMetrics
     reference: Reference
+    planned: PlannedMotion
     report: dict[str, Any] = field(default_factory=dict)
+    segments: tuple[dict[str, Any], ...] = ()
+    status: str = "completed"
 
     def as_array(self) -> NDArray[np.float64]:
-        """All columns of :data:`EXECUTION_CSV_COLUMNS`, shape (n, 15)."""
+        """All columns of :data:`EXECUTION_CSV_COLUMNS`, shape (n, 16)."""
         return np.column_stack(
-            [self.t, self.measured, self.commands, self.contact, self.slider, self.pusher, self.applied]
+            [
+                self.t,
+                self.measured,
+                self.commands,
+                self.contact,
+                self.slider,
+                self.pusher,
+                self.applied,
+                self.face,
+            ]
         )
 
     def summary(self) -> dict[str, Any]:
-        """The JSON document of ``execution.json``: controller, settings and metrics."""
-        return {"controller": self.controller, **self.metrics.to_dict(), "controller_report": self.report}
+        """The JSON document of ``execution.json``: controller, metrics, segments."""
+        return {
+            "controller": self.controller,
+            **self.metrics.to_dict(),
+            "controller_report": self.report,
+            "run_status": self.status,
+            "segments": list(self.segments),
+        }
 
 
 def _controller(controller: str | Controller) -> Controller:
@@ -118,8 +183,241 @@ def _controller(controller: str | Controller) -> Controller:
     )
 
 
+@dataclass(frozen=True)
+class _Noise:
+    """The disturbances of a run: input noise per period, measurement noise per instant."""
+
+    input_sigma: float
+    position_sigma: float
+    heading_sigma: float
+    rng_input: np.random.Generator
+    rng_measurement: np.random.Generator
+
+
+class _Loop:
+    """The measuring, commanding, stepping and recording of one run."""
+
+    def __init__(self, simulator: PushSimulator, dt: float, noise: _Noise, t_stop: float) -> None:
+        self.sim, self.dt, self.noise, self.t_stop = simulator, dt, noise, t_stop
+        self.k = 0
+        self.rows: list[tuple[Any, ...]] = []
+        self.last_measured: NDArray[np.float64] | None = None
+
+    @property
+    def t(self) -> float:
+        return self.k * self.dt
+
+    @property
+    def out_of_time(self) -> bool:
+        return self.t >= self.t_stop - 1e-9
+
+    def measure(self, psi: float, t_begin: float) -> tuple[Measurement, NDArray[np.float64]]:
+        """The measurement in the frame of the face turned by ``psi`` (the segment's clock
+        starting at ``t_begin``), and the measured pose in the body frame."""
+        n = self.noise
+        pose = np.asarray(self.sim.slider_pose(), dtype=np.float64)
+        draw = n.rng_measurement.standard_normal(3) * np.array([n.position_sigma] * 2 + [n.heading_sigma])
+        measured = pose + draw
+        self.last_measured = measured
+        touching = self.sim.contact() is not None
+        turned = measured + np.array([0.0, 0.0, psi])
+        return Measurement(self.t - t_begin, turned, self.sim.pusher_pose(), touching), measured
+
+    def apply(self, measured: NDArray[np.float64], cmd: NDArray[np.float64], face: int, psi: float) -> None:
+        """Record the instant and step the simulator with the (disturbed) command."""
+        n = self.noise
+        applied = cmd + n.input_sigma * n.rng_input.standard_normal(2) if n.input_sigma > 0 else cmd.copy()
+        self._record(measured, cmd, applied, face, psi)
+        self.sim.step(float(applied[0]), float(applied[1]), self.dt)
+        self.k += 1
+
+    def finish(self, face: int, psi: float) -> None:
+        """The last row: the final state, with a zero command."""
+        measured = self.last_measured
+        if measured is None:
+            measured = np.asarray(self.sim.slider_pose(), dtype=np.float64)
+        zero = np.zeros(2)
+        self._record(measured, zero, zero, face, psi)
+
+    def _record(
+        self,
+        measured: NDArray[np.float64],
+        cmd: NDArray[np.float64],
+        applied: NDArray[np.float64],
+        face: int,
+        psi: float,
+    ) -> None:
+        pose = np.asarray(self.sim.slider_pose(), dtype=np.float64)
+        pusher = np.asarray(self.sim.pusher_pose(), dtype=np.float64)
+        c = np.nan
+        if face >= 0 and self.sim.contact() is not None:  # along the pushed face, from the poses
+            c = float(body_coordinates(pose + np.array([0.0, 0.0, psi]), pusher[:2])[0])
+        self.rows.append((self.t, measured.copy(), pose, pusher, c, cmd.copy(), applied, face))
+
+
+def _transit_commands(motion: Any, t0: float, dt: float) -> NDArray[np.float64]:
+    """The transit's ``(v_p, omega_p)`` averaged over ``[t0, t0 + dt]``."""
+    s = t0 + dt * (np.arange(_AVERAGE_POINTS) + 0.5) / _AVERAGE_POINTS
+    _, rates = motion.sample(np.clip(s, 0.0, motion.T))
+    rates[s > motion.T] = 0.0
+    return np.asarray(rates.mean(axis=0))
+
+
+@dataclass(frozen=True, eq=False)
+class _Step:
+    """One segment to run: a push (its plan in the face frame) or a transit to a push."""
+
+    kind: str
+    face: int
+    psi: float
+    push: Plan
+
+
+def _steps(plan: Plan) -> list[_Step]:
+    """The segments of a plan, each push with its own plan (the plan itself on face 0)."""
+    if not plan.segments:
+        return [_Step("push", 0, 0.0, plan)]
+    shape = plan.scenario.slider.shape
+    pushes = iter(plan.pushes)
+    out: list[_Step] = []
+    pending: list[_Step] = []
+    for seg in plan.segments:
+        if seg.kind == "push":
+            push = next(pushes)
+            for transit in pending:  # a transit leads to the next push
+                out.append(replace(transit, push=push))
+            pending = []
+            out.append(_Step("push", seg.face, shape.face(seg.face).psi, push))
+        else:
+            pending.append(_Step("transit", seg.to_face, shape.face(seg.to_face).psi, plan))
+    return out
+
+
+@dataclass
+class _Run:
+    """What one run of a plan needs beyond the loop."""
+
+    loop: _Loop
+    controller: Controller
+    scenario: Scenario
+    time_scale: float
+    tolerance: GoalTolerance
+    replan: bool
+    segments: list[dict[str, Any]] = field(default_factory=list)
+    first: Reference | None = None
+    status: str = "completed"
+    replans: int = 0
+
+    def push(self, step: _Step) -> None:
+        """Run the controller on one push, in its face's frame."""
+        loop = self.loop
+        reference = Reference.from_plan(step.push).retimed(self.time_scale)
+        self.first = self.first or reference
+        ctrl = self.controller
+        ctrl.start(reference, loop.dt)
+        t_begin = loop.t
+        stop = t_begin + _HARD_STOP_FACTOR * reference.T + _HARD_STOP_EXTRA
+        while True:
+            meas, measured = loop.measure(step.psi, t_begin)
+            if loop.out_of_time or loop.t >= stop - 1e-9 or ctrl.finished(meas):
+                break
+            loop.apply(measured, np.asarray(ctrl.command(meas), dtype=np.float64), step.face, step.psi)
+        self.segments.append(
+            {
+                "kind": "push",
+                "face": step.face,
+                "t_start": t_begin,
+                "t_end": loop.t,
+                "controller": ctrl.report(),
+            }
+        )
+
+    def transit(self, step: _Step) -> bool:
+        """Drive the pusher to where the next push starts; False where no way is free."""
+        loop, push = self.loop, step.push
+        assert push.trajectory is not None
+        t_begin = loop.t
+        pose = loop.sim.slider_pose()
+        scenario = self.scenario
+        gap = transit_gap(scenario.clearance, min(scenario.slider.width, scenario.slider.length))
+        motion = transit_motion(
+            push.scenario.model(),
+            [pose[0], pose[1], pose[2] + step.psi],
+            loop.sim.pusher_pose(),
+            float(push.trajectory.c[0]),
+            float(push.trajectory.theta_p[0]),
+            scenario.pusher.limits,
+            scenario.obstacles,
+            gap,
+        )
+        entry = {"kind": "transit", "face": -1, "to_face": step.face, "t_start": t_begin}
+        if motion is None:
+            self.segments.append({**entry, "t_end": t_begin})
+            return False
+        for j in range(max(1, math.ceil(motion.T / loop.dt - 1e-9))):
+            if loop.out_of_time:
+                break
+            _, measured = loop.measure(0.0, t_begin)
+            loop.apply(measured, _transit_commands(motion, j * loop.dt, loop.dt), -1, 0.0)
+        self.segments.append({**entry, "t_end": loop.t})
+        return True
+
+    def behind(self, step: _Step) -> bool:
+        """Whether the push ended off its planned end pose by more than the tolerance."""
+        goal = step.push.scenario.goal
+        pose = self.loop.sim.slider_pose()
+        allowed = self.tolerance.position_for(self.scenario.slider.width, self.scenario.slider.length)
+        off = math.hypot(pose[0] - goal.x, pose[1] - goal.y) > allowed
+        if goal.heading is not None:
+            off |= abs(float(wrap_angle(pose[2] + step.psi - goal.heading))) > self.tolerance.heading
+        return off
+
+    def replanned(self) -> list[_Step] | None:
+        """The rest of the plan, planned again from the measured poses, or None."""
+        from ..planning.planner import plan
+        from ..planning.scenario import Pose, PusherStart
+
+        if not self.replan or self.replans >= MAX_SEGMENT_REPLANS:
+            return None
+        self.replans += 1
+        pose, pusher = self.loop.sim.slider_pose(), self.loop.sim.pusher_pose()
+        scenario = replace(
+            self.scenario,
+            start=Pose(float(pose[0]), float(pose[1]), float(pose[2])),
+            pusher_start=PusherStart(float(pusher[0]), float(pusher[1]), float(pusher[2])),
+            raw={},
+        )
+        try:
+            fresh = plan(scenario)
+        except InvalidInputError as exc:  # e.g. a pose the scenario refuses
+            self.segments.append(
+                {"kind": "replan", "t": self.loop.t, "status": "invalid", "message": str(exc)}
+            )
+            return None
+        self.segments.append(
+            {"kind": "replan", "t": self.loop.t, "status": fresh.status, "message": fresh.message}
+        )
+        return _steps(fresh) if fresh.success else None
+
+    def run(self, steps: list[_Step]) -> None:
+        """Every segment in turn, the rest planned again after a push that fell behind."""
+        queue = list(steps)
+        while queue and not self.loop.out_of_time:
+            step = queue.pop(0)
+            if step.kind == "transit":
+                if not self.transit(step):
+                    self.status = "transit_blocked"
+                    return
+                continue
+            self.push(step)
+            if self.behind(step):
+                fresh = self.replanned()
+                if fresh is not None:
+                    queue = fresh
+
+
 def execute(
-    reference: Reference,
+    plan: Plan | Reference,
     controller: str | Controller = DEFAULT_CONTROLLER,
     simulator: PushSimulator | None = None,
     *,
@@ -130,20 +428,25 @@ def execute(
     seed: int | None = None,
     time_scale: float = 1.0,
     max_duration: float | None = None,
+    replan: bool | None = None,
+    tolerance: GoalTolerance | None = None,
 ) -> Execution:
-    """Execute a planned push in a simulator under a controller.
+    """Execute a plan in a simulator under a controller, segment by segment.
 
     Parameters
     ----------
-    reference : Reference
-        The plan (:meth:`Reference.from_plan`).
+    plan : Plan or Reference
+        A successful plan (:func:`flatpush.planning.planner.plan`), of one push or with
+        face switches; or the :class:`Reference` of one push on face 0.
     controller : str or Controller
-        A name of :data:`~flatpush.execution.controllers.CONTROLLER_NAMES` or an instance.
+        A name of :data:`~flatpush.execution.controllers.CONTROLLER_NAMES` or an instance;
+        it runs every push.
     simulator : PushSimulator, optional
-        By default a :class:`~flatpush.execution.base.ModelSimulator` of ``true_model``.
+        By default a :class:`~flatpush.execution.base.ModelSimulator` of ``true_model``,
+        which pushes any face of the slider.
     true_model : SliderPusher, optional
-        The simulated slider when it differs from the plan's (model mismatch); only used
-        without ``simulator``.
+        The simulated slider in its body frame when it differs from the plan's (model
+        mismatch); only used without ``simulator``.
     rate : float
         Measurement and control rate [Hz].
     input_noise : float
@@ -154,16 +457,21 @@ def execute(
     seed : int, optional
         Seed of the noise.
     time_scale : float
-        Run the plan slower by this factor in (0, 1] (:meth:`Reference.retimed`): the same
-        path with every input scaled by it, which leaves feedback a margin of ``1 - scale``
-        on the velocity limits and about ``1 - scale^2`` on the acceleration limits. Applies
-        to every controller, open loop included. 1 (the default) runs the plan as planned:
-        a plan made with margins (:func:`~flatpush.execution.setup.execution_scenario`)
-        already leaves feedback its share of every limit.
+        Run every push slower by this factor in (0, 1] (:meth:`Reference.retimed`): the
+        same path with every input scaled by it, which leaves feedback a margin of
+        ``1 - scale`` on the velocity limits and about ``1 - scale^2`` on the acceleration
+        limits. Applies to every controller, open loop included. 1 (the default) runs the
+        plan as planned: a plan made with margins
+        (:func:`~flatpush.execution.setup.execution_scenario`) already leaves feedback its
+        share of every limit.
     max_duration : float, optional
-        Stop after this time [s] at the latest; by default the controller decides (the
-        planned T for open loop and TV-LQR, at most ``2 T + 1 s`` for the re-timing
-        flatness controller).
+        Stop after this time [s] at the latest; by default the controllers decide, within
+        ``4 T + 10 s`` of each push.
+    replan : bool, optional
+        Plan the rest again after a push that fell behind (see the module notes); by
+        default for every controller but open loop. Needs a :class:`Plan`.
+    tolerance : GoalTolerance, optional
+        How far off its end pose a push counts as behind.
 
     Returns
     -------
@@ -181,11 +489,59 @@ def execute(
     >>> run.metrics.final_position_error < 0.01
     True
     """
-    if not isinstance(reference, Reference):
-        raise InvalidInputError(f"reference: expected a Reference, got {reference!r}")
-    reference = reference.retimed(time_scale)
+    from ..planning.result import Plan
+
+    if isinstance(plan, Reference):
+        reference, whole = plan, None
+    elif isinstance(plan, Plan):
+        if not plan.success or plan.trajectory is None:
+            raise InvalidInputError(f"plan: expected a successful plan, got status {plan.status!r}")
+        reference, whole = None, plan
+    else:
+        raise InvalidInputError(f"plan: expected a Plan or a Reference, got {plan!r}")
     ctrl = _controller(controller)
     hz = check_positive("rate", rate)
+    noise = _noise(input_noise, measurement_noise, seed)
+    t_stop = float("inf") if max_duration is None else check_positive("max_duration", max_duration)
+    if true_model is not None and not isinstance(true_model, SliderPusher):
+        raise InvalidInputError(f"true_model: expected a SliderPusher, got {true_model!r}")
+    if simulator is not None and not isinstance(simulator, PushSimulator):
+        raise InvalidInputError(f"simulator: expected a PushSimulator, got {simulator!r}")
+    if reference is not None:  # one push on face 0: the reference alone
+        reference = reference.retimed(time_scale)
+        sim = simulator or ModelSimulator(true_model if true_model is not None else reference.model)
+        start = reference.states[0]
+        sim.reset(start[:4], start[[4, 5, 6]])
+        loop = _Loop(sim, 1.0 / hz, noise, t_stop)
+        _run_reference(loop, ctrl, reference)
+        loop.finish(0, 0.0)
+        return _record(loop, ctrl, reference, PlannedMotion.of_reference(reference), one_push=True)
+    assert whole is not None and whole.trajectory is not None
+    scenario = whole.scenario
+    sim = simulator or ModelSimulator(true_model if true_model is not None else scenario.body_model())
+    first = whole.trajectory.states[0]
+    sim.reset(np.nan_to_num(first[:4]), first[4:7])  # c is NaN where a transit starts
+    run = _Run(
+        _Loop(sim, 1.0 / hz, noise, t_stop),
+        ctrl,
+        scenario,
+        time_scale,
+        tolerance or GoalTolerance(),
+        ctrl.name != "open_loop" if replan is None else bool(replan),
+    )
+    run.run(_steps(whole))
+    last = next((s for s in reversed(run.segments) if s["kind"] == "push"), None)
+    face = -1 if last is None else int(last["face"])
+    psi = 0.0 if face < 0 else scenario.slider.shape.face(face).psi
+    run.loop.finish(face, psi)
+    reference = run.first or Reference.from_plan(whole.pushes[0] if whole.pushes else whole)
+    one_push = not whole.segments and run.replans == 0
+    return _record(
+        run.loop, ctrl, reference, PlannedMotion.of_plan(whole), tuple(run.segments), run.status, one_push
+    )
+
+
+def _noise(input_noise: float, measurement_noise: Sequence[float], seed: int | None) -> _Noise:
     sigma = check_nonnegative("input_noise", input_noise)
     noise_m = tuple(measurement_noise)
     if len(noise_m) != 2:
@@ -196,51 +552,52 @@ def execute(
     sig_head = check_nonnegative("measurement_noise[1]", noise_m[1])
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0):
         raise InvalidInputError(f"seed: expected an integer >= 0, got {seed!r}")
-    t_stop = float("inf") if max_duration is None else check_positive("max_duration", max_duration)
-    if simulator is None:
-        if true_model is not None and not isinstance(true_model, SliderPusher):
-            raise InvalidInputError(f"true_model: expected a SliderPusher, got {true_model!r}")
-        simulator = ModelSimulator(true_model if true_model is not None else reference.model)
-    elif not isinstance(simulator, PushSimulator):
-        raise InvalidInputError(f"simulator: expected a PushSimulator, got {simulator!r}")
-
-    dt = 1.0 / hz
     rng_input, rng_meas = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
-    start = reference.states[0]
-    simulator.reset(start[:4], start[[4, 5, 6]])
-    ctrl.start(reference, dt)
-    hard_stop = 4.0 * reference.T + 10.0  # whatever the controller says
-    rows: list[tuple[Any, ...]] = []
-    t, k = 0.0, 0
-    while True:
-        true_pose = np.asarray(simulator.slider_pose(), dtype=np.float64)
-        pusher = np.asarray(simulator.pusher_pose(), dtype=np.float64)
-        c = simulator.contact()
-        noise_pose = rng_meas.standard_normal(3) * np.array([sig_pos, sig_pos, sig_head])
-        meas = Measurement(t, true_pose + noise_pose, pusher, c is not None)
-        done = t >= min(t_stop, hard_stop) - 1e-9 or ctrl.finished(meas)
-        cmd = np.zeros(2) if done else np.asarray(ctrl.command(meas), dtype=np.float64)
-        applied = cmd + sigma * rng_input.standard_normal(2) if (sigma > 0 and not done) else cmd.copy()
-        rows.append((t, meas.slider_pose, true_pose, pusher, np.nan if c is None else float(c), cmd, applied))
-        if done:
-            break
-        simulator.step(float(applied[0]), float(applied[1]), dt)
-        k += 1
-        t = k * dt
+    return _Noise(sigma, sig_pos, sig_head, rng_input, rng_meas)
 
+
+def _run_reference(loop: _Loop, ctrl: Controller, reference: Reference) -> None:
+    """One push on face 0, as the controller runs it."""
+    ctrl.start(reference, loop.dt)
+    stop = _HARD_STOP_FACTOR * reference.T + _HARD_STOP_EXTRA
+    while True:
+        meas, measured = loop.measure(0.0, 0.0)
+        if loop.out_of_time or loop.t >= stop - 1e-9 or ctrl.finished(meas):
+            return
+        loop.apply(measured, np.asarray(ctrl.command(meas), dtype=np.float64), 0, 0.0)
+
+
+def _record(
+    loop: _Loop,
+    ctrl: Controller,
+    reference: Reference,
+    planned: PlannedMotion,
+    segments: tuple[dict[str, Any], ...] = (),
+    status: str = "completed",
+    one_push: bool = False,
+) -> Execution:
+    """The run's arrays, metrics and reports; ``one_push``: a run of ``reference`` alone,
+    measured along its own path coordinate and with the simulator's count of detachments."""
+    rows = loop.rows
     t_arr = np.array([r[0] for r in rows])
     measured, slider, pusher_arr = (np.array([r[i] for r in rows]) for i in (1, 2, 3))
     contact = np.array([r[4] for r in rows])
     commands, applied_arr = np.array([r[5] for r in rows]), np.array([r[6] for r in rows])
+    faces = np.array([r[7] for r in rows], dtype=np.int64)
     slider[:, 2] = np.unwrap(slider[:, 2])
     measured[:, 2] = slider[:, 2] + wrap_angle(measured[:, 2] - slider[:, 2])
     pusher_arr[:, 2] = np.unwrap(pusher_arr[:, 2])
-    losses = getattr(simulator, "contact_losses", None)
-    n_losses = int(losses) if isinstance(losses, (int, np.integer)) else count_contact_losses(contact)
-    limits = reference.limits
-    violations = limits.violations(commands[:-1], dt, ~np.isnan(contact[:-1])) if len(rows) > 1 else 0
+    losses = getattr(loop.sim, "contact_losses", None)
+    pushing = faces >= 0
+    if isinstance(losses, (int, np.integer)) and one_push:
+        n_losses = int(losses)
+    else:  # detachments within pushes, from the record
+        n_losses = count_contact_losses(np.where(pushing, contact, 0.0)) if np.any(pushing) else 0
+    limits = planned.limits
+    in_contact = ~np.isnan(contact[:-1])
+    violations = limits.violations(commands[:-1], loop.dt, in_contact) if len(rows) > 1 else 0
     metrics = execution_metrics(
-        reference,
+        reference if one_push else planned,
         t_arr,
         slider,
         contact_losses=n_losses,
@@ -256,9 +613,13 @@ def execute(
         contact,
         commands,
         applied_arr,
+        faces,
         metrics,
         reference,
+        planned,
         ctrl.report(),
+        segments,
+        status,
     )
 
 
@@ -279,7 +640,7 @@ def write_execution(
     list of Path
         The files written.
     """
-    out = Path(directory)
+    out = check_output_dir("directory", directory)
     out.mkdir(parents=True, exist_ok=True)
     csv, js = out / "execution.csv", out / "execution.json"
     np.savetxt(

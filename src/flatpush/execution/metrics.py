@@ -3,16 +3,24 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
+from numpy.typing import NDArray
 
 from .._validate import check_array
 from ..errors import InvalidInputError
+from ..geometry import distances_to_polyline
+from ..limits import Limits
+from ..model import SliderPusher
+from ..planning.verify import obstacle_clearances
 from .reference import Reference, wrap_angle
 
-__all__ = ["ExecutionMetrics", "count_contact_losses", "execution_metrics"]
+if TYPE_CHECKING:
+    from ..planning.result import Plan
+
+__all__ = ["ExecutionMetrics", "PlannedMotion", "count_contact_losses", "execution_metrics"]
 
 
 @dataclass(frozen=True)
@@ -79,8 +87,95 @@ def count_contact_losses(contact: npt.ArrayLike) -> int:
     return int(np.count_nonzero(lost[1:] & ~lost[:-1]) + (1 if lost.size and lost[0] else 0))
 
 
+@dataclass(frozen=True, eq=False)
+class PlannedMotion:
+    """What an execution is measured against: the slider's planned poses over all its
+    pushes, in the body frame, with the slider's outline, the limits and the obstacles.
+
+    Attributes
+    ----------
+    poses : ndarray, shape (m, 3)
+        Planned slider poses ``(x_s, y_s, theta_s)`` in order, body-frame headings.
+    model : SliderPusher
+        The slider in its body frame (its outline for the clearances).
+    limits : Limits
+    T : float
+        The planned duration [s].
+    obstacles : tuple of ndarray, shape (n_i, 2)
+    planned_clearance : float
+        The smallest clearance of slider and pusher along the plan [m] (``inf`` without
+        obstacles).
+    """
+
+    poses: NDArray[np.float64]
+    model: SliderPusher
+    limits: Limits
+    T: float
+    obstacles: tuple[NDArray[np.float64], ...]
+    planned_clearance: float
+
+    @classmethod
+    def of_reference(cls, reference: Reference) -> PlannedMotion:
+        """The motion of one push on face 0: the reference's own poses."""
+        return cls(
+            reference.states[:, :3],
+            reference.model,
+            reference.limits,
+            reference.T,
+            tuple(np.asarray(o, dtype=np.float64) for o in reference.obstacles),
+            float(reference.clearance.min()),
+        )
+
+    @classmethod
+    def of_plan(cls, plan: Plan) -> PlannedMotion:
+        """The motion of a plan of any number of pushes (its pushes' rows)."""
+        if not plan.segments:
+            return cls.of_reference(Reference.from_plan(plan))
+        assert plan.trajectory is not None
+        traj, scenario = plan.trajectory, plan.scenario
+        pushing = traj.faces >= 0
+        model = scenario.body_model()
+        obstacles = tuple(np.asarray(o, dtype=np.float64) for o in scenario.obstacles)
+        least = np.inf
+        if obstacles:
+            d_slider, d_pusher = obstacle_clearances(
+                model, obstacles, traj.states[:, :3], traj.states[:, 4:6]
+            )
+            least = float(min(d_slider.min(), d_pusher.min()))
+        return cls(traj.states[pushing, :3], model, scenario.pusher.limits, plan.T, obstacles, least)
+
+    @property
+    def arc(self) -> NDArray[np.float64]:
+        """Arc length along the planned poses [m], shape (m,)."""
+        step = np.hypot(*np.diff(self.poses[:, :2], axis=0).T)
+        return np.concatenate([[0.0], np.cumsum(step)])
+
+    def deviation(self, points: npt.ArrayLike) -> NDArray[np.float64]:
+        """Distance of each point to the planned path [m], shape (n,)."""
+        return distances_to_polyline(self.poses[:, :2], points)
+
+    def progress(self, point: npt.ArrayLike) -> float:
+        """The share of the planned path's length up to its vertex nearest to ``point``;
+        of the vertices within a hundredth of the slider's size of the nearest, the last
+        (a path that comes back, as a turn in place does, ends where it began)."""
+        arc = self.arc
+        d = np.hypot(*(self.poses[:, :2] - np.asarray(point, dtype=np.float64)[:2]).T)
+        near = np.flatnonzero(d <= d.min() + 0.01 * max(self.model.width, self.model.length))
+        return float(arc[near[-1]] / max(arc[-1], 1e-12))
+
+    def clearance_of(
+        self, slider_poses: npt.ArrayLike, pusher_positions: npt.ArrayLike
+    ) -> NDArray[np.float64]:
+        """The smallest signed distance of slider and pusher to the obstacles at each pose [m]."""
+        poses = np.asarray(slider_poses, dtype=np.float64).reshape(-1, 3)
+        if not self.obstacles:
+            return np.full(poses.shape[0], np.inf)
+        d_slider, d_pusher = obstacle_clearances(self.model, self.obstacles, poses, pusher_positions)
+        return np.asarray(np.minimum(d_slider.min(axis=0), d_pusher.min(axis=0)))
+
+
 def execution_metrics(
-    reference: Reference,
+    reference: Reference | PlannedMotion,
     t: npt.ArrayLike,
     slider_poses: npt.ArrayLike,
     *,
@@ -113,17 +208,22 @@ def execution_metrics(
         raise InvalidInputError(
             f"slider_poses: expected shape (n, 3) with one row per time, got {poses.shape} for {times.shape}"
         )
-    goal = reference.states[-1]
-    dev = reference.deviation(poses[:, :2])
-    tau_end, _ = reference.project(poses[-1, :2])
+    planned = reference if isinstance(reference, PlannedMotion) else PlannedMotion.of_reference(reference)
+    goal = planned.poses[-1]
+    dev = planned.deviation(poses[:, :2])
     clearance = np.full(1, np.inf)
-    if pusher_positions is not None and reference.obstacles:
+    if pusher_positions is not None and planned.obstacles:
         centres = check_array("pusher_positions", pusher_positions, last_dim=2)
         if centres.shape != (poses.shape[0], 2):
             raise InvalidInputError(
                 f"pusher_positions: expected shape ({poses.shape[0]}, 2), got {centres.shape}"
             )
-        clearance = reference.clearance_of(poses, centres)
+        clearance = planned.clearance_of(poses, centres)
+    if isinstance(reference, Reference):  # along the path's own coordinate
+        tau_end, _ = reference.project(poses[-1, :2])
+        progress = float(reference.arc_at(tau_end)) / max(reference.length, 1e-12)
+    else:
+        progress = planned.progress(poses[-1])
     return ExecutionMetrics(
         final_position_error=float(np.hypot(*(poses[-1, :2] - goal[:2]))),
         final_heading_error=float(abs(wrap_angle(poses[-1, 2] - goal[2]))),
@@ -132,9 +232,9 @@ def execution_metrics(
         contact_losses=int(contact_losses),
         limit_violations=int(limit_violations),
         duration=float(times[-1] - times[0]),
-        planned_duration=reference.T,
-        progress=float(reference.arc_at(tau_end)) / max(reference.length, 1e-12),
+        planned_duration=planned.T,
+        progress=progress,
         obstacle_contacts=int(np.count_nonzero(clearance <= 0.0)),
         min_clearance=float(clearance.min()),
-        min_planned_clearance=float(reference.clearance.min()),
+        min_planned_clearance=planned.planned_clearance,
     )

@@ -577,11 +577,11 @@ class MPCController(Controller):
         if not self.replan or plan is None:
             return None
         from ..planning.replan import replan
-        from ..planning.scenario import Pose, SliderSpec
+        from ..planning.scenario import Pose
 
         scenario = plan.scenario
         if self.adapt and abs(self.estimator.beta / self.reference.model.beta - 1.0) > 0.02:
-            spec = SliderSpec(scenario.slider.width, scenario.slider.length, self.estimator.beta)
+            spec = replace(scenario.slider, beta=self.estimator.beta)  # its shape and face kept
             scenario = replace(scenario, slider=spec, raw={})
         start = Pose(float(pose[0]), float(pose[1]), float(pose[2]))
         try:

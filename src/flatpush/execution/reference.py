@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from .._validate import check_array, check_fraction, check_int
 from ..errors import InvalidInputError
 from ..flatness import states_inputs_along_path
+from ..geometry import distances_to_polyline
 from ..limits import Limits
 from ..model import SliderPusher, wrap_angle
 from ..paths import FlatPath
@@ -359,16 +360,7 @@ class Reference:
         xy = self.states[:: max(1, self.tau.size // 2000), :2]
         if not np.array_equal(xy[-1], self.states[-1, :2]):
             xy = np.vstack([xy, self.states[-1:, :2]])
-        a, d = xy[:-1], np.diff(xy, axis=0)
-        len2 = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
-        out = np.empty(p.shape[0])
-        for start in range(0, p.shape[0], 256):  # chunks bound the (chunk, segments) arrays
-            q = p[start : start + 256]
-            rel = q[:, None, :] - a[None, :, :]
-            w = np.clip(np.einsum("ijk,jk->ij", rel, d) / len2, 0.0, 1.0)
-            gap = rel - w[..., None] * d[None, :, :]
-            out[start : start + 256] = np.sqrt(np.min(np.einsum("ijk,ijk->ij", gap, gap), axis=1))
-        return out
+        return distances_to_polyline(xy, p)
 
 
 def load_plan_dir(directory: str | os.PathLike[str], n_table: int = 4001) -> tuple[Reference, Scenario]:

@@ -1,9 +1,10 @@
 """An execution as ``flatpush execute`` runs it: the plan open loop and with a controller.
 
-:func:`execute_reference` runs a reference in fresh simulators, open loop first (unless the
-controller is open loop itself), then with the chosen controller under the same input
-noise, and judges the controlled run against the scenario's goal. The command line and
-``flatpush batch`` both run it, so their ``execution.json`` files hold the same entries.
+:func:`execute_plan` runs a plan (of one push, or switching faces) in fresh simulators,
+open loop first (unless the controller is open loop itself), then with the chosen
+controller under the same input noise, and judges the controlled run against the
+scenario's goal. The command line and ``flatpush batch`` both run it, so their
+``execution.json`` files hold the same entries.
 """
 
 from __future__ import annotations
@@ -15,15 +16,16 @@ from typing import TYPE_CHECKING, Any
 from ..model import SliderPusher
 from .base import ModelSimulator, PushSimulator
 from .execute import Execution, execute
+from .reference import Reference
 from .registry import DEFAULT_CONTROLLER
 from .verdict import GoalTolerance, Verdict, judge
 
 if TYPE_CHECKING:
+    from ..planning.result import Plan
     from ..planning.scenario import Scenario
     from .mujoco_sim import MujocoSimulator
-    from .reference import Reference
 
-__all__ = ["SIMULATOR_NAMES", "ExecutionSession", "ExecutionSettings", "execute_reference"]
+__all__ = ["SIMULATOR_NAMES", "ExecutionSession", "ExecutionSettings", "execute_plan"]
 
 #: The simulators an execution can run in.
 SIMULATOR_NAMES = ("model", "mujoco")
@@ -96,15 +98,23 @@ class ExecutionSession:
         return self.runs[-1]
 
 
-def execute_reference(
-    reference: Reference, scenario: Scenario, settings: ExecutionSettings
-) -> ExecutionSession:
-    """Run ``reference`` open loop and with ``settings.controller``, each in a fresh simulator.
+def _with_beta(scenario: Scenario, beta: str | float) -> SliderPusher:
+    """The scenario's slider in its body frame, with another geometric factor."""
+    body = scenario.body_model()
+    if not scenario.slider.is_polygon:
+        return SliderPusher(body.width, body.length, body.pusher_radius, beta)
+    value, kind = scenario.slider.shape.beta(beta)
+    return SliderPusher.from_outline(body.vertices, body.contact_range, body.pusher_radius, value, kind)
+
+
+def execute_plan(plan: Plan | Reference, scenario: Scenario, settings: ExecutionSettings) -> ExecutionSession:
+    """Run ``plan`` open loop and with ``settings.controller``, each in a fresh simulator.
 
     Parameters
     ----------
-    reference : Reference
-        The plan to follow (:meth:`~flatpush.execution.Reference.from_plan`).
+    plan : Plan or Reference
+        The plan to follow, of one push or switching faces; or the reference of one push
+        on face 0 (:meth:`~flatpush.execution.Reference.from_plan`).
     scenario : Scenario
         The plan's scenario: its obstacles for MuJoCo's world, its goal for the verdict.
     settings : ExecutionSettings
@@ -118,10 +128,10 @@ def execute_reference(
     ImportError
         With ``simulator='mujoco'`` when MuJoCo is not installed.
     """
-    model = reference.model
     made: list[MujocoSimulator] = []
     simulator: Callable[[], PushSimulator]
-    true_model = model
+    body = scenario.body_model()
+    true_model = body
     if settings.simulator == "mujoco":
         from .mujoco_sim import MujocoSimulator
 
@@ -129,9 +139,8 @@ def execute_reference(
             made.append(MujocoSimulator(scenario))
             return made[-1]
     else:
-        beta = settings.true_beta
-        if beta is not None:
-            true_model = SliderPusher(model.width, model.length, model.pusher_radius, beta)
+        if settings.true_beta is not None:
+            true_model = _with_beta(scenario, settings.true_beta)
 
         def simulator() -> PushSimulator:
             return ModelSimulator(true_model)
@@ -141,12 +150,13 @@ def execute_reference(
         "input_noise": settings.input_noise,
         "seed": settings.seed,
         "time_scale": settings.time_scale,
+        "tolerance": settings.tolerance,
     }
     runs = []
     if settings.controller != "open_loop":
-        runs.append(execute(reference, "open_loop", simulator(), **common))
-    runs.append(execute(reference, settings.controller, simulator(), **common))
-    verdict = judge(runs[-1], scenario.goal, model.width, model.length, settings.tolerance)
+        runs.append(execute(plan, "open_loop", simulator(), **common))
+    runs.append(execute(plan, settings.controller, simulator(), **common))
+    verdict = judge(runs[-1], scenario.goal, body.width, body.length, settings.tolerance)
     record: dict[str, Any] = {
         **verdict.to_dict(),
         "settings": {
@@ -155,9 +165,9 @@ def execute_reference(
             "input_noise": settings.input_noise,
             "seed": settings.seed,
             "time_scale": settings.time_scale,
-            "plan_T": reference.T,
+            "plan_T": plan.T,
             "margins": {"contact": scenario.margins.contact, "limits": scenario.margins.limits},
-            "beta_plan": model.beta,
+            "beta_plan": body.beta,
             "beta_true": None if settings.simulator != "model" else true_model.beta,
         },
     }

@@ -7,6 +7,9 @@ Every run ends with one status of :data:`STATUSES`, checked in this order:
 ``reached``
     The slider ends within the position tolerance of the goal, and within the heading
     tolerance where the goal gives a heading.
+``transit_blocked``
+    Not reached, and a plan that switches faces ended early: no collision-free transit
+    led the pusher from where it was to the next push.
 ``contact_lost``
     Not reached, and the pusher is off the slider at the end.
 ``stalled``
@@ -32,7 +35,7 @@ if TYPE_CHECKING:
 
 __all__ = ["HEADING_TOLERANCE", "POSITION_TOLERANCE", "STATUSES", "GoalTolerance", "Verdict", "judge"]
 
-STATUSES = ("reached", "stalled", "contact_lost", "collided", "timeout")
+STATUSES = ("reached", "stalled", "contact_lost", "collided", "timeout", "transit_blocked")
 
 #: Default position tolerance, as a share of the slider's smaller side.
 POSITION_TOLERANCE = 0.05
@@ -145,6 +148,8 @@ def judge(
         )
     elif pos_err <= pos_tol and (head_err is None or head_err <= tol.heading):
         status, reason = "reached", where
+    elif execution.status == "transit_blocked":
+        status, reason = "transit_blocked", f"no collision-free transit led to the next push; {where}"
     elif np.isnan(execution.contact[-1]):
         status, reason = (
             "contact_lost",

@@ -32,13 +32,14 @@ from numpy.typing import NDArray
 
 from ..geometry import body_points_at
 from ..model import SliderPusher
-from ..trajectory import TRANSIT_FACE, Trajectory
+from ..trajectory import TRANSIT_FACE, Trajectory, trajectory_from_path
 from . import clock
+from .assembly import Piece, assemble
 from .dubins import dubins_length
 from .options import PlannerOptions
 from .result import Plan, Segment
 from .scenario import Pose, Scenario
-from .transit import transit_gap, transit_motion
+from .transit import TransitMotion, transit_gap, transit_motion
 from .verify import Check, VerificationReport, least_clearances
 
 __all__ = ["face_scenario", "plan_faces", "verify_segments"]
@@ -81,11 +82,13 @@ class _Candidate:
 
 @dataclass(frozen=True, eq=False)
 class _Piece:
-    """One planned segment, its trajectory in the slider's (body) headings."""
+    """One planned segment: its own table in the slider's (body) headings, and the
+    segment to assemble (:mod:`.assembly`)."""
 
     kind: str
     face: int
     trajectory: Trajectory
+    segment: Piece
     plan: Plan | None = None
 
 
@@ -226,7 +229,9 @@ class _Search:
         remaining = self.deadline - clock.now()
         if remaining <= 0.0:
             return None
-        opts = replace(self.options, time_limit=remaining, face_switching=False)
+        opts = replace(
+            self.options, time_limit=remaining, face_switching=False, n_samples=None, sample_rate=None
+        )
         try:
             sub = self.plan_push(face_scenario(self.scenario, k, start, goal), opts)
         except Exception as exc:  # an infeasible sub-problem, e.g. the same pose twice
@@ -236,10 +241,24 @@ class _Search:
             self.failures.append(f"push on face {k}: {sub.status} ({sub.message})")
             return None
         traj = sub.trajectory
+        psi = self.shape.face(k).psi
         states = traj.states.copy()
-        states[:, 2] -= self.shape.face(k).psi
+        states[:, 2] -= psi
         body = Trajectory(traj.t, states, traj.inputs, face=np.full(traj.t.shape, k, dtype=np.int64))
-        return _Piece("push", k, body, plan=sub)
+        assert sub.path is not None and sub.time_law is not None and sub.verification is not None
+        model, path, law = sub.scenario.model(), sub.path, sub.time_law
+        own = sub.verification.replay[0].error
+        segment = Piece(
+            "push",
+            k,
+            law.T,
+            lambda t: trajectory_from_path(model, path, law, t=np.clip(t, 0.0, law.T)),
+            psi=psi,
+            model=model,
+            timing=law,
+            spacing=law.T / max(own.rows - 1, 1),
+        )
+        return _Piece("push", k, body, segment, plan=sub)
 
     def _transit(
         self, k: int, slider: NDArray[np.float64], pusher: NDArray[np.float64], nxt: _Piece
@@ -254,15 +273,10 @@ class _Search:
         if motion is None:
             self.failures.append(f"transit to face {k}: no collision-free way")
             return None
-        n = max(51, math.ceil(motion.T / 0.01) + 1)
-        t = np.linspace(0.0, motion.T, n)
-        pose_p, rates = motion.sample(t)
-        states = np.column_stack(
-            [np.tile(slider[:3], (n, 1)), np.full(n, np.nan), pose_p[:, :2], pose_p[:, 2]]
-        )
-        inputs = np.column_stack([np.zeros((n, 2)), rates])
-        traj = Trajectory(t, states, inputs, face=np.full(n, TRANSIT_FACE, dtype=np.int64))
-        return _Piece("transit", k, traj)
+        rest = slider[:3].copy()
+        segment = Piece("transit", k, motion.T, lambda t: _transit_rows(motion, rest, t))
+        own = np.linspace(0.0, motion.T, max(51, math.ceil(motion.T / 0.01) + 1))
+        return _Piece("transit", k, _transit_rows(motion, rest, own), segment)
 
     def evaluate(self, cand: _Candidate) -> list[_Piece] | None:
         """The segments of a candidate, planned exactly, or None."""
@@ -299,25 +313,13 @@ class _Search:
         return pieces
 
 
-def _assemble(pieces: list[_Piece]) -> tuple[Trajectory, tuple[Segment, ...]]:
-    """One trajectory of the segments in turn, and the segments' times."""
-    t, states, inputs, faces, segments = [], [], [], [], []
-    t0 = 0.0
-    for piece in pieces:
-        tr = piece.trajectory
-        t.append(tr.t + t0)
-        states.append(tr.states)
-        inputs.append(tr.inputs)
-        faces.append(tr.faces)
-        t1 = t0 + tr.T
-        face = piece.face if piece.kind == "push" else TRANSIT_FACE
-        segments.append(Segment(piece.kind, face, t0, t1, to_face=piece.face))
-        t0 = t1
-    st = np.vstack(states)
-    st[:, 2] = np.unwrap(st[:, 2])
-    st[:, 6] = np.unwrap(st[:, 6])
-    traj = Trajectory(np.concatenate(t), st, np.vstack(inputs), face=np.concatenate(faces))
-    return traj, tuple(segments)
+def _transit_rows(motion: TransitMotion, slider: NDArray[np.float64], t: NDArray[np.float64]) -> Trajectory:
+    """A transit's rows at times ``t`` [s]: the slider resting at ``slider``, c NaN."""
+    n = t.size
+    pose_p, rates = motion.sample(t)
+    states = np.column_stack([np.tile(slider, (n, 1)), np.full(n, np.nan), pose_p[:, :2], pose_p[:, 2]])
+    inputs = np.column_stack([np.zeros((n, 2)), rates])
+    return Trajectory(t, states, inputs, face=np.full(n, TRANSIT_FACE, dtype=np.int64))
 
 
 def _worst(name: str, values: NDArray[np.float64], t: NDArray[np.float64], limit: float, tol: float) -> Check:
@@ -481,9 +483,10 @@ def plan_faces(scenario: Scenario, options: PlannerOptions, say: Any, plan_push:
             stats=stats,
         )
     total, pieces = best
-    trajectory, segments = _assemble(pieces)
+    table = assemble([p.segment for p in pieces], options.sampling)
+    trajectory, segments = table.trajectory, table.segments
     pushes = [p.plan for p in pieces if p.plan is not None]
-    report = verify_segments(scenario, trajectory, segments, pushes)
+    report = replace(verify_segments(scenario, trajectory, segments, pushes), replay=table.replay)
     stats["segments"] = [s.to_dict() for s in segments]
     if report.ok:
         kinds = ", ".join(f"{s.kind} {s.face}" if s.kind == "push" else "transit" for s in segments)

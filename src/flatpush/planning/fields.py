@@ -8,7 +8,7 @@ from numpy.typing import NDArray
 
 from .scenario import Scenario, parse_scenario
 
-__all__ = ["clutter_field", "random_field"]
+__all__ = ["clutter_field", "pocket_field", "random_field"]
 
 
 def random_field(n_obstacles: int, seed: int, spacing: float = 4.2) -> Scenario:
@@ -115,5 +115,66 @@ def clutter_field(
         "goal": {"x": float(goal[0]), "y": float(goal[1])},
         "clearance": 0.01,
         "obstacles": [np.round(c + corners, 4).tolist() for c in centres],
+    }
+    return parse_scenario(data)
+
+
+def pocket_field(seed: int) -> Scenario:
+    """A goal with a heading inside a U-shaped pocket, one non-convex obstacle open
+    towards the start.
+
+    The slider is a rectangle of sides 0.4-0.8 m (either beta), the pusher a disk of
+    0.05-0.15 m at up to 1-3 m/s and 2-5 rad/s. The pocket's inside is 2-3.2 times the
+    slider's reach wide (its diagonal plus the pusher's diameter) and 1.6-2.6 reaches
+    deep, behind a mouth turned anywhere; its walls are 0.3 m thick: room for the slider
+    to turn in. The goal lies in the middle of the inside, at any heading; the start is
+    3-6 m out of the mouth, within 45 degrees of its axis, heading free.
+
+    Examples
+    --------
+    >>> scenario = pocket_field(3)
+    >>> len(scenario.obstacles), scenario.goal.heading is not None
+    (1, True)
+    """
+    rng = np.random.default_rng(seed)
+    width, length = (float(v) for v in np.round(rng.uniform(0.4, 0.8, 2), 3))
+    radius = float(np.round(rng.uniform(0.05, 0.15), 3))
+    reach = float(np.hypot(width, length)) + 2.0 * radius
+    half = reach * rng.uniform(1.0, 1.6)
+    depth = reach * rng.uniform(1.6, 2.6)
+    wall = 0.3
+    # the pocket in its own frame: the mouth at x = 0, the inside towards +x
+    outline = np.array(
+        [
+            [0.0, -half - wall],
+            [depth + wall, -half - wall],
+            [depth + wall, half + wall],
+            [0.0, half + wall],
+            [0.0, half],
+            [depth, half],
+            [depth, -half],
+            [0.0, -half],
+        ]
+    )
+    turn = rng.uniform(-np.pi, np.pi)
+    rot = np.array([[np.cos(turn), -np.sin(turn)], [np.sin(turn), np.cos(turn)]])
+    goal = np.array([0.5 * depth, 0.0])
+    away = rng.uniform(3.0, 6.0)
+    bearing = np.pi + rng.uniform(-0.25 * np.pi, 0.25 * np.pi)
+    start = away * np.array([np.cos(bearing), np.sin(bearing)])
+    data = {
+        "slider": {"width": width, "length": length, "beta": str(rng.choice(["uniform", "limit_surface"]))},
+        "pusher": {
+            "radius": radius,
+            "max_speed": float(np.round(rng.uniform(1.0, 3.0), 2)),
+            "max_turn_rate": float(np.round(rng.uniform(2.0, 5.0), 2)),
+        },
+        "start": dict(zip(("x", "y"), np.round(rot @ start, 4).tolist(), strict=True)),
+        "goal": {
+            **dict(zip(("x", "y"), np.round(rot @ goal, 4).tolist(), strict=True)),
+            "heading": float(np.round(rng.uniform(-np.pi, np.pi), 4)),
+        },
+        "clearance": 0.02,
+        "obstacles": [np.round(outline @ rot.T, 4).tolist()],
     }
     return parse_scenario(data)

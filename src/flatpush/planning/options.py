@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 from .._validate import check_int, check_positive
 from ..errors import InvalidInputError
+from ..trajectory import Sampling
 
 __all__ = ["METHODS", "PlannerOptions"]
 
@@ -25,8 +26,12 @@ class PlannerOptions:
         Grid cells of step 2 (the limits are verified on 10x as many time samples).
     max_candidates : int
         Homotopy classes tried at most in step 1.
-    n_samples : int
-        Rows of the output trajectory (>= 500).
+    n_samples : int or None
+        Rows of the output trajectory (``trajectory.csv``), uniform in time on [0, T];
+        None (the default) for as many as a replay of eq. (dk) from each row to the next
+        needs to stay within its tolerances (:class:`~flatpush.trajectory.Sampling`).
+    sample_rate : float or None
+        Rows of the output trajectory at this rate [Hz] instead, from t = 0, and one at T.
     max_repairs : int
         Re-solves of a path on a finer grid, with margins, when verification of the
         geometry fails between grid points or step 2 finds the path stopping or turning
@@ -73,7 +78,8 @@ class PlannerOptions:
     n_grid: int = 80
     n_timing: int = 1000
     max_candidates: int = 3
-    n_samples: int = 1001
+    n_samples: int | None = None
+    sample_rate: float | None = None
     max_repairs: int = 3
     method: str = "scp"
     joint: bool = True
@@ -90,7 +96,6 @@ class PlannerOptions:
             ("n_grid", 2),
             ("n_timing", 2),
             ("max_candidates", 1),
-            ("n_samples", 2),
             ("max_repairs", 0),
             ("joint_levels", 1),
             ("refine_levels", 0),
@@ -98,6 +103,14 @@ class PlannerOptions:
             ("refine_timing_factor", 1),
         ):
             check_int(f"PlannerOptions.{name}", getattr(self, name), minimum)
+        if self.n_samples is not None:
+            check_int("PlannerOptions.n_samples", self.n_samples, 2)
+        if self.sample_rate is not None:
+            check_positive("PlannerOptions.sample_rate", self.sample_rate)
+        if self.n_samples is not None and self.sample_rate is not None:
+            raise InvalidInputError(
+                "PlannerOptions.n_samples, sample_rate: expected one of the two or neither, got both"
+            )
         check_positive("PlannerOptions.time_limit", self.time_limit)
         check_positive("PlannerOptions.refine_time_limit", self.refine_time_limit)
         if self.method not in METHODS:
@@ -108,3 +121,8 @@ class PlannerOptions:
             )
         if not isinstance(self.joint, bool):
             raise InvalidInputError(f"PlannerOptions.joint: expected True or False, got {self.joint!r}")
+
+    @property
+    def sampling(self) -> Sampling:
+        """How the output trajectory is sampled: :attr:`n_samples` or :attr:`sample_rate`."""
+        return Sampling(rate=self.sample_rate, rows=self.n_samples)

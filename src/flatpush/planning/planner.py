@@ -37,7 +37,7 @@ from ..errors import InvalidInputError
 from ..model import SliderPusher
 from ..paths import BSplinePath
 from ..timing import PiecewiseZTimeLaw
-from ..trajectory import trajectory_from_path
+from ..trajectory import sampled_push
 from . import clock
 from .faces import plan_faces
 from .geometric import GeometricProblem, GeometricResult, solve_geometric, subdivided
@@ -51,7 +51,7 @@ from .shortest import solve_shortest
 from .step2 import graded_grid
 from .timed import Timed, clearance_margin, time_and_verify
 from .timeopt import TimingResult, optimal_timing
-from .verify import signed_distance
+from .verify import PushReplay, signed_distance
 
 __all__ = ["JOINT_GAIN", "Plan", "PlannerOptions", "plan"]
 
@@ -701,6 +701,102 @@ def plan(
 _NO_FACE_SWITCH_REPAIRS = ("time_limit",)
 
 
+@dataclass(frozen=True, eq=False)
+class _Solved:
+    """A step-1 path of one candidate route, its guess, and the method that solved it."""
+
+    geo: GeometricResult
+    guess: InitialGuess
+    candidate: int
+    method: str
+
+
+def _step1_on_candidates(
+    scenario: Scenario,
+    model: SliderPusher,
+    obstacles: Obstacles,
+    routes: list[tuple[int, Candidate]],
+    opts: PlannerOptions,
+    tried: list[dict[str, Any]],
+    say: Progress,
+    deadline: float,
+    longest: float = np.inf,
+) -> list[_Solved]:
+    """Step 1 by ``opts.method`` on the numbered candidate routes, shortest first, until no
+    remaining class can beat the shortest path found (or ``longest``): the solved paths.
+    Each attempt is appended to ``tried``.
+
+    With a heading given, a guess whose leads and turn-around arcs are too tight for its
+    spline can leave step 1 locally infeasible: the classes are tried again with both
+    twice, then four times as long (:data:`~flatpush.planning.guesses.ROOMS`).
+    """
+    solved: list[_Solved] = []
+    for room in ROOMS if has_heading(scenario) else ROOMS[:1]:
+        if solved:
+            break
+        for k, cand in routes:
+            shortest = min((r.geo.length for r in solved), default=longest)
+            if cand.bound >= shortest or clock.now() > deadline:
+                break
+            result, guess = _solve_candidate(
+                scenario, model, obstacles, cand, opts, room=room, longest=shortest, deadline=deadline
+            )
+            tried.append(
+                {
+                    "candidate": k,
+                    "method": opts.method,
+                    "room": room,
+                    "status": result.status,
+                    "length": result.length,
+                    "iterations": result.iterations,
+                    "wall_time": result.wall_time,
+                }
+            )
+            roomier = "" if room == 1.0 else f" (leads and arcs x{room:g})"
+            by = "" if opts.method == "scp" else " by IPOPT"
+            say(
+                f"step 1 (geometric){by}, candidate {k + 1}{roomier}: {result.status}, length "
+                f"{result.length:.3f} m, {result.iterations} iterations ({result.wall_time:.2f} s)"
+            )
+            if result.success:
+                solved.append(_Solved(result, guess, k, opts.method))
+    return solved
+
+
+def _step1_on_routes(
+    scenario: Scenario,
+    model: SliderPusher,
+    found: list[Candidate],
+    opts: PlannerOptions,
+    tried: list[dict[str, Any]],
+    say: Progress,
+    deadline: float,
+) -> list[_Solved]:
+    """Step 1 on the candidate routes by ``opts.method``; with SCP, then by IPOPT on every
+    route that SCP failed on and that could still beat the shortest path found.
+
+    The two methods fail on different problems (SCP's trust region can stall where a
+    route squeezes through, IPOPT's restoration phase elsewhere): the default must never
+    plan less, nor a longer route, than IPOPT alone would.
+    """
+    obstacles = Obstacles.from_vertices(list(scenario.obstacles))
+    routes = list(enumerate(found[: opts.max_candidates]))
+    solved = _step1_on_candidates(scenario, model, obstacles, routes, opts, tried, say, deadline)
+    if opts.method != "scp":
+        return solved
+    shortest = min((r.geo.length for r in solved), default=np.inf)
+    done = {r.candidate for r in solved}
+    retry = [(k, c) for k, c in routes if k not in done and c.bound < shortest]
+    if retry and clock.now() <= deadline:
+        which = ", ".join(str(k + 1) for k, _ in retry)
+        say(f"step 1 (geometric): SCP failed on candidate(s) {which}; trying IPOPT's step 1 on them")
+        ipopt = replace(opts, method="ipopt")
+        solved += _step1_on_candidates(
+            scenario, model, obstacles, retry, ipopt, tried, say, deadline, longest=shortest
+        )
+    return solved
+
+
 def _plan_face0(scenario: Scenario, opts: PlannerOptions, say: Progress, refine: bool) -> Plan:
     """The plan of one push on face 0, by the two steps."""
     t_start = clock.now()
@@ -735,52 +831,22 @@ def _plan_face0(scenario: Scenario, opts: PlannerOptions, say: Progress, refine:
     if clock.now() > deadline:
         return out_of_time("while finding the routes")
 
-    obstacles = Obstacles.from_vertices(list(scenario.obstacles))
     t0 = clock.now()
-    solved: list[tuple[GeometricResult, InitialGuess]] = []
     tried: list[dict[str, Any]] = []
-    # with a heading given, a guess whose leads and turn-around arcs are too tight for its
-    # spline can leave step 1 locally infeasible: the classes are tried again with both
-    # twice, then four times as long
-    for room in ROOMS if has_heading(scenario) else ROOMS[:1]:
-        if solved:
-            break
-        for k, cand in enumerate(found[: opts.max_candidates]):
-            shortest = min((r[0].length for r in solved), default=np.inf)
-            if cand.bound >= shortest or clock.now() > deadline:
-                break
-            result, guess = _solve_candidate(
-                scenario, model, obstacles, cand, opts, room=room, longest=shortest, deadline=deadline
-            )
-            tried.append(
-                {
-                    "candidate": k,
-                    "room": room,
-                    "status": result.status,
-                    "length": result.length,
-                    "iterations": result.iterations,
-                    "wall_time": result.wall_time,
-                }
-            )
-            roomier = "" if room == 1.0 else f" (leads and arcs x{room:g})"
-            say(
-                f"step 1 (geometric), candidate {k + 1}{roomier}: {result.status}, length {result.length:.3f} m, {result.iterations} iterations ({result.wall_time:.2f} s)"
-            )
-            if result.success:
-                solved.append((result, guess))
+    solved = _step1_on_routes(scenario, model, found, opts, tried, say, deadline)
     stats["geometric_candidates"] = tried
     if not solved:
         stats["wall_time_geometric"] = clock.now() - t0
         if clock.now() > deadline:
             return out_of_time("during step 1 (geometric)")
-        statuses = ", ".join(t["status"] for t in tried)
+        statuses = ", ".join(f"{t['status']} ({t['method']})" for t in tried)
         return fail("geometric_failed", f"step 1 (geometric) failed on every candidate route ({statuses})")
-
-    ordered = sorted(solved, key=lambda r: r[0].length)
+    ordered = sorted(solved, key=lambda r: r.geo.length)
     stats["wall_time_geometric"] = clock.now() - t0
     joint: Timed | None = None
     if opts.joint:  # from the shortest path, timed roughly: only its result is timed exactly
-        geo, guess = ordered[0]
+        geo, guess = ordered[0].geo, ordered[0].guess
+        stats["method"] = ordered[0].method
         estimate = _timing_estimate(scenario, model, geo.path)
         if estimate is not None:
             joint = _joint_stage(
@@ -794,8 +860,12 @@ def _plan_face0(scenario: Scenario, opts: PlannerOptions, say: Progress, refine:
     else:
         # the shortest path first; where it cannot be timed or repaired, the next shortest
         first_failure: Plan | None = None
-        for i, (geo, guess) in enumerate(ordered):
-            outcome = _timed_and_repaired(scenario, model, opts, geo, guess, t0, stats, say, fail, deadline)
+        for i, entry in enumerate(ordered):
+            geo, guess = entry.geo, entry.guess
+            # the repairs re-solve step 1 by the method that solved it
+            by = replace(opts, method=entry.method)
+            stats["method"] = entry.method
+            outcome = _timed_and_repaired(scenario, model, by, geo, guess, t0, stats, say, fail, deadline)
             if not isinstance(outcome, Plan):
                 break
             first_failure = first_failure or outcome
@@ -832,11 +902,13 @@ def _plan_face0(scenario: Scenario, opts: PlannerOptions, say: Progress, refine:
             best = _refined(scenario, model, best, geo, opts, stats, say)
         elif refine:
             best = _scp_refined(scenario, model, best, opts, stats, say, deadline)
-    trajectory = trajectory_from_path(model, best.path, best.law, n=max(opts.n_samples, 501))
+    trajectory, replay = sampled_push(model, best.path, best.law, opts.sampling)
     stats["wall_time_total"] = clock.now() - t_start
-    report = best.report
+    report = replace(best.report, replay=(PushReplay(0, 0.0, best.T, replay),))
     if report.ok:
         status, message = "success", f"planned a push of {best.path.length:.3f} m in T = {best.T:.4f} s"
+        if stats["method"] != opts.method:
+            message += " (step 1 by IPOPT, on a route where SCP failed)"
     else:
         worst = report.failures[0]
         status = "verification_failed"

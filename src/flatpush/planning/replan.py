@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from .._validate import check_finite
 from ..errors import InvalidInputError
 from ..paths import BSplinePath
-from ..trajectory import trajectory_from_path
+from ..trajectory import sampled_push
 from . import clock
 from .geometric import DEGREE
 from .guesses import step1_problem
@@ -29,6 +29,7 @@ from .options import PlannerOptions
 from .planner import Plan, Progress, _pose_problem, plan
 from .scenario import Pose, Scenario
 from .timed import Timed, time_and_verify
+from .verify import PushReplay
 
 __all__ = ["moved_start", "replan"]
 
@@ -158,17 +159,18 @@ def replan(
         },
         "wall_time_total": wall,
     }
+    trajectory, replay = sampled_push(model, outcome.path, outcome.law, opts.sampling)
     return Plan(
         True,
         "success",
         f"planned a push of {outcome.path.length:.3f} m in T = {outcome.T:.4f} s",
         outcome.T,
         scenario,
-        trajectory=trajectory_from_path(model, outcome.path, outcome.law, n=max(opts.n_samples, 501)),
+        trajectory=trajectory,
         path=outcome.path,
         initial_path=warm,
         timing=outcome.timing,
         time_law=outcome.law,
-        verification=outcome.report,
+        verification=replace(outcome.report, replay=(PushReplay(0, 0.0, outcome.T, replay),)),
         stats=stats,
     )

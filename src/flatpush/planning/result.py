@@ -24,8 +24,7 @@ from .._version import __version__
 from ..errors import InfeasibleError, InvalidInputError
 from ..paths import BSplinePath
 from ..timing import PiecewiseZTimeLaw, piecewise_z
-from ..trajectory import Trajectory, trajectory_from_path
-from .options import PlannerOptions
+from ..trajectory import Trajectory, sampled_push
 from .scenario import Pose, Scenario, parse_scenario
 from .verify import VerificationReport
 
@@ -66,7 +65,7 @@ def _push_of(scenario: Scenario, entry: Mapping[str, Any]) -> Plan:
     start, goal = (Pose(entry[k]["x"], entry[k]["y"], entry[k]["heading"]) for k in ("start", "goal"))
     face = scenario.pushed_on_face(int(entry["face"]), start, goal)
     path, law = _spline_of(entry["spline"]), piecewise_z(entry["timing"]["grid"], entry["timing"]["z"])
-    trajectory = trajectory_from_path(face.model(), path, law, n=PlannerOptions.n_samples)
+    trajectory, _ = sampled_push(face.model(), path, law)
     return Plan(True, "success", "", law.T, face, trajectory=trajectory, path=path, time_law=law)
 
 
@@ -172,7 +171,10 @@ class Plan:
 
     @property
     def path_length(self) -> float:
-        """Arc length of the slider's path [m] (``nan`` without a path)."""
+        """Arc length of the slider's path [m], over all pushes of a multi-face plan
+        (``nan`` without a path)."""
+        if self.pushes:
+            return float(sum(p.path_length for p in self.pushes))
         return self.path.length if self.path is not None else float("nan")
 
     @property
@@ -312,7 +314,6 @@ class Plan:
         if csv.exists():
             return replace(plan, trajectory=Trajectory.from_csv(csv))
         if plan.path is not None and plan.time_law is not None:  # sampled as the planner does
-            model, n = plan.scenario.model(), PlannerOptions.n_samples
-            trajectory = trajectory_from_path(model, plan.path, plan.time_law, n=n)
+            trajectory, _ = sampled_push(plan.scenario.model(), plan.path, plan.time_law)
             return replace(plan, trajectory=trajectory)
         return plan

@@ -20,12 +20,14 @@ from numpy.typing import NDArray
 from ..flatness import INPUT_NAMES, states_inputs_along_path
 from ..model import SliderPusher, wrap_angle
 from ..paths import FlatPath
+from ..replay import ReplayError
 from ..timing import TimeLaw
 from .obstacles import polygon_array
 from .scenario import Scenario
 
 __all__ = [
     "Check",
+    "PushReplay",
     "VerificationReport",
     "least_clearances",
     "obstacle_clearances",
@@ -65,13 +67,47 @@ class Check:
 
 
 @dataclass(frozen=True)
+class PushReplay:
+    """How the output trajectory's rows of one push replay it (:mod:`flatpush.replay`).
+
+    Attributes
+    ----------
+    face : int
+        The pushed face.
+    t_start, t_end : float
+        The push's times in the plan [s].
+    error : ReplayError
+    """
+
+    face: int
+    t_start: float
+    t_end: float
+    error: ReplayError
+
+    def to_dict(self) -> dict[str, Any]:
+        """The entry of ``plan.json``."""
+        return {"face": self.face, "t_start": self.t_start, "t_end": self.t_end, **self.error.to_dict()}
+
+    @classmethod
+    def from_dict(cls, doc: Mapping[str, Any]) -> PushReplay:
+        """The entry of a :meth:`to_dict` document."""
+        return cls(int(doc["face"]), float(doc["t_start"]), float(doc["t_end"]), ReplayError.from_dict(doc))
+
+
+@dataclass(frozen=True)
 class VerificationReport:
-    """All checks of a plan, with the grid sizes used."""
+    """All checks of a plan, with the grid sizes used.
+
+    ``replay`` says, for each push, how closely the rows of the output trajectory replay
+    their motion under eq. (dk); it describes the table written, not the plan, and does
+    not enter ``ok``.
+    """
 
     ok: bool
     checks: tuple[Check, ...]
     n_geometry_samples: int
     n_time_samples: int
+    replay: tuple[PushReplay, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-serialisable form."""
@@ -81,7 +117,13 @@ class VerificationReport:
             "n_time_samples": self.n_time_samples,
             "rtol": RTOL,
             "checks": [asdict(c) for c in self.checks],
+            "replay": [r.to_dict() for r in self.replay],
         }
+
+    @property
+    def worst_replay(self) -> PushReplay | None:
+        """The push whose rows replay worst, relative to the tolerances (None: no rows)."""
+        return max(self.replay, key=lambda r: r.error.ratio, default=None)
 
     @classmethod
     def from_dict(cls, doc: Mapping[str, Any]) -> VerificationReport:
@@ -102,7 +144,10 @@ class VerificationReport:
             )
             for c in doc["checks"]
         )
-        return cls(bool(doc["ok"]), checks, int(doc["n_geometry_samples"]), int(doc["n_time_samples"]))
+        replay = tuple(PushReplay.from_dict(r) for r in doc.get("replay") or ())
+        return cls(
+            bool(doc["ok"]), checks, int(doc["n_geometry_samples"]), int(doc["n_time_samples"]), replay
+        )
 
     @property
     def failures(self) -> tuple[Check, ...]:

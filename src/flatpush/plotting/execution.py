@@ -30,8 +30,8 @@ def plot_execution(
     ----------
     executions : sequence of Execution
         From :func:`flatpush.execution.execute` (e.g. open loop and closed loop on the same
-        noise); all of the same reference. Each needs ``controller``, ``t``, ``slider``
-        (true poses), ``commands``, ``contact``, ``reference`` and ``metrics``.
+        noise); all of the same plan. Each needs ``controller``, ``t``, ``slider``
+        (true poses), ``commands``, ``contact``, ``planned`` and ``metrics``.
     obstacles : iterable of array_like, shape (k, 2)
         Polygons drawn under the paths [m].
     fig : matplotlib Figure, optional
@@ -74,12 +74,12 @@ def plot_execution(
     polys = list(obstacles)
     if polys:
         draw_polygons(polys, ax, facecolor="0.78", edgecolor="0.3", label="obstacle")
-    ref = runs[0].reference
-    model = ref.model
-    planned = ref.states[:, :2]
+    motion = runs[0].planned
+    model = motion.model
+    planned = motion.poses[:, :2]
     ax.plot(planned[:, 0], planned[:, 1], "--", color="0.2", lw=1.4, label="plan", zorder=3)
     colors = ["tab:red", "tab:blue", "tab:green", "tab:purple", "tab:orange"]
-    draw_slider(model, ref.states[-1:, :3], ax, color="0.2", fill=0.0, linewidth=1.0, zorder=3)
+    draw_slider(model, motion.poses[-1:, :3], ax, color="0.2", fill=0.0, linewidth=1.0, zorder=3)
     for i, run in enumerate(runs):
         color = colors[i % len(colors)]
         m = run.metrics
@@ -95,10 +95,10 @@ def plot_execution(
         if lost.size:
             ax.plot(xy[lost, 0], xy[lost, 1], "x", color=color, ms=7, mew=1.8, zorder=5)
         t = run.t
-        axd["dev"].plot(t, ref.deviation(xy), color=color, lw=1.1, label=run.controller)
+        axd["dev"].plot(t, motion.deviation(xy), color=color, lw=1.1, label=run.controller)
         axd["vp"].step(t, run.commands[:, 0], where="post", color=color, lw=1.0)
         axd["om"].step(t, run.commands[:, 1], where="post", color=color, lw=1.0)
-    lim = ref.limits
+    lim = motion.limits
     for key, bound in (("vp", lim.max_speed), ("om", lim.max_turn_rate)):
         for sign in (-1.0, 1.0) if key == "om" else (1.0,):
             axd[key].axhline(sign * bound, color=LIMIT_COLOR, lw=0.9, ls=":")

@@ -326,7 +326,7 @@ def test_tvlqr_design_is_reused(default_ref: Reference) -> None:
 def test_open_loop_replays_the_plan(ellipse_ref: Reference) -> None:
     run = execute(ellipse_ref, "open_loop", rate=25.0, time_scale=1.0)
     assert run.t[-1] == pytest.approx(ellipse_ref.T, abs=0.04)
-    assert run.as_array().shape == (run.t.size, 15)
+    assert run.as_array().shape == (run.t.size, 16)
     t = run.t[:-1]
     mean = np.array([ellipse_ref.mean_inputs(tk, tk + 0.04) for tk in t[::40]])
     assert_allclose(run.commands[:-1:40], mean, atol=1e-12)
@@ -406,7 +406,7 @@ def test_execute_validation(ellipse_ref: Reference) -> None:
         match="controller: expected one of mpc, open_loop, flatness, tvlqr, hybrid, flat_mpc",
     ):
         execute(ellipse_ref, "pid")
-    with pytest.raises(InvalidInputError, match="reference: expected a Reference"):
+    with pytest.raises(InvalidInputError, match="plan: expected a Plan or a Reference"):
         execute("plan", "open_loop")  # type: ignore[arg-type]
     with pytest.raises(InvalidInputError, match="simulator: expected a PushSimulator"):
         execute(ellipse_ref, "open_loop", object())  # type: ignore[arg-type]

@@ -275,17 +275,9 @@ def test_plots_and_viewer_show_faces_and_transits(turned: fp.Plan, tmp_path: Pat
     assert -1 in faces and all((v is None) == (f == -1) for v, f in zip(c, faces, strict=True))
 
 
-def test_execute_switching_plan_needs_mujoco(tmp_path: Path) -> None:
-    code, _, err = _run(["execute", str(EXAMPLES / "box-into-slot.yaml"), "-o", str(tmp_path / "out")])
-    assert code == 2 and "--sim: the plan switches faces" in err and "Traceback" not in err, err
-
-
-def test_box_into_slot_closed_loop_in_mujoco(tmp_path: Path) -> None:
-    """The transit and the sideways push, run in MuJoCo: the goal within 5% of the size."""
-    pytest.importorskip("mujoco")
-    out = tmp_path / "run"
-    code, _, err = _run(["execute", str(EXAMPLES / "box-into-slot.yaml"), "--sim", "mujoco", "-o", str(out)])
-    assert code == 0, err
+def _check_box_into_slot_run(out: Path) -> None:
+    """The run of box-into-slot.yaml in ``out``: the transit, then the sideways push on face
+    3, the goal reached within 5% of the size, checked from execution.csv itself."""
     with open(out / "execution.csv", encoding="utf-8") as fh:
         header = fh.readline().strip().split(",")
     table = np.loadtxt(out / "execution.csv", delimiter=",", skiprows=1, ndmin=2)
@@ -302,6 +294,23 @@ def test_box_into_slot_closed_loop_in_mujoco(tmp_path: Path) -> None:
     doc = json.loads((out / "execution.json").read_text(encoding="utf-8"))
     assert doc["status"] == "reached" and doc["obstacle_contacts"] == 0
     assert [s["kind"] for s in doc["segments"]] == ["transit", "push"]
+
+
+def test_box_into_slot_closed_loop_in_the_model(tmp_path: Path) -> None:
+    """The model simulator pushes any face: the plan runs there as in MuJoCo."""
+    out = tmp_path / "run"
+    code, _, err = _run(["execute", str(EXAMPLES / "box-into-slot.yaml"), "-o", str(out)])
+    assert code == 0, err
+    _check_box_into_slot_run(out)
+
+
+def test_box_into_slot_closed_loop_in_mujoco(tmp_path: Path) -> None:
+    """The transit and the sideways push, run in MuJoCo."""
+    pytest.importorskip("mujoco")
+    out = tmp_path / "run"
+    code, _, err = _run(["execute", str(EXAMPLES / "box-into-slot.yaml"), "--sim", "mujoco", "-o", str(out)])
+    assert code == 0, err
+    _check_box_into_slot_run(out)
 
 
 def test_saved_plan_keeps_its_pushes(turned: fp.Plan, tmp_path: Path) -> None:

@@ -1,0 +1,98 @@
+"""The default planner never plans less than ``method='ipopt'``, nor slower.
+
+A property over 100 random fields: 80 of convex obstacles between start and goal
+(:func:`flatpush.planning.fields.random_field`, one to six obstacles) and 20 goals with a
+heading inside a non-convex pocket (:func:`~flatpush.planning.fields.pocket_field`).
+Wherever IPOPT's step 1 leads to a plan, the default (SCP's step 1, then IPOPT's on the
+routes where SCP failed) plans too, within 1% of its duration; and its plan is checked
+against the obstacles (shapely, on the rows of its table) and against eq. (dk) (each row
+integrated by scipy to the next), apart from the planner's own verification.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import shapely
+from scipy.integrate import solve_ivp
+
+import flatpush as fp
+from flatpush.model import dk_rates
+from flatpush.planning.fields import pocket_field, random_field
+
+FIELDS = [f"random-{1 + seed % 6}-{seed}" for seed in range(80)] + [f"pocket-{seed}" for seed in range(20)]
+
+#: The budget of each plan [s]: far beyond what any of these takes, so that no result
+#: depends on the machine's speed.
+TIME_LIMIT = 600.0
+
+
+def _field(name: str) -> fp.Scenario:
+    kind, *numbers = name.split("-")
+    if kind == "pocket":
+        return pocket_field(int(numbers[0]))
+    return random_field(int(numbers[0]), seed=int(numbers[1]))
+
+
+def _check_clear(plan: fp.Plan) -> None:
+    """The slider's rectangle and the pusher's disk at every row keep the clearance."""
+    assert plan.trajectory is not None
+    scenario, x = plan.scenario, plan.trajectory.states
+    a, b = 0.5 * scenario.slider.width, 0.5 * scenario.slider.length
+    body = np.array([[-a, -b], [a, -b], [a, b], [-a, b]])
+    c, s = np.cos(x[:, 2])[:, None], np.sin(x[:, 2])[:, None]
+    corners = np.stack(
+        [x[:, :1] + c * body[:, 0] - s * body[:, 1], x[:, 1:2] + s * body[:, 0] + c * body[:, 1]], -1
+    )
+    sliders, centres = shapely.polygons(corners), shapely.points(x[:, 4:6])
+    slack = 1e-6 * max(a, b)
+    for vertices in scenario.obstacles:
+        obstacle = shapely.Polygon(vertices)
+        assert not np.any(shapely.intersects(sliders, obstacle))
+        assert np.min(shapely.distance(sliders, obstacle)) >= scenario.clearance - slack
+        pusher = np.min(shapely.distance(centres, obstacle)) - scenario.pusher.radius
+        assert pusher >= scenario.clearance - slack
+
+
+def _check_rows_replay(plan: fp.Plan) -> None:
+    """Every fifth row, integrated under eq. (dk) to the next with the inputs linear in
+    between, lands on it within the replay's tolerances (1e-4 of the size, 1e-3 rad)."""
+    assert plan.trajectory is not None
+    model, traj = plan.scenario.model(), plan.trajectory
+    size = max(model.width, model.length)
+    rows = np.unique(np.r_[0 : traj.t.size - 1 : 5, traj.t.size - 2])
+    for i in rows:
+        t0, t1 = traj.t[i], traj.t[i + 1]
+        u0, u1 = traj.contact_inputs[i], traj.contact_inputs[i + 1]
+
+        def rhs(t: float, x: np.ndarray, t0: float = t0, t1: float = t1, u0=u0, u1=u1) -> np.ndarray:
+            u = u0 + (u1 - u0) * (t - t0) / (t1 - t0)
+            return np.array(dk_rates(x[2], x[3], u[0], u[1], model.beta, model.alpha))
+
+        end = solve_ivp(rhs, (t0, t1), traj.slider_states[i], rtol=1e-11, atol=1e-13).y[:, -1]
+        assert np.hypot(*(end[:2] - traj.slider_states[i + 1, :2])) <= 1e-4 * size, i
+        assert abs(end[2] - traj.theta_s[i + 1]) <= 1e-3, i
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", FIELDS)
+def test_the_default_plans_wherever_ipopt_does_and_no_slower(name: str) -> None:
+    scenario = _field(name)
+    ipopt = fp.plan(scenario, fp.PlannerOptions(method="ipopt", time_limit=TIME_LIMIT))
+    default = fp.plan(scenario, fp.PlannerOptions(time_limit=TIME_LIMIT))
+    if not ipopt.success:
+        return
+    assert default.success, default.message
+    assert default.T <= 1.01 * ipopt.T, (default.T, ipopt.T, default.stats.get("method"))
+    _check_clear(default)
+    _check_rows_replay(default)
+
+
+def test_the_pocket_of_the_example_plans_and_verifies() -> None:
+    """Start (-3, 0), goal (2, 0) headed out of a pocket open towards the start; a 0.6 m box."""
+    scenario = fp.load_scenario("examples/scenarios/pocket.yaml")
+    plan = fp.plan(scenario, fp.PlannerOptions(time_limit=TIME_LIMIT))
+    assert plan.success, plan.message
+    assert plan.verification is not None and plan.verification.ok
+    _check_clear(plan)
+    _check_rows_replay(plan)

@@ -99,6 +99,30 @@ def test_beta_estimator_validation_and_prior() -> None:
     assert est.beta < 0.4  # turning faster than beta = 0.4 would
 
 
+def test_beta_estimate_follows_a_response_that_changes_with_the_offset() -> None:
+    """A slider whose beta grows with |c| (as Coulomb point supports make it), pushed at
+    offsets sweeping the face: the estimate per offset finds it within 3% from a fifth of
+    the face out, and within 10% near the foot, where a push turns the slider little and
+    the prior weighs more; one constant, fitted to the same pushes, is 25% off there."""
+
+    def true_beta(c: np.ndarray) -> np.ndarray:
+        return 0.3 + 0.15 * np.abs(c) / 0.5
+
+    ests = {bands: BetaEstimator(0.38, 0.5, 1.0, bands=bands) for bands in (1, 3)}
+    pose = np.zeros(3)
+    for k in range(3000):
+        c = 0.45 * math.sin(0.01 * k)
+        for est in ests.values():
+            est.update(0.02 * k, pose, c, True)
+        ds = 0.005
+        pose = pose + np.array([0.0, ds, c / true_beta(np.array(c)) ** 2 * ds])
+    probe = np.array([0.2, 0.3, 0.4])
+    np.testing.assert_allclose(ests[3].beta_at(probe), true_beta(probe), rtol=0.03)
+    foot = np.array([0.1])
+    np.testing.assert_allclose(ests[3].beta_at(foot), true_beta(foot), rtol=0.1)
+    assert float(ests[1].beta_at(foot)[0] / true_beta(foot)[0]) > 1.25
+
+
 def _pusher_clearance(model: SliderPusher, slider_pose, points, obstacles) -> float:
     """Least distance of the pusher's centre to the slider and the obstacles, less its radius."""
     shapes = [slider_polygon(model, slider_pose), *[shapely.Polygon(p) for p in obstacles]]

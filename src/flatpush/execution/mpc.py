@@ -23,7 +23,8 @@ At every solve the controller
 The flat output enters through the reference: by Theorem 2 the states along the path do
 not depend on the timing, so the horizon's reference is the plan's states at the
 progress-shifted times. :class:`MPCController` also hands its measurements to a
-:class:`~flatpush.execution.adaptation.BetaEstimator` and linearises with the estimate.
+:class:`~flatpush.execution.adaptation.BetaEstimator` and linearises each step of the horizon with
+the estimate at its planned contact offset.
 
 When the pusher has left the face (detached and off the face line for two control
 periods), the controller replans from the resting slider to the goal with the estimated
@@ -35,6 +36,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from functools import cache
 from typing import Any, ClassVar
@@ -160,14 +162,14 @@ def _linearisation(alpha: float) -> Any:
     return casadi.Function("dk_lin", [x, u, beta], [casadi.jacobian(f, x), casadi.jacobian(f, u)])
 
 
-def _pusher_driven_rates(x: NDArray[np.float64], u: NDArray[np.float64], beta: float, alpha: float) -> Any:
+def _pusher_driven_rates(x: NDArray[np.float64], u: NDArray[np.float64], beta: Any, alpha: float) -> Any:
     """Eq. (dk) driven by the pusher, ``(x_s, y_s, theta_s, c, theta_p)`` rates, shape (n, 5)."""
     phi = x[:, 4] - x[:, 2]
     rates = dk_rates(x[:, 2], x[:, 3], -u[:, 0] * np.sin(phi), u[:, 0] * np.cos(phi), beta, alpha)
     return np.column_stack([*rates, u[:, 1]])
 
 
-def _step(x: NDArray[np.float64], u: NDArray[np.float64], beta: float, alpha: float, h: float) -> Any:
+def _step(x: NDArray[np.float64], u: NDArray[np.float64], beta: Any, alpha: float, h: float) -> Any:
     """States after ``h`` [s] of constant inputs from each row of ``x`` (RK4, 4 substeps)."""
     dt = h / 4.0
     for _ in range(4):
@@ -368,7 +370,12 @@ class MPCController(Controller):
         return False
 
     # -- the horizon -----------------------------------------------------------------------
-    def _horizon(self, t0: float, beta: float) -> _Horizon:
+    def _horizon(
+        self, t0: float, beta: float | Callable[[NDArray[np.float64]], NDArray[np.float64]]
+    ) -> _Horizon:
+        """The plan over the horizon from planned time ``t0``, linearised with ``beta``: a
+        number, or a function of the contact offset (the estimate), evaluated at each
+        step's planned offset."""
         ref, n, h = self.reference, self.settings.steps, self.h
         times = t0 + h * np.arange(n + 1)
         states = ref.states_at_time(np.minimum(times, ref.T))
@@ -380,8 +387,9 @@ class MPCController(Controller):
         inputs[sub >= ref.T] = 0.0
         u_ref = np.einsum("j,kjc->kc", w, inputs)
         mid = ref.states_at_time(np.minimum(times[:-1] + 0.5 * h, ref.T))[:, [0, 1, 2, 3, 6]]
+        betas = beta(mid[:, 3]) if callable(beta) else np.full(n, beta)
         jac = _linearisation(ref.model.alpha).map(n)
-        a_c, b_c = jac(mid.T, u_ref.T, np.full((1, n), beta))
+        a_c, b_c = jac(mid.T, u_ref.T, betas[None, :])
         a_c = np.asarray(a_c).reshape(5, n, 5).transpose(1, 0, 2)
         b_c = np.asarray(b_c).reshape(5, n, 2).transpose(1, 0, 2)
         big = np.zeros((n, 7, 7))
@@ -393,7 +401,7 @@ class MPCController(Controller):
         clearance = np.interp(tau, ref.tau, ref.clearance)
         # where the estimate differs from the plan's beta, the plan is no trajectory of the
         # model any more: the prediction carries the difference
-        drift = _step(x_ref[:-1], u_ref, beta, ref.model.alpha, h) - x_ref[1:]
+        drift = _step(x_ref[:-1], u_ref, betas, ref.model.alpha, h) - x_ref[1:]
         return _Horizon(times, x_ref, u_ref, phi[:, :5, :5], phi[:, :5, 5:], drift, normals, clearance)
 
     # -- the QP ----------------------------------------------------------------------------
@@ -520,13 +528,13 @@ class MPCController(Controller):
         if self.plan_k % self.settings.solve_every == 0 or self.plan_u.size == 0:
             t_wall = time.perf_counter()
             t0 = self._locate(pose)
-            beta = self.estimator.beta if self.adapt else self.reference.model.beta
+            beta = self.estimator.beta_at if self.adapt else self.reference.model.beta
             hz = self._horizon(t0, beta)
             x0 = np.array([pose[0], pose[1], pose[2], c, pusher[2]])
             self.plan_u = self._solve(x0, hz)
             self.plan_k = 0
             self.solve_times.append(time.perf_counter() - t_wall)
-            self.beta_history.append(beta)
+            self.beta_history.append(self.estimator.beta if self.adapt else self.reference.model.beta)
         else:
             self._locate(pose)
         node = min(int(self.plan_k * self.dt / self.h + 1e-9), self.plan_u.shape[0] - 1)
@@ -586,7 +594,9 @@ class MPCController(Controller):
         start = Pose(float(pose[0]), float(pose[1]), float(pose[2]))
         try:
             fresh = replan(
-                replace(plan, scenario=scenario), start, PlannerOptions(time_limit=self.replan_time)
+                replace(plan, scenario=scenario),
+                start,
+                PlannerOptions(time_limit=self.replan_time, face_switching=False),
             )
         except InvalidInputError:  # e.g. the slider already at the goal
             return None

@@ -19,8 +19,8 @@ Sections, each measured in this one run on this machine (named in the output):
    past a block: the plan's status, segments and verification, with a 30 s budget.
 4. With ``--mujoco``: each face-switching example as ``flatpush execute --sim mujoco``
    runs it (planned with the execution margins and MuJoCo's quasi-static speed cap, run
-   segment by segment under the default controller): the final errors against the
-   targets of 5% of the slider's size and 0.05 rad.
+   segment by segment under the default controller, by :func:`flatpush.execution.execute`):
+   the final errors against the targets of 5% of the slider's size and 0.05 rad.
 
 Writes ``bench/results/faces_bench.md`` (revision, machine and date in its first line) and
 prints the same tables.
@@ -146,8 +146,13 @@ def _random_scenario(rng: np.random.Generator) -> fp.Scenario:
     )
 
 
-def random_polygons(count: int, seed: int = 0) -> list[str]:
+def random_polygon_scenarios(count: int, seed: int = 0) -> list[fp.Scenario]:
+    """The first ``count`` random polygon scenarios of ``seed``, as :func:`random_polygons` draws them."""
     rng = np.random.default_rng(seed)
+    return [_random_scenario(rng) for _ in range(count)]
+
+
+def random_polygons(count: int, seed: int = 0) -> list[str]:
     lines = [
         f"## {count} random polygons (seed {seed})",
         "",
@@ -155,8 +160,7 @@ def random_polygons(count: int, seed: int = 0) -> list[str]:
         "|---:|---:|---|---|---|---:|---|---:|",
     ]
     ok = 0
-    for i in range(count):
-        scenario = _random_scenario(rng)
+    for i, scenario in enumerate(random_polygon_scenarios(count, seed)):
         goal = (
             "heading"
             if scenario.goal.x == scenario.start.x
@@ -176,9 +180,9 @@ def random_polygons(count: int, seed: int = 0) -> list[str]:
 
 
 def mujoco() -> list[str]:
+    from flatpush.execution import execute
     from flatpush.execution.mujoco_sim import MujocoSimulator
-    from flatpush.execution.segments import execute_segments
-    from flatpush.execution.setup import execution_scenario, quasi_static_speed
+    from flatpush.execution.setup import execution_scenario, quasi_static_speed, quasi_static_time_scale
 
     lines = [
         "## MuJoCo, closed loop (default controller, segment by segment)",
@@ -195,19 +199,16 @@ def mujoco() -> list[str]:
             lines.append(f"| {name} | {plan.status} | | | | | | | no |")
             continue
         sim = MujocoSimulator(plan.scenario)
-        if plan.segments:
-            run = execute_segments(plan, sim)
-            pos, head = run.errors(scenario.goal.x, scenario.goal.y, scenario.goal.heading)
-            duration = float(run.t[-1])
-        else:  # one push on face 0: the execution every single-face plan gets
-            from flatpush.execution import ExecutionSettings, execute_reference
-            from flatpush.execution.reference import Reference
-
-            session = execute_reference(
-                Reference.from_plan(plan), plan.scenario, ExecutionSettings(simulator="mujoco")
-            )
-            m = session.main.metrics
-            pos, head, duration = m.final_position_error, m.final_heading_error, m.duration
+        run = execute(plan, simulator=sim, time_scale=quasi_static_time_scale(plan))
+        m = run.metrics
+        end = run.slider[-1]
+        pos = math.hypot(end[0] - scenario.goal.x, end[1] - scenario.goal.y)
+        head = (
+            0.0
+            if scenario.goal.heading is None
+            else abs(math.remainder(end[2] - scenario.goal.heading, 2 * math.pi))
+        )
+        duration = m.duration
         size = scenario.slider.shape.size
         ok = pos <= 0.05 * size and head <= 0.05
         lines.append(

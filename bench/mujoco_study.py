@@ -369,26 +369,48 @@ def convergence_study(speeds: list[float], quick: bool) -> list[dict[str, Any]]:
 # --------------------------------------------------------------------------------------
 
 
-def _scenario_files(names: list[str] | None) -> list[Path]:
-    """The example scenarios and the test scenarios, ``names`` only where given."""
+#: Random polygon scenarios of ``bench.faces_bench`` (its seed 0) that the study runs too.
+RANDOM_POLYGONS = 8
+
+
+def _scenario_sources(names: list[str] | None) -> list[tuple[str, str]]:
+    """``(folder, source)`` of the example and test scenarios (files) and of the random
+    polygons (``random-polygon-i``), ``names`` only where given."""
     root = Path(__file__).resolve().parent.parent
     files = sorted((root / "examples" / "scenarios").glob("*.yaml")) + sorted(
         (root / "tests" / "scenarios").glob("*.yaml")
     )
-    return [f for f in files if not names or f.stem in names]
+    out = [(f.parent.parent.name + "/" + f.parent.name, str(f)) for f in files]
+    out += [("bench/faces_bench", f"random-polygon-{i}") for i in range(RANDOM_POLYGONS)]
+    return [(folder, src) for folder, src in out if not names or _stem(src) in names]
 
 
-def _default_run(job: tuple[str, str, bool]) -> dict[str, Any]:
+def _stem(source: str) -> str:
+    return Path(source).stem if source.endswith(".yaml") else source
+
+
+def _load(source: str) -> Any:
+    from flatpush import load_scenario
+
+    if source.endswith(".yaml"):
+        return load_scenario(source)
+    from bench.faces_bench import random_polygon_scenarios
+
+    i = int(source.rsplit("-", 1)[1])
+    return random_polygon_scenarios(i + 1)[i]
+
+
+def _default_run(job: tuple[str, str, str, bool]) -> dict[str, Any]:
     """One scenario and controller, planned and run as ``flatpush execute --sim mujoco`` does."""
-    from flatpush import load_scenario, plan
-    from flatpush.execution import Reference, execute, judge
-    from flatpush.execution.setup import execution_scenario, quasi_static_speed
+    from flatpush import plan
+    from flatpush.execution import execute, judge
+    from flatpush.execution.setup import execution_scenario, quasi_static_speed, quasi_static_time_scale
 
-    file, ctrl, want_gif = Path(job[0]), job[1], job[2]
-    folder = file.parent.parent.name + "/" + file.parent.name
-    row: dict[str, Any] = {"scenario": file.stem, "folder": folder, "controller": ctrl}
+    folder, source, ctrl, want_gif = job
+    name = _stem(source)
+    row: dict[str, Any] = {"scenario": name, "folder": folder, "controller": ctrl}
     try:
-        scenario = load_scenario(file)
+        scenario = _load(source)
     except Exception as exc:  # the invalid example
         return {**row, "status": f"not a valid scenario ({str(exc).split(': ', 1)[-1]})"}
     cap = quasi_static_speed(min(scenario.slider.width, scenario.slider.length))
@@ -396,10 +418,9 @@ def _default_run(job: tuple[str, str, bool]) -> dict[str, Any]:
     p = plan(planned)
     if not p.success:
         return {**row, "status": f"no plan: {p.status}"}
-    ref = Reference.from_plan(p)
     sim = MujocoSimulator(scenario)
     t0 = time.perf_counter()
-    run = execute(ref, ctrl, sim)
+    run = execute(p, ctrl, sim, time_scale=quasi_static_time_scale(p))
     wall = time.perf_counter() - t0
     verdict = judge(run, scenario.goal, scenario.slider.width, scenario.slider.length)
     m = run.metrics
@@ -408,11 +429,13 @@ def _default_run(job: tuple[str, str, bool]) -> dict[str, Any]:
         verdict=verdict.status,
         reason=verdict.reason,
         speed_cap=min(cap, scenario.pusher.max_speed),
-        T=ref.T,
+        T=p.T,
+        segments=p.extent if p.segments else "push 0",
+        replans=sum(s["kind"] == "replan" for s in run.segments),
         length=p.path_length,
         duration=m.duration,
-        final_position_error=m.final_position_error,
-        final_heading_error=m.final_heading_error,
+        final_position_error=verdict.position_error,
+        final_heading_error=verdict.heading_error or 0.0,
         goal_tolerance=verdict.position_tolerance,
         max_deviation=m.max_deviation,
         contact_losses=m.contact_losses,
@@ -424,13 +447,13 @@ def _default_run(job: tuple[str, str, bool]) -> dict[str, Any]:
         recoveries=len(run.report.get("recoveries", [])),
         wall=wall,
         path=run.slider[::10, :2].tolist(),
-        planned=ref.states[::10, :2].tolist(),
+        planned=run.planned.poses[::10, :2].tolist(),
         obstacles=[o.tolist() for o in scenario.obstacles],
     )
     if want_gif:
         from flatpush.execution.mujoco_render import render_gif
 
-        speedup = max(1.0, ref.T / 20.0)  # about 20 s of video
+        speedup = max(1.0, p.T / 20.0)  # about 20 s of video
         gif = RESULTS / "mujoco_run.gif"
         rendered = render_gif(sim, gif, fps=5.0, speedup=speedup, size=(480, 360))
         row["gif"] = {
@@ -438,11 +461,11 @@ def _default_run(job: tuple[str, str, bool]) -> dict[str, Any]:
             "backend": rendered.backend,
             "frames": rendered.frames,
             "message": rendered.message,
-            "scenario": file.stem,
+            "scenario": name,
         }
     print(
-        f"{file.stem:24s} {ctrl:9s} {verdict.status:12s} T {ref.T:7.1f} s run {m.duration:7.1f} s "
-        f"final {m.final_position_error:.4f} m obstacle contacts {row['obstacle_contacts']} wall {wall:.0f} s",
+        f"{name:24s} {ctrl:9s} {verdict.status:12s} T {p.T:7.1f} s run {m.duration:7.1f} s "
+        f"final {verdict.position_error:.4f} m obstacle contacts {row['obstacle_contacts']} wall {wall:.0f} s",
         flush=True,
     )
     return row
@@ -459,9 +482,9 @@ def scenario_study(
 
     # the default controller on every scenario, the others on the examples
     tasks = [
-        (str(f), c, gif and c == "mpc" and f.stem == GIF_SCENARIO)
-        for f in _scenario_files(names)
-        for c in (controllers if f.parent.parent.name == "examples" else ["mpc"])
+        (folder, src, c, gif and c == "mpc" and _stem(src) == GIF_SCENARIO)
+        for folder, src in _scenario_sources(names)
+        for c in (controllers if folder.startswith("examples") else ["mpc"])
     ]
     if jobs > 1:
         with mp.get_context("fork").Pool(jobs) as pool:

@@ -103,3 +103,34 @@ def planner_clock(monkeypatch: pytest.MonkeyPatch) -> StandInClock:
     stand_in = StandInClock()
     monkeypatch.setattr(clock, "now", stand_in)
     return stand_in
+
+
+def _rows_replayed(
+    model: fp.SliderPusher, traj: fp.Trajectory, rows: NDArray[np.int64]
+) -> tuple[float, float]:
+    """The largest position and heading miss of the given rows of a table, each integrated
+    by scipy under eq. (dk) to the next row's time, the inputs linear in between."""
+    from scipy.integrate import solve_ivp
+
+    from flatpush.model import dk_rates
+
+    worst_xy = worst_theta = 0.0
+    for i in rows:
+        t0, t1 = float(traj.t[i]), float(traj.t[i + 1])
+        u0, u1 = traj.contact_inputs[i], traj.contact_inputs[i + 1]
+
+        def rhs(t: float, x: NDArray[np.float64]) -> NDArray[np.float64]:
+            u = u0 + (u1 - u0) * (t - t0) / (t1 - t0)  # noqa: B023 (called within this round)
+            return np.array(dk_rates(x[2], x[3], u[0], u[1], model.beta, model.alpha))
+
+        end = solve_ivp(rhs, (t0, t1), traj.slider_states[i], rtol=1e-11, atol=1e-13).y[:, -1]
+        worst_xy = max(worst_xy, float(np.hypot(*(end[:2] - traj.slider_states[i + 1, :2]))))
+        worst_theta = max(worst_theta, abs(float(end[2] - traj.theta_s[i + 1])))
+    return worst_xy, worst_theta
+
+
+@pytest.fixture
+def rows_replayed() -> Callable[[fp.SliderPusher, fp.Trajectory, NDArray[np.int64]], tuple[float, float]]:
+    """Replays rows of a table under eq. (dk) with scipy, apart from :mod:`flatpush.replay`:
+    ``rows_replayed(model, trajectory, rows) -> (position miss [m], heading miss [rad])``."""
+    return _rows_replayed

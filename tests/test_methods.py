@@ -11,13 +11,14 @@ integrated by scipy to the next), apart from the planner's own verification.
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import Any
+
 import numpy as np
 import pytest
 import shapely
-from scipy.integrate import solve_ivp
 
 import flatpush as fp
-from flatpush.model import dk_rates
 from flatpush.planning.fields import pocket_field, random_field
 
 FIELDS = [f"random-{1 + seed % 6}-{seed}" for seed in range(80)] + [f"pocket-{seed}" for seed in range(20)]
@@ -54,29 +55,19 @@ def _check_clear(plan: fp.Plan) -> None:
         assert pusher >= scenario.clearance - slack
 
 
-def _check_rows_replay(plan: fp.Plan) -> None:
+def _check_rows_replay(plan: fp.Plan, rows_replayed: Any) -> None:
     """Every fifth row, integrated under eq. (dk) to the next with the inputs linear in
     between, lands on it within the replay's tolerances (1e-4 of the size, 1e-3 rad)."""
     assert plan.trajectory is not None
     model, traj = plan.scenario.model(), plan.trajectory
-    size = max(model.width, model.length)
     rows = np.unique(np.r_[0 : traj.t.size - 1 : 5, traj.t.size - 2])
-    for i in rows:
-        t0, t1 = traj.t[i], traj.t[i + 1]
-        u0, u1 = traj.contact_inputs[i], traj.contact_inputs[i + 1]
-
-        def rhs(t: float, x: np.ndarray, t0: float = t0, t1: float = t1, u0=u0, u1=u1) -> np.ndarray:
-            u = u0 + (u1 - u0) * (t - t0) / (t1 - t0)
-            return np.array(dk_rates(x[2], x[3], u[0], u[1], model.beta, model.alpha))
-
-        end = solve_ivp(rhs, (t0, t1), traj.slider_states[i], rtol=1e-11, atol=1e-13).y[:, -1]
-        assert np.hypot(*(end[:2] - traj.slider_states[i + 1, :2])) <= 1e-4 * size, i
-        assert abs(end[2] - traj.theta_s[i + 1]) <= 1e-3, i
+    xy, theta = rows_replayed(model, traj, rows)
+    assert xy <= 1e-4 * max(model.width, model.length) and theta <= 1e-3
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", FIELDS)
-def test_the_default_plans_wherever_ipopt_does_and_no_slower(name: str) -> None:
+def test_the_default_plans_wherever_ipopt_does_and_no_slower(name: str, rows_replayed: Any) -> None:
     scenario = _field(name)
     ipopt = fp.plan(scenario, fp.PlannerOptions(method="ipopt", time_limit=TIME_LIMIT))
     default = fp.plan(scenario, fp.PlannerOptions(time_limit=TIME_LIMIT))
@@ -85,14 +76,16 @@ def test_the_default_plans_wherever_ipopt_does_and_no_slower(name: str) -> None:
     assert default.success, default.message
     assert default.T <= 1.01 * ipopt.T, (default.T, ipopt.T, default.stats.get("method"))
     _check_clear(default)
-    _check_rows_replay(default)
+    _check_rows_replay(default, rows_replayed)
 
 
-def test_the_pocket_of_the_example_plans_and_verifies() -> None:
+def test_the_pocket_of_the_example_plans_and_verifies(rows_replayed: Any) -> None:
     """Start (-3, 0), goal (2, 0) headed out of a pocket open towards the start; a 0.6 m box."""
-    scenario = fp.load_scenario("examples/scenarios/pocket.yaml")
+    scenario = fp.load_scenario(
+        Path(__file__).resolve().parents[1] / "examples" / "scenarios" / "pocket.yaml"
+    )
     plan = fp.plan(scenario, fp.PlannerOptions(time_limit=TIME_LIMIT))
     assert plan.success, plan.message
     assert plan.verification is not None and plan.verification.ok
     _check_clear(plan)
-    _check_rows_replay(plan)
+    _check_rows_replay(plan, rows_replayed)

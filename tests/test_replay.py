@@ -12,15 +12,14 @@ import contextlib
 import io
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
 import flatpush as fp
 from flatpush.cli import main
 from flatpush.errors import InvalidInputError
-from flatpush.model import dk_rates
 from flatpush.planning.fields import random_field
 from flatpush.replay import HEADING_TOLERANCE, MIN_ROWS, POSITION_TOLERANCE, replay_error
 from flatpush.trajectory import Sampling
@@ -34,38 +33,20 @@ def field_plan() -> fp.Plan:
     return fp.plan(random_field(6, seed=3))
 
 
-def _scipy_replay(model: fp.SliderPusher, traj: fp.Trajectory, rows: np.ndarray) -> tuple[float, float]:
-    """The largest position and heading miss of the given rows, each integrated by scipy
-    to the next row's time under inputs linear in between."""
-    worst_xy = worst_theta = 0.0
-    for i in rows:
-        t0, t1 = traj.t[i], traj.t[i + 1]
-        u0, u1 = traj.contact_inputs[i], traj.contact_inputs[i + 1]
-
-        def rhs(t: float, x: np.ndarray, t0: float = t0, t1: float = t1, u0=u0, u1=u1) -> np.ndarray:
-            u = u0 + (u1 - u0) * (t - t0) / (t1 - t0)
-            return np.array(dk_rates(x[2], x[3], u[0], u[1], model.beta, model.alpha))
-
-        end = solve_ivp(rhs, (t0, t1), traj.slider_states[i], rtol=1e-11, atol=1e-13).y[:, -1]
-        worst_xy = max(worst_xy, float(np.hypot(*(end[:2] - traj.slider_states[i + 1, :2]))))
-        worst_theta = max(worst_theta, abs(float(end[2] - traj.theta_s[i + 1])))
-    return worst_xy, worst_theta
-
-
-def test_the_replay_error_is_scipys(field_plan: fp.Plan) -> None:
+def test_the_replay_error_is_scipys(field_plan: fp.Plan, rows_replayed: Any) -> None:
     """On 401 coarse rows (misses far above round-off), the vectorised replay agrees with
     scipy's integration of every row to 1%."""
     model = field_plan.scenario.model()
     assert field_plan.path is not None and field_plan.time_law is not None
     traj = fp.trajectory_from_path(model, field_plan.path, field_plan.time_law, n=401)
     ours = replay_error(model, traj.t, traj.states, traj.inputs)
-    xy, theta = _scipy_replay(model, traj, np.arange(traj.t.size - 1))
+    xy, theta = rows_replayed(model, traj, np.arange(traj.t.size - 1))
     assert ours.position == pytest.approx(xy, rel=1e-2)
     assert ours.heading == pytest.approx(theta, rel=1e-2)
     assert not ours.ok and ours.ratio > 1.0
 
 
-def test_the_default_rows_replay_within_the_tolerances(field_plan: fp.Plan) -> None:
+def test_the_default_rows_replay_within_the_tolerances(field_plan: fp.Plan, rows_replayed: Any) -> None:
     traj = field_plan.trajectory
     assert traj is not None and field_plan.verification is not None
     (entry,) = field_plan.verification.replay
@@ -75,12 +56,12 @@ def test_the_default_rows_replay_within_the_tolerances(field_plan: fp.Plan) -> N
     assert np.sum(~np.isclose(steps, np.median(steps), rtol=1e-6)) <= 4
     model = field_plan.scenario.model()
     every = np.unique(np.r_[0 : traj.t.size - 1 : 7, 0, 1, traj.t.size - 3, traj.t.size - 2])
-    xy, theta = _scipy_replay(model, traj, every)
+    xy, theta = rows_replayed(model, traj, every)
     assert xy <= POSITION_TOLERANCE * max(model.width, model.length) and theta <= HEADING_TOLERANCE
 
 
 @pytest.mark.parametrize("name", ["accel-limits", "pentagon-half-turn"])
-def test_every_push_of_a_plan_replays_within_the_tolerances(name: str) -> None:
+def test_every_push_of_a_plan_replays_within_the_tolerances(name: str, rows_replayed: Any) -> None:
     plan = fp.plan(fp.load_scenario(EXAMPLES / f"{name}.yaml"))
     assert plan.success and plan.verification is not None and plan.trajectory is not None
     pushes = [s for s in plan.all_segments if s.kind == "push"]
@@ -95,7 +76,7 @@ def test_every_push_of_a_plan_replays_within_the_tolerances(name: str) -> None:
         states[:, 2] += shape.face(seg.face).psi
         part = fp.Trajectory(traj.t[rows], states, traj.inputs[rows])
         model = push.scenario.model()
-        xy, theta = _scipy_replay(model, part, np.arange(0, rows.size - 1, 5))
+        xy, theta = rows_replayed(model, part, np.arange(0, rows.size - 1, 5))
         assert xy <= POSITION_TOLERANCE * max(model.width, model.length) and theta <= HEADING_TOLERANCE
 
 

@@ -408,21 +408,17 @@ def _plan_for_execution(args: argparse.Namespace) -> Plan:
 def _quasi_static_time_scale(plan: Plan, time_scale: float) -> float:
     """``time_scale``, lowered (and said so) where the pusher would push faster than
     MuJoCo's quasi-static speed for the slider."""
-    from .execution.setup import quasi_static_speed
+    from .execution.setup import quasi_static_speed, quasi_static_time_scale
 
-    body = plan.scenario.body_model()
-    limit = quasi_static_speed(min(body.width, body.length))
-    assert plan.trajectory is not None
-    pushing = plan.trajectory.faces >= 0
-    fastest = time_scale * float(np.max(np.abs(plan.trajectory.v_p[pushing]), initial=0.0))
-    if fastest <= limit * (1.0 + 1e-9):
-        return time_scale
-    slower = time_scale * limit / fastest
-    print(
-        f"--sim mujoco: the plan runs at time scale {slower:.3g}, so that the pusher stays "
-        f"below {limit:.3g} m/s, where MuJoCo's push of this slider is quasi-static",
-        flush=True,
-    )
+    slower = quasi_static_time_scale(plan, time_scale)
+    if slower < time_scale:
+        body = plan.scenario.body_model()
+        print(
+            f"--sim mujoco: the plan runs at time scale {slower:.3g}, so that the pusher stays below "
+            f"{quasi_static_speed(min(body.width, body.length)):.3g} m/s, where MuJoCo's push of this "
+            "slider is quasi-static",
+            flush=True,
+        )
     return slower
 
 

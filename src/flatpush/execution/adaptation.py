@@ -150,6 +150,7 @@ class BetaEstimator:
         self._travel = fade * self._travel + ds
         n = self._nodes.size
         prior_k = 1.0 / self._prior**2
-        self._weights = np.linalg.solve(self._normal + self._w0 * np.eye(n), self._rhs + self._w0 * prior_k)
+        normal, rhs = self._normal + self._w0 * np.eye(n), self._rhs + self._w0 * prior_k
+        self._weights = np.asarray(np.linalg.solve(normal, rhs), dtype=np.float64)
         self.beta = float(self.beta_at(math.sqrt(self._c2_travel / self._travel)))
         return self.beta

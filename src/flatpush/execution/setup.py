@@ -15,10 +15,22 @@ for MuJoCo is capped there.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
+
+import numpy as np
 
 from ..planning.scenario import Margins, PusherSpec, Scenario
 
-__all__ = ["DEFAULT_MARGINS", "QUASI_STATIC_SPEED", "execution_scenario", "quasi_static_speed"]
+if TYPE_CHECKING:
+    from ..planning.result import Plan
+
+__all__ = [
+    "DEFAULT_MARGINS",
+    "QUASI_STATIC_SPEED",
+    "execution_scenario",
+    "quasi_static_speed",
+    "quasi_static_time_scale",
+]
 
 #: The margins of a plan made for execution where the scenario gives none.
 DEFAULT_MARGINS = Margins(contact=0.45, limits=0.2)
@@ -73,3 +85,15 @@ def execution_scenario(
             PusherSpec(p.radius, max_speed, p.max_turn_rate, p.max_accel, p.max_angular_accel)
         )
     return out
+
+
+def quasi_static_time_scale(plan: Plan, time_scale: float = 1.0) -> float:
+    """``time_scale``, lowered where the pusher would push faster than MuJoCo's
+    quasi-static speed for the slider (:func:`quasi_static_speed` of its smaller side),
+    so that no push of the plan exceeds it; transits push nothing and do not count."""
+    body = plan.scenario.body_model()
+    limit = quasi_static_speed(min(body.width, body.length))
+    assert plan.trajectory is not None
+    pushing = plan.trajectory.faces >= 0
+    fastest = time_scale * float(np.max(np.abs(plan.trajectory.v_p[pushing]), initial=0.0))
+    return time_scale if fastest <= limit * (1.0 + 1e-9) else time_scale * limit / fastest

@@ -36,6 +36,7 @@ Progress, recovery and the beta estimate are those of
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cache
 from typing import Any, ClassVar
@@ -167,7 +168,11 @@ class FlatMPCController(MPCController):
             tau[k + 1] = min(tau[k] + h * rate[k], hi)
         return tau, rate
 
-    def _horizon(self, t0: float, beta: float) -> _SplineHorizon:  # type: ignore[override]
+    def _horizon(  # type: ignore[override]
+        self, t0: float, beta: float | Callable[[NDArray[np.float64]], NDArray[np.float64]]
+    ) -> _SplineHorizon:
+        """The spline horizon from planned time ``t0``, mapped with ``beta``: a number, or
+        a function of the contact offset (the estimate) at each node's planned offset."""
         ref, n, m = self.reference, self.settings.steps, self.control_points
         tau, rate = self._node_path(t0)
         # the spline spans the nodes, and at least half a slider length of travel (past the
@@ -178,7 +183,8 @@ class FlatMPCController(MPCController):
         basis = _basis(np.asarray(knots), tau, m)
         derivs = ref.path.derivatives(tau)  # (5, N + 1, 2)
         d = derivs[1:].transpose(0, 2, 1).reshape(8, n + 1)
-        flat, gain = _flat_map(ref.model.alpha).map(n + 1)(d, np.full((1, n + 1), beta))
+        betas = beta(ref.states_at(tau)[:, 3]) if callable(beta) else np.full(n + 1, beta)
+        flat, gain = _flat_map(ref.model.alpha).map(n + 1)(d, betas[None, :])
         flat = np.asarray(flat).T  # (N + 1, 5)
         gain = np.asarray(gain).reshape(5, n + 1, 8).transpose(1, 0, 2)
         # d (8 entries: orders 1..4, x and y) per unknown (control point i, axis a) -> 2i + a

@@ -241,7 +241,8 @@ class MPCController(Controller):
         (:func:`flatpush.planning.replan.replan`, warm-started from the plan); without
         it (or where it fails) the old plan is taken up where the slider left it.
     replan_time : float
-        Wall-clock budget of a replan [s].
+        Wall-clock budget of a replan [s], a safety net far above what a replan takes:
+        where it stops one, the run depends on the machine.
 
     Attributes
     ----------
@@ -251,7 +252,7 @@ class MPCController(Controller):
         The beta used at every solve [m].
     recoveries : list of dict
         Every recovery: its time, reason, whether it replanned, the replan's wall time
-        (spent standing still) and the transit's length.
+        (reported, not simulated) and the transit's length.
 
     Examples
     --------
@@ -264,7 +265,7 @@ class MPCController(Controller):
     adapt: bool = True
     recover: bool = True
     replan: bool = True
-    replan_time: float = 5.0
+    replan_time: float = 60.0
 
     def start(self, reference: Reference, dt: float) -> None:
         super().start(reference, dt)
@@ -279,7 +280,6 @@ class MPCController(Controller):
         self.finish_reason = ""
         self._transit: TransitFollower | None = None
         self._pending: Reference | None = None  # the replanned reference, once in contact
-        self._hold = 0  # control periods of standing still (a replan's computing time)
         self._detached = 0  # control periods detached beyond the face
         self._given_up = False
         self._time_cap = self.settings.max_duration_factor * reference.T + 1.0
@@ -504,9 +504,6 @@ class MPCController(Controller):
         pose, pusher = measurement.slider_pose, measurement.pusher_pose
         q = body_coordinates(pose, pusher[:2])
         m = self.reference.model
-        if self._hold > 0:  # the pusher stands still while a replan computes
-            self._hold -= 1
-            return self._saturate([0.0, 0.0], allow_reverse=True)
         if self._transit is not None:
             if not (measurement.in_contact and self._transit.touching):
                 return self._saturate(self._transit.command(pusher, self.dt), allow_reverse=True)
@@ -546,8 +543,8 @@ class MPCController(Controller):
     def _recover(self, measurement: Measurement, reason: str) -> None:
         """Replan from the resting slider, then drive the pusher around it into contact.
 
-        The replan's computing time is spent standing still (``_hold``), so that the
-        simulated run pays for it as a robot would.
+        The replan's wall time is reported, not simulated: the slider rests meanwhile
+        (quasi-static), and a run's record does not depend on the machine's speed.
         """
         pose, pusher = measurement.slider_pose, measurement.pusher_pose
         t_wall = time.perf_counter()
@@ -568,7 +565,6 @@ class MPCController(Controller):
             }
         )
         self._detached = 0
-        self._hold = math.ceil(wall / self.dt)
         if transit is None:
             self.finish_reason = "no transit back to the face"
             self._transit = None
@@ -577,7 +573,7 @@ class MPCController(Controller):
         self._transit = TransitFollower(transit, self.limits)
         self._pending = fresh
         # the way back gets three times what it should take, turns on the spot included
-        self._time_cap = max(self._time_cap, measurement.t + wall + 3.0 * self._transit.duration() + 1.0)
+        self._time_cap = max(self._time_cap, measurement.t + 3.0 * self._transit.duration() + 1.0)
 
     def _replanned(self, pose: NDArray[np.float64]) -> Reference | None:
         """A plan from the slider's pose to the goal (with the estimated beta), or None."""

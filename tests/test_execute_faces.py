@@ -119,15 +119,18 @@ class _Quitter(MPCController):
         return super().finished(measurement)
 
 
-def test_a_push_that_falls_behind_gets_the_rest_planned_again(half_turn: fp.Plan) -> None:
-    run = execute(half_turn, _Quitter())
+def test_a_push_that_falls_behind_gets_the_rest_planned_again() -> None:
+    """The sideways push into the slot, given up halfway: the rest is planned again from
+    there (a transit back to the face, and the rest of the push), and the slot reached."""
+    into_slot = fp.plan(fp.load_scenario(EXAMPLES / "box-into-slot.yaml"))
+    run = execute(into_slot, _Quitter())
     kinds = [s["kind"] for s in run.segments]
-    assert kinds[:2] == ["push", "replan"] and run.segments[1]["status"] == "success"
-    assert _reached(run, half_turn.scenario)
-    # without the replan, the rest of the plan starts from the wrong pose and misses
-    stuck = execute(half_turn, _Quitter(), replan=False)
-    assert "replan" not in [s["kind"] for s in stuck.segments]
-    assert not _reached(stuck, half_turn.scenario)
+    assert kinds[:3] == ["transit", "push", "replan"] and run.segments[2]["status"] == "success"
+    assert _reached(run, into_slot.scenario)
+    # without the replan, the run ends where the push was given up
+    stuck = execute(into_slot, _Quitter(), replan=False)
+    assert [s["kind"] for s in stuck.segments] == ["transit", "push"]
+    assert not _reached(stuck, into_slot.scenario)
 
 
 def test_no_way_to_the_next_face_ends_the_run_as_transit_blocked(

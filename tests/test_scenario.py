@@ -34,6 +34,7 @@ VALID_EXAMPLES = [
     "box-turn-in-place.yaml",
     "goal-in-obstacle.yaml",
     "pentagon-half-turn.yaml",
+    "pocket.yaml",
     "slalom.yaml",
     "tabletop.yaml",
     "triangle-around-block.yaml",

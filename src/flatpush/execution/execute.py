@@ -58,7 +58,14 @@ if TYPE_CHECKING:
     from ..planning.result import Plan
     from ..planning.scenario import Scenario
 
-__all__ = ["EXECUTION_CSV_COLUMNS", "MAX_SEGMENT_REPLANS", "Execution", "execute", "write_execution"]
+__all__ = [
+    "EXECUTION_CSV_COLUMNS",
+    "MAX_SEGMENT_REPLANS",
+    "SHORTEST_CORRECTION",
+    "Execution",
+    "execute",
+    "write_execution",
+]
 
 #: Columns of ``execution.csv``: the face column is the face pushed, -1 in a transit.
 EXECUTION_CSV_COLUMNS = (
@@ -82,6 +89,10 @@ EXECUTION_CSV_COLUMNS = (
 
 #: Replans of the rest of a plan after pushes that fell behind, at most, in one run.
 MAX_SEGMENT_REPLANS = 3
+
+#: The shortest correction a replan of the rest makes, as a share of the slider's size:
+#: a push that ends closer than this to its end pose has not fallen behind in position.
+SHORTEST_CORRECTION = 0.01
 
 #: Sub-intervals of a control period over which a transit's rates are averaged.
 _AVERAGE_POINTS = 16
@@ -363,10 +374,16 @@ class _Run:
         return True
 
     def behind(self, step: _Step) -> bool:
-        """Whether the push ended off its planned end pose by more than the tolerance."""
+        """Whether the push ended off its planned end pose by more than the tolerance, and
+        by more than :data:`SHORTEST_CORRECTION` of the slider's size (a shorter push is no
+        correction a pusher makes), or off its heading."""
         goal = step.push.scenario.goal
         pose = self.loop.sim.slider_pose()
-        allowed = self.tolerance.position_for(self.scenario.slider.width, self.scenario.slider.length)
+        spec = self.scenario.slider
+        allowed = max(
+            self.tolerance.position_for(spec.width, spec.length),
+            SHORTEST_CORRECTION * max(spec.width, spec.length),
+        )
         off = math.hypot(pose[0] - goal.x, pose[1] - goal.y) > allowed
         if goal.heading is not None:
             off |= abs(float(wrap_angle(pose[2] + step.psi - goal.heading))) > self.tolerance.heading

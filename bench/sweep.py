@@ -7,7 +7,9 @@ goal headings on about 60% each, a rectangular workspace of 12-30 m sides, and u
 obstacles (convex heptagons' hulls and L-shapes, a third of them non-convex). Obstacles
 keep 1.3 times the slider's diagonal plus the pusher's diameter from each other and from
 the walls, and twice the diagonal plus 1 m from the start and goal, so a route exists.
-Prints every plan's status and a summary, and writes ``bench/results/sweep.md``.
+Prints every plan's status and a summary, and writes ``bench/results/sweep.md``, with how
+closely each plan's ``trajectory.csv`` replays its motion (the worst push of each plan's
+``verification.replay``; the worst over all plans is reported).
 
 With ``--refine`` each scenario is planned with ``refine=True`` instead, and every plan is
 also checked by :func:`bench.peers.check.check_plan` (shapely and the flat maps, apart from
@@ -168,6 +170,7 @@ def main() -> None:
     args = parser.parse_args()
     args.output.mkdir(parents=True, exist_ok=True)
     rows, refined = [], []
+    replays: dict[int, dict[str, Any] | None] = {}
     for seed in range(args.first, args.first + args.seeds):
         scenario, data = varied_scenario(seed)
         t0 = time.perf_counter()
@@ -183,6 +186,7 @@ def main() -> None:
             )
             continue
         rows.append((seed, result.status, wall, len(data["obstacles"]), result.message, result.T))
+        replays[seed] = _replay_of(result)
         print(
             f"{seed:4d} {result.status:20s} {wall:6.2f} s  {len(data['obstacles']):2d} obstacles  {result.message}"
         )
@@ -205,7 +209,10 @@ def main() -> None:
         "|---|---|---|---|---|",
     ]
     lines += [f"| {s} | {st} | {w:.2f} | {n} | {m} |" for s, st, w, n, m, _ in rows if st != "success"]
-    record = [{"seed": s, "status": st, "wall": w, "T": T} for s, st, w, _, _, T in rows]
+    lines += ["", *_replay_summary(replays)]
+    record = [
+        {"seed": s, "status": st, "wall": w, "T": T, "replay": replays[s]} for s, st, w, _, _, T in rows
+    ]
     if args.compare is not None:
         lines += [
             "",
@@ -213,6 +220,37 @@ def main() -> None:
         ]
     (args.output / "sweep.md").write_text("\n".join(lines) + "\n")
     (args.output / "sweep.json").write_text(json.dumps(record, indent=1) + "\n")
+
+
+def _replay_of(result: Plan) -> dict[str, Any] | None:
+    """How the rows of a plan's trajectory.csv replay it: its worst push's entry of
+    ``verification.replay``, with the miss over the tolerance (None without a plan)."""
+    report = result.verification
+    worst = None if report is None or not result.success else report.worst_replay
+    if worst is None:
+        return None
+    return {**worst.to_dict(), "ratio": worst.error.ratio}
+
+
+def _replay_summary(replays: dict[int, dict[str, Any] | None]) -> list[str]:
+    """The worst replay of the rows over every plan, against the tolerances."""
+    done = {seed: r for seed, r in replays.items() if r is not None}
+    if not done:
+        return []
+    seed = max(done, key=lambda k: done[k]["ratio"])
+    worst = done[seed]
+    position = max(r["position_error"] / r["position_tolerance"] for r in done.values())
+    heading = max(r["heading_error"] / r["heading_tolerance"] for r in done.values())
+    rows = np.array([r["rows"] for r in done.values()])
+    within = sum(r["ok"] for r in done.values())
+    return [
+        "**trajectory.csv replays its motion** (each row integrated under eq. (dk) to the next, the "
+        f"inputs linear between them): within the tolerances on {within}/{len(done)} plans. The worst "
+        f"position miss is {position:.3g} of its tolerance (1e-4 of the slider's size), the worst heading "
+        f"miss {heading:.3g} of its (1e-3 rad); the worst plan, seed {seed}, misses by "
+        f"{worst['position_error']:.3g} m and {worst['heading_error']:.3g} rad on {worst['rows']} rows. "
+        f"Rows per plan: median {np.median(rows):.0f}, max {rows.max()}.",
+    ]
 
 
 def _comparison(rows: list[dict[str, Any]], other: list[dict[str, Any]], source: Path) -> list[str]:

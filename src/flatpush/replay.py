@@ -15,13 +15,14 @@ tolerances always exist; :func:`rows_for` picks their number.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ._rk4 import rk4
 from .model import SliderPusher, dk_rates
 
 __all__ = [
@@ -166,7 +167,7 @@ def replay_error(
         v = u0 + du * s[:, None]
         return np.column_stack(dk_rates(x[:, 2], x[:, 3], v[:, 0], v[:, 1], beta, alpha))
 
-    x = _rk4(rates, x0, h)
+    x = rk4(rates, x0, h, _SUBSTEPS)
     miss_xy = np.hypot(x[:, 0] - target[:, 0], x[:, 1] - target[:, 1])
     miss_theta = np.abs(x[:, 2] - target[:, 2])
     tol_xy = POSITION_TOLERANCE * slider_size(model)
@@ -181,25 +182,6 @@ def replay_error(
         int(t.size),
         float(t[worst]) + t_offset,
     )
-
-
-def _rk4(
-    rates: Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]],
-    x0: NDArray[np.float64],
-    h: NDArray[np.float64],
-) -> NDArray[np.float64]:
-    """Classical Runge-Kutta over each row's interval at once, :data:`_SUBSTEPS` steps each."""
-    x = x0.copy()
-    step = 1.0 / _SUBSTEPS
-    dt = (h * step)[:, None]
-    for i in range(_SUBSTEPS):
-        s = np.full(h.shape, i * step)
-        k1 = rates(x, s)
-        k2 = rates(x + 0.5 * dt * k1, s + 0.5 * step)
-        k3 = rates(x + 0.5 * dt * k2, s + 0.5 * step)
-        k4 = rates(x + dt * k3, s + step)
-        x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return x
 
 
 def rows_for(error: ReplayError, rows: int) -> int:

@@ -47,6 +47,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import expm
 
+from .._rk4 import rk4
 from .._validate import check_fraction, check_int, check_nonnegative, check_positive
 from ..errors import InvalidInputError
 from ..model import dk_rates
@@ -171,14 +172,7 @@ def _pusher_driven_rates(x: NDArray[np.float64], u: NDArray[np.float64], beta: A
 
 def _step(x: NDArray[np.float64], u: NDArray[np.float64], beta: Any, alpha: float, h: float) -> Any:
     """States after ``h`` [s] of constant inputs from each row of ``x`` (RK4, 4 substeps)."""
-    dt = h / 4.0
-    for _ in range(4):
-        k1 = _pusher_driven_rates(x, u, beta, alpha)
-        k2 = _pusher_driven_rates(x + 0.5 * dt * k1, u, beta, alpha)
-        k3 = _pusher_driven_rates(x + 0.5 * dt * k2, u, beta, alpha)
-        k4 = _pusher_driven_rates(x + dt * k3, u, beta, alpha)
-        x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return x
+    return rk4(lambda y, _s: _pusher_driven_rates(y, u, beta, alpha), x, h, 4)
 
 
 def _changes(n: int) -> NDArray[np.float64]:

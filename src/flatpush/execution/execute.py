@@ -37,7 +37,7 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -205,13 +205,26 @@ class _Noise:
     rng_measurement: np.random.Generator
 
 
+class _Row(NamedTuple):
+    """One control instant of the record (the columns of :class:`Execution`)."""
+
+    t: float
+    measured: NDArray[np.float64]
+    slider: NDArray[np.float64]
+    pusher: NDArray[np.float64]
+    contact: float
+    command: NDArray[np.float64]
+    applied: NDArray[np.float64]
+    face: int
+
+
 class _Loop:
     """The measuring, commanding, stepping and recording of one run."""
 
     def __init__(self, simulator: PushSimulator, dt: float, noise: _Noise, t_stop: float) -> None:
         self.sim, self.dt, self.noise, self.t_stop = simulator, dt, noise, t_stop
         self.k = 0
-        self.rows: list[tuple[Any, ...]] = []
+        self.rows: list[_Row] = []
         self.last_measured: NDArray[np.float64] | None = None
 
     @property
@@ -263,7 +276,7 @@ class _Loop:
         c = np.nan
         if face >= 0 and self.sim.contact() is not None:  # along the pushed face, from the poses
             c = float(body_coordinates(pose + np.array([0.0, 0.0, psi]), pusher[:2])[0])
-        self.rows.append((self.t, measured.copy(), pose, pusher, c, cmd.copy(), applied, face))
+        self.rows.append(_Row(self.t, measured.copy(), pose, pusher, c, cmd.copy(), applied, face))
 
 
 def _transit_commands(motion: Any, t0: float, dt: float) -> NDArray[np.float64]:
@@ -532,7 +545,7 @@ def execute(
         loop = _Loop(sim, 1.0 / hz, noise, t_stop)
         _run_reference(loop, ctrl, reference)
         loop.finish(0, 0.0)
-        return _record(loop, ctrl, reference, PlannedMotion.of_reference(reference), one_push=True)
+        return _execution_of(loop, ctrl, reference, PlannedMotion.of_reference(reference), one_push=True)
     assert whole is not None and whole.trajectory is not None
     scenario = whole.scenario
     sim = simulator or ModelSimulator(true_model if true_model is not None else scenario.body_model())
@@ -553,7 +566,7 @@ def execute(
     run.loop.finish(face, psi)
     reference = run.first or Reference.from_plan(whole.pushes[0] if whole.pushes else whole)
     one_push = not whole.segments and run.replans == 0
-    return _record(
+    return _execution_of(
         run.loop, ctrl, reference, PlannedMotion.of_plan(whole), tuple(run.segments), run.status, one_push
     )
 
@@ -584,7 +597,7 @@ def _run_reference(loop: _Loop, ctrl: Controller, reference: Reference) -> None:
         loop.apply(measured, np.asarray(ctrl.command(meas), dtype=np.float64), 0, 0.0)
 
 
-def _record(
+def _execution_of(
     loop: _Loop,
     ctrl: Controller,
     reference: Reference,
@@ -596,11 +609,10 @@ def _record(
     """The run's arrays, metrics and reports; ``one_push``: a run of ``reference`` alone,
     measured along its own path coordinate and with the simulator's count of detachments."""
     rows = loop.rows
-    t_arr = np.array([r[0] for r in rows])
-    measured, slider, pusher_arr = (np.array([r[i] for r in rows]) for i in (1, 2, 3))
-    contact = np.array([r[4] for r in rows])
-    commands, applied_arr = np.array([r[5] for r in rows]), np.array([r[6] for r in rows])
-    faces = np.array([r[7] for r in rows], dtype=np.int64)
+    col = {name: np.array(values) for name, values in zip(_Row._fields, zip(*rows, strict=True), strict=True)}
+    t_arr, measured, slider, pusher_arr = col["t"], col["measured"], col["slider"], col["pusher"]
+    contact, commands, applied_arr = col["contact"], col["command"], col["applied"]
+    faces = col["face"].astype(np.int64)
     slider[:, 2] = np.unwrap(slider[:, 2])
     measured[:, 2] = slider[:, 2] + wrap_angle(measured[:, 2] - slider[:, 2])
     pusher_arr[:, 2] = np.unwrap(pusher_arr[:, 2])

@@ -255,13 +255,16 @@ class _Loop:
         self.sim.step(float(applied[0]), float(applied[1]), self.dt)
         self.k += 1
 
+    def observed(self) -> NDArray[np.float64]:
+        """The slider's pose as last measured (the true one before any measurement)."""
+        if self.last_measured is None:
+            return np.asarray(self.sim.slider_pose(), dtype=np.float64)
+        return self.last_measured
+
     def finish(self, face: int, psi: float) -> None:
         """The last row: the final state, with a zero command."""
-        measured = self.last_measured
-        if measured is None:
-            measured = np.asarray(self.sim.slider_pose(), dtype=np.float64)
         zero = np.zeros(2)
-        self._record(measured, zero, zero, face, psi)
+        self._record(self.observed(), zero, zero, face, psi)
 
     def _record(
         self,
@@ -361,7 +364,7 @@ class _Run:
         loop, push = self.loop, step.push
         assert push.trajectory is not None
         t_begin = loop.t
-        pose = loop.sim.slider_pose()
+        pose = loop.observed()
         scenario = self.scenario
         gap = transit_gap(scenario.clearance, min(scenario.slider.width, scenario.slider.length))
         motion = transit_motion(
@@ -391,7 +394,7 @@ class _Run:
         by more than :data:`SHORTEST_CORRECTION` of the slider's size (a shorter push is no
         correction a pusher makes), or off its heading."""
         goal = step.push.scenario.goal
-        pose = self.loop.sim.slider_pose()
+        pose = self.loop.observed()
         spec = self.scenario.slider
         allowed = max(
             self.tolerance.position_for(spec.width, spec.length),
@@ -410,7 +413,7 @@ class _Run:
         if not self.replan or self.replans >= MAX_SEGMENT_REPLANS:
             return None
         self.replans += 1
-        pose, pusher = self.loop.sim.slider_pose(), self.loop.sim.pusher_pose()
+        pose, pusher = self.loop.observed(), self.loop.sim.pusher_pose()
         scenario = replace(
             self.scenario,
             start=Pose(float(pose[0]), float(pose[1]), float(pose[2])),

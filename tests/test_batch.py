@@ -23,6 +23,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pyarrow.parquet as pq
 import pytest
 import yaml
@@ -307,11 +308,18 @@ def test_ctrl_c_exits_130_and_the_next_run_resumes(client: Any, tmp_path: Path) 
 
 
 def test_execute_and_plots_add_their_files_and_columns(client: Any, tmp_path: Path) -> None:
-    inputs = ["random:2:0", str(EXAMPLES / "goal-in-obstacle.yaml")]
+    inputs = ["random:2:0", str(EXAMPLES / "goal-in-obstacle.yaml"), str(EXAMPLES / "box-into-slot.yaml")]
     report = run_batch(inputs, tmp_path / "out", scheduler=client, execute=True, plots=True, progress=False)
     table = pq.read_table(tmp_path / "out" / "results.parquet")
     assert tuple(table.column_names) == COLUMNS + EXECUTION_COLUMNS
-    done, infeasible = report.rows
+    done, infeasible, switching = report.rows
+    # a plan that switches faces runs too, and its path is the slider's over its pushes
+    folder = tmp_path / "out" / switching.output_dir
+    planned = np.loadtxt(folder / "trajectory.csv", delimiter=",", skiprows=1)
+    travel = float(np.sum(np.hypot(*np.diff(planned[:, 1:3], axis=0).T)))
+    assert switching.exec_status == "reached" and switching.path_length == pytest.approx(travel, rel=1e-3)
+    run = np.loadtxt(folder / "execution.csv", delimiter=",", skiprows=1)
+    assert set(np.unique(run[:, -1]).tolist()) == {-1.0, 3.0}
     doc = json.loads((tmp_path / "out" / done.output_dir / "execution.json").read_text(encoding="utf-8"))
     assert done.exec_status == doc["status"] == "reached"
     assert done.exec_final_position_error == doc["final_position_error"]

@@ -490,7 +490,8 @@ def plan_faces(scenario: Scenario, options: PlannerOptions, say: Any, plan_push:
     stats["segments"] = [s.to_dict() for s in segments]
     if report.ok:
         kinds = ", ".join(f"{s.kind} {s.face}" if s.kind == "push" else "transit" for s in segments)
-        status, message = "success", f"planned {len(segments)} segments ({kinds}) in T = {trajectory.T:.4f} s"
+        count = f"{len(segments)} segment{'s' if len(segments) > 1 else ''}"
+        status, message = "success", f"planned {count} ({kinds}) in T = {trajectory.T:.4f} s"
     else:
         worst = report.failures[0]
         status, message = (

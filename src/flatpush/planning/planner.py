@@ -8,7 +8,8 @@
    homotopy class (:mod:`flatpush.planning.guesses`, :mod:`flatpush.planning.routes`);
 3. step 1 on the candidates, shortest first, until no remaining class can beat the best
    path found (:mod:`flatpush.planning.shortest`, or :mod:`flatpush.planning.geometric`
-   with ``method='ipopt'``);
+   with ``method='ipopt'``); by default, IPOPT's step 1 then on every candidate that SCP
+   failed on and that could still beat the shortest path;
 4. step 2, the time-optimal timing under the pusher's limits
    (:mod:`flatpush.planning.timeopt`), slowed down where the fine check finds a limit
    exceeded between grid nodes (all inputs scale with ``tau_dot``);
@@ -18,7 +19,9 @@
    time, on finer splines, from the two-step plan; its paths are timed by step 2 and
    verified like the two-step one, and the fastest verified plan is kept.
 
-The result is a :class:`Plan`; ``success`` is True only when verification passed. The
+The result is a :class:`Plan`; ``success`` is True only when verification passed. Its
+trajectory is sampled as ``PlannerOptions.sampling`` says, by default as finely as a
+replay of eq. (dk) from row to row needs (:func:`~flatpush.trajectory.sampled_push`). The
 whole plan runs within ``PlannerOptions.time_limit``.
 """
 

@@ -12,18 +12,21 @@ contact the pusher centre sits at body coordinates ``(c, -alpha)``, ``alpha = b/
 
 Contact model of :class:`ModelSimulator`
 ----------------------------------------
-While in contact the state ``(x_s, y_s, theta_s, c, theta_p)`` follows eq. (dk) driven by
-the pusher (:meth:`flatpush.model.SliderPusher.pusher_driven_dynamics`, evaluated through
-the same :func:`flatpush.model.dk_rates` on one state at a time, without the array
-checks; DOP853 per step with terminal events for the two contact conditions). The pusher
-detaches when it starts to move away from the face (``v_n < 0``) or the contact point
-passes a corner (``|c| > a/2``). Detached, the slider stops at once (quasi-static: with no
-pushing force, friction holds it) and the pusher moves freely as a unicycle. With
-``reattach=True`` (the default) contact is made again when the free pusher comes back to
-the face line (body ``y = -alpha``, moving towards the slider) within the face
-(``|x| <= a/2``): small separations, e.g. a noisy forward speed at rest, are then
-recoverable, as on a real robot. The slider's sides are not modelled as obstacles for a
-detached pusher.
+The model's outline is a convex polygon (a rectangle's four corners), and the pusher
+pushes whichever face k it touches: eq. (dk) in that face's frame
+(:mod:`flatpush.polygon`), with ``alpha_k = h_k + r``, the face frame's heading
+``theta_s + psi_k`` and the offset ``c`` along the face within its own ends
+``[c_min, c_max]``; face 0 is the model's own pushed face ``y = -alpha``. While in contact
+the state ``(x_s, y_s, theta_s, c, theta_p)`` follows eq. (dk) driven by the pusher (as
+:meth:`flatpush.model.SliderPusher.pusher_driven_dynamics`, through the same
+:func:`flatpush.model.dk_rates` on one state at a time, without the array checks; DOP853
+per step with terminal events for the two contact conditions). The pusher detaches when it
+starts to move away from the face (``v_n < 0``) or the contact point passes one of its
+ends. Detached, the slider stops at once (quasi-static: with no pushing force, friction
+holds it) and the pusher moves freely as a unicycle. With ``reattach=True`` (the default)
+contact is made again when the free pusher's disk reaches a face's line from outside
+within the face's ends; a line crossed beside its face is passed. Small separations, e.g.
+a noisy forward speed at rest, are then recoverable, as on a real robot.
 """
 
 from __future__ import annotations

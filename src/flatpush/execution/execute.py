@@ -49,7 +49,7 @@ from ..model import SliderPusher, wrap_angle
 from ..planning.transit import transit_gap, transit_motion
 from .base import ModelSimulator, PushSimulator, body_coordinates
 from .controllers import Controller, Measurement
-from .metrics import ExecutionMetrics, PlannedMotion, count_contact_losses, execution_metrics
+from .metrics import ExecutionMetrics, PlannedMotion, execution_metrics
 from .reference import Reference
 from .registry import CONTROLLER_NAMES, DEFAULT_CONTROLLER, make_controller
 from .verdict import GoalTolerance
@@ -623,8 +623,9 @@ def _execution_of(
     pushing = faces >= 0
     if isinstance(losses, (int, np.integer)) and one_push:
         n_losses = int(losses)
-    else:  # detachments within pushes, from the record
-        n_losses = count_contact_losses(np.where(pushing, contact, 0.0)) if np.any(pushing) else 0
+    else:  # detachments within pushes, from the record (a push may begin before the touch)
+        touching = ~np.isnan(contact)
+        n_losses = int(np.count_nonzero(pushing[1:] & pushing[:-1] & touching[:-1] & ~touching[1:]))
     limits = planned.limits
     in_contact = ~np.isnan(contact[:-1])
     violations = limits.violations(commands[:-1], loop.dt, in_contact) if len(rows) > 1 else 0

@@ -180,7 +180,7 @@ def random_polygons(count: int, seed: int = 0) -> list[str]:
 
 
 def mujoco() -> list[str]:
-    from flatpush.execution import execute
+    from flatpush.execution import execute, judge
     from flatpush.execution.mujoco_sim import MujocoSimulator
     from flatpush.execution.setup import execution_scenario, quasi_static_speed, quasi_static_time_scale
 
@@ -200,15 +200,8 @@ def mujoco() -> list[str]:
             continue
         sim = MujocoSimulator(plan.scenario)
         run = execute(plan, simulator=sim, time_scale=quasi_static_time_scale(plan))
-        m = run.metrics
-        end = run.slider[-1]
-        pos = math.hypot(end[0] - scenario.goal.x, end[1] - scenario.goal.y)
-        head = (
-            0.0
-            if scenario.goal.heading is None
-            else abs(math.remainder(end[2] - scenario.goal.heading, 2 * math.pi))
-        )
-        duration = m.duration
+        verdict = judge(run, scenario.goal, scenario.slider.width, scenario.slider.length)
+        pos, head, duration = verdict.position_error, verdict.heading_error or 0.0, run.metrics.duration
         size = scenario.slider.shape.size
         ok = pos <= 0.05 * size and head <= 0.05
         lines.append(

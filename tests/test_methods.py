@@ -11,6 +11,7 @@ integrated by scipy to the next), apart from the planner's own verification.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +21,8 @@ import shapely
 
 import flatpush as fp
 from flatpush.planning.fields import pocket_field, random_field
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
 
 FIELDS = [f"random-{1 + seed % 6}-{seed}" for seed in range(80)] + [f"pocket-{seed}" for seed in range(20)]
 
@@ -70,9 +73,9 @@ def _check_rows_replay(plan: fp.Plan, rows_replayed: Any) -> None:
 def test_the_default_plans_wherever_ipopt_does_and_no_slower(name: str, rows_replayed: Any) -> None:
     scenario = _field(name)
     ipopt = fp.plan(scenario, fp.PlannerOptions(method="ipopt", time_limit=TIME_LIMIT))
-    default = fp.plan(scenario, fp.PlannerOptions(time_limit=TIME_LIMIT))
     if not ipopt.success:
-        return
+        pytest.skip(f"IPOPT's step 1 plans no push here ({ipopt.status}): nothing to hold the default to")
+    default = fp.plan(scenario, fp.PlannerOptions(time_limit=TIME_LIMIT))
     assert default.success, default.message
     assert default.T <= 1.01 * ipopt.T, (default.T, ipopt.T, default.stats.get("method"))
     _check_clear(default)
@@ -80,12 +83,32 @@ def test_the_default_plans_wherever_ipopt_does_and_no_slower(name: str, rows_rep
 
 
 def test_the_pocket_of_the_example_plans_and_verifies(rows_replayed: Any) -> None:
-    """Start (-3, 0), goal (2, 0) headed out of a pocket open towards the start; a 0.6 m box."""
-    scenario = fp.load_scenario(
-        Path(__file__).resolve().parents[1] / "examples" / "scenarios" / "pocket.yaml"
-    )
+    """Start (-3, 0), goal (2, 0) headed out of a pocket open towards the start; a 0.6 m
+    box. SCP's step 1 fails on every route into it: the plan comes from IPOPT's, and says so."""
+    scenario = fp.load_scenario(EXAMPLES / "pocket.yaml")
     plan = fp.plan(scenario, fp.PlannerOptions(time_limit=TIME_LIMIT))
     assert plan.success, plan.message
     assert plan.verification is not None and plan.verification.ok
+    tried = plan.stats["geometric_candidates"]
+    assert all(t["status"] != "converged" for t in tried if t["method"] == "scp")
+    assert plan.stats["method"] == "ipopt" and "(step 1 by IPOPT" in plan.message
     _check_clear(plan)
     _check_rows_replay(plan, rows_replayed)
+
+
+def test_ipopt_takes_over_the_routes_scp_fails_on(monkeypatch: pytest.MonkeyPatch) -> None:
+    """SCP's step 1 made to fail on every route of two-blocks: each route is solved again by
+    IPOPT, which plans the push; the plan says which method made its path."""
+    from flatpush.planning import planner as planner_module
+
+    real = planner_module.solve_shortest
+
+    def failing(*args: Any, **kwargs: Any) -> Any:
+        return replace(real(*args, **kwargs), success=False, status="infeasible")
+
+    monkeypatch.setattr(planner_module, "solve_shortest", failing)
+    plan = fp.plan(fp.load_scenario(EXAMPLES / "two-blocks.yaml"))
+    assert plan.success and plan.stats["method"] == "ipopt" and "(step 1 by IPOPT" in plan.message
+    methods = [t["method"] for t in plan.stats["geometric_candidates"]]
+    assert "scp" in methods and methods[-1] == "ipopt" and methods.index("ipopt") > methods.index("scp")
+    _check_clear(plan)

@@ -204,7 +204,12 @@ def _warn_of_replay(result: Plan, options: PlannerOptions | None) -> None:
             f"({entry.t_start:.3f}-{entry.t_end:.3f} s) replay eq. (dk) from row to row to within "
             f"{e.position:.3g} m and {e.heading:.3g} rad, {e.position / e.position_tolerance:.3g}x and "
             f"{e.heading / e.heading_tolerance:.3g}x the tolerances ({e.position_tolerance:.3g} m, "
-            f"{e.heading_tolerance:.3g} rad); without --rate and --samples the rows keep them",
+            f"{e.heading_tolerance:.3g} rad)"
+            + (
+                ""
+                if options is None or options.sampling.automatic
+                else "; without --rate and --samples the rows keep them"
+            ),
             file=sys.stderr,
         )
 
@@ -779,7 +784,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        0 on success, 2 for invalid input, 3 when no feasible plan exists, 1 for other failures.
+        0 on success, 2 for invalid input, 3 when no feasible plan exists, 4 when
+        ``execute``'s run does not reach the goal, 130 when ``batch`` is interrupted, 1 for
+        other failures.
 
     Examples
     --------

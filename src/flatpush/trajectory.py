@@ -25,6 +25,9 @@ CSV_COLUMNS = ("t", *STATE_NAMES, *INPUT_NAMES, "face")
 #: The face column's value during a transit, when the pusher touches no face.
 TRANSIT_FACE = -1
 
+#: The most rows a table may be asked for (:class:`Sampling`): about a gigabyte.
+MAX_TABLE_ROWS = 10_000_000
+
 
 @dataclass(frozen=True, eq=False)
 class Trajectory:
@@ -261,6 +264,8 @@ class Sampling:
             object.__setattr__(self, "rate", check_positive("sampling rate", self.rate))
         if self.rows is not None:
             check_int("sampling rows", self.rows, 2)
+            if self.rows > MAX_TABLE_ROWS:
+                raise InvalidInputError(f"sampling rows: expected at most {MAX_TABLE_ROWS}, got {self.rows}")
 
     @property
     def automatic(self) -> bool:
@@ -271,6 +276,10 @@ class Sampling:
         """The row times on ``[0, T]`` [s]; where :attr:`automatic`, ``rows`` uniform ones
         and the ramps' ends of ``timing``."""
         if self.rate is not None:
+            if T * self.rate >= MAX_TABLE_ROWS:
+                raise InvalidInputError(
+                    f"sampling rate: {self.rate:g} Hz over {T:g} s makes more than {MAX_TABLE_ROWS} rows"
+                )
             t = np.arange(0.0, T, 1.0 / self.rate)
             return t if t.size and T - t[-1] <= 1e-9 * max(T, 1.0) else np.append(t, T)
         if self.rows is not None:

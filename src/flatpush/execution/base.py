@@ -266,6 +266,8 @@ class ModelSimulator:
             remaining -= used
         else:
             if remaining > 0.0:  # give up switching: finish the step detached
+                if self._face is not None:
+                    self._detach()
                 self._free_phase(u, remaining, allow_reattach=False)
         self.time += float(dt)
 

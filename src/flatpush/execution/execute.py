@@ -17,8 +17,9 @@ switches faces (:func:`flatpush.planning.faces.plan_faces`) is pushes joined by 
   push starts, and run as a pusher-only motion: its time-optimal speed and turn-rate
   profiles, averaged over each control period. Where no transit reaches the next face,
   the run ends with status ``'transit_blocked'``.
-* A push that ends off its planned end pose (by more than the goal tolerance) has
-  **fallen behind**: with ``replan`` (closed-loop controllers), the rest of the plan is
+* A push that ends off its planned end pose has **fallen behind**: by more than the
+  goal tolerance in position (and than :data:`SHORTEST_CORRECTION` of the slider's size),
+  or in heading. With ``replan`` (closed-loop controllers), the rest of the plan is then
   planned again from the measured poses, the faces searched again
   (:func:`flatpush.planning.planner.plan` with the pusher where it is), and the run goes
   on with the new segments, :data:`MAX_SEGMENT_REPLANS` times at most.
@@ -47,14 +48,16 @@ from .._validate import check_nonnegative, check_output_dir, check_positive
 from ..errors import InvalidInputError
 from ..model import SliderPusher, wrap_angle
 from ..planning.transit import transit_gap, transit_motion
+from ..trajectory import TRANSIT_FACE
 from .base import ModelSimulator, PushSimulator, body_coordinates
 from .controllers import Controller, Measurement
-from .metrics import ExecutionMetrics, PlannedMotion, execution_metrics
+from .metrics import ExecutionMetrics, PlannedMotion, count_contact_losses, execution_metrics
 from .reference import Reference
 from .registry import CONTROLLER_NAMES, DEFAULT_CONTROLLER, make_controller
 from .verdict import GoalTolerance
 
 if TYPE_CHECKING:
+    from ..planning.options import PlannerOptions
     from ..planning.result import Plan
     from ..planning.scenario import Scenario
 
@@ -96,6 +99,11 @@ SHORTEST_CORRECTION = 0.01
 
 #: Sub-intervals of a control period over which a transit's rates are averaged.
 _AVERAGE_POINTS = 16
+
+#: How far off the pushed face's line and ends, as a share of the slider's size, the
+#: pusher's centre still counts as on the face where the simulator does not name the face
+#: in contact (MuJoCo's soft contact, a touch just past a corner).
+ON_FACE = 0.02
 
 #: The run stops at this many times the planned duration, plus :data:`_HARD_STOP_EXTRA`,
 #: whatever the controllers say.
@@ -218,6 +226,31 @@ class _Row(NamedTuple):
     face: int
 
 
+@dataclass(frozen=True)
+class _Face:
+    """The pushed face as the loop measures contact on it: its turn from the body frame,
+    and where the pusher's centre sits on it in the face's frame (:mod:`flatpush.polygon`)."""
+
+    index: int
+    psi: float
+    alpha: float
+    c_min: float
+    c_max: float
+    slack: float
+
+    @classmethod
+    def of(cls, index: int, psi: float, model: SliderPusher) -> _Face:
+        """Face ``index``, turned by ``psi``, pushed as ``model`` (its face frame's model)."""
+        lo, hi = model.contact_range
+        return cls(index, psi, model.alpha, lo, hi, ON_FACE * max(model.width, model.length))
+
+    def holds(self, pose: NDArray[np.float64], pusher: NDArray[np.float64]) -> bool:
+        """Whether the pusher's centre lies on the face's line within its ends (to ``slack``)."""
+        q = body_coordinates(pose + np.array([0.0, 0.0, self.psi]), pusher[:2])
+        near = abs(q[1] + self.alpha) <= self.slack
+        return bool(near and self.c_min - self.slack <= q[0] <= self.c_max + self.slack)
+
+
 class _Loop:
     """The measuring, commanding, stepping and recording of one run."""
 
@@ -235,23 +268,33 @@ class _Loop:
     def out_of_time(self) -> bool:
         return self.t >= self.t_stop - 1e-9
 
-    def measure(self, psi: float, t_begin: float) -> tuple[Measurement, NDArray[np.float64]]:
-        """The measurement in the frame of the face turned by ``psi`` (the segment's clock
-        starting at ``t_begin``), and the measured pose in the body frame."""
+    def touching(self, face: _Face | None) -> bool:
+        """Whether the pusher touches ``face``: the simulator's own word where it names the
+        face in contact (``contact_face()``), else its contact with the pusher's centre on
+        the face (a touch elsewhere on the slider is not one of the pushed face)."""
+        if face is None or self.sim.contact() is None:
+            return False
+        which = getattr(self.sim, "contact_face", None)
+        if callable(which):
+            return bool(which() == face.index)
+        return face.holds(np.asarray(self.sim.slider_pose()), np.asarray(self.sim.pusher_pose()))
+
+    def measure(self, face: _Face | None, t_begin: float) -> tuple[Measurement, NDArray[np.float64]]:
+        """The measurement in the frame of the pushed ``face`` (None: a transit; the
+        segment's clock starting at ``t_begin``), and the measured pose in the body frame."""
         n = self.noise
         pose = np.asarray(self.sim.slider_pose(), dtype=np.float64)
         draw = n.rng_measurement.standard_normal(3) * np.array([n.position_sigma] * 2 + [n.heading_sigma])
         measured = pose + draw
         self.last_measured = measured
-        touching = self.sim.contact() is not None
-        turned = measured + np.array([0.0, 0.0, psi])
-        return Measurement(self.t - t_begin, turned, self.sim.pusher_pose(), touching), measured
+        turned = measured + np.array([0.0, 0.0, 0.0 if face is None else face.psi])
+        return Measurement(self.t - t_begin, turned, self.sim.pusher_pose(), self.touching(face)), measured
 
-    def apply(self, measured: NDArray[np.float64], cmd: NDArray[np.float64], face: int, psi: float) -> None:
+    def apply(self, measured: NDArray[np.float64], cmd: NDArray[np.float64], face: _Face | None) -> None:
         """Record the instant and step the simulator with the (disturbed) command."""
         n = self.noise
         applied = cmd + n.input_sigma * n.rng_input.standard_normal(2) if n.input_sigma > 0 else cmd.copy()
-        self._record(measured, cmd, applied, face, psi)
+        self._record(measured, cmd, applied, face)
         self.sim.step(float(applied[0]), float(applied[1]), self.dt)
         self.k += 1
 
@@ -261,25 +304,25 @@ class _Loop:
             return np.asarray(self.sim.slider_pose(), dtype=np.float64)
         return self.last_measured
 
-    def finish(self, face: int, psi: float) -> None:
+    def finish(self, face: _Face | None) -> None:
         """The last row: the final state, with a zero command."""
         zero = np.zeros(2)
-        self._record(self.observed(), zero, zero, face, psi)
+        self._record(self.observed(), zero, zero, face)
 
     def _record(
         self,
         measured: NDArray[np.float64],
         cmd: NDArray[np.float64],
         applied: NDArray[np.float64],
-        face: int,
-        psi: float,
+        face: _Face | None,
     ) -> None:
         pose = np.asarray(self.sim.slider_pose(), dtype=np.float64)
         pusher = np.asarray(self.sim.pusher_pose(), dtype=np.float64)
         c = np.nan
-        if face >= 0 and self.sim.contact() is not None:  # along the pushed face, from the poses
-            c = float(body_coordinates(pose + np.array([0.0, 0.0, psi]), pusher[:2])[0])
-        self.rows.append(_Row(self.t, measured.copy(), pose, pusher, c, cmd.copy(), applied, face))
+        if face is not None and self.touching(face):  # along the pushed face, from the poses
+            c = float(body_coordinates(pose + np.array([0.0, 0.0, face.psi]), pusher[:2])[0])
+        index = TRANSIT_FACE if face is None else face.index
+        self.rows.append(_Row(self.t, measured.copy(), pose, pusher, c, cmd.copy(), applied, index))
 
 
 def _transit_commands(motion: Any, t0: float, dt: float) -> NDArray[np.float64]:
@@ -292,31 +335,32 @@ def _transit_commands(motion: Any, t0: float, dt: float) -> NDArray[np.float64]:
 
 @dataclass(frozen=True, eq=False)
 class _Step:
-    """One segment to run: a push (its plan in the face frame) or a transit to a push."""
+    """One segment to run: a push on ``face`` (its plan in the face frame, or its reference
+    alone), or a transit to the push on ``face``."""
 
     kind: str
-    face: int
-    psi: float
-    push: Plan
+    face: _Face
+    push: Plan | None = None
+    reference: Reference | None = None
 
 
 def _steps(plan: Plan) -> list[_Step]:
     """The segments of a plan, each push with its own plan (the plan itself on face 0)."""
     if not plan.segments:
-        return [_Step("push", 0, 0.0, plan)]
+        return [_Step("push", _Face.of(0, 0.0, plan.scenario.model()), plan)]
     shape = plan.scenario.slider.shape
     pushes = iter(plan.pushes)
     out: list[_Step] = []
-    pending: list[_Step] = []
+    transits = 0
     for seg in plan.segments:
-        if seg.kind == "push":
-            push = next(pushes)
-            for transit in pending:  # a transit leads to the next push
-                out.append(replace(transit, push=push))
-            pending = []
-            out.append(_Step("push", seg.face, shape.face(seg.face).psi, push))
-        else:
-            pending.append(_Step("transit", seg.to_face, shape.face(seg.to_face).psi, plan))
+        if seg.kind != "push":
+            transits += 1
+            continue
+        push = next(pushes)
+        face = _Face.of(seg.face, shape.face(seg.face).psi, push.scenario.model())
+        out += [_Step("transit", face, push)] * transits  # a transit leads to the next push
+        out.append(_Step("push", face, push))
+        transits = 0
     return out
 
 
@@ -326,33 +370,40 @@ class _Run:
 
     loop: _Loop
     controller: Controller
-    scenario: Scenario
+    scenario: Scenario | None
     time_scale: float
     tolerance: GoalTolerance
     replan: bool
+    options: PlannerOptions | None = None
     segments: list[dict[str, Any]] = field(default_factory=list)
     first: Reference | None = None
+    last_face: _Face | None = None
     status: str = "completed"
     replans: int = 0
 
     def push(self, step: _Step) -> None:
         """Run the controller on one push, in its face's frame."""
-        loop = self.loop
-        reference = Reference.from_plan(step.push).retimed(self.time_scale)
+        loop, face = self.loop, step.face
+        if step.reference is not None:
+            reference = step.reference
+        else:
+            assert step.push is not None
+            reference = Reference.from_plan(step.push).retimed(self.time_scale)
         self.first = self.first or reference
+        self.last_face = face
         ctrl = self.controller
         ctrl.start(reference, loop.dt)
         t_begin = loop.t
         stop = t_begin + _HARD_STOP_FACTOR * reference.T + _HARD_STOP_EXTRA
         while True:
-            meas, measured = loop.measure(step.psi, t_begin)
+            meas, measured = loop.measure(face, t_begin)
             if loop.out_of_time or loop.t >= stop - 1e-9 or ctrl.finished(meas):
                 break
-            loop.apply(measured, np.asarray(ctrl.command(meas), dtype=np.float64), step.face, step.psi)
+            loop.apply(measured, np.asarray(ctrl.command(meas), dtype=np.float64), face)
         self.segments.append(
             {
                 "kind": "push",
-                "face": step.face,
+                "face": face.index,
                 "t_start": t_begin,
                 "t_end": loop.t,
                 "controller": ctrl.report(),
@@ -360,39 +411,42 @@ class _Run:
         )
 
     def transit(self, step: _Step) -> bool:
-        """Drive the pusher to where the next push starts; False where no way is free."""
-        loop, push = self.loop, step.push
-        assert push.trajectory is not None
+        """Drive the pusher to where the next push starts, at the limits the plan's
+        transits keep; False where no way is free."""
+        loop, push, scenario = self.loop, step.push, self.scenario
+        assert push is not None and push.trajectory is not None and scenario is not None
         t_begin = loop.t
+        self.last_face = None
         pose = loop.observed()
-        scenario = self.scenario
         gap = transit_gap(scenario.clearance, min(scenario.slider.width, scenario.slider.length))
         motion = transit_motion(
             push.scenario.model(),
-            [pose[0], pose[1], pose[2] + step.psi],
+            [pose[0], pose[1], pose[2] + step.face.psi],
             loop.sim.pusher_pose(),
             float(push.trajectory.c[0]),
             float(push.trajectory.theta_p[0]),
-            scenario.pusher.limits,
+            scenario.for_planning().pusher.limits,
             scenario.obstacles,
             gap,
         )
-        entry = {"kind": "transit", "face": -1, "to_face": step.face, "t_start": t_begin}
+        entry = {"kind": "transit", "face": TRANSIT_FACE, "to_face": step.face.index, "t_start": t_begin}
         if motion is None:
             self.segments.append({**entry, "t_end": t_begin})
             return False
         for j in range(max(1, math.ceil(motion.T / loop.dt - 1e-9))):
             if loop.out_of_time:
                 break
-            _, measured = loop.measure(0.0, t_begin)
-            loop.apply(measured, _transit_commands(motion, j * loop.dt, loop.dt), -1, 0.0)
+            _, measured = loop.measure(None, t_begin)
+            loop.apply(measured, _transit_commands(motion, j * loop.dt, loop.dt), None)
         self.segments.append({**entry, "t_end": loop.t})
         return True
 
     def behind(self, step: _Step) -> bool:
-        """Whether the push ended off its planned end pose by more than the tolerance, and
-        by more than :data:`SHORTEST_CORRECTION` of the slider's size (a shorter push is no
-        correction a pusher makes), or off its heading."""
+        """Whether the push ended off its planned end pose: by more than the position
+        tolerance and :data:`SHORTEST_CORRECTION` of the slider's size (a shorter push is no
+        correction a pusher makes), or by more than the heading tolerance."""
+        if step.push is None or self.scenario is None:
+            return False
         goal = step.push.scenario.goal
         pose = self.loop.observed()
         spec = self.scenario.slider
@@ -402,7 +456,7 @@ class _Run:
         )
         off = math.hypot(pose[0] - goal.x, pose[1] - goal.y) > allowed
         if goal.heading is not None:
-            off |= abs(float(wrap_angle(pose[2] + step.psi - goal.heading))) > self.tolerance.heading
+            off |= abs(float(wrap_angle(pose[2] + step.face.psi - goal.heading))) > self.tolerance.heading
         return off
 
     def replanned(self) -> list[_Step] | None:
@@ -410,7 +464,7 @@ class _Run:
         from ..planning.planner import plan
         from ..planning.scenario import Pose, PusherStart
 
-        if not self.replan or self.replans >= MAX_SEGMENT_REPLANS:
+        if not self.replan or self.scenario is None or self.replans >= MAX_SEGMENT_REPLANS:
             return None
         self.replans += 1
         pose, pusher = self.loop.observed(), self.loop.sim.pusher_pose()
@@ -421,7 +475,7 @@ class _Run:
             raw={},
         )
         try:
-            fresh = plan(scenario)
+            fresh = plan(scenario, self.options)
         except InvalidInputError as exc:  # e.g. a pose the scenario refuses
             self.segments.append(
                 {"kind": "replan", "t": self.loop.t, "status": "invalid", "message": str(exc)}
@@ -463,6 +517,7 @@ def execute(
     max_duration: float | None = None,
     replan: bool | None = None,
     tolerance: GoalTolerance | None = None,
+    options: PlannerOptions | None = None,
 ) -> Execution:
     """Execute a plan in a simulator under a controller, segment by segment.
 
@@ -502,9 +557,13 @@ def execute(
         ``4 T + 10 s`` of each push.
     replan : bool, optional
         Plan the rest again after a push that fell behind (see the module notes); by
-        default for every controller but open loop. Needs a :class:`Plan`.
+        default for every controller but open loop. Ignored for a :class:`Reference`,
+        which has no plan to replan.
     tolerance : GoalTolerance, optional
-        How far off its end pose a push counts as behind.
+        How far off its end pose a push counts as behind (also ignored for a
+        :class:`Reference`).
+    options : PlannerOptions, optional
+        The planner's options of those replans (its defaults if not given).
 
     Returns
     -------
@@ -540,38 +599,36 @@ def execute(
         raise InvalidInputError(f"true_model: expected a SliderPusher, got {true_model!r}")
     if simulator is not None and not isinstance(simulator, PushSimulator):
         raise InvalidInputError(f"simulator: expected a PushSimulator, got {simulator!r}")
+    dt = 1.0 / hz
     if reference is not None:  # one push on face 0: the reference alone
         reference = reference.retimed(time_scale)
         sim = simulator or ModelSimulator(true_model if true_model is not None else reference.model)
         start = reference.states[0]
         sim.reset(start[:4], start[[4, 5, 6]])
-        loop = _Loop(sim, 1.0 / hz, noise, t_stop)
-        _run_reference(loop, ctrl, reference)
-        loop.finish(0, 0.0)
-        return _execution_of(loop, ctrl, reference, PlannedMotion.of_reference(reference), one_push=True)
+        run = _Run(_Loop(sim, dt, noise, t_stop), ctrl, None, time_scale, GoalTolerance(), False)
+        run.run([_Step("push", _Face.of(0, 0.0, reference.model), reference=reference)])
+        run.loop.finish(run.last_face)
+        return _execution_of(run, reference, PlannedMotion.of_reference(reference), one_push=True)
     assert whole is not None and whole.trajectory is not None
     scenario = whole.scenario
     sim = simulator or ModelSimulator(true_model if true_model is not None else scenario.body_model())
     first = whole.trajectory.states[0]
     sim.reset(np.nan_to_num(first[:4]), first[4:7])  # c is NaN where a transit starts
     run = _Run(
-        _Loop(sim, 1.0 / hz, noise, t_stop),
+        _Loop(sim, dt, noise, t_stop),
         ctrl,
         scenario,
         time_scale,
         tolerance or GoalTolerance(),
         ctrl.name != "open_loop" if replan is None else bool(replan),
+        options,
     )
     run.run(_steps(whole))
-    last = next((s for s in reversed(run.segments) if s["kind"] == "push"), None)
-    face = -1 if last is None else int(last["face"])
-    psi = 0.0 if face < 0 else scenario.slider.shape.face(face).psi
-    run.loop.finish(face, psi)
+    run.loop.finish(run.last_face)
     reference = run.first or Reference.from_plan(whole.pushes[0] if whole.pushes else whole)
     one_push = not whole.segments and run.replans == 0
-    return _execution_of(
-        run.loop, ctrl, reference, PlannedMotion.of_plan(whole), tuple(run.segments), run.status, one_push
-    )
+    planned = PlannedMotion.of_reference(reference) if one_push else PlannedMotion.of_plan(whole, time_scale)
+    return _execution_of(run, reference, planned, one_push)
 
 
 def _noise(input_noise: float, measurement_noise: Sequence[float], seed: int | None) -> _Noise:
@@ -589,28 +646,11 @@ def _noise(input_noise: float, measurement_noise: Sequence[float], seed: int | N
     return _Noise(sigma, sig_pos, sig_head, rng_input, rng_meas)
 
 
-def _run_reference(loop: _Loop, ctrl: Controller, reference: Reference) -> None:
-    """One push on face 0, as the controller runs it."""
-    ctrl.start(reference, loop.dt)
-    stop = _HARD_STOP_FACTOR * reference.T + _HARD_STOP_EXTRA
-    while True:
-        meas, measured = loop.measure(0.0, 0.0)
-        if loop.out_of_time or loop.t >= stop - 1e-9 or ctrl.finished(meas):
-            return
-        loop.apply(measured, np.asarray(ctrl.command(meas), dtype=np.float64), 0, 0.0)
-
-
-def _execution_of(
-    loop: _Loop,
-    ctrl: Controller,
-    reference: Reference,
-    planned: PlannedMotion,
-    segments: tuple[dict[str, Any], ...] = (),
-    status: str = "completed",
-    one_push: bool = False,
-) -> Execution:
-    """The run's arrays, metrics and reports; ``one_push``: a run of ``reference`` alone,
-    measured along its own path coordinate and with the simulator's count of detachments."""
+def _execution_of(run: _Run, reference: Reference, planned: PlannedMotion, one_push: bool) -> Execution:
+    """The run's arrays, metrics and reports; ``one_push``: a run of one push on face 0,
+    measured along its reference's own path coordinate and with the simulator's count of
+    detachments."""
+    loop, ctrl = run.loop, run.controller
     rows = loop.rows
     col = {name: np.array(values) for name, values in zip(_Row._fields, zip(*rows, strict=True), strict=True)}
     t_arr, measured, slider, pusher_arr = col["t"], col["measured"], col["slider"], col["pusher"]
@@ -620,12 +660,10 @@ def _execution_of(
     measured[:, 2] = slider[:, 2] + wrap_angle(measured[:, 2] - slider[:, 2])
     pusher_arr[:, 2] = np.unwrap(pusher_arr[:, 2])
     losses = getattr(loop.sim, "contact_losses", None)
-    pushing = faces >= 0
     if isinstance(losses, (int, np.integer)) and one_push:
         n_losses = int(losses)
-    else:  # detachments within pushes, from the record (a push may begin before the touch)
-        touching = ~np.isnan(contact)
-        n_losses = int(np.count_nonzero(pushing[1:] & pushing[:-1] & touching[:-1] & ~touching[1:]))
+    else:  # detachments within pushes, from the record (a push may begin before its touch)
+        n_losses = count_contact_losses(contact, within=faces >= 0)
     limits = planned.limits
     in_contact = ~np.isnan(contact[:-1])
     violations = limits.violations(commands[:-1], loop.dt, in_contact) if len(rows) > 1 else 0
@@ -651,8 +689,8 @@ def _execution_of(
         reference,
         planned,
         ctrl.report(),
-        segments,
-        status,
+        tuple(run.segments),
+        run.status,
     )
 
 

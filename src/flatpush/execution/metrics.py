@@ -74,17 +74,31 @@ class ExecutionMetrics:
         return {k: (v if isinstance(v, int) else float(v)) for k, v in asdict(self).items()}
 
 
-def count_contact_losses(contact: npt.ArrayLike) -> int:
+def count_contact_losses(contact: npt.ArrayLike, within: npt.ArrayLike | None = None) -> int:
     """Transitions from contact to no contact in a record of ``c`` (NaN while detached).
+
+    Without ``within`` a record that begins detached counts one. With ``within``, a mask
+    of the samples where contact is expected (the pushes of a plan that switches faces),
+    only a contact lost between two such samples counts: a push may begin before its touch.
 
     Examples
     --------
     >>> count_contact_losses([0.0, 0.1, np.nan, np.nan, 0.1, np.nan])
     2
+    >>> count_contact_losses([np.nan, 0.1, 0.1, np.nan, np.nan, 0.2], within=[1, 1, 1, 0, 1, 1])
+    0
     """
     c = np.asarray(contact, dtype=np.float64).ravel()
     lost = np.isnan(c)
-    return int(np.count_nonzero(lost[1:] & ~lost[:-1]) + (1 if lost.size and lost[0] else 0))
+    if within is None:
+        return int(np.count_nonzero(lost[1:] & ~lost[:-1]) + (1 if lost.size and lost[0] else 0))
+    inside = np.asarray(within, dtype=bool).ravel()
+    return int(np.count_nonzero(inside[1:] & inside[:-1] & ~lost[:-1] & lost[1:]))
+
+
+#: The most planned poses a :class:`PlannedMotion` keeps: enough for the deviation and the
+#: clearances, few enough for their distance tables.
+MOTION_ROWS = 4001
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,22 +141,26 @@ class PlannedMotion:
         )
 
     @classmethod
-    def of_plan(cls, plan: Plan) -> PlannedMotion:
-        """The motion of a plan of any number of pushes (its pushes' rows)."""
+    def of_plan(cls, plan: Plan, time_scale: float = 1.0) -> PlannedMotion:
+        """The motion of a plan of any number of pushes: its pushes' rows (at most
+        :data:`MOTION_ROWS` of them, evenly spread), its duration with every push run
+        slower by ``time_scale`` (transits as planned)."""
         if not plan.segments:
             return cls.of_reference(Reference.from_plan(plan))
         assert plan.trajectory is not None
         traj, scenario = plan.trajectory, plan.scenario
-        pushing = traj.faces >= 0
+        rows = np.flatnonzero(traj.faces >= 0)
+        rows = rows[np.unique(np.linspace(0, rows.size - 1, min(rows.size, MOTION_ROWS)).round().astype(int))]
         model = scenario.body_model()
         obstacles = tuple(np.asarray(o, dtype=np.float64) for o in scenario.obstacles)
         least = np.inf
         if obstacles:
-            d_slider, d_pusher = obstacle_clearances(
-                model, obstacles, traj.states[:, :3], traj.states[:, 4:6]
-            )
+            states = traj.states[rows]
+            d_slider, d_pusher = obstacle_clearances(model, obstacles, states[:, :3], states[:, 4:6])
             least = float(min(d_slider.min(), d_pusher.min()))
-        return cls(traj.states[pushing, :3], model, scenario.pusher.limits, plan.T, obstacles, least)
+        pushing = sum(s.t_end - s.t_start for s in plan.segments if s.kind == "push")
+        T = plan.T + pushing * (1.0 / time_scale - 1.0)
+        return cls(traj.states[rows, :3], model, scenario.pusher.limits, T, obstacles, least)
 
     @property
     def arc(self) -> NDArray[np.float64]:

@@ -69,7 +69,7 @@ class ExecutionSettings:
 
 @dataclass(frozen=True, eq=False)
 class ExecutionSession:
-    """The runs of :func:`execute_reference` and what ``execution.json`` says of them.
+    """The runs of :func:`execute_plan` and what ``execution.json`` says of them.
 
     Attributes
     ----------

@@ -106,7 +106,7 @@ def _row_times(
         # each row in the segment that holds its time, the later one at a switch
         which = np.clip(np.searchsorted([s.t_start for s in segments], grid, side="right") - 1, 0, None)
         return [grid[which == i] - seg.t_start for i, seg in enumerate(segments)]
-    grid = np.linspace(0.0, T, max(MIN_ROWS, math.ceil(T / spacing - 1e-9) + 1))
+    grid = np.linspace(0.0, T, min(MAX_ROWS, max(MIN_ROWS, math.ceil(T / spacing - 1e-9) + 1)))
     h = grid[1] - grid[0]
     out = []
     for piece, seg in zip(pieces, segments, strict=True):

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 from .._validate import check_int, check_positive
 from ..errors import InvalidInputError
-from ..trajectory import Sampling
+from ..trajectory import MAX_TABLE_ROWS, Sampling
 
 __all__ = ["METHODS", "PlannerOptions"]
 
@@ -105,6 +105,10 @@ class PlannerOptions:
             check_int(f"PlannerOptions.{name}", getattr(self, name), minimum)
         if self.n_samples is not None:
             check_int("PlannerOptions.n_samples", self.n_samples, 2)
+            if self.n_samples > MAX_TABLE_ROWS:
+                raise InvalidInputError(
+                    f"PlannerOptions.n_samples: expected at most {MAX_TABLE_ROWS}, got {self.n_samples}"
+                )
         if self.sample_rate is not None:
             check_positive("PlannerOptions.sample_rate", self.sample_rate)
         if self.n_samples is not None and self.sample_rate is not None:

@@ -18,18 +18,22 @@ What it measures
    path length. The 2% speed is where that error first exceeds 2% (log-log interpolation).
 3. **Convergence.** The curved push at 0.1 and 0.5 m/s under other time steps (contact time
    constant held), contact time constants, grids and solver options.
-4. **Scenarios.** Every example scenario and every test scenario that plans is run in
-   MuJoCo as ``flatpush execute SCENARIO --sim mujoco`` runs it: planned with the default
-   execution margins and the pusher's speed capped at the quasi-static speed for the
-   slider's size (:func:`flatpush.execution.setup.quasi_static_speed`), executed at time
-   scale 1 by the receding-horizon controller (the default) and, on the examples, by the
-   four others, and judged as the CLI judges it. Obstacle contacts are MuJoCo's own count.
+4. **Scenarios.** Every example scenario and every test scenario that plans, face
+   switching included, and the first :data:`RANDOM_POLYGONS` random polygons of
+   ``bench.faces_bench``, are run in MuJoCo as ``flatpush execute SCENARIO --sim mujoco``
+   runs them: planned with the default execution margins and the pusher's speed capped at
+   the quasi-static speed for the slider's size
+   (:func:`flatpush.execution.setup.quasi_static_speed`), within :data:`PLAN_BUDGET`
+   seconds, executed segment by segment (:func:`flatpush.execution.execute`) by the
+   receding-horizon controller (the default) and, on the examples, by the four others, and
+   judged as the CLI judges it. Obstacle contacts are MuJoCo's own count.
 
 Writes ``bench/results/mujoco_study.md``, ``mujoco_study.json``, ``mujoco_quasistatic.png``,
 ``mujoco_scenarios.png`` and ``mujoco_run.gif`` (the default controller on u-turn).
 
-Run: ``.venv/bin/python -m bench.mujoco_study [--quick]`` (about 25 minutes on two shared
-cores; --quick about 3); ``--replot`` rewrites the table and plots from the JSON.
+Run: ``.venv/bin/python -m bench.mujoco_study [--quick]`` (about an hour on two shared
+cores; --quick about 3); ``--only-scenarios`` runs the scenarios again (about 40 minutes);
+``--replot`` rewrites the table and plots from the JSON.
 """
 
 from __future__ import annotations
@@ -372,6 +376,10 @@ def convergence_study(speeds: list[float], quick: bool) -> list[dict[str, Any]]:
 #: Random polygon scenarios of ``bench.faces_bench`` (its seed 0) that the study runs too.
 RANDOM_POLYGONS = 8
 
+#: The planner's wall-clock budget of each scenario [s]: far beyond what any plan here
+#: takes alone, so that no plan depends on the load of the study's parallel runs.
+PLAN_BUDGET = 600.0
+
 
 def _scenario_sources(names: list[str] | None) -> list[tuple[str, str]]:
     """``(folder, source)`` of the example and test scenarios (files) and of the random
@@ -402,7 +410,7 @@ def _load(source: str) -> Any:
 
 def _default_run(job: tuple[str, str, str, bool]) -> dict[str, Any]:
     """One scenario and controller, planned and run as ``flatpush execute --sim mujoco`` does."""
-    from flatpush import plan
+    from flatpush import PlannerOptions, plan
     from flatpush.execution import execute, judge
     from flatpush.execution.setup import execution_scenario, quasi_static_speed, quasi_static_time_scale
 
@@ -415,7 +423,7 @@ def _default_run(job: tuple[str, str, str, bool]) -> dict[str, Any]:
         return {**row, "status": f"not a valid scenario ({str(exc).split(': ', 1)[-1]})"}
     cap = quasi_static_speed(min(scenario.slider.width, scenario.slider.length))
     planned = execution_scenario(scenario, max_speed=cap)
-    p = plan(planned)
+    p = plan(planned, PlannerOptions(time_limit=PLAN_BUDGET))
     if not p.success:
         return {**row, "status": f"no plan: {p.status}"}
     sim = MujocoSimulator(scenario)
@@ -606,14 +614,17 @@ def write_markdown(res: dict[str, Any], path: Path) -> None:
         if "scenarios_measured" in res:
             L.append(res["scenarios_measured"] + "\n")
         L.append(
-            "Every example scenario and every test scenario that plans: planned with the default "
+            "Every example scenario and every test scenario, face switching included, and the first "
+            f"{RANDOM_POLYGONS} random polygons of `bench/faces_bench.py`: planned with the default "
             "execution margins (45 % of |c| <= a/2 and 20 % of every pusher limit kept for feedback) "
             "and the pusher's speed capped at the quasi-static speed for the slider's smaller side, "
-            "executed at time scale 1 at 50 Hz, judged as the CLI judges (reached: within 5 % of the "
+            f"within a planning budget of {PLAN_BUDGET:g} s (so that no plan depends on the machine's "
+            "load), executed by `flatpush.execution.execute`, segment by segment, at the time scale "
+            "that keeps every push quasi-static, at 50 Hz, judged as the CLI judges (reached: within 5 % of the "
             "smaller side, and 0.05 rad where the goal gives a heading). T is the margined plan's "
             "duration, 'run' the execution's. Obstacle contacts are MuJoCo's (physics substeps with a "
             "slider or pusher contact on an obstacle geom); the least clearance is the signed distance "
-            "of the slider's rectangle and the pusher's disk to the obstacles at the recorded poses "
+            "of the slider's outline and the pusher's disk to the obstacles at the recorded poses "
             "(shapely), and along the plan. Solve times: the receding-horizon controller's QP per "
             "control period, set-up included, median / 95th percentile / largest, with other runs "
             "sharing the machine's two cores.\n"

@@ -182,7 +182,7 @@ def random_polygons(count: int, seed: int = 0) -> list[str]:
 def mujoco() -> list[str]:
     from flatpush.execution import execute, judge
     from flatpush.execution.mujoco_sim import MujocoSimulator
-    from flatpush.execution.setup import execution_scenario, quasi_static_speed, quasi_static_time_scale
+    from flatpush.execution.setup import plan_for_execution, quasi_static_speed, quasi_static_time_scale
 
     lines = [
         "## MuJoCo, closed loop (default controller, segment by segment)",
@@ -194,7 +194,7 @@ def mujoco() -> list[str]:
     for name in SWITCHING:
         scenario = load_scenario(EXAMPLES / f"{name}.yaml")
         cap = quasi_static_speed(min(scenario.slider.width, scenario.slider.length))
-        plan = fp.plan(execution_scenario(scenario, None, cap))
+        plan = plan_for_execution(scenario, max_speed=cap)
         if not plan.success:
             lines.append(f"| {name} | {plan.status} | | | | | | | no |")
             continue

@@ -410,9 +410,9 @@ def _load(source: str) -> Any:
 
 def _default_run(job: tuple[str, str, str, bool]) -> dict[str, Any]:
     """One scenario and controller, planned and run as ``flatpush execute --sim mujoco`` does."""
-    from flatpush import PlannerOptions, plan
+    from flatpush import PlannerOptions
     from flatpush.execution import execute, judge
-    from flatpush.execution.setup import execution_scenario, quasi_static_speed, quasi_static_time_scale
+    from flatpush.execution.setup import plan_for_execution, quasi_static_speed, quasi_static_time_scale
 
     folder, source, ctrl, want_gif = job
     name = _stem(source)
@@ -422,8 +422,7 @@ def _default_run(job: tuple[str, str, str, bool]) -> dict[str, Any]:
     except Exception as exc:  # the invalid example
         return {**row, "status": f"not a valid scenario ({str(exc).split(': ', 1)[-1]})"}
     cap = quasi_static_speed(min(scenario.slider.width, scenario.slider.length))
-    planned = execution_scenario(scenario, max_speed=cap)
-    p = plan(planned, PlannerOptions(time_limit=PLAN_BUDGET))
+    p = plan_for_execution(scenario, max_speed=cap, options=PlannerOptions(time_limit=PLAN_BUDGET))
     if not p.success:
         return {**row, "status": f"no plan: {p.status}"}
     sim = MujocoSimulator(scenario)

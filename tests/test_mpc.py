@@ -217,6 +217,38 @@ def test_settings_and_setup() -> None:
     assert math.isclose(execution_scenario(sc, max_speed=1e3).pusher.max_speed, sc.pusher.max_speed)
 
 
+def test_plan_for_execution_lowers_a_contact_margin_that_admits_no_plan(monkeypatch) -> None:
+    """Where no plan keeps the default contact margin, smaller ones are tried in turn and
+    said, and the plan found keeps that margin; margins a user gives are kept as given."""
+    import flatpush.planning.planner as planner
+    from flatpush.execution.setup import FALLBACK_CONTACT_MARGINS, plan_for_execution
+    from flatpush.planning.result import Plan
+
+    real, tried = planner.plan, []
+
+    def plan_within(scenario, options=None, progress=None, refine=False):
+        tried.append(scenario.margins.contact)
+        if scenario.margins.contact > FALLBACK_CONTACT_MARGINS[0]:  # as a pocket too tight to turn in
+            return Plan(False, "geometric_failed", "no route keeps the margin", math.inf, scenario)
+        with monkeypatch.context() as inner:  # the planner's own calls go to the planner
+            inner.setattr(planner, "plan", real)
+            return real(scenario, options, progress, refine)
+
+    monkeypatch.setattr(planner, "plan", plan_within)
+    said: list[str] = []
+    scenario = default_scenario()
+    found = plan_for_execution(scenario, say=said.append)
+    assert found.success and tried == [DEFAULT_MARGINS.contact, FALLBACK_CONTACT_MARGINS[0]]
+    assert found.scenario.margins == Margins(FALLBACK_CONTACT_MARGINS[0], DEFAULT_MARGINS.limits)
+    assert any("planning again with 20%" in line for line in said)
+    traj, half = found.raise_if_failed().trajectory, 0.5 * scenario.slider.width
+    assert traj is not None
+    assert np.max(np.abs(traj.c)) <= (1.0 - FALLBACK_CONTACT_MARGINS[0]) * half + 1e-6
+    tried.clear()
+    given = plan_for_execution(default_scenario(), margins=Margins(0.5, 0.2))
+    assert not given.success and tried == [0.5]
+
+
 def test_cli_plan_keeps_the_margins(tmp_path) -> None:
     """`plan --contact-margin --limit-margin`: the saved plan records them and keeps to them."""
     import json

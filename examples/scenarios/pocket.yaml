@@ -1,8 +1,9 @@
 # A box pushed into a U-shaped pocket open towards the start, to end headed out of its
 # mouth (heading pi/2: pushing towards -x): it must turn around inside. One non-convex
 # obstacle around the goal. The default step 1 (SCP) fails on the route in; IPOPT's
-# solves it. With the margins `flatpush execute` keeps for feedback (45% of the contact
-# range), the box turns too wide to turn around inside: no plan.
+# solves it. With the contact margin `flatpush execute` keeps for feedback by default
+# (45% of the contact range), the box turns too wide to turn around inside: execute
+# plans again with a smaller one.
 slider: {width: 0.6, length: 0.6, beta: uniform}
 pusher: {radius: 0.1, max_speed: 3.0, max_turn_rate: 4.0}
 start: {x: -3.0, y: 0.0}

@@ -378,8 +378,7 @@ def _plan_for_execution(args: argparse.Namespace) -> Plan:
     """The saved plan of ``--plan`` (checked against SCENARIO where both are given), or a
     plan of SCENARIO made for execution: with margins, and capped at MuJoCo's quasi-static
     speed with ``--sim mujoco``; each choice said on stdout."""
-    from .execution.setup import execution_scenario, quasi_static_speed
-    from .planning.planner import plan
+    from .execution.setup import plan_for_execution, quasi_static_speed
     from .planning.result import Plan
     from .planning.scenario import load_scenario
 
@@ -394,20 +393,15 @@ def _plan_for_execution(args: argparse.Namespace) -> Plan:
     cap = None
     if args.sim == "mujoco":
         cap = quasi_static_speed(min(scenario.slider.width, scenario.slider.length))
-    planned = execution_scenario(scenario, _margins(args, scenario), cap)
-    kept = planned.margins
-    print(
-        f"planning for execution: margins of {100 * kept.contact:g}% of |c| <= a/2 and {100 * kept.limits:g}% "
-        "of every pusher limit kept for feedback",
-        flush=True,
+        if cap < scenario.pusher.max_speed:
+            print(
+                f"--sim mujoco: pusher speed capped at {cap:.3g} m/s, where MuJoCo's "
+                "push of this slider is quasi-static",
+                flush=True,
+            )
+    return plan_for_execution(
+        scenario, _margins(args, scenario), cap, say=lambda line: print(line, flush=True)
     )
-    if planned.pusher.max_speed < scenario.pusher.max_speed:
-        print(
-            f"--sim mujoco: pusher speed capped at {planned.pusher.max_speed:.3g} m/s, where MuJoCo's "
-            "push of this slider is quasi-static (bench/results/mujoco_study.md)",
-            flush=True,
-        )
-    return plan(planned)
 
 
 def _quasi_static_time_scale(plan: Plan, time_scale: float) -> float:

@@ -60,15 +60,17 @@ def _outcome(item: BatchInput, options: BatchOptions, folder: Path) -> BatchRow:
         scenario = parse_scenario(item.data, source=item.scenario)
     except InvalidInputError as exc:
         return _row(item, "invalid_input", str(exc))
-    if options.execute:  # planned as `flatpush execute` plans: margins, MuJoCo's speed range
-        from ..execution.setup import execution_scenario, quasi_static_speed
-
-        cap = None
-        if options.sim == "mujoco":
-            cap = quasi_static_speed(min(scenario.slider.width, scenario.slider.length))
-        scenario = execution_scenario(scenario, max_speed=cap)
     try:
-        result = plan(scenario, refine=options.refine)
+        if options.execute:  # planned as `flatpush execute` plans: margins, MuJoCo's speed range
+            from ..execution.setup import plan_for_execution, quasi_static_speed
+
+            cap = None
+            if options.sim == "mujoco":
+                cap = quasi_static_speed(min(scenario.slider.width, scenario.slider.length))
+            result = plan_for_execution(scenario, max_speed=cap, refine=options.refine)
+            scenario = result.scenario
+        else:
+            result = plan(scenario, refine=options.refine)
     except Exception as exc:  # a failure of the planner itself: the row says what, the batch goes on
         return _row(item, "error", _failure(exc))
     if not result.success:

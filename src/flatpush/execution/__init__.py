@@ -29,7 +29,7 @@ from .mpc import MPCController, MPCSettings
 from .reference import Reference, ScaledTimeLaw, wrap_angle
 from .registry import CONTROLLER_NAMES, DEFAULT_CONTROLLER, make_controller
 from .session import SIMULATOR_NAMES, ExecutionSession, ExecutionSettings, execute_plan
-from .setup import DEFAULT_MARGINS, execution_scenario, quasi_static_speed
+from .setup import DEFAULT_MARGINS, execution_scenario, plan_for_execution, quasi_static_speed
 from .verdict import STATUSES, GoalTolerance, Verdict, judge
 
 __all__ = [
@@ -69,6 +69,7 @@ __all__ = [
     "execution_scenario",
     "judge",
     "make_controller",
+    "plan_for_execution",
     "quasi_static_speed",
     "wrap_angle",
     "write_execution",

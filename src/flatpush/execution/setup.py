@@ -8,6 +8,11 @@ left. :func:`execution_scenario` plans with :data:`DEFAULT_MARGINS` unless the s
 ``1 / (1 - contact)`` times the planned one (beta up to 35 % larger), the limits share
 leaves the feedback a fifth of every input.
 
+A margin on the contact range widens the slider's tightest turn, and a tight place (a
+pocket to turn around in) can admit no plan with it. :func:`plan_for_execution` then
+plans again with the smaller contact shares of :data:`FALLBACK_CONTACT_MARGINS`, and says
+so; margins a user gives are kept as given.
+
 In MuJoCo the push is quasi-static only below a speed (:func:`quasi_static_speed`); a plan
 for MuJoCo is capped there.
 """
@@ -15,6 +20,8 @@ for MuJoCo is capped there.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -22,18 +29,28 @@ import numpy as np
 from ..planning.scenario import Margins, PusherSpec, Scenario
 
 if TYPE_CHECKING:
+    from ..planning.options import PlannerOptions
     from ..planning.result import Plan
 
 __all__ = [
     "DEFAULT_MARGINS",
+    "FALLBACK_CONTACT_MARGINS",
     "QUASI_STATIC_SPEED",
     "execution_scenario",
+    "plan_for_execution",
     "quasi_static_speed",
     "quasi_static_time_scale",
 ]
 
 #: The margins of a plan made for execution where the scenario gives none.
 DEFAULT_MARGINS = Margins(contact=0.45, limits=0.2)
+
+#: The smaller contact shares :func:`plan_for_execution` tries, in turn, where no plan
+#: keeps :data:`DEFAULT_MARGINS`' share; the limits share stays.
+FALLBACK_CONTACT_MARGINS = (0.2, 0.1)
+
+#: Plan statuses that a smaller contact margin can change: the search found no motion.
+_MARGIN_BOUND = frozenset({"geometric_failed", "timing_failed", "no_sequence", "verification_failed"})
 
 #: Pusher speed [m/s] below which MuJoCo's slider follows the exact quasi-static motion of
 #: its supports within 2% of the path length, for the default world and a 1 m slider, as
@@ -85,6 +102,60 @@ def execution_scenario(
             PusherSpec(p.radius, max_speed, p.max_turn_rate, p.max_accel, p.max_angular_accel)
         )
     return out
+
+
+def plan_for_execution(
+    scenario: Scenario,
+    margins: Margins | None = None,
+    max_speed: float | None = None,
+    options: PlannerOptions | None = None,
+    refine: bool = False,
+    say: Callable[[str], None] = lambda _: None,
+) -> Plan:
+    """A plan of ``scenario`` made for execution (:func:`execution_scenario`).
+
+    Where neither the caller nor the scenario gives margins and no plan keeps
+    :data:`DEFAULT_MARGINS`, the contact shares of :data:`FALLBACK_CONTACT_MARGINS` are
+    tried in turn; ``say`` is told of each try.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    margins : Margins, optional
+        As for :func:`execution_scenario`; given (or in the scenario), they are kept.
+    max_speed : float, optional
+        A cap on the pusher's speed [m/s], as for :func:`execution_scenario`.
+    options : PlannerOptions, optional
+        The planner's options.
+    refine : bool, optional
+        Refine each plan (:func:`~flatpush.planning.planner.plan`'s ``refine``).
+    say : callable, optional
+        Receives one line per planning attempt.
+
+    Returns
+    -------
+    Plan
+        The first successful plan, or the last failure; its scenario holds the margins kept.
+    """
+    from ..planning.planner import plan
+
+    planned = execution_scenario(scenario, margins, max_speed)
+    fixed = margins is not None or scenario.margins.any
+    shares = (planned.margins.contact,) if fixed else (DEFAULT_MARGINS.contact, *FALLBACK_CONTACT_MARGINS)
+    result: Plan | None = None
+    for share in shares:
+        kept = replace(planned.margins, contact=share)
+        if result is not None:
+            say(f"no plan with that contact margin ({result.status}): planning again with {100 * share:g}%")
+        say(
+            f"planning for execution: margins of {100 * kept.contact:g}% of |c| <= a/2 and "
+            f"{100 * kept.limits:g}% of every pusher limit kept for feedback"
+        )
+        result = plan(planned.with_margins(kept), options, refine=refine)
+        if result.success or result.status not in _MARGIN_BOUND:
+            break
+    assert result is not None
+    return result
 
 
 def quasi_static_time_scale(plan: Plan, time_scale: float = 1.0) -> float:

@@ -330,7 +330,7 @@ def tables(rows: list[Row], grid: list[dict[str, Any]], grid_name: str, repeats:
             "The refinement above uses the planner's defaults: from the plan's spline, then with a knot",
             "inserted in every span, the refinement runs again from the best plan, up to",
             f"{defaults.refine_levels} times while it improves and the budget lasts",
-            f"({defaults.refine_time_limit:g} s). Here it is run once with",
+            f"({defaults.refine_max_iter} IPOPT iterations). Here it is run once with",
             f"`PlannerOptions(refine_levels={EXTRA_LEVELS})`. 'Levels run' counts the finer splines tried;",
             "'control points' is the finest spline's count.",
             "",

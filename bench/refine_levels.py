@@ -9,7 +9,7 @@ and T / direct for the plan that was kept.
 
 Writes ``bench/results/refine_levels.md`` and prints it.
 
-Run: ``.venv/bin/python -m bench.refine_levels [--levels 2] [--budget 240] [names ...]``
+Run: ``.venv/bin/python -m bench.refine_levels [--levels 2] [--budget SECONDS] [names ...]``
 (names from ``bench/compare.py``'s scenarios; the examples by default).
 """
 
@@ -35,7 +35,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("names", nargs="*", default=list(EXAMPLES), help="scenarios (default: the examples)")
     parser.add_argument("--levels", type=int, default=2, help="finer-spline levels after step 1's spline")
-    parser.add_argument("--budget", type=float, default=240.0, help="refinement time budget [s]")
+    parser.add_argument("--budget", type=float, default=None, help="refinement time budget [s] (none)")
     parser.add_argument("--output", type=Path, default=RESULTS)
     args = parser.parse_args()
     known = dict(scenarios())
@@ -44,7 +44,10 @@ def main() -> None:
         parser.error(f"unknown scenario(s) {', '.join(unknown)}; expected some of {', '.join(known)}")
     opts = PlannerOptions(refine_levels=args.levels, refine_time_limit=args.budget)
     lines = [
-        measured_by(f"python -m bench.refine_levels --levels {args.levels} --budget {args.budget:g}")
+        measured_by(
+            f"python -m bench.refine_levels --levels {args.levels}"
+            + ("" if args.budget is None else f" --budget {args.budget:g}")
+        )
         + " One run each.",
         "",
         "| scenario | direct T [s] | level | control points | IPOPT status | T refined [s] | verified | "

@@ -126,7 +126,7 @@ def test_iteration_budget_spans_every_solve_and_gives_the_same_plan_twice() -> N
     full = [a["iterations"] for a in unlimited.stats["refine"]["attempts"]]
     assert len(full) >= 2 and full[-1] >= 2  # the budget cuts a solve after the first
     budget = sum(full) - full[-1] + full[-1] // 2
-    opts = replace(IPOPT, refine_levels=0, refine_max_iter=budget, refine_time_limit=1e4)
+    opts = replace(IPOPT, refine_levels=0, refine_max_iter=budget)
     first, second = (fp.plan(scenario, opts, refine=True) for _ in range(2))
     attempts = first.stats["refine"]["attempts"]
     assert [a["iterations"] for a in attempts] == [*full[:-1], full[-1] // 2]

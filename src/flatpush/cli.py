@@ -316,7 +316,8 @@ def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
         metavar="SECONDS",
         type=float,
         default=None,
-        help="wall-clock budget of the whole refinement, with --refine (default: PlannerOptions.refine_time_limit)",
+        help="a wall-clock budget of the whole refinement, with --refine (default: none; the refinement "
+        "stops at --refine-iterations or --time-limit)",
     )
     parser.add_argument(
         "--refine-iterations",

@@ -49,8 +49,11 @@ DEFAULT_MARGINS = Margins(contact=0.45, limits=0.2)
 #: keeps :data:`DEFAULT_MARGINS`' share; the limits share stays.
 FALLBACK_CONTACT_MARGINS = (0.2, 0.1)
 
-#: Plan statuses that a smaller contact margin can change: the search found no motion.
-_MARGIN_BOUND = frozenset({"geometric_failed", "timing_failed", "no_sequence", "verification_failed"})
+#: Plan statuses that a smaller contact margin can change: the search found no motion, or
+#: ran out of time looking for one (a margin that admits no motion makes step 1 long).
+_MARGIN_BOUND = frozenset(
+    {"geometric_failed", "timing_failed", "no_sequence", "verification_failed", "time_limit"}
+)
 
 #: Pusher speed [m/s] below which MuJoCo's slider follows the exact quasi-static motion of
 #: its supports within 2% of the path length, for the default world and a 1 m slider, as
@@ -116,7 +119,8 @@ def plan_for_execution(
 
     Where neither the caller nor the scenario gives margins and no plan keeps
     :data:`DEFAULT_MARGINS`, the contact shares of :data:`FALLBACK_CONTACT_MARGINS` are
-    tried in turn; ``say`` is told of each try.
+    tried in turn, each with the planner's whole ``options.time_limit``; ``say`` is told
+    of each try.
 
     Parameters
     ----------

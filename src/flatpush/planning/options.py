@@ -50,15 +50,18 @@ class PlannerOptions:
         :data:`~flatpush.planning.planner.JOINT_GAIN` of the duration (one with
         acceleration limits).
     time_limit : float
-        Wall-clock budget of the whole plan [s]. When it runs out, the planner returns the
-        best verified plan so far, or fails with status ``'time_limit'``.
+        Wall-clock budget of the whole plan [s], the planner's only stop that counts
+        seconds. When it runs out, the planner returns the best verified plan so far, or
+        fails with status ``'time_limit'``; a run that it cuts depends on the machine and
+        its load. Every other stopping rule counts iterations, repairs or candidates.
     refine_max_iter : int
         IPOPT iterations of the joint refinement (``plan(..., refine=True)``), over all its
         levels and solves together. Unlike a wall-clock budget it stops the refinement at
         the same point on any machine, so a run repeats exactly.
-    refine_time_limit : float
-        Wall-clock budget of the joint refinement [s], a safety net: where it stops the
-        refinement before the iteration budget does, the result depends on the machine.
+    refine_time_limit : float or None
+        A wall-clock budget of the joint refinement [s] of the user's own; by default
+        (None) the refinement stops at ``refine_max_iter`` or ``time_limit``. Where it stops
+        the refinement before the iteration budget does, the result depends on the machine.
     refine_levels : int
         Further refinements on ever finer splines (a knot inserted in every span each
         time), each from the best plan of the previous one, while each improves T and the
@@ -86,7 +89,7 @@ class PlannerOptions:
     joint_levels: int = 2
     time_limit: float = 60.0
     refine_max_iter: int = 2000
-    refine_time_limit: float = 240.0
+    refine_time_limit: float | None = None
     refine_levels: int = 2
     refine_timing_factor: int = 4
     face_switching: bool | None = None
@@ -116,7 +119,8 @@ class PlannerOptions:
                 "PlannerOptions.n_samples, sample_rate: expected one of the two or neither, got both"
             )
         check_positive("PlannerOptions.time_limit", self.time_limit)
-        check_positive("PlannerOptions.refine_time_limit", self.refine_time_limit)
+        if self.refine_time_limit is not None:
+            check_positive("PlannerOptions.refine_time_limit", self.refine_time_limit)
         if self.method not in METHODS:
             raise InvalidInputError(f"PlannerOptions.method: expected one of {METHODS}, got {self.method!r}")
         if self.face_switching not in (None, True, False):

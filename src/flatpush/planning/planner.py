@@ -415,10 +415,11 @@ def _scp_refined(
     every span each time, ``opts.refine_levels`` times at most, while each improves T): the
     joint stage to a tight tolerance, with two timing nodes per grid cell, every path timed
     on ``opts.refine_timing_factor`` times step 2's cells. The refinement stops at
-    ``opts.refine_time_limit``.
+    ``opts.refine_max_iter`` IPOPT iterations, or at ``opts.refine_time_limit`` where given.
     """
     t0 = clock.now()
-    deadline = min(deadline, t0 + opts.refine_time_limit)
+    if opts.refine_time_limit is not None:
+        deadline = min(deadline, t0 + opts.refine_time_limit)
     two_step = stats.get("joint", {}).get("T_start", start.T)
     info: dict[str, Any] = {"T_two_step": two_step, "T_start": start.T, "used": False, "attempts": []}
     stats["refine"] = info
@@ -467,14 +468,16 @@ def _refined(
     opts: PlannerOptions,
     stats: dict[str, Any],
     say: Progress,
+    deadline: float,
 ) -> Timed:
     """The joint refinement of a verified plan by IPOPT; the faster verified plan wins.
 
     Every path here is timed on ``opts.refine_timing_factor`` times step 2's cells, the
     two-step path first. Level 0 refines on step 1's spline; each further level
     (``opts.refine_levels``) inserts a knot in every span and refines again from the best
-    verified plan so far, as long as the previous level improved it and the budgets
-    (iterations, wall-clock time) last. A level 0 that does not improve on the two-step
+    verified plan so far, as long as the previous level improved it and the budgets last:
+    ``opts.refine_max_iter`` IPOPT iterations, ``deadline`` (a ``clock.now()`` value, the
+    plan's time limit) and ``opts.refine_time_limit`` where given. A level 0 that does not improve on the two-step
     plan is solved once more, its rates starting from step 2's node-wise optimum. Where the
     best plan is a converged refinement and the clearance is positive, a last solve from
     it, on its spline and within the iterations that found it, drops the separating
@@ -485,6 +488,8 @@ def _refined(
     limits = scenario.pusher.limits
     problem, law = two_step.problem, two_step.law
     t0 = clock.now()
+    if opts.refine_time_limit is not None:
+        deadline = min(deadline, t0 + opts.refine_time_limit)
     info: dict[str, Any] = {"T_two_step": law.T, "used": False, "attempts": []}
     stats["refine"] = info
     fine = replace(opts, n_timing=opts.refine_timing_factor * opts.n_timing)
@@ -523,7 +528,7 @@ def _refined(
         ``max_iter`` IPOPT iterations and the budgets."""
         nonlocal best, best_on, used
         for _ in range(1 + repairs):
-            left = opts.refine_time_limit - (clock.now() - t0)
+            left = deadline - clock.now()
             iterations_left = min(opts.refine_max_iter - used, max_iter)
             if left <= 0.0 or iterations_left <= 0:
                 return
@@ -902,7 +907,7 @@ def _plan_face0(scenario: Scenario, opts: PlannerOptions, say: Progress, refine:
             f"{best.report.n_time_samples} time samples ({stats['wall_time_verification']:.2f} s)"
         )
         if refine and opts.method == "ipopt":
-            best = _refined(scenario, model, best, geo, opts, stats, say)
+            best = _refined(scenario, model, best, geo, opts, stats, say, deadline)
         elif refine:
             best = _scp_refined(scenario, model, best, opts, stats, say, deadline)
     trajectory, replay = sampled_push(model, best.path, best.law, opts.sampling)

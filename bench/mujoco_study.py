@@ -21,7 +21,9 @@ What it measures
 4. **Scenarios.** Every example scenario and every test scenario that plans, face
    switching included, and the first :data:`RANDOM_POLYGONS` random polygons of
    ``bench.faces_bench``, are run in MuJoCo as ``flatpush execute SCENARIO --sim mujoco``
-   runs them: planned with the default execution margins and the pusher's speed capped at
+   runs them: planned with the default execution margins (a smaller contact margin where
+   none admits a plan, :func:`flatpush.execution.setup.plan_for_execution`) and the
+   pusher's speed capped at
    the quasi-static speed for the slider's size
    (:func:`flatpush.execution.setup.quasi_static_speed`), within :data:`PLAN_BUDGET`
    seconds, executed segment by segment (:func:`flatpush.execution.execute`) by the
@@ -436,6 +438,7 @@ def _default_run(job: tuple[str, str, str, bool]) -> dict[str, Any]:
         verdict=verdict.status,
         reason=verdict.reason,
         speed_cap=min(cap, scenario.pusher.max_speed),
+        contact_margin=p.scenario.margins.contact,
         T=p.T,
         segments=p.extent if p.segments else "push 0",
         replans=sum(s["kind"] == "replan" for s in run.segments),
@@ -615,7 +618,8 @@ def write_markdown(res: dict[str, Any], path: Path) -> None:
         L.append(
             "Every example scenario and every test scenario, face switching included, and the first "
             f"{RANDOM_POLYGONS} random polygons of `bench/faces_bench.py`: planned with the default "
-            "execution margins (45 % of |c| <= a/2 and 20 % of every pusher limit kept for feedback) "
+            "execution margins (45 % of |c| <= a/2 and 20 % of every pusher limit kept for feedback; "
+            "where no plan keeps that contact margin, 20 % or 10 %, as `flatpush execute` plans) "
             "and the pusher's speed capped at the quasi-static speed for the slider's smaller side, "
             f"within a planning budget of {PLAN_BUDGET:g} s (so that no plan depends on the machine's "
             "load), executed by `flatpush.execution.execute`, segment by segment, at the time scale "
@@ -648,14 +652,15 @@ def write_markdown(res: dict[str, Any], path: Path) -> None:
             )
         L.append("")
         L.append(
-            "| scenario | controller | status | speed cap [m/s] | T [s] | run / T | final pos err [m] (tol.) | "
+            "| scenario | controller | status | speed cap [m/s] | contact margin | T [s] | run / T | "
+            "final pos err [m] (tol.) | "
             "final heading err [rad] | max dev [m] | contact losses | recoveries | obstacle contacts | "
             "least clearance: run / plan [mm] | solve [ms] | wall [s] |"
         )
-        L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+        L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
         for r in rows:
             if r["status"] != "ok":
-                L.append(f"| {r['scenario']} | - | {r['status']} | | | | | | | | | | | | |")
+                L.append(f"| {r['scenario']} | - | {r['status']} | | | | | | | | | | | | | |")
                 continue
             clear = "-"
             if r.get("min_clearance") is not None and r.get("min_planned_clearance") is not None:
@@ -667,8 +672,10 @@ def write_markdown(res: dict[str, Any], path: Path) -> None:
             solve = (
                 "-" if not st else f"{1e3 * st['median']:.1f} / {1e3 * st['p95']:.1f} / {1e3 * st['max']:.0f}"
             )
+            margin = r.get("contact_margin")
             L.append(
-                f"| {r['scenario']} | {r['controller']} | {r['verdict']} | {r['speed_cap']:.3g} | {r['T']:.1f} | "
+                f"| {r['scenario']} | {r['controller']} | {r['verdict']} | {r['speed_cap']:.3g} | "
+                f"{'-' if margin is None else f'{100 * margin:g} %'} | {r['T']:.1f} | "
                 f"{r['duration'] / r['T']:.2f} | {r['final_position_error']:.4f} ({r['goal_tolerance']:.3g}) | "
                 f"{r['final_heading_error']:.3f} | {r['max_deviation']:.3f} | {r['contact_losses']} | "
                 f"{r['recoveries']} | {oc} | {clear} | {solve} | {r['wall']:.0f} |"

@@ -563,6 +563,53 @@ def test_same_scenario_gives_the_same_plan(planned: Callable[[str], fp.Plan], tm
         assert step in text, (step, lines)
 
 
+_PLAN_IN_A_FRESH_PROCESS = """
+import json, sys
+from dataclasses import replace
+import flatpush as fp
+from flatpush.planning.fields import random_field
+from flatpush.planning.scenario import Pose
+sc = random_field(3, seed=5)
+plan = fp.plan(replace(sc, start=Pose(sc.start.x, sc.start.y, 0.5), raw={}))
+json.dump({"plan": plan.to_dict(), "rows": plan.trajectory.as_array().tolist()}, sys.stdout)
+"""
+
+
+def _burn(stop: Any) -> None:
+    while not stop.is_set():
+        sum(i * i for i in range(10_000))
+
+
+def test_a_plan_under_load_in_a_fresh_process_is_the_same() -> None:
+    """Deterministic budgets: a plan made in a fresh process while two others keep both
+    cores busy equals, bit for bit, one made here (a start heading given, so that the
+    joint stage and its repairs run), save its wall times."""
+    import multiprocessing
+    import subprocess
+    import sys
+
+    from flatpush.planning.scenario import Pose
+
+    base = random_field(3, seed=5)
+    here = fp.plan(replace(base, start=Pose(base.start.x, base.start.y, 0.5), raw={}))
+    assert here.success and here.trajectory is not None
+    stop = multiprocessing.Event()
+    burners = [multiprocessing.Process(target=_burn, args=(stop,)) for _ in range(2)]
+    for b in burners:
+        b.start()
+    try:
+        out = subprocess.run(
+            [sys.executable, "-c", _PLAN_IN_A_FRESH_PROCESS], capture_output=True, text=True, check=True
+        )
+    finally:
+        stop.set()
+        for b in burners:
+            b.join()
+    there = json.loads(out.stdout)
+    assert _without_wall_times(there["plan"]) == _without_wall_times(json.loads(json.dumps(here.to_dict())))
+    np.testing.assert_array_equal(np.array(there["rows"]), here.trajectory.as_array())
+
+
 def test_plan_rejects_what_is_not_a_scenario() -> None:
     with pytest.raises(fp.InvalidInputError, match="scenario: expected a Scenario"):
         fp.plan(FEASIBLE["two-blocks"]().raw)  # type: ignore[arg-type]

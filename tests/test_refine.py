@@ -22,7 +22,8 @@ from flatpush.planning.refine import RefineResult
 SCENARIOS = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
 
 #: The IPOPT refinement from the two-step plan (the joint stage off): what these tests check.
-IPOPT = PlannerOptions(method="ipopt", joint=False)
+#: No machine reaches its time limit, so the refinements stop on their iteration budgets.
+IPOPT = PlannerOptions(method="ipopt", joint=False, time_limit=1e6)
 
 
 @pytest.fixture(scope="module")

@@ -414,8 +414,9 @@ def _scp_refined(
     From the best plan so far (the joint stage's), and on ever finer splines (a knot in
     every span each time, ``opts.refine_levels`` times at most, while each improves T): the
     joint stage to a tight tolerance, with two timing nodes per grid cell, every path timed
-    on ``opts.refine_timing_factor`` times step 2's cells. The refinement stops at
-    ``opts.refine_max_iter`` IPOPT iterations, or at ``opts.refine_time_limit`` where given.
+    on ``opts.refine_timing_factor`` times step 2's cells. Each level stops on the joint
+    stage's own iteration limits; the refinement also stops at ``deadline`` (the plan's
+    time limit) and at ``opts.refine_time_limit`` where given.
     """
     t0 = clock.now()
     if opts.refine_time_limit is not None:

@@ -23,8 +23,7 @@ What it measures
    ``bench.faces_bench``, are run in MuJoCo as ``flatpush execute SCENARIO --sim mujoco``
    runs them: planned with the default execution margins (a smaller contact margin where
    none admits a plan, :func:`flatpush.execution.setup.plan_for_execution`) and the
-   pusher's speed capped at
-   the quasi-static speed for the slider's size
+   pusher's speed capped at the quasi-static speed for the slider's size
    (:func:`flatpush.execution.setup.quasi_static_speed`), within :data:`PLAN_BUDGET`
    seconds, executed segment by segment (:func:`flatpush.execution.execute`) by the
    receding-horizon controller (the default) and, on the examples, by the four others, and

@@ -219,7 +219,8 @@ def test_settings_and_setup() -> None:
 
 def test_plan_for_execution_lowers_a_contact_margin_that_admits_no_plan(monkeypatch) -> None:
     """Where no plan keeps the default contact margin, smaller ones are tried in turn and
-    said, and the plan found keeps that margin; margins a user gives are kept as given."""
+    said, and the plan found uses the room that margin frees and no more; margins a user
+    gives are kept as given."""
     import flatpush.planning.planner as planner
     from flatpush.execution.setup import FALLBACK_CONTACT_MARGINS, plan_for_execution
     from flatpush.planning.result import Plan
@@ -236,14 +237,17 @@ def test_plan_for_execution_lowers_a_contact_margin_that_admits_no_plan(monkeypa
 
     monkeypatch.setattr(planner, "plan", plan_within)
     said: list[str] = []
-    scenario = default_scenario()
+    scenario = load_scenario("examples/scenarios/accel-limits.yaml")  # its turns ride |c|
     found = plan_for_execution(scenario, say=said.append)
     assert found.success and tried == [DEFAULT_MARGINS.contact, FALLBACK_CONTACT_MARGINS[0]]
     assert found.scenario.margins == Margins(FALLBACK_CONTACT_MARGINS[0], DEFAULT_MARGINS.limits)
     assert any("planning again with 20%" in line for line in said)
     traj, half = found.raise_if_failed().trajectory, 0.5 * scenario.slider.width
     assert traj is not None
-    assert np.max(np.abs(traj.c)) <= (1.0 - FALLBACK_CONTACT_MARGINS[0]) * half + 1e-6
+    widest = float(np.max(np.abs(traj.c)))
+    assert (
+        (1.0 - DEFAULT_MARGINS.contact) * half < widest <= (1.0 - FALLBACK_CONTACT_MARGINS[0]) * half + 1e-6
+    )
     tried.clear()
     given = plan_for_execution(default_scenario(), margins=Margins(0.5, 0.2))
     assert not given.success and tried == [0.5]

@@ -157,9 +157,9 @@ class PointOutputs:
         if used.size == 0:
             return np.zeros((m, m))
         H = np.einsum("no,oabn->nab", W[used], self.seed_hessian[..., used])
-        S = self.seeds[:, used, :]
-        HS = np.einsum("nab,bnk->nak", H, S)
-        return np.asarray(np.einsum("anm,nak->mk", S, HS))
+        S = self.seeds[:, used, :].transpose(1, 0, 2)  # (n, a, m)
+        HS = H @ S
+        return np.asarray(S.reshape(-1, m).T @ HS.reshape(-1, m))
 
 
 @dataclass(frozen=True, eq=False)

@@ -338,9 +338,9 @@ def solve_joint(
     path: BSplinePath,
     limits: Limits,
     law: PiecewiseZTimeLaw,
-    max_iter: int = 100,
+    max_iter: int = 200,
     deadline: float = float("inf"),
-    per_cell: int = 1,
+    per_cell: int = 4,
     first_decrease: float = 0.0,
     tol: float = 1e-5,
 ) -> JointResult:
@@ -360,7 +360,11 @@ def solve_joint(
     deadline : float
         ``clock.now()`` value after which the iterations stop.
     per_cell : int
-        The timing nodes cut every cell of the problem's grid into this many.
+        The timing nodes cut every cell of the problem's grid into this many. The stage's
+        timing sees the turn rate at the nodes alone, so on coarse nodes its minimum puts
+        the turn-rate peaks between them; with four per cell its estimate stays close to
+        step 2's exact duration. Nodes are added where it does not
+        (:func:`_underestimated`).
     first_decrease : float
         Stop at once where the first step promises less than this fraction of the
         duration (:attr:`~flatpush.planning.scp.SCPOptions.first_decrease`).

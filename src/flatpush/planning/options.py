@@ -86,7 +86,7 @@ class PlannerOptions:
     max_repairs: int = 3
     method: str = "scp"
     joint: bool = True
-    joint_levels: int = 2
+    joint_levels: int = 3
     time_limit: float = 60.0
     refine_max_iter: int = 2000
     refine_time_limit: float | None = None

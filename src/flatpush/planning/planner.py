@@ -239,7 +239,7 @@ class _JointSettings:
 
     first_decrease: float = 0.0
     tol: float = 1e-5
-    per_cell: int = 1
+    per_cell: int = 4
     n_timing: int = 1000  # step 2's cells for the result
 
 
@@ -390,6 +390,58 @@ def _joint_stage(
     return best
 
 
+@dataclass(frozen=True, eq=False)
+class _JointChoice:
+    """The joint stage's fastest verified plan and the step-1 class it came from."""
+
+    timed: Timed
+    solved: _Solved
+
+
+def _joint_over_classes(
+    scenario: Scenario,
+    model: SliderPusher,
+    ordered: list[_Solved],
+    opts: PlannerOptions,
+    stats: dict[str, Any],
+    say: Progress,
+    deadline: float,
+) -> _JointChoice | None:
+    """The joint stage on every homotopy class that step 1 solved, the fastest rough timing
+    first, while the class's route bound at full speed could still beat the fastest plan
+    found.
+
+    Where the turn rate binds, the fastest push need not lie in the class of the shortest
+    path: a class whose path arrives along a given goal heading turns less. Each class
+    starts from its step-1 path, timed roughly (only the stage's result is timed exactly).
+    ``stats['joint']`` is the chosen class's record, ``stats['joint_classes']`` all of them.
+    """
+    best: _JointChoice | None = None
+    records: list[dict[str, Any]] = []
+    for entry in sorted(ordered, key=lambda r: r.T_estimate):
+        if best is not None and entry.guess.candidate.bound / scenario.pusher.max_speed >= best.timed.T:
+            continue
+        if clock.now() > deadline:
+            break
+        estimate = entry.estimate
+        if estimate is None:
+            continue
+        record: dict[str, Any] = {}
+        if len(ordered) > 1:
+            say(f"joint stage on candidate {entry.candidate + 1}")
+        timed = _joint_stage(
+            scenario, model, entry.geo.path, entry.guess.problem, estimate, opts, record, say, deadline
+        )
+        records.append({"candidate": entry.candidate, **record["joint"]})
+        if timed is not None and (best is None or timed.T < best.timed.T):
+            best = _JointChoice(timed, entry)
+            stats["joint"] = record["joint"]
+    stats["joint_classes"] = records
+    if best is None and records:
+        stats["joint"] = records[0]
+    return best
+
+
 def _timing_estimate(
     scenario: Scenario, model: SliderPusher, path: BSplinePath, n_cells: int = 200
 ) -> PiecewiseZTimeLaw | None:
@@ -425,7 +477,7 @@ def _scp_refined(
     info: dict[str, Any] = {"T_two_step": two_step, "T_start": start.T, "used": False, "attempts": []}
     stats["refine"] = info
     n_timing = opts.refine_timing_factor * opts.n_timing
-    settings = _JointSettings(tol=1e-9, per_cell=2, n_timing=n_timing)
+    settings = _JointSettings(tol=1e-9, n_timing=n_timing)
     best = start
     again = time_and_verify(scenario, model, start.path, start.problem, n_timing)
     if isinstance(again, Timed) and again.ok and again.T < best.T:
@@ -718,6 +770,23 @@ class _Solved:
     guess: InitialGuess
     candidate: int
     method: str
+    estimate: PiecewiseZTimeLaw | None = None  # its path's rough timing (the joint stage's start)
+
+    @property
+    def T_estimate(self) -> float:
+        """The rough timing's duration [s] (inf where the path cannot be timed)."""
+        return np.inf if self.estimate is None else self.estimate.T
+
+
+def _may_beat(bound: float, solved: list[_Solved], scenario: Scenario, opts: PlannerOptions) -> bool:
+    """Whether a class whose route bound is ``bound`` [m] may hold a better plan than the
+    ``solved`` ones: a shorter path, or, for the joint stage, a faster push. At full speed
+    the class takes ``bound / max_speed`` at least; where turns or accelerations bind the
+    shortest path's push is far slower than that, and a longer class may be faster."""
+    if bound < min((r.geo.length for r in solved), default=np.inf):
+        return True
+    fastest = min((r.T_estimate for r in solved), default=np.inf)
+    return opts.joint and bound / scenario.pusher.max_speed < fastest
 
 
 def _step1_on_candidates(
@@ -745,10 +814,14 @@ def _step1_on_candidates(
             break
         for k, cand in routes:
             shortest = min((r.geo.length for r in solved), default=longest)
-            if cand.bound >= shortest or clock.now() > deadline:
+            if not (cand.bound < shortest or _may_beat(cand.bound, solved, scenario, opts)):
+                continue
+            if clock.now() > deadline:
                 break
+            # a class that only a faster push admits runs to its own shortest path
+            cutoff = shortest if cand.bound < shortest else np.inf
             result, guess = _solve_candidate(
-                scenario, model, obstacles, cand, opts, room=room, longest=shortest, deadline=deadline
+                scenario, model, obstacles, cand, opts, room=room, longest=cutoff, deadline=deadline
             )
             tried.append(
                 {
@@ -768,7 +841,8 @@ def _step1_on_candidates(
                 f"{result.length:.3f} m, {result.iterations} iterations ({result.wall_time:.2f} s)"
             )
             if result.success:
-                solved.append(_Solved(result, guess, k, opts.method))
+                estimate = _timing_estimate(scenario, model, result.path) if opts.joint else None
+                solved.append(_Solved(result, guess, k, opts.method, estimate))
     return solved
 
 
@@ -793,13 +867,13 @@ def _step1_on_routes(
     solved = _step1_on_candidates(scenario, model, obstacles, routes, opts, tried, say, deadline)
     if opts.method != "scp":
         return solved
-    shortest = min((r.geo.length for r in solved), default=np.inf)
     done = {r.candidate for r in solved}
-    retry = [(k, c) for k, c in routes if k not in done and c.bound < shortest]
+    retry = [(k, c) for k, c in routes if k not in done and _may_beat(c.bound, solved, scenario, opts)]
     if retry and clock.now() <= deadline:
         which = ", ".join(str(k + 1) for k, _ in retry)
         say(f"step 1 (geometric): SCP failed on candidate(s) {which}; trying IPOPT's step 1 on them")
         ipopt = replace(opts, method="ipopt")
+        shortest = min((r.geo.length for r in solved), default=np.inf)
         solved += _step1_on_candidates(
             scenario, model, obstacles, retry, ipopt, tried, say, deadline, longest=shortest
         )
@@ -853,14 +927,12 @@ def _plan_face0(scenario: Scenario, opts: PlannerOptions, say: Progress, refine:
     ordered = sorted(solved, key=lambda r: r.geo.length)
     stats["wall_time_geometric"] = clock.now() - t0
     joint: Timed | None = None
-    if opts.joint:  # from the shortest path, timed roughly: only its result is timed exactly
-        geo, guess = ordered[0].geo, ordered[0].guess
-        stats["method"] = ordered[0].method
-        estimate = _timing_estimate(scenario, model, geo.path)
-        if estimate is not None:
-            joint = _joint_stage(
-                scenario, model, geo.path, guess.problem, estimate, opts, stats, say, deadline
-            )
+    if opts.joint:
+        chosen = _joint_over_classes(scenario, model, ordered, opts, stats, say, deadline)
+        if chosen is not None:
+            joint = chosen.timed
+            geo, guess = chosen.solved.geo, chosen.solved.guess
+            stats["method"] = chosen.solved.method
     if joint is not None:
         best = joint
         say(

@@ -157,9 +157,16 @@ class PointOutputs:
         if used.size == 0:
             return np.zeros((m, m))
         H = np.einsum("no,oabn->nab", W[used], self.seed_hessian[..., used])
+        # a B-spline's derivatives at a point depend on a few control points alone: each
+        # point's block is formed on those unknowns and added in
         S = self.seeds[:, used, :].transpose(1, 0, 2)  # (n, a, m)
-        HS = H @ S
-        return np.asarray(S.reshape(-1, m).T @ HS.reshape(-1, m))
+        support = np.any(S != 0.0, axis=1)
+        width = int(support.sum(axis=1).max())
+        cols = np.argsort(~support, axis=1, kind="stable")[:, :width]  # (n, width), the support first
+        local = np.take_along_axis(S, cols[:, None, :], axis=2)  # (n, a, width)
+        block = local.transpose(0, 2, 1) @ (H @ local)
+        index = cols[:, :, None] * m + cols[:, None, :]
+        return np.bincount(index.ravel(), weights=block.ravel(), minlength=m * m).reshape(m, m)
 
 
 @dataclass(frozen=True, eq=False)

@@ -332,15 +332,16 @@ def _joint_stage(
     stats: dict[str, Any],
     say: Progress,
     deadline: float,
+    levels: range,
 ) -> Timed | None:
-    """The joint stage from a step-1 path (on ``problem``'s spline, timed by ``law``): its
-    fastest path, timed exactly and verified; None where none is verified.
+    """The joint stage from a path (on ``problem``'s spline, timed by ``law``): its fastest
+    path, timed exactly and verified; None where none is verified.
 
-    Each level inserts a knot in every span of the spline and solves the joint stage from
-    the best path so far, while the last level shortened the push by :data:`JOINT_GAIN` or
-    more (a smooth spline approaches a bang-bang turn rate only with more knots), by the
-    stage's own timing model; with acceleration limits, one level. Only the fastest path is timed exactly and verified, and the
-    next fastest where it fails.
+    Each of ``levels`` inserts a knot in every span of the spline and solves the joint
+    stage from the best path so far, while the last level shortened the push by
+    :data:`JOINT_GAIN` or more (a smooth spline approaches a bang-bang turn rate only with
+    more knots), by the stage's own timing model. Only the fastest path is timed exactly
+    and verified, and the next fastest where it fails.
     """
     t0 = clock.now()
     info: dict[str, Any] = {"T_start": law.T, "levels": []}
@@ -348,10 +349,7 @@ def _joint_stage(
     limits = scenario.pusher.limits
     found: list[tuple[GeometricProblem, JointResult, dict[str, Any]]] = []
     T = law.T
-    # with acceleration limits a finer spline's velocity phase undoes what the coarser
-    # one's acceleration phase found: one level only
-    levels = 1 if limits.has_accel_limits else opts.joint_levels
-    for level in range(1, levels + 1):
+    for level in levels:
         if clock.now() > deadline:
             info["stopped"] = "time_limit"
             break
@@ -409,7 +407,7 @@ def _joint_over_classes(
 ) -> _JointChoice | None:
     """The joint stage on every homotopy class that step 1 solved, the fastest rough timing
     first, while the class's route bound at full speed could still beat the fastest plan
-    found.
+    found; then its finer levels on the fastest class.
 
     Where the turn rate binds, the fastest push need not lie in the class of the shortest
     path: a class whose path arrives along a given goal heading turns less. Each class
@@ -423,22 +421,55 @@ def _joint_over_classes(
             continue
         if clock.now() > deadline:
             break
-        estimate = entry.estimate
-        if estimate is None:
+        if entry.estimate is None:
             continue
         record: dict[str, Any] = {}
         if len(ordered) > 1:
             say(f"joint stage on candidate {entry.candidate + 1}")
         timed = _joint_stage(
-            scenario, model, entry.geo.path, entry.guess.problem, estimate, opts, record, say, deadline
+            scenario,
+            model,
+            entry.geo.path,
+            entry.guess.problem,
+            entry.estimate,
+            opts,
+            record,
+            say,
+            deadline,
+            range(1, 2),
         )
         records.append({"candidate": entry.candidate, **record["joint"]})
         if timed is not None and (best is None or timed.T < best.timed.T):
             best = _JointChoice(timed, entry)
-            stats["joint"] = record["joint"]
     stats["joint_classes"] = records
-    if best is None and records:
-        stats["joint"] = records[0]
+    if best is None:
+        stats["joint"] = records[0] if records else {}
+        return None
+    chosen = next(r for r in records if r["candidate"] == best.solved.candidate)
+    stats["joint"] = chosen
+    # the finer splines on the fastest class alone; with acceleration limits a finer
+    # spline's velocity phase undoes what the coarser one's acceleration phase found
+    gain = 1.0 - best.timed.T / chosen["T_start"]
+    if scenario.pusher.limits.has_accel_limits or opts.joint_levels < 2 or gain < JOINT_GAIN:
+        return best
+    finer: dict[str, Any] = {}
+    timed = _joint_stage(
+        scenario,
+        model,
+        best.timed.path,
+        best.timed.problem,
+        best.timed.law,
+        opts,
+        finer,
+        say,
+        deadline,
+        range(2, opts.joint_levels + 1),
+    )
+    chosen["levels"] += finer["joint"]["levels"]
+    chosen["wall_time"] += finer["joint"]["wall_time"]
+    if timed is not None and timed.T < best.timed.T:
+        chosen["T"] = timed.T
+        best = _JointChoice(timed, best.solved)
     return best
 
 

@@ -340,7 +340,7 @@ def solve_joint(
     law: PiecewiseZTimeLaw,
     max_iter: int = 200,
     deadline: float = float("inf"),
-    per_cell: int = 4,
+    per_cell: int = 2,
     first_decrease: float = 0.0,
     tol: float = 1e-5,
 ) -> JointResult:
@@ -362,9 +362,10 @@ def solve_joint(
     per_cell : int
         The timing nodes cut every cell of the problem's grid into this many. The stage's
         timing sees the turn rate at the nodes alone, so on coarse nodes its minimum puts
-        the turn-rate peaks between them; with four per cell its estimate stays close to
-        step 2's exact duration. Nodes are added where it does not
-        (:func:`_underestimated`).
+        turn-rate peaks between them, which step 2's exact timing then pays for; nodes are
+        also added where the limits rise between them (:func:`_underestimated`), as the
+        iteration budget allows. More nodes per cell add kinks to the objective (a branch
+        switch at every node), where the iteration can stop early.
     first_decrease : float
         Stop at once where the first step promises less than this fraction of the
         duration (:attr:`~flatpush.planning.scp.SCPOptions.first_decrease`).

@@ -239,7 +239,7 @@ class _JointSettings:
 
     first_decrease: float = 0.0
     tol: float = 1e-5
-    per_cell: int = 4
+    per_cell: int = 2
     n_timing: int = 1000  # step 2's cells for the result
 
 

@@ -2,11 +2,12 @@
 
 The nine scenarios of :mod:`bench.compare` have free headings and loose limits. The
 scenarios of :func:`bench.sweep.varied_scenario` fix start and goal headings on about 60%
-each, bound turn rates down to 1 rad/s and accelerations on about a third, and draw sliders
-of aspect ratio up to 5. Each seed is planned by the default pipeline and by the direct
-transcription (:mod:`bench.peers.direct`, from the planner's own candidate routes), one after
-the other in the same process, and both are checked apart from the planner
-(:func:`bench.peers.check.check_plan`, :func:`bench.peers.direct.check_direct`).
+each, bound turn rates down to 1 rad/s and accelerations on about a third. Each seed is
+planned by the default pipeline, by the pipeline with the joint stage over several classes
+and on finer timing nodes (:data:`THOROUGH`), and by the direct transcription
+(:mod:`bench.peers.direct`, from the planner's own candidate routes), one after the other
+in the same process; flatpush's plans are checked apart from the planner
+(:func:`bench.peers.check.check_plan`), the transcription's by its dense check.
 
 Writes ``bench/results/varied.md`` (summary and one row per seed) and ``varied.json``.
 
@@ -27,54 +28,69 @@ from bench.peers.check import check_plan
 from bench.peers.direct import solve_direct
 from bench.provenance import measured_by
 from bench.sweep import varied_scenario
+from flatpush.planning.options import PlannerOptions
 from flatpush.planning.planner import plan
+from flatpush.planning.scenario import Scenario
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
+#: The settings compared with the default, by name.
+SETTINGS = {
+    "default": PlannerOptions(),
+    "thorough": PlannerOptions(joint_classes=3, joint_nodes_per_cell=2, joint_levels=3),
+}
+THOROUGH = SETTINGS["thorough"]
+
+
+def _planned(scenario: Scenario, options: PlannerOptions) -> dict[str, Any]:
+    t0 = time.perf_counter()
+    result = plan(scenario, options)
+    wall = time.perf_counter() - t0
+    checked = bool(result.success and check_plan(result).ok)
+    return {"status": result.status, "checked": checked, "T": float(result.T), "wall": wall}
+
 
 def compare_seed(seed: int) -> dict[str, Any]:
-    """Plan seed ``seed`` by flatpush and by the direct transcription; one row of the table."""
+    """Plan seed ``seed`` by every setting and by the direct transcription."""
     scenario, data = varied_scenario(seed)
-    t0 = time.perf_counter()
-    ours = plan(scenario)
-    wall = time.perf_counter() - t0
-    checked = bool(ours.success and check_plan(ours).ok)
-    direct = solve_direct(scenario)
-    return {
+    row: dict[str, Any] = {
         "seed": seed,
-        "headings": "".join("s" * ("heading" in data["start"]) + "g" * ("heading" in data["goal"])),
+        "headings": "s" * ("heading" in data["start"]) + "g" * ("heading" in data["goal"]),
         "accel": "max_accel" in data["pusher"],
         "max_turn_rate": data["pusher"]["max_turn_rate"],
-        "status": ours.status,
-        "checked": checked,
-        "T": float(ours.T),
-        "wall": wall,
-        "method": ours.stats.get("method", ""),
-        "direct_ok": bool(direct.success),
-        "T_direct": float(direct.T),
-        "wall_direct": float(direct.wall_time),
     }
+    for name, options in SETTINGS.items():
+        row[name] = _planned(scenario, options)
+    direct = solve_direct(scenario)
+    row["direct"] = {"ok": bool(direct.success), "T": float(direct.T), "wall": float(direct.wall_time)}
+    return row
 
 
-def _summary(rows: list[dict[str, Any]]) -> list[str]:
-    both = [r for r in rows if r["checked"] and r["direct_ok"]]
-    ratio = np.array([r["T"] / r["T_direct"] for r in both])
-    speed = np.array([r["wall_direct"] / r["wall"] for r in both])
-    lines = [
-        f"flatpush planned and passed the check on {sum(r['checked'] for r in rows)}/{len(rows)}, "
-        f"the direct transcription on {sum(r['direct_ok'] for r in rows)}/{len(rows)}; "
-        f"both on {len(both)}.",
-    ]
+def _summary(rows: list[dict[str, Any]], name: str) -> str:
+    both = [r for r in rows if r[name]["checked"] and r["direct"]["ok"]]
+    ratio = np.array([r[name]["T"] / r["direct"]["T"] for r in both])
+    speed = np.array([r["direct"]["wall"] / r[name]["wall"] for r in both])
+    walls = np.array([r[name]["wall"] for r in rows])
+    text = (
+        f"**{name}**: planned and passed the check on {sum(r[name]['checked'] for r in rows)}/{len(rows)}; "
+        f"wall time median {np.median(walls):.2f} s, max {walls.max():.2f} s."
+    )
     if both:
-        lines += [
-            "",
-            "Over the seeds both planned: T / direct's T has median "
-            f"{np.median(ratio):.4f} and max {ratio.max():.4f}; it is <= 1.01 on "
-            f"{int(np.sum(ratio <= 1.01))} and <= 1.03 on {int(np.sum(ratio <= 1.03))}. "
-            f"Direct's wall time / flatpush's has median {np.median(speed):.2f} and min "
-            f"{speed.min():.2f}; flatpush is faster on {int(np.sum(speed > 1))}.",
-        ]
-    return lines
+        text += (
+            f" Over the {len(both)} seeds that both planned, T / direct's T has median {np.median(ratio):.4f} "
+            f"and max {ratio.max():.4f}; it is <= 1.01 on {int(np.sum(ratio <= 1.01))} and <= 1.03 on "
+            f"{int(np.sum(ratio <= 1.03))}. Direct's wall time / flatpush's has median "
+            f"{np.median(speed):.2f} and min {speed.min():.2f}; flatpush is faster on {int(np.sum(speed > 1))}."
+        )
+    return text
+
+
+def _cell(entry: dict[str, Any], direct: dict[str, Any]) -> str:
+    if not entry["checked"]:
+        return (
+            f"{entry['status'] if entry['status'] != 'success' else 'check failed'} | | {entry['wall']:.2f}"
+        )
+    return f"{entry['T']:.5g} | {entry['T'] / direct['T']:.4f} | {entry['wall']:.2f}"
 
 
 def main() -> None:
@@ -87,28 +103,33 @@ def main() -> None:
     for seed in range(args.first, args.first + args.seeds):
         row = compare_seed(seed)
         rows.append(row)
-        print(
-            f"{seed:4d} {row['status']:10s} T {row['T']:.5g} ({row['wall']:.2f} s)  direct "
-            f"T {row['T_direct']:.5g} ({row['wall_direct']:.2f} s)  ratio {row['T'] / row['T_direct']:.4f}",
-            flush=True,
-        )
+        d = row["direct"]
+        parts = [f"{n} T {row[n]['T']:.5g} ({row[n]['wall']:.2f} s)" for n in SETTINGS]
+        print(f"{seed:4d} " + "  ".join(parts) + f"  direct T {d['T']:.5g} ({d['wall']:.2f} s)", flush=True)
+    thorough = ", ".join(
+        f"{k}={getattr(THOROUGH, k)}" for k in ("joint_classes", "joint_nodes_per_cell", "joint_levels")
+    )
     lines = [
         measured_by(f"python -m bench.varied --seeds {args.seeds} --first {args.first}"),
         "",
-        *_summary(rows),
+        f"Settings: **default** is `PlannerOptions()`; **thorough** is `PlannerOptions({thorough})`. "
+        f"The direct transcription planned {sum(r['direct']['ok'] for r in rows)}/{len(rows)}.",
         "",
-        "Headings: s = start heading fixed, g = goal heading fixed. Wall times in seconds.",
+        *(f"- {_summary(rows, name)}" for name in SETTINGS),
         "",
-        "| seed | headings | accel | max turn rate [rad/s] | flatpush | T [s] | wall | direct | "
-        "T direct [s] | wall direct | T ratio |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "Headings: s = start heading given, g = goal heading given. Ratios are T / direct's T; "
+        "wall times in seconds.",
+        "",
+        "| seed | headings | accel | max turn rate [rad/s] | default T [s] | ratio | wall | "
+        "thorough T [s] | ratio | wall | direct T [s] | wall |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
+        d = r["direct"]
+        direct = f"{d['T']:.5g} | {d['wall']:.2f}" if d["ok"] else f"failed | {d['wall']:.2f}"
         lines.append(
             f"| {r['seed']} | {r['headings'] or '-'} | {'yes' if r['accel'] else 'no'} | "
-            f"{r['max_turn_rate']:.2f} | {r['status'] if not r['status'] == 'success' or r['checked'] else 'check failed'} | "
-            f"{r['T']:.5g} | {r['wall']:.2f} | {'yes' if r['direct_ok'] else 'no'} | "
-            f"{r['T_direct']:.5g} | {r['wall_direct']:.2f} | {r['T'] / r['T_direct']:.4f} |"
+            f"{r['max_turn_rate']:.2f} | {_cell(r['default'], d)} | {_cell(r['thorough'], d)} | {direct} |"
         )
     args.output.mkdir(parents=True, exist_ok=True)
     (args.output / "varied.md").write_text("\n".join(lines) + "\n", encoding="utf-8")

@@ -87,6 +87,32 @@ def test_the_joint_stage_is_faster_and_stays_clear(two_blocks: dict[str, fp.Plan
     assert np.max(np.abs(traj.omega_p)) <= scenario.pusher.max_turn_rate * (1 + 1e-6)
 
 
+def test_over_several_classes_a_start_heading_away_from_the_shortest_route_is_pushed_faster() -> None:
+    """A start heading that points away from the shortest route, at 1.7 rad/s: the push
+    through another class turns far less. With ``joint_classes=3`` the joint stage finds
+    it; both plans are checked apart from the planner (shapely against the obstacles, the
+    flat maps against the limits)."""
+    from bench.peers.check import check_plan
+    from bench.sweep import varied_scenario
+
+    scenario, _ = varied_scenario(83)
+    default = fp.plan(scenario)
+    several = fp.plan(scenario, fp.PlannerOptions(joint_classes=3, joint_nodes_per_cell=2))
+    assert default.success and several.success
+    for plan in (default, several):
+        assert check_plan(plan).ok
+        assert _min_clearance(plan) >= scenario.clearance - 1e-6
+    assert len(several.stats["joint_classes"]) > 1
+    assert several.stats["joint"]["candidate"] != 0
+    assert several.T < 0.8 * default.T
+
+
+@pytest.mark.parametrize("name", ["joint_classes", "joint_nodes_per_cell"])
+def test_joint_options_below_one_are_refused_by_name(name: str) -> None:
+    with pytest.raises(fp.InvalidInputError, match=f"PlannerOptions.{name}"):
+        fp.PlannerOptions(**{name: 0})
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize(
     ("name", "tol"),

@@ -157,16 +157,9 @@ class PointOutputs:
         if used.size == 0:
             return np.zeros((m, m))
         H = np.einsum("no,oabn->nab", W[used], self.seed_hessian[..., used])
-        # a B-spline's derivatives at a point depend on a few control points alone: each
-        # point's block is formed on those unknowns and added in
-        S = self.seeds[:, used, :].transpose(1, 0, 2)  # (n, a, m)
-        support = np.any(S != 0.0, axis=1)
-        width = int(support.sum(axis=1).max())
-        cols = np.argsort(~support, axis=1, kind="stable")[:, :width]  # (n, width), the support first
-        local = np.take_along_axis(S, cols[:, None, :], axis=2)  # (n, a, width)
-        block = local.transpose(0, 2, 1) @ (H @ local)
-        index = cols[:, :, None] * m + cols[:, None, :]
-        return np.bincount(index.ravel(), weights=block.ravel(), minlength=m * m).reshape(m, m)
+        S = self.seeds[:, used, :]
+        HS = np.einsum("nab,bnk->nak", H, S)
+        return np.asarray(np.einsum("anm,nak->mk", S, HS))
 
 
 @dataclass(frozen=True, eq=False)

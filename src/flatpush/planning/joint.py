@@ -338,9 +338,9 @@ def solve_joint(
     path: BSplinePath,
     limits: Limits,
     law: PiecewiseZTimeLaw,
-    max_iter: int = 200,
+    max_iter: int = 100,
     deadline: float = float("inf"),
-    per_cell: int = 2,
+    per_cell: int = 1,
     first_decrease: float = 0.0,
     tol: float = 1e-5,
 ) -> JointResult:
@@ -360,12 +360,8 @@ def solve_joint(
     deadline : float
         ``clock.now()`` value after which the iterations stop.
     per_cell : int
-        The timing nodes cut every cell of the problem's grid into this many. The stage's
-        timing sees the turn rate at the nodes alone, so on coarse nodes its minimum puts
-        turn-rate peaks between them, which step 2's exact timing then pays for; nodes are
-        also added where the limits rise between them (:func:`_underestimated`), as the
-        iteration budget allows. More nodes per cell add kinks to the objective (a branch
-        switch at every node), where the iteration can stop early.
+        The timing nodes cut every cell of the problem's grid into this many
+        (:attr:`~flatpush.planning.options.PlannerOptions.joint_nodes_per_cell`).
     first_decrease : float
         Stop at once where the first step promises less than this fraction of the
         duration (:attr:`~flatpush.planning.scp.SCPOptions.first_decrease`).

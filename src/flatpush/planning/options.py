@@ -49,6 +49,19 @@ class PlannerOptions:
         time), each from the best plan so far, while the last one gained at least
         :data:`~flatpush.planning.planner.JOINT_GAIN` of the duration (one with
         acceleration limits).
+    joint_classes : int
+        Homotopy classes the joint stage runs on. With 1, the class of step 1's shortest
+        path. With more, step 1 also solves the candidate classes that may hold a faster
+        push (their route at full speed, ``bound / max_speed``, beats the rough timing of
+        the paths found), and the joint stage runs on up to this many of them, the
+        fastest rough timing first, its finer levels on the fastest: where given headings
+        and turn rates bind, the fastest push often lies in another class than the
+        shortest path's. It costs a joint stage per class.
+    joint_nodes_per_cell : int
+        Timing nodes of the joint stage per grid cell. Its timing sees the turn rate at
+        the nodes alone; on one node per cell its minimum can put turn-rate peaks between
+        them, which the exact timing then pays for (nodes are added there as the
+        iteration budget allows). Two cost about twice as much per iteration.
     time_limit : float
         Wall-clock budget of the whole plan [s], the planner's only stop that counts
         seconds. When it runs out, the planner returns the best verified plan so far, or
@@ -86,7 +99,9 @@ class PlannerOptions:
     max_repairs: int = 3
     method: str = "scp"
     joint: bool = True
-    joint_levels: int = 3
+    joint_levels: int = 2
+    joint_classes: int = 1
+    joint_nodes_per_cell: int = 1
     time_limit: float = 60.0
     refine_max_iter: int = 2000
     refine_time_limit: float | None = None
@@ -101,6 +116,8 @@ class PlannerOptions:
             ("max_candidates", 1),
             ("max_repairs", 0),
             ("joint_levels", 1),
+            ("joint_classes", 1),
+            ("joint_nodes_per_cell", 1),
             ("refine_levels", 0),
             ("refine_max_iter", 1),
             ("refine_timing_factor", 1),

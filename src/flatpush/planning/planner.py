@@ -239,7 +239,7 @@ class _JointSettings:
 
     first_decrease: float = 0.0
     tol: float = 1e-5
-    per_cell: int = 2
+    per_cell: int = 1
     n_timing: int = 1000  # step 2's cells for the result
 
 
@@ -317,7 +317,14 @@ def _verified_joint(
         # clearance between grid points, solve again with a margin, from where it got
         margin = clearance_margin(margin, misses, model)
         trial = replace(problem, options=replace(problem.options, clearance_margin=margin))
-        result = solve_joint(trial, result.path, scenario.pusher.limits, law, deadline=deadline)
+        result = solve_joint(
+            trial,
+            result.path,
+            scenario.pusher.limits,
+            law,
+            deadline=deadline,
+            per_cell=opts.joint_nodes_per_cell,
+        )
         record["iterations"] = record.get("iterations", 0) + result.iterations
     return None
 
@@ -357,7 +364,15 @@ def _joint_stage(
         # a finer spline goes on only where its first step promises a tenth of the gain
         probe = 0.1 * JOINT_GAIN if level > 1 else 0.0
         t1 = clock.now()
-        result = solve_joint(problem, problem.fit(path), limits, law, deadline=deadline, first_decrease=probe)
+        result = solve_joint(
+            problem,
+            problem.fit(path),
+            limits,
+            law,
+            deadline=deadline,
+            per_cell=opts.joint_nodes_per_cell,
+            first_decrease=probe,
+        )
         record: dict[str, Any] = {
             "level": level,
             "n_control": problem.n_control,
@@ -405,38 +420,38 @@ def _joint_over_classes(
     say: Progress,
     deadline: float,
 ) -> _JointChoice | None:
-    """The joint stage on every homotopy class that step 1 solved, the fastest rough timing
-    first, while the class's route bound at full speed could still beat the fastest plan
-    found; then its finer levels on the fastest class.
+    """The joint stage on the class of the shortest step-1 path, or with
+    ``opts.joint_classes`` > 1 on up to that many classes that step 1 solved, the fastest
+    rough timing first, while the class's route bound at full speed could still beat the
+    fastest plan found; then its finer levels on the fastest class.
 
-    Where the turn rate binds, the fastest push need not lie in the class of the shortest
-    path: a class whose path arrives along a given goal heading turns less. Each class
-    starts from its step-1 path, timed roughly (only the stage's result is timed exactly).
-    ``stats['joint']`` is the chosen class's record, ``stats['joint_classes']`` all of them.
+    Each class starts from its step-1 path, timed roughly (only the stage's result is
+    timed exactly). ``stats['joint']`` is the chosen class's record,
+    ``stats['joint_classes']`` all of them. With acceleration limits a finer spline's
+    velocity phase undoes what the coarser one's acceleration phase found: one level only.
     """
+    accel = scenario.pusher.limits.has_accel_limits
+    if opts.joint_classes == 1:
+        classes, first = ordered[:1], range(1, 2 if accel else opts.joint_levels + 1)
+    else:
+        classes, first = sorted(ordered, key=lambda r: r.T_estimate), range(1, 2)
     best: _JointChoice | None = None
     records: list[dict[str, Any]] = []
-    for entry in sorted(ordered, key=lambda r: r.T_estimate):
+    for entry in classes:
+        if len(records) == opts.joint_classes or clock.now() > deadline:
+            break
         if best is not None and entry.guess.candidate.bound / scenario.pusher.max_speed >= best.timed.T:
             continue
-        if clock.now() > deadline:
-            break
-        if entry.estimate is None:
+        estimate = entry.estimate
+        if estimate is None:  # not timed in step 1 (one class)
+            estimate = _timing_estimate(scenario, model, entry.geo.path)
+        if estimate is None:
             continue
         record: dict[str, Any] = {}
-        if len(ordered) > 1:
+        if len(classes) > 1:
             say(f"joint stage on candidate {entry.candidate + 1}")
         timed = _joint_stage(
-            scenario,
-            model,
-            entry.geo.path,
-            entry.guess.problem,
-            entry.estimate,
-            opts,
-            record,
-            say,
-            deadline,
-            range(1, 2),
+            scenario, model, entry.geo.path, entry.guess.problem, estimate, opts, record, say, deadline, first
         )
         records.append({"candidate": entry.candidate, **record["joint"]})
         if timed is not None and (best is None or timed.T < best.timed.T):
@@ -447,10 +462,8 @@ def _joint_over_classes(
         return None
     chosen = next(r for r in records if r["candidate"] == best.solved.candidate)
     stats["joint"] = chosen
-    # the finer splines on the fastest class alone; with acceleration limits a finer
-    # spline's velocity phase undoes what the coarser one's acceleration phase found
     gain = 1.0 - best.timed.T / chosen["T_start"]
-    if scenario.pusher.limits.has_accel_limits or opts.joint_levels < 2 or gain < JOINT_GAIN:
+    if first.stop > opts.joint_levels or accel or gain < JOINT_GAIN:
         return best
     finer: dict[str, Any] = {}
     timed = _joint_stage(
@@ -508,7 +521,7 @@ def _scp_refined(
     info: dict[str, Any] = {"T_two_step": two_step, "T_start": start.T, "used": False, "attempts": []}
     stats["refine"] = info
     n_timing = opts.refine_timing_factor * opts.n_timing
-    settings = _JointSettings(tol=1e-9, n_timing=n_timing)
+    settings = _JointSettings(tol=1e-9, per_cell=2, n_timing=n_timing)
     best = start
     again = time_and_verify(scenario, model, start.path, start.problem, n_timing)
     if isinstance(again, Timed) and again.ok and again.T < best.T:
@@ -817,7 +830,7 @@ def _may_beat(bound: float, solved: list[_Solved], scenario: Scenario, opts: Pla
     if bound < min((r.geo.length for r in solved), default=np.inf):
         return True
     fastest = min((r.T_estimate for r in solved), default=np.inf)
-    return opts.joint and bound / scenario.pusher.max_speed < fastest
+    return opts.joint and opts.joint_classes > 1 and bound / scenario.pusher.max_speed < fastest
 
 
 def _step1_on_candidates(
@@ -872,7 +885,7 @@ def _step1_on_candidates(
                 f"{result.length:.3f} m, {result.iterations} iterations ({result.wall_time:.2f} s)"
             )
             if result.success:
-                estimate = _timing_estimate(scenario, model, result.path) if opts.joint else None
+                estimate = _timing_estimate(scenario, model, result.path) if opts.joint_classes > 1 else None
                 solved.append(_Solved(result, guess, k, opts.method, estimate))
     return solved
 

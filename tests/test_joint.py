@@ -109,8 +109,9 @@ def test_over_several_classes_a_start_heading_away_from_the_shortest_route_is_pu
 
 @pytest.mark.parametrize("name", ["joint_classes", "joint_nodes_per_cell"])
 def test_joint_options_below_one_are_refused_by_name(name: str) -> None:
+    options: dict[str, Any] = {name: 0}
     with pytest.raises(fp.InvalidInputError, match=f"PlannerOptions.{name}"):
-        fp.PlannerOptions(**{name: 0})
+        fp.PlannerOptions(**options)
 
 
 @pytest.mark.slow

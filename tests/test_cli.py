@@ -265,6 +265,15 @@ def test_negative_refine_levels_exits_2_and_writes_nothing(tmp_path: Path) -> No
     assert stdout == "" and not out.exists()
 
 
+def test_joint_classes_below_one_exits_2_and_writes_nothing(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    code, stdout, err = _run(
+        ["plan", str(SCENARIOS / "two-blocks.yaml"), "-o", str(out), "--joint-classes", "0"]
+    )
+    _assert_clean_error(code, err, 2, "PlannerOptions.joint_classes", "expected an integer >= 1")
+    assert stdout == "" and not out.exists()
+
+
 @pytest.mark.parametrize("budget", ["0", "-5"])
 def test_refine_budget_not_positive_exits_2_and_writes_nothing(tmp_path: Path, budget: str) -> None:
     out = tmp_path / "out"

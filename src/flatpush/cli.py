@@ -228,6 +228,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
         options = replace(options, time_limit=args.time_limit)
     if args.refine_levels is not None:
         options = replace(options, refine_levels=args.refine_levels)
+    if args.joint_classes is not None:
+        options = replace(options, joint_classes=args.joint_classes)
     if args.refine_budget is not None:
         options = replace(options, refine_time_limit=args.refine_budget)
     if args.refine_iterations is not None:
@@ -302,6 +304,14 @@ def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
         help="optimise path and timing jointly after the two-step plan (slower; kept only if faster)",
     )
     _add_margin_options(parser, "the scenario's margins, or 0")
+    parser.add_argument(
+        "--joint-classes",
+        metavar="N",
+        type=int,
+        default=None,
+        help="run the joint stage on up to N homotopy classes, not only the shortest path's: slower, "
+        "and faster pushes where given headings and turn rates bind (default: PlannerOptions.joint_classes)",
+    )
     parser.add_argument(
         "--refine-levels",
         metavar="N",

@@ -256,21 +256,19 @@ def test_invalid_json_exits_2(tmp_path: Path) -> None:
     assert not out.exists()
 
 
-def test_negative_refine_levels_exits_2_and_writes_nothing(tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    ("flag", "value", "field", "expected"),
+    [
+        ("--refine-levels", "-1", "refine_levels", "expected an integer >= 0"),
+        ("--joint-classes", "0", "joint_classes", "expected an integer >= 1"),
+    ],
+)
+def test_an_integer_option_below_its_least_exits_2_and_writes_nothing(
+    tmp_path: Path, flag: str, value: str, field: str, expected: str
+) -> None:
     out = tmp_path / "out"
-    code, stdout, err = _run(
-        ["plan", str(SCENARIOS / "two-blocks.yaml"), "-o", str(out), "--refine-levels", "-1"]
-    )
-    _assert_clean_error(code, err, 2, "PlannerOptions.refine_levels", "expected an integer >= 0")
-    assert stdout == "" and not out.exists()
-
-
-def test_joint_classes_below_one_exits_2_and_writes_nothing(tmp_path: Path) -> None:
-    out = tmp_path / "out"
-    code, stdout, err = _run(
-        ["plan", str(SCENARIOS / "two-blocks.yaml"), "-o", str(out), "--joint-classes", "0"]
-    )
-    _assert_clean_error(code, err, 2, "PlannerOptions.joint_classes", "expected an integer >= 1")
+    code, stdout, err = _run(["plan", str(SCENARIOS / "two-blocks.yaml"), "-o", str(out), flag, value])
+    _assert_clean_error(code, err, 2, f"PlannerOptions.{field}", expected)
     assert stdout == "" and not out.exists()
 
 

@@ -310,7 +310,8 @@ def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
         type=int,
         default=None,
         help="run the joint stage on up to N homotopy classes, not only the shortest path's: slower, "
-        "and faster pushes where given headings and turn rates bind (default: PlannerOptions.joint_classes)",
+        "and often faster pushes where given headings and turn rates bind (default: "
+        "PlannerOptions.joint_classes)",
     )
     parser.add_argument(
         "--refine-levels",

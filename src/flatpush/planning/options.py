@@ -61,7 +61,7 @@ class PlannerOptions:
         Timing nodes of the joint stage per grid cell. Its timing sees the turn rate at
         the nodes alone; on one node per cell its minimum can put turn-rate peaks between
         them, which the exact timing then pays for (nodes are added there as the
-        iteration budget allows). Two cost about twice as much per iteration.
+        iteration budget allows). More nodes make every iteration dearer.
     time_limit : float
         Wall-clock budget of the whole plan [s], the planner's only stop that counts
         seconds. When it runs out, the planner returns the best verified plan so far, or

@@ -405,10 +405,12 @@ def _joint_stage(
 
 @dataclass(frozen=True, eq=False)
 class _JointChoice:
-    """The joint stage's fastest verified plan and the step-1 class it came from."""
+    """The joint stage's fastest verified plan, the step-1 class it came from, and the
+    stage's record of that class."""
 
     timed: Timed
     solved: _Solved
+    record: dict[str, Any]
 
 
 def _joint_over_classes(
@@ -431,10 +433,11 @@ def _joint_over_classes(
     velocity phase undoes what the coarser one's acceleration phase found: one level only.
     """
     accel = scenario.pusher.limits.has_accel_limits
-    if opts.joint_classes == 1:
-        classes, first = ordered[:1], range(1, 2 if accel else opts.joint_levels + 1)
-    else:
+    several = _over_classes(opts)
+    if several:
         classes, first = sorted(ordered, key=lambda r: r.T_estimate), range(1, 2)
+    else:
+        classes, first = ordered[:1], range(1, 2 if accel else opts.joint_levels + 1)
     best: _JointChoice | None = None
     records: list[dict[str, Any]] = []
     for entry in classes:
@@ -455,15 +458,15 @@ def _joint_over_classes(
         )
         records.append({"candidate": entry.candidate, **record["joint"]})
         if timed is not None and (best is None or timed.T < best.timed.T):
-            best = _JointChoice(timed, entry)
+            best = _JointChoice(timed, entry, records[-1])
     stats["joint_classes"] = records
     if best is None:
         stats["joint"] = records[0] if records else {}
         return None
-    chosen = next(r for r in records if r["candidate"] == best.solved.candidate)
-    stats["joint"] = chosen
+    chosen = stats["joint"] = best.record
+    # the finer levels, where the first ran on several classes and gained enough
     gain = 1.0 - best.timed.T / chosen["T_start"]
-    if first.stop > opts.joint_levels or accel or gain < JOINT_GAIN:
+    if not several or accel or opts.joint_levels < 2 or gain < JOINT_GAIN:
         return best
     finer: dict[str, Any] = {}
     timed = _joint_stage(
@@ -482,7 +485,7 @@ def _joint_over_classes(
     chosen["wall_time"] += finer["joint"]["wall_time"]
     if timed is not None and timed.T < best.timed.T:
         chosen["T"] = timed.T
-        best = _JointChoice(timed, best.solved)
+        best = _JointChoice(timed, best.solved, chosen)
     return best
 
 
@@ -822,15 +825,23 @@ class _Solved:
         return np.inf if self.estimate is None else self.estimate.T
 
 
-def _may_beat(bound: float, solved: list[_Solved], scenario: Scenario, opts: PlannerOptions) -> bool:
+def _over_classes(opts: PlannerOptions) -> bool:
+    """Whether the joint stage runs on several classes (and step 1 admits them by time)."""
+    return opts.joint and opts.joint_classes > 1
+
+
+def _may_beat(
+    bound: float, solved: list[_Solved], scenario: Scenario, opts: PlannerOptions, longest: float = np.inf
+) -> bool:
     """Whether a class whose route bound is ``bound`` [m] may hold a better plan than the
-    ``solved`` ones: a shorter path, or, for the joint stage, a faster push. At full speed
-    the class takes ``bound / max_speed`` at least; where turns or accelerations bind the
-    shortest path's push is far slower than that, and a longer class may be faster."""
-    if bound < min((r.geo.length for r in solved), default=np.inf):
+    ``solved`` ones: a path shorter than theirs (or than ``longest`` where there are none),
+    or, for the joint stage over several classes, a faster push. At full speed the class
+    takes ``bound / max_speed`` at least; where turns or accelerations bind the shortest
+    path's push is far slower than that, and a longer class may be faster."""
+    if bound < min((r.geo.length for r in solved), default=longest):
         return True
     fastest = min((r.T_estimate for r in solved), default=np.inf)
-    return opts.joint and opts.joint_classes > 1 and bound / scenario.pusher.max_speed < fastest
+    return _over_classes(opts) and bound / scenario.pusher.max_speed < fastest
 
 
 def _step1_on_candidates(
@@ -858,7 +869,7 @@ def _step1_on_candidates(
             break
         for k, cand in routes:
             shortest = min((r.geo.length for r in solved), default=longest)
-            if not (cand.bound < shortest or _may_beat(cand.bound, solved, scenario, opts)):
+            if not _may_beat(cand.bound, solved, scenario, opts, longest):
                 continue
             if clock.now() > deadline:
                 break
@@ -885,7 +896,7 @@ def _step1_on_candidates(
                 f"{result.length:.3f} m, {result.iterations} iterations ({result.wall_time:.2f} s)"
             )
             if result.success:
-                estimate = _timing_estimate(scenario, model, result.path) if opts.joint_classes > 1 else None
+                estimate = _timing_estimate(scenario, model, result.path) if _over_classes(opts) else None
                 solved.append(_Solved(result, guess, k, opts.method, estimate))
     return solved
 

@@ -71,3 +71,53 @@ def test_a_small_first_step_stops_at_once_as_no_gain() -> None:
 def test_the_deadline_stops_the_iteration() -> None:
     result = minimize(_disk_problem(np.array([0.3, 0.1])), np.array([2.0, 1.5]), SCPOptions(deadline=0.0))
     assert result.status == "time_limit" and not result.success
+
+
+def _halfspace_problem(target: np.ndarray, normals: np.ndarray):
+    """Minimise ``|q - target|^2 / 2`` subject to ``normals @ q <= 1``: a convex problem in
+    ``target.size`` unknowns, the projection of ``target`` onto a polytope."""
+
+    def local(q: np.ndarray) -> LocalModel:
+        diff = q - target
+        return LocalModel(
+            q.copy(),
+            0.5 * float(diff @ diff),
+            diff,
+            np.eye(q.size),
+            normals @ q - 1.0,
+            normals,
+            np.arange(normals.shape[0], dtype=np.int64),
+        )
+
+    return local
+
+
+def test_large_qps_go_to_the_sparse_solver_and_agree_with_daqp(monkeypatch) -> None:
+    """A QP of at least SPARSE_FROM unknowns is PIQP's, a smaller one DAQP's; on the same
+    problem both reach the projection that the problem's structure gives in closed form."""
+    from flatpush.planning import scp
+
+    n = scp.SPARSE_FROM + 50
+    rng = np.random.default_rng(3)
+    target = rng.uniform(-1.0, 3.0, n)
+    normals = np.eye(n)  # q_i <= 1: the projection clips the target at 1
+    optimum = np.minimum(target, 1.0)
+    calls = {"piqp": 0}
+    real = scp._piqp
+
+    def counted(qp):
+        calls["piqp"] += 1
+        return real(qp)
+
+    monkeypatch.setattr(scp, "_piqp", counted)
+    options = SCPOptions(radius=4.0, tol=1e-12)
+    sparse = minimize(_halfspace_problem(target, normals), np.zeros(n), options)
+    assert calls["piqp"] > 0
+    monkeypatch.setattr(scp, "SPARSE_FROM", 10**9)
+    calls["piqp"] = 0
+    dense = minimize(_halfspace_problem(target, normals), np.zeros(n), options)
+    assert calls["piqp"] == 0
+    for result in (sparse, dense):
+        assert result.success
+        np.testing.assert_allclose(result.point, optimum, atol=1e-6)
+    np.testing.assert_allclose(sparse.point, dense.point, atol=1e-6)

@@ -36,6 +36,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
+from .._threads import one_blas_thread
 from ..errors import InvalidInputError
 from ..model import SliderPusher
 from ..paths import BSplinePath
@@ -774,7 +775,23 @@ def plan(
     Plan
         Never None; ``success`` is False with a status and a message naming the step that
         failed and why.
+
+    Notes
+    -----
+    BLAS runs on one thread while planning (``threadpoolctl``): under load, BLAS threads
+    that wait for a core make the planner's small products several times slower.
     """
+    with one_blas_thread():
+        return _plan(scenario, options, progress, refine)
+
+
+def _plan(
+    scenario: Scenario,
+    options: PlannerOptions | None = None,
+    progress: Progress | None = None,
+    refine: bool = False,
+) -> Plan:
+    """:func:`plan` without its thread limit."""
     if not isinstance(scenario, Scenario):
         raise InvalidInputError(
             f"scenario: expected a Scenario (from load_scenario or parse_scenario), got {type(scenario).__name__}"
@@ -784,14 +801,14 @@ def plan(
     if scenario.margins.limits > 0.0:
         # the margined limits are the planning problem; the plan keeps the scenario, whose
         # full limits are the controller's to use
-        return replace(plan(scenario.for_planning(), options, progress, refine), scenario=scenario)
+        return replace(_plan(scenario.for_planning(), options, progress, refine), scenario=scenario)
     opts = options or PlannerOptions()
     say = progress or (lambda _msg: None)
     switching = replace(opts, face_switching=True)
     if opts.face_switching or (
         opts.face_switching is None and (scenario.slider.is_polygon or scenario.pusher_start is not None)
     ):
-        return plan_faces(scenario, switching, say, plan)
+        return plan_faces(scenario, switching, say, _plan)
     t_start = clock.now()
     single = _plan_face0(scenario, opts, say, refine)
     if single.success or opts.face_switching is False or single.status in _NO_FACE_SWITCH_REPAIRS:
@@ -800,7 +817,7 @@ def plan(
     if left <= 0.0:
         return single
     say(f"{single.message}; searching over the slider's faces")
-    switched = plan_faces(scenario, replace(switching, time_limit=left), say, plan)
+    switched = plan_faces(scenario, replace(switching, time_limit=left), say, _plan)
     return switched if switched.success else single
 
 

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._threads import one_blas_thread
 from .._validate import check_finite
 from ..errors import InvalidInputError
 from ..paths import BSplinePath
@@ -26,7 +27,7 @@ from .guesses import step1_problem
 from .joint import solve_joint
 from .obstacles import Obstacles
 from .options import PlannerOptions
-from .planner import Plan, Progress, _pose_problem, plan
+from .planner import Plan, Progress, _plan, _pose_problem
 from .scenario import Pose, Scenario
 from .timed import Timed, time_and_verify
 from .verify import PushReplay
@@ -101,6 +102,17 @@ def replan(
     >>> first = fp.plan(fp.load_scenario("examples/scenarios/two-blocks.yaml"))  # doctest: +SKIP
     >>> again = fp.replan(first, (0.3, -0.2))  # doctest: +SKIP
     """
+    with one_blas_thread():
+        return _replan(previous, start, options, progress)
+
+
+def _replan(
+    previous: Plan,
+    start: Pose | tuple[float, ...],
+    options: PlannerOptions | None,
+    progress: Progress | None,
+) -> Plan:
+    """:func:`replan` on one BLAS thread."""
     if isinstance(previous, Plan) and previous.segments:
         raise InvalidInputError(
             f"previous: expected a plan of one push, got one that switches faces ({previous.extent}); "
@@ -112,7 +124,7 @@ def replan(
         raise InvalidInputError(f"options: expected PlannerOptions, got {type(options).__name__}")
     if previous.scenario.margins.limits > 0.0:  # as in plan(): the margined limits are the problem
         inner = replace(previous, scenario=previous.scenario.for_planning())
-        return replace(replan(inner, start, options, progress), scenario=previous.scenario)
+        return replace(_replan(inner, start, options, progress), scenario=previous.scenario)
     opts = options or PlannerOptions()
     say = progress or (lambda _msg: None)
     t0 = clock.now()
@@ -122,13 +134,13 @@ def replan(
 
     def cold(why: str) -> Plan:
         say(f"replan: {why}; planning from scratch")
-        result = plan(scenario, opts, progress)
+        result = _plan(scenario, opts, progress)
         result.stats["replan"] = {"mode": "cold", "reason": why, "wall_time": clock.now() - t0}
         return result
 
     why = _pose_problem("start", scenario.start, scenario, model)
     if why is not None:
-        return plan(scenario, opts, progress)  # reports the infeasible start
+        return _plan(scenario, opts, progress)  # reports the infeasible start
     old = previous.path
     problem = step1_problem(
         scenario,

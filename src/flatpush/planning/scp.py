@@ -4,19 +4,22 @@ The planner's problems have few true unknowns (the free control points of a spli
 for the joint stage a slowness per grid node) but many nonlinear constraints that are
 cheap to linearise: collision rows, the contact bound, the pusher's limits. Each
 iteration here linearises them at the current point (a :class:`LocalModel`, computed by
-the caller), and solves one small dense QP with DAQP (Arnström, Bemporad and Axehill, "A
-dual active-set solver for embedded quadratic programming using recursive LDL^T
-updates", IEEE TAC 2022)::
+the caller), and solves one QP::
 
     minimise    g' d + d' H d / 2 + mu sum(t)
     subject to  r_i + J_i d <= t_i  (rows violated at the current point),  t >= 0
                 r_i + J_i d <= 0    (the others)
                 |d_k| <= radius_k   (the trust region, a box)
 
-Rows that cannot reach zero anywhere in the box are left out of the QP, and the rows
-active in one QP start the next one's active set (matched by their keys): the
-active set changes little from one iteration to the next, so a warm-started dual
-active-set solve takes a few iterations. The step is accepted where the l1 merit
+Rows that cannot reach zero anywhere in the box are left out of the QP. A QP of fewer than
+:data:`SPARSE_FROM` unknowns goes to DAQP (Arnström, Bemporad and Axehill, "A dual
+active-set solver for embedded quadratic programming using recursive LDL^T updates", IEEE
+TAC 2022), dense, and the rows active in one QP start the next one's active set (matched by
+their keys): the active set changes little from one iteration to the next, so a
+warm-started dual active-set solve takes a few iterations. A larger QP goes to PIQP
+(Schwan, Jiang, Kuhn and Jones, "PIQP: a proximal interior-point quadratic programming
+solver", IEEE CDC 2023), sparse: where hundreds of rows are active, an interior point
+method takes a few tens of iterations where an active-set method takes one per row. The step is accepted where the l1 merit
 ``f + mu sum(max(r, 0))`` falls by at least a tenth of what the QP predicted, and the box
 then grows or shrinks with the agreement. Rows may differ from one point to the next
 (collision pairs come and go): the merit is always taken over the rows of the point it
@@ -42,6 +45,7 @@ _PROXIMAL = (0.0, 1e-8, 1e-5, 1e-3)  # DAQP's proximal weights, tried in turn
 #: iterations are each a QP solve), so that no degenerate QP holds up the iteration
 _ITER_LIMITS = {0.0: 10000, 1e-8: 1000, 1e-5: 1000, 1e-3: 1000}
 _ACTIVE = 1  # DAQP's flag of a row in the initial active set
+_INF = 1e30  # DAQP's infinite bound
 
 
 @dataclass(frozen=True, eq=False)
@@ -178,6 +182,90 @@ class _Step:
     violation_left: float  # the linearised violation after the step, over the violated rows
 
 
+#: QPs of at least this many unknowns (step and slacks) go to PIQP's sparse interior point
+#: method; smaller ones to DAQP, warm-started. Large joint-stage QPs have hundreds of
+#: active rows, which a dual active-set method adds one at a time.
+SPARSE_FROM = 200
+
+#: PIQP's settings: single-threaded (the same result on any machine), tolerances below the
+#: stages' feasibility tolerances.
+_PIQP_SETTINGS = {"num_threads": 1, "eps_abs": 1e-9, "eps_rel": 1e-10, "max_iter": 250}
+
+
+@dataclass(frozen=True, eq=False)
+class _QP:
+    """``min f' x + x' H x / 2`` s.t. ``lower <= x <= upper`` on the first ``f.size``
+    entries of the bounds and ``lower <= A x <= upper`` on the rest (DAQP's layout); the
+    unknowns are the step ``d`` (``n``) then the slacks."""
+
+    H: NDArray[np.float64]
+    f: NDArray[np.float64]
+    A: NDArray[np.float64]
+    upper: NDArray[np.float64]
+    lower: NDArray[np.float64]
+    sense: NDArray[np.int32]
+
+
+def _daqp(qp: _QP, deadline: float) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+    """DAQP's solution and row multipliers (None where it fails, within its iteration limits
+    and the ``clock.now()`` deadline)."""
+    n = qp.f.size
+    # where DAQP cycles on the near-parallel rows that neighbouring grid points give, its
+    # proximal iterations (a strictly convex QP each) are tried, with growing weights
+    for eps in _PROXIMAL:
+        left = deadline - clock.now()
+        if left <= 0.0:
+            return None
+        x, _, flag, info = daqp.solve(
+            qp.H,
+            qp.f,
+            qp.A,
+            qp.upper,
+            qp.lower,
+            qp.sense,
+            eps_prox=eps,
+            iter_limit=_ITER_LIMITS[eps],
+            time_limit=min(left, 1e6),
+        )
+        if flag in (1, 2) and np.all(np.isfinite(x)):
+            return np.asarray(x), np.asarray(info["lam"])[n:]
+    return None
+
+
+def _piqp(qp: _QP) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+    """PIQP's (sparse) solution and row multipliers, in DAQP's sign convention (> 0 where
+    the upper bound holds), None where it fails."""
+    import piqp
+    import scipy.sparse as sp
+
+    n = qp.f.size
+
+    def bound(v: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.where(np.abs(v) >= _INF, np.copysign(np.inf, v), v)
+
+    solver = piqp.SparseSolver()
+    for name, value in _PIQP_SETTINGS.items():
+        setattr(solver.settings, name, value)
+    solver.setup(
+        sp.csc_matrix(np.triu(qp.H)),
+        qp.f,
+        None,
+        None,
+        sp.csc_matrix(qp.A),
+        bound(qp.lower[n:]),
+        bound(qp.upper[n:]),
+        bound(qp.lower[:n]),
+        bound(qp.upper[:n]),
+    )
+    if solver.solve() != piqp.PIQP_SOLVED:
+        return None
+    result = solver.result
+    x = np.asarray(result.x)
+    if not np.all(np.isfinite(x)):
+        return None
+    return x, np.asarray(result.z_u) - np.asarray(result.z_l)
+
+
 def _qp_step(
     m: LocalModel,
     hessian: NDArray[np.float64],
@@ -186,9 +274,8 @@ def _qp_step(
     warm: NDArray[np.int64],
     deadline: float,
 ) -> _Step | None:
-    """The QP step from ``m`` with the given Hessian (None where DAQP fails, within its
-    iteration limits and the ``clock.now()`` deadline), warm-started on the rows
-    whose keys are in ``warm``."""
+    """The QP step from ``m`` with the given Hessian (None where the QP solvers fail),
+    warm-started on the rows whose keys are in ``warm`` where DAQP solves it."""
     n = m.gradient.size
     reach = np.abs(m.jacobian) @ radius
     rows = np.flatnonzero(m.rows + reach >= 0.0)  # the others hold anywhere in the box
@@ -205,42 +292,32 @@ def _qp_step(
     scale = max(float(np.max(np.diag(hessian), initial=0.0)), 1e-300)
     H[np.arange(n, n + k), np.arange(n, n + k)] = 1e-8 * scale
     f = np.concatenate([m.gradient, np.full(k, penalty)])
-    upper = np.concatenate([radius, np.full(k, 1e30), -values])
-    lower = np.concatenate([-radius, np.zeros(k), np.full(n_rows, -1e30)])
+    upper = np.concatenate([radius, np.full(k, _INF), -values])
+    lower = np.concatenate([-radius, np.zeros(k), np.full(n_rows, -_INF)])
     sense = np.zeros(upper.size, dtype=np.int32)
     if keys is not None and warm.size:
         sense[n + k :][np.isin(keys, warm)] = _ACTIVE
-    # where DAQP cycles on the near-parallel rows that neighbouring grid points give, its
-    # proximal iterations (a strictly convex QP each) are tried, with growing weights
-    for eps in _PROXIMAL:
-        left = deadline - clock.now()
-        if left <= 0.0:
-            return None
-        x, _, flag, info = daqp.solve(
-            H,
-            f,
-            A,
-            upper,
-            lower,
-            sense,
-            eps_prox=eps,
-            iter_limit=_ITER_LIMITS[eps],
-            time_limit=min(left, 1e6),
-        )
-        if flag in (1, 2) and np.all(np.isfinite(x)):
-            break
-    else:
+    qp = _QP(H, f, A, upper, lower, sense)
+    # an interior point's multipliers of inactive rows and its slacks of mended rows are
+    # near zero, not zero: below these they count as zero
+    solved, lam_floor, slack_floor = None, 0.0, 1e-12
+    if n + k >= SPARSE_FROM and clock.now() < deadline:
+        solved = _piqp(qp)
+        lam_floor, slack_floor = 1e-6 * max(1.0, penalty), 1e-8
+    if solved is None:
+        solved, lam_floor, slack_floor = _daqp(qp, deadline), 0.0, 1e-12
+    if solved is None:
         return None
+    x, lam = solved
     d, t = x[:n], x[n:]
     model_value = float(m.gradient @ d + 0.5 * d @ hessian @ d + penalty * np.sum(t))
     predicted = penalty * float(np.sum(values[violated])) - model_value
-    lam = np.asarray(info["lam"])[n + k :]
-    on = lam != 0.0
+    on = np.abs(lam) > lam_floor
     active = np.empty(0, dtype=np.int64) if keys is None else keys[on]
     # a row still violated at the step has the penalty as its multiplier: only the others
     # say whether the penalty is exact
     slack = np.zeros(n_rows, dtype=bool)
-    slack[violated] = t > 1e-12 * max(1.0, float(np.max(values[violated], initial=0.0)))
+    slack[violated] = t > slack_floor * max(1.0, float(np.max(values[violated], initial=0.0)))
     largest = float(np.max(np.abs(lam[~slack]), initial=0.0))
     return _Step(d, predicted, largest, active, lam[on], float(np.sum(t)))
 

@@ -375,14 +375,14 @@ def test_a_bad_generator_spec_exits_2_and_writes_nothing(tmp_path: Path, spec: s
     [
         (["no/such/file.yaml"], "INPUTS: no/such/file.yaml: no such file or folder"),
         (["random:2:0", "--sim", "model"], "--sim: only applies with --execute"),
-        (["random:2:0", "--workers", "0"], "--workers: expected an integer >= 1, got 0"),
+        (["random:2:0", "--workers", "0"], "argument --workers: expected an integer >= 1, got '0'"),
         (["random:2:0", "--workers", "2", "--scheduler", "tcp://127.0.0.1:9"], "--workers: only applies"),
     ],
 )
 def test_bad_command_lines_exit_2_and_write_nothing(tmp_path: Path, argv: list[str], needle: str) -> None:
     out = tmp_path / "out"
     code, _, err = _run(["batch", *argv, "-o", str(out)])
-    assert code == 2 and err.startswith("error: ") and needle in err, err
+    assert code == 2 and (err.startswith("error: ") or "\nerror: " in err) and needle in err, err
     assert "Traceback" not in err and not out.exists()
 
 
@@ -396,7 +396,7 @@ def test_an_empty_folder_exits_2(tmp_path: Path) -> None:
 def test_without_the_extra_it_says_what_to_install(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setitem(sys.modules, "dask.distributed", None)  # import dask.distributed fails
     code, _, err = _run(["batch", "random:2:0", "-o", str(tmp_path / "out")])
-    assert code == 2 and err == f"error: {EXTRA_MESSAGE}\n"
+    assert code == 1 and err == f"error: {EXTRA_MESSAGE}\n"  # as for a missing MuJoCo
     assert EXTRA_MESSAGE == "flatpush batch needs the 'batch' extra: pip install 'flatpush[batch]'"
     assert not (tmp_path / "out").exists()
 

@@ -257,43 +257,30 @@ def test_invalid_json_exits_2(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(
-    ("flag", "value", "field", "expected"),
+    ("flag", "value", "expected"),
     [
-        ("--refine-levels", "-1", "refine_levels", "expected an integer >= 0"),
-        ("--joint-classes", "0", "joint_classes", "expected an integer >= 1"),
+        ("--refine-levels", "-1", "an integer >= 0"),
+        ("--refine-levels", "two", "an integer >= 0"),
+        ("--joint-classes", "0", "an integer >= 1"),
+        ("--refine-iterations", "0", "an integer >= 1"),
+        ("--refine-budget", "0", "a finite number of seconds > 0"),
+        ("--refine-budget", "-5", "a finite number of seconds > 0"),
+        ("--time-limit", "0", "a finite number of seconds > 0"),
+        ("--time-limit", "-1", "a finite number of seconds > 0"),
+        ("--time-limit", "nan", "a finite number of seconds > 0"),
+        ("--time-limit", "inf", "a finite number of seconds > 0"),
+        ("--rate", "-3", "a finite number of Hz > 0"),
+        ("--samples", "1", "an integer >= 2"),
+        ("--contact-margin", "1", "a share in [0, 0.9]"),
     ],
 )
-def test_an_integer_option_below_its_least_exits_2_and_writes_nothing(
-    tmp_path: Path, flag: str, value: str, field: str, expected: str
+def test_a_bad_flag_value_exits_2_naming_the_flag_and_writes_nothing(
+    tmp_path: Path, flag: str, value: str, expected: str
 ) -> None:
+    """argparse checks every flag's value before the scenario is read or anything printed."""
     out = tmp_path / "out"
     code, stdout, err = _run(["plan", str(SCENARIOS / "two-blocks.yaml"), "-o", str(out), flag, value])
-    _assert_clean_error(code, err, 2, f"PlannerOptions.{field}", expected)
-    assert stdout == "" and not out.exists()
-
-
-@pytest.mark.parametrize("budget", ["0", "-5"])
-def test_refine_budget_not_positive_exits_2_and_writes_nothing(tmp_path: Path, budget: str) -> None:
-    out = tmp_path / "out"
-    argv = ["plan", str(SCENARIOS / "two-blocks.yaml"), "-o", str(out), "--refine", "--refine-budget", budget]
-    code, stdout, err = _run(argv)
-    _assert_clean_error(code, err, 2, "PlannerOptions.refine_time_limit")
-    assert stdout == "" and not out.exists()  # rejected before the scenario is read
-
-
-def test_refine_iterations_below_one_exit_2_and_write_nothing(tmp_path: Path) -> None:
-    out = tmp_path / "out"
-    argv = [
-        "plan",
-        str(SCENARIOS / "two-blocks.yaml"),
-        "-o",
-        str(out),
-        "--refine",
-        "--refine-iterations",
-        "0",
-    ]
-    code, stdout, err = _run(argv)
-    _assert_clean_error(code, err, 2, "PlannerOptions.refine_max_iter", "expected an integer >= 1")
+    _assert_clean_error(code, err, 2, f"error: argument {flag}: expected {expected}, got {value!r}")
     assert stdout == "" and not out.exists()
 
 
@@ -389,14 +376,6 @@ def test_no_plots_writes_the_csv_and_the_json_only(two_blocks: dict[str, Any], t
     assert not list(out.glob("*.png")) and not list(out.glob("*.gif"))
     doc = json.loads((out / "plan.json").read_text(encoding="utf-8"))
     assert doc["success"] and doc["T"] > 0
-
-
-@pytest.mark.parametrize("limit", ["0", "-1", "nan", "inf"])
-def test_time_limit_not_positive_exits_2_and_writes_nothing(tmp_path: Path, limit: str) -> None:
-    out = tmp_path / "x"
-    code, _, err = _run(["plan", str(SCENARIOS / "two-blocks.yaml"), "-o", str(out), "--time-limit", limit])
-    assert code == 2 and err.startswith("error: --time-limit: expected a finite number of seconds > 0")
-    assert "Traceback" not in err and not out.exists()
 
 
 def test_a_time_limit_that_runs_out_exits_3_and_writes_nothing(tmp_path: Path) -> None:

@@ -446,23 +446,33 @@ def test_cli_execute_from_a_saved_plan(default_plan: Plan, tmp_path, capsys) -> 
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
+        (["--controller", "pid"], r"argument --controller: invalid choice: 'pid' \(choose from 'mpc', "),
+        (["--noise", "-1"], "argument --noise: expected a finite number >= 0, got '-1'"),
+        (["--noise", "nan"], "argument --noise: expected a finite number >= 0, got 'nan'"),
+        (["--rate", "0"], "argument --rate: expected a finite number of Hz > 0, got '0'"),
+        (["--time-scale", "2"], r"argument --time-scale: expected a number in \(0, 1\], got '2'"),
+        (["--seed", "-1"], "argument --seed: expected an integer >= 0, got '-1'"),
+        (["--goal-tolerance", "0"], "argument --goal-tolerance: expected a finite number > 0, got '0'"),
         (
-            ["--controller", "pid"],
-            "--controller: expected one of mpc, open_loop, flatness, tvlqr, hybrid, flat_mpc, got 'pid'",
+            ["--contact-margin", "0.95"],
+            r"argument --contact-margin: expected a share in \[0, 0.9\], got '0.95'",
         ),
-        (["--noise", "-1"], "--noise: expected a number >= 0"),
-        (["--rate", "0"], "--rate: expected a number > 0"),
-        (["--time-scale", "2"], r"--time-scale: expected a number in \(0, 1\]"),
-        (["--contact-margin", "0.95"], r"--contact-margin: expected a share in \[0, 0.9\], got 0.95"),
-        (["--limit-margin", "-0.1"], r"--limit-margin: expected a share in \[0, 0.9\], got -0.1"),
-        (["--true-beta", "heavy"], "--true-beta: expected 'uniform', 'limit_surface' or a number > 0"),
+        (["--limit-margin", "-0.1"], r"argument --limit-margin: expected a share in \[0, 0.9\], got '-0.1'"),
+        (
+            ["--true-beta", "heavy"],
+            "argument --true-beta: expected 'uniform', 'limit_surface' or a finite number > 0, got 'heavy'",
+        ),
+        (["--true-beta", "-2"], "argument --true-beta: expected 'uniform', 'limit_surface'"),
     ],
 )
 def test_cli_execute_invalid_input(argv: list[str], message: str, tmp_path, capsys) -> None:
+    """argparse refuses a bad flag before anything is read: exit 2, the flag and the
+    expected value named after the usage line, nothing written."""
     code = main(["execute", "examples/scenarios/two-blocks.yaml", "-o", str(tmp_path / "x"), *argv])
     assert code == 2
     err = capsys.readouterr().err
-    assert err.startswith("error: ") and __import__("re").search(message, err)
+    assert err.startswith("usage: flatpush execute") and "\nerror: " in err
+    assert __import__("re").search(message, err) and "Traceback" not in err
     assert not (tmp_path / "x").exists()
 
 

@@ -5,12 +5,15 @@ command is a pair of functions, ``_add_<name>(subparsers)`` registering its opti
 ``cmd_<name>(args) -> int`` running it; :data:`COMMANDS` lists the registrars, so a new
 command is one more pair and one more entry.
 
-Exit codes: 0 on success, 2 for invalid input (including usage errors and an output
-directory that is an existing file or cannot be written; the message is printed as
-``error: <message>`` on stderr, without a traceback, and nothing is written), 3 when no
-feasible plan exists (the message says which step failed and why), 4 when ``execute``'s
-run does not reach the goal, 1 for any other flatpush error; ``batch`` returns 0 once the
-batch ran (each input's outcome is in its row) and 130 when interrupted.
+Every flag's value is checked by argparse (``choices`` or a ``type`` function) before
+anything is read or written. Exit codes (:data:`EXIT_CODES`, also in ``--help``): 0 on
+success, 2 for invalid input (including usage errors and an output directory that is an
+existing file or cannot be written; the message is printed as ``error: <message>`` on
+stderr, without a traceback, and nothing is written), 3 when no feasible plan exists (the
+message says which step failed and why), 4 when ``execute``'s run does not reach the goal,
+1 for a missing optional extra (MuJoCo, the batch's Dask) and any other flatpush error;
+``batch`` returns 0 once the batch ran (each input's outcome is in its row) and 130 when
+interrupted.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ import sys
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn, TypeVar
 
 import numpy as np
 
@@ -45,6 +48,8 @@ __all__ = [
     "main",
 ]
 
+_T = TypeVar("_T")
+
 EXIT_OK = 0
 EXIT_FAILURE = 1
 EXIT_INVALID_INPUT = 2
@@ -52,6 +57,14 @@ EXIT_INVALID_INPUT = 2
 EXIT_NOT_REACHED = 4
 #: Interrupted by Ctrl-C (128 + SIGINT, as a shell reports it).
 EXIT_INTERRUPTED = 130
+EXIT_INFEASIBLE = 3
+
+#: The exit codes, as ``--help`` lists them.
+EXIT_CODES = (
+    "exit codes: 0 success; 2 invalid input (nothing written); 3 no feasible plan; "
+    "4 execute: the goal not reached; 1 a missing extra (MuJoCo, Dask) or another failure; "
+    "130 batch: interrupted (a rerun resumes)"
+)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -94,42 +107,43 @@ def _add_figures(subparsers: argparse._SubParsersAction[_Parser]) -> None:
         help="write only these figures (file names, with or without .png)",
     )
     parser.add_argument(
-        "--dpi", type=int, default=130, help="resolution in dots per inch (default: %(default)s)"
+        "--dpi",
+        type=_integer_at_least(10),
+        default=130,
+        help="resolution in dots per inch (default: %(default)s)",
     )
     parser.set_defaults(func=cmd_figures)
 
 
-EXIT_INFEASIBLE = 3
+def _checked(convert: Callable[[str], _T], valid: Callable[[_T], bool], expected: str) -> Callable[[str], _T]:
+    """An argparse type: ``convert(text)`` where it converts and is ``valid``, else refused
+    with ``expected``."""
 
-
-def _positive_number(expected: str) -> Callable[[str], float]:
-    """An argparse type: a finite number > 0, refused with ``expected`` otherwise."""
-
-    def parse(text: str) -> float:
+    def parse(text: str) -> _T:
         try:
-            value = float(text)
+            value = convert(text)
         except ValueError:
-            value = float("nan")
-        if not (value > 0 and np.isfinite(value)):
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
+        if not valid(value):
             raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
         return value
 
     return parse
 
 
+def _number(
+    expected: str, low: float = 0.0, high: float = np.inf, closed: bool = False
+) -> Callable[[str], float]:
+    """An argparse type: a finite number above ``low`` (or at it, ``closed``) and at most
+    ``high``."""
+    return _checked(
+        float, lambda v: bool(np.isfinite(v) and (v >= low if closed else v > low) and v <= high), expected
+    )
+
+
 def _integer_at_least(minimum: int) -> Callable[[str], int]:
     """An argparse type: an integer >= ``minimum``."""
-
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            value = minimum - 1
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {text!r}")
-        return value
-
-    return parse
+    return _checked(int, lambda v: v >= minimum, f"an integer >= {minimum}")
 
 
 def _add_margin_options(parser: argparse.ArgumentParser, default: str) -> None:
@@ -137,7 +151,7 @@ def _add_margin_options(parser: argparse.ArgumentParser, default: str) -> None:
         parser.add_argument(
             flag,
             metavar="SHARE",
-            type=float,
+            type=_number("a share in [0, 0.9]", 0.0, 0.9, closed=True),
             default=None,
             help=f"share {what} the plan leaves free for feedback, in [0, 0.9] (default: {default})",
         )
@@ -151,9 +165,6 @@ def _margins(args: argparse.Namespace, scenario: Scenario | None = None) -> Marg
     if args.contact_margin is None and args.limit_margin is None:
         return None
     base = scenario.margins if scenario is not None else Margins()
-    for flag, value in (("--contact-margin", args.contact_margin), ("--limit-margin", args.limit_margin)):
-        if value is not None and not 0.0 <= value <= 0.9:
-            raise InvalidInputError(f"{flag}: expected a share in [0, 0.9], got {value!r}")
     return Margins(
         base.contact if args.contact_margin is None else args.contact_margin,
         base.limits if args.limit_margin is None else args.limit_margin,
@@ -219,12 +230,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from .planning.planner import PlannerOptions
     from .planning.scenario import load_scenario
 
-    options = PlannerOptions(method=args.method)  # checked before anything is read or printed
+    options = PlannerOptions(method=args.method)
     if args.time_limit is not None:
-        if not args.time_limit > 0 or not np.isfinite(args.time_limit):
-            raise InvalidInputError(
-                f"--time-limit: expected a finite number of seconds > 0, got {args.time_limit!r}"
-            )
         options = replace(options, time_limit=args.time_limit)
     if args.refine_levels is not None:
         options = replace(options, refine_levels=args.refine_levels)
@@ -235,16 +242,13 @@ def cmd_plan(args: argparse.Namespace) -> int:
     if args.refine_iterations is not None:
         options = replace(options, refine_max_iter=args.refine_iterations)
     options = replace(options, sample_rate=args.rate, n_samples=args.samples)
-    _margins(args)  # checked before the scenario is read
     scenario = load_scenario(args.scenario)
     margins = _margins(args, scenario)
     if margins is not None:
         scenario = scenario.with_margins(margins)
     print(f"scenario {args.scenario}: {len(scenario.obstacles)} obstacle(s)", flush=True)
     refine = args.refine or bool(args.refine_levels)
-    return _run_plan(
-        scenario, args.output, args.animate, options, refine, plots=not args.no_plots, html=args.html
-    )
+    return _run_plan(scenario, args.output, args.animate, options, refine, plots=args.plots, html=args.html)
 
 
 def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
@@ -252,7 +256,7 @@ def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
         "plan",
         help="plan the fastest collision-free push of a scenario file",
         description="Two-step planning (shortest flat path, then its fastest timing) with verification. "
-        "Exit codes: 0 success, 2 invalid scenario, 3 no feasible plan.",
+        "Exit codes: 0 success, 2 invalid input, 3 no feasible plan, 1 other failures.",
     )
     parser.add_argument("scenario", metavar="SCENARIO", help="scenario file (.yaml, .yml or .json)")
     parser.add_argument("-o", "--output", metavar="DIR", required=True, help="output directory")
@@ -261,7 +265,7 @@ def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     rows.add_argument(
         "--rate",
         metavar="HZ",
-        type=_positive_number("a finite number of Hz > 0"),
+        type=_number("a finite number of Hz > 0"),
         default=None,
         help="rows of trajectory.csv at this rate, from t = 0, and one at T (default: uniform rows, "
         "as many as a replay of eq. (dk) from row to row needs to stay within 1e-4 of the slider's "
@@ -275,9 +279,11 @@ def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
         help="this many rows of trajectory.csv, uniform on [0, T] (default: as for --rate)",
     )
     parser.add_argument(
-        "--no-plots",
-        action="store_true",
-        help="write trajectory.csv and plan.json only (no PNG plots, no animation)",
+        "--plots",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="write plan.png and profiles.png; --no-plots writes trajectory.csv and plan.json only "
+        "(no PNG plots, no animation) (default: plots)",
     )
     parser.add_argument(
         "--html",
@@ -287,7 +293,7 @@ def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     parser.add_argument(
         "--time-limit",
         metavar="SECONDS",
-        type=float,
+        type=_number("a finite number of seconds > 0"),
         default=None,
         help="wall-clock budget of the whole plan; when it runs out, the best verified plan so far, "
         "or exit 3 with status time_limit (default: PlannerOptions.time_limit)",
@@ -307,7 +313,7 @@ def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     parser.add_argument(
         "--joint-classes",
         metavar="N",
-        type=int,
+        type=_integer_at_least(1),
         default=None,
         help="run the joint stage on up to N homotopy classes, not only the shortest path's: slower, "
         "and often faster pushes where given headings and turn rates bind (default: "
@@ -316,7 +322,7 @@ def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     parser.add_argument(
         "--refine-levels",
         metavar="N",
-        type=int,
+        type=_integer_at_least(0),
         default=None,
         help="refine N more times on ever finer splines, a knot inserted in every span each time, "
         "while T improves and the budget lasts (implies --refine when N > 0; default: "
@@ -325,7 +331,7 @@ def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     parser.add_argument(
         "--refine-budget",
         metavar="SECONDS",
-        type=float,
+        type=_number("a finite number of seconds > 0"),
         default=None,
         help="a wall-clock budget of the whole refinement, with --refine (default: none; the refinement "
         "stops at --refine-iterations or --time-limit)",
@@ -333,7 +339,7 @@ def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     parser.add_argument(
         "--refine-iterations",
         metavar="N",
-        type=int,
+        type=_integer_at_least(1),
         default=None,
         help="IPOPT iterations of the whole refinement, with --refine; unlike the wall-clock budget it "
         "stops at the same point on any machine (default: PlannerOptions.refine_max_iter)",
@@ -451,27 +457,9 @@ def _mujoco_world(scenario: Any) -> Any:
 
 def cmd_execute(args: argparse.Namespace) -> int:
     """Plan (or read a plan), execute it in a simulator with and without feedback, write the record."""
-    from .execution import CONTROLLER_NAMES, ExecutionSettings, GoalTolerance, execute_plan
+    from .execution import ExecutionSettings, GoalTolerance, execute_plan
     from .io import write_execution_outputs
 
-    if args.controller not in CONTROLLER_NAMES:
-        raise InvalidInputError(
-            f"--controller: expected one of {', '.join(CONTROLLER_NAMES)}, got {args.controller!r}"
-        )
-    for flag, value in (("--noise", args.noise), ("--rate", args.rate), ("--time-scale", args.time_scale)):
-        if not value == value or value < 0 or (flag != "--noise" and value <= 0):
-            bound = ">= 0" if flag == "--noise" else "> 0"
-            raise InvalidInputError(f"{flag}: expected a number {bound}, got {value!r}")
-    if args.time_scale > 1.0:
-        raise InvalidInputError(f"--time-scale: expected a number in (0, 1], got {args.time_scale!r}")
-    if args.seed is not None and args.seed < 0:
-        raise InvalidInputError(f"--seed: expected an integer >= 0, got {args.seed!r}")
-    for flag, value in (
-        ("--goal-tolerance", args.goal_tolerance),
-        ("--heading-tolerance", args.heading_tolerance),
-    ):
-        if value is not None and not (value > 0 and np.isfinite(value)):
-            raise InvalidInputError(f"{flag}: expected a finite number > 0, got {value!r}")
     tolerance = GoalTolerance(args.goal_tolerance, args.heading_tolerance)
     if args.true_beta is not None and args.sim != "model":
         raise InvalidInputError("--true-beta: only applies to --sim model")
@@ -495,14 +483,6 @@ def cmd_execute(args: argparse.Namespace) -> int:
         if _mujoco_world(scenario) is None:
             return EXIT_FAILURE
         time_scale = _quasi_static_time_scale(result, time_scale)
-    beta: str | float | None = args.true_beta
-    if beta is not None and beta not in ("uniform", "limit_surface"):
-        try:
-            beta = float(beta)
-        except ValueError:
-            raise InvalidInputError(
-                f"--true-beta: expected 'uniform', 'limit_surface' or a number > 0, got {beta!r}"
-            ) from None
     settings = ExecutionSettings(
         controller=args.controller,
         simulator=args.sim,
@@ -511,7 +491,7 @@ def cmd_execute(args: argparse.Namespace) -> int:
         seed=args.seed,
         time_scale=time_scale,
         tolerance=tolerance,
-        true_beta=beta,
+        true_beta=args.true_beta,
     )
     session = execute_plan(result, scenario, settings)
     runs, verdict = session.runs, session.verdict
@@ -537,6 +517,16 @@ def cmd_execute(args: argparse.Namespace) -> int:
     return EXIT_OK if verdict.reached else EXIT_NOT_REACHED
 
 
+def _beta(text: str) -> str | float:
+    """``--true-beta``'s value: a model's name, or beta [m]."""
+    if text in ("uniform", "limit_surface"):
+        return text
+    value = float(text)
+    if not np.isfinite(value):
+        raise ValueError(text)
+    return value
+
+
 def _add_execute(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     from .execution import CONTROLLER_NAMES, DEFAULT_CONTROLLER
     from .execution.verdict import HEADING_TOLERANCE, POSITION_TOLERANCE
@@ -550,8 +540,8 @@ def _add_execute(subparsers: argparse._SubParsersAction[_Parser]) -> None:
         "(reached, stalled, contact_lost, collided, timeout, transit_blocked) in execution.json and on "
         "stderr. A plan that switches faces runs segment by segment, in either simulator; where a push "
         "ends off its planned end pose, the rest is planned again from where the slider is. Exit codes: "
-        "0 goal reached, 4 goal not reached, 2 invalid input, 3 no feasible plan, 1 other failures "
-        "(e.g. no MuJoCo).",
+        "0 goal reached, 4 goal not reached, 2 invalid input, 3 no feasible plan, 1 a missing extra "
+        "(MuJoCo) or another failure.",
     )
     parser.add_argument(
         "scenario", metavar="SCENARIO", nargs="?", help="scenario file (.yaml, .yml or .json)"
@@ -559,7 +549,10 @@ def _add_execute(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     parser.add_argument("-o", "--output", metavar="DIR", required=True, help="output directory")
     parser.add_argument("--plan", metavar="DIR", help="execute the plan saved by 'flatpush plan -o DIR'")
     parser.add_argument(
-        "--controller", metavar="NAME", default=DEFAULT_CONTROLLER, help="controller (default: %(default)s)"
+        "--controller",
+        choices=CONTROLLER_NAMES,
+        default=DEFAULT_CONTROLLER,
+        help="controller (default: %(default)s)",
     )
     _add_margin_options(parser, "the scenario's margins, or DEFAULT_MARGINS of flatpush.execution.setup")
     parser.add_argument(
@@ -573,18 +566,24 @@ def _add_execute(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     parser.add_argument(
         "--noise",
         metavar="SIGMA",
-        type=float,
+        type=_number("a finite number >= 0", closed=True),
         default=0.0,
         help="std. dev. of the noise on v_p [m/s] and omega_p [rad/s] per control period (default: 0)",
     )
-    parser.add_argument("--seed", metavar="N", type=int, default=None, help="seed of the noise")
     parser.add_argument(
-        "--rate", metavar="HZ", type=float, default=50.0, help="measurement and control rate (default: 50)"
+        "--seed", metavar="N", type=_integer_at_least(0), default=None, help="seed of the noise"
+    )
+    parser.add_argument(
+        "--rate",
+        metavar="HZ",
+        type=_number("a finite number of Hz > 0"),
+        default=50.0,
+        help="measurement and control rate (default: 50)",
     )
     parser.add_argument(
         "--time-scale",
         metavar="S",
-        type=float,
+        type=_number("a number in (0, 1]", 0.0, 1.0),
         default=1.0,
         help="run the plan slower by this factor in (0, 1] (default: 1, as planned: the plan's margins "
         "leave feedback its share of every limit)",
@@ -597,7 +596,7 @@ def _add_execute(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     parser.add_argument(
         "--goal-tolerance",
         metavar="M",
-        type=float,
+        type=_number("a finite number > 0"),
         default=None,
         help="largest final distance to the goal that counts as reached [m] (default: "
         f"{100 * POSITION_TOLERANCE:g}%% of the slider's smaller side)",
@@ -605,13 +604,16 @@ def _add_execute(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     parser.add_argument(
         "--heading-tolerance",
         metavar="RAD",
-        type=float,
+        type=_number("a finite number > 0"),
         default=HEADING_TOLERANCE,
         help=f"largest final heading error where the goal gives a heading [rad] (default: {HEADING_TOLERANCE})",
     )
     parser.add_argument(
         "--true-beta",
         metavar="BETA",
+        type=_checked(
+            _beta, lambda b: isinstance(b, str) or b > 0, "'uniform', 'limit_surface' or a finite number > 0"
+        ),
         default=None,
         help="beta of the simulated slider (uniform, limit_surface or a number; default: the plan's)",
     )
@@ -649,11 +651,9 @@ def cmd_batch(args: argparse.Namespace) -> int:
         require_extra()
     except ImportError as exc:
         print(f"error: {exc}", file=sys.stderr)
-        return EXIT_INVALID_INPUT
+        return EXIT_FAILURE
     if args.sim is not None and not args.execute:
         raise InvalidInputError("--sim: only applies with --execute")
-    if args.workers is not None and args.workers < 1:
-        raise InvalidInputError(f"--workers: expected an integer >= 1, got {args.workers}")
     if args.workers is not None and args.scheduler is not None:
         raise InvalidInputError(
             "--workers: only applies without --scheduler (the cluster has its own workers)"
@@ -690,8 +690,8 @@ def _add_batch(subparsers: argparse._SubParsersAction[_Parser]) -> None:
         "(and of 'flatpush execute' with --execute) and the table DIR/results.parquet and "
         "DIR/results.csv, one row per input. Running it again skips the inputs already done with the "
         "same options. Exit codes: 0 the batch ran (each input's outcome is in its row), 2 invalid "
-        "input or a DIR that is a file or cannot be written (nothing written), 1 no scheduler reached, 130 interrupted (a "
-        "rerun resumes). Needs the 'batch' extra.",
+        "input or a DIR that is a file or cannot be written (nothing written), 1 the 'batch' extra "
+        "missing or no scheduler reached, 130 interrupted (a rerun resumes). Needs the 'batch' extra.",
     )
     parser.add_argument(
         "inputs",
@@ -704,7 +704,7 @@ def _add_batch(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     parser.add_argument(
         "--workers",
         metavar="N",
-        type=int,
+        type=_integer_at_least(1),
         default=None,
         help="worker processes of the local cluster, one thread each (default: one per core)",
     )
@@ -733,8 +733,9 @@ def _add_batch(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     )
     parser.add_argument(
         "--plots",
-        action="store_true",
-        help="also write the PNG plots of each input (off by default, for throughput)",
+        action=argparse.BooleanOptionalAction,
+        default=False,
+        help="write the PNG plots of each input (default: no plots, for throughput)",
     )
     parser.set_defaults(func=cmd_batch)
 
@@ -771,6 +772,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="flatpush",
         description="Plan and execute pushing manipulation with differential flatness.",
+        epilog=EXIT_CODES,
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=_Parser)
@@ -792,7 +794,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     int
         0 on success, 2 for invalid input, 3 when no feasible plan exists, 4 when
         ``execute``'s run does not reach the goal, 130 when ``batch`` is interrupted, 1 for
-        other failures.
+        a missing extra and other failures (:data:`EXIT_CODES`).
 
     Examples
     --------

@@ -1,9 +1,12 @@
 """The QPs of the planner's sequential convex stages, solved by DAQP and by sparse solvers.
 
-Every QP that :mod:`flatpush.planning.scp` hands to DAQP while planning the benchmark
-scenarios (``bench.plan_bench``'s) is recorded, tagged by its stage: step 1 (the
-shortest path, :mod:`flatpush.planning.shortest`) or the joint stage
-(:mod:`flatpush.planning.joint`). Each is then solved cold, in the same process, by
+Every QP that :mod:`flatpush.planning.scp` poses while planning the benchmark scenarios
+(``bench.plan_bench``'s) and three of ``bench.sweep``'s varied scenarios with acceleration
+limits (:data:`VARIED_SEEDS`) is recorded, tagged by its stage: step 1 (the shortest path,
+:mod:`flatpush.planning.shortest`) or the joint stage (:mod:`flatpush.planning.joint`),
+and by its size: below or at least :data:`flatpush.planning.scp.SPARSE_FROM` unknowns
+(the planner gives the first to DAQP, warm-started, and the second to PIQP's sparse
+solver). Each is then solved cold, in the same process, by
 
 * DAQP (dense, dual active set), as the planner calls it, but without its warm start;
 * PIQP (proximal interior point), dense and sparse interfaces;
@@ -20,7 +23,7 @@ QP is ``min 1/2 x'Hx + f'x`` s.t. ``lower <= x <= upper`` on the first ``n`` var
 
 Writes ``bench/results/qp_solvers.md`` (revision, machine and date in its first line).
 
-Run: ``.venv/bin/python -m bench.qp_solvers [--quick] [--per-stage N]``.
+Run: ``.venv/bin/python -m bench.qp_solvers [--quick] [--per-group N]``.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -42,6 +46,7 @@ from numpy.typing import NDArray
 import flatpush as fp
 from bench.plan_bench import scenarios
 from bench.provenance import measured_by
+from bench.sweep import varied_scenario
 from flatpush.planning import joint, scp, shortest
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -83,10 +88,12 @@ class QP:
 
 @contextmanager
 def recording(into: list[QP], scenario: str) -> Iterator[None]:
-    """Record every DAQP call of the planner's SCP stages into ``into``."""
+    """Record every QP of the planner's SCP stages into ``into``, whichever solver the
+    planner gives it to."""
     stage = ["other"]
-    real_solve = scp.daqp.solve
+    real_daqp, real_piqp = scp._daqp, scp._piqp
     real_joint, real_shortest = joint.minimize, shortest.minimize
+    last: list[Any] = [None]
 
     def tagged(name: str, inner: Callable[..., Any]) -> Callable[..., Any]:
         def run(*args: Any, **kwargs: Any) -> Any:
@@ -98,18 +105,36 @@ def recording(into: list[QP], scenario: str) -> Iterator[None]:
 
         return run
 
-    def solve(H: Any, f: Any, A: Any, upper: Any, lower: Any, sense: Any, **kwargs: Any) -> Any:
-        if kwargs.get("eps_prox", 0.0) == 0.0:  # the first try of each QP
-            into.append(QP(stage[-1], scenario, H.copy(), f.copy(), A.copy(), upper.copy(), lower.copy()))
-        return real_solve(H, f, A, upper, lower, sense, **kwargs)
+    def record(qp: Any) -> None:
+        if qp is not last[0]:  # DAQP retries a QP that PIQP failed on: one record
+            last[0] = qp
+            into.append(
+                QP(
+                    stage[-1],
+                    scenario,
+                    qp.H.copy(),
+                    qp.f.copy(),
+                    qp.A.copy(),
+                    qp.upper.copy(),
+                    qp.lower.copy(),
+                )
+            )
 
-    scp.daqp.solve = solve
+    def daqp_solve(qp: Any, deadline: float) -> Any:
+        record(qp)
+        return real_daqp(qp, deadline)
+
+    def piqp_solve(qp: Any) -> Any:
+        record(qp)
+        return real_piqp(qp)
+
+    scp._daqp, scp._piqp = daqp_solve, piqp_solve
     joint.minimize = tagged("joint", real_joint)
     shortest.minimize = tagged("step 1", real_shortest)
     try:
         yield
     finally:
-        scp.daqp.solve = real_solve
+        scp._daqp, scp._piqp = real_daqp, real_piqp
         joint.minimize, shortest.minimize = real_joint, real_shortest
 
 
@@ -215,38 +240,63 @@ def _timed(solver: Callable[[QP], tuple[bool, NDArray[np.float64]]], qp: QP) -> 
     return Run(wall, True, qp.objective(x), qp.violation(x))
 
 
-def _sample(qps: list[QP], per_stage: int) -> list[QP]:
-    """At most ``per_stage`` QPs of each stage, spread evenly over the recorded ones."""
+def _group(qp: QP) -> str:
+    """The QP's stage and size class."""
+    side = ">=" if qp.n >= scp.SPARSE_FROM else "<"
+    return f"{qp.stage}, {side} {scp.SPARSE_FROM}"
+
+
+def _sample(qps: list[QP], per_group: int) -> list[QP]:
+    """At most ``per_group`` QPs of each group, spread evenly over the recorded ones."""
     out = []
-    for stage in sorted({q.stage for q in qps}):
-        mine = [q for q in qps if q.stage == stage]
-        picks = np.unique(np.linspace(0, len(mine) - 1, min(per_stage, len(mine))).round().astype(int))
+    for group in sorted({_group(q) for q in qps}):
+        mine = [q for q in qps if _group(q) == group]
+        picks = np.unique(np.linspace(0, len(mine) - 1, min(per_group, len(mine))).round().astype(int))
         out += [mine[i] for i in picks]
     return out
+
+
+#: Seeds of ``bench.sweep.varied_scenario`` recorded too: three with acceleration limits
+#: whose joint stage poses QPs of hundreds of unknowns (the benchmark scenarios pose none).
+VARIED_SEEDS = (30, 36, 98)
+
+
+def _scenarios(quick: bool) -> list[tuple[str, Callable[[], Any]]]:
+    out: list[tuple[str, Callable[[], Any]]] = list(scenarios(quick))
+    for seed in VARIED_SEEDS[:1] if quick else VARIED_SEEDS:
+        out.append((f"varied {seed}", partial(_varied, seed)))
+    return out
+
+
+def _varied(seed: int) -> Any:
+    return varied_scenario(seed)[0]
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="the quick scenario set")
-    ap.add_argument("--per-stage", type=int, default=300, help="QPs solved per stage, at most")
+    ap.add_argument("--per-group", type=int, default=200, help="QPs solved per group, at most")
     args = ap.parse_args()
     recorded: list[QP] = []
-    for name, make in scenarios(args.quick):
+    for name, make in _scenarios(args.quick):
         with recording(recorded, name):
             fp.plan(make())
-    qps = _sample(recorded, args.per_stage)
+    qps = _sample(recorded, args.per_group)
     lines = [
         measured_by("python -m bench.qp_solvers" + (" --quick" if args.quick else "")),
         "",
         f"{len(recorded)} QPs recorded over {len({q.scenario for q in recorded})} scenarios; "
         f"{len(qps)} solved here, cold, by each solver in turn.",
         "",
-        "| stage | QPs | unknowns (median, max) | rows (median, max) | solver | solved | "
+        f"The planner solves a QP of fewer than {scp.SPARSE_FROM} unknowns by DAQP, warm-started on "
+        "the last QP's active rows, and a larger one by PIQP (sparse).",
+        "",
+        "| stage, unknowns | QPs | unknowns (median, max) | rows (median, max) | solver | solved | "
         "median [ms] | max [ms] | largest violation | largest objective gap to DAQP |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for stage in sorted({q.stage for q in qps}):
-        mine = [q for q in qps if q.stage == stage]
+    for stage in sorted({_group(q) for q in qps}):
+        mine = [q for q in qps if _group(q) == stage]
         ns, ms = [q.n for q in mine], [q.A.shape[0] for q in mine]
         size = f"{statistics.median(ns):g}, {max(ns)}", f"{statistics.median(ms):g}, {max(ms)}"
         reference = [_timed(_daqp, q) for q in mine]

@@ -38,7 +38,11 @@ __all__ = [
 ]
 
 STATE_NAMES = ("x_s", "y_s", "theta_s", "c", "x_p", "y_p", "theta_p")
+"""The states, in the order of every state array: slider position [m] and heading [rad],
+contact offset [m], pusher position [m] and heading [rad]."""
 INPUT_NAMES = ("v_t", "v_n", "v_p", "omega_p")
+"""The inputs, in the order of every input array: the tangential and normal inputs of eq.
+(dk) [m/s], the pusher's speed [m/s] and its turn rate [rad/s]."""
 
 
 def input_expressions(derivs: Any, beta: Any, alpha: float, ops: ModuleType | Any = np) -> dict[str, Any]:

@@ -1,0 +1,11 @@
+# The public names of flatpush.planning, each loaded on first use (flatpush._lazy).
+from .guesses import InitialGuess as InitialGuess
+from .guesses import initial_guesses as initial_guesses
+from .options import PlannerOptions as PlannerOptions
+from .planner import Plan as Plan
+from .planner import plan as plan
+from .replan import replan as replan
+from .scenario import Scenario as Scenario
+from .scenario import default_scenario as default_scenario
+from .scenario import load_scenario as load_scenario
+from .scenario import parse_scenario as parse_scenario

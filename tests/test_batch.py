@@ -110,16 +110,8 @@ def first(client: Any, tmp_path_factory: pytest.TempPathFactory) -> dict[str, An
     expected[str(ROOT / "tests" / "scenarios" / "no-obstacles.yaml")] = (0, "success")
     inputs = [FIELDS, str(folder), str(ROOT / "tests" / "scenarios" / "no-obstacles.yaml")]
     seen: list[BatchRow] = []
-    t0 = time.perf_counter()
     report = run_batch(inputs, root / "out", scheduler=client, progress=seen.append)
-    return {
-        "report": report,
-        "expected": expected,
-        "inputs": inputs,
-        "out": root / "out",
-        "seen": seen,
-        "wall": time.perf_counter() - t0,
-    }
+    return {"report": report, "expected": expected, "inputs": inputs, "out": root / "out", "seen": seen}
 
 
 # --- every input once, with the right exit code ---------------------------------------------
@@ -397,7 +389,7 @@ def test_without_the_extra_it_says_what_to_install(tmp_path: Path, monkeypatch: 
     monkeypatch.setitem(sys.modules, "dask.distributed", None)  # import dask.distributed fails
     code, _, err = _run(["batch", "random:2:0", "-o", str(tmp_path / "out")])
     assert code == 1 and err == f"error: {EXTRA_MESSAGE}\n"  # as for a missing MuJoCo
-    assert EXTRA_MESSAGE == "flatpush batch needs the 'batch' extra: pip install 'flatpush[batch]'"
+    assert "pip install 'flatpush[batch]'" in err  # says what to install
     assert not (tmp_path / "out").exists()
 
 

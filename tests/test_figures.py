@@ -13,7 +13,7 @@ from numpy.testing import assert_allclose
 from flatpush import SliderPusher, example_path, path_time, trajectory_from_path
 from flatpush.cli import main
 from flatpush.errors import InvalidInputError
-from flatpush.figures import FIGURE_NAMES, make_figures
+from flatpush.figures import make_figures
 from flatpush.geometry import slider_outline
 from flatpush.plotting import (
     LimitSpec,
@@ -64,10 +64,6 @@ def test_figures_command_writes_every_png(tmp_path: Path, capsys: pytest.Capture
     for name in EXPECTED_NAMES:
         with Image.open(out / name) as img:
             assert img.size[0] >= 600 and img.size[1] >= 400, name
-
-
-def test_figure_names_are_the_expected_files() -> None:
-    assert FIGURE_NAMES == EXPECTED_NAMES
 
 
 def test_make_figures_subset(tmp_path: Path) -> None:

@@ -73,7 +73,7 @@ def test_plot_plan_draws_obstacles_paths_and_bodies(real_plan: Plan, tmp_path: P
     # initial guess, shortest path, pusher path; start and goal markers
     labels = [line.get_label() for line in ax.lines]
     assert "initial guess (start of step 1)" in labels
-    assert "shortest path = slider centroid (step 1)" in labels
+    assert "slider centroid path (planned)" in labels
     assert "pusher centre path" in labels
     pusher_line = ax.lines[labels.index("pusher centre path")]
     np.testing.assert_allclose(pusher_line.get_xdata(), real_plan.trajectory.x_p)  # type: ignore[union-attr]
@@ -98,12 +98,35 @@ def test_plot_plan_draws_obstacles_paths_and_bodies(real_plan: Plan, tmp_path: P
 
 
 def test_plot_plan_new_figure(real_plan: Plan, tmp_path: Path) -> None:
+    """Without an Axes, a figure of its own: equal aspect, the whole scene and trajectory in
+    view, the planned path drawn from start to goal, and a PNG of the figure's size in
+    pixels that is not blank."""
     ax = plot_plan(real_plan)
     fig = ax.get_figure()
     assert isinstance(fig, Figure)
     assert len(fig.axes) == 1
+    assert ax.get_aspect() == 1.0
+    traj = real_plan.trajectory
+    assert traj is not None
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    for xs, ys in ((traj.x_s, traj.y_s), (traj.x_p, traj.y_p)):
+        assert x0 <= xs.min() and xs.max() <= x1 and y0 <= ys.min() and ys.max() <= y1
+    for polygon in real_plan.scenario.obstacles:
+        pts = np.asarray(polygon)
+        assert x0 <= pts[:, 0].min() and pts[:, 0].max() <= x1
+        assert y0 <= pts[:, 1].min() and pts[:, 1].max() <= y1
+    labels = [line.get_label() for line in ax.lines]
+    path_line = ax.lines[labels.index("slider centroid path (planned)")]
+    xy = np.column_stack([path_line.get_xdata(), path_line.get_ydata()])
+    start, goal = real_plan.scenario.start, real_plan.scenario.goal
+    np.testing.assert_allclose(xy[0], [start.x, start.y], atol=1e-9)
+    np.testing.assert_allclose(xy[-1], [goal.x, goal.y], atol=1e-9)
     out = save_figure(fig, tmp_path / "plan.png", dpi=60)
-    assert out.stat().st_size > 10_000
+    with Image.open(out) as image:
+        width, height = fig.get_size_inches() * 60
+        assert image.size == (round(width), round(height))
+        colours = image.convert("RGB").getcolors(maxcolors=1 << 16)
+    assert colours is None or len(colours) > 50  # drawn, not a blank canvas
 
 
 def test_plot_plan_failed_plan_draws_the_scenario(real_plan: Plan) -> None:

@@ -1,5 +1,6 @@
 # The public names of flatpush, each loaded on first use (flatpush._lazy): this list is
 # the package's __all__, its type stub, and what docs/api.md's first part documents.
+__all__: list[str]  # the names below, sorted (flatpush._lazy)
 from ._version import __version__ as __version__
 from .batching import batch as batch
 from .errors import FlatpushError as FlatpushError

@@ -3,8 +3,8 @@
 In eq. (dk) the slider moves along its body y-axis on a path of curvature ``c / beta^2``:
 over a short stretch of travel ``ds`` it turns by ``dtheta = (c / beta^2) ds``. A real
 slider's response depends on where it is pushed: for Coulomb point supports the exact
-quasi-static factor grows with the offset ``|c|`` (for a square, by about 40% from the
-foot to the corner; ``bench/results/mujoco_study.md``), and one constant fitted to pushes at
+quasi-static factor grows with the offset ``|c|`` (for a square on its four corners, by
+tens of percent from the face's middle to its end), and one constant fitted to pushes at
 several offsets is biased towards whichever dominates the data. The estimate is therefore
 a function of the offset: ``k(|c|) = 1 / beta(|c|)^2`` piecewise linear between
 ``bands`` nodes spread evenly over ``[0, a/2]``,

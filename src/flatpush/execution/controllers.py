@@ -29,17 +29,15 @@ over one control period.
 * :class:`HybridController` (``'hybrid'``) runs TV-LQR and hands over, once,
   to the flatness controller when the time-indexed tracking breaks down.
 
-Why the hybrid (``bench/results/execution_study.md``: 4 scenarios x {noise, beta_2, rim
-and feet pressures} x 20 seeds, sigma 0.05, 50 Hz, plan run at time scale 0.8): TV-LQR is
-the most accurate and keeps the planned time (median final error 3.2 mm, 1.25 T), but it
-has no contact bound and no re-timing, so where the slider turns worse than planned and
-the plan hugs a limit it loses the slider (90th percentile 9.2 m, 60/320 runs > 0.1 m).
-The flatness controller keeps the path there (90th percentile 0.125 m, 40/320), but its
-continuous-time cascade needs a bounded travel per control period, which costs time on
-the fast plans (median 2.2 T) and accuracy elsewhere (median 7.7 mm). The hybrid keeps
-both strengths: median 3.2 mm, 90th percentile 0.124 m, 39/320, median 1.28 T. The
-remaining failures are plans that a 30 % heavier-turning slider cannot follow at all
-(curvature beyond ``a / (2 beta^2)``); every controller misses those.
+Why the hybrid: TV-LQR is the most accurate and keeps the planned time, but it has no
+contact bound and no re-timing, so where the slider turns worse than planned and the plan
+hugs a limit it can lose the slider. The flatness controller keeps the path there, but its
+continuous-time cascade needs a bounded travel per control period, which costs time on fast
+plans and some accuracy elsewhere. The hybrid keeps both strengths: TV-LQR's accuracy and
+time while tracking holds, the path follower's robustness once it breaks down. Plans that
+a slider turning much worse than modelled cannot follow at all (curvature beyond
+``a / (2 beta^2)``) defeat every controller. ``bench/execution_study.py`` compares them
+under noise and mismatched pressure distributions.
 
 Select one by name with :func:`flatpush.execution.registry.make_controller`; the default,
 the receding-horizon controller, is in :mod:`flatpush.execution.mpc`.
@@ -520,9 +518,8 @@ class HybridController(Controller):
 
     The clearance test is there because the path follower, which holds the path and with
     it the plan's clearance, corrects an error over about a metre of travel: it must have
-    the slider before a narrow passage, not in it. In MuJoCo on ``two-blocks`` (1.6 cm of
-    planned clearance) TV-LQR alone grazes the second block, the hybrid with this test
-    does not (``bench/results/mujoco_study.md``).
+    the slider before a narrow passage, not in it: where a plan's clearance is a few
+    centimetres, TV-LQR alone can graze an obstacle that the hand-over avoids.
 
     Parameters
     ----------

@@ -56,9 +56,8 @@ _MARGIN_BOUND = frozenset(
 )
 
 #: Pusher speed [m/s] below which MuJoCo's slider follows the exact quasi-static motion of
-#: its supports within 2% of the path length, for the default world and a 1 m slider, as
-#: ``bench/mujoco_study.py`` measures it (the lowest over the MuJoCo versions tried); faster
-#: pushes are dynamic.
+#: its supports within 2% of the path length, for the default world and a 1 m slider
+#: (``bench/mujoco_study.py`` measures it); faster pushes are dynamic.
 QUASI_STATIC_SPEED = 0.26
 
 

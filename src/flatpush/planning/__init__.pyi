@@ -1,4 +1,5 @@
 # The public names of flatpush.planning, each loaded on first use (flatpush._lazy).
+__all__: list[str]  # the names below, sorted (flatpush._lazy)
 from .guesses import InitialGuess as InitialGuess
 from .guesses import initial_guesses as initial_guesses
 from .options import PlannerOptions as PlannerOptions

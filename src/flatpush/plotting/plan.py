@@ -192,9 +192,9 @@ def plot_plan(plan: Plan, ax: Axes | None = None, *, n_snapshots: int | None = N
 
     Shows the obstacles (filled, numbered by their index in ``scenario.obstacles``, as in
     the planner's messages), the workspace boundary if any, start and goal (with an arrow
-    along a fixed heading), the initial guess of step 1 (dashed), the shortest path of
-    step 1, which the slider's centroid follows, and the path of the pusher's centre
-    (dotted). The slider rectangle and the pusher disk are drawn to scale at times
+    along a fixed heading), the initial guess of step 1 (dashed), the planned path, which
+    the slider's centroid follows (by default the joint stage's), and the path of the
+    pusher's centre (dotted). The slider rectangle and the pusher disk are drawn to scale at times
     equidistant on ``[0, T]`` (earlier ones lighter), so their spacing shows the timing of
     step 2: close together where the push is slow.
 
@@ -251,7 +251,7 @@ def plot_plan(plan: Plan, ax: Axes | None = None, *, n_snapshots: int | None = N
             color=_SLIDER_COLOR,
             linestyle="-",
             linewidth=1.6,
-            label="shortest path = slider centroid (step 1)",
+            label="slider centroid path (planned)",
             zorder=2.6,
         )
     handles, labels = ax.get_legend_handles_labels()

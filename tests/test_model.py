@@ -22,7 +22,7 @@ def _random_states_inputs(
             rng.uniform(-3, 3, n),
             rng.uniform(-3, 3, n),
             rng.uniform(-4, 4, n),
-            rng.uniform(-model.contact_limit, model.contact_limit, n),
+            rng.uniform(*model.contact_range, n),
         ]
     )
     inputs = np.column_stack([rng.uniform(-1, 1, n), rng.uniform(0.05, 2, n)])
@@ -100,12 +100,12 @@ def test_model_is_frozen() -> None:
         m.width = 2.0  # type: ignore[misc]
 
 
-def test_alpha_contact_limit_and_minimum_turning_radius() -> None:
+def test_alpha_contact_range_and_minimum_turning_radius() -> None:
     """correction 6: |c| <= a/2 is |kappa| <= a / (2 beta^2), independent of r and speed."""
     m1 = fp.SliderPusher(1.0, 1.0, 0.2, "uniform")
     m2 = fp.SliderPusher(1.0, 1.0, 0.2, "limit_surface")
     assert m1.alpha == pytest.approx(0.7)
-    assert m1.contact_limit == 0.5
+    assert m1.contact_range == (-0.5, 0.5) and m1.contact_scale == 0.5
     assert 1.0 / m1.max_curvature == pytest.approx(1.0 / 3.0, rel=1e-12)
     assert 1.0 / m2.max_curvature == pytest.approx(0.29276, abs=5e-6)
     assert fp.SliderPusher(1.0, 1.0, 3.0).max_curvature == m1.max_curvature

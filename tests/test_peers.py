@@ -71,7 +71,7 @@ def test_direct_transcription_satisfies_the_constraints(direct: tuple[Scenario, 
     # disks are polygons here (64 segments a quarter): within 1e-5 of the true distance
     assert d_slider >= sc.clearance - TOL
     assert d_pusher >= sc.clearance - 1e-5
-    assert np.max(np.abs(c)) <= model.contact_limit + TOL
+    assert np.all(model.on_face(c, reach=TOL))
     _, v_n, v_p, w_p = s["inputs"].T
     assert np.max(v_p) <= lim.max_speed * (1 + TOL)
     assert np.max(np.abs(w_p)) <= lim.max_turn_rate * (1 + TOL)
@@ -168,5 +168,5 @@ def test_slsqp_peer_solves_flatpush_step1_nlp() -> None:
     d_slider, d_pusher = _clearances(sc, states[:, 0], states[:, 1], states[:, 2], states[:, 4:6])
     assert d_slider >= sc.clearance - TOL
     assert d_pusher >= sc.clearance - 1e-5
-    assert np.max(np.abs(states[:, 3])) <= model.contact_limit
+    assert np.all(model.on_face(states[:, 3]))
     assert np.allclose(s.path(np.array([0.0, 1.0])), [[0.0, 0.0], [8.0, 0.0]])

@@ -36,7 +36,7 @@ def test_face_0_of_a_rectangle_is_the_papers_model() -> None:
     face = box.face(0)
     fm = FaceModel(face, m.beta, m.pusher_radius)
     assert face.psi == 0.0 and fm.alpha == pytest.approx(m.alpha, abs=1e-15)
-    assert (face.c_min, face.c_max) == pytest.approx((-m.contact_limit, m.contact_limit), abs=1e-15)
+    assert (face.c_min, face.c_max) == pytest.approx(m.contact_range, abs=1e-15)
     rng = np.random.default_rng(0)
     x = rng.normal(size=(50, 4))
     u = rng.normal(size=(50, 2))

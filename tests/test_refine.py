@@ -79,7 +79,7 @@ def test_refined_plan_is_collision_free_and_within_limits(plans: tuple[fp.Plan, 
     assert np.max(np.abs(traj.v_p)) <= lim.max_speed * (1 + 1e-6)
     assert np.max(np.abs(traj.omega_p)) <= lim.max_turn_rate * (1 + 1e-6)
     assert np.min(traj.v_n) >= -1e-9
-    assert np.max(np.abs(traj.c)) <= m.contact_limit * (1 + 1e-6)
+    assert np.all(m.on_face(traj.c, share=1 + 1e-6))
     np.testing.assert_allclose(traj.states[-1, :2], sc.goal.position, atol=1e-9)
 
 

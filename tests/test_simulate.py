@@ -169,8 +169,9 @@ def test_contact_edge_event(square_model: fp.SliderPusher, sign: float) -> None:
     assert not res.success
     assert 0.0 < res.t_end < 5.0
     assert res.t[-1] == res.t_end
-    assert res.states[-1, 3] == pytest.approx(sign * m.contact_limit, abs=1e-9)
-    assert np.all(np.abs(res.states[:, 3]) <= m.contact_limit + 1e-9)
+    lo, hi = m.contact_range
+    assert res.states[-1, 3] == pytest.approx(hi if sign > 0 else lo, abs=1e-9)
+    assert np.all(m.on_face(res.states[:, 3], reach=1e-9))
     assert "corner" in res.message
     # before the event the contact drifts freely: c = v_t t - alpha int thetadot, never past a/2
 
@@ -180,7 +181,7 @@ def test_contact_edge_event_pusher_driven(square_model: fp.SliderPusher) -> None
     # a fixed pusher heading while the slider turns left: v_t > 0 drives c to the corner
     res = fp.simulate_pusher(m, [0, 0, 0, 0.1], 0.0, lambda t: [1.0, 0.0], (0.0, 10.0))
     assert res.status == "contact_edge"
-    assert res.states[-1, 3] == pytest.approx(m.contact_limit, abs=1e-9)
+    assert res.states[-1, 3] == pytest.approx(m.contact_range[1], abs=1e-9)
     assert res.states[-1, 4] == 0.0
 
 

@@ -54,10 +54,31 @@ def test_plan_html_holds_the_saved_plan(plan_dir: Path) -> None:
     assert len(data["scene"]["obstacles"]) == len(scenario.obstacles)
     assert data["scene"]["width"] == scenario.slider.width
     assert data["limits"]["v_p"] == scenario.pusher.max_speed
-    assert data["limits"]["c"] == scenario.slider.width / 2
+    assert data["limits"]["c"] == [-scenario.slider.width / 2, scenario.slider.width / 2]
     np.testing.assert_array_equal(data["planned"]["t"], traj.t)
     np.testing.assert_array_equal(data["planned"]["theta_s"], traj.states[:, 2])
     assert dict(data["numbers"])["status"] == "success"
+
+
+def test_a_polygon_plan_draws_its_faces_own_contact_range(tmp_path: Path) -> None:
+    """A right triangle's faces reach farther to one side of their foot than to the other:
+    the viewer bounds c by the pushed faces' own (c_min, c_max), not by a symmetric range."""
+    scenario_file = tmp_path / "right-triangle.yaml"
+    scenario_file.write_text(
+        "slider: {polygon: [[-0.4, -0.2], [0.8, -0.2], [-0.4, 0.4]], beta: uniform}\n"
+        "pusher: {radius: 0.15, max_speed: 2.0, max_turn_rate: 3.0}\n"
+        "start: {x: 0.0, y: 0.0, heading: 0.0}\n"
+        "goal: {x: 0.0, y: 4.0}\n",
+        encoding="utf-8",
+    )
+    out = tmp_path / "out"
+    assert main(["plan", str(scenario_file), "-o", str(out), "--no-plots"]) == 0
+    saved = json.loads((out / "plan.json").read_text(encoding="utf-8"))
+    shape = load_scenario(scenario_file).slider.shape
+    pushed = [shape.face(seg["face"]) for seg in saved["segments"] if seg["kind"] == "push"]
+    lo, hi = viewer_data(out)["limits"]["c"]
+    assert (lo, hi) == (min(f.c_min for f in pushed), max(f.c_max for f in pushed))
+    assert abs(lo + hi) > 0.05  # asymmetric: a symmetric range would misplace one bound
 
 
 def test_execution_html_shows_the_slowed_plan_against_the_run(execution_dir: Path) -> None:

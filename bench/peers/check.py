@@ -72,7 +72,11 @@ def check_samples(
     x, y, th, c = states[:, 0], states[:, 1], states[:, 2], states[:, 3]
     pusher = model.pusher_position(states[:, :4])
     scale = max(model.width, model.length)
-    checks = [_check("contact |c|", np.abs(c), t, model.contact_limit, "max", model.contact_limit)]
+    lo, hi = model.contact_range
+    checks = [
+        _check("contact c <= c_max", c, t, hi, "max", model.contact_scale),
+        _check("contact c >= c_min", c, t, lo, "min", model.contact_scale),
+    ]
     corners = slider_outline(x, y, th, model.width, model.length)
     sliders = shapely.polygons(corners)
     disks = shapely.points(pusher)

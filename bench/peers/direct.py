@@ -336,8 +336,8 @@ class _Transcription:
         states, inputs = states_inputs_along_path(model, path.derivatives(law.tau(t)), law.tau_dot(t))
         th, thp = np.unwrap(states[:, 2]), np.unwrap(states[:, 6])
         thp = th + np.clip(wrap_angle(thp - th), -0.5 * np.pi, 0.5 * np.pi)
-        cmax = model.contact_limit * (1.0 - self.options.contact_margin)
-        X = np.column_stack([states[:, 0], states[:, 1], th, np.clip(states[:, 3], -cmax, cmax), thp])
+        c_lo, c_hi = model.contact_bounds(self.options.contact_margin)
+        X = np.column_stack([states[:, 0], states[:, 1], th, np.clip(states[:, 3], c_lo, c_hi), thp])
         vp = np.minimum(inputs[:, 2], lim.max_speed)
         wp = np.clip(inputs[:, 3], -lim.max_turn_rate, lim.max_turn_rate)
         if self.accel:
@@ -382,12 +382,12 @@ class _Transcription:
         # variable bounds
         X0, _, T0 = self.unpack(x0)
         inf = np.inf
-        cmax = model.contact_limit * (1.0 - opts.contact_margin)
+        c_lo, c_hi = model.contact_bounds(opts.contact_margin)
         lbx_X = np.tile(
-            [-inf, -inf, -inf, -cmax, -inf] + ([0.0, -lim.max_turn_rate] if self.accel else []), (n + 1, 1)
+            [-inf, -inf, -inf, c_lo, -inf] + ([0.0, -lim.max_turn_rate] if self.accel else []), (n + 1, 1)
         )
         ubx_X = np.tile(
-            [inf, inf, inf, cmax, inf] + ([lim.max_speed, lim.max_turn_rate] if self.accel else []),
+            [inf, inf, inf, c_hi, inf] + ([lim.max_speed, lim.max_turn_rate] if self.accel else []),
             (n + 1, 1),
         )
         for k, pose in ((0, sc.start), (n, sc.goal)):

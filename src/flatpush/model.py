@@ -244,15 +244,26 @@ class SliderPusher:
         return self.face_distance + self.pusher_radius
 
     @property
-    def contact_limit(self) -> float:
-        """Largest contact offset that keeps contact, a/2 [m] (the larger of ``|c_min|`` and
-        ``c_max``)."""
-        return max(-self.contact_range[0], self.contact_range[1])
+    def contact_scale(self) -> float:
+        """Half the length of the contact range, ``(c_max - c_min) / 2`` (a/2 for a
+        rectangle) [m]: the scale of ``c`` in weights and tolerances, never a bound (the
+        bounds are :attr:`contact_range`)."""
+        lo, hi = self.contact_range
+        return 0.5 * (hi - lo)
+
+    def on_face(self, c: npt.ArrayLike, share: float = 1.0, reach: float = 0.0) -> NDArray[np.bool_]:
+        """Whether offsets ``c`` [m] lie in the contact range shrunk towards the foot to the
+        share ``share`` of each end and widened by ``reach`` [m] at both."""
+        lo, hi = self.contact_range
+        c = np.asarray(c, dtype=np.float64)
+        return np.asarray((share * lo - reach <= c) & (c <= share * hi + reach))
 
     @property
     def max_curvature(self) -> float:
-        """Largest curvature of the slider path that keeps ``|c| <= a/2``, a / (2 beta^2) [1/m]."""
-        return self.contact_limit / self.beta**2
+        """Largest curvature magnitude of the slider path that keeps ``c`` in the contact
+        range, ``max(-c_min, c_max) / beta^2`` (a / (2 beta^2) for a rectangle) [1/m]."""
+        lo, hi = self.contact_range
+        return max(-lo, hi) / self.beta**2
 
     def dynamics(self, state: npt.ArrayLike, inputs: npt.ArrayLike) -> NDArray[np.float64]:
         """Eq. (dk): the state rate for given states and inputs.

@@ -119,17 +119,20 @@ def _scene(scenario: Scenario) -> dict[str, Any]:
     }
 
 
-def _contact_limit(scenario: Scenario) -> float:
-    """The bound drawn on |c|: a/2, or a polygon's largest offset on any face [m]."""
-    if not scenario.slider.is_polygon:
-        return scenario.slider.width / 2.0
-    return max(max(-f.c_min, f.c_max) for f in scenario.slider.shape.faces)
+def _contact_range(plan: Plan) -> list[float]:
+    """The bounds drawn on c [m]: the pushed face's ``(c_min, c_max)``, or for a plan that
+    switches faces the least range holding every pushed face's."""
+    if not plan.segments:
+        return list(plan.scenario.body_model().contact_range)
+    shape = plan.scenario.slider.shape
+    faces = [shape.face(seg.face) for seg in plan.segments if seg.kind == "push"]
+    return [min(f.c_min for f in faces), max(f.c_max for f in faces)]
 
 
-def _limits(scenario: Scenario) -> dict[str, float | None]:
-    limits = scenario.pusher.limits
+def _limits(plan: Plan) -> dict[str, Any]:
+    limits = plan.scenario.pusher.limits
     return {
-        "c": _contact_limit(scenario),
+        "c": _contact_range(plan),
         "v_p": limits.max_speed,
         "omega_p": limits.max_turn_rate,
         "max_accel": limits.max_accel,
@@ -149,7 +152,8 @@ def viewer_data(directory: str | os.PathLike[str]) -> dict[str, Any]:
     -------
     dict
         ``kind`` ('plan' or 'execution'), ``scene`` (obstacles, workspace, start, goal,
-        slider and pusher sizes [m]), ``limits``, ``numbers`` (label and value pairs),
+        slider and pusher sizes [m]), ``limits`` (``c``: its bounds ``[c_min, c_max]``; the
+        others: bounds on the magnitude, or None), ``numbers`` (label and value pairs),
         ``planned`` and, for an execution, ``executed`` (columns sampled in time [s]).
 
     Raises
@@ -192,7 +196,7 @@ def viewer_data(directory: str | os.PathLike[str]) -> dict[str, Any]:
             "kind": kind,
             "title": f"flatpush {kind}: {where.resolve().name}",
             "scene": _scene(saved.scenario),
-            "limits": _limits(saved.scenario),
+            "limits": _limits(saved),
             "numbers": numbers,
             "planned": _series(t_planned, planned),
             "executed": executed,

@@ -46,8 +46,9 @@ class BetaEstimator:
     ----------
     beta : float
         The prior (the plan's beta) [m].
-    contact_limit : float
-        ``a/2`` [m], the largest offset on the face.
+    max_offset : float
+        The largest ``|c|`` on the face [m] (``a/2`` for a rectangle): the nodes span
+        ``[0, max_offset]``.
     length : float
         The slider length ``b`` [m], the unit of travel of ``prior_travel`` and ``memory``.
     prior_travel : float
@@ -59,7 +60,7 @@ class BetaEstimator:
         slider whose support lies towards its rim has a larger beta, up to its
         half-diagonal (1.7 times a uniform square's). Below, by 15% at most.
     bands : int
-        Nodes of ``k(|c|)`` over ``[0, a/2]``; 1 fits one constant.
+        Nodes of ``k(|c|)`` over ``[0, max_offset]``; 1 fits one constant.
 
     Attributes
     ----------
@@ -77,7 +78,7 @@ class BetaEstimator:
     """
 
     beta: float
-    contact_limit: float
+    max_offset: float
     length: float = 1.0
     prior_travel: float = 0.05
     memory: float = 3.0
@@ -94,18 +95,18 @@ class BetaEstimator:
 
     def __post_init__(self) -> None:
         self.beta = check_positive("beta", self.beta)
-        self.contact_limit = check_positive("contact_limit", self.contact_limit)
+        self.max_offset = check_positive("max_offset", self.max_offset)
         n = check_int("bands", self.bands, 1)
         self._prior = self.beta
-        self._nodes = np.linspace(0.0, self.contact_limit, n) if n > 1 else np.zeros(1)
+        self._nodes = np.linspace(0.0, self.max_offset, n) if n > 1 else np.zeros(1)
         self._normal = np.zeros((n, n))
         self._rhs = np.zeros(n)
-        self._w0 = self.prior_travel * self.length * (0.5 * self.contact_limit) ** 2
+        self._w0 = self.prior_travel * self.length * (0.5 * self.max_offset) ** 2
         self._weights = np.full(n, 1.0 / self.beta**2)
 
     def _hats(self, offset: npt.ArrayLike) -> NDArray[np.float64]:
         """The hat functions of the nodes at ``|offset|``, shape (..., bands)."""
-        x = np.minimum(np.abs(np.asarray(offset, dtype=np.float64)), self.contact_limit)
+        x = np.minimum(np.abs(np.asarray(offset, dtype=np.float64)), self.max_offset)
         if self._nodes.size == 1:
             return np.ones((*x.shape, 1))
         h = self._nodes[1] - self._nodes[0]

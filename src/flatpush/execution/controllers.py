@@ -275,12 +275,12 @@ class FlatnessController(Controller):
         pose, pusher = measurement.slider_pose, measurement.pusher_pose
         q = body_coordinates(pose, pusher[:2])
         if not measurement.in_contact and (
-            abs(q[0]) > m.contact_limit or -(q[1] + m.alpha) > 0.05 * m.length
+            not m.on_face(q[0]) or -(q[1] + m.alpha) > 0.05 * m.length
         ):  # a small gap closes under the pushing law itself
             self.clock_rates.append(0.0)
             return self._recover(measurement)
         b2 = m.beta**2
-        c = float(np.clip(q[0], -m.contact_limit, m.contact_limit))
+        c = float(np.clip(q[0], *m.contact_range))
         phi = float(wrap_angle(pusher[2] - pose[2]))
         # (1) where the slider is along the path, and its errors
         self.sigma, _ = ref.project(pose[:2], self.sigma)
@@ -319,8 +319,8 @@ class FlatnessController(Controller):
             - k_lat * math.cos(psi) ** 2 * math.sin(e_th)
             - k_head * (e_th - psi)
         )
-        c_lim = g.contact_margin * m.contact_limit
-        c_des = float(np.clip(b2 * kappa_des, -c_lim, c_lim))
+        c_lo, c_hi = (g.contact_margin * end for end in m.contact_range)
+        c_des = float(np.clip(b2 * kappa_des, c_lo, c_hi))
         # (3) v_t from cdot = v_t - alpha thetadot, v_n from the speed
         dkappa_ds = float(ref._interp(self.sigma, ref.curvature_slope)) / ds_dtau
         c_rate = b2 * dkappa_ds + k_c * (c_des - c)  # dc/ds
@@ -363,7 +363,8 @@ class FlatnessController(Controller):
         m, g = self.reference.model, self.gains
         pose, pusher = measurement.slider_pose, measurement.pusher_pose
         q = body_coordinates(pose, pusher[:2])
-        target_b = np.array([np.clip(q[0], -0.5 * m.contact_limit, 0.5 * m.contact_limit), -m.alpha + 1e-3])
+        lo, hi = m.contact_range
+        target_b = np.array([np.clip(q[0], 0.5 * lo, 0.5 * hi), -m.alpha + 1e-3])
         ct, st = math.cos(pose[2]), math.sin(pose[2])
         target = pose[:2] + np.array(
             [ct * target_b[0] - st * target_b[1], st * target_b[0] + ct * target_b[1]]
@@ -476,7 +477,7 @@ class TVLQRController(Controller):
         a_d, b_d = phi[:, :5, :5], phi[:, :5, 5:]
         q = np.diag(
             1.0
-            / np.array([w.position, w.position, w.heading, w.contact * m.contact_limit, w.pusher_heading])
+            / np.array([w.position, w.position, w.heading, w.contact * m.contact_scale, w.pusher_heading])
             ** 2
         )
         lim = ref.limits
@@ -568,9 +569,8 @@ class HybridController(Controller):
         ref, pose = self.reference, measurement.slider_pose
         k = min(int(measurement.t / self.dt + 1e-6), self.lqr.x_ref.shape[0] - 1)
         x_ref = self.lqr.x_ref[k]
-        c = abs(float(body_coordinates(pose, measurement.pusher_pose[:2])[0]))
-        edge = ref.model.contact_limit
-        if measurement.in_contact and c > self.contact_tolerance * edge:
+        c = float(body_coordinates(pose, measurement.pusher_pose[:2])[0])
+        if measurement.in_contact and not ref.model.on_face(c, self.contact_tolerance):
             return True  # TV-LQR knows no contact bound: the path follower keeps c inside
         if measurement.t >= ref.T - 1e-9:
             return bool(np.hypot(*(pose[:2] - ref.states[-1, :2])) > self.goal_tolerance)

@@ -310,7 +310,7 @@ class FlatMPCController(MPCController):
         c_rows, c_base = hz.flat_gain[1:, 1, :], hz.flat[1:, 1]
         lat_rows = np.einsum("kj,kja->ka", hz.normals[1:], hz.position[1:])  # off the plan's path
         room = np.where(np.isfinite(hz.clearance[1:]), np.maximum(hz.clearance[1:], 0.0), _BIG)
-        tol_c, tol_p = s.contact * m.contact_limit, s.position * m.length
+        tol_c, tol_p = s.contact * m.contact_scale, s.position * m.length
         soft(0, c_rows, c_hi - c_base, tol_c)
         soft(1, -c_rows, c_base - c_lo, tol_c)
         soft(2, lat_rows, room, tol_p)

@@ -263,9 +263,8 @@ class MPCController(Controller):
 
     def start(self, reference: Reference, dt: float) -> None:
         super().start(reference, dt)
-        self.estimator = BetaEstimator(
-            reference.model.beta, reference.model.contact_limit, reference.model.length
-        )
+        lo, hi = reference.model.contact_range  # the estimator's bands cover |c| on either side
+        self.estimator = BetaEstimator(reference.model.beta, max(-lo, hi), reference.model.length)
         self.solve_times: list[float] = []
         self.beta_history: list[float] = []
         self.failures = 0  # QPs DAQP did not solve (the plan's inputs were applied)
@@ -308,7 +307,7 @@ class MPCController(Controller):
                 s.position * length,
                 s.position * length,
                 s.heading,
-                s.contact * m.contact_limit,
+                s.contact * m.contact_scale,
                 s.pusher_heading,
             ]
         )
@@ -463,8 +462,8 @@ class MPCController(Controller):
         lat_free = np.einsum("kj,kj->k", hz.normals[1:], free[:, :2])
         room = np.where(np.isfinite(hz.clearance[1:]), np.maximum(hz.clearance[1:], 0.0), _BIG)
         soft = (
-            (c_row, c_hi - c_free, 1.0 / (s.contact * m.contact_limit)),
-            (-c_row, c_free - c_lo, 1.0 / (s.contact * m.contact_limit)),
+            (c_row, c_hi - c_free, 1.0 / (s.contact * m.contact_scale)),
+            (-c_row, c_free - c_lo, 1.0 / (s.contact * m.contact_scale)),
             (lat_row, room - lat_free, 1.0 / (s.position * m.length)),
             (-lat_row, room + lat_free, 1.0 / (s.position * m.length)),
         )
@@ -507,9 +506,9 @@ class MPCController(Controller):
             cap = measurement.t + self.settings.max_duration_factor * self.reference.T + 1.0
             self._time_cap = max(self._time_cap, cap)
         gap = -(q[1] + m.alpha)
-        off_face = abs(q[0]) > m.contact_limit or gap > self.settings.lost_gap * m.length
+        off_face = not m.on_face(q[0]) or gap > self.settings.lost_gap * m.length
         self._detached = self._detached + 1 if (not measurement.in_contact and off_face) else 0
-        far = abs(q[0]) > m.contact_limit + m.pusher_radius or gap > 5.0 * self.settings.lost_gap * m.length
+        far = not m.on_face(q[0], reach=m.pusher_radius) or gap > 5.0 * self.settings.lost_gap * m.length
         if self.recover and (self._detached >= 2 or (self._detached and far)):
             self._recover(measurement, "contact lost")
             return self._saturate([0.0, 0.0], allow_reverse=True)

@@ -107,7 +107,8 @@ def plot_profiles(
     ----------
     trajectory : Trajectory
     model : SliderPusher
-        Supplies the contact bound ``|c| <= a/2``, drawn on the ``c`` panel by default.
+        Supplies the contact range ``(c_min, c_max)`` (``|c| <= a/2`` for a rectangle),
+        drawn on the ``c`` panel by default.
     limits : mapping, optional
         Quantity name -> bound: a number ``m`` for ``|x| <= m``, a pair ``(lo, hi)`` with
         either side None for a one-sided bound (e.g. ``{"v_n": (0, None)}``), or None to
@@ -146,7 +147,7 @@ def plot_profiles(
             raise InvalidInputError(
                 f"quantities: expected names from {sorted(QUANTITY_LABELS)}, got {name!r}"
             )
-    bounds: dict[str, LimitSpec] = {"c": model.contact_limit}
+    bounds: dict[str, LimitSpec] = {"c": model.contact_range}
     if limits is not None:
         for name, spec in limits.items():
             if name not in QUANTITY_LABELS:
@@ -211,7 +212,8 @@ def _contact_bound(plan: Plan, axes: Mapping[str, Axes]) -> str:
     the contact bound for the title."""
     model = plan.scenario.body_model()
     if not plan.segments:
-        return f"|c| ≤ a/2 = {model.contact_limit:g} m"
+        lo, hi = model.contact_range
+        return f"|c| ≤ a/2 = {hi:g} m" if lo == -hi else f"{lo:g} ≤ c ≤ {hi:g} m"
     shape = plan.scenario.slider.shape
     for seg in plan.segments:
         if seg.kind == "push":
@@ -225,6 +227,15 @@ def _contact_bound(plan: Plan, axes: Mapping[str, Axes]) -> str:
     return "c within the pushed face, grey: transits"
 
 
+def _contact_peak(c: NDArray[np.float64], contact_range: tuple[float, float]) -> str:
+    """How near ``c`` comes to the ends of its range: the larger share of either end."""
+    lo, hi = contact_range
+    if lo == -hi:
+        return _abs_peak("c", "m", c, hi)
+    share = max(float(np.max(c)) / hi, float(np.min(c)) / lo)
+    return f"c in [{float(np.min(c)):.4g}, {float(np.max(c)):.4g}] m = {100.0 * share:.1f} % of the way to its ends"
+
+
 def _abs_peak(name: str, unit: str, values: NDArray[np.float64], bound: float | None) -> str:
     peak = float(np.nanmax(np.abs(values)))
     if bound is None:
@@ -235,7 +246,7 @@ def _abs_peak(name: str, unit: str, values: NDArray[np.float64], bound: float | 
 def plot_plan_profiles(plan: Plan, fig: Figure | None = None) -> Figure:
     """States, inputs and pusher accelerations of a plan against time, with the limits.
 
-    Left column: theta_s, c (bound ``|c| <= a/2``) and theta_p. Middle column: v_t, v_n
+    Left column: theta_s, c (within the face's contact range) and theta_p. Middle column: v_t, v_n
     (``v_n >= 0``, the slider is pushed, never pulled), v_p (``|v_p| <=`` max_speed) and
     omega_p (``|omega_p| <=`` max_turn_rate). When the scenario bounds the pusher's
     accelerations (max_accel or max_angular_accel), a right column shows dv_p/dt and
@@ -293,7 +304,10 @@ def plot_plan_profiles(plan: Plan, fig: Figure | None = None) -> Figure:
     legend = axes[states[0]].get_legend()
     if legend is not None:  # a lone "limit" entry on an unlimited panel: the title explains the dashes
         legend.remove()
-    _peak_note(axes["c"], _abs_peak("c", "m", traj.c, None if plan.segments else model.contact_limit))
+    if plan.segments:
+        _peak_note(axes["c"], _abs_peak("c", "m", traj.c, None))
+    else:
+        _peak_note(axes["c"], _contact_peak(traj.c, model.contact_range))
     _peak_note(axes["v_p"], _abs_peak("v_p", "m/s", traj.v_p, pusher.max_speed))
     _peak_note(axes["omega_p"], _abs_peak("ω_p", "rad/s", traj.omega_p, pusher.max_turn_rate))
     _peak_note(axes["v_n"], f"min v_n = {float(np.min(traj.v_n)):.3g} m/s (limit ≥ 0)")

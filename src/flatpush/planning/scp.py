@@ -19,9 +19,10 @@ their keys): the active set changes little from one iteration to the next, so a
 warm-started dual active-set solve takes a few iterations. A larger QP goes to PIQP
 (Schwan, Jiang, Kuhn and Jones, "PIQP: a proximal interior-point quadratic programming
 solver", IEEE CDC 2023), sparse: where hundreds of rows are active, an interior point
-method takes a few tens of iterations where an active-set method takes one per row. The step is accepted where the l1 merit
-``f + mu sum(max(r, 0))`` falls by at least a tenth of what the QP predicted, and the box
-then grows or shrinks with the agreement. Rows may differ from one point to the next
+method takes a few tens of iterations where an active-set method takes one per row.
+
+The step is accepted where the l1 merit ``f + mu sum(max(r, 0))`` falls by at least a tenth
+of what the QP predicted, and the box then grows or shrinks with the agreement. Rows may differ from one point to the next
 (collision pairs come and go): the merit is always taken over the rows of the point it
 is evaluated at. The QP stays feasible at ``d = 0``, so every iteration makes progress or
 shrinks the box.
@@ -298,14 +299,12 @@ def _qp_step(
     if keys is not None and warm.size:
         sense[n + k :][np.isin(keys, warm)] = _ACTIVE
     qp = _QP(H, f, A, upper, lower, sense)
+    solved = _piqp(qp) if n + k >= SPARSE_FROM and clock.now() < deadline else None
     # an interior point's multipliers of inactive rows and its slacks of mended rows are
     # near zero, not zero: below these they count as zero
-    solved, lam_floor, slack_floor = None, 0.0, 1e-12
-    if n + k >= SPARSE_FROM and clock.now() < deadline:
-        solved = _piqp(qp)
-        lam_floor, slack_floor = 1e-6 * max(1.0, penalty), 1e-8
+    lam_floor, slack_floor = (1e-6 * max(1.0, penalty), 1e-8) if solved is not None else (0.0, 1e-12)
     if solved is None:
-        solved, lam_floor, slack_floor = _daqp(qp, deadline), 0.0, 1e-12
+        solved = _daqp(qp, deadline)
     if solved is None:
         return None
     x, lam = solved

@@ -87,24 +87,46 @@ def test_the_joint_stage_is_faster_and_stays_clear(two_blocks: dict[str, fp.Plan
     assert np.max(np.abs(traj.omega_p)) <= scenario.pusher.max_turn_rate * (1 + 1e-6)
 
 
-def test_over_several_classes_a_start_heading_away_from_the_shortest_route_is_pushed_faster() -> None:
+def test_a_start_heading_away_from_the_shortest_route_is_pushed_through_another_class() -> None:
     """A start heading that points away from the shortest route, at 1.7 rad/s: the push
-    through another class turns far less. With ``joint_classes=3`` the joint stage finds
-    it; both plans are checked apart from the planner (shapely against the obstacles, the
-    flat maps against the limits)."""
+    through another class turns far less. The default runs the joint stage on the class of
+    the fastest rough timing, not on the shortest path's; ``joint_classes=3`` runs it on
+    several and is no slower. Both plans are checked apart from the planner (shapely
+    against the obstacles, the flat maps against the limits)."""
     from bench.peers.check import check_plan
     from bench.sweep import varied_scenario
 
     scenario, _ = varied_scenario(83)
     default = fp.plan(scenario)
     several = fp.plan(scenario, fp.PlannerOptions(joint_classes=3, joint_nodes_per_cell=2))
-    assert default.success and several.success
-    for plan in (default, several):
+    shortest_only = fp.plan(scenario, fp.PlannerOptions(max_candidates=1))
+    assert default.success and several.success and shortest_only.success
+    for plan in (default, several, shortest_only):
         assert check_plan(plan).ok
         assert _min_clearance(plan) >= scenario.clearance - 1e-6
+    assert default.stats["joint"]["candidate"] != 0
+    assert default.T < 0.95 * shortest_only.T
     assert len(several.stats["joint_classes"]) > 1
-    assert several.stats["joint"]["candidate"] != 0
-    assert several.T < 0.8 * default.T
+    assert several.T <= default.T * (1 + 1e-9)
+
+
+def test_the_shortest_step1_path_is_not_pushed_where_another_class_is_faster() -> None:
+    """On tabletop, SCP fails on the shortest route and IPOPT's step 1 then solves it, a
+    shorter path than SCP's on the other side of the book, yet slower to push (it arrives
+    face on at the corner with a sharper turn). The joint stage runs on the faster class."""
+    from bench.peers.check import check_plan
+
+    scenario = fp.load_scenario(SCENARIOS / "tabletop.yaml")
+    default = fp.plan(scenario)
+    shortest_only = fp.plan(scenario, fp.PlannerOptions(max_candidates=1))
+    assert default.success and shortest_only.success
+    lengths = {(c["candidate"], c["method"]): c["length"] for c in default.stats["geometric_candidates"]}
+    assert lengths[(0, "ipopt")] < lengths[(1, "scp")]  # the shortest path is candidate 0's
+    assert default.stats["joint"]["candidate"] == 1
+    assert default.T < 0.9 * shortest_only.T
+    for plan in (default, shortest_only):
+        assert check_plan(plan).ok
+        assert _min_clearance(plan) >= scenario.clearance - 1e-6
 
 
 @pytest.mark.parametrize("name", ["joint_classes", "joint_nodes_per_cell"])

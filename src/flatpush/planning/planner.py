@@ -438,7 +438,10 @@ def _joint_over_classes(
     if several:
         classes, first = sorted(ordered, key=lambda r: r.T_estimate), range(1, 2)
     else:
-        classes, first = ordered[:1], range(1, 2 if accel else opts.joint_levels + 1)
+        classes, first = (
+            [_fastest_class(scenario, model, ordered)],
+            range(1, 2 if accel else opts.joint_levels + 1),
+        )
     best: _JointChoice | None = None
     records: list[dict[str, Any]] = []
     for entry in classes:
@@ -488,6 +491,20 @@ def _joint_over_classes(
         chosen["T"] = timed.T
         best = _JointChoice(timed, best.solved, chosen)
     return best
+
+
+def _fastest_class(scenario: Scenario, model: SliderPusher, ordered: list[_Solved]) -> _Solved:
+    """Of the step-1 paths (shortest first), the one with the fastest rough timing: the
+    shortest path is not the fastest push where the turns differ (the shortest where none
+    can be timed)."""
+    if len(ordered) == 1:
+        return ordered[0]
+    timed = [
+        r if r.estimate is not None else replace(r, estimate=_timing_estimate(scenario, model, r.geo.path))
+        for r in ordered
+    ]
+    fastest = min(timed, key=lambda r: r.T_estimate)
+    return fastest if np.isfinite(fastest.T_estimate) else ordered[0]
 
 
 def _timing_estimate(

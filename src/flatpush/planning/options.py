@@ -50,8 +50,8 @@ class PlannerOptions:
         :data:`~flatpush.planning.planner.JOINT_GAIN` of the duration (one with
         acceleration limits).
     joint_classes : int
-        Homotopy classes the joint stage runs on. With 1, the class of step 1's shortest
-        path. With more, step 1 also solves the candidate classes that may hold a faster
+        Homotopy classes the joint stage runs on. With 1, the class whose step-1 path has
+        the fastest rough timing, among those step 1 solved. With more, step 1 also solves the candidate classes that may hold a faster
         push (their route at full speed, ``bound / max_speed``, beats the rough timing of
         the paths found), and the joint stage runs on up to this many of them, the
         fastest rough timing first, its finer levels on the fastest: where given headings

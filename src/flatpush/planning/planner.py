@@ -423,10 +423,10 @@ def _joint_over_classes(
     say: Progress,
     deadline: float,
 ) -> _JointChoice | None:
-    """The joint stage on the class of the shortest step-1 path, or with
-    ``opts.joint_classes`` > 1 on up to that many classes that step 1 solved, the fastest
-    rough timing first, while the class's route bound at full speed could still beat the
-    fastest plan found; then its finer levels on the fastest class.
+    """The joint stage on the class of the fastest rough timing (:func:`_fastest_class`),
+    or with ``opts.joint_classes`` > 1 on up to that many classes that step 1 solved, the
+    fastest rough timing first, while the class's route bound at full speed could still
+    beat the fastest plan found; then its finer levels on the fastest class.
 
     Each class starts from its step-1 path, timed roughly (only the stage's result is
     timed exactly). ``stats['joint']`` is the chosen class's record,

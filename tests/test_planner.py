@@ -611,19 +611,21 @@ def test_a_plan_under_load_in_a_fresh_process_is_the_same() -> None:
 
 
 def test_blas_runs_on_one_thread_while_planning() -> None:
-    """Inside the planner (seen from its progress callback) every BLAS pool has one thread;
-    after it, the pools have their sizes again."""
-    from threadpoolctl import threadpool_info
+    """Inside the planner (seen from its progress callback) every BLAS pool has one thread,
+    even where the caller gave them two; after it, the pools have two again."""
+    from threadpoolctl import threadpool_info, threadpool_limits
 
     def blas_threads() -> list[int]:
         return [pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"]
 
-    before = blas_threads()
     seen: list[list[int]] = []
-    result = fp.plan(FEASIBLE["two-blocks"](), progress=lambda _line: seen.append(blas_threads()))
-    assert result.success and seen and before
+    with threadpool_limits(limits=2, user_api="blas"):
+        before = blas_threads()
+        result = fp.plan(FEASIBLE["two-blocks"](), progress=lambda _line: seen.append(blas_threads()))
+        after = blas_threads()
+    assert result.success and seen and before == [2] * len(before) and before
     assert all(threads == [1] * len(before) for threads in seen)
-    assert blas_threads() == before
+    assert after == before
 
 
 def test_plan_rejects_what_is_not_a_scenario() -> None:

@@ -315,9 +315,9 @@ def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
         metavar="N",
         type=_integer_at_least(1),
         default=None,
-        help="run the joint stage on up to N homotopy classes, not only the shortest path's: slower, "
-        "and often faster pushes where given headings and turn rates bind (default: "
-        "PlannerOptions.joint_classes)",
+        help="run the joint stage on up to N homotopy classes, not only the one whose step-1 path "
+        "has the fastest rough timing: slower, and often faster pushes where given headings and "
+        "turn rates bind (default: PlannerOptions.joint_classes)",
     )
     parser.add_argument(
         "--refine-levels",

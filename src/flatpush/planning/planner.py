@@ -423,25 +423,24 @@ def _joint_over_classes(
     say: Progress,
     deadline: float,
 ) -> _JointChoice | None:
-    """The joint stage on the class of the fastest rough timing (:func:`_fastest_class`),
-    or with ``opts.joint_classes`` > 1 on up to that many classes that step 1 solved, the
-    fastest rough timing first, while the class's route bound at full speed could still
-    beat the fastest plan found; then its finer levels on the fastest class.
+    """The joint stage on the class whose step-1 path has the fastest rough timing (the
+    shortest path is not the fastest push where the turns differ; the shortest first among
+    equals), or with ``opts.joint_classes`` > 1 on up to that many classes that step 1
+    solved, the fastest rough timing first, while the class's route bound at full speed
+    could still beat the fastest plan found; then its finer levels on the fastest class.
 
-    Each class starts from its step-1 path, timed roughly (only the stage's result is
+    Each class starts from its step-1 path's rough timing (only the stage's result is
     timed exactly). ``stats['joint']`` is the chosen class's record,
     ``stats['joint_classes']`` all of them. With acceleration limits a finer spline's
     velocity phase undoes what the coarser one's acceleration phase found: one level only.
     """
     accel = scenario.pusher.limits.has_accel_limits
     several = _over_classes(opts)
+    by_estimate = sorted(ordered, key=lambda r: r.T_estimate)  # stable: the shortest first
     if several:
-        classes, first = sorted(ordered, key=lambda r: r.T_estimate), range(1, 2)
+        classes, first = by_estimate, range(1, 2)
     else:
-        classes, first = (
-            [_fastest_class(scenario, model, ordered)],
-            range(1, 2 if accel else opts.joint_levels + 1),
-        )
+        classes, first = by_estimate[:1], range(1, 2 if accel else opts.joint_levels + 1)
     best: _JointChoice | None = None
     records: list[dict[str, Any]] = []
     for entry in classes:
@@ -450,9 +449,7 @@ def _joint_over_classes(
         if best is not None and entry.guess.candidate.bound / scenario.pusher.max_speed >= best.timed.T:
             continue
         estimate = entry.estimate
-        if estimate is None:  # not timed in step 1 (one class)
-            estimate = _timing_estimate(scenario, model, entry.geo.path)
-        if estimate is None:
+        if estimate is None:  # the path cannot be timed
             continue
         record: dict[str, Any] = {}
         if len(classes) > 1:
@@ -491,20 +488,6 @@ def _joint_over_classes(
         chosen["T"] = timed.T
         best = _JointChoice(timed, best.solved, chosen)
     return best
-
-
-def _fastest_class(scenario: Scenario, model: SliderPusher, ordered: list[_Solved]) -> _Solved:
-    """Of the step-1 paths (shortest first), the one with the fastest rough timing: the
-    shortest path is not the fastest push where the turns differ (the shortest where none
-    can be timed)."""
-    if len(ordered) == 1:
-        return ordered[0]
-    timed = [
-        r if r.estimate is not None else replace(r, estimate=_timing_estimate(scenario, model, r.geo.path))
-        for r in ordered
-    ]
-    fastest = min(timed, key=lambda r: r.T_estimate)
-    return fastest if np.isfinite(fastest.T_estimate) else ordered[0]
 
 
 def _timing_estimate(
@@ -930,7 +913,7 @@ def _step1_on_candidates(
                 f"{result.length:.3f} m, {result.iterations} iterations ({result.wall_time:.2f} s)"
             )
             if result.success:
-                estimate = _timing_estimate(scenario, model, result.path) if _over_classes(opts) else None
+                estimate = _timing_estimate(scenario, model, result.path) if opts.joint else None
                 solved.append(_Solved(result, guess, k, opts.method, estimate))
     return solved
 

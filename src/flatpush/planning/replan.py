@@ -27,7 +27,7 @@ from .guesses import step1_problem
 from .joint import solve_joint
 from .obstacles import Obstacles
 from .options import PlannerOptions
-from .planner import Plan, Progress, _plan, _pose_problem
+from .planner import Plan, Progress, _pose_problem, plan
 from .scenario import Pose, Scenario
 from .timed import Timed, time_and_verify
 from .verify import PushReplay
@@ -134,13 +134,13 @@ def _replan(
 
     def cold(why: str) -> Plan:
         say(f"replan: {why}; planning from scratch")
-        result = _plan(scenario, opts, progress)
+        result = plan(scenario, opts, progress)
         result.stats["replan"] = {"mode": "cold", "reason": why, "wall_time": clock.now() - t0}
         return result
 
     why = _pose_problem("start", scenario.start, scenario, model)
     if why is not None:
-        return _plan(scenario, opts, progress)  # reports the infeasible start
+        return plan(scenario, opts, progress)  # reports the infeasible start
     old = previous.path
     problem = step1_problem(
         scenario,

@@ -8,7 +8,7 @@ import pytest
 from flatpush._forward import Dual, Dual2, ops, ops2, seeded, seeded2
 from flatpush.flatness import flat_expressions, input_expressions
 from flatpush.model import SliderPusher
-from flatpush.planning.footprint import footprint_expressions
+from flatpush.planning.footprint import body_corners, footprint_expressions
 
 RNG = np.random.default_rng(7)
 #: zeta and its first four derivatives at 40 samples, (x, y) of each order: shape (10, 40)
@@ -71,7 +71,9 @@ def test_footprint_is_the_flat_maps_pusher_and_contact() -> None:
     """The footprint formulas agree with flat_expressions on the pusher's centre and on c,
     and its corners lie at the slider's half sides from the centroid."""
     model = SliderPusher(1.2, 0.8, 0.15, beta=BETA)
-    fp_ = footprint_expressions([(POINTS[2 * k], POINTS[2 * k + 1]) for k in range(3)], model)
+    fp_ = footprint_expressions(
+        [(POINTS[2 * k], POINTS[2 * k + 1]) for k in range(3)], model.beta, model.alpha, body_corners(model)
+    )
     full = flat_expressions([(POINTS[2 * k], POINTS[2 * k + 1]) for k in range(5)], model.beta, model.alpha)
     np.testing.assert_allclose(fp_.pusher_x, full["x_p"], rtol=1e-13, atol=1e-13)
     np.testing.assert_allclose(fp_.pusher_y, full["y_p"], rtol=1e-13, atol=1e-13)

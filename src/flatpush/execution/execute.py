@@ -14,9 +14,10 @@ switches faces (:func:`flatpush.planning.faces.plan_faces`) is pushes joined by 
   on the plant and is not part of the command) and holds the result for one period.
 * A **transit** is planned again from the measured poses, the slider resting where the
   last push left it (:func:`flatpush.planning.transit.transit_motion`), to where the next
-  push starts, and run as a pusher-only motion: its time-optimal speed and turn-rate
-  profiles, averaged over each control period. Where no transit reaches the next face,
-  the run ends with status ``'transit_blocked'``.
+  push starts, and run as a pusher-only motion: at each control period, the constant speed
+  and turn rate that take the pusher from its pose to the time-optimal motion's pose at
+  the period's end. Where no transit reaches the next face, the run ends with status
+  ``'transit_blocked'``.
 * A push that ends off its planned end pose has **fallen behind**: by more than the
   goal tolerance in position (and than :data:`SHORTEST_CORRECTION` of the slider's size),
   or in heading. With ``replan`` (closed-loop controllers), the rest of the plan is then
@@ -97,8 +98,6 @@ MAX_SEGMENT_REPLANS = 3
 #: a push that ends closer than this to its end pose has not fallen behind in position.
 SHORTEST_CORRECTION = 0.01
 
-#: Sub-intervals of a control period over which a transit's rates are averaged.
-_AVERAGE_POINTS = 16
 
 #: How far off the pushed face's line and ends, as a share of the slider's size, the
 #: pusher's centre still counts as on the face where the simulator does not name the face
@@ -325,12 +324,19 @@ class _Loop:
         self.rows.append(_Row(self.t, measured.copy(), pose, pusher, c, cmd.copy(), applied, index))
 
 
-def _transit_commands(motion: Any, t0: float, dt: float) -> NDArray[np.float64]:
-    """The transit's ``(v_p, omega_p)`` averaged over ``[t0, t0 + dt]``."""
-    s = t0 + dt * (np.arange(_AVERAGE_POINTS) + 0.5) / _AVERAGE_POINTS
-    _, rates = motion.sample(np.clip(s, 0.0, motion.T))
-    rates[s > motion.T] = 0.0
-    return np.asarray(rates.mean(axis=0))
+def _transit_commands(motion: Any, t0: float, dt: float, pusher: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The constant ``(v_p, omega_p)`` over ``[t0, t0 + dt]`` that take the pusher from
+    its pose ``pusher`` to the transit's pose at ``t0 + dt``: the turn to its heading, and
+    the speed of the arc whose chord meets the target along its own direction. Aimed at
+    the planned pose at every period, the pusher does not drift from the planned way (a
+    mean of the rates over a period that joins a turn and a drive would not end there)."""
+    poses, _ = motion.sample(np.array([min(t0 + dt, motion.T)]))
+    target = poses[0]
+    turn = float(wrap_angle(target[2] - pusher[2]))
+    mid = pusher[2] + 0.5 * turn
+    # a unicycle's chord over a period is v dt sinc(turn / 2) along its mean heading
+    chord = float(np.dot(target[:2] - pusher[:2], [-math.sin(mid), math.cos(mid)]))
+    return np.array([chord / (dt * float(np.sinc(0.5 * turn / math.pi))), turn / dt])
 
 
 @dataclass(frozen=True, eq=False)
@@ -437,7 +443,8 @@ class _Run:
             if loop.out_of_time:
                 break
             _, measured = loop.measure(None, t_begin)
-            loop.apply(measured, _transit_commands(motion, j * loop.dt, loop.dt), None)
+            pusher = np.asarray(loop.sim.pusher_pose(), dtype=np.float64)
+            loop.apply(measured, _transit_commands(motion, j * loop.dt, loop.dt, pusher), None)
         self.segments.append({**entry, "t_end": loop.t})
         return True
 

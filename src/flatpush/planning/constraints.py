@@ -32,7 +32,7 @@ import shapely
 from numpy.typing import NDArray
 
 from .._forward import Dual2, ops2, seeded2
-from .footprint import footprint_expressions
+from .footprint import body_corners, footprint_expressions
 from .geometric import GeometricProblem, basis_matrices
 
 __all__ = ["KIND", "ControlPointMap", "FootprintModel", "PathConstraints", "Rows"]
@@ -137,12 +137,9 @@ class PointOutputs:
         Jacobian in the unknowns, shape (S, N, m))."""
         grad = np.stack([o.d for o in outputs])
         used = seeds[: grad.shape[1]]
-        return cls(
-            np.stack([o.v for o in outputs]),
-            np.einsum("osn,snm->onm", grad, used),
-            np.stack([o.hessian() for o in outputs]),
-            used,
-        )
+        # the chain rule at every point: (O, S, N) by (N, S, m) to (O, N, m)
+        jacobian = np.matmul(grad.transpose(2, 0, 1), used.transpose(1, 0, 2)).transpose(1, 0, 2)
+        return cls(np.stack([o.v for o in outputs]), jacobian, np.stack([o.hessian() for o in outputs]), used)
 
     def curvature(
         self, at: NDArray[np.intp], coef: NDArray[np.float64], weight: NDArray[np.float64]
@@ -153,13 +150,15 @@ class PointOutputs:
         W = np.zeros((n_pts, n_out))
         np.add.at(W, at, weight[:, None] * coef)
         used = np.flatnonzero(np.any(W != 0.0, axis=1))
-        m = self.seeds.shape[2]
+        n_seeds, _, m = self.seeds.shape
         if used.size == 0:
             return np.zeros((m, m))
-        H = np.einsum("no,oabn->nab", W[used], self.seed_hessian[..., used])
-        S = self.seeds[:, used, :]
-        HS = np.einsum("nab,bnk->nak", H, S)
-        return np.asarray(np.einsum("anm,nak->mk", S, HS))
+        # the weighted seed Hessian of each point, (n, S, S), then S^T H S summed over points
+        hess = self.seed_hessian[..., used].reshape(n_out, n_seeds * n_seeds, used.size)
+        H = np.matmul(W[used][:, None, :], hess.transpose(2, 0, 1)).reshape(used.size, n_seeds, n_seeds)
+        S = self.seeds[:, used, :].transpose(1, 0, 2)  # (n, S, m)
+        HS = np.matmul(H, S)
+        return np.asarray(S.reshape(-1, m).T @ HS.reshape(-1, m))
 
 
 @dataclass(frozen=True, eq=False)
@@ -346,6 +345,7 @@ class PathConstraints:
         self.piece_bounds = shapely.bounds(self.pieces).reshape(-1, 4)  # xmin, ymin, xmax, ymax
         self.gap = problem.separation_gap
         self.activation = problem.options.activation_distance
+        self.corners = [(float(x), float(y)) for x, y in body_corners(problem.model)]
 
     def derivatives(self, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Control points (n, 2) and the path's derivatives on the grid (orders, N, 2)."""
@@ -356,8 +356,9 @@ class PathConstraints:
         """The footprint at ``q``, with its first and second derivatives."""
         P, derivs = self.derivatives(q)
         duals = seeded2(derivs[:3].transpose(0, 2, 1).reshape(6, -1))
+        model = self.problem.model
         fp = footprint_expressions(
-            [(duals[2 * k], duals[2 * k + 1]) for k in range(3)], self.problem.model, ops2
+            [(duals[2 * k], duals[2 * k + 1]) for k in range(3)], model.beta, model.alpha, self.corners, ops2
         )
         outs: list[Dual2] = [
             *(v for pair in zip(fp.corners_x, fp.corners_y, strict=True) for v in pair),

@@ -4,9 +4,8 @@ At a path point with derivatives ``zeta, zeta', zeta''`` the slider's heading fo
 the tangent (``cos theta = y'/|zeta'|``, ``sin theta = -x'/|zeta'|``), the contact offset
 from the curvature (``c = beta^2 kappa``), and with them the slider's four corners and the
 pusher's centre ``p_s + R(theta) (c, -alpha)``. :func:`footprint_expressions` writes this
-once for numpy arrays, CasADi symbols and :class:`flatpush._forward.Dual` numbers: the
-IPOPT formulation of step 1, the sequential convex programs and the numerical checks of
-the optimisers all call it.
+once for numpy arrays and CasADi symbols: the sequential convex programs evaluate it, with
+its derivatives, as a compiled CasADi Function (:mod:`flatpush.planning.constraints`).
 """
 
 from __future__ import annotations
@@ -52,14 +51,18 @@ class Footprint:
     speed2: Any
 
 
-def footprint_expressions(derivs: Any, model: SliderPusher, ops: Any = np) -> Footprint:
+def footprint_expressions(derivs: Any, beta: Any, alpha: Any, corners: Any, ops: Any = np) -> Footprint:
     """The footprint from ``[(x, y), (x', y'), (x'', y'')]``, each component of any backend.
 
     Parameters
     ----------
     derivs : sequence of 3 pairs
         zeta and its first two derivatives (components: arrays, CasADi symbols or duals).
-    model : SliderPusher
+    beta, alpha : float or symbol
+        The model's :attr:`~flatpush.model.SliderPusher.beta` and
+        :attr:`~flatpush.model.SliderPusher.alpha` [m].
+    corners : sequence of 4 pairs
+        The corners in the body frame [m] (:func:`body_corners`), numbers or symbols.
     ops : module
         Provides ``sqrt`` (numpy, casadi or :data:`flatpush._forward.ops`).
 
@@ -71,10 +74,9 @@ def footprint_expressions(derivs: Any, model: SliderPusher, ops: Any = np) -> Fo
     speed2 = x1 * x1 + y1 * y1
     s = ops.sqrt(speed2)
     cos_t, sin_t = y1 / s, -x1 / s
-    c = model.beta**2 * (x1 * y2 - x2 * y1) / (speed2 * s)
-    body = body_corners(model)
-    corners_x = [x + cos_t * float(qx) - sin_t * float(qy) for qx, qy in body]
-    corners_y = [y + sin_t * float(qx) + cos_t * float(qy) for qx, qy in body]
-    pusher_x = x + cos_t * c + sin_t * model.alpha
-    pusher_y = y + sin_t * c - cos_t * model.alpha
+    c = beta * beta * (x1 * y2 - x2 * y1) / (speed2 * s)
+    corners_x = [x + cos_t * qx - sin_t * qy for qx, qy in corners]
+    corners_y = [y + sin_t * qx + cos_t * qy for qx, qy in corners]
+    pusher_x = x + cos_t * c + sin_t * alpha
+    pusher_y = y + sin_t * c - cos_t * alpha
     return Footprint(corners_x, corners_y, pusher_x, pusher_y, c, speed2)

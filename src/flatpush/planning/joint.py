@@ -8,14 +8,17 @@ with every geometric constraint of step 1
 
 Every input is ``tau_dot`` times its unit-rate value ``u_geo`` (correction 4), so
 under velocity limits alone the fastest timing of a path runs at the largest admissible
-``tau_dot`` everywhere and takes ``T = int max_i |u_geo,i(tau; q)| / limit_i dtau``:
-a function of the path alone, evaluated by the trapezoidal rule on timing nodes, whose
-branches (speed or turn rate) the model follows with exact first and second derivatives
-(:func:`flatpush.flatness.input_expressions` on dual numbers). Where a limit rises between
+``tau_dot`` everywhere and takes ``T = int max_i |u_geo,i(tau; q)| / limit_i dtau``,
+evaluated by the trapezoidal rule on timing nodes. The stage poses it in epigraph form:
+the slowness ``s = 1 / tau_dot`` at each node is an unknown, with a row
+``|u_geo,i(tau_k; q)| / limit_i <= s_k`` for each limit, so every QP weighs the speed and
+the turn rate at each node together, ties included, instead of following the larger one
+(the inputs' first and second derivatives come from
+:func:`flatpush.flatness.input_expressions` on dual numbers). Where a limit rises between
 nodes more than the rule allows, nodes are added there and the iteration goes on.
 
-With acceleration limits the slowness ``s = 1 / tau_dot`` at the nodes is an unknown too:
-with ``z = tau_dot^2`` linear between nodes and rest at both ends, a cell takes
+With acceleration limits, with ``z = tau_dot^2`` linear between nodes and rest at both
+ends, a cell takes
 ``h (s_k + s_{k+1}) / 2`` to second order and an end cell ``2 h s``; the velocity limits read
 ``|u_geo(tau_k; q)| <= limit * s_k``, and the acceleration of ``u = u_geo / s`` along a
 cell ``du/dt = (u_geo' s - u_geo s') / s^3``, with the differences of the cell's end values
@@ -39,7 +42,7 @@ from ..model import SliderPusher
 from ..paths import BSplinePath
 from ..timing import PiecewiseZTimeLaw
 from . import clock
-from .constraints import KIND, ControlPointMap, PathConstraints, PointOutputs, Rows, Terms
+from .constraints import ControlPointMap, PathConstraints, PointOutputs, Rows, Terms
 from .geometric import DEGREE, GeometricProblem, basis_matrices
 from .scp import LocalModel, SCPOptions, SCPResult, minimize
 from .step2 import graded_grid
@@ -83,7 +86,14 @@ def timing_nodes(tau: NDArray[np.float64], per_cell: int) -> NDArray[np.float64]
 
 
 class _Joint:
-    """The local models of the joint stage on one problem."""
+    """The local models of the joint stage on one problem.
+
+    The unknowns are the free control points ``q`` and the slowness ``s`` at the
+    slowness nodes. Under velocity limits alone these are all the timing nodes, and
+    the duration is the trapezoidal rule of ``s``. With acceleration limits
+    (``from_rest``) the push starts and ends at rest: the slowness nodes are the interior
+    ones, and the end cells take twice their time at the speed of their inner node.
+    """
 
     def __init__(
         self,
@@ -92,9 +102,11 @@ class _Joint:
         limits: Limits,
         nodes: NDArray[np.float64],
         s_scale: float,
+        from_rest: bool,
     ) -> None:
         self.problem = problem
         self.limits = limits
+        self.from_rest = from_rest
         self.constraints = PathConstraints(problem, start.control_points)
         cmap = self.constraints.map
         self.m = cmap.size
@@ -103,16 +115,20 @@ class _Joint:
         self.node_seeds = np.stack([b @ z for b in basis for z in (cmap.zx, cmap.zy)])
         h = np.diff(nodes)
         self.h = h
-        # the slowness formulation's weights of the interior nodes 1..K-1: an end cell,
-        # from rest, takes twice its time at the speed of its inner node
-        weights = 0.5 * (h[:-1] + h[1:])
-        weights[0] += 1.5 * h[0]
-        weights[-1] += 1.5 * h[-1]
+        #: the trapezoidal rule's weights of every node
+        self.trapezoid = 0.5 * (np.concatenate([[0.0], h]) + np.concatenate([h, [0.0]]))
+        if from_rest:
+            self.at = np.arange(1, nodes.size - 1)
+            weights = 0.5 * (h[:-1] + h[1:])
+            weights[0] += 1.5 * h[0]
+            weights[-1] += 1.5 * h[-1]
+        else:
+            self.at = np.arange(nodes.size)
+            weights = self.trapezoid
+        #: the slowness nodes' weights in the duration [s per unit slowness]
         self.weights = weights
         self.n_s = weights.size
         self.s_scale = s_scale  # seconds per metre of the geometric rows
-        #: the trapezoidal rule's weights of every node
-        self.trapezoid = 0.5 * (np.concatenate([[0.0], h]) + np.concatenate([h, [0.0]]))
 
     def split(self, x: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         return x[: self.m], x[self.m :]
@@ -129,9 +145,9 @@ class _Joint:
         return PointOutputs.of([expr["v_p"], expr["omega_p"]], self.node_seeds[2:]), derivs
 
     def needed(self, inputs: PointOutputs) -> NDArray[np.float64]:
-        """The least slowness that meets the velocity limits at each interior node."""
+        """The least slowness that meets the velocity limits at each slowness node."""
         lim = self.limits
-        v = inputs.values[:, 1:-1]
+        v = inputs.values[:, self.at]
         return np.maximum(np.abs(v[_V_P]) / lim.max_speed, np.abs(v[_OMEGA_P]) / lim.max_turn_rate)
 
     def length_hessian(self, derivs: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -151,15 +167,14 @@ class _Joint:
         )
 
     def velocity_rows(self, s: NDArray[np.float64], inputs: PointOutputs) -> Rows:
-        """``w_k (|u_geo| / limit - s_k) <= 0`` [s] at the interior nodes."""
-        w, n, m = self.weights, self.n_s, self.m
-        nodes = np.arange(1, n + 1)
+        """``w_k (|u_geo| / limit - s_k) <= 0`` [s] at the slowness nodes."""
+        w, n, m, nodes = self.weights, self.n_s, self.m, self.at
         values, jacs, ats, coefs = [], [], [], []
         for output, limit, signs in (
             (_V_P, self.limits.max_speed, (1.0,)),
             (_OMEGA_P, self.limits.max_turn_rate, (1.0, -1.0)),
         ):
-            g, gj = inputs.values[output, 1:-1], inputs.jacobian[output, 1:-1]
+            g, gj = inputs.values[output, nodes], inputs.jacobian[output, nodes]
             for sign in signs:
                 scale = w * sign / limit
                 values.append(scale * g - w * s)
@@ -176,8 +191,8 @@ class _Joint:
         return Rows.of(7, np.concatenate(values), np.vstack(jacs), terms)
 
     def acceleration_rows(self, s: NDArray[np.float64], inputs: PointOutputs) -> Rows:
-        """``|du/dt| <= limit`` on every cell [s]: the interior cells' rows times
-        ``s_m^2 / limit`` and the end cells' (from rest) times ``s / (2 limit)``."""
+        """``|du/dt| <= limit`` on every cell [s], from rest: the interior cells' rows
+        times ``s_m^2 / limit`` and the end cells' times ``s / (2 limit)``."""
         lim, n, m, h = self.limits, self.n_s, self.m, self.h
         values: list[NDArray[np.float64]] = []
         jacs: list[NDArray[np.float64]] = []
@@ -233,74 +248,12 @@ class _Joint:
         terms = (Terms(inputs, np.concatenate(term_rows), np.concatenate(ats), np.vstack(coefs)),)
         return Rows.of(8, np.concatenate(values), np.vstack(jacs), terms)
 
-    def branch_local(self, q: NDArray[np.float64]) -> LocalModel:
-        """The local model at ``q`` under velocity limits alone.
-
-        The optimal slowness at a node is then the largest of its limits' ratios
-        ``|u_geo| / limit`` (correction 4), so T is a sum of maxima of smooth
-        functions of ``q``. The model takes the larger one at each node (its branch) as the
-        objective, with exact first and second derivatives, and keeps the other below it by
-        a row: where the QP brings both to a tie the next model takes either. Its unknowns
-        are the control points alone.
-        """
-        c = self.constraints
-        fp = c.footprint(q)
-        inputs, _ = self.inputs(q)
-        # every node, the ends included: the graded end cells of step 2 make the push
-        # reach its limits almost at once, so the time is the integral of the largest ratio
-        lim, w = self.limits, self.trapezoid
-        n = w.size
-        v, om = inputs.values[_V_P], inputs.values[_OMEGA_P]
-        vj, omj = inputs.jacobian[_V_P], inputs.jacobian[_OMEGA_P]
-        sign = np.where(om >= 0.0, 1.0, -1.0)
-        r_v, r_w = v / lim.max_speed, sign * om / lim.max_turn_rate
-        turn = r_w > r_v
-        nodes = np.arange(n)
-        # the objective: the branch of each node
-        coef = np.zeros((n, 2))
-        coef[:, _V_P] = np.where(turn, 0.0, w / lim.max_speed)
-        coef[:, _OMEGA_P] = np.where(turn, w * sign / lim.max_turn_rate, 0.0)
-        T = float(w @ np.maximum(r_v, r_w))
-        grad = coef[:, _V_P] @ vj + coef[:, _OMEGA_P] @ omj
-        hess = inputs.curvature(nodes, coef, np.ones(n))
-        # the other branches below it: at a speed node the turn rate, either way; at a turn
-        # node the speed
-        rows, jacs, ats, coefs, keys = [], [], [], [], []
-        for kind, where, other in (
-            (0, turn, (_V_P, 1.0 / lim.max_speed)),
-            (1, ~turn, (_OMEGA_P, 1.0 / lim.max_turn_rate)),
-            (2, ~turn, (_OMEGA_P, -1.0 / lim.max_turn_rate)),
-        ):
-            k = np.flatnonzero(where)
-            row_coef = -coef[k].copy()
-            row_coef[:, other[0]] += w[k] * other[1] * (sign[k] if other[0] == _OMEGA_P else 1.0)
-            rows.append(row_coef[:, _V_P] * v[k] + row_coef[:, _OMEGA_P] * om[k])
-            jacs.append(row_coef[:, _V_P, None] * vj[k] + row_coef[:, _OMEGA_P, None] * omj[k])
-            ats.append(nodes[k])
-            coefs.append(row_coef)
-            keys.append(9 * KIND + 4 * nodes[k] + kind)
-        count = sum(r.size for r in rows)
-        branch = Rows(
-            np.concatenate(rows),
-            np.vstack(jacs),
-            np.concatenate(keys).astype(np.int64),
-            (Terms(inputs, np.arange(count), np.concatenate(ats), np.vstack(coefs)),),
-        )
-        all_rows = Rows.stack([c.rows(q, fp, keep=c.activation).scaled(self.s_scale), branch])
-        m = self.m
-        return LocalModel(
-            q,
-            T,
-            grad,
-            hess,
-            all_rows.values,
-            all_rows.jacobian,
-            all_rows.keys,
-            lambda lam: all_rows.curvature(lam, m),
-        )
-
     def local(self, x: NDArray[np.float64]) -> LocalModel:
-        """The local model at ``x``, with the slowness lifted to meet the velocity limits."""
+        """The local model at ``x``, with the slowness lifted to meet the velocity limits.
+
+        The duration is linear in the slowness; its curvature model in the control
+        points is that of the path length, where the rows give none.
+        """
         q, s = self.split(x)
         c = self.constraints
         fp = c.footprint(q)
@@ -311,7 +264,7 @@ class _Joint:
             c.rows(q, fp, keep=c.activation).scaled(self.s_scale).padded(n),
             self.velocity_rows(s, inputs),
         ]
-        if self.limits.has_accel_limits:
+        if self.from_rest:
             blocks.append(self.acceleration_rows(s, inputs))
         rows = Rows.stack(blocks)
         T = float(self.weights @ s)
@@ -376,6 +329,7 @@ def solve_joint(
     size = max(problem.model.width, problem.model.length)
     options = SCPOptions(
         radius=START_RADIUS * size,
+        max_growth=MAX_GROWTH,
         max_iter=max_iter,
         tol=tol,
         feasibility_tol=1e-7 * law.T,
@@ -389,20 +343,23 @@ def solve_joint(
     velocity = Limits(limits.max_speed, limits.max_turn_rate)
     nodes = timing_nodes(problem.tau, per_cell)
     iterations = 0
-    radius: float | NDArray[np.float64] = options.radius
+    radius = np.full(q.size, START_RADIUS * size)
     for round_ in range(1 + PEAK_ROUNDS):
-        joint = _Joint(problem, path, velocity, nodes, s_scale)
+        joint = _Joint(problem, path, velocity, nodes, s_scale, from_rest=False)
+        s = joint.needed(joint.inputs(q)[0])
+        # half the iterations left, so that the nodes are refined before they run out
+        left = max_iter - iterations
         opts = replace(
             options,
-            radius=radius,
-            max_iter=max_iter - iterations,
+            radius=np.concatenate([radius, 0.5 * s]),
+            max_iter=left if round_ == PEAK_ROUNDS else max(left // 2, min(left, MIN_ROUND)),
             first_decrease=first_decrease if round_ == 0 else 0.0,
         )
-        result = minimize(joint.branch_local, q, opts)
+        result = minimize(joint.local, np.concatenate([q, s]), opts)
         iterations += result.iterations
-        q = result.point
+        q = result.point[: joint.m]
         # the next round goes on from about the last round's trust region
-        radius = np.clip(4.0 * result.radius, 1e-3 * START_RADIUS * size, START_RADIUS * size)
+        radius = np.clip(4.0 * result.radius[: joint.m], 1e-3 * START_RADIUS * size, START_RADIUS * size)
         out = BSplinePath(problem.knots, joint.constraints.map.points(q), DEGREE)
         if result.status == "no_gain":
             break
@@ -425,6 +382,10 @@ def solve_joint(
 #: rate, from the path's fourth derivative, changes fast with the control points.
 START_RADIUS = 0.05
 
+#: The trust region grows to this multiple of its first size at most: the fastest path may
+#: lie far from the start, a slider's size or more at many control points.
+MAX_GROWTH = 16.0
+
 #: QP solves of the joint stage's phase with the accelerations, at most.
 ACCEL_ITERATIONS = 100
 
@@ -442,7 +403,7 @@ def _with_accelerations(
     nodes = problem.tau
     s = _slowness(nodes, law)[1:-1]
     s = np.where(np.isfinite(s), s, np.max(s[np.isfinite(s)], initial=law.T))
-    joint = _Joint(problem, path, limits, nodes, s_scale)
+    joint = _Joint(problem, path, limits, nodes, s_scale, from_rest=True)
     q = joint.constraints.map.unknowns(path.control_points)
     size = max(problem.model.width, problem.model.length)
     radius = np.concatenate([np.full(joint.m, 0.25 * size), 0.5 * s])
@@ -453,6 +414,10 @@ def _with_accelerations(
 
 #: Rounds of :func:`solve_joint` with timing nodes added where the limits rise between nodes.
 PEAK_ROUNDS = 6
+
+#: QP solves of a round before the last, at least (where as many are left): each takes half
+#: the iterations left.
+MIN_ROUND = 10
 
 
 def _underestimated(

@@ -53,7 +53,7 @@ from .result import Plan
 from .scenario import Pose, Scenario
 from .shortest import solve_shortest
 from .step2 import graded_grid
-from .timed import Timed, clearance_margin, time_and_verify
+from .timed import Timed, clearance_margin, repair_margins, time_and_verify
 from .timeopt import TimingResult, optimal_timing
 from .verify import PushReplay, signed_distance
 
@@ -254,40 +254,22 @@ def _joint_attempt(
     record: dict[str, Any],
     settings: _JointSettings,
 ) -> Timed | None:
-    """The joint stage on ``problem``'s spline from the best plan, timed and verified; solved
-    again with a clearance margin where the path dips below the clearance between grid
-    points (up to ``opts.max_repairs`` times). None where no verified path comes out."""
-    start = problem.fit(best.path)
-    margin = 0.0
-    for _ in range(opts.max_repairs + 1):
-        trial = replace(problem, options=replace(problem.options, clearance_margin=margin))
-        result = solve_joint(
-            trial,
-            start,
-            scenario.pusher.limits,
-            best.law,
-            deadline=deadline,
-            per_cell=settings.per_cell,
-            first_decrease=settings.first_decrease,
-            tol=settings.tol,
-        )
-        record.update(status=result.status, iterations=record.get("iterations", 0) + result.iterations)
-        if result.status == "no_gain":
-            return None
-        outcome = time_and_verify(scenario, model, result.path, problem, settings.n_timing)
-        if isinstance(outcome, TimingResult):
-            return None
-        record.update(T=outcome.T, verified=outcome.ok, clearance_margin=margin)
-        if outcome.ok:
-            return outcome
-        misses = [c for c in outcome.report.failures if c.kind == "min" and "clearance" in c.name]
-        if not misses or clock.now() > deadline:
-            return None
-        # a minimum-time path runs close to the obstacles: where it dips below the
-        # clearance between grid points, solve again with a margin, from where it got
-        margin = clearance_margin(margin, misses, model)
-        start = result.path
-    return None
+    """The joint stage on ``problem``'s spline from the best plan, timed and verified
+    (:func:`_verified_joint`). None where no verified path comes out."""
+    result = solve_joint(
+        problem,
+        problem.fit(best.path),
+        scenario.pusher.limits,
+        best.law,
+        deadline=deadline,
+        per_cell=settings.per_cell,
+        first_decrease=settings.first_decrease,
+        tol=settings.tol,
+    )
+    record.update(status=result.status, iterations=record.get("iterations", 0) + result.iterations)
+    if result.status == "no_gain":
+        return None
+    return _verified_joint(scenario, model, problem, result, best.law, opts, deadline, record, settings)
 
 
 def _verified_joint(
@@ -299,34 +281,44 @@ def _verified_joint(
     opts: PlannerOptions,
     deadline: float,
     record: dict[str, Any],
+    settings: _JointSettings,
+    outcome: Timed | TimingResult | None = None,
 ) -> Timed | None:
-    """A joint stage's path timed and verified; solved again from it with a clearance
-    margin where it dips below the clearance between grid points (up to
-    ``opts.max_repairs`` times). None where no verified path comes out."""
-    margin = 0.0
+    """A joint stage's path timed and verified (``outcome``, where already done); solved
+    again from it with margins where it misses its clearance or its contact bound between
+    grid points (up to ``opts.max_repairs`` times,
+    :func:`~flatpush.planning.timed.repair_margins`). None where no verified path comes
+    out."""
     for repair in range(opts.max_repairs + 1):
-        outcome = time_and_verify(scenario, model, result.path, problem, opts.n_timing)
+        if outcome is None:
+            outcome = time_and_verify(scenario, model, result.path, problem, settings.n_timing)
         if isinstance(outcome, TimingResult):
             return None
-        record.update(T=outcome.T, verified=outcome.ok, clearance_margin=margin)
+        record.update(
+            T=outcome.T,
+            verified=outcome.ok,
+            clearance_margin=problem.options.clearance_margin,
+            contact_margin=problem.options.contact_margin,
+        )
         if outcome.ok:
             return outcome
-        misses = [c for c in outcome.report.failures if c.kind == "min" and "clearance" in c.name]
-        if not misses or repair == opts.max_repairs or clock.now() > deadline:
+        margins = repair_margins(problem.options, outcome.report.failures, model)
+        if margins is None or repair == opts.max_repairs or clock.now() > deadline:
             return None
-        # a minimum-time path runs close to the obstacles: where it dips below the
-        # clearance between grid points, solve again with a margin, from where it got
-        margin = clearance_margin(margin, misses, model)
-        trial = replace(problem, options=replace(problem.options, clearance_margin=margin))
+        # a minimum-time path runs close to its bounds: where it misses one between grid
+        # points, solve again with a margin, from where it got
+        problem = replace(problem, options=margins)
         result = solve_joint(
-            trial,
+            problem,
             result.path,
             scenario.pusher.limits,
             law,
             deadline=deadline,
-            per_cell=opts.joint_nodes_per_cell,
+            per_cell=settings.per_cell,
+            tol=settings.tol,
         )
         record["iterations"] = record.get("iterations", 0) + result.iterations
+        outcome = None
     return None
 
 
@@ -348,14 +340,16 @@ def _joint_stage(
     Each of ``levels`` inserts a knot in every span of the spline and solves the joint
     stage from the best path so far, while the last level shortened the push by
     :data:`JOINT_GAIN` or more (a smooth spline approaches a bang-bang turn rate only with
-    more knots), by the stage's own timing model. Only the fastest path is timed exactly
-    and verified, and the next fastest where it fails.
+    more knots). Every level's path is timed exactly, as the stage's own timing model sees
+    the limits at its nodes only; the fastest is verified, and the next fastest where it
+    fails.
     """
     t0 = clock.now()
     info: dict[str, Any] = {"T_start": law.T, "levels": []}
     stats["joint"] = info
     limits = scenario.pusher.limits
-    found: list[tuple[GeometricProblem, JointResult, dict[str, Any]]] = []
+    settings = _JointSettings(per_cell=opts.joint_nodes_per_cell, n_timing=opts.n_timing)
+    found: list[tuple[GeometricProblem, JointResult, dict[str, Any], Timed]] = []
     T = law.T
     for level in levels:
         if clock.now() > deadline:
@@ -387,16 +381,22 @@ def _joint_stage(
             f"joint stage, level {level} ({problem.n_control} control points): {result.status}, "
             f"{result.iterations} iterations, T ~ {result.T_estimate:.4f} s ({record['wall_time']:.2f} s)"
         )
-        if result.status == "no_gain" or not result.T_estimate < T:
+        if result.status == "no_gain":
             break
-        found.append((problem, result, record))
-        gain = 1.0 - result.T_estimate / T
-        path, T = result.path, result.T_estimate
+        outcome = time_and_verify(scenario, model, result.path, problem, opts.n_timing)
+        if isinstance(outcome, TimingResult) or not outcome.T < T:
+            break
+        record["T_timed"] = outcome.T
+        found.append((problem, result, record, outcome))
+        gain = 1.0 - outcome.T / T
+        path, T = result.path, outcome.T
         if gain < JOINT_GAIN:
             break
     best: Timed | None = None
-    for problem, result, record in reversed(found):  # the fastest first
-        best = _verified_joint(scenario, model, problem, result, law, opts, deadline, record)
+    for problem, result, record, outcome in reversed(found):  # the fastest first
+        best = _verified_joint(
+            scenario, model, problem, result, law, opts, deadline, record, settings, outcome
+        )
         if best is not None:
             break
     info["T"] = None if best is None else best.T
@@ -619,14 +619,14 @@ def _refined(
         rates: PiecewiseZTimeLaw,
         label: str,
         from_optimum: bool,
-        margin: float = 0.0,
         repairs: int = opts.max_repairs,
         max_iter: int = opts.refine_max_iter,
         **record: Any,
     ) -> None:
-        """Refine, time and verify, solving again with a clearance margin where the path
-        dips below the clearance between grid points (up to ``repairs`` times), within
-        ``max_iter`` IPOPT iterations and the budgets."""
+        """Refine, time and verify, solving again with margins where the path misses its
+        contact bound or its clearance between grid points (up to ``repairs`` times,
+        :func:`~flatpush.planning.timed.repair_margins`), within ``max_iter`` IPOPT
+        iterations and the budgets."""
         nonlocal best, best_on, used
         for _ in range(1 + repairs):
             left = deadline - clock.now()
@@ -634,7 +634,7 @@ def _refined(
             if left <= 0.0 or iterations_left <= 0:
                 return
             ref = refine.refine_path(
-                replace(problem, options=replace(problem.options, clearance_margin=margin)),
+                problem,
                 start,
                 rates,
                 limits,
@@ -652,7 +652,8 @@ def _refined(
                 "iterations": ref.iterations,
                 "wall_time_nlp": ref.wall_time,
                 "T_estimate": ref.T_estimate,
-                "clearance_margin": margin,
+                "clearance_margin": problem.options.clearance_margin,
+                "contact_margin": problem.options.contact_margin,
                 "lean_lines": problem.options.lean_lines,
                 **record,
             }
@@ -672,12 +673,12 @@ def _refined(
                     best, best_on = outcome, (problem, entry)
                     info["used"] = True
                 return
-            # a minimum-time path runs close to the obstacles: where it dips below the
-            # clearance between grid points, solve again with a margin
-            misses = [c for c in outcome.report.failures if c.kind == "min" and "clearance" in c.name]
-            if not misses:
+            # a minimum-time path runs close to its bounds: where it misses one between
+            # grid points, solve again with a margin
+            margins = repair_margins(problem.options, outcome.report.failures, model)
+            if margins is None:
                 return
-            margin = clearance_margin(margin, misses, model)
+            problem = replace(problem, options=margins)
 
     level, retried = 0, False
     while level <= opts.refine_levels:
@@ -713,14 +714,13 @@ def _refined(
     # optimum only, and within the iterations that found it (the NLP can diverge even
     # there, and would otherwise spend the whole budget without improving T)
     on, found = best_on
-    if found is not None and found["converged"] and on.clearance + found["clearance_margin"] > 0.0:
+    if found is not None and found["converged"] and on.clearance + on.options.clearance_margin > 0.0:
         attempt(
             replace(on, options=replace(on.options, lean_lines=True)),
             best.path,
             best.law,
             f"refinement without the lines' extra gap ({on.n_control} control points)",
             True,
-            margin=found["clearance_margin"],
             repairs=0,
             max_iter=found["iterations"],
             level=found["level"],

@@ -102,8 +102,10 @@ class SCPOptions:
     Attributes
     ----------
     radius : float or ndarray
-        Initial half-width of the trust-region box, per unknown or for all; the box never
-        grows beyond it.
+        Initial half-width of the trust-region box, per unknown or for all.
+    max_growth : float
+        The box never grows beyond ``max_growth * radius``: it doubles after a step that
+        reaches its side and whose decrease the model predicted within a quarter.
     min_radius : float
         The iteration stops when the box (relative to ``radius``) shrinks below this.
     max_iter : int
@@ -126,6 +128,7 @@ class SCPOptions:
     """
 
     radius: float | NDArray[np.float64] = 1.0
+    max_growth: float = 1.0
     min_radius: float = 1e-6
     max_iter: int = 200
     tol: float = 1e-9
@@ -186,11 +189,18 @@ class _Step:
 #: QPs of at least this many unknowns (step and slacks) go to PIQP's sparse interior point
 #: method; smaller ones to DAQP, warm-started. Large joint-stage QPs have hundreds of
 #: active rows, which a dual active-set method adds one at a time.
-SPARSE_FROM = 200
+SPARSE_FROM = 100
 
 #: PIQP's settings: single-threaded (the same result on any machine), tolerances below the
-#: stages' feasibility tolerances.
-_PIQP_SETTINGS = {"num_threads": 1, "eps_abs": 1e-9, "eps_rel": 1e-10, "max_iter": 250}
+#: stages' feasibility tolerances, and iterative refinement of every KKT solve (the joint
+#: stage's Hessians span ten decades, where the unrefined iteration stalls short of them).
+_PIQP_SETTINGS = {
+    "num_threads": 1,
+    "eps_abs": 1e-9,
+    "eps_rel": 1e-10,
+    "max_iter": 250,
+    "iterative_refinement_always_enabled": True,
+}
 
 
 @dataclass(frozen=True, eq=False)
@@ -423,7 +433,7 @@ def minimize(
         if ratio >= 0.1:
             m = trial
             if ratio >= 0.75 and np.max(np.abs(step.d) / (radius0 * shrink)) >= 0.9:
-                shrink = min(2.0 * shrink, 1.0)
+                shrink = min(2.0 * shrink, opts.max_growth)
         else:
             shrink = 0.25 * min(shrink, float(np.max(np.abs(step.d) / radius0)))
         if shrink < opts.min_radius:

@@ -3,7 +3,8 @@ planner produces and compares."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -12,13 +13,13 @@ from ..model import SliderPusher
 from ..paths import BSplinePath
 from ..timing import PiecewiseZTimeLaw
 from . import clock
-from .geometric import GeometricProblem
+from .geometric import GeometricOptions, GeometricProblem
 from .scenario import Scenario
 from .step2 import fastest_timing
 from .timeopt import TimingResult
 from .verify import Check, VerificationReport, verify
 
-__all__ = ["Timed", "clearance_margin", "fine_samples", "time_and_verify"]
+__all__ = ["Timed", "clearance_margin", "contact_margin", "fine_samples", "repair_margins", "time_and_verify"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -89,3 +90,29 @@ def time_and_verify(
 def clearance_margin(margin: float, misses: list[Check], model: SliderPusher) -> float:
     """``margin`` [m] grown by twice the deepest clearance miss, plus 1e-3 of the slider's size."""
     return margin + 2.0 * max(c.limit - c.worst for c in misses) + 1e-3 * max(model.width, model.length)
+
+
+def contact_margin(margin: float, misses: list[Check], share: float = 1.0) -> float:
+    """The contact margin (a share of the contact range's ends) grown by ``share`` of the
+    largest relative excess of ``|c|`` over its bound, plus 0.01, and at most 0.5."""
+    over = max(c.worst / c.limit - 1.0 for c in misses)
+    return min(0.5, margin + share * over + 0.01)
+
+
+def repair_margins(
+    options: GeometricOptions, failures: Sequence[Check], model: SliderPusher
+) -> GeometricOptions | None:
+    """The margins with which a path is solved again on the same grid where the
+    verification finds it missing its contact bound or its clearance between grid points;
+    None where it misses neither.
+
+    The contact comes first: the pusher's position follows from ``c``, so while ``c`` is
+    out of bounds the clearances are not those of the repaired path.
+    """
+    contact = [c for c in failures if c.kind == "max" and "contact" in c.name]
+    if contact:
+        return replace(options, contact_margin=contact_margin(options.contact_margin, contact))
+    clearance = [c for c in failures if c.kind == "min" and "clearance" in c.name]
+    if clearance:
+        return replace(options, clearance_margin=clearance_margin(options.clearance_margin, clearance, model))
+    return None

@@ -270,6 +270,60 @@ def least_clearances(
     return out[0], out[1], out[2], out[3]
 
 
+#: The samples into which :func:`geometry_checks` cuts every cell where a clearance may dip
+#: below its limit between the path samples.
+BETWEEN_SAMPLES = 16
+
+
+def _between_samples(
+    model: SliderPusher,
+    scenario: Scenario,
+    path: FlatPath,
+    tau: NDArray[np.float64],
+    states: NDArray[np.float64],
+    least: dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]],
+) -> None:
+    """Lower ``least`` (each body's least clearance to each obstacle, and where, updated in
+    place) by the clearances on :data:`BETWEEN_SAMPLES` samples of every cell where it may
+    dip below the limit between the path samples.
+
+    A body's distance to a convex piece changes by no more than its points move, so in a
+    cell whose points move by at most ``m`` (a chord at each end of the cell: half of it
+    from the nearer end), a clearance can only dip below the limit where its smaller end
+    value is less than the limit plus ``m``.
+    """
+    if tau.size < 2:
+        return
+    outline = model.outline_at(states[:, 0], states[:, 1], states[:, 2])
+    moves = {
+        "slider": np.max(np.linalg.norm(np.diff(outline, axis=0), axis=-1), axis=-1),
+        "pusher": np.linalg.norm(np.diff(states[:, 4:6], axis=0), axis=-1),
+    }
+    limit = scenario.clearance
+    frac = np.arange(1, BETWEEN_SAMPLES) / BETWEEN_SAMPLES
+    for i, vertices in enumerate(scenario.obstacles):
+        near = [body for body, (values, _) in least.items() if values[i] < limit + np.max(moves[body])]
+        if not near:
+            continue
+        d_slider, d_pusher = obstacle_clearances(model, [vertices], states[:, :3], states[:, 4:6])
+        distances = {"slider": d_slider[0], "pusher": d_pusher[0]}
+        for body in near:
+            d = distances[body]
+            cells = np.flatnonzero(np.minimum(d[:-1], d[1:]) < limit + moves[body])
+            if cells.size == 0:
+                continue
+            fine = (tau[cells, None] + np.diff(tau)[cells, None] * frac).ravel()
+            fine_states, _ = states_inputs_along_path(model, path.derivatives(fine), np.zeros_like(fine))
+            f_slider, f_pusher = obstacle_clearances(
+                model, [vertices], fine_states[:, :3], fine_states[:, 4:6]
+            )
+            f = (f_slider if body == "slider" else f_pusher)[0]
+            k = int(np.argmin(f))
+            values, at = least[body]
+            if f[k] < values[i]:
+                values[i], at[i] = f[k], fine[k]
+
+
 def geometry_checks(
     model: SliderPusher, scenario: Scenario, path: FlatPath, tau: NDArray[np.float64]
 ) -> list[Check]:
@@ -287,11 +341,13 @@ def geometry_checks(
     r = model.pusher_radius
     clr = scenario.clearance
     slider, slider_at, pushed, pushed_at = least_clearances(model, scenario.obstacles, states[:, :3], pusher)
+    least = {"slider": (slider, tau[slider_at]), "pusher": (pushed, tau[pushed_at])}
+    _between_samples(model, scenario, path, tau, states, least)
     for i in range(len(scenario.obstacles)):
-        for body, least, at in (("slider", slider[i], slider_at[i]), ("pusher", pushed[i], pushed_at[i])):
-            ok = bool(least >= clr - RTOL * scale)
+        for body, (values, at) in least.items():
+            ok = bool(values[i] >= clr - RTOL * scale)
             checks.append(
-                Check(f"obstacle {i}: {body} clearance", float(least), clr, "min", ok, float(tau[at]))
+                Check(f"obstacle {i}: {body} clearance", float(values[i]), clr, "min", ok, float(at[i]))
             )
     if scenario.workspace is not None:
         w = scenario.workspace

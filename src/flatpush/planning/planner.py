@@ -282,16 +282,13 @@ def _verified_joint(
     deadline: float,
     record: dict[str, Any],
     settings: _JointSettings,
-    outcome: Timed | TimingResult | None = None,
 ) -> Timed | None:
-    """A joint stage's path timed and verified (``outcome``, where already done); solved
-    again from it with margins where it misses its clearance or its contact bound between
-    grid points (up to ``opts.max_repairs`` times,
-    :func:`~flatpush.planning.timed.repair_margins`). None where no verified path comes
-    out."""
+    """A joint stage's path timed and verified; solved again from it with margins where it
+    misses its clearance or its contact bound between grid points (up to
+    ``opts.max_repairs`` times, :func:`~flatpush.planning.timed.repair_margins`). None where
+    no verified path comes out."""
     for repair in range(opts.max_repairs + 1):
-        if outcome is None:
-            outcome = time_and_verify(scenario, model, result.path, problem, settings.n_timing)
+        outcome = time_and_verify(scenario, model, result.path, problem, settings.n_timing)
         if isinstance(outcome, TimingResult):
             return None
         record.update(
@@ -318,7 +315,6 @@ def _verified_joint(
             tol=settings.tol,
         )
         record["iterations"] = record.get("iterations", 0) + result.iterations
-        outcome = None
     return None
 
 
@@ -340,16 +336,15 @@ def _joint_stage(
     Each of ``levels`` inserts a knot in every span of the spline and solves the joint
     stage from the best path so far, while the last level shortened the push by
     :data:`JOINT_GAIN` or more (a smooth spline approaches a bang-bang turn rate only with
-    more knots). Every level's path is timed exactly, as the stage's own timing model sees
-    the limits at its nodes only; the fastest is verified, and the next fastest where it
-    fails.
+    more knots), by the stage's own timing model. Only the fastest path is timed exactly
+    and verified, and the next fastest where it fails.
     """
     t0 = clock.now()
     info: dict[str, Any] = {"T_start": law.T, "levels": []}
     stats["joint"] = info
     limits = scenario.pusher.limits
     settings = _JointSettings(per_cell=opts.joint_nodes_per_cell, n_timing=opts.n_timing)
-    found: list[tuple[GeometricProblem, JointResult, dict[str, Any], Timed]] = []
+    found: list[tuple[GeometricProblem, JointResult, dict[str, Any]]] = []
     T = law.T
     for level in levels:
         if clock.now() > deadline:
@@ -381,22 +376,16 @@ def _joint_stage(
             f"joint stage, level {level} ({problem.n_control} control points): {result.status}, "
             f"{result.iterations} iterations, T ~ {result.T_estimate:.4f} s ({record['wall_time']:.2f} s)"
         )
-        if result.status == "no_gain":
+        if result.status == "no_gain" or not result.T_estimate < T:
             break
-        outcome = time_and_verify(scenario, model, result.path, problem, opts.n_timing)
-        if isinstance(outcome, TimingResult) or not outcome.T < T:
-            break
-        record["T_timed"] = outcome.T
-        found.append((problem, result, record, outcome))
-        gain = 1.0 - outcome.T / T
-        path, T = result.path, outcome.T
+        found.append((problem, result, record))
+        gain = 1.0 - result.T_estimate / T
+        path, T = result.path, result.T_estimate
         if gain < JOINT_GAIN:
             break
     best: Timed | None = None
-    for problem, result, record, outcome in reversed(found):  # the fastest first
-        best = _verified_joint(
-            scenario, model, problem, result, law, opts, deadline, record, settings, outcome
-        )
+    for problem, result, record in reversed(found):  # the fastest first
+        best = _verified_joint(scenario, model, problem, result, law, opts, deadline, record, settings)
         if best is not None:
             break
     info["T"] = None if best is None else best.T

@@ -295,31 +295,39 @@ def _between_samples(
     if tau.size < 2:
         return
     outline = model.outline_at(states[:, 0], states[:, 1], states[:, 2])
+    bodies = {
+        "slider": (shapely.polygons(outline), 0.0),
+        "pusher": (shapely.points(states[:, 4:6]), model.pusher_radius),
+    }
     moves = {
         "slider": np.max(np.linalg.norm(np.diff(outline, axis=0), axis=-1), axis=-1),
         "pusher": np.linalg.norm(np.diff(states[:, 4:6], axis=0), axis=-1),
     }
     limit = scenario.clearance
     frac = np.arange(1, BETWEEN_SAMPLES) / BETWEEN_SAMPLES
-    for i, vertices in enumerate(scenario.obstacles):
-        near = [body for body, (values, _) in least.items() if values[i] < limit + np.max(moves[body])]
-        if not near:
+    polygons = polygon_array(scenario.obstacles)
+    for body, (geoms, radius) in bodies.items():
+        values, at = least[body]
+        reach = limit + float(np.max(moves[body]))
+        near = np.flatnonzero(values < reach)
+        if near.size == 0:
             continue
-        d_slider, d_pusher = obstacle_clearances(model, [vertices], states[:, :3], states[:, 4:6])
-        distances = {"slider": d_slider[0], "pusher": d_pusher[0]}
-        for body in near:
-            d = distances[body]
+        tree = shapely.STRtree(geoms)
+        for i in near:
+            # a cell is at risk only where an end lies within reach of the obstacle
+            ends = tree.query(polygons[i], predicate="dwithin", distance=reach + radius)
+            d = np.full(tau.size, np.inf)
+            d[ends] = signed_distance(geoms[ends], polygons[i]) - radius
             cells = np.flatnonzero(np.minimum(d[:-1], d[1:]) < limit + moves[body])
             if cells.size == 0:
                 continue
             fine = (tau[cells, None] + np.diff(tau)[cells, None] * frac).ravel()
             fine_states, _ = states_inputs_along_path(model, path.derivatives(fine), np.zeros_like(fine))
             f_slider, f_pusher = obstacle_clearances(
-                model, [vertices], fine_states[:, :3], fine_states[:, 4:6]
+                model, [scenario.obstacles[i]], fine_states[:, :3], fine_states[:, 4:6]
             )
             f = (f_slider if body == "slider" else f_pusher)[0]
             k = int(np.argmin(f))
-            values, at = least[body]
             if f[k] < values[i]:
                 values[i], at[i] = f[k], fine[k]
 

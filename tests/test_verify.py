@@ -89,3 +89,25 @@ def test_repairs_grow_the_contact_margin_first_then_the_clearance_margin() -> No
     )
     # a miss that no margin mends: none
     assert repair_margins(options, [_miss("pusher speed |v_p|", 1.1, 1.0, "max")], model) is None
+
+
+def test_a_contact_peak_between_the_samples_is_found() -> None:
+    """A bend between two path samples: c peaks there beyond the half face, while at the
+    samples it stays within it (beyond 0.8 of it). The check finds the peak, within 1e-3
+    of a dense sampling's, and fails."""
+    beta = 0.3
+    path = BSplinePath.from_waypoints(np.array([[0, 0], [1, 0], [2, 0], [2.5, 0.2], [3, 0], [4, 0], [5, 0]]))
+    dense = np.linspace(0.0, 1.0, 20001)
+    c = beta**2 * path.curvature(dense)
+    peak = int(np.argmax(np.abs(c)))
+    # two samples about the peak, where |c| is 0.9 of the peak's
+    below = np.flatnonzero(np.abs(c[:peak]) < 0.9 * abs(c[peak]))[-1]
+    above = peak + np.flatnonzero(np.abs(c[peak:]) < 0.9 * abs(c[peak]))[0]
+    tau = np.array([0.0, dense[below], dense[above], 1.0])
+    half = 0.95 * abs(c[peak])  # beyond 0.9 of the peak at the samples, below it between
+    scenario = Scenario(
+        SliderSpec(2.0 * half, 0.5, beta=beta), PusherSpec(0.05, 1.0, 1.0), Pose(0, 0), Pose(5, 0)
+    )
+    check = next(c for c in geometry_checks(scenario.model(), scenario, path, tau) if c.name == "contact |c|")
+    assert not check.ok
+    assert abs(check.worst - abs(c[peak])) <= 1e-3 * abs(c[peak])

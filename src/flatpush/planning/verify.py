@@ -271,8 +271,11 @@ def least_clearances(
 
 
 #: The samples into which :func:`geometry_checks` cuts every cell where a clearance may dip
-#: below its limit between the path samples.
+#: below its limit, or ``|c|`` rise above its bound, between the path samples.
 BETWEEN_SAMPLES = 16
+
+#: The share of the half face beyond which :func:`geometry_checks` samples ``|c|`` finer.
+CONTACT_WATCH = 0.8
 
 
 def _between_samples(
@@ -345,7 +348,17 @@ def geometry_checks(
     # face (|c| <= a/2 on a rectangle)
     lo, hi = model.contact_range
     middle, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-    checks = [_check("contact |c|", np.abs(c - middle), tau, half, "max", half)]
+    # c follows the curvature, which peaks between the samples near a cusp: every cell with
+    # an end beyond CONTACT_WATCH of the half face is sampled finer
+    off = np.abs(c - middle)
+    cells = np.flatnonzero(np.maximum(off[:-1], off[1:]) > CONTACT_WATCH * half)
+    frac = np.arange(1, BETWEEN_SAMPLES) / BETWEEN_SAMPLES
+    fine = (tau[cells, None] + np.diff(tau)[cells, None] * frac).ravel()
+    at = np.concatenate([tau, fine])
+    if fine.size:
+        fine_states, _ = states_inputs_along_path(model, path.derivatives(fine), np.zeros_like(fine))
+        off = np.concatenate([off, np.abs(fine_states[:, 3] - middle)])
+    checks = [_check("contact |c|", off, at, half, "max", half)]
     r = model.pusher_radius
     clr = scenario.clearance
     slider, slider_at, pushed, pushed_at = least_clearances(model, scenario.obstacles, states[:, :3], pusher)

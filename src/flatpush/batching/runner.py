@@ -222,6 +222,10 @@ def local_cluster(workers: int | None = None) -> LocalCluster:
             processes=True,
             host="127.0.0.1",
             dashboard_address=None,
+            # the workers' own records of the cluster's life (a heartbeat that finds the
+            # scheduler gone as Ctrl-C stops it, say) stay off the terminal: a task's
+            # failure comes back as its row
+            silence_logs=logging.CRITICAL,
         )
 
 

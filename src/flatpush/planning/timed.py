@@ -92,11 +92,11 @@ def clearance_margin(margin: float, misses: list[Check], model: SliderPusher) ->
     return margin + 2.0 * max(c.limit - c.worst for c in misses) + 1e-3 * max(model.width, model.length)
 
 
-def contact_margin(margin: float, misses: list[Check], share: float = 1.0) -> float:
-    """The contact margin (a share of the contact range's ends) grown by ``share`` of the
-    largest relative excess of ``|c|`` over its bound, plus 0.01, and at most 0.5."""
+def contact_margin(margin: float, misses: list[Check]) -> float:
+    """The contact margin (a share of the contact range's ends) grown by the largest
+    relative excess of ``|c|`` over its bound, plus 0.01, and at most 0.5."""
     over = max(c.worst / c.limit - 1.0 for c in misses)
-    return min(0.5, margin + share * over + 0.01)
+    return min(0.5, margin + over + 0.01)
 
 
 def repair_margins(

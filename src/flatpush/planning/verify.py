@@ -228,6 +228,18 @@ def obstacle_clearances(
     return d_slider, d_pusher
 
 
+def _bodies(
+    model: SliderPusher, poses: NDArray[np.float64], centres: NDArray[np.float64]
+) -> dict[str, tuple[NDArray[Any], float]]:
+    """The slider's polygons at ``poses`` (n, 3) and the pusher's centres ``centres``
+    (n, 2), each with the radius that its distance to an obstacle loses."""
+    outline = model.outline_at(poses[:, 0], poses[:, 1], poses[:, 2])
+    return {
+        "slider": (shapely.polygons(outline), 0.0),
+        "pusher": (shapely.points(centres), model.pusher_radius),
+    }
+
+
 def least_clearances(
     model: SliderPusher,
     obstacles: Sequence[npt.ArrayLike],
@@ -247,15 +259,8 @@ def least_clearances(
     poses = np.asarray(slider_poses, dtype=np.float64).reshape(-1, 3)
     centres = np.asarray(pusher_positions, dtype=np.float64).reshape(-1, 2)
     polygons = polygon_array(obstacles)
-    bodies = (
-        (
-            shapely.polygons(model.outline_at(poses[:, 0], poses[:, 1], poses[:, 2])),
-            0.0,
-        ),
-        (shapely.points(centres), model.pusher_radius),
-    )
     out: list[NDArray[Any]] = []
-    for geoms, radius in bodies:
+    for geoms, radius in _bodies(model, poses, centres).values():
         least, at = np.full(polygons.size, np.inf), np.zeros(polygons.size, dtype=np.intp)
         if polygons.size:
             (obs, nearest), dist = shapely.STRtree(geoms).query_nearest(
@@ -278,6 +283,19 @@ BETWEEN_SAMPLES = 16
 CONTACT_WATCH = 0.8
 
 
+def _inside_cells(tau: NDArray[np.float64], cells: NDArray[np.intp]) -> NDArray[np.float64]:
+    """The :data:`BETWEEN_SAMPLES` - 1 equidistant points inside each of the cells ``cells``
+    of ``tau``."""
+    frac = np.arange(1, BETWEEN_SAMPLES) / BETWEEN_SAMPLES
+    return np.asarray((tau[cells, None] + np.diff(tau)[cells, None] * frac).ravel(), dtype=np.float64)
+
+
+def _states_at(model: SliderPusher, path: FlatPath, tau: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The states of the flat maps at path coordinates ``tau``, shape (n, 7)."""
+    states, _ = states_inputs_along_path(model, path.derivatives(tau), np.zeros_like(tau))
+    return np.asarray(states, dtype=np.float64)
+
+
 def _between_samples(
     model: SliderPusher,
     scenario: Scenario,
@@ -298,18 +316,13 @@ def _between_samples(
     if tau.size < 2:
         return
     outline = model.outline_at(states[:, 0], states[:, 1], states[:, 2])
-    bodies = {
-        "slider": (shapely.polygons(outline), 0.0),
-        "pusher": (shapely.points(states[:, 4:6]), model.pusher_radius),
-    }
     moves = {
         "slider": np.max(np.linalg.norm(np.diff(outline, axis=0), axis=-1), axis=-1),
         "pusher": np.linalg.norm(np.diff(states[:, 4:6], axis=0), axis=-1),
     }
     limit = scenario.clearance
-    frac = np.arange(1, BETWEEN_SAMPLES) / BETWEEN_SAMPLES
     polygons = polygon_array(scenario.obstacles)
-    for body, (geoms, radius) in bodies.items():
+    for body, (geoms, radius) in _bodies(model, states[:, :3], states[:, 4:6]).items():
         values, at = least[body]
         reach = limit + float(np.max(moves[body]))
         near = np.flatnonzero(values < reach)
@@ -324,12 +337,10 @@ def _between_samples(
             cells = np.flatnonzero(np.minimum(d[:-1], d[1:]) < limit + moves[body])
             if cells.size == 0:
                 continue
-            fine = (tau[cells, None] + np.diff(tau)[cells, None] * frac).ravel()
-            fine_states, _ = states_inputs_along_path(model, path.derivatives(fine), np.zeros_like(fine))
-            f_slider, f_pusher = obstacle_clearances(
-                model, [scenario.obstacles[i]], fine_states[:, :3], fine_states[:, 4:6]
-            )
-            f = (f_slider if body == "slider" else f_pusher)[0]
+            fine = _inside_cells(tau, cells)
+            fine_states = _states_at(model, path, fine)
+            fine_geoms, _ = _bodies(model, fine_states[:, :3], fine_states[:, 4:6])[body]
+            f = signed_distance(fine_geoms, polygons[i]) - radius
             k = int(np.argmin(f))
             if f[k] < values[i]:
                 values[i], at[i] = f[k], fine[k]
@@ -340,7 +351,7 @@ def geometry_checks(
 ) -> list[Check]:
     """Clearance of slider and pusher to every obstacle and the workspace, and ``|c| <= a/2``,
     at the path coordinates ``tau``."""
-    states, _ = states_inputs_along_path(model, path.derivatives(tau), np.zeros_like(tau))
+    states = _states_at(model, path, tau)
     c = states[:, 3]
     pusher = states[:, 4:6]
     scale = max(model.width, model.length)
@@ -351,13 +362,10 @@ def geometry_checks(
     # c follows the curvature, which peaks between the samples near a cusp: every cell with
     # an end beyond CONTACT_WATCH of the half face is sampled finer
     off = np.abs(c - middle)
-    cells = np.flatnonzero(np.maximum(off[:-1], off[1:]) > CONTACT_WATCH * half)
-    frac = np.arange(1, BETWEEN_SAMPLES) / BETWEEN_SAMPLES
-    fine = (tau[cells, None] + np.diff(tau)[cells, None] * frac).ravel()
+    fine = _inside_cells(tau, np.flatnonzero(np.maximum(off[:-1], off[1:]) > CONTACT_WATCH * half))
     at = np.concatenate([tau, fine])
     if fine.size:
-        fine_states, _ = states_inputs_along_path(model, path.derivatives(fine), np.zeros_like(fine))
-        off = np.concatenate([off, np.abs(fine_states[:, 3] - middle)])
+        off = np.concatenate([off, np.abs(_states_at(model, path, fine)[:, 3] - middle)])
     checks = [_check("contact |c|", off, at, half, "max", half)]
     r = model.pusher_radius
     clr = scenario.clearance

@@ -202,6 +202,12 @@ _PIQP_SETTINGS = {
     "iterative_refinement_always_enabled": True,
 }
 
+#: A PIQP result at its iteration limit is kept where its primal and dual residuals and its
+#: duality gap are below this, in the QP's own units (seconds in the joint stage, metres in
+#: step 1): the step is still judged by the merit function, and the dense fallback takes
+#: seconds on the ill-conditioned QPs where PIQP stalls short of its tolerances.
+_PIQP_STALLED_TOL = 1e-5
+
 
 @dataclass(frozen=True, eq=False)
 class _QP:
@@ -268,9 +274,15 @@ def _piqp(qp: _QP) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
         bound(qp.lower[:n]),
         bound(qp.upper[:n]),
     )
-    if solver.solve() != piqp.PIQP_SOLVED:
-        return None
+    status = solver.solve()
     result = solver.result
+    info = result.info
+    stalled = (
+        status == piqp.PIQP_MAX_ITER_REACHED
+        and max(info.primal_res, info.dual_res, abs(info.primal_obj - info.dual_obj)) <= _PIQP_STALLED_TOL
+    )
+    if status != piqp.PIQP_SOLVED and not stalled:
+        return None
     x = np.asarray(result.x)
     if not np.all(np.isfinite(x)):
         return None

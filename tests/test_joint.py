@@ -187,6 +187,25 @@ def test_both_step1_methods_give_verified_plans_of_close_durations(name: str, to
     assert scp.T == pytest.approx(ipopt.T, rel=tol)
 
 
+@pytest.mark.parametrize("name", ["two-blocks", "random-4", "random-8"])
+def test_the_joint_stage_s_qp_optimum_is_ipopt_s(name: str, rows_replayed: Any) -> None:
+    """The joint stage's sequential sparse QPs and IPOPT, started from its plan on the
+    same spline (``refine_levels=0``), reach the same duration within 1e-4; both plans
+    stay clear of the obstacles (shapely) and replay their motion under eq. (dk)."""
+    scenario = _scenario(name)
+    joint = fp.plan(scenario, fp.PlannerOptions(time_limit=1e6))
+    ipopt = fp.plan(scenario, fp.PlannerOptions(refine_levels=0, time_limit=1e6), refine=True)
+    assert joint.success and ipopt.success
+    assert ipopt.stats["refine"]["T_start"] == joint.T  # IPOPT starts from the joint plan
+    assert ipopt.T == pytest.approx(joint.T, rel=1e-4)
+    for plan in (joint, ipopt):
+        assert _min_clearance(plan) >= scenario.clearance - 1e-6
+        assert plan.trajectory is not None
+        model, traj = scenario.model(), plan.trajectory
+        xy, theta = rows_replayed(model, traj, np.arange(0, traj.t.size - 1, 7))
+        assert xy <= 1e-4 * max(model.width, model.length) and theta <= 1e-3
+
+
 def test_a_replan_from_a_moved_start_is_verified_and_no_slower_than_a_cold_plan() -> None:
     scenario = default_scenario()
     first = fp.plan(scenario)

@@ -9,7 +9,7 @@ Peers (``bench/peers/``):
   against flatpush's IPOPT step 1, both on the candidate route the planner chose.
 
 Every result is checked the same way: flatpush, toppra and SLSQP (after flatpush's step 2)
-with :func:`flatpush.planning.verify.verify`, the direct transcription with the independent
+with :func:`flatpush.planning.verify.checks.verify`, the direct transcription with the independent
 dense check of :mod:`bench.peers.check` (which flatpush's trajectories also pass). Wall times
 are medians over ``--repeats`` runs, the methods interleaved in each repeat (the machine is
 shared: ratios measured in the same run are what count); SLSQP runs once (it is slow).
@@ -41,14 +41,14 @@ from bench.peers.slsqp_peer import solve_slsqp_rounds
 from bench.peers.toppra_peer import solve_toppra
 from bench.provenance import measured_by
 from bench.refine_stats import refine_attempts
-from flatpush.planning.between_nodes import PLANNER_GAP
-from flatpush.planning.fields import random_field
-from flatpush.planning.geometric import solve_geometric
+from flatpush.planning.path.problem import solve_geometric
 from flatpush.planning.planner import Plan, PlannerOptions, plan
-from flatpush.planning.scenario import Scenario, default_scenario, load_scenario
-from flatpush.planning.step2 import fastest_timing
-from flatpush.planning.timeopt import optimal_timing
-from flatpush.planning.verify import verify
+from flatpush.planning.timing.between_nodes import PLANNER_GAP
+from flatpush.planning.timing.fastest import fastest_timing
+from flatpush.planning.timing.optimal import optimal_timing
+from flatpush.planning.verify.checks import verify
+from flatpush.scenario import Scenario, default_scenario, load_scenario
+from flatpush.scenario.fields import random_field
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -54,8 +54,8 @@ from flatpush.execution import Reference, execute, judge, make_controller
 from flatpush.execution.setup import execution_scenario
 from flatpush.model import SliderPusher
 from flatpush.planning import default_scenario, load_scenario, parse_scenario, plan
-from flatpush.planning.scenario import Scenario
 from flatpush.pressure import beta_from_pressure
+from flatpush.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "bench" / "results"

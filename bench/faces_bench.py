@@ -41,7 +41,7 @@ from shapely.geometry.polygon import orient
 import flatpush as fp
 from bench.provenance import measured_by
 from flatpush.planning.options import PlannerOptions
-from flatpush.planning.scenario import load_scenario, parse_scenario
+from flatpush.scenario import load_scenario, parse_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples" / "scenarios"

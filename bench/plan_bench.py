@@ -6,7 +6,7 @@ Sections, each measured in this one run on this machine (named in the output):
 
 1. **Whole plan** (API, no drawing): the median over repeats of each stage's wall time and
    of the whole plan, on the example scenarios, random fields of 2 to 32 obstacles and a
-   field of 300 small obstacles (:func:`flatpush.planning.fields.clutter_field`), with
+   field of 300 small obstacles (:func:`flatpush.scenario.fields.clutter_field`), with
    the direct transcription (``bench/peers/direct.py``) on the same scenarios: the wall
    ratio and the T ratio flatpush / direct.
 2. **Cold against warm**: the first plan in a fresh process (imports excluded) and the
@@ -38,9 +38,9 @@ import numpy as np
 import flatpush as fp
 from bench.peers.direct import solve_direct
 from bench.provenance import machine, measured_by, revision
-from flatpush.planning.fields import clutter_field, random_field
 from flatpush.planning.replan import moved_start
-from flatpush.planning.scenario import Pose, Scenario, default_scenario, load_scenario
+from flatpush.scenario import Pose, Scenario, default_scenario, load_scenario
+from flatpush.scenario.fields import clutter_field, random_field
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples" / "scenarios"
@@ -119,7 +119,8 @@ def whole_plans(names: list[tuple[str, Callable[[], Scenario]]], repeats: int, d
 _COLD = """
 import sys, time, json
 import flatpush as fp
-from flatpush.planning import planner, joint, shortest, timeopt, verify, routes  # imports excluded
+from flatpush.planning import planner, joint, path, timing, verify, routes  # imports excluded
+import flatpush.planning.joint.stage, flatpush.planning.path.shortest, flatpush.planning.timing.optimal, flatpush.planning.verify.checks, flatpush.planning.routes.visibility
 from bench.plan_bench import scenarios
 make = dict(scenarios())[sys.argv[1]]
 scenario = make()
@@ -174,7 +175,7 @@ def _timed_run(args: list[str]) -> float:
 
 _DRAW = """
 import time, flatpush as fp
-from flatpush.planning.scenario import load_scenario
+from flatpush.scenario import load_scenario
 scenario = load_scenario("examples/scenarios/two-blocks.yaml")
 plan = fp.plan(scenario)
 t0 = time.perf_counter()

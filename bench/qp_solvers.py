@@ -3,7 +3,7 @@
 Every QP that :mod:`flatpush.planning.scp` poses while planning the benchmark scenarios
 (``bench.plan_bench``'s) and three of ``bench.sweep``'s varied scenarios with acceleration
 limits (:data:`VARIED_SEEDS`) is recorded, tagged by its stage: step 1 (the shortest path,
-:mod:`flatpush.planning.shortest`) or the joint stage (:mod:`flatpush.planning.joint`),
+:mod:`flatpush.planning.path.shortest`) or the joint stage (:mod:`flatpush.planning.joint.stage`),
 and by its size: below or at least :data:`flatpush.planning.scp.SPARSE_FROM` unknowns
 (the planner gives the first to DAQP, warm-started, and the second to PIQP's sparse
 solver). Each is then solved cold, in the same process, by
@@ -47,7 +47,9 @@ import flatpush as fp
 from bench.plan_bench import scenarios
 from bench.provenance import measured_by
 from bench.sweep import varied_scenario
-from flatpush.planning import joint, scp, shortest
+from flatpush.planning import scp
+from flatpush.planning.joint import stage as joint
+from flatpush.planning.path import shortest
 
 RESULTS = Path(__file__).resolve().parent / "results"
 INF = 1e30  # DAQP's infinity in the bounds

@@ -33,7 +33,7 @@ from bench.peers.check import check_plan
 from bench.provenance import measured_by
 from bench.refine_stats import attempt_label, refine_attempts
 from flatpush.planning.planner import Plan, plan
-from flatpush.planning.scenario import Scenario, parse_scenario
+from flatpush.scenario import Scenario, parse_scenario
 
 RESULTS = Path(__file__).resolve().parent / "results"
 

@@ -1,4 +1,4 @@
-"""Time-optimal timing: flatpush.planning.timeopt against toppra on the same path and grid.
+"""Time-optimal timing: flatpush.planning.timing.optimal against toppra on the same path and grid.
 
 toppra gets the path as a 2-dof joint path q = (pusher arc length, theta_p), a
 ``toppra.SplineInterpolator`` through q sampled on the grid (built once, outside the timed
@@ -29,7 +29,7 @@ from flatpush.flatness import states_inputs_along_path
 from flatpush.limits import Limits
 from flatpush.model import SliderPusher
 from flatpush.paths import BSplinePath, FlatPath, figure_eight_path
-from flatpush.planning.timeopt import optimal_timing
+from flatpush.planning.timing.optimal import optimal_timing
 
 
 def _median_time(fn: Callable[[], float], repeats: int) -> tuple[float, float]:

@@ -30,7 +30,7 @@ from bench.provenance import measured_by
 from bench.sweep import varied_scenario
 from flatpush.planning.options import PlannerOptions
 from flatpush.planning.planner import plan
-from flatpush.planning.scenario import Scenario
+from flatpush.scenario import Scenario
 
 RESULTS = Path(__file__).resolve().parent / "results"
 

@@ -35,7 +35,7 @@ from flatpush.batching import COLUMNS, EXECUTION_COLUMNS, EXTRA_MESSAGE, BatchRo
 from flatpush.batching.runner import local_cluster
 from flatpush.cli import main
 from flatpush.planning.result import Plan
-from flatpush.planning.scenario import load_scenario
+from flatpush.scenario import load_scenario
 
 distributed = pytest.importorskip("distributed")
 
@@ -170,7 +170,7 @@ def test_written_plans_pass_the_independent_check(first: dict[str, Any]) -> None
     for row in successes:
         plan = Plan.load(first["out"] / row.output_dir)
         if row.scenario.startswith("random:"):
-            from flatpush.planning.fields import random_field
+            from flatpush.scenario.fields import random_field
 
             _, n, seed = row.scenario.split(":")
             scenario = random_field(int(n), int(seed))

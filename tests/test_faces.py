@@ -24,10 +24,10 @@ import flatpush as fp
 from flatpush.cli import main
 from flatpush.errors import InvalidInputError
 from flatpush.limits import Limits
+from flatpush.planning.faces.transit import transit_motion
 from flatpush.planning.options import PlannerOptions
-from flatpush.planning.scenario import parse_scenario
-from flatpush.planning.transit import transit_motion
 from flatpush.polygon import ConvexPolygon, FaceModel
+from flatpush.scenario import parse_scenario
 from flatpush.trajectory import Trajectory
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
@@ -346,7 +346,7 @@ def _drive(word: str, pieces: np.ndarray, radius: float) -> np.ndarray:
 def test_dubins_never_longer_than_a_path_that_reaches_the_goal(rng: np.random.Generator) -> None:
     """Random paths of the six words: the shortest Dubins length is at most theirs, and
     a straight drive or a half turn is found exactly."""
-    from flatpush.planning.dubins import dubins_length
+    from flatpush.planning.faces.dubins import dubins_length
 
     radius = 0.7
     for i in range(300):

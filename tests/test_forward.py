@@ -8,7 +8,7 @@ import pytest
 from flatpush._forward import Dual, Dual2, ops, ops2, seeded, seeded2
 from flatpush.flatness import flat_expressions, input_expressions
 from flatpush.model import SliderPusher
-from flatpush.planning.footprint import body_corners, footprint_expressions
+from flatpush.planning.path.footprint import body_corners, footprint_expressions
 
 RNG = np.random.default_rng(7)
 #: zeta and its first four derivatives at 40 samples, (x, y) of each order: shape (10, 40)

@@ -20,10 +20,10 @@ import shapely
 import flatpush as fp
 from flatpush.flatness import states_inputs_along_path
 from flatpush.planning import planner as planner_module
-from flatpush.planning.fields import clutter_field, random_field
 from flatpush.planning.replan import moved_start
-from flatpush.planning.scenario import Pose, default_scenario
-from flatpush.planning.verify import least_clearances, obstacle_clearances
+from flatpush.planning.verify.checks import least_clearances, obstacle_clearances
+from flatpush.scenario import Pose, default_scenario
+from flatpush.scenario.fields import clutter_field, random_field
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
 

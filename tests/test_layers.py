@@ -138,6 +138,67 @@ def test_execution_takes_no_types_from_the_timing_solver() -> None:
         name
         for name, deps in graph.items()
         if name.startswith("flatpush.execution")
-        and any(d.startswith("flatpush.planning.timeopt") for d in deps)
+        and any(d.startswith("flatpush.planning.timing.optimal") for d in deps)
     )
     assert users == []
+
+
+#: planning/'s parts from the bottom up (the docs' planner page draws the same map). A part
+#: imports only from parts on lower layers, besides its own modules; the scenario lies
+#: below them all.
+PLANNING_LAYERS = (
+    ("flatpush.scenario",),
+    (
+        "flatpush.planning.clock",
+        "flatpush.planning.options",
+        "flatpush.planning.obstacles",
+    ),
+    ("flatpush.planning.scp",),
+    ("flatpush.planning.path", "flatpush.planning.timing"),
+    ("flatpush.planning.routes", "flatpush.planning.verify"),
+    ("flatpush.planning.joint", "flatpush.planning.result"),
+    ("flatpush.planning.faces",),
+    ("flatpush.planning.planner",),
+    ("flatpush.planning.replan",),
+)
+
+
+def _part(name: str) -> tuple[int, str] | None:
+    """The layer and part of module ``name``, or None outside them."""
+    for layer, parts in enumerate(PLANNING_LAYERS):
+        for part in parts:
+            if name == part or name.startswith(part + "."):
+                return layer, part
+    return None
+
+
+def test_planning_s_parts_import_only_from_below() -> None:
+    graph = _graph()
+    placed = {name for name in graph if name.startswith(("flatpush.planning.", "flatpush.scenario"))}
+    assert placed == {name for name in placed if _part(name) is not None}, "a module outside the map"
+    wrong = []
+    for name in sorted(placed):
+        layer, part = _part(name)  # type: ignore[misc]
+        for dep in sorted(graph[name]):
+            where = _part(dep)
+            if where is not None and where[1] != part and where[0] >= layer:
+                wrong.append(f"{name} -> {dep}")
+    assert wrong == [], wrong
+
+
+def test_the_layer_check_sees_an_upward_import() -> None:
+    assert _part("flatpush.planning.path.rows") == (3, "flatpush.planning.path")
+    assert _part("flatpush.planning.joint.stage")[0] > _part("flatpush.planning.timing.optimal")[0]  # type: ignore[index]
+    assert _part("flatpush.planning") is None
+
+
+def test_the_planner_page_maps_every_part_of_planning() -> None:
+    """docs/planner.md's map names every subpackage and top-level module of planning/."""
+    page = (SRC.parent / "docs" / "planner.md").read_text(encoding="utf-8")
+    block = page.split("## Where the code lives", 1)[1].split("```text", 1)[1].split("```", 1)[0]
+    planning = SRC / "flatpush" / "planning"
+    parts = {f"{p.name}/" for p in planning.iterdir() if p.is_dir() and (p / "__init__.py").exists()}
+    parts |= {p.name for p in planning.glob("*.py") if p.name != "__init__.py"}
+    words = set(block.split())
+    assert parts <= words, sorted(parts - words)
+    assert {p for p in words if p.endswith("/") and p.count("/") == 1} <= parts | {"flatpush/"}

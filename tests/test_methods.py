@@ -1,8 +1,8 @@
 """The default planner never plans less than ``method='ipopt'``, nor slower.
 
 A property over 100 random fields: 80 of convex obstacles between start and goal
-(:func:`flatpush.planning.fields.random_field`, one to six obstacles) and 20 goals with a
-heading inside a non-convex pocket (:func:`~flatpush.planning.fields.pocket_field`).
+(:func:`flatpush.scenario.fields.random_field`, one to six obstacles) and 20 goals with a
+heading inside a non-convex pocket (:func:`~flatpush.scenario.fields.pocket_field`).
 Wherever IPOPT's step 1 leads to a plan, the default (SCP's step 1, then IPOPT's on the
 routes where SCP failed) plans too, within 1% of its duration; and its plan is checked
 against the obstacles (shapely, on the rows of its table) and against eq. (dk) (each row
@@ -20,7 +20,7 @@ import pytest
 import shapely
 
 import flatpush as fp
-from flatpush.planning.fields import pocket_field, random_field
+from flatpush.scenario.fields import pocket_field, random_field
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
 

@@ -25,7 +25,7 @@ from flatpush.execution.recovery import TransitFollower, plan_transit, slider_po
 from flatpush.execution.setup import DEFAULT_MARGINS, execution_scenario, quasi_static_speed
 from flatpush.limits import Limits
 from flatpush.planning import default_scenario, load_scenario, plan
-from flatpush.planning.scenario import Margins
+from flatpush.scenario import Margins
 
 SQUARE = SliderPusher(1.0, 1.0, 0.2)
 

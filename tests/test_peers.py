@@ -19,11 +19,11 @@ from scipy.integrate import solve_ivp
 
 from flatpush.flatness import states_inputs_along_path
 from flatpush.geometry import slider_outline
-from flatpush.planning.geometric import GeometricOptions, GeometricProblem
 from flatpush.planning.obstacles import Obstacles
+from flatpush.planning.path.problem import GeometricOptions, GeometricProblem
 from flatpush.planning.planner import Plan, PlannerOptions, plan
-from flatpush.planning.scenario import Scenario, parse_scenario
-from flatpush.planning.timeopt import optimal_timing
+from flatpush.planning.timing.optimal import optimal_timing
+from flatpush.scenario import Scenario, parse_scenario
 
 BLOCK = [[3.5, 0.3], [4.5, 0.3], [4.5, 2.0], [3.5, 2.0]]
 COARSE = PlannerOptions(n_grid=30, n_timing=200)

@@ -18,7 +18,6 @@ from PIL import Image, ImageSequence
 
 from flatpush.errors import InvalidInputError
 from flatpush.planning.planner import Plan, plan
-from flatpush.planning.scenario import default_scenario
 from flatpush.plotting import (
     LIMIT_COLOR,
     OBSTACLE_GID,
@@ -28,6 +27,7 @@ from flatpush.plotting import (
     plot_plan_profiles,
     save_figure,
 )
+from flatpush.scenario import default_scenario
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 

@@ -30,14 +30,14 @@ from numpy.typing import NDArray
 
 import flatpush as fp
 from flatpush.flatness import states_inputs_along_path
-from flatpush.planning import guesses as guesses_module
 from flatpush.planning import planner as planner_module
-from flatpush.planning.fields import random_field
 from flatpush.planning.obstacles import Obstacles
-from flatpush.planning.routes import visibility_routes
-from flatpush.planning.scenario import default_scenario, parse_scenario
-from flatpush.planning.step2 import END_HALVINGS
-from flatpush.planning.timeopt import TimingResult
+from flatpush.planning.routes import guesses as guesses_module
+from flatpush.planning.routes.visibility import visibility_routes
+from flatpush.planning.timing.fastest import END_HALVINGS
+from flatpush.planning.timing.optimal import TimingResult
+from flatpush.scenario import default_scenario, parse_scenario
+from flatpush.scenario.fields import random_field
 from flatpush.simulate import InputSignal
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
@@ -567,8 +567,8 @@ _PLAN_IN_A_FRESH_PROCESS = """
 import json, sys
 from dataclasses import replace
 import flatpush as fp
-from flatpush.planning.fields import random_field
-from flatpush.planning.scenario import Pose
+from flatpush.scenario.fields import random_field
+from flatpush.scenario import Pose
 sc = random_field(3, seed=5)
 plan = fp.plan(replace(sc, start=Pose(sc.start.x, sc.start.y, 0.5), raw={}))
 json.dump({"plan": plan.to_dict(), "rows": plan.trajectory.as_array().tolist()}, sys.stdout)
@@ -588,7 +588,7 @@ def test_a_plan_under_load_in_a_fresh_process_is_the_same() -> None:
     import subprocess
     import sys
 
-    from flatpush.planning.scenario import Pose
+    from flatpush.scenario import Pose
 
     base = random_field(3, seed=5)
     here = fp.plan(replace(base, start=Pose(base.start.x, base.start.y, 0.5), raw={}))

@@ -13,11 +13,11 @@ import shapely
 import flatpush as fp
 from flatpush.geometry import slider_outline
 from flatpush.planning import PlannerOptions
-from flatpush.planning import refine as refine_module
-from flatpush.planning.fields import random_field
-from flatpush.planning.geometric import GeometricProblem
+from flatpush.planning.joint import refine as refine_module
+from flatpush.planning.joint.refine import RefineResult
 from flatpush.planning.obstacles import Obstacles
-from flatpush.planning.refine import RefineResult
+from flatpush.planning.path.problem import GeometricProblem
+from flatpush.scenario.fields import random_field
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
 
@@ -166,7 +166,7 @@ def test_refinement_under_acceleration_limits_holds_them_between_nodes() -> None
 def test_subdivided_spline_is_the_same_path() -> None:
     """Knot insertion on uneven knots: one more knot per span, the same path and derivatives."""
     from flatpush.paths import BSplinePath
-    from flatpush.planning.geometric import subdivided
+    from flatpush.planning.path.problem import subdivided
 
     rng = np.random.default_rng(3)
     interior = np.sort(rng.uniform(0.0, 1.0, 6))
@@ -240,7 +240,7 @@ def test_a_round_that_crossed_a_piece_restarts_from_the_furthest_safe_blend() ->
     (slider rectangle and pusher disk, from the flat maps) stay clear of the square, to
     the bisection's 1/64, and its rates are the same blend."""
     from flatpush.paths import BSplinePath
-    from flatpush.planning.refine import _backed_off
+    from flatpush.planning.joint.refine import _backed_off
 
     model = fp.SliderPusher(0.2, 0.2, 0.05)
     square = [(1.4, 0.4), (1.6, 0.4), (1.6, 0.6), (1.4, 0.6)]
@@ -284,7 +284,7 @@ def test_the_start_is_lowered_into_the_limits_only_where_they_are_exceeded() -> 
     acceleration-like limit exceeded anywhere lowers the whole profile instead."""
     import casadi as ca
 
-    from flatpush.planning.refine import _into_limits
+    from flatpush.planning.joint.refine import _into_limits
 
     n_pts, margin = 6, 0.995
     cell = np.repeat(np.arange(n_pts - 1), 3)
@@ -346,7 +346,7 @@ def test_the_monitor_keeps_the_best_iterate_that_meets_every_bound_and_stops_at_
 
     import casadi as ca
 
-    from flatpush.planning.refine import FEASIBLE, _Monitor
+    from flatpush.planning.joint.refine import FEASIBLE, _Monitor
 
     bounds = (np.zeros(2), np.full(2, np.inf), np.ones(1), np.full(1, np.inf))
     monitor = _Monitor(bounds, time.perf_counter() + 3600.0)
@@ -375,7 +375,7 @@ def test_the_monitor_reports_the_iteration_and_the_iterates_duration() -> None:
 
     import casadi as ca
 
-    from flatpush.planning.refine import _Monitor
+    from flatpush.planning.joint.refine import _Monitor
 
     lines: list[str] = []
     bounds = (np.zeros(3), np.full(3, np.inf), np.zeros(0), np.zeros(0))  # no constraints

@@ -20,8 +20,8 @@ import pytest
 import flatpush as fp
 from flatpush.cli import main
 from flatpush.errors import InvalidInputError
-from flatpush.planning.fields import random_field
 from flatpush.replay import HEADING_TOLERANCE, MIN_ROWS, POSITION_TOLERANCE, replay_error
+from flatpush.scenario.fields import random_field
 from flatpush.trajectory import Sampling
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "scenarios"

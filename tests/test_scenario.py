@@ -1,4 +1,4 @@
-"""Tests of the scenario file format (flatpush.planning.scenario)."""
+"""Tests of the scenario file format (flatpush.scenario)."""
 
 from __future__ import annotations
 
@@ -17,8 +17,7 @@ from shapely.geometry import LineString, Point, Polygon, box
 from flatpush.errors import InvalidInputError
 from flatpush.model import SliderPusher
 from flatpush.planning import Scenario, load_scenario, parse_scenario
-from flatpush.planning import scenario as scenario_module
-from flatpush.planning.scenario import (
+from flatpush.scenario import (
     Margins,
     Pose,
     PusherSpec,
@@ -26,6 +25,7 @@ from flatpush.planning.scenario import (
     Workspace,
     default_scenario,
 )
+from flatpush.scenario import checks as scenario_module
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
 VALID_EXAMPLES = [

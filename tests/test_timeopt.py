@@ -1,4 +1,4 @@
-"""Step 2 of the planner: time-optimal timing of a path (planning/timeopt.py).
+"""Step 2 of the planner: time-optimal timing of a path (planning/timing/optimal.py).
 
 References used here: brute-force optima of the discretised problem (SLSQP from random starts,
 random feasible points, one LP per node for the componentwise-largest feasible z), toppra on
@@ -26,10 +26,15 @@ from flatpush.flatness import states_inputs_along_path
 from flatpush.limits import Limits
 from flatpush.model import SliderPusher
 from flatpush.paths import BSplinePath, FlatPath, TrigonometricPath
-from flatpush.planning.between_nodes import check_timing, hold_between_nodes, limit_ratios, peak_limit_ratio
-from flatpush.planning.reachability import unit_rate_inputs
-from flatpush.planning.step2 import fastest_timing, graded_ends, graded_grid
-from flatpush.planning.timeopt import ACTIVE_NAMES, TimingResult, optimal_timing
+from flatpush.planning.timing.between_nodes import (
+    check_timing,
+    hold_between_nodes,
+    limit_ratios,
+    peak_limit_ratio,
+)
+from flatpush.planning.timing.fastest import fastest_timing, graded_ends, graded_grid
+from flatpush.planning.timing.optimal import ACTIVE_NAMES, TimingResult, optimal_timing
+from flatpush.planning.timing.reachability import unit_rate_inputs
 from flatpush.timing import PiecewiseZTimeLaw, piecewise_z
 
 WAYPOINTS = [[0.0, 0.0], [1.0, 0.3], [2.0, 1.2], [3.0, 1.5], [4.0, 1.0], [5.0, 1.2]]

@@ -13,7 +13,7 @@ import pytest
 from flatpush.cli import main
 from flatpush.execution import Execution, GoalTolerance, Reference, execute, judge
 from flatpush.planning import Plan, default_scenario, plan
-from flatpush.planning.scenario import Pose
+from flatpush.scenario import Pose
 
 SCENARIO = str(Path(__file__).resolve().parents[1] / "examples" / "scenarios" / "two-blocks.yaml")
 

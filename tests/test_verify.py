@@ -8,10 +8,10 @@ import shapely
 
 from flatpush.flatness import states_inputs_along_path
 from flatpush.paths import BSplinePath
-from flatpush.planning.geometric import GeometricOptions
-from flatpush.planning.scenario import Pose, PusherSpec, Scenario, SliderSpec
-from flatpush.planning.timed import repair_margins
-from flatpush.planning.verify import Check, geometry_checks, obstacle_clearances
+from flatpush.planning.path.problem import GeometricOptions
+from flatpush.planning.verify.checks import Check, geometry_checks, obstacle_clearances
+from flatpush.planning.verify.timed import repair_margins
+from flatpush.scenario import Pose, PusherSpec, Scenario, SliderSpec
 
 
 def _straight_push(obstacle: np.ndarray) -> tuple[Scenario, BSplinePath]:

@@ -21,7 +21,7 @@ import pytest
 
 from flatpush.cli import main
 from flatpush.errors import InvalidInputError
-from flatpush.planning.scenario import load_scenario
+from flatpush.scenario import load_scenario
 from flatpush.trajectory import Trajectory
 from flatpush.viewer import viewer_data
 

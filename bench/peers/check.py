@@ -1,7 +1,7 @@
 """An independent check of a sampled push, for peers whose result is not a flat path.
 
 :func:`check_samples` takes states and inputs sampled densely in time, whatever produced
-them, and checks what :func:`flatpush.planning.verify.verify` checks on a flat plan, with
+them, and checks what :func:`flatpush.planning.verify.checks.verify` checks on a flat plan, with
 the same relative tolerance (1e-6): clearance of the slider's rectangle and the pusher's disk
 to every obstacle (shapely, all obstacles, not only those a solver constrained) and to the
 workspace, ``|c| <= a/2``, ``|v_p| <= max_speed``, ``|omega_p| <= max_turn_rate``,
@@ -19,8 +19,8 @@ from numpy.typing import NDArray
 
 from flatpush.geometry import slider_outline
 from flatpush.model import wrap_angle
-from flatpush.planning.scenario import Scenario
-from flatpush.planning.verify import RTOL, Check, VerificationReport
+from flatpush.planning.verify.checks import RTOL, Check, VerificationReport
+from flatpush.scenario import Scenario
 
 __all__ = ["check_plan", "check_samples", "plan_open_loop_error"]
 
@@ -57,7 +57,7 @@ def check_samples(
     accelerations : ndarray, shape (m, 2), optional
         ``(dv_p/dt, domega_p/dt)`` [m/s^2, rad/s^2] where they are known exactly (e.g. a
         transcription's piecewise-constant controls); by default central differences of the
-        sampled ``v_p`` and ``omega_p``, as :func:`flatpush.planning.verify.verify` does.
+        sampled ``v_p`` and ``omega_p``, as :func:`flatpush.planning.verify.checks.verify` does.
     end_tolerance : float
         Tolerance on the start and goal position errors, relative to the slider's size
         (1e-6 as in ``verify``).

@@ -18,9 +18,9 @@ from scipy.ndimage import minimum_filter1d
 from flatpush.model import SliderPusher
 from flatpush.paths import BSplinePath
 from flatpush.planning import PlannerOptions, initial_guesses
-from flatpush.planning.geometric import DEGREE, GeometricProblem
 from flatpush.planning.obstacles import Obstacles
-from flatpush.planning.scenario import Scenario
+from flatpush.planning.path.problem import DEGREE, GeometricProblem
+from flatpush.scenario import Scenario
 
 __all__ = [
     "Candidate",

@@ -13,7 +13,7 @@ piecewise-constant inputs on N intervals of length T/N, free final time T, RK4 s
 ``|omega_p| <= max_turn_rate``, the acceleration limits, ``v_n >= 0`` as
 ``|theta_p - theta_s| <= pi/2``, ``|c| <= (1 - contact_margin) a/2`` (the margin of flatpush's
 step 1), start and goal positions (and headings when given), and collision avoidance with the
-separating-line formulation of :meth:`flatpush.planning.geometric.GeometricProblem.build`:
+separating-line formulation of :meth:`flatpush.planning.path.problem.GeometricProblem.build`:
 one line per (node, convex piece) pair, the piece's vertices on one side, the slider's corners
 (``clearance`` away) and the pusher's centre (``clearance + r`` away) at the node and the next
 on the other, ``||n|| <= 1``; the same workspace bounds; pairs activated as flatpush's step 1
@@ -42,11 +42,11 @@ from numpy.typing import NDArray
 from flatpush.flatness import states_inputs_along_path
 from flatpush.model import SliderPusher, dk_rates, wrap_angle
 from flatpush.paths import BSplinePath
-from flatpush.planning.geometric import GeometricOptions, ipopt_options
 from flatpush.planning.obstacles import Obstacles
+from flatpush.planning.path.problem import GeometricOptions, ipopt_options
 from flatpush.planning.planner import PlannerOptions
-from flatpush.planning.scenario import Scenario
-from flatpush.planning.verify import Check, VerificationReport
+from flatpush.planning.verify.checks import Check, VerificationReport
+from flatpush.scenario import Scenario
 from flatpush.timing import constant_speed
 
 from .check import check_samples

@@ -1,11 +1,11 @@
 """Peer 3: scipy's SLSQP on step 1, the stand-in for the paper's fmincon SQP.
 
-The NLP is flatpush's own (:meth:`flatpush.planning.geometric.GeometricProblem.build`: the
+The NLP is flatpush's own (:meth:`flatpush.planning.path.problem.GeometricProblem.build`: the
 same variables, objective ``length + regularisation``, constraints and pairs), turned into
 CasADi functions for the objective, the constraints and their exact gradients, and handed to
 ``scipy.optimize.minimize(method='SLSQP')``: ``lbg == ubg`` rows as equalities, the others as
 ``g - lbg >= 0`` and ``ubg - g >= 0`` where the bounds are finite. The rounds that add pairs
-where the path went are those of :func:`flatpush.planning.geometric.solve_geometric`.
+where the path went are those of :func:`flatpush.planning.path.problem.solve_geometric`.
 
 SLSQP's quadratic subproblems are dense, so by default the lifted grid variables (zeta and its
 derivatives at the grid points, tied to the control points by linear equalities) are
@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 from scipy.optimize import minimize
 
 from flatpush.paths import BSplinePath
-from flatpush.planning.geometric import DEGREE, GeometricNLP, GeometricProblem
+from flatpush.planning.path.problem import DEGREE, GeometricNLP, GeometricProblem
 
 __all__ = ["SlsqpResult", "solve_slsqp", "solve_slsqp_rounds"]
 
@@ -194,7 +194,7 @@ def solve_slsqp_rounds(
     max_iter: int = 500,
     time_limit: float = np.inf,
 ) -> SlsqpResult:
-    """:func:`flatpush.planning.geometric.solve_geometric` with SLSQP in place of IPOPT."""
+    """:func:`flatpush.planning.path.problem.solve_geometric` with SLSQP in place of IPOPT."""
     opts = problem.options
     P = np.asarray(initial_control_points, dtype=np.float64)
     window = max(2, opts.n_grid // 10)

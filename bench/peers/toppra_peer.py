@@ -7,11 +7,11 @@ turn-rate limits are ``JointVelocityConstraint`` on q, its acceleration limits
 ``JointAccelerationConstraint`` (interpolation scheme, toppra's default), solved by the seidel
 LP wrapper on the same grid as flatpush's step 2 (``PlannerOptions.n_timing`` cells). toppra's
 ``sd`` is ``tau_dot`` on the nodes, so ``z = sd^2`` is a :class:`flatpush.timing.PiecewiseZTimeLaw`
-on the flat path: it is verified with :func:`flatpush.planning.verify.verify`, after the same
+on the flat path: it is verified with :func:`flatpush.planning.verify.checks.verify`, after the same
 post-processing for the limits between nodes as the planner applies to its own timing
-(:func:`flatpush.planning.step2.fastest_timing`): cells where they are exceeded are split and
+(:func:`flatpush.planning.timing.fastest.fastest_timing`): cells where they are exceeded are split and
 toppra runs again on the finer grid, up to three times, then the timing is lowered where a
-limit is still exceeded (:func:`flatpush.planning.between_nodes.hold_between_nodes`).
+limit is still exceeded (:func:`flatpush.planning.timing.between_nodes.hold_between_nodes`).
 """
 
 from __future__ import annotations
@@ -32,9 +32,9 @@ from flatpush.flatness import states_inputs_along_path
 from flatpush.limits import Limits
 from flatpush.model import SliderPusher
 from flatpush.paths import FlatPath
-from flatpush.planning.between_nodes import hold_between_nodes
-from flatpush.planning.scenario import Scenario
-from flatpush.planning.verify import VerificationReport, verify
+from flatpush.planning.timing.between_nodes import hold_between_nodes
+from flatpush.planning.verify.checks import VerificationReport, verify
+from flatpush.scenario import Scenario
 from flatpush.timing import PiecewiseZTimeLaw
 
 __all__ = ["ToppraResult", "joint_path", "solve_toppra"]

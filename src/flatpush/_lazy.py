@@ -51,14 +51,15 @@ class _LazyPackage(types.ModuleType):
 
 def stub_exports(stub: str | Path) -> dict[str, str]:
     """The names a package stub re-exports, each with its module relative to the package:
-    every ``from .module import name as name`` of ``stub``."""
+    every ``from .module import name as name`` (or ``..module``, a sibling package's) of
+    ``stub``."""
     tree = ast.parse(Path(stub).read_text(encoding="utf-8"))
     out: dict[str, str] = {}
     for node in tree.body:
-        if isinstance(node, ast.ImportFrom) and node.level == 1 and node.module:
+        if isinstance(node, ast.ImportFrom) and node.level >= 1 and node.module:
             for alias in node.names:
                 if alias.asname == alias.name:  # a stub re-exports only ``name as name``
-                    out[alias.name] = f".{node.module}"
+                    out[alias.name] = "." * node.level + node.module
     return out
 
 

@@ -34,7 +34,7 @@ from .errors import FlatpushError, InvalidInputError
 if TYPE_CHECKING:
     from .planning.planner import PlannerOptions
     from .planning.result import Plan
-    from .planning.scenario import Margins, Scenario
+    from .scenario import Margins, Scenario
 
 __all__ = [
     "COMMANDS",
@@ -160,7 +160,7 @@ def _add_margin_options(parser: argparse.ArgumentParser, default: str) -> None:
 def _margins(args: argparse.Namespace, scenario: Scenario | None = None) -> Margins | None:
     """The margins of ``--contact-margin`` and ``--limit-margin`` (the other one from
     ``scenario``'s margins, or 0), or None when neither is given."""
-    from .planning.scenario import Margins
+    from .scenario import Margins
 
     if args.contact_margin is None and args.limit_margin is None:
         return None
@@ -228,7 +228,7 @@ def _warn_of_replay(result: Plan, options: PlannerOptions | None) -> None:
 def cmd_plan(args: argparse.Namespace) -> int:
     """Plan the push of a scenario file and write its outputs."""
     from .planning.planner import PlannerOptions
-    from .planning.scenario import load_scenario
+    from .scenario import load_scenario
 
     options = PlannerOptions(method=args.method)
     if args.time_limit is not None:
@@ -349,7 +349,7 @@ def _add_plan(subparsers: argparse._SubParsersAction[_Parser]) -> None:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     """Plan the built-in default scenario and write every output, animation included."""
-    from .planning.scenario import default_scenario
+    from .scenario import default_scenario
 
     print(
         "built-in scenario after the paper's experiment: (0, 0) -> (8, 8), a = b = 1 m, r = 0.2 m", flush=True
@@ -398,7 +398,7 @@ def _plan_for_execution(args: argparse.Namespace) -> Plan:
     speed with ``--sim mujoco``; each choice said on stdout."""
     from .execution.setup import plan_for_execution, quasi_static_speed
     from .planning.result import Plan
-    from .planning.scenario import load_scenario
+    from .scenario import load_scenario
 
     if args.plan is not None:
         saved = Plan.load(args.plan)

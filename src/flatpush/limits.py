@@ -19,7 +19,7 @@ class Limits:
 
     The one limits type of flatpush: step 2 times paths under them, the joint stage and
     the verification check them, and the controllers saturate their commands to them.
-    A scenario's :attr:`PusherSpec.limits <flatpush.planning.scenario.PusherSpec.limits>`
+    A scenario's :attr:`PusherSpec.limits <flatpush.scenario.PusherSpec.limits>`
     gives them.
 
     Parameters

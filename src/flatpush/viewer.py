@@ -26,7 +26,7 @@ from .errors import InvalidInputError
 
 if TYPE_CHECKING:
     from .planning.result import Plan
-    from .planning.scenario import Scenario
+    from .scenario import Scenario
 
 __all__ = ["VIEWER_FILES", "viewer_data", "viewer_html", "write_viewer"]
 

@@ -5,7 +5,7 @@ An input is one of
 * a scenario file (``.yaml``, ``.yml`` or ``.json``);
 * a folder: every scenario file directly inside it, in name order (not its subfolders);
 * a generator spec ``random:N_OBSTACLES:SEED_FROM-SEED_TO`` (or ``random:N_OBSTACLES:SEED``):
-  :func:`flatpush.planning.fields.random_field` for each seed of the inclusive range.
+  :func:`flatpush.scenario.fields.random_field` for each seed of the inclusive range.
 
 :func:`resolve_inputs` turns them into :class:`BatchInput` items, read and validated in
 the process that runs the batch: each carries the scenario's data, never a solver, so it
@@ -65,7 +65,7 @@ class BatchInput:
         input is not a valid scenario.
     content : str
         What the input's hash is taken of: the scenario's canonical JSON
-        (:meth:`flatpush.planning.scenario.Scenario.to_dict`, keys sorted), or for an invalid
+        (:meth:`flatpush.scenario.Scenario.to_dict`, keys sorted), or for an invalid
         file its error and the SHA-256 of its bytes.
     error : str or None
         Why the input is not a valid scenario (the loader's message), else None.
@@ -136,7 +136,7 @@ def _canonical(scenario: Any) -> str:
 
 
 def _generated(spec: str) -> list[tuple[tuple[object, ...], BatchInput]]:
-    from ..planning.fields import random_field
+    from ..scenario.fields import random_field
 
     try:
         n_obstacles, seeds = parse_generator(spec)
@@ -156,7 +156,7 @@ def _generated(spec: str) -> list[tuple[tuple[object, ...], BatchInput]]:
 
 
 def _read_file(path: Path, shown: str) -> BatchInput:
-    from ..planning.scenario import load_scenario
+    from ..scenario import load_scenario
 
     name = _UNSAFE.sub("_", path.stem) or "scenario"
     try:

@@ -54,7 +54,7 @@ def _outcome(item: BatchInput, options: BatchOptions, folder: Path) -> BatchRow:
         return _row(item, "invalid_input", item.error or "no scenario")
     from ..io import write_plan_outputs
     from ..planning.planner import plan
-    from ..planning.scenario import parse_scenario
+    from ..scenario import parse_scenario
 
     try:
         scenario = parse_scenario(item.data, source=item.scenario)

@@ -1,7 +1,7 @@
 """The execution loop: measure, command with a zero-order hold, disturb, step, record.
 
 One loop runs every plan, segment by segment: a plan on face 0 is one push; a plan that
-switches faces (:func:`flatpush.planning.faces.plan_faces`) is pushes joined by transits.
+switches faces (:func:`flatpush.planning.faces.search.plan_faces`) is pushes joined by transits.
 
 * A **push** on face k runs the controller on the push's own reference, which lives in
   the face's frame: the controller sees the slider's measured heading turned by
@@ -13,7 +13,7 @@ switches faces (:func:`flatpush.planning.faces.plan_faces`) is pushes joined by 
   per control period and input, the actuator error of the paper's Example 1, which acts
   on the plant and is not part of the command) and holds the result for one period.
 * A **transit** is planned again from the measured poses, the slider resting where the
-  last push left it (:func:`flatpush.planning.transit.transit_motion`), to where the next
+  last push left it (:func:`flatpush.planning.faces.transit.transit_motion`), to where the next
   push starts, and run as a pusher-only motion: at each control period, the constant speed
   and turn rate that take the pusher from its pose to the time-optimal motion's pose at
   the period's end. Where no transit reaches the next face, the run ends with status
@@ -48,7 +48,7 @@ from .._json import jsonable
 from .._validate import check_nonnegative, check_output_dir, check_positive
 from ..errors import InvalidInputError
 from ..model import SliderPusher, wrap_angle
-from ..planning.transit import transit_gap, transit_motion
+from ..planning.faces.transit import transit_gap, transit_motion
 from ..trajectory import TRANSIT_FACE
 from .base import ModelSimulator, PushSimulator, body_coordinates
 from .controllers import Controller, Measurement
@@ -60,7 +60,7 @@ from .verdict import GoalTolerance
 if TYPE_CHECKING:
     from ..planning.options import PlannerOptions
     from ..planning.result import Plan
-    from ..planning.scenario import Scenario
+    from ..scenario import Scenario
 
 __all__ = [
     "EXECUTION_CSV_COLUMNS",
@@ -469,7 +469,7 @@ class _Run:
     def replanned(self) -> list[_Step] | None:
         """The rest of the plan, planned again from the measured poses, or None."""
         from ..planning.planner import plan
-        from ..planning.scenario import Pose, PusherStart
+        from ..scenario import Pose, PusherStart
 
         if not self.replan or self.scenario is None or self.replans >= MAX_SEGMENT_REPLANS:
             return None

@@ -14,7 +14,7 @@ from ..errors import InvalidInputError
 from ..geometry import distances_to_polyline
 from ..limits import Limits
 from ..model import SliderPusher
-from ..planning.verify import obstacle_clearances
+from ..planning.verify.checks import obstacle_clearances
 from .reference import Reference, wrap_angle
 
 if TYPE_CHECKING:

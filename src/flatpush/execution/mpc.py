@@ -574,7 +574,7 @@ class MPCController(Controller):
         if not self.replan or plan is None:
             return None
         from ..planning.replan import replan
-        from ..planning.scenario import Pose
+        from ..scenario import Pose
 
         scenario = plan.scenario
         if self.adapt and abs(self.estimator.beta / self.reference.model.beta - 1.0) > 0.02:

@@ -26,7 +26,7 @@ from ..model import SliderPusher
 from ..pressure import BetaKind, beta_from_points
 
 if TYPE_CHECKING:
-    from ..planning.scenario import Scenario
+    from ..scenario import Scenario
 from .mujoco_world import MujocoSettings, _mujoco, _quat_z, _yaw, build_xml, support_points
 
 __all__ = ["MujocoSimulator", "unicycle_step"]

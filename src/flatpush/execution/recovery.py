@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from ..limits import Limits
 from ..model import wrap_angle
-from ..planning.transit import Transit, plan_transit, slider_polygon
+from ..planning.faces.transit import Transit, plan_transit, slider_polygon
 
 __all__ = ["Transit", "TransitFollower", "plan_transit", "slider_polygon"]
 

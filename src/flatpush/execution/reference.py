@@ -27,12 +27,12 @@ from ..geometry import distances_to_polyline
 from ..limits import Limits
 from ..model import SliderPusher, wrap_angle
 from ..paths import FlatPath
-from ..planning.verify import obstacle_clearances
+from ..planning.verify.checks import obstacle_clearances
 from ..timing import TimeLaw
 
 if TYPE_CHECKING:
     from ..planning.planner import Plan
-    from ..planning.scenario import Scenario
+    from ..scenario import Scenario
 
 __all__ = ["Reference", "ScaledTimeLaw", "load_plan_dir", "wrap_angle"]
 

@@ -22,7 +22,7 @@ from .verdict import GoalTolerance, Verdict, judge
 
 if TYPE_CHECKING:
     from ..planning.result import Plan
-    from ..planning.scenario import Scenario
+    from ..scenario import Scenario
     from .mujoco_sim import MujocoSimulator
 
 __all__ = ["SIMULATOR_NAMES", "ExecutionSession", "ExecutionSettings", "execute_plan"]

@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..planning.scenario import Margins, PusherSpec, Scenario
+from ..scenario import Margins, PusherSpec, Scenario
 
 if TYPE_CHECKING:
     from ..planning.options import PlannerOptions

@@ -30,7 +30,7 @@ from .._validate import check_positive
 from ..model import wrap_angle
 
 if TYPE_CHECKING:
-    from ..planning.scenario import Pose
+    from ..scenario import Pose
     from .execute import Execution
 
 __all__ = ["HEADING_TOLERANCE", "POSITION_TOLERANCE", "STATUSES", "GoalTolerance", "Verdict", "judge"]

@@ -38,10 +38,10 @@ class PlannerOptions:
         back there.
     method : {'scp', 'ipopt'}
         How step 1 is solved: ``'scp'`` by sequential convex programming on the free
-        control points (:mod:`flatpush.planning.shortest`), ``'ipopt'`` as one sparse NLP
-        with lifted separating lines (:mod:`flatpush.planning.geometric`).
+        control points (:mod:`flatpush.planning.path.shortest`), ``'ipopt'`` as one sparse NLP
+        with lifted separating lines (:mod:`flatpush.planning.path.problem`).
     joint : bool
-        After the two-step plan, the joint stage (:mod:`flatpush.planning.joint`)
+        After the two-step plan, the joint stage (:mod:`flatpush.planning.joint.stage`)
         minimises the duration over path and timing together, on a finer spline; its
         path is timed exactly, verified, and kept when it is faster.
     joint_levels : int
@@ -82,7 +82,7 @@ class PlannerOptions:
         bang-bang turn rate only with more knots.
     face_switching : bool or None
         Search over the slider's faces, with pusher transits between pushes
-        (:mod:`flatpush.planning.faces`): True always, False never (face 0 only), None
+        (:mod:`flatpush.planning.faces.search`): True always, False never (face 0 only), None
         (default) for polygon sliders and scenarios that give ``pusher_start``.
     refine_timing_factor : int
         The joint refinement times every path, the two-step one first, on this many times

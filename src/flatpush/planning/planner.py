@@ -5,17 +5,17 @@
 1. feasibility checks of the start and goal poses (clear messages when a pose collides);
 2. candidate routes: visibility graphs of the obstacles inflated by the slider's inscribed
    radius (the least any route needs) and by its full reach (room to turn), grouped by
-   homotopy class (:mod:`flatpush.planning.guesses`, :mod:`flatpush.planning.routes`);
+   homotopy class (:mod:`flatpush.planning.routes.guesses`, :mod:`flatpush.planning.routes.visibility`);
 3. step 1 on the candidates, shortest first, until no remaining class can beat the best
-   path found (:mod:`flatpush.planning.shortest`, or :mod:`flatpush.planning.geometric`
+   path found (:mod:`flatpush.planning.path.shortest`, or :mod:`flatpush.planning.path.problem`
    with ``method='ipopt'``); by default, IPOPT's step 1 then on every candidate that SCP
    failed on and that could still beat the shortest path;
 4. step 2, the time-optimal timing under the pusher's limits
-   (:mod:`flatpush.planning.timeopt`), slowed down where the fine check finds a limit
+   (:mod:`flatpush.planning.timing.optimal`), slowed down where the fine check finds a limit
    exceeded between grid nodes (all inputs scale with ``tau_dot``);
-5. verification on grids ten times finer than the solvers' (:mod:`flatpush.planning.verify`);
+5. verification on grids ten times finer than the solvers' (:mod:`flatpush.planning.verify.checks`);
    where the geometry fails, step 1 is solved again with a larger margin;
-6. the joint stage (:mod:`flatpush.planning.joint`): path and timing together for minimum
+6. the joint stage (:mod:`flatpush.planning.joint.stage`): path and timing together for minimum
    time, on finer splines, from the two-step plan; its paths are timed by step 2 and
    verified like the two-step one, and the fastest verified plan is kept.
 
@@ -40,22 +40,22 @@ from .._threads import one_blas_thread
 from ..errors import InvalidInputError
 from ..model import SliderPusher
 from ..paths import BSplinePath
+from ..scenario import Pose, Scenario
 from ..timing import PiecewiseZTimeLaw
 from ..trajectory import sampled_push
 from . import clock
-from .faces import plan_faces
-from .geometric import GeometricProblem, GeometricResult, solve_geometric, subdivided
-from .guesses import ROOMS, Candidate, InitialGuess, candidates, has_heading, initial_guess
-from .joint import JointResult, solve_joint
+from .faces.search import plan_faces
+from .joint.stage import JointResult, solve_joint
 from .obstacles import Obstacles, polygon_array
 from .options import PlannerOptions
+from .path.problem import GeometricProblem, GeometricResult, solve_geometric, subdivided
+from .path.shortest import solve_shortest
 from .result import Plan
-from .scenario import Pose, Scenario
-from .shortest import solve_shortest
-from .step2 import graded_grid
-from .timed import Timed, clearance_margin, repair_margins, time_and_verify
-from .timeopt import TimingResult, optimal_timing
-from .verify import PushReplay, signed_distance
+from .routes.guesses import ROOMS, Candidate, InitialGuess, candidates, has_heading, initial_guess
+from .timing.fastest import graded_grid
+from .timing.optimal import TimingResult, optimal_timing
+from .verify.checks import PushReplay, signed_distance
+from .verify.timed import Timed, clearance_margin, repair_margins, time_and_verify
 
 __all__ = ["JOINT_GAIN", "Plan", "PlannerOptions", "plan"]
 
@@ -88,7 +88,7 @@ def _footprint_points(model: SliderPusher, x: float, y: float, heading: NDArray[
     return sliders, disks
 
 
-def _pose_problem(name: str, pose: Pose, scenario: Scenario, model: SliderPusher) -> str | None:
+def pose_problem(name: str, pose: Pose, scenario: Scenario, model: SliderPusher) -> str | None:
     """Why a start or goal pose is infeasible, or None."""
     point = shapely.Point(pose.x, pose.y)
     polygons = polygon_array(scenario.obstacles)
@@ -138,9 +138,9 @@ def _solve_candidate(
     longest: float = np.inf,
     deadline: float = float("inf"),
 ) -> tuple[GeometricResult, InitialGuess]:
-    """Step 1 from a candidate route's initial guess (:func:`~flatpush.planning.guesses.initial_guess`):
+    """Step 1 from a candidate route's initial guess (:func:`~flatpush.planning.routes.guesses.initial_guess`):
     the result and the guess (``longest``: the length of the shortest path solved so far,
-    see :func:`~flatpush.planning.shortest.solve_shortest`)."""
+    see :func:`~flatpush.planning.path.shortest.solve_shortest`)."""
     guess = initial_guess(scenario, model, obstacles, candidate, options, room=room)
     return _step1(guess.problem, guess.path.control_points, options.method, longest, deadline), guess
 
@@ -236,7 +236,7 @@ def _timed_and_repaired(
 
 @dataclass(frozen=True)
 class _JointSettings:
-    """How one joint solve runs: see :func:`~flatpush.planning.joint.solve_joint`."""
+    """How one joint solve runs: see :func:`~flatpush.planning.joint.stage.solve_joint`."""
 
     first_decrease: float = 0.0
     tol: float = 1e-5
@@ -285,7 +285,7 @@ def _verified_joint(
 ) -> Timed | None:
     """A joint stage's path timed and verified; solved again from it with margins where it
     misses its clearance or its contact bound between grid points (up to
-    ``opts.max_repairs`` times, :func:`~flatpush.planning.timed.repair_margins`). None where
+    ``opts.max_repairs`` times, :func:`~flatpush.planning.verify.timed.repair_margins`). None where
     no verified path comes out."""
     for repair in range(opts.max_repairs + 1):
         outcome = time_and_verify(scenario, model, result.path, problem, settings.n_timing)
@@ -573,7 +573,7 @@ def _refined(
     it, on its spline and within the iterations that found it, drops the separating
     lines' extra gap (``GeometricOptions.lean_lines``).
     """
-    from . import refine  # CasADi and IPOPT: loaded on first use
+    from .joint import refine  # CasADi and IPOPT: loaded on first use
 
     limits = scenario.pusher.limits
     problem, law = two_step.problem, two_step.law
@@ -614,7 +614,7 @@ def _refined(
     ) -> None:
         """Refine, time and verify, solving again with margins where the path misses its
         contact bound or its clearance between grid points (up to ``repairs`` times,
-        :func:`~flatpush.planning.timed.repair_margins`), within ``max_iter`` IPOPT
+        :func:`~flatpush.planning.verify.timed.repair_margins`), within ``max_iter`` IPOPT
         iterations and the budgets."""
         nonlocal best, best_on, used
         for _ in range(1 + repairs):
@@ -742,20 +742,20 @@ def plan(
 
     A rectangle is pushed on face 0 by the two steps; where that fails, and always for a
     polygon slider or a given ``pusher_start``, the face search of
-    :func:`flatpush.planning.faces.plan_faces` plans pushes on several faces joined by
+    :func:`flatpush.planning.faces.search.plan_faces` plans pushes on several faces joined by
     pusher transits (``options.face_switching`` overrides the choice).
 
     Parameters
     ----------
     scenario : Scenario
-        From :func:`flatpush.load_scenario` or :func:`flatpush.planning.scenario.parse_scenario`.
+        From :func:`flatpush.load_scenario` or :func:`flatpush.scenario.parse_scenario`.
     options : PlannerOptions, optional
     progress : callable, optional
         Called with one line of text at each stage.
     refine : bool
         After the plan, optimise path and timing jointly to the exact minimum time, on
         finer splines (by the joint stage to a tight tolerance, or with ``method='ipopt'``
-        by IPOPT from the two-step plan, :mod:`flatpush.planning.refine`); the refined plan
+        by IPOPT from the two-step plan, :mod:`flatpush.planning.joint.refine`); the refined plan
         is re-timed exactly, verified, and kept only if it is faster. ``stats['refine']``
         reports ``T_two_step / T_refined``.
 
@@ -867,7 +867,7 @@ def _step1_on_candidates(
 
     With a heading given, a guess whose leads and turn-around arcs are too tight for its
     spline can leave step 1 locally infeasible: the classes are tried again with both
-    twice, then four times as long (:data:`~flatpush.planning.guesses.ROOMS`).
+    twice, then four times as long (:data:`~flatpush.planning.routes.guesses.ROOMS`).
     """
     solved: list[_Solved] = []
     for room in ROOMS if has_heading(scenario) else ROOMS[:1]:
@@ -959,7 +959,7 @@ def _plan_face0(scenario: Scenario, opts: PlannerOptions, say: Progress, refine:
         ("start", scenario.start, "infeasible_start"),
         ("goal", scenario.goal, "infeasible_goal"),
     ):
-        why = _pose_problem(name, pose, scenario, model)
+        why = pose_problem(name, pose, scenario, model)
         if why is not None:
             return fail(status, why)
 

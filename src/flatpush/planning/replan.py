@@ -20,17 +20,17 @@ from .._threads import one_blas_thread
 from .._validate import check_finite
 from ..errors import InvalidInputError
 from ..paths import BSplinePath
+from ..scenario import Pose, Scenario
 from ..trajectory import sampled_push
 from . import clock
-from .geometric import DEGREE
-from .guesses import step1_problem
-from .joint import solve_joint
+from .joint.stage import solve_joint
 from .obstacles import Obstacles
 from .options import PlannerOptions
-from .planner import Plan, Progress, _pose_problem, plan
-from .scenario import Pose, Scenario
-from .timed import Timed, time_and_verify
-from .verify import PushReplay
+from .path.problem import DEGREE
+from .planner import Plan, Progress, plan, pose_problem
+from .routes.guesses import step1_problem
+from .verify.checks import PushReplay
+from .verify.timed import Timed, time_and_verify
 
 __all__ = ["moved_start", "replan"]
 
@@ -138,7 +138,7 @@ def _replan(
         result.stats["replan"] = {"mode": "cold", "reason": why, "wall_time": clock.now() - t0}
         return result
 
-    why = _pose_problem("start", scenario.start, scenario, model)
+    why = pose_problem("start", scenario.start, scenario, model)
     if why is not None:
         return plan(scenario, opts, progress)  # reports the infeasible start
     old = previous.path

@@ -23,14 +23,14 @@ from .._validate import check_output_dir
 from .._version import __version__
 from ..errors import InfeasibleError, InvalidInputError
 from ..paths import BSplinePath
+from ..scenario import Pose, Scenario, parse_scenario
 from ..timing import PiecewiseZTimeLaw, piecewise_z
 from ..trajectory import Trajectory, sampled_push
-from .scenario import Pose, Scenario, parse_scenario
-from .verify import VerificationReport
+from .verify.checks import VerificationReport
 
 if TYPE_CHECKING:
-    from .geometric import GeometricResult
-    from .timeopt import TimingResult
+    from .path.problem import GeometricResult
+    from .timing.optimal import TimingResult
 
 __all__ = ["PLAN_FILES", "Plan", "Segment"]
 
@@ -143,7 +143,7 @@ class Plan:
         :attr:`all_segments`).
     pushes : tuple of Plan
         A multi-face plan's pushes, each planned in its face's frame
-        (:func:`flatpush.planning.faces.face_scenario`); empty otherwise.
+        (:func:`flatpush.planning.faces.search.face_scenario`); empty otherwise.
     """
 
     success: bool

@@ -76,7 +76,7 @@ def animate_plan(
     Examples
     --------
     >>> from flatpush.planning.planner import Plan
-    >>> from flatpush.planning.scenario import default_scenario
+    >>> from flatpush.scenario import default_scenario
     >>> animate_plan(Plan(False, "no_route", "no route", float("inf"), default_scenario()), "x.gif")
     Traceback (most recent call last):
         ...

@@ -218,7 +218,7 @@ def plot_plan(plan: Plan, ax: Axes | None = None, *, n_snapshots: int | None = N
     Examples
     --------
     >>> from flatpush.planning.planner import Plan
-    >>> from flatpush.planning.scenario import default_scenario
+    >>> from flatpush.scenario import default_scenario
     >>> failed = Plan(False, "no_route", "no route", float("inf"), default_scenario())
     >>> ax = plot_plan(failed)
     >>> len([c for c in ax.collections if c.get_gid() == OBSTACLE_GID][0].get_paths())

@@ -274,7 +274,7 @@ def plot_plan_profiles(plan: Plan, fig: Figure | None = None) -> Figure:
     Examples
     --------
     >>> from flatpush.planning.planner import Plan
-    >>> from flatpush.planning.scenario import default_scenario
+    >>> from flatpush.scenario import default_scenario
     >>> plot_plan_profiles(Plan(False, "no_route", "no route", float("inf"), default_scenario()))
     Traceback (most recent call last):
         ...

@@ -1,7 +1,7 @@
 """Initial guesses of step 1: candidate routes, with heading leads, fitted by B-splines.
 
 The planner's step 1 starts from a route of each candidate homotopy class
-(:mod:`flatpush.planning.routes`): where a start or goal heading is given, the route gets
+(:mod:`flatpush.planning.routes.visibility`): where a start or goal heading is given, the route gets
 a short lead along it and, where it then turns back, an arc; a clamped degree-5 B-spline
 fitted to it is the initial path, on a knot vector that follows the route. The same guesses
 are what a peer method needs to start from the planner's own point
@@ -17,13 +17,13 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from ..model import SliderPusher
-from ..paths import BSplinePath
-from .geometric import DEGREE, GeometricOptions, GeometricProblem, kinked
-from .obstacles import Obstacles
-from .options import PlannerOptions
-from .routes import Route, control_points_from_route, knots_from_route, visibility_routes
-from .scenario import Scenario
+from ...model import SliderPusher
+from ...paths import BSplinePath
+from ...scenario import Scenario
+from ..obstacles import Obstacles
+from ..options import PlannerOptions
+from ..path.problem import DEGREE, GeometricOptions, GeometricProblem, kinked
+from .visibility import Route, control_points_from_route, knots_from_route, visibility_routes
 
 __all__ = [
     "ROOMS",
@@ -43,7 +43,7 @@ class Candidate:
     Attributes
     ----------
     signature : tuple of int
-        The class (:func:`~flatpush.planning.routes.homotopy_signature`).
+        The class (:func:`~flatpush.planning.routes.visibility.homotopy_signature`).
     bound : float
         The class's route length at the slider's inscribed radius [m]: about a lower bound
         on any path in it.
@@ -245,7 +245,7 @@ def initial_guess(
     """The initial path and step-1 problem of a candidate route.
 
     The spline has uniform knot spans, one more per route vertex (8 to 16 control points),
-    plus a knot at every point of a turn-around arc (:func:`~flatpush.planning.routes.knots_from_route`):
+    plus a knot at every point of a turn-around arc (:func:`~flatpush.planning.routes.visibility.knots_from_route`):
     uniform knots alone would smooth a tight turn-around away. Few control points overall
     keep the path smooth: with many, the shortest path hugs the obstacles in tight turns
     that the turn-rate limit then makes slow.

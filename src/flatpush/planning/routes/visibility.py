@@ -20,7 +20,7 @@ from scipy.sparse import csr_array
 from scipy.sparse.csgraph import dijkstra
 from shapely.geometry import Polygon, box
 
-from . import clock
+from .. import clock
 
 __all__ = [
     "Route",
@@ -414,7 +414,7 @@ def control_points_from_route(
     """
     from scipy.interpolate import make_lsq_spline
 
-    from ..paths import clamped_uniform_knots
+    from ...paths import clamped_uniform_knots
 
     p = np.asarray(points, dtype=np.float64)
     seg = np.linalg.norm(np.diff(p, axis=0), axis=1)

@@ -1,6 +1,6 @@
 """Step 1 by sequential convex programming: the shortest path as a series of small QPs.
 
-The same problem as the IPOPT formulation of :mod:`flatpush.planning.geometric` (length
+The same problem as the IPOPT formulation of :mod:`flatpush.planning.path.problem` (length
 plus the paper's regularisation, over the control points of a clamped degree-5 B-spline,
 with the contact bound ``|c| <= a/2``, a regular parametrisation, the workspace and the
 clearance to every obstacle piece), solved on its true unknowns only: the free control
@@ -9,7 +9,7 @@ points. The end points are fixed and a given heading fixes the direction of the 
 
 The objective is convex in the control points (a sum of norms of linear maps plus a
 quadratic), so its exact Hessian is the QP's. The constraints
-(:class:`~flatpush.planning.constraints.PathConstraints`) are linearised at every
+(:class:`~flatpush.planning.path.rows.PathConstraints`) are linearised at every
 iterate, with exact derivatives of the flat maps. The IPOPT formulation separates slider
 and pusher from a piece by one common line, this one by a line each, which is what the
 verification checks; where both lie on the same side of the piece the two agree.
@@ -22,11 +22,11 @@ from dataclasses import replace
 import numpy as np
 from numpy.typing import NDArray
 
-from ..paths import BSplinePath
-from . import clock
-from .constraints import FootprintModel, PathConstraints
-from .geometric import DEGREE, GeometricProblem, GeometricResult, kinked
-from .scp import LocalModel, SCPOptions, minimize
+from ...paths import BSplinePath
+from .. import clock
+from ..scp import LocalModel, SCPOptions, minimize
+from .problem import DEGREE, GeometricProblem, GeometricResult, kinked
+from .rows import FootprintModel, PathConstraints
 
 __all__ = ["solve_shortest"]
 
@@ -77,7 +77,7 @@ def solve_shortest(
 ) -> GeometricResult:
     """Step 1 of ``problem`` by sequential convex programming, from an initial guess.
 
-    Like :func:`flatpush.planning.geometric.solve_geometric`: a solution that turns back or
+    Like :func:`flatpush.planning.path.problem.solve_geometric`: a solution that turns back or
     sharply between grid points is solved again with the tangent rows, unless it is
     already longer than ``longest`` [m].
 

@@ -5,7 +5,7 @@ the tangent (``cos theta = y'/|zeta'|``, ``sin theta = -x'/|zeta'|``), the conta
 from the curvature (``c = beta^2 kappa``), and with them the slider's four corners and the
 pusher's centre ``p_s + R(theta) (c, -alpha)``. :func:`footprint_expressions` writes this
 once for numpy arrays and CasADi symbols: the sequential convex programs evaluate it, with
-its derivatives, as a compiled CasADi Function (:mod:`flatpush.planning.constraints`).
+its derivatives, as a compiled CasADi Function (:mod:`flatpush.planning.path.rows`).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..model import SliderPusher
+from ...model import SliderPusher
 
 __all__ = ["Footprint", "body_corners", "footprint_expressions"]
 

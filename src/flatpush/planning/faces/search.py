@@ -30,17 +30,17 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from ..geometry import body_points_at
-from ..model import SliderPusher
-from ..trajectory import TRANSIT_FACE, Trajectory, trajectory_from_path
-from . import clock
+from ...geometry import body_points_at
+from ...model import SliderPusher
+from ...scenario import Pose, Scenario
+from ...trajectory import TRANSIT_FACE, Trajectory, trajectory_from_path
+from .. import clock
+from ..options import PlannerOptions
+from ..result import Plan, Segment
+from ..verify.checks import Check, VerificationReport, least_clearances
 from .assembly import Piece, assemble
 from .dubins import dubins_length
-from .options import PlannerOptions
-from .result import Plan, Segment
-from .scenario import Pose, Scenario
 from .transit import TransitMotion, transit_gap, transit_motion
-from .verify import Check, VerificationReport, least_clearances
 
 __all__ = ["face_scenario", "plan_faces", "verify_segments"]
 

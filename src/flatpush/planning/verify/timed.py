@@ -9,15 +9,15 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from ..model import SliderPusher
-from ..paths import BSplinePath
-from ..timing import PiecewiseZTimeLaw
-from . import clock
-from .geometric import GeometricOptions, GeometricProblem
-from .scenario import Scenario
-from .step2 import fastest_timing
-from .timeopt import TimingResult
-from .verify import Check, VerificationReport, verify
+from ...model import SliderPusher
+from ...paths import BSplinePath
+from ...scenario import Scenario
+from ...timing import PiecewiseZTimeLaw
+from .. import clock
+from ..path.problem import GeometricOptions, GeometricProblem
+from ..timing.fastest import fastest_timing
+from ..timing.optimal import TimingResult
+from .checks import Check, VerificationReport, verify
 
 __all__ = ["Timed", "clearance_margin", "contact_margin", "fine_samples", "repair_margins", "time_and_verify"]
 

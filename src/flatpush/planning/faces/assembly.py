@@ -24,12 +24,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..model import SliderPusher
-from ..replay import MAX_ROWS, MIN_ROWS, replay_error
-from ..timing import TimeLaw
-from ..trajectory import TRANSIT_FACE, Sampling, Trajectory, ramp_ends
-from .result import Segment
-from .verify import PushReplay
+from ...model import SliderPusher
+from ...replay import MAX_ROWS, MIN_ROWS, replay_error
+from ...timing import TimeLaw
+from ...trajectory import TRANSIT_FACE, Sampling, Trajectory, ramp_ends
+from ..result import Segment
+from ..verify.checks import PushReplay
 
 __all__ = ["Piece", "Table", "assemble"]
 

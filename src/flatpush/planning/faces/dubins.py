@@ -1,6 +1,6 @@
 """Shortest paths of bounded curvature between two oriented points (Dubins 1957).
 
-The face search of :mod:`flatpush.planning.faces` ranks its candidates by the time of
+The face search of :mod:`flatpush.planning.faces.search` ranks its candidates by the time of
 their pushes, estimated from the shortest forward path of a car with the slider's least
 turning radius: the best of the six words LSL, RSR, LSR, RSL, RLR and LRL, with the
 closed forms of Shkel and Lumelsky (2001). Vectorised over arrays of poses.

@@ -17,13 +17,13 @@ import numpy.typing as npt
 import shapely
 from numpy.typing import NDArray
 
-from ..flatness import INPUT_NAMES, states_inputs_along_path
-from ..model import SliderPusher, wrap_angle
-from ..paths import FlatPath
-from ..replay import ReplayError
-from ..timing import TimeLaw
-from .obstacles import polygon_array
-from .scenario import Scenario
+from ...flatness import INPUT_NAMES, states_inputs_along_path
+from ...model import SliderPusher, wrap_angle
+from ...paths import FlatPath
+from ...replay import ReplayError
+from ...scenario import Scenario
+from ...timing import TimeLaw
+from ..obstacles import polygon_array
 
 __all__ = [
     "Check",

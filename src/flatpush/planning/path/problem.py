@@ -11,7 +11,7 @@ Collision avoidance uses one separating line per (grid point, convex obstacle pi
 and ``n . p <= b - r - clearance`` for the pusher centre, at the grid point and at the next
 one (so the hull of two consecutive poses is separated, not only the samples), with
 ``||n|| <= 1`` (the gap is then at least the clearance). Only pairs near the path are
-constrained; :mod:`flatpush.planning.verify` re-checks every obstacle afterwards and the
+constrained; :mod:`flatpush.planning.verify.checks` re-checks every obstacle afterwards and the
 planner adds pairs where needed. The workspace's sides are handled alike: the footprint is
 kept inside them only at grid points near them. ``|c| <= a/2`` is the curvature bound of
 correction 6.
@@ -33,11 +33,11 @@ from scipy.interpolate import BSpline, make_lsq_spline
 from scipy.ndimage import minimum_filter1d
 from scipy.sparse import csc_matrix
 
-from ..model import SliderPusher
-from ..paths import BSplinePath, clamped_uniform_knots
-from . import clock
+from ...model import SliderPusher
+from ...paths import BSplinePath, clamped_uniform_knots
+from .. import clock
+from ..obstacles import Obstacles
 from .footprint import body_corners
-from .obstacles import Obstacles
 
 if TYPE_CHECKING:
     import casadi as ca

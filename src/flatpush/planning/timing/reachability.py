@@ -13,46 +13,46 @@ from numpy.typing import NDArray
 from scipy.interpolate import BSpline
 from scipy.linalg import solveh_banded
 
-from .._forward import Dual
-from .._forward import ops as dual_ops
-from .._validate import check_array
-from ..errors import InvalidInputError
-from ..flatness import INPUT_NAMES, flat_expressions, input_expressions
-from ..limits import Limits
-from ..model import SliderPusher
-from ..paths import BSplinePath, FlatPath
-from ..timing import cell_durations
+from ..._forward import Dual
+from ..._forward import ops as dual_ops
+from ..._validate import check_array
+from ...errors import InvalidInputError
+from ...flatness import INPUT_NAMES, flat_expressions, input_expressions
+from ...limits import Limits
+from ...model import SliderPusher
+from ...paths import BSplinePath, FlatPath
+from ...timing import cell_durations
 
 __all__ = ["unit_rate_inputs"]
 
 Scheme = Literal["interpolation", "collocation"]
 
 
-_V_P = INPUT_NAMES.index("v_p")
+V_P = INPUT_NAMES.index("v_p")
 
 
-_OMEGA_P = INPUT_NAMES.index("omega_p")
+OMEGA_P = INPUT_NAMES.index("omega_p")
 
 
 _ROWS = 4  # acceleration rows per cell: 2 limits x (1 collocation or 2 interpolation nodes)
 
 
-def _speed_problem(derivs: NDArray[np.float64]) -> int | None:
+def speed_problem(derivs: NDArray[np.float64]) -> int | None:
     """Index of the first sample where |zeta'| vanishes (relative 1e-10), or None."""
     speed = np.hypot(derivs[1, :, 0], derivs[1, :, 1])
     bad = np.flatnonzero(speed <= 1e-10 * max(1.0, float(np.max(speed, initial=0.0))))
     return int(bad[0]) if bad.size else None
 
 
-def _unit_expressions(model: SliderPusher, derivs: NDArray[np.float64]) -> dict[str, Any]:
+def unit_expressions(model: SliderPusher, derivs: NDArray[np.float64]) -> dict[str, Any]:
     return flat_expressions([(derivs[k, :, 0], derivs[k, :, 1]) for k in range(5)], model.beta, model.alpha)
 
 
-def _stack_inputs(expr: dict[str, Any]) -> NDArray[np.float64]:
+def stack_inputs(expr: dict[str, Any]) -> NDArray[np.float64]:
     return np.stack([np.asarray(expr[name], dtype=np.float64) for name in INPUT_NAMES], axis=-1)
 
 
-def _input_rates(model: SliderPusher, derivs: NDArray[np.float64]) -> NDArray[np.float64]:
+def input_rates(model: SliderPusher, derivs: NDArray[np.float64]) -> NDArray[np.float64]:
     """d u_geo / d tau from derivs of shape (6, n, 2), shape (n, 4): the derivative of
     :func:`~flatpush.flatness.input_expressions` along the path, ``sum_k (du / d zeta^(k))
     zeta^(k+1)``, by forward differentiation with that one direction."""
@@ -67,7 +67,7 @@ def _input_rates(model: SliderPusher, derivs: NDArray[np.float64]) -> NDArray[np
     return np.column_stack([expr[name].d[0] for name in INPUT_NAMES])
 
 
-def _fifth_left(path: FlatPath, tau: NDArray[np.float64]) -> NDArray[np.float64]:
+def fifth_from_left(path: FlatPath, tau: NDArray[np.float64]) -> NDArray[np.float64]:
     """Left limits of zeta''''' at ``tau``, shape (n, 2).
 
     For a B-spline the right-continuous evaluation is replaced by that of the mirrored spline
@@ -127,17 +127,17 @@ def unit_rate_inputs(
         raise InvalidInputError(f"side: expected 'right' or 'left', got {side!r}")
     derivs = path.derivatives(t, up_to=5)
     if side == "left":
-        derivs[5] = _fifth_left(path, t)
-    bad = _speed_problem(derivs)
+        derivs[5] = fifth_from_left(path, t)
+    bad = speed_problem(derivs)
     if bad is not None:
         raise InvalidInputError(
             f"path: expected a nonzero speed |dzeta/dtau| > 0 (the heading is undefined where it "
             f"is zero), got 0 at tau = {t[bad]:.6g}"
         )
-    return _stack_inputs(_unit_expressions(model, derivs)), _input_rates(model, derivs)
+    return stack_inputs(unit_expressions(model, derivs)), input_rates(model, derivs)
 
 
-def _acceleration_rows(
+def acceleration_rows(
     limits: Limits,
     geo: NDArray[np.float64],
     rate_right: NDArray[np.float64],
@@ -151,7 +151,7 @@ def _acceleration_rows(
     same ``u_k``: ``u g_{k+1} + (x + 2 h u) g'_{k+1}``.
     """
     cols: list[tuple[NDArray[np.float64], NDArray[np.float64], float]] = []
-    for index, lim in ((_V_P, limits.max_accel), (_OMEGA_P, limits.max_angular_accel)):
+    for index, lim in ((V_P, limits.max_accel), (OMEGA_P, limits.max_angular_accel)):
         if lim is None:
             continue
         g, dg_r, dg_l = geo[:, index], rate_right[:, index], rate_left[:, index]
@@ -165,7 +165,7 @@ def _acceleration_rows(
     return a * sign, b * sign, lim_arr
 
 
-def _reachability(
+def reachability(
     a: NDArray[np.float64],
     b: NDArray[np.float64],
     lim: NDArray[np.float64],
@@ -196,7 +196,7 @@ def _reachability(
     x : ndarray, shape (K + 1,)
     certified : ndarray of bool, shape (K,)
     f, g : ndarray, shape (K, 4)
-        The rows of ``R_k(x) = min(f x + g)`` (padded), for :func:`_reachable_bound`.
+        The rows of ``R_k(x) = min(f x + g)`` (padded), for :func:`reachable_bound`.
     """
     n_cells, m = a.shape
     h2 = 2.0 * h[:, None]
@@ -256,7 +256,7 @@ def _reachability(
     return tops, xs, certified, f, g
 
 
-def _reachable_bound(
+def reachable_bound(
     f: NDArray[np.float64],
     g: NDArray[np.float64],
     tops: NDArray[np.float64],
@@ -295,12 +295,12 @@ def _reachable_bound(
     return np.array(bound)
 
 
-def _total_time(h: NDArray[np.float64], x: NDArray[np.float64]) -> float:
+def total_time(h: NDArray[np.float64], x: NDArray[np.float64]) -> float:
     with np.errstate(divide="ignore"):
         return float(np.sum(cell_durations(h, np.sqrt(x))))
 
 
-def _barrier(
+def barrier(
     a: NDArray[np.float64],
     b: NDArray[np.float64],
     lim: NDArray[np.float64],
@@ -344,7 +344,7 @@ def _barrier(
     def full(v: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.concatenate([zero, v, zero])
 
-    t = 10.0 * m_total / _total_time(h, full(x))
+    t = 10.0 * m_total / total_time(h, full(x))
     steps = 0
     while True:
         for _ in range(50):  # centring; stops at the rounding floor of the decrement
@@ -412,7 +412,7 @@ def _barrier(
             if lam <= 1e-12:
                 break  # no further progress at this precision
             x = new
-        total = _total_time(h, full(x))
+        total = total_time(h, full(x))
         if m_total / t <= rtol * total:
             return full(x), m_total / (t * total), steps
         t *= 100.0

@@ -4,7 +4,7 @@ The two-step method minimises length first and time second; once the turn-rate l
 binds, a slightly longer path with gentler turns is faster. This stage starts from a
 timed path and minimises the duration over the free control points ``q`` of its spline,
 with every geometric constraint of step 1
-(:class:`~flatpush.planning.constraints.PathConstraints`).
+(:class:`~flatpush.planning.path.rows.PathConstraints`).
 
 Every input is ``tau_dot`` times its unit-rate value ``u_geo`` (correction 4), so
 under velocity limits alone the fastest timing of a path runs at the largest admissible
@@ -35,18 +35,18 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from .._forward import ops2, seeded2
-from ..flatness import input_expressions
-from ..limits import Limits
-from ..model import SliderPusher
-from ..paths import BSplinePath
-from ..timing import PiecewiseZTimeLaw
-from . import clock
-from .constraints import ControlPointMap, PathConstraints, PointOutputs, Rows, Terms
-from .geometric import DEGREE, GeometricProblem, basis_matrices
-from .scp import LocalModel, SCPOptions, SCPResult, minimize
-from .step2 import graded_grid
-from .timeopt import optimal_timing
+from ..._forward import ops2, seeded2
+from ...flatness import input_expressions
+from ...limits import Limits
+from ...model import SliderPusher
+from ...paths import BSplinePath
+from ...timing import PiecewiseZTimeLaw
+from .. import clock
+from ..path.problem import DEGREE, GeometricProblem, basis_matrices
+from ..path.rows import ControlPointMap, PathConstraints, PointOutputs, Rows, Terms
+from ..scp import LocalModel, SCPOptions, SCPResult, minimize
+from ..timing.fastest import graded_grid
+from ..timing.optimal import optimal_timing
 
 __all__ = ["JointResult", "solve_joint"]
 

@@ -30,14 +30,14 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.sparse import csc_matrix
 
-from ..errors import InvalidInputError
-from ..flatness import flat_expressions
-from ..limits import Limits
-from ..paths import BSplinePath
-from ..timing import PiecewiseZTimeLaw, cell_duration_residuals, cell_durations
-from . import clock
-from .geometric import DEGREE, GeometricProblem, basis_matrices, ipopt_options
-from .step2 import graded_ends
+from ...errors import InvalidInputError
+from ...flatness import flat_expressions
+from ...limits import Limits
+from ...paths import BSplinePath
+from ...timing import PiecewiseZTimeLaw, cell_duration_residuals, cell_durations
+from .. import clock
+from ..path.problem import DEGREE, GeometricProblem, basis_matrices, ipopt_options
+from ..timing.fastest import graded_ends
 
 __all__ = ["RefineResult", "refine_path"]
 
@@ -84,7 +84,7 @@ def refine_path(
     ----------
     problem : GeometricProblem
         The step-1 problem the path was solved on (same knots and grid), or its
-        :func:`~flatpush.planning.geometric.subdivided` form.
+        :func:`~flatpush.planning.path.problem.subdivided` form.
     path : BSplinePath
         A verified plan's path on ``problem``'s spline (its control points start the
         refinement).

@@ -10,25 +10,25 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from .._validate import check_int
-from ..errors import InvalidInputError
-from ..flatness import input_expressions
-from ..limits import Limits
-from ..model import SliderPusher
-from ..paths import FlatPath
-from ..timing import PiecewiseZTimeLaw, piecewise_z
+from ..._validate import check_int
+from ...errors import InvalidInputError
+from ...flatness import input_expressions
+from ...limits import Limits
+from ...model import SliderPusher
+from ...paths import FlatPath
+from ...timing import PiecewiseZTimeLaw, piecewise_z
+from .optimal import TimingResult
 from .reachability import (
-    _OMEGA_P,
-    _V_P,
-    _fifth_left,
-    _input_rates,
-    _speed_problem,
-    _stack_inputs,
-    _total_time,
-    _unit_expressions,
+    OMEGA_P,
+    V_P,
+    fifth_from_left,
+    input_rates,
+    speed_problem,
+    stack_inputs,
+    total_time,
+    unit_expressions,
     unit_rate_inputs,
 )
-from .timeopt import TimingResult
 
 __all__ = ["TimingCheck", "check_timing", "hold_between_nodes", "limit_ratios", "peak_limit_ratio"]
 
@@ -296,7 +296,7 @@ def hold_between_nodes(
         tau, r = _cell_samples(model, path, limits, grid, held, stretch=True)
     worst = _peak(model, path, limits, grid, held, tau, r, stretch=True)
     law = piecewise_z(grid, held / (1.0 if worst <= 1.0 else worst * (1.0 + 1e-9)) ** 2)
-    return grid, z, law, law.T / _total_time(np.diff(grid), z)
+    return grid, z, law, law.T / total_time(np.diff(grid), z)
 
 
 def check_timing(
@@ -319,7 +319,7 @@ def check_timing(
     path : FlatPath
     limits : Limits
     timing : TimingResult or PiecewiseZTimeLaw
-        A successful result of :func:`~flatpush.planning.timeopt.optimal_timing`, or its time law.
+        A successful result of :func:`~flatpush.planning.timing.optimal.optimal_timing`, or its time law.
     refine : int
         Sub-intervals per cell, >= 1.
     rtol : float
@@ -333,7 +333,7 @@ def check_timing(
     Examples
     --------
     >>> from flatpush.paths import BSplinePath
-    >>> from flatpush.planning.timeopt import optimal_timing
+    >>> from flatpush.planning.timing.optimal import optimal_timing
     >>> path = BSplinePath.from_waypoints([[0, 0], [0, 1], [1, 2], [2, 2], [3, 3], [3, 4]])
     >>> model, limits = SliderPusher(1.0, 1.0, 0.2), Limits(2.0, 1.5)
     >>> coarse = check_timing(model, path, limits, optimal_timing(model, path, limits, n_grid=20))
@@ -368,21 +368,21 @@ def check_timing(
     if limits.has_accel_limits:
         ends = np.zeros(shape, dtype=bool)
         ends[:, -1] = True  # the end of a cell takes the left limit of zeta'''''
-        derivs[5, ends.ravel()] = _fifth_left(path, flat[ends.ravel()])
-    if _speed_problem(derivs) is not None:
+        derivs[5, ends.ravel()] = fifth_from_left(path, flat[ends.ravel()])
+    if speed_problem(derivs) is not None:
         raise InvalidInputError("path: expected a nonzero speed |dzeta/dtau| > 0 along the timing")
-    geo = _stack_inputs(_unit_expressions(model, derivs)).reshape(*shape, 4)
+    geo = stack_inputs(unit_expressions(model, derivs)).reshape(*shape, 4)
     root = np.sqrt(np.maximum(z, 0.0))
     ratios = {
-        "speed": root * np.abs(geo[..., _V_P]) / limits.max_speed,
-        "turn_rate": root * np.abs(geo[..., _OMEGA_P]) / limits.max_turn_rate,
+        "speed": root * np.abs(geo[..., V_P]) / limits.max_speed,
+        "turn_rate": root * np.abs(geo[..., OMEGA_P]) / limits.max_turn_rate,
     }
     if limits.has_accel_limits:
-        rates = _input_rates(model, derivs).reshape(*shape, 4)
+        rates = input_rates(model, derivs).reshape(*shape, 4)
         u = (0.5 * np.diff(z_nodes) / h)[:, None]
         for index, lim, name in (
-            (_V_P, limits.max_accel, "accel"),
-            (_OMEGA_P, limits.max_angular_accel, "angular_accel"),
+            (V_P, limits.max_accel, "accel"),
+            (OMEGA_P, limits.max_angular_accel, "angular_accel"),
         ):
             if lim is not None:
                 ratios[name] = np.abs(u * geo[..., index] + z * rates[..., index]) / lim

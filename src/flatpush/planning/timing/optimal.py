@@ -32,7 +32,7 @@ reciprocal of a positive concave function, the constraints are linear in z), so
 polish runs anyway when the greedy pass stalls.
 
 Constraints hold at the nodes only. Between nodes ``z`` is linear but ``v_p,geo^2`` is not, so
-the limits may be exceeded by O(h^2); :func:`~flatpush.planning.between_nodes.check_timing` measures that on a finer grid so a
+the limits may be exceeded by O(h^2); :func:`~flatpush.planning.timing.between_nodes.check_timing` measures that on a finer grid so a
 caller can refine the grid where needed.
 
 The rates ``g'`` come from exact forward differentiation (dual numbers,
@@ -53,28 +53,28 @@ import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
-from .._validate import check_array, check_int
-from ..errors import InfeasibleError, InvalidInputError
-from ..flatness import INPUT_NAMES
-from ..limits import Limits
-from ..model import SliderPusher, wrap_angle
-from ..paths import FlatPath
-from ..timing import PiecewiseZTimeLaw, piecewise_z
-from . import clock
+from ..._validate import check_array, check_int
+from ...errors import InfeasibleError, InvalidInputError
+from ...flatness import INPUT_NAMES
+from ...limits import Limits
+from ...model import SliderPusher, wrap_angle
+from ...paths import FlatPath
+from ...timing import PiecewiseZTimeLaw, piecewise_z
+from .. import clock
 from .reachability import (
-    _OMEGA_P,
-    _V_P,
+    OMEGA_P,
+    V_P,
     Scheme,
-    _acceleration_rows,
-    _barrier,
-    _fifth_left,
-    _input_rates,
-    _reachability,
-    _reachable_bound,
-    _speed_problem,
-    _stack_inputs,
-    _total_time,
-    _unit_expressions,
+    acceleration_rows,
+    barrier,
+    fifth_from_left,
+    input_rates,
+    reachability,
+    reachable_bound,
+    speed_problem,
+    stack_inputs,
+    total_time,
+    unit_expressions,
 )
 
 __all__ = ["ACTIVE_NAMES", "TimingResult", "optimal_timing"]
@@ -170,7 +170,7 @@ class TimingResult:
         return self
 
 
-def _make_grid(path: FlatPath, n_grid: int, grid: npt.ArrayLike | None) -> NDArray[np.float64]:
+def make_grid(path: FlatPath, n_grid: int, grid: npt.ArrayLike | None) -> NDArray[np.float64]:
     lo, hi = path.domain
     if grid is None:
         return np.linspace(lo, hi, check_int("n_grid", n_grid, 2) + 1)
@@ -213,13 +213,13 @@ def _active_labels(
     """The constraint with the least relative slack at each node (accelerations both sides)."""
     n = z.size
     ratios = [
-        z * geo[:, _V_P] ** 2 / limits.max_speed**2,
-        z * geo[:, _OMEGA_P] ** 2 / limits.max_turn_rate**2,
+        z * geo[:, V_P] ** 2 / limits.max_speed**2,
+        z * geo[:, OMEGA_P] ** 2 / limits.max_turn_rate**2,
     ]
     names = ["speed", "turn_rate"]
     for index, lim, name in (
-        (_V_P, limits.max_accel, "accel"),
-        (_OMEGA_P, limits.max_angular_accel, "angular_accel"),
+        (V_P, limits.max_accel, "accel"),
+        (OMEGA_P, limits.max_angular_accel, "angular_accel"),
     ):
         if lim is None:
             continue
@@ -331,14 +331,14 @@ def optimal_timing(
         raise InvalidInputError(f"limits: expected a Limits, got {type(limits).__name__}")
     if scheme not in ("interpolation", "collocation"):
         raise InvalidInputError(f"scheme: expected 'interpolation' or 'collocation', got {scheme!r}")
-    nodes = _make_grid(path, n_grid, grid)
+    nodes = make_grid(path, n_grid, grid)
     h = np.diff(nodes)
     accel = limits.has_accel_limits
     method = "reachability" if accel else "closed_form"
     steps = 0
 
     derivs = path.derivatives(nodes, up_to=5 if accel else 4)
-    bad = _speed_problem(derivs)
+    bad = speed_problem(derivs)
     if bad is not None:
         return _failure(
             "singular_path",
@@ -349,8 +349,8 @@ def optimal_timing(
             method,
             scheme,
         )
-    expr = _unit_expressions(model, derivs)
-    geo = _stack_inputs(expr)
+    expr = unit_expressions(model, derivs)
+    geo = stack_inputs(expr)
     cusp = _reversal(expr, h)
     if cusp is not None:
         return _failure(
@@ -378,31 +378,31 @@ def optimal_timing(
 
     with np.errstate(divide="ignore"):
         z_max = np.minimum(
-            limits.max_speed**2 / geo[:, _V_P] ** 2,
-            limits.max_turn_rate**2 / geo[:, _OMEGA_P] ** 2,
+            limits.max_speed**2 / geo[:, V_P] ** 2,
+            limits.max_turn_rate**2 / geo[:, OMEGA_P] ** 2,
         )
     if accel:
-        rate_right = _input_rates(model, derivs)
+        rate_right = input_rates(model, derivs)
         rate_left = rate_right.copy()
-        fifth_left = _fifth_left(path, nodes)
+        fifth_left = fifth_from_left(path, nodes)
         scale = float(np.max(np.abs(derivs[5]), initial=0.0))
         jumps = np.flatnonzero(np.any(np.abs(fifth_left - derivs[5]) > 1e-10 * scale, axis=-1))
         if jumps.size:  # the two sides differ only where zeta''''' jumps (B-spline knots)
             left = derivs[:, jumps].copy()
             left[5] = fifth_left[jumps]
-            rate_left[jumps] = _input_rates(model, left)
-        a, b, lim = _acceleration_rows(limits, geo, rate_right, rate_left, h, scheme)
-        z_top, z, cells_ok, f_rows, g_rows = _reachability(a, b, lim, h, z_max)
+            rate_left[jumps] = input_rates(model, left)
+        a, b, lim = acceleration_rows(limits, geo, rate_right, rate_left, h, scheme)
+        z_top, z, cells_ok, f_rows, g_rows = reachability(a, b, lim, h, z_max)
         certified = bool(np.all(cells_ok))
         gap = 0.0
         stalled = bool(np.any(z[1:-1] <= 1e-9 * float(np.max(z))))
         if not certified and not stalled:  # how far from optimal the greedy profile can be
-            lower = _total_time(h, _reachable_bound(f_rows, g_rows, z_top, z, cells_ok))
-            gap = 1.0 - lower / _total_time(h, z)
+            lower = total_time(h, reachable_bound(f_rows, g_rows, z_top, z, cells_ok))
+            gap = 1.0 - lower / total_time(h, z)
         if not certified and (stalled or (polish and not gap <= gap_tolerance)):
-            z_exact, gap, steps = _barrier(a, b, lim, h, z_max, z)
+            z_exact, gap, steps = barrier(a, b, lim, h, z_max, z)
             method = "reachability+barrier"
-            if _total_time(h, z_exact) < _total_time(h, z):  # else the greedy one is as good
+            if total_time(h, z_exact) < total_time(h, z):  # else the greedy one is as good
                 z = z_exact
     else:
         rate_right = rate_left = np.zeros_like(geo)

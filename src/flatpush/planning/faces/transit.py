@@ -26,8 +26,8 @@ from numpy.typing import NDArray
 from scipy.sparse import csr_array
 from scipy.sparse.csgraph import dijkstra
 
-from ..limits import Limits
-from ..model import SliderPusher, wrap_angle
+from ...limits import Limits
+from ...model import SliderPusher, wrap_angle
 
 __all__ = [
     "Move",

@@ -1,8 +1,8 @@
 """A path's constraints on a problem's grid, linearised in the free control points.
 
-Both sequential convex programs of the planner (step 1, :mod:`flatpush.planning.shortest`,
-and the joint stage, :mod:`flatpush.planning.joint`) keep the same geometric constraints
-as the IPOPT formulation of :class:`~flatpush.planning.geometric.GeometricProblem`:
+Both sequential convex programs of the planner (step 1, :mod:`flatpush.planning.path.shortest`,
+and the joint stage, :mod:`flatpush.planning.joint.stage`) keep the same geometric constraints
+as the IPOPT formulation of :class:`~flatpush.planning.path.problem.GeometricProblem`:
 
 * the contact bound ``|c| <= a/2`` (less the contact margin), a curvature bound;
 * a regular parametrisation: ``|zeta'|`` within 0.25 and 2.5 times the start's control
@@ -19,7 +19,7 @@ as the IPOPT formulation of :class:`~flatpush.planning.geometric.GeometricProble
 
 :class:`PathConstraints` evaluates them as rows ``r <= 0`` with their first and second
 derivatives, in metres, through the footprint formulas of
-:mod:`flatpush.planning.footprint` evaluated on dual numbers. Cells are paired with pieces
+:mod:`flatpush.planning.path.footprint` evaluated on dual numbers. Cells are paired with pieces
 where they come within the activation distance, afresh at every point.
 """
 
@@ -31,9 +31,9 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from .._forward import Dual2, ops2, seeded2
+from ..._forward import Dual2, ops2, seeded2
 from .footprint import body_corners, footprint_expressions
-from .geometric import GeometricProblem, basis_matrices
+from .problem import GeometricProblem, basis_matrices
 
 __all__ = ["KIND", "ControlPointMap", "FootprintModel", "PathConstraints", "Rows"]
 

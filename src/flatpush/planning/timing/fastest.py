@@ -1,8 +1,8 @@
 """Step 2 as the planner runs it: the exact timing of a path on a grid whose end cells are
 halved towards the rest at both ends, made to hold between the nodes within the
-planner's tolerance (:data:`~flatpush.planning.between_nodes.PLANNER_GAP`).
+planner's tolerance (:data:`~flatpush.planning.timing.between_nodes.PLANNER_GAP`).
 
-The solver itself is :func:`flatpush.planning.timeopt.optimal_timing`; this module holds
+The solver itself is :func:`flatpush.planning.timing.optimal.optimal_timing`; this module holds
 the choices the planner makes around it.
 """
 
@@ -11,12 +11,12 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from ..limits import Limits
-from ..model import SliderPusher
-from ..paths import FlatPath
-from ..timing import PiecewiseZTimeLaw
+from ...limits import Limits
+from ...model import SliderPusher
+from ...paths import FlatPath
+from ...timing import PiecewiseZTimeLaw
 from .between_nodes import PLANNER_GAP, hold_between_nodes
-from .timeopt import TimingResult, _make_grid, optimal_timing
+from .optimal import TimingResult, make_grid, optimal_timing
 
 __all__ = ["fastest_timing", "graded_ends", "graded_grid"]
 
@@ -32,7 +32,7 @@ END_HALVINGS = 16
 def graded_grid(path: FlatPath, n_grid: int, halvings: int = END_HALVINGS) -> NDArray[np.float64]:
     """``n_grid`` equal cells on the path's domain, with nodes added at ``2^-j`` of a cell
     from either end (j = 1..``halvings``), shape ``(n_grid + 1 + 2 halvings,)``."""
-    return graded_ends(_make_grid(path, n_grid, None), halvings)
+    return graded_ends(make_grid(path, n_grid, None), halvings)
 
 
 def graded_ends(nodes: NDArray[np.float64], halvings: int = END_HALVINGS) -> NDArray[np.float64]:
@@ -52,15 +52,15 @@ def fastest_timing(
     tolerance: float = PLANNER_GAP,
 ) -> tuple[TimingResult, PiecewiseZTimeLaw | None, float]:
     """The optimal timing on ``n_grid`` cells, made to hold between the nodes too
-    (:func:`~flatpush.planning.between_nodes.hold_between_nodes`, re-solving with
-    :func:`~flatpush.planning.timeopt.optimal_timing`).
+    (:func:`~flatpush.planning.timing.between_nodes.hold_between_nodes`, re-solving with
+    :func:`~flatpush.planning.timing.optimal.optimal_timing`).
 
     The cells are equal, except the first and last, which are halved ``END_HALVINGS``
     times towards the ends (:func:`graded_grid`): the push starts and ends at rest, and
     with z linear in a cell a whole cell at each end would be spent getting up to speed,
     about a percent of T on a thousand cells. The greedy TOPP-RA
     profile is polished only where it is not provably within ``tolerance`` of the
-    optimum (``gap_tolerance`` of :func:`~flatpush.planning.timeopt.optimal_timing`).
+    optimum (``gap_tolerance`` of :func:`~flatpush.planning.timing.optimal.optimal_timing`).
 
     Returns
     -------

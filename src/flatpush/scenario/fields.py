@@ -6,7 +6,8 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from .scenario import Scenario, parse_scenario
+from .files import parse_scenario
+from .spec import Scenario
 
 __all__ = ["clutter_field", "pocket_field", "random_field"]
 

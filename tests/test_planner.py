@@ -258,7 +258,9 @@ def test_exact_inputs_reproduce_the_states(planned: Callable[[str], fp.Plan], na
     """(a) (v_t, v_n) from the path and the time law, integrated through eq. (dk); the
     integrator restarts at the time law's nodes in the end cells, where the push gets up to
     speed within 2^-16 of a cell (without them, DOP853 stepped over the ramp of
-    wide-slider-headings and drifted by 3.0e-4 of its length)."""
+    wide-slider-headings and drifted by 3.0e-4 of its length). The integrator's tolerances
+    lie well below the bound checked: at rtol 1e-7 its own error on slalom's 3 s push is
+    1e-5 of the path's length."""
     plan = planned(name)
     traj, model = plan.trajectory, plan.scenario.model()
     assert traj is not None and plan.path is not None and plan.time_law is not None
@@ -271,8 +273,8 @@ def test_exact_inputs_reproduce_the_states(planned: Callable[[str], fp.Plan], na
         (0.0, plan.T),
         t_eval=traj.t,
         breaks=np.concatenate([times[1:k], times[-k:-1]]),
-        rtol=1e-7,
-        atol=1e-9,
+        rtol=1e-9,
+        atol=1e-11,
     )
     assert res.status == "completed", res.message
     np.testing.assert_allclose(res.t, traj.t, rtol=0, atol=1e-12 * plan.T)

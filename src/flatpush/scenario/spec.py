@@ -446,6 +446,7 @@ class Scenario:
 
         Examples
         --------
+        >>> from flatpush.scenario import default_scenario
         >>> round(default_scenario().model().beta, 4)
         0.4082
         """
@@ -492,6 +493,7 @@ class Scenario:
 
         Examples
         --------
+        >>> from flatpush.scenario import default_scenario, parse_scenario
         >>> d = default_scenario().to_dict()
         >>> d["start"], d["pusher"]
         ({'x': 0.0, 'y': 0.0}, {'radius': 0.2, 'max_speed': 20.0, 'max_turn_rate': 5.0})

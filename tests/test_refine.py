@@ -416,3 +416,22 @@ def test_a_first_level_that_does_not_improve_is_tried_again_from_the_node_wise_r
     assert laws[1].T < laws[0].T == refined.stats["refine"]["T_two_step_fine_timing"]
     assert refined.success and refined.verification is not None and refined.verification.ok
     assert refined.T <= two_step.T * (1 + 1e-12)
+
+
+def test_ipopt_refines_the_joint_stage_s_plan_on_its_own_spline() -> None:
+    """With the joint stage on, IPOPT's refinement starts from the joint plan, whose spline
+    is finer than step 1's: the plan comes back verified and no slower than the joint
+    plan, and every position stays clear of the obstacles (shapely)."""
+    scenario = fp.load_scenario(SCENARIOS / "two-blocks.yaml")
+    opts = PlannerOptions(method="ipopt", refine_levels=0, time_limit=1e6)
+    joint = fp.plan(scenario, opts)
+    refined = fp.plan(scenario, opts, refine=True)
+    assert joint.success and refined.success, refined.message
+    assert joint.path is not None and joint.stats["joint"]["levels"]
+    assert refined.stats["refine"]["attempts"][0]["n_control"] == joint.path.control_points.shape[0]
+    assert refined.T <= joint.T * (1 + 1e-12)
+    traj, m = refined.trajectory, scenario.model()
+    assert traj is not None
+    sliders = shapely.polygons(slider_outline(traj.x_s, traj.y_s, traj.theta_s, m.width, m.length))
+    for vertices in scenario.obstacles:
+        assert np.min(shapely.distance(sliders, shapely.Polygon(vertices))) >= scenario.clearance * (1 - 1e-6)

@@ -28,7 +28,7 @@ whole plan runs within ``PlannerOptions.time_limit``.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from functools import partial
 from typing import Any
 
@@ -554,7 +554,6 @@ def _refined(
     scenario: Scenario,
     model: SliderPusher,
     two_step: Timed,
-    geo: GeometricResult,
     opts: PlannerOptions,
     stats: dict[str, Any],
     say: Progress,
@@ -563,76 +562,163 @@ def _refined(
     """The joint refinement of a verified plan by IPOPT; the faster verified plan wins.
 
     Every path here is timed on ``opts.refine_timing_factor`` times step 2's cells, the
-    two-step path first. Level 0 refines on step 1's spline; each further level
-    (``opts.refine_levels``) inserts a knot in every span and refines again from the best
-    verified plan so far, as long as the previous level improved it and the budgets last:
-    ``opts.refine_max_iter`` IPOPT iterations, ``deadline`` (a ``clock.now()`` value, the
-    plan's time limit) and ``opts.refine_time_limit`` where given. A level 0 that does not improve on the two-step
+    start plan first (the joint stage's, or the two-step plan without it). Level 0 refines
+    on the start plan's spline; each further level (``opts.refine_levels``) inserts a knot
+    in every span and refines again from the best verified plan so far, as long as the
+    previous level improved it and the budgets last: ``opts.refine_max_iter`` IPOPT
+    iterations, ``deadline`` (a ``clock.now()`` value, the plan's time limit) and
+    ``opts.refine_time_limit`` where given. A level 0 that does not improve on the start
     plan is solved once more, its rates starting from step 2's node-wise optimum. Where the
     best plan is a converged refinement and the clearance is positive, a last solve from
     it, on its spline and within the iterations that found it, drops the separating
     lines' extra gap (``GeometricOptions.lean_lines``).
     """
-    from .joint import refine  # CasADi and IPOPT: loaded on first use
-
-    limits = scenario.pusher.limits
     problem, law = two_step.problem, two_step.law
     t0 = clock.now()
     if opts.refine_time_limit is not None:
         deadline = min(deadline, t0 + opts.refine_time_limit)
     info: dict[str, Any] = {"T_two_step": law.T, "used": False, "attempts": []}
     stats["refine"] = info
-    fine = replace(opts, n_timing=opts.refine_timing_factor * opts.n_timing)
+    n_timing = opts.refine_timing_factor * opts.n_timing
+    run = _IpoptRefinement(
+        scenario, model, opts, say, deadline, t0, n_timing, info, two_step, (problem, None)
+    )
+    if n_timing > opts.n_timing:
+        again = run.timed_and_verified(two_step.path, problem)
+        if again is not None and again.ok and again.T < law.T:
+            run.best = again
+    info["T_two_step_fine_timing"] = run.best.T
+    say(
+        f"refinement: the start path on {n_timing} timing cells, T = {run.best.T:.4f} s ({clock.now() - t0:.1f} s)"
+    )
+    run.over_levels(problem, two_step.path)
+    run.without_the_lines_gap()
+    best = run.best
+    # the status of the solve whose plan is kept; where none beat the two-step plan, the last
+    found = run.best_on[1] or (info["attempts"][-1] if info["attempts"] else None)
+    info["status"] = "not_run" if found is None else found["status"]
+    info["T_two_step_over_T_refined"] = law.T / best.T
+    info["wall_time"] = clock.now() - t0
+    say(
+        f"refinement: {info['status']}, T = {best.T:.4f} s (two-step {law.T:.4f} s, ratio "
+        f"{info['T_two_step_over_T_refined']:.4f}) ({info['wall_time']:.2f} s)"
+    )
+    return best
 
-    def timed_and_verified(path: BSplinePath, on: GeometricProblem) -> Timed | None:
-        out = time_and_verify(scenario, model, path, on, fine.n_timing)
+
+@dataclass
+class _IpoptRefinement:
+    """The IPOPT refinement under way: what it refines, its budgets, the best verified plan
+    so far with the spline it lies on and its attempt's record (None: the start plan), and
+    the record of every attempt (``info["attempts"]``)."""
+
+    scenario: Scenario
+    model: SliderPusher
+    opts: PlannerOptions
+    say: Progress
+    deadline: float
+    t0: float
+    n_timing: int
+    info: dict[str, Any]
+    best: Timed
+    best_on: tuple[GeometricProblem, dict[str, Any] | None]
+    used: int = 0  # IPOPT iterations
+
+    def timed_and_verified(self, path: BSplinePath, on: GeometricProblem) -> Timed | None:
+        """``path`` timed on the refinement's cells and verified; None where it cannot be timed."""
+        out = time_and_verify(self.scenario, self.model, path, on, self.n_timing)
         return None if isinstance(out, TimingResult) else out
 
-    best = two_step
-    if fine.n_timing > opts.n_timing:
-        again = timed_and_verified(two_step.path, problem)
-        if again is not None and again.ok and again.T < law.T:
-            best = again
-    info["T_two_step_fine_timing"] = best.T
-    say(
-        f"refinement: the start path on {fine.n_timing} timing cells, T = {best.T:.4f} s "
-        f"({clock.now() - t0:.1f} s)"
-    )
-    used = 0  # IPOPT iterations
-    # the spline of the best refined plan, and its attempt's record (None: the two-step plan)
-    best_on: tuple[GeometricProblem, dict[str, Any] | None] = (problem, None)
+    def over_levels(self, problem: GeometricProblem, start: BSplinePath) -> None:
+        """Level 0 on ``problem``'s spline from ``start``, then finer levels while each
+        improves the best plan."""
+        level, retried = 0, False
+        while level <= self.opts.refine_levels:
+            if level:
+                problem = subdivided(problem)
+                start = problem.fit(self.best.path)
+            T_before = self.best.T
+            # the rates start from the best plan's time law; a first level that does not
+            # improve on the two-step plan is tried once more from its node-wise optimum
+            # (before the slow-down between the nodes): the NLP's start decides whether
+            # IPOPT converges or fails in restoration, and neither start is always the better
+            node_law = self.best.timing.time_law if retried and level == 0 else None
+            self.attempt(
+                problem,
+                start,
+                self.best.law if node_law is None else node_law,
+                f"refinement level {level} ({problem.n_control} control points)",
+                level > 0,
+                level=level,
+                start_rates="plan" if node_law is None else "node-wise",
+            )
+            if self.best.T < T_before:
+                level += 1
+            elif level == 0 and not retried:  # where a budget ran out, the retry makes no attempt
+                retried = True
+            else:  # also where a budget ran out: the next level makes no attempt
+                break
+
+    def without_the_lines_gap(self) -> None:
+        """A last solve from the best refined plan without the separating lines' extra gap.
+
+        The gap (LINE_GAP of the slider's size beyond the clearance) keeps the lines from
+        degenerating where the clearance is zero; elsewhere this solve drops it, for the
+        scenario's clearance and no more: from a converged optimum only, and within the
+        iterations that found it (the NLP can diverge even there, and would otherwise spend
+        the whole budget without improving T)."""
+        on, found = self.best_on
+        if found is None or not found["converged"] or on.clearance + on.options.clearance_margin <= 0.0:
+            return
+        self.attempt(
+            replace(on, options=replace(on.options, lean_lines=True)),
+            self.best.path,
+            self.best.law,
+            f"refinement without the lines' extra gap ({on.n_control} control points)",
+            True,
+            repairs=0,
+            max_iter=found["iterations"],
+            level=found["level"],
+            start_rates="plan",
+        )
 
     def attempt(
+        self,
         problem: GeometricProblem,
         start: BSplinePath,
         rates: PiecewiseZTimeLaw,
         label: str,
         from_optimum: bool,
-        repairs: int = opts.max_repairs,
-        max_iter: int = opts.refine_max_iter,
+        repairs: int | None = None,
+        max_iter: int | None = None,
         **record: Any,
     ) -> None:
         """Refine, time and verify, solving again with margins where the path misses its
-        contact bound or its clearance between grid points (up to ``repairs`` times,
-        :func:`~flatpush.planning.verify.timed.repair_margins`), within ``max_iter`` IPOPT
-        iterations and the budgets."""
-        nonlocal best, best_on, used
+        contact bound or its clearance between grid points (up to ``repairs`` times, by
+        default ``opts.max_repairs``, :func:`~flatpush.planning.verify.timed.repair_margins`),
+        within ``max_iter`` IPOPT iterations (by default ``opts.refine_max_iter``) and the
+        budgets."""
+        from .joint import refine  # CasADi and IPOPT: loaded on first use
+
+        opts, say = self.opts, self.say
+        repairs = opts.max_repairs if repairs is None else repairs
+        max_iter = opts.refine_max_iter if max_iter is None else max_iter
         for _ in range(1 + repairs):
-            left = deadline - clock.now()
-            iterations_left = min(opts.refine_max_iter - used, max_iter)
+            left = self.deadline - clock.now()
+            iterations_left = min(opts.refine_max_iter - self.used, max_iter)
             if left <= 0.0 or iterations_left <= 0:
                 return
             ref = refine.refine_path(
                 problem,
                 start,
                 rates,
-                limits,
+                self.scenario.pusher.limits,
                 max_iter=iterations_left,
                 time_limit=left,
                 from_optimum=from_optimum,
-                progress=partial(_heard, say, label, t0),
+                progress=partial(_heard, say, label, self.t0),
             )
-            used += ref.iterations
+            self.used += ref.iterations
             max_iter -= ref.iterations
             entry: dict[str, Any] = {
                 "n_control": problem.n_control,
@@ -646,85 +732,28 @@ def _refined(
                 "lean_lines": problem.options.lean_lines,
                 **record,
             }
-            info["attempts"].append(entry)
+            self.info["attempts"].append(entry)
             head = f"{label}: {ref.status} in {ref.iterations} iterations"
             # an unsuccessful solve's last iterate is still timed and verified
             finite = np.all(np.isfinite(ref.path.control_points))
-            outcome = timed_and_verified(ref.path, problem) if finite else None
+            outcome = self.timed_and_verified(ref.path, problem) if finite else None
             if outcome is None:
-                say(f"{head}, its path cannot be timed ({clock.now() - t0:.1f} s)")
+                say(f"{head}, its path cannot be timed ({clock.now() - self.t0:.1f} s)")
                 return
             entry.update(T_refined=outcome.T, verified=outcome.ok)
             verdict = "verified" if outcome.ok else "not verified"
-            say(f"{head}, T = {outcome.T:.4f} s, {verdict} ({clock.now() - t0:.1f} s)")
+            say(f"{head}, T = {outcome.T:.4f} s, {verdict} ({clock.now() - self.t0:.1f} s)")
             if outcome.ok:
-                if outcome.T < best.T:
-                    best, best_on = outcome, (problem, entry)
-                    info["used"] = True
+                if outcome.T < self.best.T:
+                    self.best, self.best_on = outcome, (problem, entry)
+                    self.info["used"] = True
                 return
             # a minimum-time path runs close to its bounds: where it misses one between
             # grid points, solve again with a margin
-            margins = repair_margins(problem.options, outcome.report.failures, model)
+            margins = repair_margins(problem.options, outcome.report.failures, self.model)
             if margins is None:
                 return
             problem = replace(problem, options=margins)
-
-    level, retried = 0, False
-    while level <= opts.refine_levels:
-        if level:
-            problem = subdivided(problem)
-            start = problem.fit(best.path)
-        else:
-            start = geo.path
-        T_before = best.T
-        # the rates start from the best plan's time law; a first level that does not improve
-        # on the two-step plan is tried once more from its node-wise optimum (before the
-        # slow-down between the nodes): the NLP's start decides whether IPOPT converges or
-        # fails in restoration, and neither start is always the better one
-        node_law = best.timing.time_law if retried and level == 0 else None
-        attempt(
-            problem,
-            start,
-            best.law if node_law is None else node_law,
-            f"refinement level {level} ({problem.n_control} control points)",
-            level > 0,
-            level=level,
-            start_rates="plan" if node_law is None else "node-wise",
-        )
-        if best.T < T_before:
-            level += 1
-        elif level == 0 and not retried:  # where a budget ran out, the retry makes no attempt
-            retried = True
-        else:  # also where a budget ran out: the next level makes no attempt
-            break
-    # the separating lines' extra gap (LINE_GAP of the slider's size beyond the clearance)
-    # keeps them from degenerating where the clearance is zero; elsewhere a last solve from
-    # the best refined plan drops it, for the scenario's clearance and no more: from an
-    # optimum only, and within the iterations that found it (the NLP can diverge even
-    # there, and would otherwise spend the whole budget without improving T)
-    on, found = best_on
-    if found is not None and found["converged"] and on.clearance + on.options.clearance_margin > 0.0:
-        attempt(
-            replace(on, options=replace(on.options, lean_lines=True)),
-            best.path,
-            best.law,
-            f"refinement without the lines' extra gap ({on.n_control} control points)",
-            True,
-            repairs=0,
-            max_iter=found["iterations"],
-            level=found["level"],
-            start_rates="plan",
-        )
-    # the status of the solve whose plan is kept; where none beat the two-step plan, the last
-    found = best_on[1] or (info["attempts"][-1] if info["attempts"] else None)
-    info["status"] = "not_run" if found is None else found["status"]
-    info["T_two_step_over_T_refined"] = law.T / best.T
-    info["wall_time"] = clock.now() - t0
-    say(
-        f"refinement: {info['status']}, T = {best.T:.4f} s (two-step {law.T:.4f} s, ratio "
-        f"{info['T_two_step_over_T_refined']:.4f}) ({info['wall_time']:.2f} s)"
-    )
-    return best
 
 
 def _heard(say: Progress, label: str, t0: float, line: str) -> None:
@@ -941,82 +970,136 @@ def _step1_on_routes(
     return solved
 
 
+@dataclass
+class _Run:
+    """A plan of one push on face 0 under way: what it plans, the progress callback, the
+    deadline, and the statistics it writes (``Plan.stats``)."""
+
+    scenario: Scenario
+    model: SliderPusher
+    opts: PlannerOptions
+    say: Progress
+    t_start: float
+    stats: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def deadline(self) -> float:
+        """The clock's time at which the user's time limit runs out."""
+        return self.t_start + self.opts.time_limit
+
+    def fail(self, status: str, message: str, **extra: Any) -> Plan:
+        """A failed plan with the statistics so far."""
+        self.stats["wall_time_total"] = clock.now() - self.t_start
+        return Plan(False, status, message, float("inf"), self.scenario, stats=self.stats, **extra)
+
+    def out_of_time(self, stage: str) -> Plan:
+        """The plan that the time limit cut during ``stage``."""
+        return self.fail("time_limit", f"the time limit of {self.opts.time_limit:g} s ran out {stage}")
+
+
 def _plan_face0(scenario: Scenario, opts: PlannerOptions, say: Progress, refine: bool) -> Plan:
-    """The plan of one push on face 0, by the two steps."""
-    t_start = clock.now()
-    deadline = t_start + opts.time_limit
-    model = scenario.model()
-    stats: dict[str, Any] = {}
+    """The plan of one push on face 0, by the two steps and the joint stage."""
+    run = _Run(scenario, scenario.model(), opts, say, clock.now())
+    found = _routes(run)
+    if isinstance(found, Plan):
+        return found
+    t0 = clock.now()
+    ordered = _shortest_paths(run, found, t0)
+    if isinstance(ordered, Plan):
+        return ordered
+    chosen = _timed_path(run, ordered, t0)
+    if isinstance(chosen, Plan):
+        return chosen
+    geo, guess, best = chosen
+    _record_stages(run.stats, geo, best)
+    if best.ok:
+        say(
+            f"verification: {len(best.report.checks)} checks passed on {best.report.n_geometry_samples} path and "
+            f"{best.report.n_time_samples} time samples ({best.wall_time_verification:.2f} s)"
+        )
+        if refine and opts.method == "ipopt":
+            best = _refined(scenario, run.model, best, opts, run.stats, say, run.deadline)
+        elif refine:
+            best = _scp_refined(scenario, run.model, best, opts, run.stats, say, run.deadline)
+    return _finished(run, geo, guess, best)
 
-    def fail(status: str, message: str, **extra: Any) -> Plan:
-        stats["wall_time_total"] = clock.now() - t_start
-        return Plan(False, status, message, float("inf"), scenario, stats=stats, **extra)
 
-    def out_of_time(stage: str) -> Plan:
-        return fail("time_limit", f"the time limit of {opts.time_limit:g} s ran out {stage}")
-
+def _routes(run: _Run) -> list[Candidate] | Plan:
+    """The candidate routes, after the start and goal poses are checked."""
+    scenario, stats = run.scenario, run.stats
     for name, pose, status in (
         ("start", scenario.start, "infeasible_start"),
         ("goal", scenario.goal, "infeasible_goal"),
     ):
-        why = pose_problem(name, pose, scenario, model)
+        why = pose_problem(name, pose, scenario, run.model)
         if why is not None:
-            return fail(status, why)
-
+            return run.fail(status, why)
     t0 = clock.now()
-    found = candidates(scenario, model, opts)
+    found = candidates(scenario, run.model, run.opts)
     stats["wall_time_routes"] = clock.now() - t0
     stats["candidates"] = [{"bound": c.bound, "guess_length": c.route.length} for c in found]
     if not found:
-        return fail("no_route", "no route is wide enough for the slider between start and goal")
-    say(
+        return run.fail("no_route", "no route is wide enough for the slider between start and goal")
+    run.say(
         f"routes: {len(found)} homotopy class(es), shortest bound {found[0].bound:.3f} m ({stats['wall_time_routes']:.2f} s)"
     )
-    if clock.now() > deadline:
-        return out_of_time("while finding the routes")
+    if clock.now() > run.deadline:
+        return run.out_of_time("while finding the routes")
+    return found
 
-    t0 = clock.now()
+
+def _shortest_paths(run: _Run, found: list[Candidate], t0: float) -> list[_Solved] | Plan:
+    """Step 1 on the routes (from time ``t0``), its paths shortest first."""
     tried: list[dict[str, Any]] = []
-    solved = _step1_on_routes(scenario, model, found, opts, tried, say, deadline)
-    stats["geometric_candidates"] = tried
+    solved = _step1_on_routes(run.scenario, run.model, found, run.opts, tried, run.say, run.deadline)
+    run.stats["geometric_candidates"] = tried
+    run.stats["wall_time_geometric"] = clock.now() - t0
     if not solved:
-        stats["wall_time_geometric"] = clock.now() - t0
-        if clock.now() > deadline:
-            return out_of_time("during step 1 (geometric)")
+        if clock.now() > run.deadline:
+            return run.out_of_time("during step 1 (geometric)")
         statuses = ", ".join(f"{t['status']} ({t['method']})" for t in tried)
-        return fail("geometric_failed", f"step 1 (geometric) failed on every candidate route ({statuses})")
-    ordered = sorted(solved, key=lambda r: r.geo.length)
-    stats["wall_time_geometric"] = clock.now() - t0
-    joint: Timed | None = None
-    if opts.joint:
-        chosen = _joint_over_classes(scenario, model, ordered, opts, stats, say, deadline)
-        if chosen is not None:
-            joint = chosen.timed
-            geo, guess = chosen.solved.geo, chosen.solved.guess
-            stats["method"] = chosen.solved.method
-    if joint is not None:
-        best = joint
-        say(
-            f"step 2 (timing) of the joint path: {best.timing.method}, T = {best.T:.4f} s ({best.wall_time_timing:.2f} s)"
+        return run.fail(
+            "geometric_failed", f"step 1 (geometric) failed on every candidate route ({statuses})"
         )
-    else:
-        # the shortest path first; where it cannot be timed or repaired, the next shortest
-        first_failure: Plan | None = None
-        for i, entry in enumerate(ordered):
-            geo, guess = entry.geo, entry.guess
-            # the repairs re-solve step 1 by the method that solved it
-            by = replace(opts, method=entry.method)
-            stats["method"] = entry.method
-            outcome = _timed_and_repaired(scenario, model, by, geo, guess, t0, stats, say, fail, deadline)
-            if not isinstance(outcome, Plan):
-                break
-            first_failure = first_failure or outcome
-            if i + 1 < len(ordered):
-                say(f"{outcome.message}; trying the next homotopy class")
-        else:
-            assert first_failure is not None
-            return first_failure
-        geo, best = outcome
+    return sorted(solved, key=lambda r: r.geo.length)
+
+
+def _timed_path(
+    run: _Run, ordered: list[_Solved], t0: float
+) -> tuple[GeometricResult, InitialGuess, Timed] | Plan:
+    """The joint stage's path, or where it gives none the shortest step-1 path that can be
+    timed and repaired (the next shortest where not): its step-1 result, its guess, and the
+    path timed and verified."""
+    scenario, model, opts, stats, say = run.scenario, run.model, run.opts, run.stats, run.say
+    if opts.joint:
+        chosen = _joint_over_classes(scenario, model, ordered, opts, stats, say, run.deadline)
+        if chosen is not None:
+            stats["method"] = chosen.solved.method
+            best = chosen.timed
+            say(
+                f"step 2 (timing) of the joint path: {best.timing.method}, T = {best.T:.4f} s ({best.wall_time_timing:.2f} s)"
+            )
+            return chosen.solved.geo, chosen.solved.guess, best
+    first_failure: Plan | None = None
+    for i, entry in enumerate(ordered):
+        # the repairs re-solve step 1 by the method that solved it
+        by = replace(opts, method=entry.method)
+        stats["method"] = entry.method
+        outcome = _timed_and_repaired(
+            scenario, model, by, entry.geo, entry.guess, t0, stats, say, run.fail, run.deadline
+        )
+        if not isinstance(outcome, Plan):
+            geo, best = outcome
+            return geo, entry.guess, best
+        first_failure = first_failure or outcome
+        if i + 1 < len(ordered):
+            say(f"{outcome.message}; trying the next homotopy class")
+    assert first_failure is not None
+    return first_failure
+
+
+def _record_stages(stats: dict[str, Any], geo: GeometricResult, best: Timed) -> None:
+    """The statistics of the chosen path's step 1, step 2 and verification."""
     stats["wall_time_timing"] = best.wall_time_timing
     stats["wall_time_verification"] = best.wall_time_verification
     stats["geometric"] = {
@@ -1035,34 +1118,29 @@ def _plan_face0(scenario: Scenario, opts: PlannerOptions, say: Progress, refine:
         "n_cells": best.timing.n_cells,
         "scale_between_nodes": best.scale,
     }
-    if best.ok:
-        say(
-            f"verification: {len(best.report.checks)} checks passed on {best.report.n_geometry_samples} path and "
-            f"{best.report.n_time_samples} time samples ({stats['wall_time_verification']:.2f} s)"
-        )
-        if refine and opts.method == "ipopt":
-            best = _refined(scenario, model, best, geo, opts, stats, say, deadline)
-        elif refine:
-            best = _scp_refined(scenario, model, best, opts, stats, say, deadline)
-    trajectory, replay = sampled_push(model, best.path, best.law, opts.sampling)
-    stats["wall_time_total"] = clock.now() - t_start
+
+
+def _finished(run: _Run, geo: GeometricResult, guess: InitialGuess, best: Timed) -> Plan:
+    """The plan of ``best``: sampled, replayed, and judged by its verification."""
+    trajectory, replay = sampled_push(run.model, best.path, best.law, run.opts.sampling)
+    run.stats["wall_time_total"] = clock.now() - run.t_start
     report = replace(best.report, replay=(PushReplay(0, 0.0, best.T, replay),))
     if report.ok:
         status, message = "success", f"planned a push of {best.path.length:.3f} m in T = {best.T:.4f} s"
-        if stats["method"] != opts.method:
+        if run.stats["method"] != run.opts.method:
             message += " (step 1 by IPOPT, on a route where SCP failed)"
     else:
         worst = report.failures[0]
         status = "verification_failed"
         message = f"verification failed: {worst.name} = {worst.worst:.6g} against limit {worst.limit:.6g}"
-        if clock.now() > deadline:  # the repairs were cut short
-            status, message = "time_limit", f"the time limit of {opts.time_limit:g} s ran out; {message}"
+        if clock.now() > run.deadline:  # the repairs were cut short
+            status, message = "time_limit", f"the time limit of {run.opts.time_limit:g} s ran out; {message}"
     return Plan(
         report.ok,
         status,
         message,
         best.T,
-        scenario,
+        run.scenario,
         trajectory=trajectory,
         path=best.path,
         initial_path=guess.path,
@@ -1070,5 +1148,5 @@ def _plan_face0(scenario: Scenario, opts: PlannerOptions, say: Progress, refine:
         timing=best.timing,
         time_law=best.law,
         verification=report,
-        stats=stats,
+        stats=run.stats,
     )

@@ -33,6 +33,7 @@ from bench.peers.check import check_plan
 from bench.provenance import measured_by
 from bench.refine_stats import attempt_label, refine_attempts
 from flatpush.planning.planner import Plan, plan
+from flatpush.planning.result import PlanStatus
 from flatpush.scenario import Scenario, parse_scenario
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -197,12 +198,12 @@ def main() -> None:
     walls = np.array([r[2] for r in rows])
     summary = ", ".join(f"{k} {v}" for k, v in counts.most_common())
     print(
-        f"{counts['success']}/{len(rows)} succeeded ({summary}); wall median {np.median(walls):.2f} s, max {walls.max():.2f} s"
+        f"{counts[PlanStatus.SUCCESS]}/{len(rows)} succeeded ({summary}); wall median {np.median(walls):.2f} s, max {walls.max():.2f} s"
     )
     lines = [
         measured_by(f"python -m bench.sweep --seeds {args.seeds} --first {args.first}"),
         "",
-        f"**{counts['success']}/{len(rows)} succeeded** ({summary}); wall time median "
+        f"**{counts[PlanStatus.SUCCESS]}/{len(rows)} succeeded** ({summary}); wall time median "
         f"{np.median(walls):.2f} s, 90th percentile {np.percentile(walls, 90):.2f} s, max {walls.max():.2f} s.",
         "",
         "| seed | status | wall [s] | obstacles | message |",

@@ -21,6 +21,7 @@ import flatpush as fp
 from flatpush.flatness import states_inputs_along_path
 from flatpush.planning import planner as planner_module
 from flatpush.planning.replan import moved_start
+from flatpush.planning.result import PlanStatus
 from flatpush.planning.verify.checks import least_clearances, obstacle_clearances
 from flatpush.scenario import Pose, default_scenario
 from flatpush.scenario.fields import clutter_field, random_field
@@ -225,7 +226,7 @@ def test_a_replan_from_a_moved_start_is_verified_and_no_slower_than_a_cold_plan(
 
 def test_replan_rejects_what_it_cannot_start_from() -> None:
     scenario = default_scenario()
-    failed = fp.Plan(False, "no_route", "none", float("inf"), scenario)
+    failed = fp.Plan(False, PlanStatus.NO_ROUTE, "none", float("inf"), scenario)
     with pytest.raises(fp.InvalidInputError, match=r"^previous: expected a successful Plan"):
         fp.replan(failed, (0.0, 0.0))
     first = fp.plan(scenario, fp.PlannerOptions(joint=False))

@@ -18,6 +18,7 @@ from PIL import Image, ImageSequence
 
 from flatpush.errors import InvalidInputError
 from flatpush.planning.planner import Plan, plan
+from flatpush.planning.result import PlanStatus
 from flatpush.plotting import (
     LIMIT_COLOR,
     OBSTACLE_GID,
@@ -48,7 +49,7 @@ def accel_plan(real_plan: Plan) -> Plan:
 
 
 def _failed(real_plan: Plan) -> Plan:
-    return Plan(False, "no_route", "no route is wide enough", float("inf"), real_plan.scenario)
+    return Plan(False, PlanStatus.NO_ROUTE, "no route is wide enough", float("inf"), real_plan.scenario)
 
 
 def _obstacle_collection(ax: object) -> PolyCollection:

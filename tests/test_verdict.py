@@ -11,8 +11,10 @@ import numpy as np
 import pytest
 
 from flatpush.cli import main
-from flatpush.execution import Execution, GoalTolerance, Reference, execute, judge
+from flatpush.errors import InvalidInputError
+from flatpush.execution import STATUSES, Execution, GoalTolerance, Reference, RunStatus, execute, judge
 from flatpush.planning import Plan, default_scenario, plan
+from flatpush.planning.result import PlanStatus
 from flatpush.scenario import Pose
 
 SCENARIO = str(Path(__file__).resolve().parents[1] / "examples" / "scenarios" / "two-blocks.yaml")
@@ -75,9 +77,30 @@ def test_stalled_timeout_contact_lost_and_collided(run: Execution, default_plan:
     assert _judge(touched, default_plan) == "collided"
 
 
-def test_bad_tolerances_are_refused() -> None:
-    from flatpush.errors import InvalidInputError
+def test_statuses_are_run_statuses_and_an_unknown_one_is_refused(run: Execution, default_plan: Plan) -> None:
+    s = default_plan.scenario
+    verdict = judge(run, s.goal, s.slider.width, s.slider.length)
+    assert verdict.status is RunStatus.REACHED and verdict.to_dict()["status"] == "reached"
+    assert json.loads(json.dumps(verdict.to_dict()))["status"] == "reached"
+    assert tuple(RunStatus) == tuple(map(RunStatus, STATUSES)) and "transit_blocked" in STATUSES
+    assert replace(verdict, status="stalled").status is RunStatus.STALLED  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match=r"^status: expected one of reached, .*got 'lost'"):
+        replace(verdict, status="lost")  # type: ignore[arg-type]
 
+
+def test_a_plan_s_status_is_a_plan_status_and_an_unknown_one_is_refused(
+    default_plan: Plan, tmp_path: Path
+) -> None:
+    assert default_plan.status is PlanStatus.SUCCESS
+    default_plan.save(tmp_path / "plan")
+    assert json.loads((tmp_path / "plan" / "plan.json").read_text(encoding="utf-8"))["status"] == "success"
+    assert Plan.load(tmp_path / "plan").status is PlanStatus.SUCCESS
+    assert Plan(False, "no_route", "", float("inf"), default_plan.scenario).status is PlanStatus.NO_ROUTE  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match=r"^status: expected one of success, .*got 'done'"):
+        Plan(True, "done", "", 1.0, default_plan.scenario)  # type: ignore[arg-type]
+
+
+def test_bad_tolerances_are_refused() -> None:
     with pytest.raises(InvalidInputError, match="goal tolerance: expected a finite number > 0"):
         GoalTolerance(position=0.0)
     with pytest.raises(InvalidInputError, match="heading tolerance: expected a finite number > 0"):

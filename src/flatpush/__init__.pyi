@@ -11,6 +11,7 @@ from .execution.execute import Execution as Execution
 from .execution.execute import execute as execute
 from .execution.reference import Reference as Reference
 from .execution.verdict import GoalTolerance as GoalTolerance
+from .execution.verdict import RunStatus as RunStatus
 from .execution.verdict import Verdict as Verdict
 from .flatness import INPUT_NAMES as INPUT_NAMES
 from .flatness import STATE_NAMES as STATE_NAMES
@@ -30,6 +31,7 @@ from .planning.options import PlannerOptions as PlannerOptions
 from .planning.planner import plan as plan
 from .planning.replan import replan as replan
 from .planning.result import Plan as Plan
+from .planning.result import PlanStatus as PlanStatus
 from .polygon import ConvexPolygon as ConvexPolygon
 from .pressure import beta_from_points as beta_from_points
 from .pressure import beta_from_pressure as beta_from_pressure

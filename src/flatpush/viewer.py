@@ -172,7 +172,9 @@ def viewer_data(directory: str | os.PathLike[str]) -> dict[str, Any]:
         )
     saved = Plan.load(where)
     if saved.trajectory is None:
-        raise InvalidInputError(f"{where / 'plan.json'}: expected a successful plan, got {saved.status!r}")
+        raise InvalidInputError(
+            f"{where / 'plan.json'}: expected a successful plan, got status '{saved.status}'"
+        )
     traj = saved.trajectory
     planned = dict(zip(CSV_COLUMNS[1:], traj.as_array()[:, 1:].T, strict=True))
     t_planned, numbers, executed = traj.t, _plan_numbers(saved), None

@@ -30,7 +30,7 @@ from .reference import Reference, ScaledTimeLaw, wrap_angle
 from .registry import CONTROLLER_NAMES, DEFAULT_CONTROLLER, make_controller
 from .session import SIMULATOR_NAMES, ExecutionSession, ExecutionSettings, execute_plan
 from .setup import DEFAULT_MARGINS, execution_scenario, plan_for_execution, quasi_static_speed
-from .verdict import STATUSES, GoalTolerance, Verdict, judge
+from .verdict import STATUSES, GoalTolerance, RunStatus, Verdict, judge
 
 __all__ = [
     "CONTROLLER_NAMES",
@@ -59,6 +59,7 @@ __all__ = [
     "PlannedMotion",
     "PushSimulator",
     "Reference",
+    "RunStatus",
     "ScaledTimeLaw",
     "TVLQRController",
     "Verdict",

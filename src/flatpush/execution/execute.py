@@ -594,7 +594,7 @@ def execute(
         reference, whole = plan, None
     elif isinstance(plan, Plan):
         if not plan.success or plan.trajectory is None:
-            raise InvalidInputError(f"plan: expected a successful plan, got status {plan.status!r}")
+            raise InvalidInputError(f"plan: expected a successful plan, got status '{plan.status}'")
         reference, whole = None, plan
     else:
         raise InvalidInputError(f"plan: expected a Plan or a Reference, got {plan!r}")

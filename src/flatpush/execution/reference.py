@@ -181,7 +181,7 @@ class Reference:
         """The reference of a successful :class:`~flatpush.planning.planner.Plan`."""
         if not plan.success or plan.path is None or plan.time_law is None:
             raise InvalidInputError(
-                f"plan: expected a successful plan with a path and a time law, got status {plan.status!r}"
+                f"plan: expected a successful plan with a path and a time law, got status '{plan.status}'"
             )
         s = plan.scenario
         return cls(s.model(), plan.path, plan.time_law, s.pusher.limits, n_table, s.obstacles, plan)

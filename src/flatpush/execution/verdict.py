@@ -1,6 +1,6 @@
 """The verdict of an execution: whether the push reached its goal, and if not, why.
 
-Every run ends with one status of :data:`STATUSES`, checked in this order:
+Every run ends with one :class:`RunStatus`, checked in this order:
 
 ``collided``
     The slider or the pusher touched an obstacle (at their true poses).
@@ -22,20 +22,44 @@ Every run ends with one status of :data:`STATUSES`, checked in this order:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import StrEnum
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .._validate import check_positive
+from ..errors import InvalidInputError
 from ..model import wrap_angle
 
 if TYPE_CHECKING:
     from ..scenario import Pose
     from .execute import Execution
 
-__all__ = ["HEADING_TOLERANCE", "POSITION_TOLERANCE", "STATUSES", "GoalTolerance", "Verdict", "judge"]
+__all__ = [
+    "HEADING_TOLERANCE",
+    "POSITION_TOLERANCE",
+    "STATUSES",
+    "GoalTolerance",
+    "RunStatus",
+    "Verdict",
+    "judge",
+]
 
-STATUSES = ("reached", "stalled", "contact_lost", "collided", "timeout", "transit_blocked")
+
+class RunStatus(StrEnum):
+    """How a run ended (the module's docstring says when each applies); each member equals
+    its string, as ``execution.json`` and ``runs.csv`` write it."""
+
+    REACHED = "reached"
+    STALLED = "stalled"
+    CONTACT_LOST = "contact_lost"
+    COLLIDED = "collided"
+    TIMEOUT = "timeout"
+    TRANSIT_BLOCKED = "transit_blocked"
+
+
+#: The values of :class:`RunStatus`.
+STATUSES = tuple(s.value for s in RunStatus)
 
 #: Default position tolerance, as a share of the slider's smaller side.
 POSITION_TOLERANCE = 0.05
@@ -77,8 +101,8 @@ class Verdict:
 
     Attributes
     ----------
-    status : str
-        One of :data:`STATUSES`.
+    status : RunStatus
+        How the run ended; a string of :class:`RunStatus` is converted.
     reason : str
         One line that says why, with the numbers.
     position_error : float
@@ -89,17 +113,25 @@ class Verdict:
         The tolerances applied [m, rad].
     """
 
-    status: str
+    status: RunStatus
     reason: str
     position_error: float
     heading_error: float | None
     position_tolerance: float
     heading_tolerance: float
 
+    def __post_init__(self) -> None:
+        try:
+            object.__setattr__(self, "status", RunStatus(self.status))
+        except ValueError:
+            raise InvalidInputError(
+                f"status: expected one of {', '.join(STATUSES)}, got {self.status!r}"
+            ) from None
+
     @property
     def reached(self) -> bool:
         """Whether the goal was reached."""
-        return self.status == "reached"
+        return self.status == RunStatus.REACHED
 
     def to_dict(self) -> dict[str, Any]:
         """The entries of ``execution.json``."""
@@ -143,22 +175,22 @@ def judge(
     where += f", progress {m.progress:.2f} after {m.duration:.3g} s"
     if m.obstacle_contacts > 0:
         status, reason = (
-            "collided",
+            RunStatus.COLLIDED,
             f"the slider or the pusher touched an obstacle at {m.obstacle_contacts} instant(s); {where}",
         )
     elif pos_err <= pos_tol and (head_err is None or head_err <= tol.heading):
-        status, reason = "reached", where
+        status, reason = RunStatus.REACHED, where
     elif execution.status == "transit_blocked":
-        status, reason = "transit_blocked", f"no collision-free transit led to the next push; {where}"
+        status, reason = RunStatus.TRANSIT_BLOCKED, f"no collision-free transit led to the next push; {where}"
     elif np.isnan(execution.contact[-1]):
         status, reason = (
-            "contact_lost",
+            RunStatus.CONTACT_LOST,
             f"the pusher is off the slider at the end ({m.contact_losses} loss(es)); {where}",
         )
     elif _moved_at_the_end(execution) < pos_tol:
-        status, reason = "stalled", f"the slider came to rest short of the goal; {where}"
+        status, reason = RunStatus.STALLED, f"the slider came to rest short of the goal; {where}"
     else:
-        status, reason = "timeout", f"the run's clock ran out with the slider still moving; {where}"
+        status, reason = RunStatus.TIMEOUT, f"the run's clock ran out with the slider still moving; {where}"
     return Verdict(status, reason, pos_err, head_err, pos_tol, tol.heading)
 
 

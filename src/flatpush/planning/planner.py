@@ -50,7 +50,7 @@ from .obstacles import Obstacles, polygon_array
 from .options import PlannerOptions
 from .path.problem import GeometricProblem, GeometricResult, solve_geometric, subdivided
 from .path.shortest import solve_shortest
-from .result import Plan
+from .result import Plan, PlanStatus
 from .routes.guesses import ROOMS, Candidate, InitialGuess, candidates, has_heading, initial_guess
 from .timing.fastest import graded_grid
 from .timing.optimal import TimingResult, optimal_timing
@@ -173,7 +173,7 @@ def _timed_and_repaired(
         if isinstance(outcome, TimingResult):
             if outcome.status not in _DEFECTS_BETWEEN_POINTS or last:
                 return fail(
-                    "timing_failed",
+                    PlanStatus.TIMING_FAILED,
                     f"step 2 (timing) failed: {outcome.message}",
                     path=geo.path,
                     initial_path=guess.path,
@@ -228,7 +228,7 @@ def _timed_and_repaired(
         geo = _step1(problem, start, opts.method, deadline=deadline)
         if not geo.success:
             return fail(
-                "geometric_failed",
+                PlanStatus.GEOMETRIC_FAILED,
                 f"step 1 (geometric) failed while repairing the path between grid points: {geo.status}",
             )
     raise AssertionError("unreachable: the last repair round returns")
@@ -987,14 +987,16 @@ class _Run:
         """The clock's time at which the user's time limit runs out."""
         return self.t_start + self.opts.time_limit
 
-    def fail(self, status: str, message: str, **extra: Any) -> Plan:
+    def fail(self, status: PlanStatus, message: str, **extra: Any) -> Plan:
         """A failed plan with the statistics so far."""
         self.stats["wall_time_total"] = clock.now() - self.t_start
         return Plan(False, status, message, float("inf"), self.scenario, stats=self.stats, **extra)
 
     def out_of_time(self, stage: str) -> Plan:
         """The plan that the time limit cut during ``stage``."""
-        return self.fail("time_limit", f"the time limit of {self.opts.time_limit:g} s ran out {stage}")
+        return self.fail(
+            PlanStatus.TIME_LIMIT, f"the time limit of {self.opts.time_limit:g} s ran out {stage}"
+        )
 
 
 def _plan_face0(scenario: Scenario, opts: PlannerOptions, say: Progress, refine: bool) -> Plan:
@@ -1028,8 +1030,8 @@ def _routes(run: _Run) -> list[Candidate] | Plan:
     """The candidate routes, after the start and goal poses are checked."""
     scenario, stats = run.scenario, run.stats
     for name, pose, status in (
-        ("start", scenario.start, "infeasible_start"),
-        ("goal", scenario.goal, "infeasible_goal"),
+        ("start", scenario.start, PlanStatus.INFEASIBLE_START),
+        ("goal", scenario.goal, PlanStatus.INFEASIBLE_GOAL),
     ):
         why = pose_problem(name, pose, scenario, run.model)
         if why is not None:
@@ -1039,7 +1041,7 @@ def _routes(run: _Run) -> list[Candidate] | Plan:
     stats["wall_time_routes"] = clock.now() - t0
     stats["candidates"] = [{"bound": c.bound, "guess_length": c.route.length} for c in found]
     if not found:
-        return run.fail("no_route", "no route is wide enough for the slider between start and goal")
+        return run.fail(PlanStatus.NO_ROUTE, "no route is wide enough for the slider between start and goal")
     run.say(
         f"routes: {len(found)} homotopy class(es), shortest bound {found[0].bound:.3f} m ({stats['wall_time_routes']:.2f} s)"
     )
@@ -1059,7 +1061,7 @@ def _shortest_paths(run: _Run, found: list[Candidate], t0: float) -> list[_Solve
             return run.out_of_time("during step 1 (geometric)")
         statuses = ", ".join(f"{t['status']} ({t['method']})" for t in tried)
         return run.fail(
-            "geometric_failed", f"step 1 (geometric) failed on every candidate route ({statuses})"
+            PlanStatus.GEOMETRIC_FAILED, f"step 1 (geometric) failed on every candidate route ({statuses})"
         )
     return sorted(solved, key=lambda r: r.geo.length)
 
@@ -1126,15 +1128,21 @@ def _finished(run: _Run, geo: GeometricResult, guess: InitialGuess, best: Timed)
     run.stats["wall_time_total"] = clock.now() - run.t_start
     report = replace(best.report, replay=(PushReplay(0, 0.0, best.T, replay),))
     if report.ok:
-        status, message = "success", f"planned a push of {best.path.length:.3f} m in T = {best.T:.4f} s"
+        status, message = (
+            PlanStatus.SUCCESS,
+            f"planned a push of {best.path.length:.3f} m in T = {best.T:.4f} s",
+        )
         if run.stats["method"] != run.opts.method:
             message += " (step 1 by IPOPT, on a route where SCP failed)"
     else:
         worst = report.failures[0]
-        status = "verification_failed"
+        status = PlanStatus.VERIFICATION_FAILED
         message = f"verification failed: {worst.name} = {worst.worst:.6g} against limit {worst.limit:.6g}"
         if clock.now() > run.deadline:  # the repairs were cut short
-            status, message = "time_limit", f"the time limit of {run.opts.time_limit:g} s ran out; {message}"
+            status, message = (
+                PlanStatus.TIME_LIMIT,
+                f"the time limit of {run.opts.time_limit:g} s ran out; {message}",
+            )
     return Plan(
         report.ok,
         status,

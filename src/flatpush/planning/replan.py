@@ -28,6 +28,7 @@ from .obstacles import Obstacles
 from .options import PlannerOptions
 from .path.problem import DEGREE
 from .planner import Plan, Progress, plan, pose_problem
+from .result import PlanStatus
 from .routes.guesses import step1_problem
 from .verify.checks import PushReplay
 from .verify.timed import Timed, time_and_verify
@@ -174,7 +175,7 @@ def _replan(
     trajectory, replay = sampled_push(model, outcome.path, outcome.law, opts.sampling)
     return Plan(
         True,
-        "success",
+        PlanStatus.SUCCESS,
         f"planned a push of {outcome.path.length:.3f} m in T = {outcome.T:.4f} s",
         outcome.T,
         scenario,

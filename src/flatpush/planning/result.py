@@ -13,6 +13,7 @@ import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
+from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -32,10 +33,33 @@ if TYPE_CHECKING:
     from .path.problem import GeometricResult
     from .timing.optimal import TimingResult
 
-__all__ = ["PLAN_FILES", "Plan", "Segment"]
+__all__ = ["PLAN_FILES", "Plan", "PlanStatus", "Segment"]
 
 #: The files of a saved plan.
 PLAN_FILES = ("trajectory.csv", "plan.json")
+
+
+class PlanStatus(StrEnum):
+    """How a plan ended; each member equals its string, as ``plan.json`` writes it."""
+
+    #: Both steps succeeded and the verification passed.
+    SUCCESS = "success"
+    #: The start pose collides or leaves the workspace.
+    INFEASIBLE_START = "infeasible_start"
+    #: The goal pose collides or leaves the workspace.
+    INFEASIBLE_GOAL = "infeasible_goal"
+    #: No route between start and goal is wide enough for the slider.
+    NO_ROUTE = "no_route"
+    #: Step 1 (the shortest path) failed on every candidate route.
+    GEOMETRIC_FAILED = "geometric_failed"
+    #: Step 2 (the timing) failed on the path.
+    TIMING_FAILED = "timing_failed"
+    #: The plan misses a check of the verification.
+    VERIFICATION_FAILED = "verification_failed"
+    #: ``PlannerOptions.time_limit`` ran out.
+    TIME_LIMIT = "time_limit"
+    #: The face search found no sequence of pushes.
+    NO_SEQUENCE = "no_sequence"
 
 
 def _spline_doc(path: BSplinePath) -> dict[str, Any]:
@@ -66,7 +90,7 @@ def _push_of(scenario: Scenario, entry: Mapping[str, Any]) -> Plan:
     face = scenario.pushed_on_face(int(entry["face"]), start, goal)
     path, law = _spline_of(entry["spline"]), piecewise_z(entry["timing"]["grid"], entry["timing"]["z"])
     trajectory, _ = sampled_push(face.model(), path, law)
-    return Plan(True, "success", "", law.T, face, trajectory=trajectory, path=path, time_law=law)
+    return Plan(True, PlanStatus.SUCCESS, "", law.T, face, trajectory=trajectory, path=path, time_law=law)
 
 
 @dataclass(frozen=True)
@@ -117,10 +141,8 @@ class Plan:
     ----------
     success : bool
         True when both steps succeeded and verification passed.
-    status : str
-        ``'success'``, ``'infeasible_start'``, ``'infeasible_goal'``, ``'no_route'``,
-        ``'geometric_failed'``, ``'timing_failed'``, ``'verification_failed'``,
-        ``'time_limit'`` or, from the face search, ``'no_sequence'``.
+    status : PlanStatus
+        How the plan ended; a string of :class:`PlanStatus` is converted.
     message : str
     T : float
         Duration [s] (``inf`` without a timing).
@@ -147,7 +169,7 @@ class Plan:
     """
 
     success: bool
-    status: str
+    status: PlanStatus
     message: str
     T: float
     scenario: Scenario
@@ -161,6 +183,13 @@ class Plan:
     stats: dict[str, Any] = field(default_factory=dict)
     segments: tuple[Segment, ...] = ()
     pushes: tuple[Plan, ...] = ()
+
+    def __post_init__(self) -> None:
+        try:
+            object.__setattr__(self, "status", PlanStatus(self.status))
+        except ValueError:
+            expected = ", ".join(s.value for s in PlanStatus)
+            raise InvalidInputError(f"status: expected one of {expected}, got {self.status!r}") from None
 
     @property
     def all_segments(self) -> tuple[Segment, ...]:
@@ -253,7 +282,7 @@ class Plan:
             T = doc.get("T")
             return cls(
                 success=bool(doc["success"]),
-                status=str(doc["status"]),
+                status=PlanStatus(doc["status"]),
                 message=str(doc.get("message", "")),
                 T=float("inf") if T is None else float(T),
                 scenario=scenario,
@@ -278,7 +307,7 @@ class Plan:
             The two files.
         """
         if self.trajectory is None:
-            raise InvalidInputError(f"plan: expected a plan with a trajectory, got status {self.status!r}")
+            raise InvalidInputError(f"plan: expected a plan with a trajectory, got status '{self.status}'")
         out = check_output_dir("directory", directory)
         out.mkdir(parents=True, exist_ok=True)
         written = [out / PLAN_FILES[0], out / PLAN_FILES[1]]

@@ -57,7 +57,7 @@ OBSTACLE_GID = "flatpush-obstacles"
 def _plan_trajectory(plan: Plan, who: str) -> Trajectory:
     if plan.trajectory is None:
         raise InvalidInputError(
-            f"{who}: expected a plan with a trajectory, got one with status {plan.status!r} ({plan.message})"
+            f"{who}: expected a plan with a trajectory, got one with status '{plan.status}' ({plan.message})"
         )
     return plan.trajectory
 

@@ -36,7 +36,7 @@ from ...scenario import Pose, Scenario
 from ...trajectory import TRANSIT_FACE, Trajectory, trajectory_from_path
 from .. import clock
 from ..options import PlannerOptions
-from ..result import Plan, Segment
+from ..result import Plan, PlanStatus, Segment
 from ..verify.checks import Check, VerificationReport, least_clearances
 from .assembly import Piece, assemble
 from .dubins import dubins_length
@@ -443,7 +443,12 @@ def plan_faces(scenario: Scenario, options: PlannerOptions, say: Any, plan_push:
     stats: dict[str, Any] = {"faces": search.faces}
     if not search.faces:
         return Plan(
-            False, "no_sequence", "no face of the slider can push straight", math.inf, scenario, stats=stats
+            False,
+            PlanStatus.NO_SEQUENCE,
+            "no face of the slider can push straight",
+            math.inf,
+            scenario,
+            stats=stats,
         )
     cands = search.candidates()
     say(f"face search: {len(cands)} candidate sequences over faces {search.faces}")
@@ -476,7 +481,7 @@ def plan_faces(scenario: Scenario, options: PlannerOptions, say: Any, plan_push:
         why = "; ".join(dict.fromkeys(search.failures)) or "the time limit ran out"
         return Plan(
             False,
-            "no_sequence",
+            PlanStatus.NO_SEQUENCE,
             f"no sequence of pushes and transits within the search limits: {why}",
             math.inf,
             scenario,
@@ -491,11 +496,11 @@ def plan_faces(scenario: Scenario, options: PlannerOptions, say: Any, plan_push:
     if report.ok:
         kinds = ", ".join(f"{s.kind} {s.face}" if s.kind == "push" else "transit" for s in segments)
         count = f"{len(segments)} segment{'s' if len(segments) > 1 else ''}"
-        status, message = "success", f"planned {count} ({kinds}) in T = {trajectory.T:.4f} s"
+        status, message = PlanStatus.SUCCESS, f"planned {count} ({kinds}) in T = {trajectory.T:.4f} s"
     else:
         worst = report.failures[0]
         status, message = (
-            "verification_failed",
+            PlanStatus.VERIFICATION_FAILED,
             f"verification failed: {worst.name} = {worst.worst:.6g} against limit {worst.limit:.6g}",
         )
     return Plan(

@@ -35,7 +35,6 @@ from flatpush.planning.obstacles import Obstacles
 from flatpush.planning.routes import guesses as guesses_module
 from flatpush.planning.routes.visibility import visibility_routes
 from flatpush.planning.timing.fastest import END_HALVINGS
-from flatpush.planning.timing.optimal import TimingResult
 from flatpush.scenario import default_scenario, parse_scenario
 from flatpush.scenario.fields import random_field
 from flatpush.simulate import InputSignal
@@ -685,10 +684,12 @@ def test_a_path_that_step_2_finds_turning_back_is_solved_again_on_a_finer_grid()
 
     def turning_back_once(*args: Any, **kwargs: Any) -> Any:
         outcome = real(*args, **kwargs)
-        timing = outcome if isinstance(outcome, TimingResult) else outcome.timing
-        statuses.append(timing.status)
+        statuses.append(outcome.timing.status)
         if len(statuses) == 1:
-            return replace(timing, success=False, status="requires_pulling", message="(injected) turns back")
+            turned = replace(
+                outcome.timing, success=False, status="requires_pulling", message="(injected) turns back"
+            )
+            return replace(outcome, timing=turned, timed=None)
         return outcome
 
     lines: list[str] = []

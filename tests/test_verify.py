@@ -2,16 +2,22 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import shapely
 
 from flatpush.flatness import states_inputs_along_path
 from flatpush.paths import BSplinePath
+from flatpush.planning.obstacles import Obstacles
+from flatpush.planning.options import PlannerOptions
 from flatpush.planning.path.problem import GeometricOptions
+from flatpush.planning.planner import plan
+from flatpush.planning.routes.guesses import step1_problem
 from flatpush.planning.verify.checks import Check, geometry_checks, obstacle_clearances
-from flatpush.planning.verify.timed import repair_margins
-from flatpush.scenario import Pose, PusherSpec, Scenario, SliderSpec
+from flatpush.planning.verify.timed import TimedOutcome, repair_margins, time_and_verify
+from flatpush.scenario import Pose, PusherSpec, Scenario, SliderSpec, default_scenario
 
 
 def _straight_push(obstacle: np.ndarray) -> tuple[Scenario, BSplinePath]:
@@ -111,3 +117,44 @@ def test_a_contact_peak_between_the_samples_is_found() -> None:
     check = next(c for c in geometry_checks(scenario.model(), scenario, path, tau) if c.name == "contact |c|")
     assert not check.ok
     assert abs(check.worst - abs(c[peak])) <= 1e-3 * abs(c[peak])
+
+
+def test_time_and_verify_says_why_a_path_is_not_timed_or_not_verified() -> None:
+    """The default plan's path is timed and verified; with a clearance the path does not
+    keep, it is timed but not verified; a path that turns back is not timed."""
+    scenario = default_scenario()
+    planned = plan(scenario).raise_if_failed()
+    model, path = scenario.model(), planned.path
+    assert path is not None
+
+    def timed(s: Scenario, p: BSplinePath) -> TimedOutcome:
+        obstacles = Obstacles.from_vertices(list(s.obstacles))
+        problem = step1_problem(
+            s, model, obstacles, p.control_points.shape[0], PlannerOptions(), knots=p.knots
+        )
+        return time_and_verify(s, model, p, problem, 60)
+
+    good = timed(scenario, path)
+    assert good.ok and good.failure is None and good.verified is good.timed and good.timed is not None
+    assert good.timed.report.ok and np.isclose(good.timed.T, planned.T, rtol=0.05)
+
+    # the least clearance of the plan's slider and pusher, from shapely, plus a bit
+    traj = planned.trajectory
+    assert traj is not None
+    least = min(
+        float(
+            np.min(shapely.distance(shapely.polygons(model.outline_at(traj.x_s, traj.y_s, traj.theta_s)), o))
+        )
+        for o in map(shapely.Polygon, scenario.obstacles)
+    )
+    crowded = timed(replace(scenario, clearance=least + 0.05), path)
+    assert not crowded.ok and crowded.verified is None and crowded.timed is not None
+    assert crowded.failure is not None and crowded.failure.startswith("verification failed: ")
+    assert crowded.failure == crowded.timed.report.failure and "clearance" in crowded.failure
+
+    ends = path.control_points[[0, -1]]
+    points = np.linspace(ends[0], ends[1], path.control_points.shape[0])
+    points[points.shape[0] // 2] = ends[0] - 0.5 * (ends[1] - ends[0])  # the path runs back to there
+    back = timed(scenario, BSplinePath(path.knots, points, path.degree))
+    assert back.timed is None and not back.ok and back.verified is None
+    assert back.failure == f"step 2 (timing) failed: {back.timing.message}" and not back.timing.success

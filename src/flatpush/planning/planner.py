@@ -53,7 +53,7 @@ from .path.shortest import solve_shortest
 from .result import Plan, PlanStatus
 from .routes.guesses import ROOMS, Candidate, InitialGuess, candidates, has_heading, initial_guess
 from .timing.fastest import graded_grid
-from .timing.optimal import TimingResult, optimal_timing
+from .timing.optimal import optimal_timing
 from .verify.checks import PushReplay, signed_distance
 from .verify.timed import Timed, clearance_margin, repair_margins, time_and_verify
 
@@ -170,28 +170,29 @@ def _timed_and_repaired(
         outcome = time_and_verify(scenario, model, geo.path, problem, opts.n_timing)
         stats["wall_time_timing"] = clock.now() - t1
         last = repair == opts.max_repairs or clock.now() > deadline
-        if isinstance(outcome, TimingResult):
-            if outcome.status not in _DEFECTS_BETWEEN_POINTS or last:
+        timed = outcome.timed
+        if timed is None:
+            if outcome.timing.status not in _DEFECTS_BETWEEN_POINTS or last:
                 return fail(
                     PlanStatus.TIMING_FAILED,
-                    f"step 2 (timing) failed: {outcome.message}",
+                    str(outcome.failure),
                     path=geo.path,
                     initial_path=guess.path,
                     geometric=geo,
-                    timing=outcome,
+                    timing=outcome.timing,
                 )
             # the path stops or turns back between grid points, where c grows without bound
             clearance, contact_over = [], np.inf
-            reason = f"step 2 (timing): {outcome.message}"
+            reason = f"step 2 (timing): {outcome.timing.message}"
         else:
-            stats["wall_time_timing"] = outcome.wall_time_timing
-            stats["wall_time_verification"] = outcome.wall_time_verification
+            stats["wall_time_timing"] = timed.wall_time_timing
+            stats["wall_time_verification"] = timed.wall_time_verification
             say(
-                f"step 2 (timing): {outcome.timing.method}, T = {outcome.T:.4f} s ({outcome.wall_time_timing:.2f} s)"
+                f"step 2 (timing): {timed.timing.method}, T = {timed.T:.4f} s ({timed.wall_time_timing:.2f} s)"
             )
-            misses = [c for c in outcome.report.failures if "clearance" in c.name or "contact" in c.name]
-            if outcome.ok or not misses or last:
-                return geo, outcome
+            misses = [c for c in timed.report.failures if "clearance" in c.name or "contact" in c.name]
+            if timed.ok or not misses or last:
+                return geo, timed
             contact = [c for c in misses if c.kind == "max"]
             # the pusher's position follows from c: while c is out of bounds, the clearances
             # are not those of the repaired path, so the contact is repaired first
@@ -288,8 +289,8 @@ def _verified_joint(
     ``opts.max_repairs`` times, :func:`~flatpush.planning.verify.timed.repair_margins`). None where
     no verified path comes out."""
     for repair in range(opts.max_repairs + 1):
-        outcome = time_and_verify(scenario, model, result.path, problem, settings.n_timing)
-        if isinstance(outcome, TimingResult):
+        outcome = time_and_verify(scenario, model, result.path, problem, settings.n_timing).timed
+        if outcome is None:
             return None
         record.update(
             T=outcome.T,
@@ -516,8 +517,8 @@ def _scp_refined(
     n_timing = opts.refine_timing_factor * opts.n_timing
     settings = _JointSettings(tol=1e-9, per_cell=2, n_timing=n_timing)
     best = start
-    again = time_and_verify(scenario, model, start.path, start.problem, n_timing)
-    if isinstance(again, Timed) and again.ok and again.T < best.T:
+    again = time_and_verify(scenario, model, start.path, start.problem, n_timing).verified
+    if again is not None and again.T < best.T:
         best = again
     info["T_start_fine_timing"] = best.T
     problem = best.problem
@@ -626,8 +627,7 @@ class _IpoptRefinement:
 
     def timed_and_verified(self, path: BSplinePath, on: GeometricProblem) -> Timed | None:
         """``path`` timed on the refinement's cells and verified; None where it cannot be timed."""
-        out = time_and_verify(self.scenario, self.model, path, on, self.n_timing)
-        return None if isinstance(out, TimingResult) else out
+        return time_and_verify(self.scenario, self.model, path, on, self.n_timing).timed
 
     def over_levels(self, problem: GeometricProblem, start: BSplinePath) -> None:
         """Level 0 on ``problem``'s spline from ``start``, then finer levels while each
@@ -1135,9 +1135,7 @@ def _finished(run: _Run, geo: GeometricResult, guess: InitialGuess, best: Timed)
         if run.stats["method"] != run.opts.method:
             message += " (step 1 by IPOPT, on a route where SCP failed)"
     else:
-        worst = report.failures[0]
-        status = PlanStatus.VERIFICATION_FAILED
-        message = f"verification failed: {worst.name} = {worst.worst:.6g} against limit {worst.limit:.6g}"
+        status, message = PlanStatus.VERIFICATION_FAILED, str(report.failure)
         if clock.now() > run.deadline:  # the repairs were cut short
             status, message = (
                 PlanStatus.TIME_LIMIT,

@@ -31,7 +31,7 @@ from .planner import Plan, Progress, plan, pose_problem
 from .result import PlanStatus
 from .routes.guesses import step1_problem
 from .verify.checks import PushReplay
-from .verify.timed import Timed, time_and_verify
+from .verify.timed import time_and_verify
 
 __all__ = ["moved_start", "replan"]
 
@@ -156,8 +156,8 @@ def _replan(
     result = solve_joint(
         problem, warm, scenario.pusher.limits, previous.time_law, deadline=t0 + opts.time_limit
     )
-    outcome = time_and_verify(scenario, model, result.path, problem, opts.n_timing)
-    if not isinstance(outcome, Timed) or not outcome.ok:
+    outcome = time_and_verify(scenario, model, result.path, problem, opts.n_timing).verified
+    if outcome is None:
         return cold(f"the warm start gave no verified path ({result.status})")
     wall = clock.now() - t0
     say(

@@ -498,11 +498,7 @@ def plan_faces(scenario: Scenario, options: PlannerOptions, say: Any, plan_push:
         count = f"{len(segments)} segment{'s' if len(segments) > 1 else ''}"
         status, message = PlanStatus.SUCCESS, f"planned {count} ({kinds}) in T = {trajectory.T:.4f} s"
     else:
-        worst = report.failures[0]
-        status, message = (
-            PlanStatus.VERIFICATION_FAILED,
-            f"verification failed: {worst.name} = {worst.worst:.6g} against limit {worst.limit:.6g}",
-        )
+        status, message = PlanStatus.VERIFICATION_FAILED, str(report.failure)
     return Plan(
         report.ok,
         status,

@@ -154,6 +154,15 @@ class VerificationReport:
         """The checks that failed."""
         return tuple(c for c in self.checks if not c.ok)
 
+    @property
+    def failure(self) -> str | None:
+        """The first failed check in one line, with its worst value and limit; None where
+        every check passed."""
+        if self.ok:
+            return None
+        worst = self.failures[0]
+        return f"verification failed: {worst.name} = {worst.worst:.6g} against limit {worst.limit:.6g}"
+
 
 def _check(
     name: str,

@@ -19,7 +19,15 @@ from ..timing.fastest import fastest_timing
 from ..timing.optimal import TimingResult
 from .checks import Check, VerificationReport, verify
 
-__all__ = ["Timed", "clearance_margin", "contact_margin", "fine_samples", "repair_margins", "time_and_verify"]
+__all__ = [
+    "Timed",
+    "TimedOutcome",
+    "clearance_margin",
+    "contact_margin",
+    "fine_samples",
+    "repair_margins",
+    "time_and_verify",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,6 +71,40 @@ class Timed:
         return self.report.ok
 
 
+@dataclass(frozen=True)
+class TimedOutcome:
+    """What :func:`time_and_verify` gives: step 2's result, and the path timed and verified
+    where step 2 found a timing.
+
+    Attributes
+    ----------
+    timing : TimingResult
+        Step 2's node-wise result, failed or not.
+    timed : Timed or None
+        The timed and verified path; None where step 2 failed.
+    """
+
+    timing: TimingResult
+    timed: Timed | None = None
+
+    @property
+    def ok(self) -> bool:
+        """Whether the path was timed and passed the verification."""
+        return self.timed is not None and self.timed.ok
+
+    @property
+    def verified(self) -> Timed | None:
+        """The timed path where it passed the verification, else None."""
+        return self.timed if self.ok else None
+
+    @property
+    def failure(self) -> str | None:
+        """Why the path is not timed and verified, in one line; None where it is."""
+        if self.timed is None:
+            return f"step 2 (timing) failed: {self.timing.message}"
+        return self.timed.report.failure
+
+
 def fine_samples(grid: NDArray[np.float64], factor: int = 10) -> NDArray[np.float64]:
     """Every cell of a solver grid cut into ``factor``: the verification's path samples."""
     frac = np.arange(factor) / factor
@@ -71,9 +113,8 @@ def fine_samples(grid: NDArray[np.float64], factor: int = 10) -> NDArray[np.floa
 
 def time_and_verify(
     scenario: Scenario, model: SliderPusher, path: BSplinePath, problem: GeometricProblem, n_timing: int
-) -> Timed | TimingResult:
-    """Step 2 on ``n_timing`` cells and the verification of a path; step 2's result alone
-    where it fails.
+) -> TimedOutcome:
+    """Step 2 on ``n_timing`` cells and the verification of a path.
 
     The geometry is verified on the problem's grid with every cell cut in ten, the limits
     on ``10 n_timing + 1`` time samples.
@@ -81,10 +122,10 @@ def time_and_verify(
     t0 = clock.now()
     timing, law, scale = fastest_timing(model, path, scenario.pusher.limits, n_timing)
     if law is None:
-        return timing
+        return TimedOutcome(timing)
     t1 = clock.now()
     report = verify(scenario, path, law, fine_samples(problem.tau), 10 * n_timing + 1)
-    return Timed(path, problem, timing, law, scale, report, t1 - t0, clock.now() - t1)
+    return TimedOutcome(timing, Timed(path, problem, timing, law, scale, report, t1 - t0, clock.now() - t1))
 
 
 def clearance_margin(margin: float, misses: list[Check], model: SliderPusher) -> float:

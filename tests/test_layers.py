@@ -153,7 +153,7 @@ PLANNING_LAYERS = (
         "flatpush.planning.options",
         "flatpush.planning.obstacles",
     ),
-    ("flatpush.planning.scp",),
+    ("flatpush.planning.scp", "flatpush.planning.run"),
     ("flatpush.planning.path", "flatpush.planning.timing"),
     ("flatpush.planning.routes", "flatpush.planning.verify"),
     ("flatpush.planning.joint", "flatpush.planning.result"),

@@ -27,9 +27,7 @@ whole plan runs within ``PlannerOptions.time_limit``.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass, field, replace
-from functools import partial
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -52,14 +50,13 @@ from .path.problem import GeometricProblem, GeometricResult, solve_geometric, su
 from .path.shortest import solve_shortest
 from .result import Plan, PlanStatus
 from .routes.guesses import ROOMS, Candidate, InitialGuess, candidates, has_heading, initial_guess
+from .run import PlanRun, Progress
 from .timing.fastest import graded_grid
 from .timing.optimal import optimal_timing
 from .verify.checks import PushReplay, signed_distance
-from .verify.timed import Timed, clearance_margin, repair_margins, time_and_verify
+from .verify.timed import Timed, TimedOutcome, clearance_margin, time_and_verify, verified_with_repairs
 
 __all__ = ["JOINT_GAIN", "Plan", "PlannerOptions", "plan"]
-
-Progress = Callable[[str], None]
 
 #: The joint stage goes on to a finer spline only where the last one shortened the push by
 #: at least this fraction.
@@ -146,34 +143,27 @@ def _solve_candidate(
 
 
 def _timed_and_repaired(
-    scenario: Scenario,
-    model: SliderPusher,
-    opts: PlannerOptions,
-    geo: GeometricResult,
-    guess: InitialGuess,
-    t0: float,
-    stats: dict[str, Any],
-    say: Progress,
-    fail: Callable[..., Plan],
-    deadline: float,
+    run: PlanRun, method: str, geo: GeometricResult, guess: InitialGuess, t0: float
 ) -> tuple[GeometricResult, Timed] | Plan:
     """Step 2 and the verification of a step-1 result, repaired where it fails between grid
     points; the failed plan where step 2 or a repair's step 1 fails.
 
-    A repair solves step 1 again from the last path, on a grid twice as fine, with margins
-    on what was missed (up to ``opts.max_repairs`` times). ``t0`` is when step 1 started.
+    A repair solves step 1 again by ``method`` from the last path, on a grid twice as
+    fine, with margins on what was missed (up to ``max_repairs`` times). ``t0`` is when
+    step 1 started.
     """
+    opts, stats, say = run.options, run.stats, run.say
     problem = guess.problem
     for repair in range(opts.max_repairs + 1):
-        stats["wall_time_geometric"] = clock.now() - t0
-        t1 = clock.now()
-        outcome = time_and_verify(scenario, model, geo.path, problem, opts.n_timing)
-        stats["wall_time_timing"] = clock.now() - t1
-        last = repair == opts.max_repairs or clock.now() > deadline
+        stats["wall_time_geometric"] = run.elapsed(t0)
+        with run.stage("wall_time_timing"):
+            outcome = time_and_verify(run.scenario, run.model, geo.path, problem, opts.n_timing)
+        last = repair == opts.max_repairs or run.late()
         timed = outcome.timed
         if timed is None:
             if outcome.timing.status not in _DEFECTS_BETWEEN_POINTS or last:
-                return fail(
+                return _failed(
+                    run,
                     PlanStatus.TIMING_FAILED,
                     str(outcome.failure),
                     path=geo.path,
@@ -201,7 +191,7 @@ def _timed_and_repaired(
             reason = f"verification: {misses[0].name} missed ({misses[0].worst:.4g} vs {misses[0].limit:.4g})"
         margin = problem.options.clearance_margin
         if clearance:
-            margin = clearance_margin(margin, clearance, model)
+            margin = clearance_margin(margin, clearance, run.model)
         contact_margin = problem.options.contact_margin
         if contact_over > 0.0:
             # c peaks between the grid points, an interpolation error that the twice finer
@@ -226,9 +216,10 @@ def _timed_and_repaired(
         problem = replace(problem, options=finer)
         # a near-singular path is no start: from the initial guess then
         start = guess.path.control_points if singular else geo.path.control_points
-        geo = _step1(problem, start, opts.method, deadline=deadline)
+        geo = _step1(problem, start, method, deadline=run.deadline)
         if not geo.success:
-            return fail(
+            return _failed(
+                run,
                 PlanStatus.GEOMETRIC_FAILED,
                 f"step 1 (geometric) failed while repairing the path between grid points: {geo.status}",
             )
@@ -246,23 +237,16 @@ class _JointSettings:
 
 
 def _joint_attempt(
-    scenario: Scenario,
-    model: SliderPusher,
-    problem: GeometricProblem,
-    best: Timed,
-    opts: PlannerOptions,
-    deadline: float,
-    record: dict[str, Any],
-    settings: _JointSettings,
+    run: PlanRun, problem: GeometricProblem, best: Timed, record: dict[str, Any], settings: _JointSettings
 ) -> Timed | None:
     """The joint stage on ``problem``'s spline from the best plan, timed and verified
     (:func:`_verified_joint`). None where no verified path comes out."""
     result = solve_joint(
         problem,
         problem.fit(best.path),
-        scenario.pusher.limits,
+        run.scenario.pusher.limits,
         best.law,
-        deadline=deadline,
+        deadline=run.deadline,
         per_cell=settings.per_cell,
         first_decrease=settings.first_decrease,
         tol=settings.tol,
@@ -270,69 +254,60 @@ def _joint_attempt(
     record.update(status=result.status, iterations=record.get("iterations", 0) + result.iterations)
     if result.status == "no_gain":
         return None
-    return _verified_joint(scenario, model, problem, result, best.law, opts, deadline, record, settings)
+    return _verified_joint(run, problem, result, best.law, record, settings)
 
 
 def _verified_joint(
-    scenario: Scenario,
-    model: SliderPusher,
+    run: PlanRun,
     problem: GeometricProblem,
     result: JointResult,
     law: PiecewiseZTimeLaw,
-    opts: PlannerOptions,
-    deadline: float,
     record: dict[str, Any],
     settings: _JointSettings,
 ) -> Timed | None:
-    """A joint stage's path timed and verified; solved again from it with margins where it
-    misses its clearance or its contact bound between grid points (up to
-    ``opts.max_repairs`` times, :func:`~flatpush.planning.verify.timed.repair_margins`). None where
-    no verified path comes out."""
-    for repair in range(opts.max_repairs + 1):
-        outcome = time_and_verify(scenario, model, result.path, problem, settings.n_timing).timed
-        if outcome is None:
+    """A joint stage's path timed and verified; where it misses its clearance or its
+    contact bound between grid points, the stage solves again from it with margins
+    (:func:`~flatpush.planning.verify.timed.verified_with_repairs`). None where no verified
+    path comes out."""
+    last = [result.path]
+
+    def solve(on: GeometricProblem, repair: int) -> BSplinePath | None:
+        if repair == 0:
+            return last[0]
+        if run.late():
             return None
-        record.update(
-            T=outcome.T,
-            verified=outcome.ok,
-            clearance_margin=problem.options.clearance_margin,
-            contact_margin=problem.options.contact_margin,
-        )
-        if outcome.ok:
-            return outcome
-        margins = repair_margins(problem.options, outcome.report.failures, model)
-        if margins is None or repair == opts.max_repairs or clock.now() > deadline:
-            return None
-        # a minimum-time path runs close to its bounds: where it misses one between grid
-        # points, solve again with a margin, from where it got
-        problem = replace(problem, options=margins)
-        result = solve_joint(
-            problem,
-            result.path,
-            scenario.pusher.limits,
+        again = solve_joint(
+            on,
+            last[0],
+            run.scenario.pusher.limits,
             law,
-            deadline=deadline,
+            deadline=run.deadline,
             per_cell=settings.per_cell,
             tol=settings.tol,
         )
-        record["iterations"] = record.get("iterations", 0) + result.iterations
-    return None
+        record["iterations"] = record.get("iterations", 0) + again.iterations
+        last[0] = again.path
+        return again.path
+
+    def heard(on: GeometricProblem, outcome: TimedOutcome) -> None:
+        if outcome.timed is not None:
+            record.update(
+                T=outcome.timed.T,
+                verified=outcome.ok,
+                clearance_margin=on.options.clearance_margin,
+                contact_margin=on.options.contact_margin,
+            )
+
+    return verified_with_repairs(
+        run.scenario, run.model, problem, solve, settings.n_timing, run.options.max_repairs, heard
+    )
 
 
 def _joint_stage(
-    scenario: Scenario,
-    model: SliderPusher,
-    path: BSplinePath,
-    problem: GeometricProblem,
-    law: PiecewiseZTimeLaw,
-    opts: PlannerOptions,
-    stats: dict[str, Any],
-    say: Progress,
-    deadline: float,
-    levels: range,
-) -> Timed | None:
+    run: PlanRun, path: BSplinePath, problem: GeometricProblem, law: PiecewiseZTimeLaw, levels: range
+) -> tuple[Timed | None, dict[str, Any]]:
     """The joint stage from a path (on ``problem``'s spline, timed by ``law``): its fastest
-    path, timed exactly and verified; None where none is verified.
+    path, timed exactly and verified (None where none is verified), and the stage's record.
 
     Each of ``levels`` inserts a knot in every span of the spline and solves the joint
     stage from the best path so far, while the last level shortened the push by
@@ -340,58 +315,50 @@ def _joint_stage(
     more knots), by the stage's own timing model. Only the fastest path is timed exactly
     and verified, and the next fastest where it fails.
     """
-    t0 = clock.now()
+    opts = run.options
     info: dict[str, Any] = {"T_start": law.T, "levels": []}
-    stats["joint"] = info
-    limits = scenario.pusher.limits
-    settings = _JointSettings(per_cell=opts.joint_nodes_per_cell, n_timing=opts.n_timing)
-    found: list[tuple[GeometricProblem, JointResult, dict[str, Any]]] = []
-    T = law.T
-    for level in levels:
-        if clock.now() > deadline:
-            info["stopped"] = "time_limit"
-            break
-        problem = subdivided(problem)
-        # a finer spline goes on only where its first step promises a tenth of the gain
-        probe = 0.1 * JOINT_GAIN if level > 1 else 0.0
-        t1 = clock.now()
-        result = solve_joint(
-            problem,
-            problem.fit(path),
-            limits,
-            law,
-            deadline=deadline,
-            per_cell=opts.joint_nodes_per_cell,
-            first_decrease=probe,
-        )
-        record: dict[str, Any] = {
-            "level": level,
-            "n_control": problem.n_control,
-            "status": result.status,
-            "iterations": result.iterations,
-            "T_estimate": result.T_estimate,
-            "wall_time": clock.now() - t1,
-        }
-        info["levels"].append(record)
-        say(
-            f"joint stage, level {level} ({problem.n_control} control points): {result.status}, "
-            f"{result.iterations} iterations, T ~ {result.T_estimate:.4f} s ({record['wall_time']:.2f} s)"
-        )
-        if result.status == "no_gain" or not result.T_estimate < T:
-            break
-        found.append((problem, result, record))
-        gain = 1.0 - result.T_estimate / T
-        path, T = result.path, result.T_estimate
-        if gain < JOINT_GAIN:
-            break
-    best: Timed | None = None
-    for problem, result, record in reversed(found):  # the fastest first
-        best = _verified_joint(scenario, model, problem, result, law, opts, deadline, record, settings)
-        if best is not None:
-            break
-    info["T"] = None if best is None else best.T
-    info["wall_time"] = clock.now() - t0
-    return best
+    with run.stage("wall_time", into=info):
+        settings = _JointSettings(per_cell=opts.joint_nodes_per_cell, n_timing=opts.n_timing)
+        found: list[tuple[GeometricProblem, JointResult, dict[str, Any]]] = []
+        T = law.T
+        for level in levels:
+            if run.late():
+                info["stopped"] = "time_limit"
+                break
+            problem = subdivided(problem)
+            # a finer spline goes on only where its first step promises a tenth of the gain
+            probe = 0.1 * JOINT_GAIN if level > 1 else 0.0
+            record: dict[str, Any] = {"level": level, "n_control": problem.n_control}
+            with run.stage("wall_time", into=record):
+                result = solve_joint(
+                    problem,
+                    problem.fit(path),
+                    run.scenario.pusher.limits,
+                    law,
+                    deadline=run.deadline,
+                    per_cell=opts.joint_nodes_per_cell,
+                    first_decrease=probe,
+                )
+            record.update(status=result.status, iterations=result.iterations, T_estimate=result.T_estimate)
+            info["levels"].append(record)
+            run.say(
+                f"joint stage, level {level} ({problem.n_control} control points): {result.status}, "
+                f"{result.iterations} iterations, T ~ {result.T_estimate:.4f} s ({record['wall_time']:.2f} s)"
+            )
+            if result.status == "no_gain" or not result.T_estimate < T:
+                break
+            found.append((problem, result, record))
+            gain = 1.0 - result.T_estimate / T
+            path, T = result.path, result.T_estimate
+            if gain < JOINT_GAIN:
+                break
+        best: Timed | None = None
+        for problem, result, record in reversed(found):  # the fastest first
+            best = _verified_joint(run, problem, result, law, record, settings)
+            if best is not None:
+                break
+        info["T"] = None if best is None else best.T
+    return best, info
 
 
 @dataclass(frozen=True, eq=False)
@@ -404,26 +371,19 @@ class _JointChoice:
     record: dict[str, Any]
 
 
-def _joint_over_classes(
-    scenario: Scenario,
-    model: SliderPusher,
-    ordered: list[_Solved],
-    opts: PlannerOptions,
-    stats: dict[str, Any],
-    say: Progress,
-    deadline: float,
-) -> _JointChoice | None:
+def _joint_over_classes(run: PlanRun, ordered: list[_Solved]) -> _JointChoice | None:
     """The joint stage on the class whose step-1 path has the fastest rough timing (the
     shortest path is not the fastest push where the turns differ; the shortest first among
-    equals), or with ``opts.joint_classes`` > 1 on up to that many classes that step 1
-    solved, the fastest rough timing first, while the class's route bound at full speed
-    could still beat the fastest plan found; then its finer levels on the fastest class.
+    equals), or with ``joint_classes`` > 1 on up to that many classes that step 1 solved,
+    the fastest rough timing first, while the class's route bound at full speed could
+    still beat the fastest plan found; then its finer levels on the fastest class.
 
     Each class starts from its step-1 path's rough timing (only the stage's result is
     timed exactly). ``stats['joint']`` is the chosen class's record,
     ``stats['joint_classes']`` all of them. With acceleration limits a finer spline's
     velocity phase undoes what the coarser one's acceleration phase found: one level only.
     """
+    opts, scenario = run.options, run.scenario
     accel = scenario.pusher.limits.has_accel_limits
     several = _over_classes(opts)
     by_estimate = sorted(ordered, key=lambda r: r.T_estimate)  # stable: the shortest first
@@ -434,46 +394,32 @@ def _joint_over_classes(
     best: _JointChoice | None = None
     records: list[dict[str, Any]] = []
     for entry in classes:
-        if len(records) == opts.joint_classes or clock.now() > deadline:
+        if len(records) == opts.joint_classes or run.late():
             break
         if best is not None and entry.guess.candidate.bound / scenario.pusher.max_speed >= best.timed.T:
             continue
         estimate = entry.estimate
         if estimate is None:  # the path cannot be timed
             continue
-        record: dict[str, Any] = {}
         if len(classes) > 1:
-            say(f"joint stage on candidate {entry.candidate + 1}")
-        timed = _joint_stage(
-            scenario, model, entry.geo.path, entry.guess.problem, estimate, opts, record, say, deadline, first
-        )
-        records.append({"candidate": entry.candidate, **record["joint"]})
+            run.say(f"joint stage on candidate {entry.candidate + 1}")
+        timed, info = _joint_stage(run, entry.geo.path, entry.guess.problem, estimate, first)
+        records.append({"candidate": entry.candidate, **info})
         if timed is not None and (best is None or timed.T < best.timed.T):
             best = _JointChoice(timed, entry, records[-1])
-    stats["joint_classes"] = records
+    run.stats["joint_classes"] = records
     if best is None:
-        stats["joint"] = records[0] if records else {}
+        run.stats["joint"] = records[0] if records else {}
         return None
-    chosen = stats["joint"] = best.record
+    chosen = run.stats["joint"] = best.record
     # the finer levels, where the first ran on several classes and gained enough
     gain = 1.0 - best.timed.T / chosen["T_start"]
     if not several or accel or opts.joint_levels < 2 or gain < JOINT_GAIN:
         return best
-    finer: dict[str, Any] = {}
-    timed = _joint_stage(
-        scenario,
-        model,
-        best.timed.path,
-        best.timed.problem,
-        best.timed.law,
-        opts,
-        finer,
-        say,
-        deadline,
-        range(2, opts.joint_levels + 1),
-    )
-    chosen["levels"] += finer["joint"]["levels"]
-    chosen["wall_time"] += finer["joint"]["wall_time"]
+    b = best.timed
+    timed, finer = _joint_stage(run, b.path, b.problem, b.law, range(2, opts.joint_levels + 1))
+    chosen["levels"] += finer["levels"]
+    chosen["wall_time"] += finer["wall_time"]
     if timed is not None and timed.T < best.timed.T:
         chosen["T"] = timed.T
         best = _JointChoice(timed, best.solved, chosen)
@@ -490,52 +436,48 @@ def _timing_estimate(
     return result.time_law if result.success else None
 
 
-def _scp_refined(
-    scenario: Scenario,
-    model: SliderPusher,
-    start: Timed,
-    opts: PlannerOptions,
-    stats: dict[str, Any],
-    say: Progress,
-    deadline: float,
-) -> Timed:
+def _within_refine_time(run: PlanRun) -> PlanRun:
+    """The run with its deadline cut to ``refine_time_limit`` from now, where one is given."""
+    limit = run.options.refine_time_limit
+    return run if limit is None else replace(run, cutoff=clock.now() + limit)
+
+
+def _scp_refined(run: PlanRun, start: Timed) -> Timed:
     """The joint optimum to full precision by sequential convex programming.
 
     From the best plan so far (the joint stage's), and on ever finer splines (a knot in
-    every span each time, ``opts.refine_levels`` times at most, while each improves T): the
+    every span each time, ``refine_levels`` times at most, while each improves T): the
     joint stage to a tight tolerance, with two timing nodes per grid cell, every path timed
-    on ``opts.refine_timing_factor`` times step 2's cells. Each level stops on the joint
-    stage's own iteration limits; the refinement also stops at ``deadline`` (the plan's
-    time limit) and at ``opts.refine_time_limit`` where given.
+    on ``refine_timing_factor`` times step 2's cells. Each level stops on the joint stage's
+    own iteration limits; the refinement also stops at the plan's time limit and at
+    ``refine_time_limit`` where given.
     """
     t0 = clock.now()
-    if opts.refine_time_limit is not None:
-        deadline = min(deadline, t0 + opts.refine_time_limit)
-    two_step = stats.get("joint", {}).get("T_start", start.T)
+    run, opts = _within_refine_time(run), run.options
+    two_step = run.stats.get("joint", {}).get("T_start", start.T)
     info: dict[str, Any] = {"T_two_step": two_step, "T_start": start.T, "used": False, "attempts": []}
-    stats["refine"] = info
+    run.stats["refine"] = info
     n_timing = opts.refine_timing_factor * opts.n_timing
     settings = _JointSettings(tol=1e-9, per_cell=2, n_timing=n_timing)
     best = start
-    again = time_and_verify(scenario, model, start.path, start.problem, n_timing).verified
+    again = time_and_verify(run.scenario, run.model, start.path, start.problem, n_timing).verified
     if again is not None and again.T < best.T:
         best = again
     info["T_start_fine_timing"] = best.T
     problem = best.problem
     for level in range(opts.refine_levels + 1):
-        if clock.now() > deadline:
+        if run.late():
             break
         if level:
             problem = subdivided(problem)
         record: dict[str, Any] = {"level": level, "n_control": problem.n_control}
         info["attempts"].append(record)
-        t1 = clock.now()
-        outcome = _joint_attempt(scenario, model, problem, best, opts, deadline, record, settings)
-        record["wall_time"] = clock.now() - t1
+        with run.stage("wall_time", into=record):
+            outcome = _joint_attempt(run, problem, best, record, settings)
         verdict = "no verified path" if outcome is None else f"T = {outcome.T:.4f} s, verified"
-        say(
+        run.say(
             f"refinement level {level} ({problem.n_control} control points): {record.get('status')}, "
-            f"{record.get('iterations', 0)} iterations, {verdict} ({clock.now() - t0:.1f} s)"
+            f"{record.get('iterations', 0)} iterations, {verdict} ({run.elapsed(t0):.1f} s)"
         )
         if outcome is None or outcome.T >= best.T:
             break
@@ -543,64 +485,51 @@ def _scp_refined(
         info["used"] = True
     info["status"] = info["attempts"][-1].get("status", "not_run") if info["attempts"] else "not_run"
     info["T_two_step_over_T_refined"] = two_step / best.T
-    info["wall_time"] = clock.now() - t0
-    say(
+    info["wall_time"] = run.elapsed(t0)
+    run.say(
         f"refinement: {info['status']}, T = {best.T:.4f} s (two-step {two_step:.4f} s, ratio "
         f"{info['T_two_step_over_T_refined']:.4f}) ({info['wall_time']:.2f} s)"
     )
     return best
 
 
-def _refined(
-    scenario: Scenario,
-    model: SliderPusher,
-    two_step: Timed,
-    opts: PlannerOptions,
-    stats: dict[str, Any],
-    say: Progress,
-    deadline: float,
-) -> Timed:
+def _refined(run: PlanRun, start: Timed) -> Timed:
     """The joint refinement of a verified plan by IPOPT; the faster verified plan wins.
 
-    Every path here is timed on ``opts.refine_timing_factor`` times step 2's cells, the
-    start plan first (the joint stage's, or the two-step plan without it). Level 0 refines
-    on the start plan's spline; each further level (``opts.refine_levels``) inserts a knot
-    in every span and refines again from the best verified plan so far, as long as the
-    previous level improved it and the budgets last: ``opts.refine_max_iter`` IPOPT
-    iterations, ``deadline`` (a ``clock.now()`` value, the plan's time limit) and
-    ``opts.refine_time_limit`` where given. A level 0 that does not improve on the start
-    plan is solved once more, its rates starting from step 2's node-wise optimum. Where the
-    best plan is a converged refinement and the clearance is positive, a last solve from
-    it, on its spline and within the iterations that found it, drops the separating
-    lines' extra gap (``GeometricOptions.lean_lines``).
+    Every path here is timed on ``refine_timing_factor`` times step 2's cells, the start
+    plan first (the joint stage's, or the two-step plan without it). Level 0 refines on the
+    start plan's spline; each further level (``refine_levels``) inserts a knot in every
+    span and refines again from the best verified plan so far, as long as the previous
+    level improved it and the budgets last: ``refine_max_iter`` IPOPT iterations, the
+    plan's time limit and ``refine_time_limit`` where given. A level 0 that does not
+    improve on the start plan is solved once more, its rates starting from step 2's
+    node-wise optimum. Where the best plan is a converged refinement and the clearance is
+    positive, a last solve from it, on its spline and within the iterations that found it,
+    drops the separating lines' extra gap (``GeometricOptions.lean_lines``).
     """
-    problem, law = two_step.problem, two_step.law
     t0 = clock.now()
-    if opts.refine_time_limit is not None:
-        deadline = min(deadline, t0 + opts.refine_time_limit)
+    run, opts = _within_refine_time(run), run.options
+    law = start.law
     info: dict[str, Any] = {"T_two_step": law.T, "used": False, "attempts": []}
-    stats["refine"] = info
-    n_timing = opts.refine_timing_factor * opts.n_timing
-    run = _IpoptRefinement(
-        scenario, model, opts, say, deadline, t0, n_timing, info, two_step, (problem, None)
-    )
-    if n_timing > opts.n_timing:
-        again = run.timed_and_verified(two_step.path, problem)
+    run.stats["refine"] = info
+    ipopt = _IpoptRefinement(run, t0, opts.refine_timing_factor * opts.n_timing, info, start)
+    if ipopt.n_timing > opts.n_timing:
+        again = ipopt.timed_and_verified(start.path, start.problem)
         if again is not None and again.ok and again.T < law.T:
-            run.best = again
-    info["T_two_step_fine_timing"] = run.best.T
-    say(
-        f"refinement: the start path on {n_timing} timing cells, T = {run.best.T:.4f} s ({clock.now() - t0:.1f} s)"
+            ipopt.best = again
+    info["T_two_step_fine_timing"] = ipopt.best.T
+    run.say(
+        f"refinement: the start path on {ipopt.n_timing} timing cells, T = {ipopt.best.T:.4f} s ({run.elapsed(t0):.1f} s)"
     )
-    run.over_levels(problem, two_step.path)
-    run.without_the_lines_gap()
-    best = run.best
-    # the status of the solve whose plan is kept; where none beat the two-step plan, the last
-    found = run.best_on[1] or (info["attempts"][-1] if info["attempts"] else None)
+    ipopt.over_levels(start.problem, start.path)
+    ipopt.without_the_lines_gap()
+    best = ipopt.best
+    # the status of the solve whose plan is kept; where none beat the start plan, the last
+    found = ipopt.best_entry or (info["attempts"][-1] if info["attempts"] else None)
     info["status"] = "not_run" if found is None else found["status"]
     info["T_two_step_over_T_refined"] = law.T / best.T
-    info["wall_time"] = clock.now() - t0
-    say(
+    info["wall_time"] = run.elapsed(t0)
+    run.say(
         f"refinement: {info['status']}, T = {best.T:.4f} s (two-step {law.T:.4f} s, ratio "
         f"{info['T_two_step_over_T_refined']:.4f}) ({info['wall_time']:.2f} s)"
     )
@@ -609,31 +538,28 @@ def _refined(
 
 @dataclass
 class _IpoptRefinement:
-    """The IPOPT refinement under way: what it refines, its budgets, the best verified plan
-    so far with the spline it lies on and its attempt's record (None: the start plan), and
-    the record of every attempt (``info["attempts"]``)."""
+    """The IPOPT refinement under way: its run (with the refinement's deadline), when it
+    started, its timing cells, the record of every attempt (``info["attempts"]``), the
+    best verified plan so far and its attempt's record (None: the start plan), and the
+    IPOPT iterations spent."""
 
-    scenario: Scenario
-    model: SliderPusher
-    opts: PlannerOptions
-    say: Progress
-    deadline: float
+    run: PlanRun
     t0: float
     n_timing: int
     info: dict[str, Any]
     best: Timed
-    best_on: tuple[GeometricProblem, dict[str, Any] | None]
-    used: int = 0  # IPOPT iterations
+    best_entry: dict[str, Any] | None = None
+    used: int = 0
 
     def timed_and_verified(self, path: BSplinePath, on: GeometricProblem) -> Timed | None:
         """``path`` timed on the refinement's cells and verified; None where it cannot be timed."""
-        return time_and_verify(self.scenario, self.model, path, on, self.n_timing).timed
+        return time_and_verify(self.run.scenario, self.run.model, path, on, self.n_timing).timed
 
     def over_levels(self, problem: GeometricProblem, start: BSplinePath) -> None:
         """Level 0 on ``problem``'s spline from ``start``, then finer levels while each
         improves the best plan."""
         level, retried = 0, False
-        while level <= self.opts.refine_levels:
+        while level <= self.run.options.refine_levels:
             if level:
                 problem = subdivided(problem)
                 start = problem.fit(self.best.path)
@@ -667,7 +593,7 @@ class _IpoptRefinement:
         scenario's clearance and no more: from a converged optimum only, and within the
         iterations that found it (the NLP can diverge even there, and would otherwise spend
         the whole budget without improving T)."""
-        on, found = self.best_on
+        on, found = self.best.problem, self.best_entry
         if found is None or not found["converged"] or on.clearance + on.options.clearance_margin <= 0.0:
             return
         self.attempt(
@@ -693,72 +619,72 @@ class _IpoptRefinement:
         max_iter: int | None = None,
         **record: Any,
     ) -> None:
-        """Refine, time and verify, solving again with margins where the path misses its
-        contact bound or its clearance between grid points (up to ``repairs`` times, by
-        default ``opts.max_repairs``, :func:`~flatpush.planning.verify.timed.repair_margins`),
-        within ``max_iter`` IPOPT iterations (by default ``opts.refine_max_iter``) and the
-        budgets."""
+        """Refine from ``start``, time and verify, solving again with margins where the path
+        misses its contact bound or its clearance between grid points (up to ``repairs``
+        times, by default ``max_repairs``,
+        :func:`~flatpush.planning.verify.timed.verified_with_repairs`), within ``max_iter``
+        IPOPT iterations (by default ``refine_max_iter``) and the budgets; the best plan is
+        the verified one where it is faster."""
         from .joint import refine  # CasADi and IPOPT: loaded on first use
 
-        opts, say = self.opts, self.say
-        repairs = opts.max_repairs if repairs is None else repairs
-        max_iter = opts.refine_max_iter if max_iter is None else max_iter
-        for _ in range(1 + repairs):
-            left = self.deadline - clock.now()
-            iterations_left = min(opts.refine_max_iter - self.used, max_iter)
+        run, opts = self.run, self.run.options
+        budget = [opts.refine_max_iter if max_iter is None else max_iter]
+        entries: list[dict[str, Any]] = []
+        heads: list[str] = []  # each solve's progress line so far
+
+        def solve(on: GeometricProblem, repair: int) -> BSplinePath | None:
+            left = run.deadline - clock.now()
+            iterations_left = min(opts.refine_max_iter - self.used, budget[0])
             if left <= 0.0 or iterations_left <= 0:
-                return
+                return None
             ref = refine.refine_path(
-                problem,
+                on,
                 start,
                 rates,
-                self.scenario.pusher.limits,
+                run.scenario.pusher.limits,
                 max_iter=iterations_left,
                 time_limit=left,
                 from_optimum=from_optimum,
-                progress=partial(_heard, say, label, self.t0),
+                progress=lambda line: run.say(f"{label}: {line} ({run.elapsed(self.t0):.1f} s)"),
             )
             self.used += ref.iterations
-            max_iter -= ref.iterations
+            budget[0] -= ref.iterations
             entry: dict[str, Any] = {
-                "n_control": problem.n_control,
+                "n_control": on.n_control,
                 "status": ref.status,
                 "converged": ref.success,
                 "iterations": ref.iterations,
                 "wall_time_nlp": ref.wall_time,
                 "T_estimate": ref.T_estimate,
-                "clearance_margin": problem.options.clearance_margin,
-                "contact_margin": problem.options.contact_margin,
-                "lean_lines": problem.options.lean_lines,
+                "clearance_margin": on.options.clearance_margin,
+                "contact_margin": on.options.contact_margin,
+                "lean_lines": on.options.lean_lines,
                 **record,
             }
+            entries.append(entry)
+            heads.append(f"{label}: {ref.status} in {ref.iterations} iterations")
             self.info["attempts"].append(entry)
-            head = f"{label}: {ref.status} in {ref.iterations} iterations"
             # an unsuccessful solve's last iterate is still timed and verified
-            finite = np.all(np.isfinite(ref.path.control_points))
-            outcome = self.timed_and_verified(ref.path, problem) if finite else None
-            if outcome is None:
-                say(f"{head}, its path cannot be timed ({clock.now() - self.t0:.1f} s)")
-                return
-            entry.update(T_refined=outcome.T, verified=outcome.ok)
-            verdict = "verified" if outcome.ok else "not verified"
-            say(f"{head}, T = {outcome.T:.4f} s, {verdict} ({clock.now() - self.t0:.1f} s)")
-            if outcome.ok:
-                if outcome.T < self.best.T:
-                    self.best, self.best_on = outcome, (problem, entry)
-                    self.info["used"] = True
-                return
-            # a minimum-time path runs close to its bounds: where it misses one between
-            # grid points, solve again with a margin
-            margins = repair_margins(problem.options, outcome.report.failures, self.model)
-            if margins is None:
-                return
-            problem = replace(problem, options=margins)
+            if np.all(np.isfinite(ref.path.control_points)):
+                return ref.path
+            heard(on, None)
+            return None
 
+        def heard(on: GeometricProblem, outcome: TimedOutcome | None) -> None:
+            entry, head = entries[-1], heads[-1]
+            timed = None if outcome is None else outcome.timed
+            if timed is None:
+                run.say(f"{head}, its path cannot be timed ({run.elapsed(self.t0):.1f} s)")
+                return
+            entry.update(T_refined=timed.T, verified=timed.ok)
+            verdict = "verified" if timed.ok else "not verified"
+            run.say(f"{head}, T = {timed.T:.4f} s, {verdict} ({run.elapsed(self.t0):.1f} s)")
 
-def _heard(say: Progress, label: str, t0: float, line: str) -> None:
-    """A progress line of a refinement solve, with its label and the time since ``t0``."""
-    say(f"{label}: {line} ({clock.now() - t0:.1f} s)")
+        repairs = opts.max_repairs if repairs is None else repairs
+        timed = verified_with_repairs(run.scenario, run.model, problem, solve, self.n_timing, repairs, heard)
+        if timed is not None and timed.T < self.best.T:
+            self.best, self.best_entry = timed, entries[-1]
+            self.info["used"] = True
 
 
 def plan(
@@ -880,14 +806,11 @@ def _may_beat(
 
 
 def _step1_on_candidates(
-    scenario: Scenario,
-    model: SliderPusher,
+    run: PlanRun,
     obstacles: Obstacles,
     routes: list[tuple[int, Candidate]],
     opts: PlannerOptions,
     tried: list[dict[str, Any]],
-    say: Progress,
-    deadline: float,
     longest: float = np.inf,
 ) -> list[_Solved]:
     """Step 1 by ``opts.method`` on the numbered candidate routes, shortest first, until no
@@ -898,6 +821,7 @@ def _step1_on_candidates(
     spline can leave step 1 locally infeasible: the classes are tried again with both
     twice, then four times as long (:data:`~flatpush.planning.routes.guesses.ROOMS`).
     """
+    scenario, model = run.scenario, run.model
     solved: list[_Solved] = []
     for room in ROOMS if has_heading(scenario) else ROOMS[:1]:
         if solved:
@@ -906,12 +830,12 @@ def _step1_on_candidates(
             shortest = min((r.geo.length for r in solved), default=longest)
             if not _may_beat(cand.bound, solved, scenario, opts, longest):
                 continue
-            if clock.now() > deadline:
+            if run.late():
                 break
             # a class that only a faster push admits runs to its own shortest path
             cutoff = shortest if cand.bound < shortest else np.inf
             result, guess = _solve_candidate(
-                scenario, model, obstacles, cand, opts, room=room, longest=cutoff, deadline=deadline
+                scenario, model, obstacles, cand, opts, room=room, longest=cutoff, deadline=run.deadline
             )
             tried.append(
                 {
@@ -926,7 +850,7 @@ def _step1_on_candidates(
             )
             roomier = "" if room == 1.0 else f" (leads and arcs x{room:g})"
             by = "" if opts.method == "scp" else " by IPOPT"
-            say(
+            run.say(
                 f"step 1 (geometric){by}, candidate {k + 1}{roomier}: {result.status}, length "
                 f"{result.length:.3f} m, {result.iterations} iterations ({result.wall_time:.2f} s)"
             )
@@ -936,72 +860,47 @@ def _step1_on_candidates(
     return solved
 
 
-def _step1_on_routes(
-    scenario: Scenario,
-    model: SliderPusher,
-    found: list[Candidate],
-    opts: PlannerOptions,
-    tried: list[dict[str, Any]],
-    say: Progress,
-    deadline: float,
-) -> list[_Solved]:
-    """Step 1 on the candidate routes by ``opts.method``; with SCP, then by IPOPT on every
+def _step1_on_routes(run: PlanRun, found: list[Candidate], tried: list[dict[str, Any]]) -> list[_Solved]:
+    """Step 1 on the candidate routes by ``method``; with SCP, then by IPOPT on every
     route that SCP failed on and that could still beat the shortest path found.
 
     The two methods fail on different problems (SCP's trust region can stall where a
     route squeezes through, IPOPT's restoration phase elsewhere): the default must never
     plan less, nor a longer route, than IPOPT alone would.
     """
-    obstacles = Obstacles.from_vertices(list(scenario.obstacles))
+    opts = run.options
+    obstacles = Obstacles.from_vertices(list(run.scenario.obstacles))
     routes = list(enumerate(found[: opts.max_candidates]))
-    solved = _step1_on_candidates(scenario, model, obstacles, routes, opts, tried, say, deadline)
+    solved = _step1_on_candidates(run, obstacles, routes, opts, tried)
     if opts.method != "scp":
         return solved
     done = {r.candidate for r in solved}
-    retry = [(k, c) for k, c in routes if k not in done and _may_beat(c.bound, solved, scenario, opts)]
-    if retry and clock.now() <= deadline:
+    retry = [(k, c) for k, c in routes if k not in done and _may_beat(c.bound, solved, run.scenario, opts)]
+    if retry and not run.late():
         which = ", ".join(str(k + 1) for k, _ in retry)
-        say(f"step 1 (geometric): SCP failed on candidate(s) {which}; trying IPOPT's step 1 on them")
+        run.say(f"step 1 (geometric): SCP failed on candidate(s) {which}; trying IPOPT's step 1 on them")
         ipopt = replace(opts, method="ipopt")
         shortest = min((r.geo.length for r in solved), default=np.inf)
-        solved += _step1_on_candidates(
-            scenario, model, obstacles, retry, ipopt, tried, say, deadline, longest=shortest
-        )
+        solved += _step1_on_candidates(run, obstacles, retry, ipopt, tried, longest=shortest)
     return solved
 
 
-@dataclass
-class _Run:
-    """A plan of one push on face 0 under way: what it plans, the progress callback, the
-    deadline, and the statistics it writes (``Plan.stats``)."""
+def _failed(run: PlanRun, status: PlanStatus, message: str, **extra: Any) -> Plan:
+    """A failed plan with the run's statistics so far."""
+    run.stats["wall_time_total"] = run.elapsed()
+    return Plan(False, status, message, float("inf"), run.scenario, stats=run.stats, **extra)
 
-    scenario: Scenario
-    model: SliderPusher
-    opts: PlannerOptions
-    say: Progress
-    t_start: float
-    stats: dict[str, Any] = field(default_factory=dict)
 
-    @property
-    def deadline(self) -> float:
-        """The clock's time at which the user's time limit runs out."""
-        return self.t_start + self.opts.time_limit
-
-    def fail(self, status: PlanStatus, message: str, **extra: Any) -> Plan:
-        """A failed plan with the statistics so far."""
-        self.stats["wall_time_total"] = clock.now() - self.t_start
-        return Plan(False, status, message, float("inf"), self.scenario, stats=self.stats, **extra)
-
-    def out_of_time(self, stage: str) -> Plan:
-        """The plan that the time limit cut during ``stage``."""
-        return self.fail(
-            PlanStatus.TIME_LIMIT, f"the time limit of {self.opts.time_limit:g} s ran out {stage}"
-        )
+def _out_of_time(run: PlanRun, stage: str) -> Plan:
+    """The plan that the time limit cut during ``stage``."""
+    return _failed(
+        run, PlanStatus.TIME_LIMIT, f"the time limit of {run.options.time_limit:g} s ran out {stage}"
+    )
 
 
 def _plan_face0(scenario: Scenario, opts: PlannerOptions, say: Progress, refine: bool) -> Plan:
     """The plan of one push on face 0, by the two steps and the joint stage."""
-    run = _Run(scenario, scenario.model(), opts, say, clock.now())
+    run = PlanRun(scenario, scenario.model(), opts, say)
     found = _routes(run)
     if isinstance(found, Plan):
         return found
@@ -1020,13 +919,13 @@ def _plan_face0(scenario: Scenario, opts: PlannerOptions, say: Progress, refine:
             f"{best.report.n_time_samples} time samples ({best.wall_time_verification:.2f} s)"
         )
         if refine and opts.method == "ipopt":
-            best = _refined(scenario, run.model, best, opts, run.stats, say, run.deadline)
+            best = _refined(run, best)
         elif refine:
-            best = _scp_refined(scenario, run.model, best, opts, run.stats, say, run.deadline)
+            best = _scp_refined(run, best)
     return _finished(run, geo, guess, best)
 
 
-def _routes(run: _Run) -> list[Candidate] | Plan:
+def _routes(run: PlanRun) -> list[Candidate] | Plan:
     """The candidate routes, after the start and goal poses are checked."""
     scenario, stats = run.scenario, run.stats
     for name, pose, status in (
@@ -1035,46 +934,49 @@ def _routes(run: _Run) -> list[Candidate] | Plan:
     ):
         why = pose_problem(name, pose, scenario, run.model)
         if why is not None:
-            return run.fail(status, why)
-    t0 = clock.now()
-    found = candidates(scenario, run.model, run.opts)
-    stats["wall_time_routes"] = clock.now() - t0
+            return _failed(run, status, why)
+    with run.stage("wall_time_routes"):
+        found = candidates(scenario, run.model, run.options)
     stats["candidates"] = [{"bound": c.bound, "guess_length": c.route.length} for c in found]
     if not found:
-        return run.fail(PlanStatus.NO_ROUTE, "no route is wide enough for the slider between start and goal")
+        return _failed(
+            run, PlanStatus.NO_ROUTE, "no route is wide enough for the slider between start and goal"
+        )
     run.say(
         f"routes: {len(found)} homotopy class(es), shortest bound {found[0].bound:.3f} m ({stats['wall_time_routes']:.2f} s)"
     )
-    if clock.now() > run.deadline:
-        return run.out_of_time("while finding the routes")
+    if run.late():
+        return _out_of_time(run, "while finding the routes")
     return found
 
 
-def _shortest_paths(run: _Run, found: list[Candidate], t0: float) -> list[_Solved] | Plan:
+def _shortest_paths(run: PlanRun, found: list[Candidate], t0: float) -> list[_Solved] | Plan:
     """Step 1 on the routes (from time ``t0``), its paths shortest first."""
     tried: list[dict[str, Any]] = []
-    solved = _step1_on_routes(run.scenario, run.model, found, run.opts, tried, run.say, run.deadline)
+    solved = _step1_on_routes(run, found, tried)
     run.stats["geometric_candidates"] = tried
-    run.stats["wall_time_geometric"] = clock.now() - t0
+    run.stats["wall_time_geometric"] = run.elapsed(t0)
     if not solved:
-        if clock.now() > run.deadline:
-            return run.out_of_time("during step 1 (geometric)")
+        if run.late():
+            return _out_of_time(run, "during step 1 (geometric)")
         statuses = ", ".join(f"{t['status']} ({t['method']})" for t in tried)
-        return run.fail(
-            PlanStatus.GEOMETRIC_FAILED, f"step 1 (geometric) failed on every candidate route ({statuses})"
+        return _failed(
+            run,
+            PlanStatus.GEOMETRIC_FAILED,
+            f"step 1 (geometric) failed on every candidate route ({statuses})",
         )
     return sorted(solved, key=lambda r: r.geo.length)
 
 
 def _timed_path(
-    run: _Run, ordered: list[_Solved], t0: float
+    run: PlanRun, ordered: list[_Solved], t0: float
 ) -> tuple[GeometricResult, InitialGuess, Timed] | Plan:
     """The joint stage's path, or where it gives none the shortest step-1 path that can be
     timed and repaired (the next shortest where not): its step-1 result, its guess, and the
     path timed and verified."""
-    scenario, model, opts, stats, say = run.scenario, run.model, run.opts, run.stats, run.say
-    if opts.joint:
-        chosen = _joint_over_classes(scenario, model, ordered, opts, stats, say, run.deadline)
+    stats, say = run.stats, run.say
+    if run.options.joint:
+        chosen = _joint_over_classes(run, ordered)
         if chosen is not None:
             stats["method"] = chosen.solved.method
             best = chosen.timed
@@ -1085,11 +987,8 @@ def _timed_path(
     first_failure: Plan | None = None
     for i, entry in enumerate(ordered):
         # the repairs re-solve step 1 by the method that solved it
-        by = replace(opts, method=entry.method)
         stats["method"] = entry.method
-        outcome = _timed_and_repaired(
-            scenario, model, by, entry.geo, entry.guess, t0, stats, say, run.fail, run.deadline
-        )
+        outcome = _timed_and_repaired(run, entry.method, entry.geo, entry.guess, t0)
         if not isinstance(outcome, Plan):
             geo, best = outcome
             return geo, entry.guess, best
@@ -1122,24 +1021,24 @@ def _record_stages(stats: dict[str, Any], geo: GeometricResult, best: Timed) -> 
     }
 
 
-def _finished(run: _Run, geo: GeometricResult, guess: InitialGuess, best: Timed) -> Plan:
+def _finished(run: PlanRun, geo: GeometricResult, guess: InitialGuess, best: Timed) -> Plan:
     """The plan of ``best``: sampled, replayed, and judged by its verification."""
-    trajectory, replay = sampled_push(run.model, best.path, best.law, run.opts.sampling)
-    run.stats["wall_time_total"] = clock.now() - run.t_start
+    trajectory, replay = sampled_push(run.model, best.path, best.law, run.options.sampling)
+    run.stats["wall_time_total"] = run.elapsed()
     report = replace(best.report, replay=(PushReplay(0, 0.0, best.T, replay),))
     if report.ok:
         status, message = (
             PlanStatus.SUCCESS,
             f"planned a push of {best.path.length:.3f} m in T = {best.T:.4f} s",
         )
-        if run.stats["method"] != run.opts.method:
+        if run.stats["method"] != run.options.method:
             message += " (step 1 by IPOPT, on a route where SCP failed)"
     else:
         status, message = PlanStatus.VERIFICATION_FAILED, str(report.failure)
-        if clock.now() > run.deadline:  # the repairs were cut short
+        if run.late():  # the repairs were cut short
             status, message = (
                 PlanStatus.TIME_LIMIT,
-                f"the time limit of {run.opts.time_limit:g} s ran out; {message}",
+                f"the time limit of {run.options.time_limit:g} s ran out; {message}",
             )
     return Plan(
         report.ok,

@@ -27,9 +27,10 @@ from .joint.stage import solve_joint
 from .obstacles import Obstacles
 from .options import PlannerOptions
 from .path.problem import DEGREE
-from .planner import Plan, Progress, plan, pose_problem
+from .planner import Plan, plan, pose_problem
 from .result import PlanStatus
 from .routes.guesses import step1_problem
+from .run import Progress
 from .verify.checks import PushReplay
 from .verify.timed import time_and_verify
 

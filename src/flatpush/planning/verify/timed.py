@@ -3,7 +3,7 @@ planner produces and compares."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -27,6 +27,7 @@ __all__ = [
     "fine_samples",
     "repair_margins",
     "time_and_verify",
+    "verified_with_repairs",
 ]
 
 
@@ -156,4 +157,40 @@ def repair_margins(
     clearance = [c for c in failures if c.kind == "min" and "clearance" in c.name]
     if clearance:
         return replace(options, clearance_margin=clearance_margin(options.clearance_margin, clearance, model))
+    return None
+
+
+def verified_with_repairs(
+    scenario: Scenario,
+    model: SliderPusher,
+    problem: GeometricProblem,
+    solve: Callable[[GeometricProblem, int], BSplinePath | None],
+    n_timing: int,
+    repairs: int,
+    heard: Callable[[GeometricProblem, TimedOutcome], None] | None = None,
+) -> Timed | None:
+    """A path solved on ``problem``, timed on ``n_timing`` cells and verified; solved
+    again with margins where it misses its contact bound or its clearance between grid
+    points (:func:`repair_margins`, up to ``repairs`` times).
+
+    A minimum-time path runs close to its bounds, so it can miss one between the grid
+    points that its solver sees. ``solve(problem, repair)`` gives the path of ``problem``
+    in round ``repair`` (0 first), or None where its budget is spent or it has none;
+    ``heard(problem, outcome)``, where given, sees each round's outcome. None where no
+    verified path comes out.
+    """
+    for repair in range(repairs + 1):
+        path = solve(problem, repair)
+        if path is None:
+            return None
+        outcome = time_and_verify(scenario, model, path, problem, n_timing)
+        if heard is not None:
+            heard(problem, outcome)
+        timed = outcome.timed
+        if timed is None or timed.ok:
+            return timed
+        margins = repair_margins(problem.options, timed.report.failures, model)
+        if margins is None:
+            return None
+        problem = replace(problem, options=margins)
     return None

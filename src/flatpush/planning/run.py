@@ -1,0 +1,81 @@
+"""A plan under way: what it plans, its deadline, its progress lines, its stage timer and
+the statistics it writes.
+
+Every stage of the planner takes the run instead of the scenario, the model, the options,
+the progress callback, the statistics and the deadline one by one. The run's only
+wall-clock cutoff is the user's ``PlannerOptions.time_limit``; every other stopping rule
+counts iterations.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..model import SliderPusher
+from ..scenario import Scenario
+from . import clock
+from .options import PlannerOptions
+
+__all__ = ["PlanRun", "Progress"]
+
+#: A progress callback: called with one line of text at each stage.
+Progress = Callable[[str], None]
+
+
+@dataclass
+class PlanRun:
+    """A plan under way.
+
+    Attributes
+    ----------
+    scenario : Scenario
+    model : SliderPusher
+        The scenario's model.
+    options : PlannerOptions
+    say : callable
+        The progress callback.
+    t_start : float
+        The clock's time when the run started [s] (:func:`flatpush.planning.clock.now`).
+    stats : dict
+        The statistics it writes (``Plan.stats``): each stage's record and wall time.
+    cutoff : float or None
+        Where a stage has a budget of its own, the clock's time at which it stops [s]
+        (:attr:`deadline`); such a stage runs on a copy of the run
+        (``dataclasses.replace``), which writes the same statistics.
+    """
+
+    scenario: Scenario
+    model: SliderPusher
+    options: PlannerOptions
+    say: Progress
+    t_start: float = field(default_factory=lambda: clock.now())  # the clock a test stands in
+    stats: dict[str, Any] = field(default_factory=dict)
+    cutoff: float | None = None
+
+    @property
+    def deadline(self) -> float:
+        """The clock's time at which the run stops [s]: the user's time limit from
+        ``t_start``, or the earlier ``cutoff``."""
+        end = self.t_start + self.options.time_limit
+        return end if self.cutoff is None else min(end, self.cutoff)
+
+    def late(self) -> bool:
+        """Whether the user's time limit has run out."""
+        return clock.now() > self.deadline
+
+    def elapsed(self, since: float | None = None) -> float:
+        """Seconds since ``since`` (a clock time), by default since the run started."""
+        return clock.now() - (self.t_start if since is None else since)
+
+    @contextmanager
+    def stage(self, key: str, into: dict[str, Any] | None = None) -> Iterator[None]:
+        """Time the ``with`` block: its wall time [s] goes to ``into[key]`` (by default the
+        run's statistics) where the block ends, or raises."""
+        t0 = clock.now()
+        try:
+            yield
+        finally:
+            (self.stats if into is None else into)[key] = clock.now() - t0

@@ -64,7 +64,7 @@ def run(n_seeds: int) -> list[dict[str, Any]]:
         )
         ref = Reference.from_plan(plan(execution_scenario(base)).raise_if_failed())
         # the noise is scaled to the pusher: 0.05 m/s is a quarter of the tabletop's speed
-        sigma = min(SIGMA, 0.05 * base.pusher.max_speed)
+        sigma = min(SIGMA, 0.05 * base.pusher.limits.max_speed)
         for label, make in (("mpc", MPCController), ("hybrid", _Timed)):
             times: list[float] = []
             for seed in range(n_seeds):

@@ -436,7 +436,7 @@ def _default_run(job: tuple[str, str, str, bool]) -> dict[str, Any]:
         status="ok",
         verdict=verdict.status,
         reason=verdict.reason,
-        speed_cap=min(cap, scenario.pusher.max_speed),
+        speed_cap=min(cap, scenario.pusher.limits.max_speed),
         contact_margin=p.scenario.margins.contact,
         T=p.T,
         segments=p.extent if p.segments else "push 0",

@@ -171,8 +171,8 @@ def _check_plan(plan: fp.Plan) -> None:
         ob = shapely.Polygon(obstacle)
         assert np.min(shapely.distance(polys, ob)) >= s.clearance * (1 - 1e-6)
         assert np.min(shapely.distance(disks, ob)) >= s.clearance * (1 - 1e-3)
-    assert np.max(np.abs(traj.v_p)) <= s.pusher.max_speed * (1 + 1e-6)
-    assert np.max(np.abs(traj.omega_p)) <= s.pusher.max_turn_rate * (1 + 1e-6)
+    assert np.max(np.abs(traj.v_p)) <= s.pusher.limits.max_speed * (1 + 1e-6)
+    assert np.max(np.abs(traj.omega_p)) <= s.pusher.limits.max_turn_rate * (1 + 1e-6)
     beta = s.model().beta
     for seg in plan.all_segments:
         inside = (traj.t >= seg.t_start) & (traj.t <= seg.t_end) & (traj.faces == seg.face)

@@ -84,8 +84,8 @@ def test_the_joint_stage_is_faster_and_stays_clear(two_blocks: dict[str, fp.Plan
     # the pusher's limits on the trajectory, from the flat maps
     traj = joint.trajectory
     assert traj is not None
-    assert np.max(np.abs(traj.v_p)) <= scenario.pusher.max_speed * (1 + 1e-6)
-    assert np.max(np.abs(traj.omega_p)) <= scenario.pusher.max_turn_rate * (1 + 1e-6)
+    assert np.max(np.abs(traj.v_p)) <= scenario.pusher.limits.max_speed * (1 + 1e-6)
+    assert np.max(np.abs(traj.omega_p)) <= scenario.pusher.limits.max_turn_rate * (1 + 1e-6)
 
 
 def test_a_start_heading_away_from_the_shortest_route_is_pushed_through_another_class() -> None:
@@ -135,7 +135,7 @@ def test_where_the_turn_rate_binds_the_joint_stage_reaches_the_direct_optimum() 
     traj = default.trajectory
     assert traj is not None
     # the turn rate at its limit over much of the push
-    at_limit = np.abs(traj.omega_p) >= 0.99 * scenario.pusher.max_turn_rate
+    at_limit = np.abs(traj.omega_p) >= 0.99 * scenario.pusher.limits.max_turn_rate
     assert np.mean(at_limit) > 0.5
 
 

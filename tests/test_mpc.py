@@ -213,8 +213,10 @@ def test_settings_and_setup() -> None:
     own = sc.with_margins(Margins(0.1, 0.1))
     assert execution_scenario(own).margins == Margins(0.1, 0.1)
     capped = execution_scenario(sc, max_speed=0.2)
-    assert capped.pusher.max_speed == 0.2 and capped.raw["pusher"]["max_speed"] == 0.2
-    assert math.isclose(execution_scenario(sc, max_speed=1e3).pusher.max_speed, sc.pusher.max_speed)
+    assert capped.pusher.limits.max_speed == 0.2 and capped.raw["pusher"]["max_speed"] == 0.2
+    assert math.isclose(
+        execution_scenario(sc, max_speed=1e3).pusher.limits.max_speed, sc.pusher.limits.max_speed
+    )
 
 
 def test_plan_for_execution_lowers_a_contact_margin_that_admits_no_plan(monkeypatch) -> None:
@@ -267,7 +269,7 @@ def test_cli_plan_keeps_the_margins(tmp_path) -> None:
     assert doc["scenario"]["margins"] == {"contact": 0.3, "limits": 0.2}
     sc = load_scenario("examples/scenarios/slalom.yaml")
     traj = Trajectory.from_csv(out / "trajectory.csv")
-    assert np.max(np.abs(traj.v_p)) <= 0.8 * sc.pusher.max_speed * (1 + 1e-6)
-    assert np.max(np.abs(traj.omega_p)) <= 0.8 * sc.pusher.max_turn_rate * (1 + 1e-6)
+    assert np.max(np.abs(traj.v_p)) <= 0.8 * sc.pusher.limits.max_speed * (1 + 1e-6)
+    assert np.max(np.abs(traj.omega_p)) <= 0.8 * sc.pusher.limits.max_turn_rate * (1 + 1e-6)
     assert np.max(np.abs(traj.c)) <= 0.7 * 0.5 * sc.slider.width * 1.01  # kept on step 1's grid
     assert np.max(np.abs(traj.c)) > 0.6 * 0.5 * sc.slider.width  # the slalom turns as hard as it may

@@ -64,7 +64,7 @@ def direct(request: pytest.FixtureRequest) -> tuple[Scenario, DirectResult]:
 def test_direct_transcription_satisfies_the_constraints(direct: tuple[Scenario, DirectResult]) -> None:
     sc, r = direct
     assert r.success, r.message
-    model, lim = sc.model(), sc.pusher
+    model, lim = sc.model(), sc.pusher.limits
     s = r.samples
     x, y, th, c = s["states"][:, :4].T
     d_slider, d_pusher = _clearances(sc, x, y, th, model.pusher_position(s["states"][:, :4]))
@@ -138,8 +138,8 @@ def test_toppra_peer_times_the_plan_within_the_limits(flat_plan: Plan) -> None:
     _, inputs = states_inputs_along_path(
         sc.model(), path.derivatives(r.time_law.tau(t)), r.time_law.tau_dot(t)
     )
-    assert np.max(inputs[:, 2]) <= sc.pusher.max_speed * (1 + TOL)
-    assert np.max(np.abs(inputs[:, 3])) <= sc.pusher.max_turn_rate * (1 + TOL)
+    assert np.max(inputs[:, 2]) <= sc.pusher.limits.max_speed * (1 + TOL)
+    assert np.max(np.abs(inputs[:, 3])) <= sc.pusher.limits.max_turn_rate * (1 + TOL)
     assert np.min(inputs[:, 1]) >= 0.0
 
 

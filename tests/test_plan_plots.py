@@ -44,7 +44,8 @@ def real_plan() -> Plan:
 @pytest.fixture(scope="module")
 def accel_plan(real_plan: Plan) -> Plan:
     """The same plan with acceleration limits in its scenario (only the drawing changes)."""
-    pusher = dataclasses.replace(real_plan.scenario.pusher, max_accel=3000.0, max_angular_accel=900.0)
+    limits = dataclasses.replace(real_plan.scenario.pusher.limits, max_accel=3000.0, max_angular_accel=900.0)
+    pusher = dataclasses.replace(real_plan.scenario.pusher, limits=limits)
     return dataclasses.replace(real_plan, scenario=dataclasses.replace(real_plan.scenario, pusher=pusher))
 
 
@@ -150,15 +151,15 @@ def test_plot_plan_profiles_axes_and_limits(real_plan: Plan, accel_plan: Plan, t
         for line in ax.get_lines()
         if line.get_color() == LIMIT_COLOR
     )
-    pusher = real_plan.scenario.pusher
+    lim = real_plan.scenario.pusher.limits
     expected = [
-        -pusher.max_speed,
-        -pusher.max_turn_rate,
+        -lim.max_speed,
+        -lim.max_turn_rate,
         -0.5,
         0.0,
         0.5,
-        pusher.max_turn_rate,
-        pusher.max_speed,
+        lim.max_turn_rate,
+        lim.max_speed,
     ]
     np.testing.assert_allclose(limits, sorted(expected))
     assert save_figure(fig, tmp_path / "profiles.png", dpi=60).stat().st_size > 10_000

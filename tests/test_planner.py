@@ -350,7 +350,7 @@ def test_limits_hold_on_the_trajectory(planned: Callable[[str], fp.Plan], name: 
 
 
 def _check_limits(plan: fp.Plan) -> None:
-    traj, lim, model = plan.trajectory, plan.scenario.pusher, plan.scenario.model()
+    traj, lim, model = plan.trajectory, plan.scenario.pusher.limits, plan.scenario.model()
     assert traj is not None
     assert np.abs(traj.v_p).max() <= lim.max_speed * (1 + RTOL)
     assert np.abs(traj.omega_p).max() <= lim.max_turn_rate * (1 + RTOL)
@@ -386,7 +386,7 @@ def _dense_worst(plan: fp.Plan, column: int, limit: float) -> float:
 def test_velocity_limits_hold_between_samples(planned: Callable[[str], fp.Plan], name: str) -> None:
     """(c), densely: the exact inputs at 20001 times, refined around the peaks."""
     plan = planned(name)
-    lim = plan.scenario.pusher
+    lim = plan.scenario.pusher.limits
     assert _dense_worst(plan, 2, lim.max_speed) <= 1 + RTOL
     assert _dense_worst(plan, 3, lim.max_turn_rate) <= 1 + RTOL
 
@@ -394,7 +394,7 @@ def test_velocity_limits_hold_between_samples(planned: Callable[[str], fp.Plan],
 def test_acceleration_limits_hold_between_samples(planned: Callable[[str], fp.Plan]) -> None:
     """(c), densely, on the scenario with acceleration limits: difference quotients at 40001 times."""
     plan = planned("accel-limits")
-    lim = plan.scenario.pusher
+    lim = plan.scenario.pusher.limits
     assert lim.max_accel is not None and lim.max_angular_accel is not None
     t = np.linspace(0.0, plan.T, 40001)
     u = _inputs_at(plan, t)

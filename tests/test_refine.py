@@ -75,7 +75,7 @@ def test_refined_plan_is_collision_free_and_within_limits(plans: tuple[fp.Plan, 
         assert not np.any(shapely.intersects(sliders, obstacle))
         assert np.min(shapely.distance(sliders, obstacle)) >= sc.clearance * (1 - 1e-6)
         assert np.min(shapely.distance(pushers, obstacle)) - m.pusher_radius >= sc.clearance * (1 - 1e-6)
-    lim = sc.pusher
+    lim = sc.pusher.limits
     assert np.max(np.abs(traj.v_p)) <= lim.max_speed * (1 + 1e-6)
     assert np.max(np.abs(traj.omega_p)) <= lim.max_turn_rate * (1 + 1e-6)
     assert np.min(traj.v_n) >= -1e-9
@@ -156,7 +156,7 @@ def test_refinement_under_acceleration_limits_holds_them_between_nodes() -> None
     assert attempt["T_refined"] <= attempt["T_estimate"] * 1.005
     traj = refined.trajectory
     assert traj is not None
-    lim = scenario.pusher
+    lim = scenario.pusher.limits
     for value, bound in ((traj.v_p, lim.max_accel), (traj.omega_p, lim.max_angular_accel)):
         assert bound is not None
         rate = np.diff(value) / np.diff(traj.t)

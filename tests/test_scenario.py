@@ -15,6 +15,7 @@ import shapely
 from shapely.geometry import LineString, Point, Polygon, box
 
 from flatpush.errors import InvalidInputError
+from flatpush.limits import Limits
 from flatpush.model import SliderPusher
 from flatpush.planning import Scenario, load_scenario, parse_scenario
 from flatpush.scenario import (
@@ -119,7 +120,7 @@ def test_goal_in_obstacle_parses() -> None:
 def test_example_fields() -> None:
     s = load_scenario(EXAMPLES / "accel-limits.yaml")
     assert s.slider == SliderSpec(1.0, 0.6, 0.35)
-    assert s.pusher == PusherSpec(0.1, 2.0, 1.5, 1.0, 2.0)
+    assert s.pusher == PusherSpec(0.1, Limits(2.0, 1.5, 1.0, 2.0))
     assert s.start == Pose(0.0, 0.0, -math.pi / 2)
     assert s.goal == Pose(9.0, 6.0, None)
     assert s.clearance == 0.1
@@ -145,7 +146,7 @@ def test_defaults_and_types() -> None:
     assert s.obstacles == ()
     assert s.workspace is None
     assert s.slider.beta == "uniform"
-    assert s.pusher.max_accel is None and s.pusher.max_angular_accel is None
+    assert s.pusher.limits.max_accel is None and s.pusher.limits.max_angular_accel is None
     assert s.goal.heading is None and s.start.heading == 0.0
     assert isinstance(s.workspace, type(None))
 
@@ -167,7 +168,7 @@ def test_nulls_mean_absent() -> None:
     data["start"]["heading"] = None
     s = parse_scenario(data)
     assert (s.clearance, s.obstacles, s.workspace, s.slider.beta) == (0.01, (), None, "uniform")
-    assert s.pusher.max_accel is None and s.start.heading is None
+    assert s.pusher.limits.max_accel is None and s.start.heading is None
 
 
 def test_closing_vertex_is_dropped() -> None:
@@ -233,7 +234,7 @@ def test_equality_ignores_raw_but_not_obstacles() -> None:
 def test_direct_construction_validates_and_fills_raw() -> None:
     s = Scenario(
         SliderSpec(1, 1),
-        PusherSpec(0.2, 20, 5),
+        PusherSpec(0.2, Limits(20, 5)),
         Pose(0, 0),
         Pose(8, 8),
         obstacles=(np.array([[0, 1], [1, 1], [1, 2]]),),
@@ -249,13 +250,19 @@ def test_direct_construction_validates_and_fills_raw() -> None:
     with pytest.raises(
         InvalidInputError, match=r"^slider: expected a SliderSpec, got a mapping \{'width': 1\.0\}$"
     ):
-        Scenario({"width": 1.0}, PusherSpec(0.2, 20, 5), Pose(0, 0), Pose(8, 8))  # type: ignore[arg-type]
+        Scenario({"width": 1.0}, PusherSpec(0.2, Limits(20, 5)), Pose(0, 0), Pose(8, 8))  # type: ignore[arg-type]
     with pytest.raises(
         InvalidInputError, match=r"^workspace: expected a Workspace or None, got \(0, 1, 0, 1\)$"
     ):
-        Scenario(SliderSpec(1, 1), PusherSpec(0.2, 20, 5), Pose(0, 0), Pose(8, 8), workspace=(0, 1, 0, 1))  # type: ignore[arg-type]
+        Scenario(
+            SliderSpec(1, 1),
+            PusherSpec(0.2, Limits(20, 5)),
+            Pose(0, 0),
+            Pose(8, 8),
+            workspace=(0, 1, 0, 1),  # type: ignore[arg-type]
+        )
     with pytest.raises(InvalidInputError, match=r"^obstacles: expected a list of polygons, got 5$"):
-        Scenario(SliderSpec(1, 1), PusherSpec(0.2, 20, 5), Pose(0, 0), Pose(8, 8), obstacles=5)  # type: ignore[arg-type]
+        Scenario(SliderSpec(1, 1), PusherSpec(0.2, Limits(20, 5)), Pose(0, 0), Pose(8, 8), obstacles=5)  # type: ignore[arg-type]
 
 
 def test_pose_position_and_workspace_contains() -> None:
@@ -268,7 +275,7 @@ def test_default_scenario() -> None:
     s = default_scenario()
     assert (s.start.x, s.start.y, s.goal.x, s.goal.y) == (0.0, 0.0, 8.0, 8.0)
     assert s.slider == SliderSpec(1.0, 1.0, "uniform")
-    assert s.pusher == PusherSpec(0.2, 20.0, 5.0)
+    assert s.pusher == PusherSpec(0.2, Limits(20.0, 5.0))
     assert s.clearance == 0.01
     assert s.workspace == Workspace(-2.0, 10.0, -2.0, 10.0)
     assert 3 <= len(s.obstacles) <= 4
@@ -315,7 +322,7 @@ def test_yaml_exponents_are_numbers(tmp_path: Path) -> None:
         text.replace("max_speed: 20.0", "max_speed: 2e1").replace("clearance: 0.01", "clearance: 1.0e-2")
     )
     s = load_scenario(path)
-    assert s.pusher.max_speed == 20.0 and s.clearance == 0.01
+    assert s.pusher.limits.max_speed == 20.0 and s.clearance == 0.01
 
 
 def test_missing_file(tmp_path: Path) -> None:
@@ -525,7 +532,10 @@ def test_exact_message_for_negative_width() -> None:
     ],
 )
 def test_wrong_type(value: Any, shown: str) -> None:
-    raises(with_("pusher.max_speed", value), f"pusher.max_speed: expected a number > 0, got {shown}")
+    raises(
+        with_("pusher.max_speed", value),
+        f"pusher.max_speed: expected a number > 0, got {shown}",
+    )
 
 
 def test_long_values_are_shortened() -> None:
@@ -725,3 +735,14 @@ def test_for_planning_scales_every_limit_once() -> None:
     assert inner.pusher.limits == s.pusher.scaled(0.8).limits
     assert inner.margins == Margins(0.3, 0.0)
     assert inner.for_planning() is inner
+
+
+def test_a_pusher_holds_its_limits_and_scales_them() -> None:
+    pusher = PusherSpec(0.1, Limits(2.0, 1.5, 1.0, 2.0))
+    slower = pusher.scaled(0.5)
+    assert slower.radius == 0.1 and slower.limits == Limits(1.0, 0.75, 0.5, 1.0)
+    assert PusherSpec(0.1, Limits(2.0, 1.5)).scaled(2.0).limits == Limits(4.0, 3.0)
+    with pytest.raises(InvalidInputError, match=r"^pusher.limits: expected a Limits, got tuple$"):
+        PusherSpec(0.1, (2.0, 1.5))  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match=r"^pusher.radius: expected a number >= 0"):
+        PusherSpec(-0.1, Limits(2.0, 1.5))

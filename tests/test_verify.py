@@ -9,6 +9,7 @@ import pytest
 import shapely
 
 from flatpush.flatness import states_inputs_along_path
+from flatpush.limits import Limits
 from flatpush.paths import BSplinePath
 from flatpush.planning.obstacles import Obstacles
 from flatpush.planning.options import PlannerOptions
@@ -24,7 +25,7 @@ def _straight_push(obstacle: np.ndarray) -> tuple[Scenario, BSplinePath]:
     """A 0.4 m square pushed 4 m along y = 0, past ``obstacle``, 0.05 m of clearance."""
     scenario = Scenario(
         SliderSpec(0.4, 0.4),
-        PusherSpec(0.05, 1.0, 1.0),
+        PusherSpec(0.05, Limits(1.0, 1.0)),
         Pose(0.0, 0.0),
         Pose(4.0, 0.0),
         obstacles=(obstacle,),
@@ -112,7 +113,7 @@ def test_a_contact_peak_between_the_samples_is_found() -> None:
     tau = np.array([0.0, dense[below], dense[above], 1.0])
     half = 0.95 * abs(c[peak])  # beyond 0.9 of the peak at the samples, below it between
     scenario = Scenario(
-        SliderSpec(2.0 * half, 0.5, beta=beta), PusherSpec(0.05, 1.0, 1.0), Pose(0, 0), Pose(5, 0)
+        SliderSpec(2.0 * half, 0.5, beta=beta), PusherSpec(0.05, Limits(1.0, 1.0)), Pose(0, 0), Pose(5, 0)
     )
     check = next(c for c in geometry_checks(scenario.model(), scenario, path, tau) if c.name == "contact |c|")
     assert not check.ok

@@ -53,7 +53,7 @@ def test_plan_html_holds_the_saved_plan(plan_dir: Path) -> None:
     assert data["kind"] == "plan" and data["executed"] is None
     assert len(data["scene"]["obstacles"]) == len(scenario.obstacles)
     assert data["scene"]["width"] == scenario.slider.width
-    assert data["limits"]["v_p"] == scenario.pusher.max_speed
+    assert data["limits"]["v_p"] == scenario.pusher.limits.max_speed
     assert data["limits"]["c"] == [-scenario.slider.width / 2, scenario.slider.width / 2]
     np.testing.assert_array_equal(data["planned"]["t"], traj.t)
     np.testing.assert_array_equal(data["planned"]["theta_s"], traj.states[:, 2])

@@ -103,7 +103,7 @@ def check_samples(
             ]
         )
         checks.append(_check("workspace clearance", margin, t, clr, "min", scale))
-    lim = scenario.pusher
+    lim = scenario.pusher.limits
     v_n, v_p, w_p = inputs[:, 1], inputs[:, 2], inputs[:, 3]
     checks += [
         _check("pusher speed |v_p|", np.abs(v_p), t, lim.max_speed, "max", lim.max_speed),

@@ -321,7 +321,7 @@ class _Transcription:
 
     def guess(self, cand: Candidate) -> NDArray[np.float64]:
         """States, controls and T from the initial spline at the constant feasible slider speed."""
-        model, lim, n = self.model, self.scenario.pusher, self.n
+        model, lim, n = self.model, self.scenario.pusher.limits, self.n
         path = cand.initial_path
         tau = np.linspace(0.0, 1.0, 20 * n + 1)
         _, geo = states_inputs_along_path(model, path.derivatives(tau), 1.0)
@@ -362,7 +362,7 @@ class _Transcription:
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], dict[str, Any], int, int]:
         """One IPOPT solve; returns the trajectory variables, the lines, stats and the NLP size."""
         model, sc, n, nx, opts = self.model, self.scenario, self.n, self.nx, self.options
-        lim = sc.pusher
+        lim = sc.pusher.limits
         X = ca.SX.sym("X", nx, n + 1)
         U = ca.SX.sym("U", 2, n)
         T = ca.SX.sym("T")
@@ -550,7 +550,9 @@ def solve_direct(
     """
     opts = options or DirectOptions()
     t_start = time.perf_counter()
-    accel = scenario.pusher.max_accel is not None or scenario.pusher.max_angular_accel is not None
+    accel = (
+        scenario.pusher.limits.max_accel is not None or scenario.pusher.limits.max_angular_accel is not None
+    )
     cands = candidates(scenario, planner_options)
     empty = np.zeros((0, 2))
     if not cands:

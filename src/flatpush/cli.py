@@ -411,7 +411,7 @@ def _plan_for_execution(args: argparse.Namespace) -> Plan:
     cap = None
     if args.sim == "mujoco":
         cap = quasi_static_speed(min(scenario.slider.width, scenario.slider.length))
-        if cap < scenario.pusher.max_speed:
+        if cap < scenario.pusher.limits.max_speed:
             print(
                 f"--sim mujoco: pusher speed capped at {cap:.3g} m/s, where MuJoCo's "
                 "push of this slider is quasi-static",

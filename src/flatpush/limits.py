@@ -57,6 +57,19 @@ class Limits:
             if value is not None:
                 object.__setattr__(self, name, check_positive(name, value))
 
+    def scaled(self, factor: float) -> Limits:
+        """The limits with every bound multiplied by ``factor`` > 0."""
+
+        def times(value: float | None) -> float | None:
+            return None if value is None else factor * value
+
+        return Limits(
+            factor * self.max_speed,
+            factor * self.max_turn_rate,
+            times(self.max_accel),
+            times(self.max_angular_accel),
+        )
+
     @property
     def has_accel_limits(self) -> bool:
         """Whether any acceleration limit is set (then the reachability pass is needed)."""

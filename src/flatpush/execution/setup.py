@@ -99,10 +99,8 @@ def execution_scenario(
     )
     out = scenario.with_margins(chosen)
     p = out.pusher
-    if max_speed is not None and max_speed < p.max_speed:
-        out = out.with_pusher(
-            PusherSpec(p.radius, max_speed, p.max_turn_rate, p.max_accel, p.max_angular_accel)
-        )
+    if max_speed is not None and max_speed < p.limits.max_speed:
+        out = out.with_pusher(PusherSpec(p.radius, replace(p.limits, max_speed=max_speed)))
     return out
 
 

@@ -396,7 +396,10 @@ def _joint_over_classes(run: PlanRun, ordered: list[_Solved]) -> _JointChoice | 
     for entry in classes:
         if len(records) == opts.joint_classes or run.late():
             break
-        if best is not None and entry.guess.candidate.bound / scenario.pusher.max_speed >= best.timed.T:
+        if (
+            best is not None
+            and entry.guess.candidate.bound / scenario.pusher.limits.max_speed >= best.timed.T
+        ):
             continue
         estimate = entry.estimate
         if estimate is None:  # the path cannot be timed
@@ -802,7 +805,7 @@ def _may_beat(
     if bound < min((r.geo.length for r in solved), default=longest):
         return True
     fastest = min((r.T_estimate for r in solved), default=np.inf)
-    return _over_classes(opts) and bound / scenario.pusher.max_speed < fastest
+    return _over_classes(opts) and bound / scenario.pusher.limits.max_speed < fastest
 
 
 def _step1_on_candidates(

@@ -282,8 +282,8 @@ def plot_plan_profiles(plan: Plan, fig: Figure | None = None) -> Figure:
     """
     traj = _plan_trajectory(plan, "plot_plan_profiles")
     model = plan.scenario.body_model()
-    pusher = plan.scenario.pusher
-    accel = pusher.max_accel is not None or pusher.max_angular_accel is not None
+    lim = plan.scenario.pusher.limits
+    accel = lim.max_accel is not None or lim.max_angular_accel is not None
     states, inputs = ("theta_s", "c", "theta_p"), INPUT_NAMES
     if fig is None:
         fig, _ = new_figure(0, figsize=(15.0 if accel else 11.0, 8.0))
@@ -293,8 +293,8 @@ def plot_plan_profiles(plan: Plan, fig: Figure | None = None) -> Figure:
     else:
         axes = profile_axes(fig, states, inputs)
     limits: dict[str, LimitSpec] = {
-        "v_p": pusher.max_speed,
-        "omega_p": pusher.max_turn_rate,
+        "v_p": lim.max_speed,
+        "omega_p": lim.max_turn_rate,
         "v_n": (0.0, None),
     }
     if plan.segments:  # each push's own face range, drawn over its span below
@@ -308,8 +308,8 @@ def plot_plan_profiles(plan: Plan, fig: Figure | None = None) -> Figure:
         _peak_note(axes["c"], _abs_peak("c", "m", traj.c, None))
     else:
         _peak_note(axes["c"], _contact_peak(traj.c, model.contact_range))
-    _peak_note(axes["v_p"], _abs_peak("v_p", "m/s", traj.v_p, pusher.max_speed))
-    _peak_note(axes["omega_p"], _abs_peak("ω_p", "rad/s", traj.omega_p, pusher.max_turn_rate))
+    _peak_note(axes["v_p"], _abs_peak("v_p", "m/s", traj.v_p, lim.max_speed))
+    _peak_note(axes["omega_p"], _abs_peak("ω_p", "rad/s", traj.omega_p, lim.max_turn_rate))
     _peak_note(axes["v_n"], f"min v_n = {float(np.min(traj.v_n)):.3g} m/s (limit ≥ 0)")
     span = (float(traj.t[0]), float(traj.t[-1]))
     for ax in axes.values():
@@ -322,8 +322,14 @@ def plot_plan_profiles(plan: Plan, fig: Figure | None = None) -> Figure:
         right.suptitle("pusher accelerations (finite differences)")
         t = traj.t
         for ax, values, bound, text, unit in (
-            (ax_dv, np.gradient(traj.v_p, t), pusher.max_accel, r"$\dot v_p$", "m/s²"),
-            (ax_dw, np.gradient(traj.omega_p, t), pusher.max_angular_accel, r"$\dot\omega_p$", "rad/s²"),
+            (ax_dv, np.gradient(traj.v_p, t), lim.max_accel, r"$\dot v_p$", "m/s²"),
+            (
+                ax_dw,
+                np.gradient(traj.omega_p, t),
+                lim.max_angular_accel,
+                r"$\dot\omega_p$",
+                "rad/s²",
+            ),
         ):
             ax.plot(t, values, color="C0", linewidth=1.4)
             ax.set_ylabel(f"{text} [{unit}]")
@@ -348,15 +354,15 @@ def plot_plan_profiles(plan: Plan, fig: Figure | None = None) -> Figure:
             color="0.25",
         )
     bounds = [
-        f"|v_p| ≤ {pusher.max_speed:g} m/s",
-        f"|ω_p| ≤ {pusher.max_turn_rate:g} rad/s",
+        f"|v_p| ≤ {lim.max_speed:g} m/s",
+        f"|ω_p| ≤ {lim.max_turn_rate:g} rad/s",
         contact,
         "v_n ≥ 0",
     ]
-    if pusher.max_accel is not None:
-        bounds.append(f"|dv_p/dt| ≤ {pusher.max_accel:g} m/s²")
-    if pusher.max_angular_accel is not None:
-        bounds.append(f"|dω_p/dt| ≤ {pusher.max_angular_accel:g} rad/s²")
+    if lim.max_accel is not None:
+        bounds.append(f"|dv_p/dt| ≤ {lim.max_accel:g} m/s²")
+    if lim.max_angular_accel is not None:
+        bounds.append(f"|dω_p/dt| ≤ {lim.max_angular_accel:g} rad/s²")
     status = "" if plan.success else f" [{plan.status}]"
     fig.suptitle(
         f"Plan profiles{status}: T = {plan.T:.4g} s, {plan.extent}\ndashed red: limits ({', '.join(bounds)})"

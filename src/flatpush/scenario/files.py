@@ -15,7 +15,8 @@ import yaml
 
 from .._validate import _is_real_scalar
 from ..errors import InvalidInputError
-from .checks import convex_polygon, number, section, show_value
+from ..limits import Limits
+from .checks import convex_polygon, number, optional_positive, section, show_value
 from .spec import DEFAULT_CLEARANCE, Margins, Pose, PusherSpec, PusherStart, Scenario, SliderSpec, Workspace
 
 __all__ = ["default_scenario", "load_scenario", "parse_scenario"]
@@ -59,6 +60,18 @@ def _pose(path: str, value: object, at: Pose | None = None) -> Pose:
     return Pose(x, y, heading)
 
 
+def _pusher(keys: Mapping[str, Any]) -> PusherSpec:
+    """The pusher of a scenario file's ``pusher`` section, each value checked under its
+    ``pusher.`` name."""
+    limits = Limits(
+        number("pusher.max_speed", keys["max_speed"], "> 0"),
+        number("pusher.max_turn_rate", keys["max_turn_rate"], "> 0"),
+        optional_positive("pusher.max_accel", keys.get("max_accel")),
+        optional_positive("pusher.max_angular_accel", keys.get("max_angular_accel")),
+    )
+    return PusherSpec(keys["radius"], limits)
+
+
 def _slider(value: object) -> SliderSpec:
     sec = section("slider", value, _SLIDER_KEYS)
     beta = sec.get("beta")
@@ -92,13 +105,7 @@ def _build(data: object) -> Scenario:
             raise InvalidInputError(f"{key}: missing required section")
     slider_spec = _slider(data["slider"])
     pusher = section("pusher", data["pusher"], _PUSHER_KEYS)
-    pusher_limits = PusherSpec(
-        pusher["radius"],
-        pusher["max_speed"],
-        pusher["max_turn_rate"],
-        pusher.get("max_accel"),
-        pusher.get("max_angular_accel"),
-    )
+    pusher_limits = _pusher(pusher)
     start = _pose("start", data["start"])
     goal = _pose("goal", data["goal"], at=start)
     pusher_start = data.get("pusher_start")

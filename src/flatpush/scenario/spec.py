@@ -17,7 +17,6 @@ from .checks import (
     beta_value,
     convex_polygon,
     number,
-    optional_positive,
     show_value,
     simple_polygon,
 )
@@ -119,62 +118,32 @@ class SliderSpec:
 
 @dataclass(frozen=True)
 class PusherSpec:
-    """The pusher disk and the limits on its unicycle motion (:attr:`limits`).
+    """The pusher disk and the limits on its unicycle motion.
 
     Parameters
     ----------
     radius : float
         Radius r of the disk [m], >= 0 (0 is a point pusher).
-    max_speed : float
-        Bound on the pusher speed ``|v_p|`` [m/s], > 0.
-    max_turn_rate : float
-        Bound on the pusher turn rate ``|omega_p|`` [rad/s], > 0.
-    max_accel : float or None
-        Bound on ``|dv_p/dt|`` [m/s^2], > 0; None for no bound.
-    max_angular_accel : float or None
-        Bound on ``|domega_p/dt|`` [rad/s^2], > 0; None for no bound.
+    limits : Limits
+        The limits on the pusher's inputs, as the planner and the controllers take them.
 
     Examples
     --------
-    >>> PusherSpec(0.2, 20, 5).limits
+    >>> PusherSpec(0.2, Limits(20, 5)).limits
     Limits(max_speed=20.0, max_turn_rate=5.0, max_accel=None, max_angular_accel=None)
     """
 
     radius: float
-    max_speed: float
-    max_turn_rate: float
-    max_accel: float | None = None
-    max_angular_accel: float | None = None
+    limits: Limits
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "radius", number("pusher.radius", self.radius, ">= 0"))
-        object.__setattr__(self, "max_speed", number("pusher.max_speed", self.max_speed, "> 0"))
-        object.__setattr__(self, "max_turn_rate", number("pusher.max_turn_rate", self.max_turn_rate, "> 0"))
-        object.__setattr__(self, "max_accel", optional_positive("pusher.max_accel", self.max_accel))
-        object.__setattr__(
-            self,
-            "max_angular_accel",
-            optional_positive("pusher.max_angular_accel", self.max_angular_accel),
-        )
-
-    @property
-    def limits(self) -> Limits:
-        """The limits on the pusher's inputs, as the planner and the controllers take them."""
-        return Limits(self.max_speed, self.max_turn_rate, self.max_accel, self.max_angular_accel)
+        if not isinstance(self.limits, Limits):
+            raise InvalidInputError(f"pusher.limits: expected a Limits, got {type(self.limits).__name__}")
 
     def scaled(self, factor: float) -> PusherSpec:
         """The same pusher with every limit multiplied by ``factor`` > 0."""
-
-        def times(value: float | None) -> float | None:
-            return None if value is None else factor * value
-
-        return PusherSpec(
-            self.radius,
-            factor * self.max_speed,
-            factor * self.max_turn_rate,
-            times(self.max_accel),
-            times(self.max_angular_accel),
-        )
+        return replace(self, limits=self.limits.scaled(factor))
 
 
 @dataclass(frozen=True)
@@ -349,7 +318,7 @@ class Scenario:
 
     Examples
     --------
-    >>> s = Scenario(SliderSpec(1, 1), PusherSpec(0.2, 20, 5), Pose(0, 0), Pose(8, 8))
+    >>> s = Scenario(SliderSpec(1, 1), PusherSpec(0.2, Limits(20, 5)), Pose(0, 0), Pose(8, 8))
     >>> s.clearance, len(s.obstacles), round(s.model().alpha, 3)
     (0.01, 0, 0.7)
     """
@@ -509,13 +478,14 @@ class Scenario:
 
         pusher: dict[str, float] = {
             "radius": self.pusher.radius,
-            "max_speed": self.pusher.max_speed,
-            "max_turn_rate": self.pusher.max_turn_rate,
+            "max_speed": self.pusher.limits.max_speed,
+            "max_turn_rate": self.pusher.limits.max_turn_rate,
         }
-        if self.pusher.max_accel is not None:
-            pusher["max_accel"] = self.pusher.max_accel
-        if self.pusher.max_angular_accel is not None:
-            pusher["max_angular_accel"] = self.pusher.max_angular_accel
+        limits = self.pusher.limits
+        if limits.max_accel is not None:
+            pusher["max_accel"] = limits.max_accel
+        if limits.max_angular_accel is not None:
+            pusher["max_angular_accel"] = limits.max_angular_accel
         out: dict[str, Any] = {
             "slider": (
                 {"polygon": [list(v) for v in self.slider.polygon], "beta": self.slider.beta}

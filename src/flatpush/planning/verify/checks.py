@@ -417,7 +417,7 @@ def timing_checks(
     t = np.linspace(0.0, law.T, n)
     tau = law.tau(t)
     _, inputs = states_inputs_along_path(model, path.derivatives(tau), law.tau_dot(t))
-    lim = scenario.pusher
+    lim = scenario.pusher.limits
     v_p, w_p, v_n = (inputs[:, INPUT_NAMES.index(k)] for k in ("v_p", "omega_p", "v_n"))
     checks = [
         _check("pusher speed |v_p|", np.abs(v_p), t, lim.max_speed, "max", lim.max_speed),

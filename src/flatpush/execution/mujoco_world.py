@@ -264,97 +264,25 @@ def build_xml(
 ) -> str:
     """The MJCF text of the slider-pusher world (see :class:`MujocoSimulator`)."""
     s = settings
-    a, b, r = model.width, model.length, model.pusher_radius
+    a, b = model.width, model.length
     h = s.height if s.height is not None else 0.02 * min(a, b)
     rf = s.foot_radius if s.foot_radius is not None else 0.25 * h
     tc = s.contact_timeconst if s.contact_timeconst is not None else 4.0 * s.timestep
     solref = f"{tc:.6g} 1"
     solimp = "0.99 0.999 0.001 0.5 2"
     zc = rf + 0.5 * h  # height of the box centre above the floor at first touch
-    pts = support_points(model, s.grid)
-    m = s.mass
-    box = _is_box(model)
-    if box:
-        inertia = (m * (b * b + h * h) / 12.0, m * (a * a + h * h) / 12.0, m * (a * a + b * b) / 12.0)
-        slider_shape = f'type="box" size="{0.5 * a:.6g} {0.5 * b:.6g} {0.5 * h:.6g}"'
-    else:  # a prism of the polygon, its mesh in the body frame
-        inertia = _polygon_inertia(model.vertices, m, h)
-        q = model.vertices
-        prism = np.vstack(
-            [np.column_stack([q, np.full(len(q), -0.5 * h)]), np.column_stack([q, np.full(len(q), 0.5 * h)])]
-        )
-        slider_shape = 'type="mesh" mesh="slider"'
-    mu = s.floor_friction
+    m, mu = s.mass, s.floor_friction
+    inertia, slider_shape, slider_mesh = _slider_xml(model, m, h)
     xmin, xmax, ymin, ymax = extent
     cx, cy = 0.5 * (xmin + xmax), 0.5 * (ymin + ymax)
     half = 0.5 * max(xmax - xmin, ymax - ymin) + 10.0 * max(a, b)  # rendering only: planes are infinite
-    # bits: 2 = floor <-> feet; 4 = box/pusher <-> obstacles; box <-> pusher is an explicit pair
-    foot = (
-        f'type="sphere" size="{rf:.6g}" contype="2" conaffinity="0" condim="3" friction="{mu:.6g} 0 0" '
-        'rgba="0.2 0.2 0.2 1"'
-    )
-    if s.support == "rigid":
-        feet = "\n".join(
-            f'      <geom name="foot{i}" pos="{_fmt([q[0], q[1], -0.5 * h])}" {foot}/>'
-            for i, q in enumerate(pts)
-        )
-    else:
-        travel = s.leg_travel if s.leg_travel is not None else 0.25 * h
-        k_leg = m * 9.81 / (len(pts) * travel)
-        c_leg = 2.0 * math.sqrt(k_leg * s.foot_mass)  # critically damped leg
-        i_leg = 0.4 * s.foot_mass * rf * rf
-        feet = "\n".join(
-            f'      <body name="leg{i}" pos="{_fmt([q[0], q[1], -0.5 * h])}">\n'
-            f'        <joint name="leg{i}" type="slide" axis="0 0 1" stiffness="{k_leg:.8g}" '
-            f'springref="{-travel:.8g}" damping="{c_leg:.8g}"/>\n'
-            f'        <inertial pos="0 0 0" mass="{s.foot_mass:.6g}" diaginertia="{_fmt([i_leg] * 3)}"/>\n'
-            f'        <geom name="foot{i}" {foot}/>\n'
-            "      </body>"
-            for i, q in enumerate(pts)
-        )
-    obstacle_height = _OBSTACLE_HEIGHT_FACTOR * (h + rf)
-    meshes: list[str] = []
-    geoms: list[str] = []
-    for i, poly in enumerate(obstacles):
-        for j, piece in enumerate(_convex_pieces(np.asarray(poly, dtype=np.float64))):
-            verts = np.vstack(
-                [
-                    np.column_stack([piece, np.zeros(len(piece))]),
-                    np.column_stack([piece, np.full(len(piece), obstacle_height)]),
-                ]
-            )
-            meshes.append(f'    <mesh name="obstacle{i}_{j}" vertex="{_fmt(verts.ravel())}"/>')
-            geoms.append(
-                f'    <geom name="obstacle{i}_{j}" type="mesh" mesh="obstacle{i}_{j}" contype="0" '
-                f'conaffinity="4" condim="3" friction="{mu:.6g} 0 0" rgba="0.55 0.35 0.3 1"/>'
-            )
-    if not box:
-        meshes.append(f'    <mesh name="slider" vertex="{_fmt(prism.ravel())}"/>')
-    asset_meshes = "\n".join(meshes)
-    obstacle_geoms = "\n".join(geoms)
-    if s.pusher == "mocap":
-        pusher_body = (
-            f'    <body name="pusher" mocap="true" pos="0 {-(0.5 * b + r) - 1.0:.6g} {zc:.6g}">\n'
-            f'      <geom name="pusher" type="cylinder" size="{r:.6g} {0.5 * h:.6g}" contype="4" '
-            f'conaffinity="0" condim="1" rgba="0.2 0.4 0.9 1"/>\n'
-            "    </body>"
-        )
-    else:
-        ip = 0.5 * s.pusher_mass * r * r + 1e-6
-        pusher_body = (
-            f'    <body name="pusher" pos="0 0 {zc:.6g}">\n'
-            '      <joint name="pusher_x" type="slide" axis="1 0 0" damping="0"/>\n'
-            '      <joint name="pusher_y" type="slide" axis="0 1 0" damping="0"/>\n'
-            '      <joint name="pusher_theta" type="hinge" axis="0 0 1" damping="0"/>\n'
-            f'      <inertial pos="0 0 0" mass="{s.pusher_mass:.6g}" diaginertia="{ip:.6g} {ip:.6g} {ip:.6g}"/>\n'
-            f'      <geom name="pusher" type="cylinder" size="{r:.6g} {0.5 * h:.6g}" contype="4" '
-            f'conaffinity="0" condim="1" rgba="0.2 0.4 0.9 1"/>\n'
-            "    </body>"
-        )
-    cone = s.cone
+    feet = _feet_xml(s, support_points(model, s.grid), h, rf)
+    meshes, obstacle_geoms = _obstacles_xml(obstacles, _OBSTACLE_HEIGHT_FACTOR * (h + rf), mu)
+    asset_meshes = "\n".join([*meshes, slider_mesh] if slider_mesh else meshes)
+    pusher_body = _pusher_xml(s, model.pusher_radius, b, h, zc)
     return f"""<mujoco model="flatpush">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="{s.timestep:.6g}" gravity="0 0 -9.81" cone="{cone}" impratio="{s.impratio:.6g}"
+  <option timestep="{s.timestep:.6g}" gravity="0 0 -9.81" cone="{s.cone}" impratio="{s.impratio:.6g}"
           solver="Newton" iterations="{s.solver_iterations}" tolerance="{s.tolerance:.3g}"
           noslip_iterations="{s.noslip_iterations}" integrator="Euler" jacobian="sparse">
     <flag warmstart="enable"/>
@@ -398,3 +326,95 @@ def build_xml(
   </contact>
 </mujoco>
 """
+
+
+def _slider_xml(model: SliderPusher, mass: float, h: float) -> tuple[tuple[float, float, float], str, str]:
+    """The slider's diagonal inertia [kg m^2], its geom's shape attributes, and its mesh
+    asset (empty for a box): a box, or a prism of the polygon of height ``h`` [m]."""
+    a, b = model.width, model.length
+    if _is_box(model):
+        inertia = (
+            mass * (b * b + h * h) / 12.0,
+            mass * (a * a + h * h) / 12.0,
+            mass * (a * a + b * b) / 12.0,
+        )
+        return inertia, f'type="box" size="{0.5 * a:.6g} {0.5 * b:.6g} {0.5 * h:.6g}"', ""
+    q = model.vertices  # the mesh in the body frame
+    prism = np.vstack(
+        [np.column_stack([q, np.full(len(q), -0.5 * h)]), np.column_stack([q, np.full(len(q), 0.5 * h)])]
+    )
+    mesh = f'    <mesh name="slider" vertex="{_fmt(prism.ravel())}"/>'
+    return _polygon_inertia(q, mass, h), 'type="mesh" mesh="slider"', mesh
+
+
+def _feet_xml(s: MujocoSettings, points: NDArray[np.float64], h: float, rf: float) -> str:
+    """The slider's support spheres of radius ``rf`` [m] under its base at ``points``:
+    fixed to it, or each on a sprung leg (``s.support``)."""
+    # bits: 2 = floor <-> feet; 4 = box/pusher <-> obstacles; box <-> pusher is an explicit pair
+    foot = (
+        f'type="sphere" size="{rf:.6g}" contype="2" conaffinity="0" condim="3" '
+        f'friction="{s.floor_friction:.6g} 0 0" rgba="0.2 0.2 0.2 1"'
+    )
+    if s.support == "rigid":
+        return "\n".join(
+            f'      <geom name="foot{i}" pos="{_fmt([q[0], q[1], -0.5 * h])}" {foot}/>'
+            for i, q in enumerate(points)
+        )
+    travel = s.leg_travel if s.leg_travel is not None else 0.25 * h
+    k_leg = s.mass * 9.81 / (len(points) * travel)
+    c_leg = 2.0 * math.sqrt(k_leg * s.foot_mass)  # critically damped leg
+    i_leg = 0.4 * s.foot_mass * rf * rf
+    return "\n".join(
+        f'      <body name="leg{i}" pos="{_fmt([q[0], q[1], -0.5 * h])}">\n'
+        f'        <joint name="leg{i}" type="slide" axis="0 0 1" stiffness="{k_leg:.8g}" '
+        f'springref="{-travel:.8g}" damping="{c_leg:.8g}"/>\n'
+        f'        <inertial pos="0 0 0" mass="{s.foot_mass:.6g}" diaginertia="{_fmt([i_leg] * 3)}"/>\n'
+        f'        <geom name="foot{i}" {foot}/>\n'
+        "      </body>"
+        for i, q in enumerate(points)
+    )
+
+
+def _obstacles_xml(
+    obstacles: Sequence[NDArray[np.float64]], height: float, mu: float
+) -> tuple[list[str], str]:
+    """The obstacles' mesh assets and their geoms: a prism of ``height`` [m] for each
+    convex piece of each obstacle."""
+    meshes: list[str] = []
+    geoms: list[str] = []
+    for i, poly in enumerate(obstacles):
+        for j, piece in enumerate(_convex_pieces(np.asarray(poly, dtype=np.float64))):
+            verts = np.vstack(
+                [
+                    np.column_stack([piece, np.zeros(len(piece))]),
+                    np.column_stack([piece, np.full(len(piece), height)]),
+                ]
+            )
+            meshes.append(f'    <mesh name="obstacle{i}_{j}" vertex="{_fmt(verts.ravel())}"/>')
+            geoms.append(
+                f'    <geom name="obstacle{i}_{j}" type="mesh" mesh="obstacle{i}_{j}" contype="0" '
+                f'conaffinity="4" condim="3" friction="{mu:.6g} 0 0" rgba="0.55 0.35 0.3 1"/>'
+            )
+    return meshes, "\n".join(geoms)
+
+
+def _pusher_xml(s: MujocoSettings, r: float, b: float, h: float, zc: float) -> str:
+    """The pusher's body: a disk of radius ``r`` [m] at height ``zc`` [m], moved by mocap
+    or driven through two slide joints and a hinge (``s.pusher``); it starts behind the
+    slider of length ``b`` [m]."""
+    geom = (
+        f'      <geom name="pusher" type="cylinder" size="{r:.6g} {0.5 * h:.6g}" contype="4" '
+        f'conaffinity="0" condim="1" rgba="0.2 0.4 0.9 1"/>\n'
+    )
+    if s.pusher == "mocap":
+        return f'    <body name="pusher" mocap="true" pos="0 {-(0.5 * b + r) - 1.0:.6g} {zc:.6g}">\n{geom}    </body>'
+    ip = 0.5 * s.pusher_mass * r * r + 1e-6
+    return (
+        f'    <body name="pusher" pos="0 0 {zc:.6g}">\n'
+        '      <joint name="pusher_x" type="slide" axis="1 0 0" damping="0"/>\n'
+        '      <joint name="pusher_y" type="slide" axis="0 1 0" damping="0"/>\n'
+        '      <joint name="pusher_theta" type="hinge" axis="0 0 1" damping="0"/>\n'
+        f'      <inertial pos="0 0 0" mass="{s.pusher_mass:.6g}" diaginertia="{ip:.6g} {ip:.6g} {ip:.6g}"/>\n'
+        f"{geom}"
+        "    </body>"
+    )

@@ -334,10 +334,8 @@ def optimal_timing(
     nodes = make_grid(path, n_grid, grid)
     h = np.diff(nodes)
     accel = limits.has_accel_limits
-    method = "reachability" if accel else "closed_form"
-    steps = 0
-
     derivs = path.derivatives(nodes, up_to=5 if accel else 4)
+    method = "reachability" if accel else "closed_form"
     bad = speed_problem(derivs)
     if bad is not None:
         return _failure(
@@ -351,67 +349,19 @@ def optimal_timing(
         )
     expr = unit_expressions(model, derivs)
     geo = stack_inputs(expr)
-    cusp = _reversal(expr, h)
-    if cusp is not None:
-        return _failure(
-            "requires_pulling",
-            f"the path reverses direction between tau = {nodes[cusp]:.6g} and {nodes[cusp + 1]:.6g} "
-            "(the heading flips by pi): following it needs v_n < 0, a pull the pusher cannot exert",
-            nodes,
-            start,
-            method,
-            scheme,
-            geo,
-        )
-    v_n_min = float(np.min(geo[:, INPUT_NAMES.index("v_n")]))
-    if v_n_min < 0.0:  # cannot happen with v_n = (1 + beta^2 kappa^2) |zeta'| (correction 3)
-        k = int(np.argmin(geo[:, INPUT_NAMES.index("v_n")]))
-        return _failure(
-            "requires_pulling",
-            f"v_n at unit rate is {v_n_min:.3g} < 0 at tau = {nodes[k]:.6g}: the pusher would pull",
-            nodes,
-            start,
-            method,
-            scheme,
-            geo,
-        )
-
+    pulling = _pulling(expr, geo, nodes)
+    if pulling is not None:
+        return _failure("requires_pulling", pulling, nodes, start, method, scheme, geo)
     with np.errstate(divide="ignore"):
         z_max = np.minimum(
             limits.max_speed**2 / geo[:, V_P] ** 2,
             limits.max_turn_rate**2 / geo[:, OMEGA_P] ** 2,
         )
     if accel:
-        rate_right = input_rates(model, derivs)
-        rate_left = rate_right.copy()
-        fifth_left = fifth_from_left(path, nodes)
-        scale = float(np.max(np.abs(derivs[5]), initial=0.0))
-        jumps = np.flatnonzero(np.any(np.abs(fifth_left - derivs[5]) > 1e-10 * scale, axis=-1))
-        if jumps.size:  # the two sides differ only where zeta''''' jumps (B-spline knots)
-            left = derivs[:, jumps].copy()
-            left[5] = fifth_left[jumps]
-            rate_left[jumps] = input_rates(model, left)
-        a, b, lim = acceleration_rows(limits, geo, rate_right, rate_left, h, scheme)
-        z_top, z, cells_ok, f_rows, g_rows = reachability(a, b, lim, h, z_max)
-        certified = bool(np.all(cells_ok))
-        gap = 0.0
-        stalled = bool(np.any(z[1:-1] <= 1e-9 * float(np.max(z))))
-        if not certified and not stalled:  # how far from optimal the greedy profile can be
-            lower = total_time(h, reachable_bound(f_rows, g_rows, z_top, z, cells_ok))
-            gap = 1.0 - lower / total_time(h, z)
-        if not certified and (stalled or (polish and not gap <= gap_tolerance)):
-            z_exact, gap, steps = barrier(a, b, lim, h, z_max, z)
-            method = "reachability+barrier"
-            if total_time(h, z_exact) < total_time(h, z):  # else the greedy one is as good
-                z = z_exact
+        profile = _accelerated(model, path, limits, nodes, derivs, geo, z_max, scheme, polish, gap_tolerance)
     else:
-        rate_right = rate_left = np.zeros_like(geo)
-        z = z_max.copy()
-        z[0] = z[-1] = 0.0
-        z_top = z.copy()
-        cells_ok = np.ones(h.size, dtype=bool)
-        certified, gap = True, 0.0
-
+        profile = _velocity_limited(geo, z_max)
+    z = profile.z
     root = np.sqrt(z)
     stall = np.flatnonzero(root[:-1] + root[1:] <= 0.0)
     if stall.size or not np.all(np.isfinite(z)):
@@ -422,24 +372,16 @@ def optimal_timing(
             f"{nodes[k]:.6g}",
             nodes,
             start,
-            method,
+            profile.method,
             scheme,
             geo,
         )
     law = piecewise_z(nodes, z)
     tau_ddot = 0.5 * np.diff(z) / h
-    active = _active_labels(limits, geo, rate_right, rate_left, z, tau_ddot)
-    how = {
-        "closed_form": "closed form, velocity limits only",
-        "reachability": "TOPP-RA reachability",
-        "reachability+barrier": f"TOPP-RA and a barrier method, optimal within {gap:.1e}",
-    }[method]
+    proven = profile.certified or profile.method == "reachability+barrier" or profile.gap <= gap_tolerance
     note = ""
-    proven = certified or method == "reachability+barrier" or gap <= gap_tolerance
-    if proven and method == "reachability" and not certified:
-        how += f", within {gap:.1e} of the optimum by the reachable sets"
     if not proven:
-        k = int(np.flatnonzero(~cells_ok)[0])
+        k = int(np.flatnonzero(~profile.cells_ok)[0])
         note = (
             f"; the greedy pass is not certified optimal (first at tau = {nodes[k]:.6g}): refine the "
             "grid or pass polish=True"
@@ -447,20 +389,114 @@ def optimal_timing(
     return TimingResult(
         success=True,
         status="optimal" if proven else "uncertified",
-        message=f"time-optimal timing on {nodes.size} nodes ({how}): T = {law.T:.6g} s{note}",
+        message=f"time-optimal timing on {nodes.size} nodes ({profile.how(proven)}): T = {law.T:.6g} s{note}",
         grid=nodes,
         z=z,
         tau_ddot=tau_ddot,
         T=law.T,
         time_law=law,
-        active=active,
+        active=_active_labels(limits, geo, profile.rate_right, profile.rate_left, z, tau_ddot),
         z_max=z_max,
-        z_controllable=z_top,
+        z_controllable=profile.z_top,
         unit_inputs=geo,
-        method=method,
+        method=profile.method,
         scheme=scheme,
-        certified=certified,
-        optimality_gap=gap,
-        newton_steps=steps,
+        certified=profile.certified,
+        optimality_gap=profile.gap,
+        newton_steps=profile.steps,
         wall_time=clock.now() - start,
     )
+
+
+def _pulling(expr: dict[str, Any], geo: NDArray[np.float64], nodes: NDArray[np.float64]) -> str | None:
+    """Why following the path needs the pusher to pull (``v_n < 0``), or None."""
+    cusp = _reversal(expr, np.diff(nodes))
+    if cusp is not None:
+        return (
+            f"the path reverses direction between tau = {nodes[cusp]:.6g} and {nodes[cusp + 1]:.6g} "
+            "(the heading flips by pi): following it needs v_n < 0, a pull the pusher cannot exert"
+        )
+    v_n = geo[:, INPUT_NAMES.index("v_n")]
+    v_n_min = float(np.min(v_n))
+    if v_n_min < 0.0:  # cannot happen with v_n = (1 + beta^2 kappa^2) |zeta'| (correction 3)
+        k = int(np.argmin(v_n))
+        return f"v_n at unit rate is {v_n_min:.3g} < 0 at tau = {nodes[k]:.6g}: the pusher would pull"
+    return None
+
+
+@dataclass(frozen=True, eq=False)
+class _Profile:
+    """A node-wise profile ``z`` [1/s^2] with what it took: the upper ends of the
+    controllable sets, the cells where the greedy pass is certified, the optimality gap,
+    the barrier's Newton steps, the method, and the input rates at unit rate from the right
+    and from the left of each node."""
+
+    z: NDArray[np.float64]
+    z_top: NDArray[np.float64]
+    cells_ok: NDArray[np.bool_]
+    certified: bool
+    gap: float
+    steps: int
+    method: str
+    rate_right: NDArray[np.float64]
+    rate_left: NDArray[np.float64]
+
+    def how(self, proven: bool) -> str:
+        """How the profile was found, for the result's message."""
+        how = {
+            "closed_form": "closed form, velocity limits only",
+            "reachability": "TOPP-RA reachability",
+            "reachability+barrier": f"TOPP-RA and a barrier method, optimal within {self.gap:.1e}",
+        }[self.method]
+        if proven and self.method == "reachability" and not self.certified:
+            how += f", within {self.gap:.1e} of the optimum by the reachable sets"
+        return how
+
+
+def _velocity_limited(geo: NDArray[np.float64], z_max: NDArray[np.float64]) -> _Profile:
+    """The profile under velocity limits alone: ``z_max`` inside, rest at both ends."""
+    z = z_max.copy()
+    z[0] = z[-1] = 0.0
+    rates = np.zeros_like(geo)
+    return _Profile(z, z.copy(), np.ones(z.size - 1, dtype=bool), True, 0.0, 0, "closed_form", rates, rates)
+
+
+def _accelerated(
+    model: SliderPusher,
+    path: FlatPath,
+    limits: Limits,
+    nodes: NDArray[np.float64],
+    derivs: NDArray[np.float64],
+    geo: NDArray[np.float64],
+    z_max: NDArray[np.float64],
+    scheme: Scheme,
+    polish: bool,
+    gap_tolerance: float,
+) -> _Profile:
+    """The profile under acceleration limits: TOPP-RA's greedy pass, its optimality gap
+    from the reachable sets, and the barrier method where the pass is not certified and
+    stalls, or where ``polish`` asks for it and the gap exceeds ``gap_tolerance``."""
+    h = np.diff(nodes)
+    rate_right = input_rates(model, derivs)
+    rate_left = rate_right.copy()
+    fifth_left = fifth_from_left(path, nodes)
+    scale = float(np.max(np.abs(derivs[5]), initial=0.0))
+    jumps = np.flatnonzero(np.any(np.abs(fifth_left - derivs[5]) > 1e-10 * scale, axis=-1))
+    if jumps.size:  # the two sides differ only where zeta''''' jumps (B-spline knots)
+        left = derivs[:, jumps].copy()
+        left[5] = fifth_left[jumps]
+        rate_left[jumps] = input_rates(model, left)
+    a, b, lim = acceleration_rows(limits, geo, rate_right, rate_left, h, scheme)
+    z_top, z, cells_ok, f_rows, g_rows = reachability(a, b, lim, h, z_max)
+    certified = bool(np.all(cells_ok))
+    gap, steps, method = 0.0, 0, "reachability"
+    stalled = bool(np.any(z[1:-1] <= 1e-9 * float(np.max(z))))
+    if not certified and not stalled:  # how far from optimal the greedy profile can be
+        lower = total_time(h, reachable_bound(f_rows, g_rows, z_top, z, cells_ok))
+        gap = 1.0 - lower / total_time(h, z)
+    if not certified and (stalled or (polish and not gap <= gap_tolerance)):
+        z_exact, gap, steps = barrier(a, b, lim, h, z_max, z)
+        method = "reachability+barrier"
+        if total_time(h, z_exact) < total_time(h, z):  # else the greedy one is as good
+            z = z_exact
+    return _Profile(z, z_top, cells_ok, certified, gap, steps, method, rate_right, rate_left)

@@ -6,12 +6,15 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .._validate import _is_real_scalar, check_int
 from ..errors import InvalidInputError
 
 if TYPE_CHECKING:
+    from ..model import SliderPusher
     from ..planning.planner import Plan
+    from ..trajectory import Trajectory
 from .plan import _PUSHER_COLOR, _SLIDER_COLOR, _draw_scene, _plan_trajectory, _scene_limits
 from .primitives import draw_pusher, draw_slider
 
@@ -19,6 +22,44 @@ __all__ = ["ANIMATION_SPAN", "animate_plan"]
 
 #: Default playback span of :func:`animate_plan` [s]: plans shorter or longer are rescaled.
 ANIMATION_SPAN = (4.0, 8.0)
+
+
+def _playback(T: float, play: float, fps: int, budget: int) -> tuple[int, int, int, str]:
+    """How a motion of ``T`` [s] plays in ``play`` [s] at up to ``fps`` frames a second and
+    ``budget`` frames: the frame rate used, the frames of the motion and of the final hold
+    (about half a second), and the pace shown in the title."""
+    # PillowWriter gives each frame int(1000 / fps) ms and the GIF stores whole centiseconds
+    hold_s = 0.5
+    used = max(1, min(fps, 50, int((budget - 1) / (play + hold_s))))
+    delay = (1000 // used) // 10  # frame delay [cs]
+    n_hold = max(1, round(100.0 * hold_s / delay))
+    n_motion = max(2, min(budget - n_hold, round(100.0 * play / delay) + 1))
+    shown = (n_motion - 1) * delay / 100.0  # playback time of the motion [s]
+    speed = T / shown if shown > 0 else 1.0
+    if abs(speed - 1.0) < 0.02:
+        pace = "real time (1×)"
+    elif speed < 1.0:
+        pace = f"slow motion: {speed:.2g}× real time"
+    else:
+        pace = f"fast forward: {speed:.2g}× real time"
+    return used, n_motion, n_hold, pace
+
+
+def _outlines_and_marks(
+    plan: Plan, model: SliderPusher, traj: Trajectory, frames: NDArray[np.float64], times: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The slider's outline in each frame, shape (F, n, 2), and its mark, shape (F, 2, 2):
+    a line from the centroid to the front, or for a plan with face switches the face in
+    contact (none in a transit)."""
+    corners = model.outline_at(frames[:, 0], frames[:, 1], frames[:, 2])
+    heads = np.column_stack([-np.sin(frames[:, 2]), np.cos(frames[:, 2])])
+    marks = np.stack([frames[:, :2], frames[:, :2] + 0.5 * model.length * heads], axis=1)
+    if plan.segments:
+        k = traj.faces[np.clip(np.searchsorted(traj.t, times, side="right") - 1, 0, traj.t.size - 1)]
+        rows, first = np.arange(frames.shape[0]), np.maximum(k, 0)
+        edges = np.stack([corners[rows, first], corners[rows, (first + 1) % corners.shape[1]]], axis=1)
+        marks = np.where((k >= 0)[:, None, None], edges, np.nan)
+    return corners, marks
 
 
 def animate_plan(
@@ -102,23 +143,10 @@ def animate_plan(
         play = float(duration) if _is_real_scalar(duration) else float("nan")
         if not (math.isfinite(play) and play > 0):
             raise InvalidInputError(f"duration: expected a number of seconds > 0, got {duration!r}")
-    # PillowWriter gives each frame int(1000 / fps) ms and the GIF stores whole centiseconds
-    hold_s = 0.5
-    used = max(1, min(rate, 50, int((budget - 1) / (play + hold_s))))
-    delay = (1000 // used) // 10  # frame delay [cs]
-    n_hold = max(1, round(100.0 * hold_s / delay))
-    n_motion = max(2, min(budget - n_hold, round(100.0 * play / delay) + 1))
-    shown = (n_motion - 1) * delay / 100.0  # playback time of the motion [s]
-    speed = T / shown if shown > 0 else 1.0
+    used, n_motion, n_hold, pace = _playback(T, play, rate, budget)
     times = np.linspace(float(traj.t[0]), float(traj.t[-1]), n_motion)
     cols = [np.interp(times, traj.t, traj.states[:, j]) for j in range(traj.states.shape[1])]
     frames = np.column_stack(cols)
-    if abs(speed - 1.0) < 0.02:
-        pace = "real time (1×)"
-    elif speed < 1.0:
-        pace = f"slow motion: {speed:.2g}× real time"
-    else:
-        pace = f"fast forward: {speed:.2g}× real time"
 
     model = plan.scenario.body_model()
     lo, hi = _scene_limits(plan, model, 0.3)
@@ -149,17 +177,7 @@ def animate_plan(
     # once the axis is hidden for the frames)
     clock = fig.text(0.5, 1.0, "", ha="center", va="bottom", fontsize="small", family="monospace")
 
-    corners = model.outline_at(frames[:, 0], frames[:, 1], frames[:, 2])
-    heads = np.column_stack([-np.sin(frames[:, 2]), np.cos(frames[:, 2])])
-    marks = np.stack([frames[:, :2], frames[:, :2] + 0.5 * model.length * heads], axis=1)
-    if plan.segments:  # the face in contact instead of the front, none in a transit
-        k = traj.faces[np.clip(np.searchsorted(traj.t, times, side="right") - 1, 0, traj.t.size - 1)]
-        n_v = corners.shape[1]
-        rows = np.arange(n_motion)
-        edges = np.stack(
-            [corners[rows, np.maximum(k, 0)], corners[rows, (np.maximum(k, 0) + 1) % n_v]], axis=1
-        )
-        marks = np.where((k >= 0)[:, None, None], edges, np.nan)
+    corners, marks = _outlines_and_marks(plan, model, traj, frames, times)
     centres = frames[:, 4:6]
     reach = model.pusher_radius if model.pusher_radius > 0 else 0.1 * model.length
     tips = centres + reach * np.column_stack([-np.sin(frames[:, 6]), np.cos(frames[:, 6])])

@@ -13,6 +13,7 @@ from ..errors import InvalidInputError
 from ..model import SliderPusher
 
 if TYPE_CHECKING:
+    from matplotlib.artist import Artist
     from matplotlib.axes import Axes
 
     from ..planning.planner import Plan
@@ -226,14 +227,7 @@ def plot_plan(plan: Plan, ax: Axes | None = None, *, n_snapshots: int | None = N
     """
     model = plan.scenario.body_model()
     if ax is None:
-        lo, hi = _scene_limits(plan, model, 0.3)
-        w, h = np.maximum(hi - lo, 1e-6)
-        side = 6.5 if w >= h else 7.5
-        ax_w, ax_h = (side, side * h / w) if w >= h else (side * w / h, side)
-        _, axes = new_figure(
-            1, 1, figsize=(float(np.clip(ax_w, 2.5, 9.0)) + 3.8, float(np.clip(ax_h, 2.5, 9.0)) + 1.3)
-        )
-        ax = axes[0, 0]
+        ax = _scene_axes(plan, model)
     _draw_scene(ax, plan, model)
     if plan.initial_path is not None:
         draw_flat_path(
@@ -254,80 +248,109 @@ def plot_plan(plan: Plan, ax: Axes | None = None, *, n_snapshots: int | None = N
             label="slider centroid path (planned)",
             zorder=2.6,
         )
-    handles, labels = ax.get_legend_handles_labels()
+    extra: list[tuple[Artist, str]] = []
     subtitle = ""
-    traj = plan.trajectory
-    if traj is not None:
-        moving = traj.faces < 0
-        ax.plot(
-            np.where(moving, np.nan, traj.x_p),
-            np.where(moving, np.nan, traj.y_p),
-            color=_PUSHER_COLOR,
-            linestyle=":",
-            linewidth=1.3,
-            label="pusher centre path",
-            zorder=2.6,
-        )
-        if np.any(moving):
-            ax.plot(
-                np.where(moving, traj.x_p, np.nan),
-                np.where(moving, traj.y_p, np.nan),
-                color=_PUSHER_COLOR,
-                linestyle="--",
-                linewidth=1.0,
-                alpha=0.7,
-                label="pusher transit (slider at rest)",
-                zorder=2.6,
-            )
-        k = (
-            check_int("n_snapshots", n_snapshots, 1)
-            if n_snapshots is not None
-            else _default_snapshot_count(plan, model)
-        )
-        idx = snapshot_indices(traj.t, k)
-        alpha = np.linspace(0.35, 1.0, idx.size) if idx.size > 1 else np.ones(1)
-        draw_slider(model, traj.states[idx], ax, color=_SLIDER_COLOR, alpha=alpha)
-        draw_pusher(model, traj.states[idx], ax, headings=traj.theta_p[idx], color=_PUSHER_COLOR, alpha=alpha)
-        if plan.segments:
-            draw_faces(
-                plan.scenario.slider.shape,
-                traj.states[idx],
-                traj.faces[idx],
-                ax,
-                color=_SLIDER_COLOR,
-                alpha=alpha,
-            )
-        handles, labels = ax.get_legend_handles_labels()
-        for handle, text in (
-            legend_handle(
-                f"slider to scale, {idx.size} times equidistant\n(later = darker; closer = slower)",
-                color=_SLIDER_COLOR,
-                fill=_rgba(_SLIDER_COLOR, 0.2, 1)[0],
-            ),
-            legend_handle(
-                "pusher disk to scale,\nradius along its heading",
-                color=_PUSHER_COLOR,
-                marker="o",
-                linestyle="none",
-            ),
-        ):
-            handles.append(handle)
-            labels.append(text)
-        dt = traj.T / (idx.size - 1) if idx.size > 1 else 0.0
-        subtitle = f"\n{idx.size} snapshots equidistant in time, every {dt:.3g} s"
-    if plan.success:
-        title = f"Plan: T = {plan.T:.4g} s, {plan.extent}"
-    else:
-        message = plan.message if len(plan.message) <= 70 else plan.message[:67] + "..."
-        title = f"Plan failed ({plan.status}): {message}"
-        if np.isfinite(plan.T):
-            title += f"\nT = {plan.T:.4g} s, {plan.extent}"
-    ax.set_title(title + subtitle, fontsize="medium")
+    if plan.trajectory is not None:
+        extra, subtitle = _draw_motion(ax, plan, model, n_snapshots)
+    handles, labels = ax.get_legend_handles_labels()
+    ax.set_title(_plan_title(plan) + subtitle, fontsize="medium")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.grid(True, alpha=0.3)
     _equal_aspect(ax)
     ax.legend(
-        handles, labels, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize="small"
+        handles + [h for h, _ in extra],
+        labels + [text for _, text in extra],
+        loc="upper left",
+        bbox_to_anchor=(1.02, 1.0),
+        borderaxespad=0.0,
+        fontsize="small",
     )
     return ax
+
+
+def _scene_axes(plan: Plan, model: SliderPusher) -> Axes:
+    """New axes (without pyplot) on a figure sized to the plan's scene, with room for the
+    legend on the right."""
+    lo, hi = _scene_limits(plan, model, 0.3)
+    w, h = np.maximum(hi - lo, 1e-6)
+    side = 6.5 if w >= h else 7.5
+    ax_w, ax_h = (side, side * h / w) if w >= h else (side * w / h, side)
+    _, axes = new_figure(
+        1, 1, figsize=(float(np.clip(ax_w, 2.5, 9.0)) + 3.8, float(np.clip(ax_h, 2.5, 9.0)) + 1.3)
+    )
+    return axes[0, 0]
+
+
+def _draw_motion(
+    ax: Axes, plan: Plan, model: SliderPusher, n_snapshots: int | None
+) -> tuple[list[tuple[Artist, str]], str]:
+    """The pusher's path (its transits dashed) and the bodies at times equidistant on
+    [0, T]: the legend entries of the bodies, and the title's line on the snapshots."""
+    traj = plan.trajectory
+    assert traj is not None
+    moving = traj.faces < 0
+    ax.plot(
+        np.where(moving, np.nan, traj.x_p),
+        np.where(moving, np.nan, traj.y_p),
+        color=_PUSHER_COLOR,
+        linestyle=":",
+        linewidth=1.3,
+        label="pusher centre path",
+        zorder=2.6,
+    )
+    if np.any(moving):
+        ax.plot(
+            np.where(moving, traj.x_p, np.nan),
+            np.where(moving, traj.y_p, np.nan),
+            color=_PUSHER_COLOR,
+            linestyle="--",
+            linewidth=1.0,
+            alpha=0.7,
+            label="pusher transit (slider at rest)",
+            zorder=2.6,
+        )
+    k = (
+        check_int("n_snapshots", n_snapshots, 1)
+        if n_snapshots is not None
+        else _default_snapshot_count(plan, model)
+    )
+    idx = snapshot_indices(traj.t, k)
+    alpha = np.linspace(0.35, 1.0, idx.size) if idx.size > 1 else np.ones(1)
+    draw_slider(model, traj.states[idx], ax, color=_SLIDER_COLOR, alpha=alpha)
+    draw_pusher(model, traj.states[idx], ax, headings=traj.theta_p[idx], color=_PUSHER_COLOR, alpha=alpha)
+    if plan.segments:
+        draw_faces(
+            plan.scenario.slider.shape,
+            traj.states[idx],
+            traj.faces[idx],
+            ax,
+            color=_SLIDER_COLOR,
+            alpha=alpha,
+        )
+    bodies = [
+        legend_handle(
+            f"slider to scale, {idx.size} times equidistant\n(later = darker; closer = slower)",
+            color=_SLIDER_COLOR,
+            fill=_rgba(_SLIDER_COLOR, 0.2, 1)[0],
+        ),
+        legend_handle(
+            "pusher disk to scale,\nradius along its heading",
+            color=_PUSHER_COLOR,
+            marker="o",
+            linestyle="none",
+        ),
+    ]
+    dt = traj.T / (idx.size - 1) if idx.size > 1 else 0.0
+    return bodies, f"\n{idx.size} snapshots equidistant in time, every {dt:.3g} s"
+
+
+def _plan_title(plan: Plan) -> str:
+    """The plot's title: T and what the plan covers, or why it failed."""
+    if plan.success:
+        return f"Plan: T = {plan.T:.4g} s, {plan.extent}"
+    message = plan.message if len(plan.message) <= 70 else plan.message[:67] + "..."
+    title = f"Plan failed ({plan.status}): {message}"
+    if np.isfinite(plan.T):
+        title += f"\nT = {plan.T:.4g} s, {plan.extent}"
+    return title

@@ -38,7 +38,7 @@ def test_a_stage_records_its_wall_time_even_where_it_raises() -> None:
         with run.stage("wall_time_routes"):
             fake.t += 1.5
         record: dict[str, float] = {}
-        with pytest.raises(RuntimeError), run.stage("wall_time", into=record):
+        with pytest.raises(RuntimeError), run.timed_into(record):
             fake.t += 0.25
             raise RuntimeError("step 1 broke")
         assert run.stats == {"wall_time_routes": 1.5} and record == {"wall_time": 0.25}
@@ -56,6 +56,6 @@ def test_the_time_limit_and_an_earlier_cutoff_end_the_run() -> None:
         assert short.late() and not run.late() and not late.late()
         fake.t = 110.5
         assert run.late() and late.late()
-        with short.stage("wall_time_refine"):
+        with short.stage("wall_time_timing"):
             pass
-        assert run.stats is short.stats and "wall_time_refine" in run.stats
+        assert run.stats is short.stats and "wall_time_timing" in run.stats

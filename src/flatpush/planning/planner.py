@@ -50,7 +50,7 @@ from .path.problem import GeometricProblem, GeometricResult, solve_geometric, su
 from .path.shortest import solve_shortest
 from .result import Plan, PlanStatus
 from .routes.guesses import ROOMS, Candidate, InitialGuess, candidates, has_heading, initial_guess
-from .run import PlanRun, Progress
+from .run import PlanRun, PlanStats, Progress
 from .timing.fastest import graded_grid
 from .timing.optimal import optimal_timing
 from .verify.checks import PushReplay, signed_distance
@@ -317,7 +317,7 @@ def _joint_stage(
     """
     opts = run.options
     info: dict[str, Any] = {"T_start": law.T, "levels": []}
-    with run.stage("wall_time", into=info):
+    with run.timed_into(info):
         settings = _JointSettings(per_cell=opts.joint_nodes_per_cell, n_timing=opts.n_timing)
         found: list[tuple[GeometricProblem, JointResult, dict[str, Any]]] = []
         T = law.T
@@ -329,7 +329,7 @@ def _joint_stage(
             # a finer spline goes on only where its first step promises a tenth of the gain
             probe = 0.1 * JOINT_GAIN if level > 1 else 0.0
             record: dict[str, Any] = {"level": level, "n_control": problem.n_control}
-            with run.stage("wall_time", into=record):
+            with run.timed_into(record):
                 result = solve_joint(
                     problem,
                     problem.fit(path),
@@ -475,7 +475,7 @@ def _scp_refined(run: PlanRun, start: Timed) -> Timed:
             problem = subdivided(problem)
         record: dict[str, Any] = {"level": level, "n_control": problem.n_control}
         info["attempts"].append(record)
-        with run.stage("wall_time", into=record):
+        with run.timed_into(record):
             outcome = _joint_attempt(run, problem, best, record, settings)
         verdict = "no verified path" if outcome is None else f"T = {outcome.T:.4f} s, verified"
         run.say(
@@ -891,7 +891,7 @@ def _step1_on_routes(run: PlanRun, found: list[Candidate], tried: list[dict[str,
 def _failed(run: PlanRun, status: PlanStatus, message: str, **extra: Any) -> Plan:
     """A failed plan with the run's statistics so far."""
     run.stats["wall_time_total"] = run.elapsed()
-    return Plan(False, status, message, float("inf"), run.scenario, stats=run.stats, **extra)
+    return Plan(False, status, message, float("inf"), run.scenario, stats=dict(run.stats), **extra)
 
 
 def _out_of_time(run: PlanRun, stage: str) -> Plan:
@@ -1002,7 +1002,7 @@ def _timed_path(
     return first_failure
 
 
-def _record_stages(stats: dict[str, Any], geo: GeometricResult, best: Timed) -> None:
+def _record_stages(stats: PlanStats, geo: GeometricResult, best: Timed) -> None:
     """The statistics of the chosen path's step 1, step 2 and verification."""
     stats["wall_time_timing"] = best.wall_time_timing
     stats["wall_time_verification"] = best.wall_time_verification
@@ -1056,5 +1056,5 @@ def _finished(run: PlanRun, geo: GeometricResult, guess: InitialGuess, best: Tim
         timing=best.timing,
         time_law=best.law,
         verification=report,
-        stats=run.stats,
+        stats=dict(run.stats),
     )

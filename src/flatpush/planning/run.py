@@ -12,17 +12,46 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal, TypedDict
 
 from ..model import SliderPusher
 from ..scenario import Scenario
 from . import clock
 from .options import PlannerOptions
 
-__all__ = ["PlanRun", "Progress"]
+__all__ = ["PlanRun", "PlanStats", "Progress", "StageTime"]
 
 #: A progress callback: called with one line of text at each stage.
 Progress = Callable[[str], None]
+
+
+#: The wall times [s] that :meth:`PlanRun.stage` writes into the statistics.
+StageTime = Literal[
+    "wall_time_total", "wall_time_routes", "wall_time_geometric", "wall_time_timing", "wall_time_verification"
+]
+
+
+class PlanStats(TypedDict, total=False):
+    """The statistics of a push on face 0 (``Plan.stats``, written to ``plan.json``).
+
+    Each stage's wall time [s] (:data:`StageTime`), the candidate routes (their bounds and
+    guesses' lengths), step 1's attempts on them, the method that solved the chosen path,
+    its step 1 and step 2 records, and the joint stage's and the refinement's records.
+    """
+
+    wall_time_total: float
+    wall_time_routes: float
+    wall_time_geometric: float
+    wall_time_timing: float
+    wall_time_verification: float
+    candidates: list[dict[str, float]]
+    geometric_candidates: list[dict[str, Any]]
+    method: str
+    geometric: dict[str, Any]
+    timing: dict[str, Any]
+    joint: dict[str, Any]
+    joint_classes: list[dict[str, Any]]
+    refine: dict[str, Any]
 
 
 @dataclass
@@ -52,7 +81,7 @@ class PlanRun:
     options: PlannerOptions
     say: Progress
     t_start: float = field(default_factory=lambda: clock.now())  # the clock a test stands in
-    stats: dict[str, Any] = field(default_factory=dict)
+    stats: PlanStats = field(default_factory=lambda: PlanStats())
     cutoff: float | None = None
 
     @property
@@ -71,11 +100,20 @@ class PlanRun:
         return clock.now() - (self.t_start if since is None else since)
 
     @contextmanager
-    def stage(self, key: str, into: dict[str, Any] | None = None) -> Iterator[None]:
-        """Time the ``with`` block: its wall time [s] goes to ``into[key]`` (by default the
-        run's statistics) where the block ends, or raises."""
+    def stage(self, key: StageTime) -> Iterator[None]:
+        """Time the ``with`` block: its wall time [s] goes to the statistics' ``key`` where
+        the block ends, or raises."""
         t0 = clock.now()
         try:
             yield
         finally:
-            (self.stats if into is None else into)[key] = clock.now() - t0
+            self.stats[key] = clock.now() - t0
+
+    @contextmanager
+    def timed_into(self, record: dict[str, Any]) -> Iterator[None]:
+        """Time the ``with`` block into a stage's own ``record["wall_time"]`` [s]."""
+        t0 = clock.now()
+        try:
+            yield
+        finally:
+            record["wall_time"] = clock.now() - t0

@@ -9,7 +9,9 @@ from __future__ import annotations
 import math
 import os
 import tempfile
+from enum import StrEnum
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -58,6 +60,18 @@ def check_nonnegative(name: str, value: object) -> float:
     if out < 0.0:
         raise InvalidInputError(f"{name}: expected a finite number >= 0, got {out!r}")
     return out
+
+
+_Member = TypeVar("_Member", bound=StrEnum)
+
+
+def check_member(name: str, value: object, kind: type[_Member]) -> _Member:
+    """``value`` as a member of the string enumeration ``kind`` (a member or its string)."""
+    try:
+        return kind(str(value))
+    except ValueError:
+        expected = ", ".join(m.value for m in kind)
+        raise InvalidInputError(f"{name}: expected one of {expected}, got {value!r}") from None
 
 
 def check_int(name: str, value: object, minimum: int) -> int:

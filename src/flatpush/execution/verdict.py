@@ -27,8 +27,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .._validate import check_positive
-from ..errors import InvalidInputError
+from .._validate import check_member, check_positive
 from ..model import wrap_angle
 
 if TYPE_CHECKING:
@@ -121,12 +120,7 @@ class Verdict:
     heading_tolerance: float
 
     def __post_init__(self) -> None:
-        try:
-            object.__setattr__(self, "status", RunStatus(self.status))
-        except ValueError:
-            raise InvalidInputError(
-                f"status: expected one of {', '.join(STATUSES)}, got {self.status!r}"
-            ) from None
+        object.__setattr__(self, "status", check_member("status", self.status, RunStatus))
 
     @property
     def reached(self) -> bool:

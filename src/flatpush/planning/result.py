@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .._json import jsonable
-from .._validate import check_output_dir
+from .._validate import check_member, check_output_dir
 from .._version import __version__
 from ..errors import InfeasibleError, InvalidInputError
 from ..paths import BSplinePath
@@ -185,11 +185,7 @@ class Plan:
     pushes: tuple[Plan, ...] = ()
 
     def __post_init__(self) -> None:
-        try:
-            object.__setattr__(self, "status", PlanStatus(self.status))
-        except ValueError:
-            expected = ", ".join(s.value for s in PlanStatus)
-            raise InvalidInputError(f"status: expected one of {expected}, got {self.status!r}") from None
+        object.__setattr__(self, "status", check_member("status", self.status, PlanStatus))
 
     @property
     def all_segments(self) -> tuple[Segment, ...]:

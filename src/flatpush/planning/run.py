@@ -92,7 +92,7 @@ class PlanRun:
         return end if self.cutoff is None else min(end, self.cutoff)
 
     def late(self) -> bool:
-        """Whether the user's time limit has run out."""
+        """Whether the run's deadline has passed."""
         return clock.now() > self.deadline
 
     def elapsed(self, since: float | None = None) -> float:

@@ -10,7 +10,7 @@ counts iterations.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import AbstractContextManager, contextmanager
 from dataclasses import dataclass, field
 from typing import Any, Literal, TypedDict
 
@@ -99,21 +99,22 @@ class PlanRun:
         """Seconds since ``since`` (a clock time), by default since the run started."""
         return clock.now() - (self.t_start if since is None else since)
 
-    @contextmanager
-    def stage(self, key: StageTime) -> Iterator[None]:
+    def stage(self, key: StageTime) -> AbstractContextManager[None]:
         """Time the ``with`` block: its wall time [s] goes to the statistics' ``key`` where
         the block ends, or raises."""
-        t0 = clock.now()
-        try:
-            yield
-        finally:
-            self.stats[key] = clock.now() - t0
+        return _timer(self.stats, key)  # type: ignore[arg-type]  # a StageTime key of PlanStats
 
-    @contextmanager
-    def timed_into(self, record: dict[str, Any]) -> Iterator[None]:
+    def timed_into(self, record: dict[str, Any]) -> AbstractContextManager[None]:
         """Time the ``with`` block into a stage's own ``record["wall_time"]`` [s]."""
-        t0 = clock.now()
-        try:
-            yield
-        finally:
-            record["wall_time"] = clock.now() - t0
+        return _timer(record, "wall_time")
+
+
+@contextmanager
+def _timer(into: dict[str, Any], key: str) -> Iterator[None]:
+    """The ``with`` block's wall time [s] on the planner's clock into ``into[key]``, also
+    where the block raises."""
+    t0 = clock.now()
+    try:
+        yield
+    finally:
+        into[key] = clock.now() - t0

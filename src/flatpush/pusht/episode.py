@@ -1,0 +1,215 @@
+"""One Push-T episode in closed loop: plan, transit, push, and plan again from each pose.
+
+:class:`PushTController` turns observations into actions at the environment's 10 Hz. It
+plans a chain of pushes from the observed pose (:class:`~flatpush.pusht.planner.PushPlanner`)
+and runs its first push in two phases:
+
+* **transit**: the agent follows the shortest way around the grown T to a point just off the
+  face (:class:`~flatpush.pusht.transit.TransitMap`), a carrot ``transit_speed`` ahead on it;
+* **push**: at every step the target is the pusher's place in contact for the block's pose
+  one step further along the push's arc from the pose observed now, so an error in the
+  contact offset or in the block's response is corrected at once.
+
+Each target becomes an action through :meth:`AgentModel.action`, which makes up for the PD
+lag. A push ends when the block has travelled its planned length; the controller then plans
+again from the observed pose. It plans again early when the block strays from the push's
+arc, or moves during a transit.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import tee
+from .agent import AgentModel
+from .planner import PlannerSettings, Push, PushPlanner, pose_error
+from .pushes import arc_poses, body_to_world
+from .transit import TransitMap
+
+__all__ = ["ControllerSettings", "PushTController"]
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """The controller's fixed parameters (pixels and seconds)."""
+
+    clearance: float = 2.0
+    standoff: float = 4.0
+    arrive: float = 1.5
+    stray: float = 3.0
+    stray_per_px: float = 0.08
+    moved: float = 0.5
+    finish: float = 0.25
+    planner: PlannerSettings = field(default_factory=PlannerSettings)
+
+
+@dataclass
+class _Running:
+    push: Push
+    row: int
+    path: NDArray[np.float64]
+    rest: tuple[Push, ...] = ()
+    phase: str = "transit"
+    progress: float = 0.0
+    last_centre: NDArray[np.float64] | None = None
+    start_pose: NDArray[np.float64] | None = None
+
+
+class PushTController:
+    """Closed-loop pushing of the T to the goal from the environment's observations.
+
+    Parameters
+    ----------
+    settings : ControllerSettings, optional
+    """
+
+    def __init__(self, settings: ControllerSettings | None = None) -> None:
+        self.settings = settings or ControllerSettings()
+        self.agent = AgentModel()
+        self.outline = tee.tee_outline()
+        self.planner = PushPlanner(
+            self.outline, tee.BETA, tee.AGENT_RADIUS, tee.WALL_BOX, (1.0, 1.0, 511.0, 511.0), self.settings.planner
+        )
+        self.goal = tee.center_pose(np.array(tee.GOAL))
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the running push and the records of the last episode."""
+        self._running: _Running | None = None
+        self.plans: list[dict[str, Any]] = []
+        self.plan_wall = 0.0
+
+    def _plan(self, pose: NDArray[np.float64], agent: NDArray[np.float64], step: int) -> None:
+        t0 = time.perf_counter()
+        plan = self.planner.plan(pose, agent, self.goal)
+        self.plan_wall += time.perf_counter() - t0
+        self.plans.append(
+            {
+                "step": step,
+                "status": "planned" if plan.pushes else ("at_goal" if plan.error <= self.planner.settings.tolerance else "no_push"),
+                "error": plan.error,
+                "final_error": plan.final_error,
+                "time": plan.time,
+                "segments": [p.to_dict() for p in plan.pushes],
+            }
+        )
+        self._running = None
+        if plan.pushes:
+            self._start(plan.pushes, pose, agent)
+
+    def _start(self, pushes: tuple[Push, ...], pose: NDArray[np.float64], agent: NDArray[np.float64]) -> None:
+        push = pushes[0]
+        ct = self.planner.contacts
+        row = int(np.flatnonzero((ct.face == push.face) & (ct.offset == push.offset))[0])
+        self._running = _Running(push, row, self._transit_path(pose, agent, row), pushes[1:])
+
+    def _next(self, run: _Running, pose: NDArray[np.float64], agent: NDArray[np.float64]) -> None:
+        """After a push: go on with the plan if the block is where it planned, else plan again."""
+        self._running = None
+        if run.rest and pose_error(pose, run.push.end, tee.BETA) <= self.settings.stray:
+            self._start(run.rest, pose, agent)
+
+    def _transit_path(self, pose: NDArray[np.float64], agent: NDArray[np.float64], row: int) -> NDArray[np.float64]:
+        ct, st = self.planner.contacts, self.settings
+        normal_world = body_to_world(np.array([0.0, 0.0, pose[2]]), ct.normal[row])
+        goal = body_to_world(pose, ct.pusher[row]) + st.standoff * normal_world
+        world = tee.world_polygon(tee.origin_pose(pose))
+        transit = TransitMap(world, tee.AGENT_RADIUS + st.clearance, (1.0, 1.0, 511.0, 511.0))
+        return transit.path(agent, goal, normal_world)
+
+    def act(self, obs: NDArray[np.float64], info: dict[str, Any], step: int) -> NDArray[np.float64]:
+        """The action for this step from the observation and the info dict."""
+        agent = np.asarray(obs[:2], dtype=np.float64)
+        velocity = np.asarray(info.get("vel_agent", np.zeros(2)), dtype=np.float64)
+        pose = tee.center_pose(np.asarray(obs[2:5], dtype=np.float64))
+        for _ in range(3):
+            run = self._running
+            if run is None:
+                self._plan(pose, agent, step)
+                run = self._running
+                if run is None:
+                    return self._hold(agent, velocity)
+            action = self._transit(run, pose, agent, velocity) if run.phase == "transit" else None
+            if action is None and run.phase == "push":
+                action = self._push(run, pose, agent, velocity)
+            if action is not None:
+                return np.clip(action, 0.0, 512.0)
+            if run.phase == "done":
+                self._next(run, pose, agent)
+            else:
+                self._running = None
+        return self._hold(agent, velocity)
+
+    def _hold(self, agent: NDArray[np.float64], velocity: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.clip(self.agent.action(agent, velocity, agent, np.zeros(2)), 0.0, 512.0)
+
+    def _transit(
+        self, run: _Running, pose: NDArray[np.float64], agent: NDArray[np.float64], velocity: NDArray[np.float64]
+    ) -> NDArray[np.float64] | None:
+        st = self.settings
+        if run.start_pose is None:
+            run.start_pose = pose
+        if pose_error(pose, run.start_pose, tee.BETA) > st.moved:
+            return None
+        path = run.path
+        end = path[-1]
+        if np.hypot(*(agent - end)) < st.arrive and np.hypot(*velocity) < 10.0 * st.arrive:
+            run.phase = "push"
+            run.last_centre = pose[:2].copy()
+            run.start_pose = pose
+            return None
+        carrot, heading = _along(path, agent, st.planner.transit_speed * self.agent.step_time)
+        at_end = np.hypot(*(carrot - end)) < 1e-9
+        target_velocity = np.zeros(2) if at_end else st.planner.transit_speed * heading
+        return self.agent.action(agent, velocity, carrot, target_velocity)
+
+    def _push(
+        self, run: _Running, pose: NDArray[np.float64], agent: NDArray[np.float64], velocity: NDArray[np.float64]
+    ) -> NDArray[np.float64] | None:
+        st, ct = self.settings, self.planner.contacts
+        j = run.row
+        assert run.last_centre is not None and run.start_pose is not None
+        run.progress += float(np.hypot(*(pose[:2] - run.last_centre)))
+        run.last_centre = pose[:2].copy()
+        expected = arc_poses(run.start_pose, ct.normal[j], ct.curvature[j], np.array(run.progress))
+        if pose_error(pose, expected, tee.BETA) > st.stray + st.stray_per_px * run.progress:
+            return None
+        remaining = run.push.travel - run.progress
+        if remaining <= st.finish:
+            run.phase = "done"
+            return None
+        speed = st.planner.push_speed / float(self.planner.speed_ratio[j])
+        advance = min(speed * self.agent.step_time, remaining)
+        ahead = arc_poses(pose, ct.normal[j], ct.curvature[j], np.array(advance))
+        target = body_to_world(ahead, ct.pusher[j])
+        if advance < speed * self.agent.step_time:
+            target_velocity = np.zeros(2)
+        else:
+            further = arc_poses(ahead, ct.normal[j], ct.curvature[j], np.array(advance))
+            target_velocity = (body_to_world(further, ct.pusher[j]) - target) / self.agent.step_time
+        return self.agent.action(agent, velocity, target, target_velocity)
+
+
+def _along(path: NDArray[np.float64], point: NDArray[np.float64], lead: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The point ``lead`` further along ``path`` than ``point``'s projection, and the path's direction there."""
+    seg = np.diff(path, axis=0)
+    lengths = np.hypot(seg[:, 0], seg[:, 1])
+    if len(seg) == 0 or lengths.sum() < 1e-12:
+        return path[-1], np.zeros(2)
+    cum = np.concatenate([[0.0], np.cumsum(lengths)])
+    rel = point - path[:-1]
+    t = np.clip(np.einsum("ij,ij->i", rel, seg) / np.maximum(lengths**2, 1e-12), 0.0, 1.0)
+    dist = np.hypot(*(path[:-1] + t[:, None] * seg - point).T)
+    i = int(np.argmin(dist))
+    at = cum[i] + t[i] * lengths[i] + lead
+    if at >= cum[-1]:
+        return path[-1], seg[-1] / max(lengths[-1], 1e-12)
+    k = int(np.searchsorted(cum, at, side="right") - 1)
+    k = min(k, len(seg) - 1)
+    frac = (at - cum[k]) / max(lengths[k], 1e-12)
+    return path[k] + frac * seg[k], seg[k] / max(lengths[k], 1e-12)

@@ -45,6 +45,15 @@ class ControllerSettings:
     stray_per_px: float = 0.08
     moved: float = 0.5
     finish: float = 0.25
+    stops: bool = True
+    staged_steps: int = 150
+    approach: float = 10.0
+    reach: float = 1.5
+    hold_coverage: float = 0.94
+    coverage_watch: float = 20.0
+    approach_speed: float = 80.0
+    braking: float = 1500.0
+    final_start: float = 1.0
     planner: PlannerSettings = field(default_factory=PlannerSettings)
 
 
@@ -53,6 +62,7 @@ class _Running:
     push: Push
     row: int
     path: NDArray[np.float64]
+    stops: list[int]
     rest: tuple[Push, ...] = ()
     phase: str = "transit"
     progress: float = 0.0
@@ -86,7 +96,7 @@ class PushTController:
 
     def _plan(self, pose: NDArray[np.float64], agent: NDArray[np.float64], step: int) -> None:
         t0 = time.perf_counter()
-        plan = self.planner.plan(pose, agent, self.goal)
+        plan = self.planner.plan(pose, agent, self.goal, staged=step < self.settings.staged_steps)
         self.plan_wall += time.perf_counter() - t0
         self.plans.append(
             {
@@ -106,21 +116,29 @@ class PushTController:
         push = pushes[0]
         ct = self.planner.contacts
         row = int(np.flatnonzero((ct.face == push.face) & (ct.offset == push.offset))[0])
-        self._running = _Running(push, row, self._transit_path(pose, agent, row), pushes[1:])
+        path, stops = self._transit_path(pose, agent, row)
+        if not self.settings.stops:
+            stops = stops[-1:]
+        self._running = _Running(push, row, path, stops, pushes[1:])
 
     def _next(self, run: _Running, pose: NDArray[np.float64], agent: NDArray[np.float64]) -> None:
         """After a push: go on with the plan if the block is where it planned, else plan again."""
         self._running = None
-        if run.rest and pose_error(pose, run.push.end, tee.BETA) <= self.settings.stray:
+        if not run.rest:
+            return
+        allowed = self.settings.final_start if run.rest[0].final else self.settings.stray
+        if pose_error(pose, run.push.end, tee.BETA) <= allowed:
             self._start(run.rest, pose, agent)
 
-    def _transit_path(self, pose: NDArray[np.float64], agent: NDArray[np.float64], row: int) -> NDArray[np.float64]:
+    def _transit_path(
+        self, pose: NDArray[np.float64], agent: NDArray[np.float64], row: int
+    ) -> tuple[NDArray[np.float64], list[int]]:
         ct, st = self.planner.contacts, self.settings
         normal_world = body_to_world(np.array([0.0, 0.0, pose[2]]), ct.normal[row])
         goal = body_to_world(pose, ct.pusher[row]) + st.standoff * normal_world
         world = tee.world_polygon(tee.origin_pose(pose))
         transit = TransitMap(world, tee.AGENT_RADIUS + st.clearance, (1.0, 1.0, 511.0, 511.0))
-        return transit.path(agent, goal, normal_world)
+        return transit.path(agent, goal, normal_world, st.approach)
 
     def act(self, obs: NDArray[np.float64], info: dict[str, Any], step: int) -> NDArray[np.float64]:
         """The action for this step from the observation and the info dict."""
@@ -156,16 +174,22 @@ class PushTController:
             run.start_pose = pose
         if pose_error(pose, run.start_pose, tee.BETA) > st.moved:
             return None
-        path = run.path
-        end = path[-1]
-        if np.hypot(*(agent - end)) < st.arrive and np.hypot(*velocity) < 10.0 * st.arrive:
-            run.phase = "push"
-            run.last_centre = pose[:2].copy()
-            run.start_pose = pose
-            return None
-        carrot, heading = _along(path, agent, st.planner.transit_speed * self.agent.step_time)
-        at_end = np.hypot(*(carrot - end)) < 1e-9
-        target_velocity = np.zeros(2) if at_end else st.planner.transit_speed * heading
+        stop = run.path[run.stops[0]]
+        if np.hypot(*(agent - stop)) < st.arrive and np.hypot(*velocity) < 10.0 * st.arrive:
+            if len(run.stops) == 1:
+                run.phase = "push"
+                run.last_centre = pose[:2].copy()
+                run.start_pose = pose
+                return None
+            run.path = run.path[run.stops[0] :]
+            run.stops = [i - run.stops[0] for i in run.stops[1:]]
+        leg = run.path[: run.stops[0] + 1]
+        top = st.approach_speed if len(run.stops) == 1 else st.planner.transit_speed
+        remaining = _along(leg, agent, 0.0)[2]
+        speed = min(top, float(np.sqrt(2.0 * st.braking * remaining)))
+        carrot, heading, _ = _along(leg, agent, speed * self.agent.step_time)
+        at_stop = np.hypot(*(carrot - leg[-1])) < 1e-9
+        target_velocity = np.zeros(2) if at_stop else speed * heading
         return self.agent.action(agent, velocity, carrot, target_velocity)
 
     def _push(
@@ -184,7 +208,7 @@ class PushTController:
             run.phase = "done"
             return None
         speed = st.planner.push_speed / float(self.planner.speed_ratio[j])
-        advance = min(speed * self.agent.step_time, remaining)
+        advance = self._advance(pose, j, remaining, speed * self.agent.step_time)
         ahead = arc_poses(pose, ct.normal[j], ct.curvature[j], np.array(advance))
         target = body_to_world(ahead, ct.pusher[j])
         if advance < speed * self.agent.step_time:
@@ -195,21 +219,51 @@ class PushTController:
         return self.agent.action(agent, velocity, target, target_velocity)
 
 
-def _along(path: NDArray[np.float64], point: NDArray[np.float64], lead: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """The point ``lead`` further along ``path`` than ``point``'s projection, and the path's direction there."""
+    def _advance(self, pose: NDArray[np.float64], j: int, remaining: float, step: float) -> float:
+        """This step's travel of the centre along the push: ``step``, or another near the goal.
+
+        The environment ends the episode at the first step whose coverage exceeds the
+        success threshold, so a push that passes the threshold on its way to a better
+        coverage should not end a step just past it. Where the coverage predicted along the
+        rest of the push peaks above the threshold, the step goes to the peak if it is
+        within ``reach`` steps, and otherwise stops below ``hold_coverage`` from where the
+        next step can reach it.
+        """
+        st, ct = self.settings, self.planner.contacts
+        step = min(step, remaining)
+        if pose_error(pose, self.goal, tee.BETA) > st.coverage_watch:
+            return step
+        travels = np.linspace(0.0, min(remaining, (st.reach + 1.0) * step), 41)[1:]
+        poses = arc_poses(pose, ct.normal[j], ct.curvature[j], travels)
+        covers = np.array([tee.coverage(tee.origin_pose(q)) for q in poses])
+        peak = int(np.argmax(covers))
+        if covers[peak] <= tee.SUCCESS_COVERAGE:
+            return step
+        if travels[peak] <= st.reach * step:
+            return float(travels[peak])
+        hold = np.flatnonzero((covers <= st.hold_coverage) & (travels <= step) & (travels[peak] - travels <= st.reach * step))
+        return float(travels[hold[-1]]) if hold.size else step
+
+
+def _along(
+    path: NDArray[np.float64], point: NDArray[np.float64], lead: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    """The point ``lead`` further along ``path`` than ``point``'s projection, the path's direction there, and the length left from the projection."""
     seg = np.diff(path, axis=0)
     lengths = np.hypot(seg[:, 0], seg[:, 1])
     if len(seg) == 0 or lengths.sum() < 1e-12:
-        return path[-1], np.zeros(2)
+        return path[-1], np.zeros(2), 0.0
     cum = np.concatenate([[0.0], np.cumsum(lengths)])
     rel = point - path[:-1]
     t = np.clip(np.einsum("ij,ij->i", rel, seg) / np.maximum(lengths**2, 1e-12), 0.0, 1.0)
     dist = np.hypot(*(path[:-1] + t[:, None] * seg - point).T)
     i = int(np.argmin(dist))
-    at = cum[i] + t[i] * lengths[i] + lead
+    here = cum[i] + t[i] * lengths[i]
+    left = float(cum[-1] - here)
+    at = here + lead
     if at >= cum[-1]:
-        return path[-1], seg[-1] / max(lengths[-1], 1e-12)
+        return path[-1], seg[-1] / max(lengths[-1], 1e-12), left
     k = int(np.searchsorted(cum, at, side="right") - 1)
     k = min(k, len(seg) - 1)
     frac = (at - cum[k]) / max(lengths[k], 1e-12)
-    return path[k] + frac * seg[k], seg[k] / max(lengths[k], 1e-12)
+    return path[k] + frac * seg[k], seg[k] / max(lengths[k], 1e-12), left

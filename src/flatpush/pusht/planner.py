@@ -33,6 +33,11 @@ class PlannerSettings:
     transit_speed: float = 250.0
     settle_time: float = 0.6
     finish_time: float = 2.5
+    finish_error: float = 2.0
+    final_travel: float = 8.0
+    final_offset: float = 15.0
+    near_goal: float = 4.0
+    refine_points: int = 12
     progress_speed: float = 10.0
     tolerance: float = 0.5
     contact_margin: float = 3.0
@@ -66,6 +71,8 @@ class Push:
         The centre's pose before and after [px, px, rad].
     time : float
         The planned time of the push and the transit before it [s].
+    final : bool
+        Whether it is the plan's last push into the goal.
     """
 
     face: int
@@ -74,6 +81,7 @@ class Push:
     start: NDArray[np.float64]
     end: NDArray[np.float64]
     time: float
+    final: bool = False
 
     def to_dict(self) -> dict[str, object]:
         return {
@@ -83,6 +91,7 @@ class Push:
             "start": self.start.tolist(),
             "end": self.end.tolist(),
             "time": self.time,
+            "final": self.final,
         }
 
 
@@ -94,6 +103,18 @@ class PushPlan:
     error: float
     final_error: float
     time: float
+
+
+@dataclass(frozen=True)
+class _Evaluated:
+    """Pushes of every contact for travels ``travel`` (m, k): poses, times and scores."""
+
+    travel: NDArray[np.float64]
+    poses: NDArray[np.float64]
+    pusher: NDArray[np.float64]
+    transit: NDArray[np.float64]
+    push_time: NDArray[np.float64]
+    score: NDArray[np.float64]
 
 
 @dataclass
@@ -154,10 +175,10 @@ class PushPlanner:
         )
         return np.asarray(over.max(axis=-1))
 
-    def _expand(self, node: _Node, goal: NDArray[np.float64]) -> list[_Node]:
+    def _evaluate(self, node: _Node, s: NDArray[np.float64], goals: NDArray[np.float64]) -> _Evaluated:
+        """Every contact pushed from ``node`` for the travels ``s`` (m, k), sorted along k."""
         st, ct = self.settings, self.contacts
-        s = self.travels
-        poses = arc_poses(node.pose, ct.normal[:, None, :], ct.curvature[:, None], s[None, :])  # (m, k, 3)
+        poses = arc_poses(node.pose, ct.normal[:, None, :], ct.curvature[:, None], s)  # (m, k, 3)
         corners = body_to_world(poses[:, :, None, :], self.vertices[None, None, :, :])
         pusher = body_to_world(poses, np.broadcast_to(ct.pusher[:, None, :], poses.shape[:-1] + (2,)))
         # A start against a wall (the block can start pressed into it) may not get worse.
@@ -167,41 +188,78 @@ class PushPlanner:
         )
         ok = np.cumprod(ok, axis=1).astype(bool)
         start = body_to_world(node.pose, ct.pusher)
-        transit = st.settle_time + detour_lengths(
-            node.pusher, start, node.pose[:2], self.radius_of_gyration
-        ) / st.transit_speed
-        push_time = s[None, :] * self.speed_ratio[:, None] / st.push_speed
+        transit = st.settle_time + detour_lengths(node.pusher, start, node.pose[:2], self.radius_of_gyration) / st.transit_speed
+        push_time = s * self.speed_ratio[:, None] / st.push_speed
         time = node.time + transit[:, None] + push_time
-        error = pose_error(poses, goal, self.beta)
-        score = time + self._to_go(error)
-        score = np.where(ok, score, np.inf)
+        errors = pose_error(poses[:, :, None, :], goals, self.beta)  # (m, k, g)
+        score = np.where(ok, time + self._to_go(errors.min(axis=-1)), np.inf)
         score[ct.face == node.last, :] = np.inf
+        return _Evaluated(s, poses, pusher, transit, push_time, score)
+
+    def _expand(self, node: _Node, goals: NDArray[np.float64]) -> list[_Node]:
+        st, ct = self.settings, self.contacts
+        m, k = len(ct), len(self.travels)
+        coarse = self._evaluate(node, np.broadcast_to(self.travels, (m, k)), goals)
+        # The best travel of each contact, refined between its neighbours on the grid.
+        best = np.argmin(coarse.score, axis=1)
+        lo = self.travels[np.maximum(best - 1, 0)]
+        hi = self.travels[np.minimum(best + 1, k - 1)]
+        fine = self._evaluate(node, lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, st.refine_points), goals)
+        stride = max(k // st.children_per_contact, 1)
         children = []
-        stride = max(len(s) // st.children_per_contact, 1)
-        for j in range(len(ct)):
-            picks = {int(np.argmin(score[j]))} | set(range(stride - 1, len(s), stride))
-            for i in sorted(picks):
-                if not np.isfinite(score[j, i]):
-                    continue
-                push = Push(
-                    face=int(ct.face[j]),
-                    offset=float(ct.offset[j]),
-                    travel=float(s[i]),
-                    start=node.pose,
-                    end=poses[j, i],
-                    time=float(transit[j] + push_time[j, i]),
-                )
-                children.append(
-                    _Node(poses[j, i], pusher[j, i], float(time[j, i]), (*node.pushes, push), int(ct.face[j]))
-                )
+        for j in range(m):
+            picks = [(coarse, i) for i in range(stride - 1, k, stride)]
+            if np.isfinite(coarse.score[j, best[j]]) and np.isfinite(coarse.score[j, max(best[j] - 1, 0)]):
+                picks.append((fine, int(np.argmin(fine.score[j]))))
+            else:
+                picks.append((coarse, int(best[j])))
+            for ev, i in picks:
+                if np.isfinite(ev.score[j, i]):
+                    children.append(self._child(node, ev, j, i))
         return children
 
-    def _to_go(self, error: NDArray[np.float64]) -> NDArray[np.float64]:
-        st = self.settings
-        return np.asarray(error / st.progress_speed + np.where(error > st.tolerance, st.finish_time, 0.0))
+    def _child(self, node: _Node, ev: _Evaluated, j: int, i: int) -> _Node:
+        ct = self.contacts
+        push = Push(
+            face=int(ct.face[j]),
+            offset=float(ct.offset[j]),
+            travel=float(ev.travel[j, i]),
+            start=node.pose,
+            end=ev.poses[j, i],
+            time=float(ev.transit[j] + ev.push_time[j, i]),
+        )
+        time = node.time + push.time
+        return _Node(ev.poses[j, i], ev.pusher[j, i], time, (*node.pushes, push), int(ct.face[j]))
 
-    def plan(self, pose: NDArray[np.float64], pusher: NDArray[np.float64], goal: NDArray[np.float64]) -> PushPlan:
+    def _to_go(self, error: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The estimate of the time still to go from a pose error [px]."""
+        st = self.settings
+        return np.asarray(error / st.progress_speed + st.finish_time * np.minimum(error / st.finish_error, 1.0))
+
+    def finals(self, goal: NDArray[np.float64]) -> list[Push]:
+        """The final pushes into ``goal``: nearly straight pushes of ``final_travel``.
+
+        The chain of a plan ends where one of them starts, so the last push reaches the goal
+        from ``final_travel`` away, and the step that reaches the goal's neighbourhood lands
+        on the goal itself.
+        """
+        st, ct = self.settings, self.contacts
+        rows = np.flatnonzero(np.abs(ct.offset) <= st.final_offset)
+        back = arc_poses(goal, ct.normal[rows], ct.curvature[rows], np.full(len(rows), -st.final_travel))
+        speed = self.speed_ratio[rows] * st.final_travel / st.push_speed
+        return [
+            Push(int(ct.face[j]), float(ct.offset[j]), st.final_travel, back[i], np.asarray(goal, float), float(speed[i]), True)
+            for i, j in enumerate(rows)
+        ]
+
+    def plan(
+        self, pose: NDArray[np.float64], pusher: NDArray[np.float64], goal: NDArray[np.float64], staged: bool = True
+    ) -> PushPlan:
         """The best chain of pushes from the centre's ``pose`` to ``goal``.
+
+        When ``staged``, the chain ends at the start of one of :meth:`finals`, whose push
+        completes it, unless the pose is within ``near_goal`` of the goal; otherwise it ends
+        at the goal itself.
 
         Parameters
         ----------
@@ -212,17 +270,28 @@ class PushPlanner:
         """
         st = self.settings
         root = _Node(np.asarray(pose, float), np.asarray(pusher, float), 0.0)
-        e0 = float(pose_error(root.pose, goal, self.beta))
+        e_goal = float(pose_error(root.pose, goal, self.beta))
+        finals = self.finals(goal) if staged and e_goal > st.near_goal else []
+        goals = np.array([f.start for f in finals]) if finals else np.asarray(goal, float)[None, :]
+
+        def error(q: NDArray[np.float64]) -> NDArray[np.float64]:
+            return np.asarray(pose_error(q[..., None, :], goals, self.beta).min(axis=-1))
+
+        def closing(node: _Node) -> tuple[Push, ...]:
+            if not finals:
+                return ()
+            return (finals[int(np.argmin(pose_error(node.pose, goals, self.beta)))],)
+
+        e0 = float(error(root.pose))
         if e0 <= st.tolerance:
-            return PushPlan((), e0, e0, 0.0)
+            return PushPlan(closing(root), e0, e0, 0.0)
         best, best_score = root, np.inf
         beam = [root]
         for _ in range(st.depth):
-            children = [c for node in beam for c in self._expand(node, goal)]
+            children = [c for node in beam for c in self._expand(node, goals)]
             if not children:
                 break
-            errors = pose_error(np.array([c.pose for c in children]), goal, self.beta)
-            scores = np.array([c.time for c in children]) + self._to_go(errors)
+            scores = np.array([c.time for c in children]) + self._to_go(error(np.array([c.pose for c in children])))
             order = np.argsort(scores, kind="stable")
             if scores[order[0]] < best_score:
                 best, best_score = children[int(order[0])], float(scores[order[0]])
@@ -235,5 +304,6 @@ class PushPlanner:
                     beam.append(children[int(i)])
                 if len(beam) == st.beam_width:
                     break
-        final = float(pose_error(best.pose, goal, self.beta))
-        return PushPlan(best.pushes, e0, final, best.time)
+        final = float(error(best.pose))
+        closing_push = closing(best) if final <= st.tolerance else ()
+        return PushPlan(best.pushes + closing_push, e0, final, best.time)

@@ -77,23 +77,31 @@ class TransitMap:
         return self._exit_along(point, away / length)
 
     def path(
-        self, start: NDArray[np.float64], goal: NDArray[np.float64], goal_normal: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
-        """The pusher's way from ``start`` to ``goal``, shape (k, 2), its first row ``start``.
+        self, start: NDArray[np.float64], goal: NDArray[np.float64], goal_normal: NDArray[np.float64], approach: float
+    ) -> tuple[NDArray[np.float64], list[int]]:
+        """The pusher's way from ``start`` to ``goal``, and where on it to stop.
 
-        ``goal_normal`` is the unit direction in which the goal is left when it lies inside
-        the grown outline (the pushed face's outward normal).
+        The way ends with a straight approach along ``goal_normal`` (the pushed face's
+        outward normal), at least ``approach`` [px] long and starting outside the grown
+        outline.
+
+        Returns
+        -------
+        points : ndarray, shape (k, 2)
+            The way, its first row ``start`` and its last ``goal``.
+        stops : list of int
+            The rows where the pusher comes to rest before going on: the end of the escape
+            from the start and the start of the approach, so that neither is cut short.
         """
         head = [start]
         a = start
         if self.blocked(start):
             a = self.escape_from(start)
             head.append(a)
-        tail = [goal]
-        b = goal
-        if self.blocked(goal):
-            b = self._exit_along(goal, goal_normal)
-            tail.insert(0, b)
+        b = goal + approach * goal_normal
+        if self.blocked(b):
+            b = self._exit_along(b, goal_normal)
+        tail = [b, goal]
         if self._visible(a, b):
             middle: list[NDArray[np.float64]] = []
         else:
@@ -114,7 +122,9 @@ class TransitMap:
                     chain.append(points[node])
                     node = int(previous[node])
                 middle = chain[::-1]
-        return np.array([*head, *middle, *tail])
+        points = np.array([*head, *middle, *tail])
+        stops = {len(head) - 1, len(points) - 2} - {0}
+        return points, [*sorted(stops), len(points) - 1]
 
 
 def detour_lengths(

@@ -44,6 +44,7 @@ __all__ = [
     "cmd_execute",
     "cmd_figures",
     "cmd_plan",
+    "cmd_pusht",
     "cmd_view",
     "main",
 ]
@@ -740,6 +741,52 @@ def _add_batch(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     parser.set_defaults(func=cmd_batch)
 
 
+def cmd_pusht(args: argparse.Namespace) -> int:
+    """Run Push-T episodes in closed loop and write their records."""
+    from .pusht.runner import parse_seeds, require_extra, run_seeds
+
+    seeds = parse_seeds(args.seeds)
+    try:
+        require_extra()
+    except ImportError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_FAILURE
+    results = run_seeds(seeds, Path(args.output), gifs=args.gif, workers=args.workers)
+    solved = sum(r.success for r in results)
+    print(f"solved {solved} of {len(results)} episodes")
+    for name in ("results.csv", "summary.md"):
+        print(f"wrote {Path(args.output) / name}")
+    return EXIT_OK if solved == len(results) else EXIT_NOT_REACHED
+
+
+def _add_pusht(subparsers: argparse._SubParsersAction[_Parser]) -> None:
+    parser = subparsers.add_parser(
+        "pusht",
+        help="solve Push-T (gym-pusht) in closed loop from the model, episode by episode",
+        description="Run episodes of gym_pusht/PushT-v0 as shipped: build the model of each episode "
+        "from its first observation, plan a push over the T's faces and close the loop at the "
+        "environment's 10 Hz until it reports success or the episode ends. Writes DIR/results.csv "
+        "(one row per seed), DIR/summary.md and DIR/seed-N/ (actions.csv, episode.json, and "
+        "episode.gif with --gif). Exit codes: 0 every episode solved, 4 some not solved, 2 invalid "
+        "input (nothing written), 1 the 'pusht' extra (or, with --workers, the 'batch' extra) missing.",
+    )
+    parser.add_argument(
+        "--seeds", metavar="A-B", default="0-99", help="the episodes' seeds, inclusive (default: 0-99)"
+    )
+    parser.add_argument("-o", "--output", metavar="DIR", default="pusht", help="output directory (default: pusht)")
+    parser.add_argument(
+        "--gif", metavar="N", type=_integer_at_least(0), default=0, help="write GIFs of the first N episodes"
+    )
+    parser.add_argument(
+        "--workers",
+        metavar="N",
+        type=_integer_at_least(1),
+        default=None,
+        help="run the episodes on N local worker processes (the 'batch' extra; default: in this process)",
+    )
+    parser.set_defaults(func=cmd_pusht)
+
+
 #: Registrars of the subcommands, in the order ``--help`` lists them.
 COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
     _add_plan,
@@ -748,6 +795,7 @@ COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
     _add_execute,
     _add_view,
     _add_batch,
+    _add_pusht,
 ]
 
 

@@ -38,7 +38,7 @@ __all__ = ["ControllerSettings", "PushTController"]
 class ControllerSettings:
     """The controller's fixed parameters (pixels and seconds)."""
 
-    clearance: float = 2.0
+    clearance: float = 8.0
     standoff: float = 4.0
     arrive: float = 1.5
     stray: float = 3.0
@@ -82,8 +82,11 @@ class PushTController:
         self.settings = settings or ControllerSettings()
         self.agent = AgentModel()
         self.outline = tee.tee_outline()
+        # Room for the standoff between a push's start and the edge of the action space.
+        self.box = _shrunk(tee.ACTION_BOX, 1.0)
+        reach = _shrunk(tee.ACTION_BOX, self.settings.standoff + 1.0)
         self.planner = PushPlanner(
-            self.outline, tee.BETA, tee.AGENT_RADIUS, tee.WALL_BOX, (1.0, 1.0, 511.0, 511.0), self.settings.planner
+            self.outline, tee.BETA, tee.AGENT_RADIUS, tee.WALL_BOX, reach, self.settings.planner
         )
         self.goal = tee.center_pose(np.array(tee.GOAL))
         self.reset()
@@ -137,8 +140,8 @@ class PushTController:
         normal_world = body_to_world(np.array([0.0, 0.0, pose[2]]), ct.normal[row])
         goal = body_to_world(pose, ct.pusher[row]) + st.standoff * normal_world
         world = tee.world_polygon(tee.origin_pose(pose))
-        transit = TransitMap(world, tee.AGENT_RADIUS + st.clearance, (1.0, 1.0, 511.0, 511.0))
-        return transit.path(agent, goal, normal_world, st.approach)
+        transit = TransitMap(world, tee.AGENT_RADIUS + st.clearance, self.box)
+        return transit.path(agent, goal, normal_world, min(st.approach, _room(goal, normal_world, self.box)))
 
     def act(self, obs: NDArray[np.float64], info: dict[str, Any], step: int) -> NDArray[np.float64]:
         """The action for this step from the observation and the info dict."""
@@ -243,6 +246,21 @@ class PushTController:
             return float(travels[peak])
         hold = np.flatnonzero((covers <= st.hold_coverage) & (travels <= step) & (travels[peak] - travels <= st.reach * step))
         return float(travels[hold[-1]]) if hold.size else step
+
+
+def _shrunk(box: tuple[float, float, float, float], by: float) -> tuple[float, float, float, float]:
+    return (box[0] + by, box[1] + by, box[2] - by, box[3] - by)
+
+
+def _room(point: NDArray[np.float64], direction: NDArray[np.float64], box: tuple[float, float, float, float]) -> float:
+    """How far [px] from ``point`` along the unit ``direction`` the box's edge lies."""
+    room = np.inf
+    for axis in (0, 1):
+        if direction[axis] > 1e-12:
+            room = min(room, (box[axis + 2] - point[axis]) / direction[axis])
+        elif direction[axis] < -1e-12:
+            room = min(room, (box[axis] - point[axis]) / direction[axis])
+    return float(max(room, 0.0))
 
 
 def _along(

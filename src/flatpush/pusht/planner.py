@@ -40,7 +40,7 @@ class PlannerSettings:
     refine_points: int = 12
     progress_speed: float = 10.0
     tolerance: float = 0.5
-    contact_margin: float = 3.0
+    contact_margin: float = 8.0
     wall_margin: float = 2.0
     offsets_per_face: int = 5
     beam_width: int = 12

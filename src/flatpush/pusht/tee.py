@@ -24,6 +24,7 @@ from shapely.geometry import Polygon
 from ..outline import Outline, outline_from_parts
 
 __all__ = [
+    "ACTION_BOX",
     "AGENT_RADIUS",
     "BETA",
     "CENTER",
@@ -56,6 +57,8 @@ GOAL = (256.0, 256.0, math.pi / 4.0)
 SUCCESS_COVERAGE = 0.95
 #: The environment ends an episode after this many steps.
 MAX_STEPS = 300
+#: The action space: the agent's targets [px] (x_min, y_min, x_max, y_max).
+ACTION_BOX = (0.0, 0.0, 512.0, 512.0)
 #: The region the block's outline stays in [px]: the walls' inner faces (x_min, y_min, x_max, y_max).
 WALL_BOX = (7.0, 7.0, 504.0, 504.0)
 

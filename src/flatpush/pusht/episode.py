@@ -45,7 +45,7 @@ class ControllerSettings:
     stray_per_px: float = 0.08
     moved: float = 0.5
     finish: float = 0.25
-    stops: bool = True
+    tight_clearances: tuple[float, ...] = (3.0, 1.0)
     staged_steps: int = 150
     approach: float = 10.0
     reach: float = 1.5
@@ -54,6 +54,7 @@ class ControllerSettings:
     approach_speed: float = 80.0
     braking: float = 1500.0
     final_start: float = 1.0
+    compensate_lag: bool = True
     planner: PlannerSettings = field(default_factory=PlannerSettings)
 
 
@@ -94,12 +95,16 @@ class PushTController:
     def reset(self) -> None:
         """Forget the running push and the records of the last episode."""
         self._running: _Running | None = None
+        # contacts that no transit reached from the block's pose, left out until a push starts
+        self._banned: set[int] = set()
         self.plans: list[dict[str, Any]] = []
         self.plan_wall = 0.0
 
     def _plan(self, pose: NDArray[np.float64], agent: NDArray[np.float64], step: int) -> None:
         t0 = time.perf_counter()
-        plan = self.planner.plan(pose, agent, self.goal, staged=step < self.settings.staged_steps)
+        plan = self.planner.plan(
+            pose, agent, self.goal, staged=step < self.settings.staged_steps, banned=frozenset(self._banned)
+        )
         self.plan_wall += time.perf_counter() - t0
         self.plans.append(
             {
@@ -113,16 +118,20 @@ class PushTController:
         )
         self._running = None
         if plan.pushes:
-            self._start(plan.pushes, pose, agent)
+            row = self._start(plan.pushes, pose, agent)
+            if row is not None:
+                self._banned.add(row)
 
-    def _start(self, pushes: tuple[Push, ...], pose: NDArray[np.float64], agent: NDArray[np.float64]) -> None:
+    def _start(self, pushes: tuple[Push, ...], pose: NDArray[np.float64], agent: NDArray[np.float64]) -> int | None:
+        """Start the first of ``pushes``; the contact's row where no transit reaches it."""
         push = pushes[0]
         ct = self.planner.contacts
         row = int(np.flatnonzero((ct.face == push.face) & (ct.offset == push.offset))[0])
-        path, stops = self._transit_path(pose, agent, row)
-        if not self.settings.stops:
-            stops = stops[-1:]
-        self._running = _Running(push, row, path, stops, pushes[1:])
+        way = self._transit_path(pose, agent, row)
+        if way is None:
+            return row
+        self._running = _Running(push, row, *way, pushes[1:])
+        return None
 
     def _next(self, run: _Running, pose: NDArray[np.float64], agent: NDArray[np.float64]) -> None:
         """After a push: go on with the plan if the block is where it planned, else plan again."""
@@ -131,17 +140,24 @@ class PushTController:
             return
         allowed = self.settings.final_start if run.rest[0].final else self.settings.stray
         if pose_error(pose, run.push.end, tee.BETA) <= allowed:
-            self._start(run.rest, pose, agent)
+            row = self._start(run.rest, pose, agent)
+            if row is not None:
+                self._banned.add(row)
 
     def _transit_path(
         self, pose: NDArray[np.float64], agent: NDArray[np.float64], row: int
-    ) -> tuple[NDArray[np.float64], list[int]]:
+    ) -> tuple[NDArray[np.float64], list[int]] | None:
+        """The way to a push's start, with the clearance, or less where the walls leave no room."""
         ct, st = self.planner.contacts, self.settings
         normal_world = body_to_world(np.array([0.0, 0.0, pose[2]]), ct.normal[row])
         goal = body_to_world(pose, ct.pusher[row]) + st.standoff * normal_world
         world = tee.world_polygon(tee.origin_pose(pose))
-        transit = TransitMap(world, tee.AGENT_RADIUS + st.clearance, self.box)
-        return transit.path(agent, goal, normal_world, min(st.approach, _room(goal, normal_world, self.box)))
+        approach = min(st.approach, _room(goal, normal_world, self.box))
+        for clearance in (st.clearance, *st.tight_clearances):
+            way = TransitMap(world, tee.AGENT_RADIUS + clearance, self.box).path(agent, goal, normal_world, approach)
+            if way is not None:
+                return way
+        return None
 
     def act(self, obs: NDArray[np.float64], info: dict[str, Any], step: int) -> NDArray[np.float64]:
         """The action for this step from the observation and the info dict."""
@@ -167,7 +183,19 @@ class PushTController:
         return self._hold(agent, velocity)
 
     def _hold(self, agent: NDArray[np.float64], velocity: NDArray[np.float64]) -> NDArray[np.float64]:
-        return np.clip(self.agent.action(agent, velocity, agent, np.zeros(2)), 0.0, 512.0)
+        return np.clip(self._command(agent, velocity, agent, np.zeros(2)), 0.0, 512.0)
+
+    def _command(
+        self,
+        agent: NDArray[np.float64],
+        velocity: NDArray[np.float64],
+        target: NDArray[np.float64],
+        target_velocity: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        """The action that brings the agent to ``target`` at the step's end, PD lag made up for."""
+        if not self.settings.compensate_lag:
+            return target
+        return self.agent.action(agent, velocity, target, target_velocity)
 
     def _transit(
         self, run: _Running, pose: NDArray[np.float64], agent: NDArray[np.float64], velocity: NDArray[np.float64]
@@ -180,6 +208,7 @@ class PushTController:
         stop = run.path[run.stops[0]]
         if np.hypot(*(agent - stop)) < st.arrive and np.hypot(*velocity) < 10.0 * st.arrive:
             if len(run.stops) == 1:
+                self._banned.clear()
                 run.phase = "push"
                 run.last_centre = pose[:2].copy()
                 run.start_pose = pose
@@ -193,7 +222,7 @@ class PushTController:
         carrot, heading, _ = _along(leg, agent, speed * self.agent.step_time)
         at_stop = np.hypot(*(carrot - leg[-1])) < 1e-9
         target_velocity = np.zeros(2) if at_stop else speed * heading
-        return self.agent.action(agent, velocity, carrot, target_velocity)
+        return self._command(agent, velocity, carrot, target_velocity)
 
     def _push(
         self, run: _Running, pose: NDArray[np.float64], agent: NDArray[np.float64], velocity: NDArray[np.float64]
@@ -219,7 +248,7 @@ class PushTController:
         else:
             further = arc_poses(ahead, ct.normal[j], ct.curvature[j], np.array(advance))
             target_velocity = (body_to_world(further, ct.pusher[j]) - target) / self.agent.step_time
-        return self.agent.action(agent, velocity, target, target_velocity)
+        return self._command(agent, velocity, target, target_velocity)
 
 
     def _advance(self, pose: NDArray[np.float64], j: int, remaining: float, step: float) -> float:

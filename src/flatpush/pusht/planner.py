@@ -175,7 +175,9 @@ class PushPlanner:
         )
         return np.asarray(over.max(axis=-1))
 
-    def _evaluate(self, node: _Node, s: NDArray[np.float64], goals: NDArray[np.float64]) -> _Evaluated:
+    def _evaluate(
+        self, node: _Node, s: NDArray[np.float64], goals: NDArray[np.float64], banned: frozenset[int]
+    ) -> _Evaluated:
         """Every contact pushed from ``node`` for the travels ``s`` (m, k), sorted along k."""
         st, ct = self.settings, self.contacts
         poses = arc_poses(node.pose, ct.normal[:, None, :], ct.curvature[:, None], s)  # (m, k, 3)
@@ -194,17 +196,19 @@ class PushPlanner:
         errors = pose_error(poses[:, :, None, :], goals, self.beta)  # (m, k, g)
         score = np.where(ok, time + self._to_go(errors.min(axis=-1)), np.inf)
         score[ct.face == node.last, :] = np.inf
+        if not node.pushes:
+            score[sorted(banned), :] = np.inf
         return _Evaluated(s, poses, pusher, transit, push_time, score)
 
-    def _expand(self, node: _Node, goals: NDArray[np.float64]) -> list[_Node]:
+    def _expand(self, node: _Node, goals: NDArray[np.float64], banned: frozenset[int]) -> list[_Node]:
         st, ct = self.settings, self.contacts
         m, k = len(ct), len(self.travels)
-        coarse = self._evaluate(node, np.broadcast_to(self.travels, (m, k)), goals)
+        coarse = self._evaluate(node, np.broadcast_to(self.travels, (m, k)), goals, banned)
         # The best travel of each contact, refined between its neighbours on the grid.
         best = np.argmin(coarse.score, axis=1)
         lo = self.travels[np.maximum(best - 1, 0)]
         hi = self.travels[np.minimum(best + 1, k - 1)]
-        fine = self._evaluate(node, lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, st.refine_points), goals)
+        fine = self._evaluate(node, lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, st.refine_points), goals, banned)
         stride = max(k // st.children_per_contact, 1)
         children = []
         for j in range(m):
@@ -253,7 +257,12 @@ class PushPlanner:
         ]
 
     def plan(
-        self, pose: NDArray[np.float64], pusher: NDArray[np.float64], goal: NDArray[np.float64], staged: bool = True
+        self,
+        pose: NDArray[np.float64],
+        pusher: NDArray[np.float64],
+        goal: NDArray[np.float64],
+        staged: bool = True,
+        banned: frozenset[int] = frozenset(),
     ) -> PushPlan:
         """The best chain of pushes from the centre's ``pose`` to ``goal``.
 
@@ -267,6 +276,10 @@ class PushPlanner:
             Centre poses [px, px, rad].
         pusher : ndarray, shape (2,)
             The pusher's centre now [px].
+        staged : bool
+            Whether to end with one of :meth:`finals`.
+        banned : frozenset of int
+            Rows of :attr:`contacts` the first push may not use (no transit reaches them).
         """
         st = self.settings
         root = _Node(np.asarray(pose, float), np.asarray(pusher, float), 0.0)
@@ -288,7 +301,7 @@ class PushPlanner:
         best, best_score = root, np.inf
         beam = [root]
         for _ in range(st.depth):
-            children = [c for node in beam for c in self._expand(node, goals)]
+            children = [c for node in beam for c in self._expand(node, goals, banned)]
             if not children:
                 break
             scores = np.array([c.time for c in children]) + self._to_go(error(np.array([c.pose for c in children])))

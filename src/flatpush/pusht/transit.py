@@ -78,8 +78,8 @@ class TransitMap:
 
     def path(
         self, start: NDArray[np.float64], goal: NDArray[np.float64], goal_normal: NDArray[np.float64], approach: float
-    ) -> tuple[NDArray[np.float64], list[int]]:
-        """The pusher's way from ``start`` to ``goal``, and where on it to stop.
+    ) -> tuple[NDArray[np.float64], list[int]] | None:
+        """The pusher's way from ``start`` to ``goal``, and where on it to stop; None if there is none.
 
         The way ends with a straight approach along ``goal_normal`` (the pushed face's
         outward normal), at least ``approach`` [px] long and starting outside the grown
@@ -114,15 +114,18 @@ class TransitMap:
                         weights[i, j] = weights[j, i] = max(float(np.hypot(*(points[i] - points[j]))), 1e-9)
             dist, previous = dijkstra(weights, indices=0, return_predecessors=True)
             if not math.isfinite(dist[1]):
-                middle = []
-            else:
-                chain = []
-                node = int(previous[1])
-                while node > 0:
-                    chain.append(points[node])
-                    node = int(previous[node])
-                middle = chain[::-1]
+                return None
+            chain = []
+            node = int(previous[1])
+            while node > 0:
+                chain.append(points[node])
+                node = int(previous[node])
+            middle = chain[::-1]
         points = np.array([*head, *middle, *tail])
+        x0, y0, x1, y1 = self.box
+        tol = 1e-6
+        if np.any((points[1:, 0] < x0 - tol) | (points[1:, 0] > x1 + tol) | (points[1:, 1] < y0 - tol) | (points[1:, 1] > y1 + tol)):
+            return None
         stops = {len(head) - 1, len(points) - 2} - {0}
         return points, [*sorted(stops), len(points) - 1]
 

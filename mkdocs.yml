@@ -23,6 +23,7 @@ nav:
   - Polygon sliders and face switching: faces.md
   - Execution and physics checks: execution.md
   - Many scenarios (batch): batch.md
+  - Push-T from the model: pusht.md
   - Corrections to the paper: corrections.md
   - Benchmarks: benchmarks.md
   - API reference: api.md

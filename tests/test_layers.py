@@ -23,6 +23,7 @@ EDGE = (
     "flatpush.figures",
     "flatpush.plotting",
     "flatpush.batching",
+    "flatpush.pusht.runner",
 )
 
 

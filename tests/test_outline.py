@@ -59,7 +59,11 @@ def test_under_the_bar_beside_the_stem_the_range_stops_a_radius_short_of_the_ste
         inner = min(ends, key=lambda p: abs(p[0]))
         assert abs(inner[0]) == pytest.approx(15 + R)
         # and just past it the disk cuts into the stem
-        past = face.c_min - 0.5 if abs((tee.center + face.contact_point(face.c_min))[0]) < 40 else face.c_max + 0.5
+        past = (
+            face.c_min - 0.5
+            if abs((tee.center + face.contact_point(face.c_min))[0]) < 40
+            else face.c_max + 0.5
+        )
         _, rest = _disk_touches(tee, face, past)
         assert rest < R - 0.4
 
@@ -108,5 +112,5 @@ def test_bad_outlines_are_refused_naming_the_problem(vertices, words: str) -> No
 def test_parts_that_do_not_join_and_a_centre_outside_are_refused() -> None:
     with pytest.raises(InvalidInputError, match="one polygon"):
         outline_from_parts([BAR, [(100, 100), (110, 100), (110, 110)]])
-    with pytest.raises(InvalidInputError, match="slider.center"):
+    with pytest.raises(InvalidInputError, match=r"slider\.center"):
         outline_from_parts([BAR, STEM], center=(50, 100))

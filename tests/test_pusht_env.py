@@ -11,8 +11,8 @@ import pytest
 
 pytest.importorskip("gym_pusht")
 
-from flatpush.cli import main  # noqa: E402
-from flatpush.pusht.runner import RESULT_COLUMNS, read_actions, replay  # noqa: E402
+from flatpush.cli import main
+from flatpush.pusht.runner import RESULT_COLUMNS, read_actions, replay
 
 pytestmark = pytest.mark.pusht
 
@@ -51,7 +51,9 @@ def test_the_episode_record_holds_the_observations_and_the_plans(run: Path) -> N
     observations = np.array(body["observations"])
     assert observations.shape == (body["steps"] + 1, 5)
     assert body["plans"] and all(p["status"] in ("planned", "at_goal", "no_push") for p in body["plans"])
-    assert all({"face", "offset", "travel", "start", "end"} <= set(s) for p in body["plans"] for s in p["segments"])
+    assert all(
+        {"face", "offset", "travel", "start", "end"} <= set(s) for p in body["plans"] for s in p["segments"]
+    )
     assert (run / "seed-0" / "episode.gif").stat().st_size > 0
     assert not (run / "seed-1" / "episode.gif").exists()
     summary = (run / "summary.md").read_text()
@@ -59,7 +61,9 @@ def test_the_episode_record_holds_the_observations_and_the_plans(run: Path) -> N
 
 
 @pytest.mark.parametrize("seeds", ["5-2", "a-b", "1-2-3", "-1"])
-def test_bad_seeds_exit_2_and_write_nothing(tmp_path: Path, seeds: str, capsys: pytest.CaptureFixture[str]) -> None:
+def test_bad_seeds_exit_2_and_write_nothing(
+    tmp_path: Path, seeds: str, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / "out"
     assert main(["pusht", "--seeds", seeds, "-o", str(out)]) == 2
     assert "--seeds" in capsys.readouterr().err

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from shapely.geometry import LineString, Point, box
@@ -14,7 +16,9 @@ from flatpush.pusht.pushes import arc_poses, body_to_world, wrap
 from flatpush.pusht.transit import TransitMap
 
 
-def _quasi_static(pose: np.ndarray, point: np.ndarray, normal: np.ndarray, travel: float, n: int = 4000) -> np.ndarray:
+def _quasi_static(
+    pose: np.ndarray, point: np.ndarray, normal: np.ndarray, travel: float, n: int = 4000
+) -> np.ndarray:
     """RK4 of the ellipsoidal limit surface's twist for a force along -normal at ``point``.
 
     The force F = -n and its moment m = p x F about the centre give the body twist
@@ -83,11 +87,13 @@ def test_a_transit_keeps_the_agent_clear_of_the_tee(seed: int) -> None:
     c = 0.5 * (face.c_min + face.c_max)
     normal = body_to_world(np.array([0.0, 0.0, pose[2]]), face.normal)
     goal = body_to_world(pose, face.pusher_centre(c, tee.AGENT_RADIUS)) + 4.0 * normal
-    path, stops = transit.path(start, goal, normal, 10.0)
+    way = transit.path(start, goal, normal, 10.0)
+    assert way is not None
+    path, stops = way
     assert path[0] == pytest.approx(start) and path[-1] == pytest.approx(goal)
     assert stops[-1] == len(path) - 1
     # every leg but the last stays out of the grown T; the last runs along the face's normal
-    for a, b in zip(path[:-2], path[1:-1], strict=True):
+    for a, b in itertools.pairwise(path[:-1]):
         assert LineString([a, b]).distance(world) >= clearance - 1e-6
     last = path[-1] - path[-2]
     assert abs(last[0] * normal[1] - last[1] * normal[0]) < 1e-6 * np.hypot(*last)
@@ -116,7 +122,9 @@ def test_plans_keep_the_tee_inside_the_walls_and_reach_the_goal_in_the_model(see
             for s in np.linspace(0.0, push.travel, 12):
                 q = arc_poses(pose, face.normal, np.array(push.offset / tee.BETA**2), np.array(s))
                 t = tee.world_polygon(tee.origin_pose(q))
-                assert walls.buffer(1e-6).contains(t) or walls.contains(tee.world_polygon(tee.origin_pose(pose)))
+                assert walls.buffer(1e-6).contains(t) or walls.contains(
+                    tee.world_polygon(tee.origin_pose(pose))
+                )
             pose = arc_poses(pose, face.normal, np.array(push.offset / tee.BETA**2), np.array(push.travel))
             agent = body_to_world(pose, contacts.pusher[j])
     assert pose_error(pose, controller.goal, tee.BETA) <= planner.settings.tolerance + 1e-9

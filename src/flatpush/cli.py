@@ -773,7 +773,9 @@ def _add_pusht(subparsers: argparse._SubParsersAction[_Parser]) -> None:
     parser.add_argument(
         "--seeds", metavar="A-B", default="0-99", help="the episodes' seeds, inclusive (default: 0-99)"
     )
-    parser.add_argument("-o", "--output", metavar="DIR", default="pusht", help="output directory (default: pusht)")
+    parser.add_argument(
+        "-o", "--output", metavar="DIR", default="pusht", help="output directory (default: pusht)"
+    )
     parser.add_argument(
         "--gif", metavar="N", type=_integer_at_least(0), default=0, help="write GIFs of the first N episodes"
     )

@@ -38,7 +38,11 @@ _TOL = 1e-9
 
 
 def _segment_line_interval(
-    origin: NDArray[np.float64], direction: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64], radius: float
+    origin: NDArray[np.float64],
+    direction: NDArray[np.float64],
+    a: NDArray[np.float64],
+    b: NDArray[np.float64],
+    radius: float,
 ) -> tuple[float, float] | None:
     """The open interval of ``t`` where ``origin + t direction`` lies within ``radius`` of segment ab."""
     pieces: list[tuple[float, float]] = []
@@ -97,7 +101,9 @@ def _check_simple(vertices: NDArray[np.float64], name: str) -> NDArray[np.float6
     short = np.flatnonzero(np.hypot(edges[:, 0], edges[:, 1]) <= _TOL * max(size, 1.0))
     if short.size:
         k = int(short[0])
-        raise InvalidInputError(f"{name}: vertices {k} and {(k + 1) % len(vertices)} coincide (a zero-length edge)")
+        raise InvalidInputError(
+            f"{name}: vertices {k} and {(k + 1) % len(vertices)} coincide (a zero-length edge)"
+        )
     ring = shapely.LinearRing(vertices)
     if not ring.is_simple:
         raise InvalidInputError(f"{name}: the outline intersects itself; expected a simple polygon")
@@ -107,7 +113,9 @@ def _check_simple(vertices: NDArray[np.float64], name: str) -> NDArray[np.float6
     turns = edges[:, 0] * np.roll(edges, -1, axis=0)[:, 1] - edges[:, 1] * np.roll(edges, -1, axis=0)[:, 0]
     if np.any(np.abs(turns) <= _TOL * size * size):
         k = int(np.flatnonzero(np.abs(turns) <= _TOL * size * size)[0])
-        raise InvalidInputError(f"{name}: vertex {(k + 1) % len(vertices)} lies on a straight line with its neighbours")
+        raise InvalidInputError(
+            f"{name}: vertex {(k + 1) % len(vertices)} lies on a straight line with its neighbours"
+        )
     if not ring.is_ccw:
         raise InvalidInputError(f"{name}: expected the vertices counter-clockwise")
     return vertices
@@ -143,7 +151,9 @@ class Outline:
         else:
             c = check_array("slider.center", center, last_dim=2)
             if not Polygon(v).buffer(_TOL * self.size).contains(shapely.Point(c)):
-                raise InvalidInputError(f"slider.center: expected a point inside the outline, got {c.tolist()}")
+                raise InvalidInputError(
+                    f"slider.center: expected a point inside the outline, got {c.tolist()}"
+                )
         object.__setattr__(self, "center", c)
 
     @property

@@ -109,7 +109,9 @@ class PushTController:
         self.plans.append(
             {
                 "step": step,
-                "status": "planned" if plan.pushes else ("at_goal" if plan.error <= self.planner.settings.tolerance else "no_push"),
+                "status": "planned"
+                if plan.pushes
+                else ("at_goal" if plan.error <= self.planner.settings.tolerance else "no_push"),
                 "error": plan.error,
                 "final_error": plan.final_error,
                 "time": plan.time,
@@ -122,7 +124,9 @@ class PushTController:
             if row is not None:
                 self._banned.add(row)
 
-    def _start(self, pushes: tuple[Push, ...], pose: NDArray[np.float64], agent: NDArray[np.float64]) -> int | None:
+    def _start(
+        self, pushes: tuple[Push, ...], pose: NDArray[np.float64], agent: NDArray[np.float64]
+    ) -> int | None:
         """Start the first of ``pushes``; the contact's row where no transit reaches it."""
         push = pushes[0]
         ct = self.planner.contacts
@@ -154,7 +158,9 @@ class PushTController:
         world = tee.world_polygon(tee.origin_pose(pose))
         approach = min(st.approach, _room(goal, normal_world, self.box))
         for clearance in (st.clearance, *st.tight_clearances):
-            way = TransitMap(world, tee.AGENT_RADIUS + clearance, self.box).path(agent, goal, normal_world, approach)
+            way = TransitMap(world, tee.AGENT_RADIUS + clearance, self.box).path(
+                agent, goal, normal_world, approach
+            )
             if way is not None:
                 return way
         return None
@@ -198,7 +204,11 @@ class PushTController:
         return self.agent.action(agent, velocity, target, target_velocity)
 
     def _transit(
-        self, run: _Running, pose: NDArray[np.float64], agent: NDArray[np.float64], velocity: NDArray[np.float64]
+        self,
+        run: _Running,
+        pose: NDArray[np.float64],
+        agent: NDArray[np.float64],
+        velocity: NDArray[np.float64],
     ) -> NDArray[np.float64] | None:
         st = self.settings
         if run.start_pose is None:
@@ -225,7 +235,11 @@ class PushTController:
         return self._command(agent, velocity, carrot, target_velocity)
 
     def _push(
-        self, run: _Running, pose: NDArray[np.float64], agent: NDArray[np.float64], velocity: NDArray[np.float64]
+        self,
+        run: _Running,
+        pose: NDArray[np.float64],
+        agent: NDArray[np.float64],
+        velocity: NDArray[np.float64],
     ) -> NDArray[np.float64] | None:
         st, ct = self.settings, self.planner.contacts
         j = run.row
@@ -250,7 +264,6 @@ class PushTController:
             target_velocity = (body_to_world(further, ct.pusher[j]) - target) / self.agent.step_time
         return self._command(agent, velocity, target, target_velocity)
 
-
     def _advance(self, pose: NDArray[np.float64], j: int, remaining: float, step: float) -> float:
         """This step's travel of the centre along the push: ``step``, or another near the goal.
 
@@ -273,7 +286,9 @@ class PushTController:
             return step
         if travels[peak] <= st.reach * step:
             return float(travels[peak])
-        hold = np.flatnonzero((covers <= st.hold_coverage) & (travels <= step) & (travels[peak] - travels <= st.reach * step))
+        hold = np.flatnonzero(
+            (covers <= st.hold_coverage) & (travels <= step) & (travels[peak] - travels <= st.reach * step)
+        )
         return float(travels[hold[-1]]) if hold.size else step
 
 
@@ -281,7 +296,9 @@ def _shrunk(box: tuple[float, float, float, float], by: float) -> tuple[float, f
     return (box[0] + by, box[1] + by, box[2] - by, box[3] - by)
 
 
-def _room(point: NDArray[np.float64], direction: NDArray[np.float64], box: tuple[float, float, float, float]) -> float:
+def _room(
+    point: NDArray[np.float64], direction: NDArray[np.float64], box: tuple[float, float, float, float]
+) -> float:
     """How far [px] from ``point`` along the unit ``direction`` the box's edge lies."""
     room = np.inf
     for axis in (0, 1):

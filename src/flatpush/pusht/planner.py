@@ -22,7 +22,7 @@ from ..outline import Outline
 from .pushes import Contacts, arc_poses, body_to_world, wrap
 from .transit import detour_lengths
 
-__all__ = ["Push", "PushPlan", "PushPlanner", "PlannerSettings", "pose_error"]
+__all__ = ["PlannerSettings", "Push", "PushPlan", "PushPlanner", "pose_error"]
 
 
 @dataclass(frozen=True)
@@ -156,7 +156,9 @@ class PushPlanner:
         self.settings = settings or PlannerSettings()
         st = self.settings
         self.beta = beta
-        self.contacts = Contacts.on_faces(outline.faces(radius), st.offsets_per_face, st.contact_margin, radius, beta)
+        self.contacts = Contacts.on_faces(
+            outline.faces(radius), st.offsets_per_face, st.contact_margin, radius, beta
+        )
         self.speed_ratio = self.contacts.pusher_speed_ratio()
         self.vertices = outline.vertices - outline.center
         self.radius_of_gyration = float(np.mean(np.hypot(*self.vertices.T))) + radius
@@ -171,7 +173,13 @@ class PushPlanner:
         """How far [px] the farthest of ``points`` (..., k, 2) lies outside ``box``: shape (...)."""
         x0, y0, x1, y1 = box
         over = np.maximum.reduce(
-            [x0 - points[..., 0], points[..., 0] - x1, y0 - points[..., 1], points[..., 1] - y1, np.zeros(points.shape[:-1])]
+            [
+                x0 - points[..., 0],
+                points[..., 0] - x1,
+                y0 - points[..., 1],
+                points[..., 1] - y1,
+                np.zeros(points.shape[:-1]),
+            ]
         )
         return np.asarray(over.max(axis=-1))
 
@@ -182,7 +190,7 @@ class PushPlanner:
         st, ct = self.settings, self.contacts
         poses = arc_poses(node.pose, ct.normal[:, None, :], ct.curvature[:, None], s)  # (m, k, 3)
         corners = body_to_world(poses[:, :, None, :], self.vertices[None, None, :, :])
-        pusher = body_to_world(poses, np.broadcast_to(ct.pusher[:, None, :], poses.shape[:-1] + (2,)))
+        pusher = body_to_world(poses, np.broadcast_to(ct.pusher[:, None, :], (*poses.shape[:-1], 2)))
         # A start against a wall (the block can start pressed into it) may not get worse.
         now = body_to_world(node.pose, self.vertices)
         ok = (self._outside(corners, self.walls) <= self._outside(now, self.walls) + 1e-6) & (
@@ -190,7 +198,10 @@ class PushPlanner:
         )
         ok = np.cumprod(ok, axis=1).astype(bool)
         start = body_to_world(node.pose, ct.pusher)
-        transit = st.settle_time + detour_lengths(node.pusher, start, node.pose[:2], self.radius_of_gyration) / st.transit_speed
+        transit = (
+            st.settle_time
+            + detour_lengths(node.pusher, start, node.pose[:2], self.radius_of_gyration) / st.transit_speed
+        )
         push_time = s * self.speed_ratio[:, None] / st.push_speed
         time = node.time + transit[:, None] + push_time
         errors = pose_error(poses[:, :, None, :], goals, self.beta)  # (m, k, g)
@@ -208,7 +219,9 @@ class PushPlanner:
         best = np.argmin(coarse.score, axis=1)
         lo = self.travels[np.maximum(best - 1, 0)]
         hi = self.travels[np.minimum(best + 1, k - 1)]
-        fine = self._evaluate(node, lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, st.refine_points), goals, banned)
+        fine = self._evaluate(
+            node, lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, st.refine_points), goals, banned
+        )
         stride = max(k // st.children_per_contact, 1)
         children = []
         for j in range(m):
@@ -238,7 +251,9 @@ class PushPlanner:
     def _to_go(self, error: NDArray[np.float64]) -> NDArray[np.float64]:
         """The estimate of the time still to go from a pose error [px]."""
         st = self.settings
-        return np.asarray(error / st.progress_speed + st.finish_time * np.minimum(error / st.finish_error, 1.0))
+        return np.asarray(
+            error / st.progress_speed + st.finish_time * np.minimum(error / st.finish_error, 1.0)
+        )
 
     def finals(self, goal: NDArray[np.float64]) -> list[Push]:
         """The final pushes into ``goal``: nearly straight pushes of ``final_travel``.
@@ -252,7 +267,15 @@ class PushPlanner:
         back = arc_poses(goal, ct.normal[rows], ct.curvature[rows], np.full(len(rows), -st.final_travel))
         speed = self.speed_ratio[rows] * st.final_travel / st.push_speed
         return [
-            Push(int(ct.face[j]), float(ct.offset[j]), st.final_travel, back[i], np.asarray(goal, float), float(speed[i]), True)
+            Push(
+                int(ct.face[j]),
+                float(ct.offset[j]),
+                st.final_travel,
+                back[i],
+                np.asarray(goal, float),
+                float(speed[i]),
+                True,
+            )
             for i, j in enumerate(rows)
         ]
 
@@ -304,7 +327,9 @@ class PushPlanner:
             children = [c for node in beam for c in self._expand(node, goals, banned)]
             if not children:
                 break
-            scores = np.array([c.time for c in children]) + self._to_go(error(np.array([c.pose for c in children])))
+            scores = np.array([c.time for c in children]) + self._to_go(
+                error(np.array([c.pose for c in children]))
+            )
             order = np.argsort(scores, kind="stable")
             if scores[order[0]] < best_score:
                 best, best_score = children[int(order[0])], float(scores[order[0]])

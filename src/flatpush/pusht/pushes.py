@@ -52,7 +52,9 @@ class Contacts:
     curvature: NDArray[np.float64]
 
     @classmethod
-    def on_faces(cls, faces: list[Face], per_face: int, margin: float, radius: float, beta: float) -> Contacts:
+    def on_faces(
+        cls, faces: list[Face], per_face: int, margin: float, radius: float, beta: float
+    ) -> Contacts:
         """``per_face`` offsets spread over each face's contact range shrunk by ``margin``, and 0 where it lies inside."""
         rows: list[tuple[int, float, Face]] = []
         for f in faces:
@@ -87,7 +89,10 @@ class Contacts:
 
 
 def arc_poses(
-    pose: NDArray[np.float64], normal: NDArray[np.float64], curvature: NDArray[np.float64], s: NDArray[np.float64]
+    pose: NDArray[np.float64],
+    normal: NDArray[np.float64],
+    curvature: NDArray[np.float64],
+    s: NDArray[np.float64],
 ) -> NDArray[np.float64]:
     """Centre poses after pushing: shape ``s.shape + (3,)``.
 
@@ -108,7 +113,8 @@ def arc_poses(
     heading = q[..., 2] + np.arctan2(-n[..., 1], -n[..., 0]) + half
     chord = s * np.sinc(half / np.pi)
     return np.stack(
-        [q[..., 0] + chord * np.cos(heading), q[..., 1] + chord * np.sin(heading), q[..., 2] + 2.0 * half], axis=-1
+        [q[..., 0] + chord * np.cos(heading), q[..., 1] + chord * np.sin(heading), q[..., 2] + 2.0 * half],
+        axis=-1,
     )
 
 

@@ -43,7 +43,16 @@ __all__ = [
 ENV_ID = "gym_pusht/PushT-v0"
 EXTRA_MESSAGE = "flatpush pusht needs the 'pusht' extra: pip install 'flatpush[pusht]'"
 #: The columns of ``results.csv``, in order.
-RESULT_COLUMNS = ("seed", "success", "steps", "max_coverage", "final_coverage", "plans", "plan_wall_s", "wall_s")
+RESULT_COLUMNS = (
+    "seed",
+    "success",
+    "steps",
+    "max_coverage",
+    "final_coverage",
+    "plans",
+    "plan_wall_s",
+    "wall_s",
+)
 #: Learned policies on the same environment (success = coverage > 0.95), with their sources.
 PUBLISHED = (
     ("Diffusion Policy (LeRobot)", "63.8%", "0.959", "model card lerobot/diffusion_pusht, 500 episodes"),
@@ -213,7 +222,10 @@ def _write_episode(folder: Path, result: EpisodeResult) -> None:
 def _tee_points(origin: NDArray[np.float64], scale: float) -> list[list[tuple[float, float]]]:
     x, y, th = (float(v) for v in origin)
     c, s = math.cos(th), math.sin(th)
-    return [[((x + c * px - s * py) * scale, (y + s * px + c * py) * scale) for px, py in part] for part in tee.PARTS]
+    return [
+        [((x + c * px - s * py) * scale, (y + s * px + c * py) * scale) for px, py in part]
+        for part in tee.PARTS
+    ]
 
 
 def write_gif(path: Path, result: EpisodeResult, size: int = 256) -> None:
@@ -249,7 +261,7 @@ def _summary(results: Sequence[EpisodeResult], seeds: str) -> str:
     lines = [
         "# flatpush on Push-T",
         "",
-        f"Seeds {seeds} of `{ENV_ID}` (gym-pusht 0.1.8, `obs_type=\"state\"`), the environment as shipped.",
+        f'Seeds {seeds} of `{ENV_ID}` (gym-pusht 0.1.8, `obs_type="state"`), the environment as shipped.',
         "",
         "| method | success | mean max coverage | median steps to success | p90 steps | median planning per episode |",
         "|---|---|---|---|---|---|",
@@ -302,7 +314,9 @@ def run_seeds(
         _write_episode(output / f"seed-{result.seed}", result)
         if seeds.index(result.seed) < gifs:
             write_gif(output / f"seed-{result.seed}" / "episode.gif", result)
-        outcome = f"success in {result.steps} steps" if result.success else f"not solved in {result.steps} steps"
+        outcome = (
+            f"success in {result.steps} steps" if result.success else f"not solved in {result.steps} steps"
+        )
         say(
             f"[{len(results)}/{len(seeds)}] seed {result.seed}: {outcome}, max coverage "
             f"{result.max_coverage:.3f}, {result.plans} plans, planning {result.plan_wall_s:.2f} s"

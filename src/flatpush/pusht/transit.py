@@ -13,10 +13,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from shapely.ops import nearest_points
 from numpy.typing import NDArray
 from scipy.sparse.csgraph import dijkstra
 from shapely.geometry import LineString, Point, Polygon
+from shapely.ops import nearest_points
 
 __all__ = ["TransitMap", "detour_lengths"]
 
@@ -77,7 +77,11 @@ class TransitMap:
         return self._exit_along(point, away / length)
 
     def path(
-        self, start: NDArray[np.float64], goal: NDArray[np.float64], goal_normal: NDArray[np.float64], approach: float
+        self,
+        start: NDArray[np.float64],
+        goal: NDArray[np.float64],
+        goal_normal: NDArray[np.float64],
+        approach: float,
     ) -> tuple[NDArray[np.float64], list[int]] | None:
         """The pusher's way from ``start`` to ``goal``, and where on it to stop; None if there is none.
 
@@ -124,7 +128,12 @@ class TransitMap:
         points = np.array([*head, *middle, *tail])
         x0, y0, x1, y1 = self.box
         tol = 1e-6
-        if np.any((points[1:, 0] < x0 - tol) | (points[1:, 0] > x1 + tol) | (points[1:, 1] < y0 - tol) | (points[1:, 1] > y1 + tol)):
+        if np.any(
+            (points[1:, 0] < x0 - tol)
+            | (points[1:, 0] > x1 + tol)
+            | (points[1:, 1] < y0 - tol)
+            | (points[1:, 1] > y1 + tol)
+        ):
             return None
         stops = {len(head) - 1, len(points) - 2} - {0}
         return points, [*sorted(stops), len(points) - 1]

@@ -1,0 +1,106 @@
+"""flatpush on Push-T (gym-pusht 0.1.8) against the same controller without PD-lag compensation.
+
+Run from the repository's root: ``.venv/bin/python -m bench.pusht [--seeds 0-99] [--workers 2]``.
+
+1. **flatpush**: ``flatpush pusht``'s episodes (:func:`flatpush.pusht.runner.run_seeds`) on
+   the seeds, every parameter fixed before they run; then each episode's actions are sent
+   again to a fresh environment from the same seed (:func:`~flatpush.pusht.runner.replay`),
+   and a success counts only where the replay succeeds too, in the same number of steps.
+2. **Peer, in the same run**: the same planner and controller sending each step's target
+   position itself as the action, without making up for the agent's PD lag.
+
+Reports the success rate, the mean max coverage, the steps to success (median and 90th
+percentile, against the 300 allowed) and the planning wall time per episode, next to the
+published figures of learned policies. Writes ``bench/results/pusht.md`` (revision, machine
+and date in its first line) and the GIF of the first seed's episode,
+``bench/results/pusht_episode.gif``, which the docs page shows as ``docs/pusht-episode.gif``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from bench.provenance import measured_by
+from flatpush.pusht.episode import ControllerSettings
+from flatpush.pusht.runner import PUBLISHED, EpisodeResult, parse_seeds, replay, run_seeds, write_gif
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "bench" / "results"
+
+
+def _row(name: str, results: list[EpisodeResult], confirmed: int | None) -> str:
+    steps = np.array([r.steps for r in results if r.success])
+    solved = sum(r.success for r in results)
+    replayed = "-" if confirmed is None else f"{confirmed}/{len(results)}"
+    median = f"{np.median(steps):.0f}" if steps.size else "-"
+    p90 = f"{np.percentile(steps, 90):.0f}" if steps.size else "-"
+    return (
+        f"| {name} | {solved}/{len(results)} | {replayed} | {np.mean([r.max_coverage for r in results]):.4f} "
+        f"| {median} | {p90} | {np.median([r.plan_wall_s for r in results]):.2f} s "
+        f"| {np.median([r.wall_s for r in results]):.2f} s |"
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", default="0-99")
+    parser.add_argument("--workers", type=int, default=2)
+    args = parser.parse_args()
+    seeds = parse_seeds(args.seeds)
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        ours = run_seeds(seeds, Path(tmp) / "flatpush", workers=args.workers, say=lambda line: None)
+        wall = time.perf_counter() - t0
+        confirmed = 0
+        for r in ours:
+            success, steps, _ = replay(r.seed, r.actions)
+            confirmed += int(r.success and success and steps == r.steps)
+        peer = run_seeds(
+            seeds,
+            Path(tmp) / "peer",
+            workers=args.workers,
+            say=lambda line: None,
+            settings=ControllerSettings(compensate_lag=False),
+        )
+    failed = [r.seed for r in ours if not r.success]
+    lines = [
+        "# Push-T: flatpush against the same controller without PD-lag compensation",
+        "",
+        measured_by(f"python -m bench.pusht --seeds {args.seeds} --workers {args.workers}"),
+        "",
+        f"Seeds {args.seeds} of `gym_pusht/PushT-v0` (gym-pusht 0.1.8, state observations), the environment "
+        "as shipped; success is the environment's own (coverage > 0.95). `replayed` counts the successes "
+        "whose actions, sent again to a fresh environment from the same seed, succeed in the same number "
+        f"of steps. Wall time of flatpush's {len(seeds)} episodes on {args.workers} worker processes: {wall:.0f} s.",
+        "",
+        "| method | success | replayed | mean max coverage | median steps to success | p90 steps "
+        "| median planning per episode | median episode wall |",
+        "|---|---|---|---|---|---|---|---|",
+        _row("flatpush", ours, confirmed),
+        _row("same, no PD-lag compensation", peer, None),
+    ]
+    lines += [
+        f"| {name} (published) | {rate} | - | {coverage} | - | - | - | - |"
+        for name, rate, coverage, _ in PUBLISHED
+    ]
+    lines += [
+        "",
+        "Published figures: " + "; ".join(f"{name}: {source}" for name, _, _, source in PUBLISHED) + ".",
+    ]
+    lines += ["", f"Seeds not solved by flatpush: {', '.join(map(str, failed)) if failed else 'none'}.", ""]
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / "pusht.md").write_text("\n".join(lines))
+    gif = RESULTS / "pusht_episode.gif"
+    write_gif(gif, ours[0])
+    shutil.copyfile(gif, ROOT / "docs" / "pusht-episode.gif")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()

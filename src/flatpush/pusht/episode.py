@@ -2,7 +2,7 @@
 
 :class:`PushTController` turns observations into actions at the environment's 10 Hz. It
 plans a chain of pushes from the observed pose (:class:`~flatpush.pusht.planner.PushPlanner`)
-and runs its first push in two phases:
+and runs its pushes in turn, each in two phases:
 
 * **transit**: the agent follows the shortest way around the grown T to a point just off the
   face (:class:`~flatpush.pusht.transit.TransitMap`), a carrot ``transit_speed`` ahead on it;
@@ -11,16 +11,17 @@ and runs its first push in two phases:
   contact offset or in the block's response is corrected at once.
 
 Each target becomes an action through :meth:`AgentModel.action`, which makes up for the PD
-lag. A push ends when the block has travelled its planned length; the controller then plans
-again from the observed pose. It plans again early when the block strays from the push's
-arc, or moves during a transit.
+lag. A push ends when the block has travelled its planned length; the plan's next push
+runs if the block is where the plan put it, and otherwise the controller plans again from
+the observed pose. It plans again early when the block strays from the push's arc, or
+moves during a transit.
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -36,7 +37,44 @@ __all__ = ["ControllerSettings", "PushTController"]
 
 @dataclass(frozen=True)
 class ControllerSettings:
-    """The controller's fixed parameters (pixels and seconds)."""
+    """The controller's fixed parameters (pixels, seconds, steps).
+
+    Attributes
+    ----------
+    clearance : float
+        Kept between the agent's disk and the T in transit [px].
+    tight_clearances : tuple of float
+        Tried in turn where the walls and the action space leave no way with ``clearance``.
+    standoff : float
+        How far off the face a transit ends [px].
+    approach, approach_speed : float
+        The length [px] and speed [px/s] of a transit's last leg, along the face's normal.
+    braking : float
+        The deceleration [px/s^2] before each stop of a transit.
+    arrive : float
+        How near a stop [px] the agent counts as there (and ten times as slow, in px/s).
+    stray, stray_per_px : float
+        A push is given up when the block leaves its arc by more than ``stray`` plus
+        ``stray_per_px`` per pixel of travel [px of pose error].
+    moved : float
+        A transit is given up when the block moves by more than this [px of pose error].
+    finish : float
+        A push ends this short of its travel [px].
+    final_start : float
+        The last push into the goal starts only this near its planned start [px].
+    staged_steps : int
+        Plans end with a push of ``PlannerSettings.final_travel`` into the goal before this step.
+    reach : float
+        Near the goal a step may travel this many steps' worth to reach the push's best coverage.
+    hold_coverage : float
+        Near the goal, a step that cannot reach the best coverage stops below this one.
+    coverage_watch : float
+        The pose error [px] within which the coverage is predicted.
+    compensate_lag : bool
+        Whether targets become actions through :meth:`AgentModel.action`; when not, the
+        target itself is sent (the benchmark's peer).
+    planner : PlannerSettings
+    """
 
     clearance: float = 8.0
     standoff: float = 4.0
@@ -60,12 +98,13 @@ class ControllerSettings:
 
 @dataclass
 class _Running:
+    """The push being run: its transit's way, the pushes after it and how far it got."""
+
     push: Push
-    row: int
     path: NDArray[np.float64]
     stops: list[int]
     rest: tuple[Push, ...] = ()
-    phase: str = "transit"
+    phase: Literal["transit", "push", "done"] = "transit"
     progress: float = 0.0
     last_centre: NDArray[np.float64] | None = None
     start_pose: NDArray[np.float64] | None = None
@@ -129,12 +168,10 @@ class PushTController:
     ) -> int | None:
         """Start the first of ``pushes``; the contact's row where no transit reaches it."""
         push = pushes[0]
-        ct = self.planner.contacts
-        row = int(np.flatnonzero((ct.face == push.face) & (ct.offset == push.offset))[0])
-        way = self._transit_path(pose, agent, row)
+        way = self._transit_path(pose, agent, push.contact)
         if way is None:
-            return row
-        self._running = _Running(push, row, *way, pushes[1:])
+            return push.contact
+        self._running = _Running(push, *way, pushes[1:])
         return None
 
     def _next(self, run: _Running, pose: NDArray[np.float64], agent: NDArray[np.float64]) -> None:
@@ -242,7 +279,7 @@ class PushTController:
         velocity: NDArray[np.float64],
     ) -> NDArray[np.float64] | None:
         st, ct = self.settings, self.planner.contacts
-        j = run.row
+        j = run.push.contact
         assert run.last_centre is not None and run.start_pose is not None
         run.progress += float(np.hypot(*(pose[:2] - run.last_centre)))
         run.last_centre = pose[:2].copy()

@@ -27,18 +27,47 @@ __all__ = ["PlannerSettings", "Push", "PushPlan", "PushPlanner", "pose_error"]
 
 @dataclass(frozen=True)
 class PlannerSettings:
-    """The planner's fixed parameters (pixels and seconds)."""
+    """The planner's fixed parameters (pixels and seconds).
+
+    Attributes
+    ----------
+    push_speed, transit_speed : float
+        The pusher's speed while pushing and in transit [px/s].
+    settle_time : float
+        A transit's time besides its length: the stops and the approach [s].
+    progress_speed : float
+        The pose error removed per second in the estimate of the time still to go [px/s].
+    finish_time, finish_error : float
+        The time [s] that the last corrections take, counted in full from a pose error of
+        ``finish_error`` [px] up and in proportion below.
+    tolerance : float
+        The pose error [px] at which a plan's chain is done.
+    contact_margin : float
+        Kept inside each face's contact range [px].
+    wall_margin : float
+        Kept between the outline and the walls [px].
+    offsets_per_face : int
+        Contact offsets spread over each face's range (and 0 where it lies inside).
+    beam_width, depth : int
+        Chains kept per push, and pushes per chain.
+    travels : tuple
+        ``(smallest, largest, count)``: the geometric grid of the centre's travel [px].
+    children_per_contact : int
+        Travels of the grid each contact's push is continued from.
+    refine_points : int
+        Travels between the grid's neighbours of each contact's best.
+    final_travel, final_offset : float
+        The last push into the goal: its travel [px], on a contact within this offset [px].
+    near_goal : float
+        Within this pose error [px] of the goal a chain ends at the goal itself.
+    """
 
     push_speed: float = 60.0
     transit_speed: float = 250.0
     settle_time: float = 0.6
+    progress_speed: float = 10.0
     finish_time: float = 2.5
     finish_error: float = 2.0
-    final_travel: float = 8.0
-    final_offset: float = 15.0
-    near_goal: float = 4.0
-    refine_points: int = 12
-    progress_speed: float = 10.0
     tolerance: float = 0.5
     contact_margin: float = 8.0
     wall_margin: float = 2.0
@@ -47,6 +76,10 @@ class PlannerSettings:
     depth: int = 3
     travels: tuple[float, float, int] = (0.3, 400.0, 48)
     children_per_contact: int = 6
+    refine_points: int = 12
+    final_travel: float = 8.0
+    final_offset: float = 15.0
+    near_goal: float = 4.0
 
 
 def pose_error(pose: NDArray[np.float64], goal: NDArray[np.float64], beta: float) -> NDArray[np.float64]:
@@ -61,6 +94,8 @@ class Push:
 
     Attributes
     ----------
+    contact : int
+        The row of the planner's :attr:`PushPlanner.contacts`.
     face : int
         The face's index in the outline.
     offset : float
@@ -75,6 +110,7 @@ class Push:
         Whether it is the plan's last push into the goal.
     """
 
+    contact: int
     face: int
     offset: float
     travel: float
@@ -84,6 +120,7 @@ class Push:
     final: bool = False
 
     def to_dict(self) -> dict[str, object]:
+        """The push as JSON-ready values (a segment of ``episode.json``)."""
         return {
             "face": self.face,
             "offset": self.offset,
@@ -238,6 +275,7 @@ class PushPlanner:
     def _child(self, node: _Node, ev: _Evaluated, j: int, i: int) -> _Node:
         ct = self.contacts
         push = Push(
+            contact=j,
             face=int(ct.face[j]),
             offset=float(ct.offset[j]),
             travel=float(ev.travel[j, i]),
@@ -268,6 +306,7 @@ class PushPlanner:
         speed = self.speed_ratio[rows] * st.final_travel / st.push_speed
         return [
             Push(
+                int(j),
                 int(ct.face[j]),
                 float(ct.offset[j]),
                 st.final_travel,

@@ -8,6 +8,9 @@ Run from the repository's root: ``.venv/bin/python -m bench.pusht [--seeds 0-99]
    and a success counts only where the replay succeeds too, in the same number of steps.
 2. **Peer, in the same run**: the same planner and controller sending each step's target
    position itself as the action, without making up for the agent's PD lag.
+3. **The model against the environment**: every step of flatpush's episodes in which the
+   block moved, predicted by the quasi-static model run on the agent's own path
+   (:func:`flatpush.pusht.check.step_errors`) and compared with the next observation.
 
 Reports the success rate, the mean max coverage, the steps to success (median and 90th
 percentile, against the 300 allowed) and the planning wall time per episode, next to the
@@ -27,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from bench.provenance import measured_by
+from flatpush.pusht.check import step_errors
 from flatpush.pusht.episode import ControllerSettings
 from flatpush.pusht.runner import PUBLISHED, EpisodeResult, parse_seeds, replay, run_seeds, write_gif
 
@@ -69,6 +73,10 @@ def main() -> None:
             settings=ControllerSettings(compensate_lag=False),
         )
     failed = [r.seed for r in ours if not r.success]
+    checks = [step_errors(r.observations, r.actions) for r in ours]
+    position = np.concatenate([c.position for c in checks])
+    angle = np.concatenate([c.angle for c in checks])
+    motion = np.concatenate([c.motion for c in checks])
     lines = [
         "# Push-T: flatpush against the same controller without PD-lag compensation",
         "",
@@ -94,6 +102,19 @@ def main() -> None:
         "Published figures: " + "; ".join(f"{name}: {source}" for name, _, _, source in PUBLISHED) + ".",
     ]
     lines += ["", f"Seeds not solved by flatpush: {', '.join(map(str, failed)) if failed else 'none'}.", ""]
+    lines += [
+        "## The model against the environment",
+        "",
+        f"Over the {position.size} steps of flatpush's episodes in which the block moved (median motion "
+        f"{np.median(motion):.2f} px of the centre per step), the quasi-static model run on the agent's "
+        "path from each observed pose predicts the next observed pose within:",
+        "",
+        "| | median | 90th percentile | max |",
+        "|---|---|---|---|",
+        f"| centre [px] | {np.median(position):.3f} | {np.percentile(position, 90):.3f} | {position.max():.3f} |",
+        f"| angle [rad] | {np.median(angle):.5f} | {np.percentile(angle, 90):.5f} | {angle.max():.5f} |",
+        "",
+    ]
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "pusht.md").write_text("\n".join(lines))
     gif = RESULTS / "pusht_episode.gif"

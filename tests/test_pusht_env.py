@@ -68,3 +68,20 @@ def test_bad_seeds_exit_2_and_write_nothing(
     assert main(["pusht", "--seeds", seeds, "-o", str(out)]) == 2
     assert "--seeds" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_the_environment_moves_the_tee_as_the_model_says(run: Path) -> None:
+    """The quasi-static model run on the agent's own path predicts each step's block motion."""
+    from flatpush.pusht.check import step_errors
+
+    for seed in (0, 1, 2):
+        body = json.loads((run / f"seed-{seed}" / "episode.json").read_text())
+        errors = step_errors(
+            np.array(body["observations"]), read_actions(run / f"seed-{seed}" / "actions.csv")
+        )
+        assert errors.position.size > 20
+        assert np.median(errors.position) < 0.1
+        assert np.percentile(errors.position, 90) < 0.5
+        assert np.median(errors.angle) < 2e-3
+        # against steps that move the block by about 3 px
+        assert np.median(errors.motion) > 1.0

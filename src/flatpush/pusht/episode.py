@@ -137,7 +137,10 @@ class PushTController:
         # contacts that no transit reached from the block's pose, left out until a push starts
         self._banned: set[int] = set()
         self.plans: list[dict[str, Any]] = []
+        # (step, the centre's pose that the model predicts at the step's end) while pushing
+        self.predictions: list[tuple[int, NDArray[np.float64]]] = []
         self.plan_wall = 0.0
+        self._step = 0
 
     def _plan(self, pose: NDArray[np.float64], agent: NDArray[np.float64], step: int) -> None:
         t0 = time.perf_counter()
@@ -204,6 +207,7 @@ class PushTController:
 
     def act(self, obs: NDArray[np.float64], info: dict[str, Any], step: int) -> NDArray[np.float64]:
         """The action for this step from the observation and the info dict."""
+        self._step = step
         agent = np.asarray(obs[:2], dtype=np.float64)
         velocity = np.asarray(info.get("vel_agent", np.zeros(2)), dtype=np.float64)
         pose = tee.center_pose(np.asarray(obs[2:5], dtype=np.float64))
@@ -218,7 +222,7 @@ class PushTController:
             if action is None and run.phase == "push":
                 action = self._push(run, pose, agent, velocity)
             if action is not None:
-                return np.clip(action, 0.0, 512.0)
+                return _inside(action, tee.ACTION_BOX)
             if run.phase == "done":
                 self._next(run, pose, agent)
             else:
@@ -226,7 +230,7 @@ class PushTController:
         return self._hold(agent, velocity)
 
     def _hold(self, agent: NDArray[np.float64], velocity: NDArray[np.float64]) -> NDArray[np.float64]:
-        return np.clip(self._command(agent, velocity, agent, np.zeros(2)), 0.0, 512.0)
+        return _inside(self._command(agent, velocity, agent, np.zeros(2)), tee.ACTION_BOX)
 
     def _command(
         self,
@@ -293,6 +297,7 @@ class PushTController:
         speed = st.planner.push_speed / float(self.planner.speed_ratio[j])
         advance = self._advance(pose, j, remaining, speed * self.agent.step_time)
         ahead = arc_poses(pose, ct.normal[j], ct.curvature[j], np.array(advance))
+        self.predictions.append((self._step, ahead))
         target = body_to_world(ahead, ct.pusher[j])
         if advance < speed * self.agent.step_time:
             target_velocity = np.zeros(2)
@@ -327,6 +332,11 @@ class PushTController:
             (covers <= st.hold_coverage) & (travels <= step) & (travels[peak] - travels <= st.reach * step)
         )
         return float(travels[hold[-1]]) if hold.size else step
+
+
+def _inside(point: NDArray[np.float64], box: tuple[float, float, float, float]) -> NDArray[np.float64]:
+    """``point`` clipped into ``box``: an action stays in the action space."""
+    return np.clip(point, box[:2], box[2:])
 
 
 def _shrunk(box: tuple[float, float, float, float], by: float) -> tuple[float, float, float, float]:

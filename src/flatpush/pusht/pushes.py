@@ -124,3 +124,73 @@ def body_to_world(pose: NDArray[np.float64], body: NDArray[np.float64]) -> NDArr
     x = pose[..., 0] + c * body[..., 0] - s * body[..., 1]
     y = pose[..., 1] + s * body[..., 0] + c * body[..., 1]
     return np.stack([x, y], axis=-1)
+
+
+def _nearest_on_outline(
+    vertices: NDArray[np.float64], point: NDArray[np.float64]
+) -> tuple[float, NDArray[np.float64]]:
+    """The distance from ``point`` to a closed polygon's boundary, and the nearest point."""
+    a = vertices
+    b = np.roll(vertices, -1, axis=0)
+    seg = b - a
+    t = np.clip(np.einsum("ij,ij->i", point - a, seg) / np.einsum("ij,ij->i", seg, seg), 0.0, 1.0)
+    near = a + t[:, None] * seg
+    d = np.hypot(*(point - near).T)
+    i = int(np.argmin(d))
+    return float(d[i]), near[i]
+
+
+def pushed_by(
+    pose: NDArray[np.float64],
+    vertices: NDArray[np.float64],
+    disk: NDArray[np.float64],
+    radius: float,
+    beta: float,
+) -> NDArray[np.float64]:
+    """The slider's pose after a disk moves through ``disk``'s points, in the quasi-static model.
+
+    Wherever the disk overlaps the outline, the slider moves as the model says a
+    frictionless point contact moves it: the force lies along the contact normal, from the
+    nearest point of the outline to the disk's centre, and the slider turns about the
+    limit surface's centre until the overlap is gone. This is the model itself run on a
+    given pusher motion, to compare with a simulator (the tests and the benchmark use it).
+
+    Parameters
+    ----------
+    pose : ndarray, shape (3,)
+        The centre's pose before [px, px, rad].
+    vertices : ndarray, shape (n, 2)
+        The outline relative to the centre, in the body frame [px].
+    disk : ndarray, shape (k, 2)
+        The disk's centre in the world at successive instants [px]; small steps.
+    radius, beta : float
+        The disk's radius and the limit surface's beta [px].
+    """
+    q = np.asarray(pose, dtype=np.float64).copy()
+    for point in np.asarray(disk, dtype=np.float64):
+        c, s = np.cos(q[2]), np.sin(q[2])
+        rel = point - q[:2]
+        body = np.array([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1]])
+        distance, near = _nearest_on_outline(vertices, body)
+        inside = _contains(vertices, body)
+        depth = radius + distance if inside else radius - distance
+        if depth <= 0.0:
+            continue
+        normal = (near - body) if inside else (body - near)
+        normal = normal / max(float(np.hypot(*normal)), 1e-12)
+        moment = near[0] * -normal[1] - near[1] * -normal[0]
+        travel = depth / (1.0 + (moment / beta) ** 2)
+        q = arc_poses(q, normal, np.array(moment / beta**2), np.array(travel))
+    return q
+
+
+def _contains(vertices: NDArray[np.float64], point: NDArray[np.float64]) -> bool:
+    """Whether ``point`` lies inside the polygon (even-odd rule)."""
+    x, y = point
+    a = vertices
+    b = np.roll(vertices, -1, axis=0)
+    crosses = ((a[:, 1] > y) != (b[:, 1] > y)) & (
+        x
+        < a[:, 0] + (y - a[:, 1]) * (b[:, 0] - a[:, 0]) / np.where(b[:, 1] == a[:, 1], 1.0, b[:, 1] - a[:, 1])
+    )
+    return bool(np.count_nonzero(crosses) % 2)

@@ -235,7 +235,7 @@ def write_gif(path: Path, result: EpisodeResult, size: int = 256) -> None:
     """
     from PIL import Image, ImageDraw
 
-    scale = size / 512.0
+    scale = size / tee.ACTION_BOX[2]
     frames = []
     for i, obs in enumerate(result.observations):
         image = Image.new("RGB", (size, size), "white")

@@ -137,10 +137,7 @@ class PushTController:
         # contacts that no transit reached from the block's pose, left out until a push starts
         self._banned: set[int] = set()
         self.plans: list[dict[str, Any]] = []
-        # (step, the centre's pose that the model predicts at the step's end) while pushing
-        self.predictions: list[tuple[int, NDArray[np.float64]]] = []
         self.plan_wall = 0.0
-        self._step = 0
 
     def _plan(self, pose: NDArray[np.float64], agent: NDArray[np.float64], step: int) -> None:
         t0 = time.perf_counter()
@@ -207,7 +204,6 @@ class PushTController:
 
     def act(self, obs: NDArray[np.float64], info: dict[str, Any], step: int) -> NDArray[np.float64]:
         """The action for this step from the observation and the info dict."""
-        self._step = step
         agent = np.asarray(obs[:2], dtype=np.float64)
         velocity = np.asarray(info.get("vel_agent", np.zeros(2)), dtype=np.float64)
         pose = tee.center_pose(np.asarray(obs[2:5], dtype=np.float64))
@@ -297,7 +293,6 @@ class PushTController:
         speed = st.planner.push_speed / float(self.planner.speed_ratio[j])
         advance = self._advance(pose, j, remaining, speed * self.agent.step_time)
         ahead = arc_poses(pose, ct.normal[j], ct.curvature[j], np.array(advance))
-        self.predictions.append((self._step, ahead))
         target = body_to_world(ahead, ct.pusher[j])
         if advance < speed * self.agent.step_time:
             target_velocity = np.zeros(2)

@@ -1,14 +1,17 @@
 """Pose-to-pose plans over the T's faces: a beam search over chains of pushes.
 
 A plan is a chain of pushes, each a face, a contact offset and the centre's travel, joined
-by transits. Its time is the transits' (length over the transit speed, plus a fixed time to
-settle onto the face) and the pushes' (the pusher's path over the push speed). The search
-grows chains from the observed pose, push by push, and keeps the ``beam_width`` chains of
-least time plus an estimate of the time still to go, ``E / progress_speed`` and one more
-transit while ``E`` exceeds the tolerance; ``E`` is the pose error, its angle weighted by
-``beta`` (so one degree weighs about a pixel, as it does in the coverage). Every push keeps
-the T inside the walls and the pusher inside the action space. The first push of the best
-chain is what runs; the next plan starts from the pose it leaves.
+by transits. Its time is the transits' (an estimate of their length over the transit speed,
+plus a time to settle onto the face) and the pushes' (the pusher's path over the push
+speed). The search grows chains from the observed pose, push by push, and keeps the
+``beam_width`` chains, on different contacts, of least time plus an estimate of the time
+still to go from the pose error ``E``: ``E / progress_speed`` and the time of the last
+corrections. ``E`` weighs the angle by ``beta``, so one degree weighs about a pixel, as it
+does in the coverage. Every push keeps the T inside the walls and the pusher's start inside
+the action space.
+
+The chain ends where one of the last pushes into the goal (:meth:`PushPlanner.finals`)
+starts, and that push completes the plan, so the goal is reached from a fixed distance.
 """
 
 from __future__ import annotations
@@ -372,15 +375,20 @@ class PushPlanner:
             order = np.argsort(scores, kind="stable")
             if scores[order[0]] < best_score:
                 best, best_score = children[int(order[0])], float(scores[order[0]])
-            beam = []
-            taken: set[tuple[int, float]] = set()
-            for i in order:
-                key = (children[int(i)].pushes[-1].face, children[int(i)].pushes[-1].offset)
-                if key not in taken:
-                    taken.add(key)
-                    beam.append(children[int(i)])
-                if len(beam) == st.beam_width:
-                    break
+            beam = _one_per_contact([children[int(i)] for i in order], st.beam_width)
         final = float(error(best.pose))
         closing_push = closing(best) if final <= st.tolerance else ()
         return PushPlan(best.pushes + closing_push, e0, final, best.time)
+
+
+def _one_per_contact(ranked: list[_Node], width: int) -> list[_Node]:
+    """The first ``width`` of ``ranked`` whose last pushes use different contacts."""
+    beam: list[_Node] = []
+    taken: set[int] = set()
+    for node in ranked:
+        if node.pushes[-1].contact not in taken:
+            taken.add(node.pushes[-1].contact)
+            beam.append(node)
+            if len(beam) == width:
+                break
+    return beam

@@ -85,3 +85,12 @@ def test_the_environment_moves_the_tee_as_the_model_says(run: Path) -> None:
         assert np.median(errors.angle) < 2e-3
         # against steps that move the block by about 3 px
         assert np.median(errors.motion) > 1.0
+
+
+def test_episodes_on_worker_processes_send_the_same_actions(run: Path, tmp_path: Path) -> None:
+    pytest.importorskip("dask.distributed")
+    from flatpush.pusht.runner import run_seeds
+
+    results = run_seeds([2], tmp_path / "workers", workers=1, say=lambda line: None)
+    assert results[0].success
+    assert np.array_equal(results[0].actions, read_actions(run / "seed-2" / "actions.csv"))

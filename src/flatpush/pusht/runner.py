@@ -303,8 +303,19 @@ def run_seeds(
     say : callable
         Gets a line of progress per episode.
     settings : ControllerSettings, optional
+
+    Raises
+    ------
+    ImportError
+        Before anything is written, where the ``pusht`` extra (or, with ``workers``, the
+        ``batch`` extra) is missing.
     """
     require_extra()
+    if workers is not None:
+        from ..batching.runner import require_extra as require_batch
+
+        require_batch()
+    seeds = list(seeds)
     output = Path(output)
     output.mkdir(parents=True, exist_ok=True)
     results: list[EpisodeResult] = []
@@ -322,16 +333,13 @@ def run_seeds(
             f"{result.max_coverage:.3f}, {result.plans} plans, planning {result.plan_wall_s:.2f} s"
         )
 
-    seeds = list(seeds)
     if workers is None:
         for seed in seeds:
             done(run_episode(seed, settings))
     else:
-        from ..batching.runner import _client
-        from ..batching.runner import require_extra as require_batch
-
-        require_batch()
         from dask.distributed import as_completed
+
+        from ..batching.runner import _client
 
         with _client(workers, None) as client:
             futures = client.map(run_episode, seeds, settings=settings, pure=False)

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from bench.provenance import measured_by
-from flatpush.pusht.check import step_errors
+from flatpush.pusht.check import outside_the_model, step_errors
 from flatpush.pusht.episode import ControllerSettings
 from flatpush.pusht.runner import PUBLISHED, EpisodeResult, parse_seeds, replay, run_seeds, write_gif
 
@@ -77,6 +77,12 @@ def main() -> None:
     position = np.concatenate([c.position for c in checks])
     angle = np.concatenate([c.angle for c in checks])
     motion = np.concatenate([c.motion for c in checks])
+    left_out = np.concatenate(
+        [
+            [outside_the_model(r.observations, int(k)) for k in c.step]
+            for r, c in zip(ours, checks, strict=True)
+        ]
+    ).astype(bool)
     lines = [
         "# Push-T: flatpush against the same controller without PD-lag compensation",
         "",
@@ -109,10 +115,25 @@ def main() -> None:
         f"{np.median(motion):.2f} px of the centre per step), the quasi-static model run on the agent's "
         "path from each observed pose predicts the next observed pose within:",
         "",
-        "| | median | 90th percentile | max |",
-        "|---|---|---|---|",
-        f"| centre [px] | {np.median(position):.3f} | {np.percentile(position, 90):.3f} | {position.max():.3f} |",
-        f"| angle [rad] | {np.median(angle):.5f} | {np.percentile(angle, 90):.5f} | {angle.max():.5f} |",
+        "| steps | | median | 90th percentile | max |",
+        "|---|---|---|---|---|",
+    ]
+    for label, keep in (
+        (f"all {position.size}", np.ones_like(left_out)),
+        (f"the {np.count_nonzero(~left_out)} without a wall or the agent inside the T", ~left_out),
+        (f"the {np.count_nonzero(left_out)} with the T at a wall or the agent starting inside it", left_out),
+    ):
+        if not keep.any():
+            continue
+        p, a = position[keep], angle[keep]
+        lines.append(
+            f"| {label} | centre [px] | {np.median(p):.3f} | {np.percentile(p, 90):.3f} | {p.max():.3f} |"
+        )
+        lines.append(f"| | angle [rad] | {np.median(a):.5f} | {np.percentile(a, 90):.5f} | {a.max():.5f} |")
+    lines += [
+        "",
+        "The model is of a free slider pushed from outside: a wall that stops the T, and an agent that "
+        "starts overlapping it (the engine pushes the two apart), are outside it.",
         "",
     ]
     RESULTS.mkdir(parents=True, exist_ok=True)

@@ -13,12 +13,13 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from shapely.geometry import Point
 
 from . import tee
 from .agent import AgentModel
 from .pushes import pushed_by, wrap
 
-__all__ = ["StepErrors", "step_errors"]
+__all__ = ["StepErrors", "outside_the_model", "step_errors"]
 
 
 @dataclass(frozen=True)
@@ -33,11 +34,14 @@ class StepErrors:
         Angle [rad] between the predicted and the observed headings.
     motion : ndarray, shape (k,)
         How far [px] the centre moved in each of those steps.
+    step : ndarray of int, shape (k,)
+        Their indices in the episode.
     """
 
     position: NDArray[np.float64]
     angle: NDArray[np.float64]
     motion: NDArray[np.float64]
+    step: NDArray[np.int64]
 
 
 def step_errors(
@@ -57,7 +61,7 @@ def step_errors(
     agent = AgentModel()
     vertices = tee.tee_outline().vertices - np.array(tee.CENTER)
     velocity = np.zeros(2)
-    position, angle, motion = [], [], []
+    position, angle, motion, steps = [], [], [], []
     for k, action in enumerate(np.asarray(actions, dtype=np.float64)):
         p = observations[k][:2]
         substeps = agent.substep_positions(p, velocity, action)
@@ -74,5 +78,24 @@ def step_errors(
             position.append(float(np.hypot(*(predicted[:2] - after[:2]))))
             angle.append(abs(float(wrap(predicted[2] - after[2]))))
             motion.append(moved)
+            steps.append(k)
         velocity = agent.end_state(p, velocity, action)[1]
-    return StepErrors(np.array(position), np.array(angle), np.array(motion))
+    return StepErrors(np.array(position), np.array(angle), np.array(motion), np.array(steps, dtype=np.int64))
+
+
+def outside_the_model(observations: NDArray[np.float64], step: int) -> bool:
+    """Whether a step has what the model leaves out: the T at a wall, or the agent inside it.
+
+    At the reset the agent can start overlapping the T, which the engine then pushes apart;
+    a wall stops the T, which the model of a free slider does not.
+    """
+    for obs in observations[step : step + 2]:
+        t = tee.world_polygon(obs[2:5])
+        x0, y0, x1, y1 = t.bounds
+        w = tee.WALL_BOX
+        if min(x0 - w[0], y0 - w[1], w[2] - x1, w[3] - y1) < 1.0:
+            return True
+    return (
+        step == 0
+        and tee.world_polygon(observations[0][2:5]).distance(Point(observations[0][:2])) < tee.AGENT_RADIUS
+    )

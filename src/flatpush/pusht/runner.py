@@ -231,7 +231,8 @@ def _tee_points(origin: NDArray[np.float64], scale: float) -> list[list[tuple[fl
 def write_gif(path: Path, result: EpisodeResult, size: int = 256) -> None:
     """An animated GIF of an episode, drawn from its observations and actions (10 frames/s).
 
-    The goal T is green, the block grey, the agent blue and the action a red cross.
+    The walls are light grey, the goal T green, the block grey, the agent blue and the
+    action a red cross.
     """
     from PIL import Image, ImageDraw
 
@@ -240,6 +241,12 @@ def write_gif(path: Path, result: EpisodeResult, size: int = 256) -> None:
     for i, obs in enumerate(result.observations):
         image = Image.new("RGB", (size, size), "white")
         draw = ImageDraw.Draw(image)
+        lo, hi = tee.WALL_BOX[0] - 2.0, tee.WALL_BOX[2] + 2.0  # the walls' centre lines
+        draw.rectangle(
+            (lo * scale, lo * scale, hi * scale, hi * scale),
+            outline=(211, 211, 211),
+            width=max(1, round(4 * scale)),
+        )
         for part in _tee_points(np.array(tee.GOAL), scale):
             draw.polygon(part, fill=(144, 238, 144))
         for part in _tee_points(obs[2:5], scale):

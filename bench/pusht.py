@@ -63,8 +63,8 @@ def main() -> None:
         wall = time.perf_counter() - t0
         confirmed = 0
         for r in ours:
-            success, steps, _ = replay(r.seed, r.actions)
-            confirmed += int(r.success and success and steps == r.steps)
+            again = replay(r.seed, r.actions)
+            confirmed += int(r.success and again.success and again.steps == r.steps)
         peer = run_seeds(
             seeds,
             Path(tmp) / "peer",

@@ -40,10 +40,10 @@ def test_each_episode_s_actions_replay_to_the_same_outcome(run: Path) -> None:
         rows = {int(r["seed"]): r for r in csv.DictReader(fh)}
     for seed, row in rows.items():
         actions = read_actions(run / f"seed-{seed}" / "actions.csv")
-        success, steps, coverage = replay(seed, actions)
-        assert success
-        assert steps == int(row["steps"])
-        assert coverage == pytest.approx(float(row["final_coverage"]), abs=1e-6)
+        again = replay(seed, actions)
+        assert again.success
+        assert again.steps == int(row["steps"])
+        assert again.final_coverage == pytest.approx(float(row["final_coverage"]), abs=1e-6)
 
 
 def test_the_episode_record_holds_the_observations_and_the_plans(run: Path) -> None:

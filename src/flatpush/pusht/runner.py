@@ -16,7 +16,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,8 +31,10 @@ __all__ = [
     "PUBLISHED",
     "RESULT_COLUMNS",
     "EpisodeResult",
+    "Replayed",
     "make_env",
     "parse_seeds",
+    "read_actions",
     "replay",
     "require_extra",
     "run_episode",
@@ -177,8 +179,16 @@ def run_episode(seed: int, settings: ControllerSettings | None = None) -> Episod
     )
 
 
-def replay(seed: int, actions: NDArray[np.float64]) -> tuple[bool, int, float]:
-    """Send ``actions`` to a fresh environment from ``seed``: (success, steps, final coverage)."""
+class Replayed(NamedTuple):
+    """What a replay of an episode's actions gave."""
+
+    success: bool
+    steps: int
+    final_coverage: float
+
+
+def replay(seed: int, actions: NDArray[np.float64]) -> Replayed:
+    """Send ``actions`` to a fresh environment from ``seed``, stopping where the episode ends."""
     env = make_env()
     env.reset(seed=seed)
     success, coverage, steps = False, 0.0, 0
@@ -189,7 +199,7 @@ def replay(seed: int, actions: NDArray[np.float64]) -> tuple[bool, int, float]:
         if terminated or truncated:
             break
     env.close()
-    return success, steps, coverage
+    return Replayed(success, steps, coverage)
 
 
 def _write_actions(path: Path, actions: NDArray[np.float64]) -> None:

@@ -32,22 +32,31 @@ import numpy as np
 from bench.provenance import measured_by
 from flatpush.pusht.check import outside_the_model, step_errors
 from flatpush.pusht.episode import ControllerSettings
-from flatpush.pusht.runner import PUBLISHED, EpisodeResult, parse_seeds, replay, run_seeds, write_gif
+from flatpush.pusht.runner import (
+    PUBLISHED,
+    EpisodeResult,
+    Figures,
+    parse_seeds,
+    replay,
+    run_seeds,
+    write_gif,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "bench" / "results"
 
 
 def _row(name: str, results: list[EpisodeResult], confirmed: int | None) -> str:
-    steps = np.array([r.steps for r in results if r.success])
-    solved = sum(r.success for r in results)
-    replayed = "-" if confirmed is None else f"{confirmed}/{len(results)}"
-    median = f"{np.median(steps):.0f}" if steps.size else "-"
-    p90 = f"{np.percentile(steps, 90):.0f}" if steps.size else "-"
+    f = Figures.of(results)
+    replayed = "-" if confirmed is None else f"{confirmed}/{f.episodes}"
+
+    def steps(value: float) -> str:
+        return "-" if np.isnan(value) else f"{value:.0f}"
+
     return (
-        f"| {name} | {solved}/{len(results)} | {replayed} | {np.mean([r.max_coverage for r in results]):.4f} "
-        f"| {median} | {p90} | {np.median([r.plan_wall_s for r in results]):.2f} s "
-        f"| {np.median([r.wall_s for r in results]):.2f} s |"
+        f"| {name} | {f.solved}/{f.episodes} | {replayed} | {f.mean_max_coverage:.4f} "
+        f"| {steps(f.median_steps)} | {steps(f.p90_steps)} | {f.median_plan_wall_s:.2f} s "
+        f"| {f.median_wall_s:.2f} s |"
     )
 
 

@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 from shapely.geometry import LineString, Point, box
 
+from flatpush.model import wrap_angle
 from flatpush.pusht import tee
 from flatpush.pusht.agent import AgentModel
 from flatpush.pusht.episode import PushTController
 from flatpush.pusht.planner import PushPlanner, pose_error
-from flatpush.pusht.pushes import arc_poses, body_to_world, wrap
+from flatpush.pusht.pushes import arc_poses, body_to_world
 from flatpush.pusht.transit import TransitMap
 
 
@@ -52,7 +53,7 @@ def test_a_push_at_a_fixed_offset_follows_the_limit_surface_model(face_index: in
         reference = _quasi_static(start, point, face.normal, 80.0)
         pose = arc_poses(start, face.normal, np.array(c / tee.BETA**2), np.array(80.0))
         assert pose[:2] == pytest.approx(reference[:2], abs=1e-6)
-        assert wrap(pose[2] - reference[2]) == pytest.approx(0.0, abs=1e-9)
+        assert wrap_angle(pose[2] - reference[2]) == pytest.approx(0.0, abs=1e-9)
 
 
 def test_the_agent_model_is_the_environment_s_pd_law_and_its_inverse_hits_targets() -> None:
@@ -118,13 +119,13 @@ def test_plans_keep_the_tee_inside_the_walls_and_reach_the_goal_in_the_model(see
             break
         for push in plan.pushes:
             j = int(np.flatnonzero((contacts.face == push.face) & (contacts.offset == push.offset))[0])
+            started_inside = walls.contains(tee.world_polygon(tee.origin_pose(pose)))
             face = next(f for f in outline.faces(tee.AGENT_RADIUS) if f.index == push.face)
             for s in np.linspace(0.0, push.travel, 12):
                 q = arc_poses(pose, face.normal, np.array(push.offset / tee.BETA**2), np.array(s))
                 t = tee.world_polygon(tee.origin_pose(q))
-                assert walls.buffer(1e-6).contains(t) or walls.contains(
-                    tee.world_polygon(tee.origin_pose(pose))
-                )
+                # inside the walls all along, unless the push started outside them
+                assert walls.buffer(1e-6).contains(t) or not started_inside
             pose = arc_poses(pose, face.normal, np.array(push.offset / tee.BETA**2), np.array(push.travel))
             agent = body_to_world(pose, contacts.pusher[j])
     assert pose_error(pose, controller.goal, tee.BETA) <= planner.settings.tolerance + 1e-9

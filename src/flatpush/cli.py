@@ -743,14 +743,15 @@ def _add_batch(subparsers: argparse._SubParsersAction[_Parser]) -> None:
 
 def cmd_pusht(args: argparse.Namespace) -> int:
     """Run Push-T episodes in closed loop and write their records."""
-    from .pusht.runner import parse_seeds, run_seeds
+    from .pusht.runner import parse_seeds, require_extras, run_seeds
 
     seeds = parse_seeds(args.seeds)
     try:
-        results = run_seeds(seeds, Path(args.output), gifs=args.gif, workers=args.workers)
+        require_extras(args.workers is not None)
     except ImportError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_FAILURE
+    results = run_seeds(seeds, Path(args.output), gifs=args.gif, workers=args.workers)
     solved = sum(r.success for r in results)
     print(f"solved {solved} of {len(results)} episodes")
     for name in ("results.csv", "summary.md"):

@@ -175,6 +175,13 @@ class Outline:
         """Face k's end points ``v_k``, ``v_{k+1}`` in the body frame [m]."""
         return self.vertices[k], self.vertices[(k + 1) % self.n_faces]
 
+    def _frame(self, k: int) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
+        """Face k's length [m], direction ``e_k`` and outward normal ``n_k``."""
+        a, b = self.edge(k)
+        length = float(np.hypot(*(b - a)))
+        e = (b - a) / length
+        return length, e, np.array([e[1], -e[0]])
+
     def contact_pieces(self, k: int, radius: float) -> list[tuple[float, float]]:
         """The ranges of ``t`` [m] from ``v_k`` along face k where a disk touches it alone.
 
@@ -186,11 +193,8 @@ class Outline:
             The disk's radius [m].
         """
         r = check_positive("pusher.radius", radius)
-        a, b = self.edge(k)
-        length = float(np.hypot(*(b - a)))
-        e = (b - a) / length
-        n = np.array([e[1], -e[0]])
-        origin = a + r * n
+        length, e, n = self._frame(k)
+        origin = self.vertices[k] + r * n
         rho = r * (1.0 - _TOL)
         blocked = []
         for j in range(self.n_faces):
@@ -214,11 +218,9 @@ class Outline:
             if not pieces:
                 continue
             lo, hi = max(pieces, key=lambda p: p[1] - p[0])
-            a, b = self.edge(k)
-            e = (b - a) / float(np.hypot(*(b - a)))
-            n = np.array([e[1], -e[0]])
-            h = float(n @ (a - self.center))
-            start = float(e @ (a - self.center))
+            _, e, n = self._frame(k)
+            a = self.vertices[k] - self.center
+            h, start = float(n @ a), float(e @ a)
             out.append(
                 Face(
                     index=k,

@@ -15,9 +15,10 @@ import numpy as np
 from numpy.typing import NDArray
 from shapely.geometry import Point
 
+from ..model import wrap_angle
 from . import tee
 from .agent import AgentModel
-from .pushes import pushed_by, wrap
+from .pushes import pushed_by
 
 __all__ = ["StepErrors", "outside_the_model", "step_errors"]
 
@@ -73,10 +74,10 @@ def step_errors(
         before = tee.center_pose(observations[k][2:5])
         after = tee.center_pose(observations[k + 1][2:5])
         moved = float(np.hypot(*(after[:2] - before[:2])))
-        if moved > 1e-2 or abs(float(wrap(after[2] - before[2]))) > 1e-4:
+        if moved > 1e-2 or abs(float(wrap_angle(after[2] - before[2]))) > 1e-4:
             predicted = pushed_by(before, vertices, path, tee.AGENT_RADIUS, tee.BETA)
             position.append(float(np.hypot(*(predicted[:2] - after[:2]))))
-            angle.append(abs(float(wrap(predicted[2] - after[2]))))
+            angle.append(abs(float(wrap_angle(predicted[2] - after[2]))))
             motion.append(moved)
             steps.append(k)
         velocity = agent.end_state(p, velocity, action)[1]

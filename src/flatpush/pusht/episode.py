@@ -262,13 +262,13 @@ class PushTController:
                 return None
             run.path = run.path[run.stops[0] :]
             run.stops = [i - run.stops[0] for i in run.stops[1:]]
-        leg = run.path[: run.stops[0] + 1]
+        leg = _Polyline(run.path[: run.stops[0] + 1])
         top = st.approach_speed if len(run.stops) == 1 else st.planner.transit_speed
-        remaining = _along(leg, agent, 0.0)[2]
-        speed = min(top, float(np.sqrt(2.0 * st.braking * remaining)))
-        carrot, heading, _ = _along(leg, agent, speed * self.agent.step_time)
-        at_stop = np.hypot(*(carrot - leg[-1])) < 1e-9
-        target_velocity = np.zeros(2) if at_stop else speed * heading
+        here = leg.project(agent)
+        speed = min(top, float(np.sqrt(2.0 * st.braking * (leg.length - here))))
+        ahead = here + speed * self.agent.step_time
+        carrot, heading = leg.at(ahead)
+        target_velocity = np.zeros(2) if ahead >= leg.length else speed * heading
         return self._command(agent, velocity, carrot, target_velocity)
 
     def _push(
@@ -351,25 +351,33 @@ def _room(
     return float(max(room, 0.0))
 
 
-def _along(
-    path: NDArray[np.float64], point: NDArray[np.float64], lead: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
-    """The point ``lead`` further along ``path`` than ``point``'s projection, the path's direction there, and the length left from the projection."""
-    seg = np.diff(path, axis=0)
-    lengths = np.hypot(seg[:, 0], seg[:, 1])
-    if len(seg) == 0 or lengths.sum() < 1e-12:
-        return path[-1], np.zeros(2), 0.0
-    cum = np.concatenate([[0.0], np.cumsum(lengths)])
-    rel = point - path[:-1]
-    t = np.clip(np.einsum("ij,ij->i", rel, seg) / np.maximum(lengths**2, 1e-12), 0.0, 1.0)
-    dist = np.hypot(*(path[:-1] + t[:, None] * seg - point).T)
-    i = int(np.argmin(dist))
-    here = cum[i] + t[i] * lengths[i]
-    left = float(cum[-1] - here)
-    at = here + lead
-    if at >= cum[-1]:
-        return path[-1], seg[-1] / max(lengths[-1], 1e-12), left
-    k = int(np.searchsorted(cum, at, side="right") - 1)
-    k = min(k, len(seg) - 1)
-    frac = (at - cum[k]) / max(lengths[k], 1e-12)
-    return path[k] + frac * seg[k], seg[k] / max(lengths[k], 1e-12), left
+class _Polyline:
+    """A transit leg: arc lengths along its points, the projection on it and points at a length."""
+
+    def __init__(self, points: NDArray[np.float64]) -> None:
+        self.points = points
+        self.segments = np.diff(points, axis=0)
+        self.lengths = np.hypot(self.segments[:, 0], self.segments[:, 1])
+        self.cumulative = np.concatenate([[0.0], np.cumsum(self.lengths)])
+        self.length = float(self.cumulative[-1])
+
+    def project(self, point: NDArray[np.float64]) -> float:
+        """The arc length [px] of the point of the leg nearest ``point``."""
+        if self.length < 1e-12:
+            return 0.0
+        rel = point - self.points[:-1]
+        t = np.clip(np.einsum("ij,ij->i", rel, self.segments) / np.maximum(self.lengths**2, 1e-12), 0.0, 1.0)
+        dist = np.hypot(*(self.points[:-1] + t[:, None] * self.segments - point).T)
+        i = int(np.argmin(dist))
+        return float(self.cumulative[i] + t[i] * self.lengths[i])
+
+    def at(self, length: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The point at arc ``length`` (the end beyond it) and the leg's unit direction there."""
+        if self.length < 1e-12:
+            return self.points[-1], np.zeros(2)
+        k = min(int(np.searchsorted(self.cumulative, length, side="right") - 1), len(self.segments) - 1)
+        direction = self.segments[k] / max(self.lengths[k], 1e-12)
+        if length >= self.length:
+            return self.points[-1], direction
+        fraction = (length - self.cumulative[k]) / max(self.lengths[k], 1e-12)
+        return self.points[k] + fraction * self.segments[k], direction

@@ -21,8 +21,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from ..model import wrap_angle
 from ..outline import Outline
-from .pushes import Contacts, arc_poses, body_to_world, wrap
+from .pushes import Contacts, arc_poses, body_to_world
 from .transit import detour_lengths
 
 __all__ = ["PlannerSettings", "Push", "PushPlan", "PushPlanner", "pose_error"]
@@ -88,7 +89,7 @@ class PlannerSettings:
 def pose_error(pose: NDArray[np.float64], goal: NDArray[np.float64], beta: float) -> NDArray[np.float64]:
     """``sqrt(dx^2 + dy^2 + (beta dtheta)^2)`` [px], the angle wrapped; shape ``pose.shape[:-1]``."""
     d = np.asarray(pose) - goal
-    return np.asarray(np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2 + (beta * wrap(d[..., 2])) ** 2))
+    return np.asarray(np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2 + (beta * wrap_angle(d[..., 2])) ** 2))
 
 
 @dataclass(frozen=True)
@@ -152,7 +153,6 @@ class _Evaluated:
     travel: NDArray[np.float64]
     poses: NDArray[np.float64]
     pusher: NDArray[np.float64]
-    transit: NDArray[np.float64]
     push_time: NDArray[np.float64]
     score: NDArray[np.float64]
 
@@ -163,7 +163,15 @@ class _Node:
     pusher: NDArray[np.float64]
     time: float
     pushes: tuple[Push, ...] = field(default_factory=tuple)
-    last: int = -1
+
+
+@dataclass(frozen=True)
+class _Start:
+    """What every push from one node shares: the transit to each contact, and which are open."""
+
+    transit: NDArray[np.float64]
+    open: NDArray[np.bool_]
+    wall_now: float
 
 
 class PushPlanner:
@@ -223,44 +231,50 @@ class PushPlanner:
         )
         return np.asarray(over.max(axis=-1))
 
+    def _start(self, node: _Node, banned: frozenset[int]) -> _Start:
+        st, ct = self.settings, self.contacts
+        start = body_to_world(node.pose, ct.pusher)
+        transit = st.settle_time + (
+            detour_lengths(node.pusher, start, node.pose[:2], self.radius_of_gyration) / st.transit_speed
+        )
+        shut = np.zeros(len(ct), dtype=bool)
+        if node.pushes:
+            shut |= ct.face == node.pushes[-1].face  # a second push on that face continues the first
+        else:
+            shut[sorted(banned)] = True
+        # A start against a wall (the block can start pressed into it) may not get worse.
+        wall_now = float(self._outside(body_to_world(node.pose, self.vertices), self.walls))
+        return _Start(transit, ~shut, wall_now)
+
     def _evaluate(
-        self, node: _Node, s: NDArray[np.float64], goals: NDArray[np.float64], banned: frozenset[int]
+        self, node: _Node, start: _Start, s: NDArray[np.float64], goals: NDArray[np.float64]
     ) -> _Evaluated:
         """Every contact pushed from ``node`` for the travels ``s`` (m, k), sorted along k."""
         st, ct = self.settings, self.contacts
         poses = arc_poses(node.pose, ct.normal[:, None, :], ct.curvature[:, None], s)  # (m, k, 3)
         corners = body_to_world(poses[:, :, None, :], self.vertices[None, None, :, :])
         pusher = body_to_world(poses, np.broadcast_to(ct.pusher[:, None, :], (*poses.shape[:-1], 2)))
-        # A start against a wall (the block can start pressed into it) may not get worse.
-        now = body_to_world(node.pose, self.vertices)
-        ok = (self._outside(corners, self.walls) <= self._outside(now, self.walls) + 1e-6) & (
+        ok = (self._outside(corners, self.walls) <= start.wall_now + 1e-6) & (
             self._outside(pusher[..., None, :], self.reach) <= 0.0
         )
-        ok = np.cumprod(ok, axis=1).astype(bool)
-        start = body_to_world(node.pose, ct.pusher)
-        transit = (
-            st.settle_time
-            + detour_lengths(node.pusher, start, node.pose[:2], self.radius_of_gyration) / st.transit_speed
-        )
+        ok = np.cumprod(ok, axis=1).astype(bool) & start.open[:, None]
         push_time = s * self.speed_ratio[:, None] / st.push_speed
-        time = node.time + transit[:, None] + push_time
+        time = node.time + start.transit[:, None] + push_time
         errors = pose_error(poses[:, :, None, :], goals, self.beta)  # (m, k, g)
         score = np.where(ok, time + self._to_go(errors.min(axis=-1)), np.inf)
-        score[ct.face == node.last, :] = np.inf
-        if not node.pushes:
-            score[sorted(banned), :] = np.inf
-        return _Evaluated(s, poses, pusher, transit, push_time, score)
+        return _Evaluated(s, poses, pusher, push_time, score)
 
     def _expand(self, node: _Node, goals: NDArray[np.float64], banned: frozenset[int]) -> list[_Node]:
         st, ct = self.settings, self.contacts
         m, k = len(ct), len(self.travels)
-        coarse = self._evaluate(node, np.broadcast_to(self.travels, (m, k)), goals, banned)
+        start = self._start(node, banned)
+        coarse = self._evaluate(node, start, np.broadcast_to(self.travels, (m, k)), goals)
         # The best travel of each contact, refined between its neighbours on the grid.
         best = np.argmin(coarse.score, axis=1)
         lo = self.travels[np.maximum(best - 1, 0)]
         hi = self.travels[np.minimum(best + 1, k - 1)]
         fine = self._evaluate(
-            node, lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, st.refine_points), goals, banned
+            node, start, lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, st.refine_points), goals
         )
         stride = max(k // st.children_per_contact, 1)
         children = []
@@ -272,10 +286,10 @@ class PushPlanner:
                 picks.append((coarse, int(best[j])))
             for ev, i in picks:
                 if np.isfinite(ev.score[j, i]):
-                    children.append(self._child(node, ev, j, i))
+                    children.append(self._child(node, start, ev, j, i))
         return children
 
-    def _child(self, node: _Node, ev: _Evaluated, j: int, i: int) -> _Node:
+    def _child(self, node: _Node, start: _Start, ev: _Evaluated, j: int, i: int) -> _Node:
         ct = self.contacts
         push = Push(
             contact=j,
@@ -284,10 +298,9 @@ class PushPlanner:
             travel=float(ev.travel[j, i]),
             start=node.pose,
             end=ev.poses[j, i],
-            time=float(ev.transit[j] + ev.push_time[j, i]),
+            time=float(start.transit[j] + ev.push_time[j, i]),
         )
-        time = node.time + push.time
-        return _Node(ev.poses[j, i], ev.pusher[j, i], time, (*node.pushes, push), int(ct.face[j]))
+        return _Node(ev.poses[j, i], ev.pusher[j, i], node.time + push.time, (*node.pushes, push))
 
     def _to_go(self, error: NDArray[np.float64]) -> NDArray[np.float64]:
         """The estimate of the time still to go from a pose error [px]."""

@@ -12,16 +12,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import shapely
 from numpy.typing import NDArray
 
 from ..polygon import Face
 
-__all__ = ["Contacts", "arc_poses", "body_to_world", "wrap"]
-
-
-def wrap(angle: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Angles wrapped to ``[-pi, pi)``."""
-    return np.asarray((np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi)
+__all__ = ["Contacts", "arc_poses", "body_to_world", "pushed_by"]
 
 
 @dataclass(frozen=True)
@@ -167,12 +163,14 @@ def pushed_by(
         The disk's radius and the limit surface's beta [px].
     """
     q = np.asarray(pose, dtype=np.float64).copy()
+    outline = shapely.Polygon(vertices)
+    shapely.prepare(outline)
     for point in np.asarray(disk, dtype=np.float64):
         c, s = np.cos(q[2]), np.sin(q[2])
         rel = point - q[:2]
         body = np.array([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1]])
         distance, near = _nearest_on_outline(vertices, body)
-        inside = _contains(vertices, body)
+        inside = bool(shapely.contains_xy(outline, body[0], body[1]))
         depth = radius + distance if inside else radius - distance
         if depth <= 0.0:
             continue
@@ -182,15 +180,3 @@ def pushed_by(
         travel = depth / (1.0 + (moment / beta) ** 2)
         q = arc_poses(q, normal, np.array(moment / beta**2), np.array(travel))
     return q
-
-
-def _contains(vertices: NDArray[np.float64], point: NDArray[np.float64]) -> bool:
-    """Whether ``point`` lies inside the polygon (even-odd rule)."""
-    x, y = point
-    a = vertices
-    b = np.roll(vertices, -1, axis=0)
-    crosses = ((a[:, 1] > y) != (b[:, 1] > y)) & (
-        x
-        < a[:, 0] + (y - a[:, 1]) * (b[:, 0] - a[:, 0]) / np.where(b[:, 1] == a[:, 1], 1.0, b[:, 1] - a[:, 1])
-    )
-    return bool(np.count_nonzero(crosses) % 2)

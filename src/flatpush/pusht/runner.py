@@ -14,7 +14,7 @@ import json
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -31,12 +31,14 @@ __all__ = [
     "PUBLISHED",
     "RESULT_COLUMNS",
     "EpisodeResult",
+    "Figures",
     "Replayed",
     "make_env",
     "parse_seeds",
     "read_actions",
     "replay",
     "require_extra",
+    "require_extras",
     "run_episode",
     "run_seeds",
     "write_gif",
@@ -221,7 +223,7 @@ def _write_episode(folder: Path, result: EpisodeResult) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     _write_actions(folder / "actions.csv", result.actions)
     body = {
-        **{k: v for k, v in asdict(result).items() if k not in ("actions", "observations", "records")},
+        **result.row(),
         "goal_pose": list(tee.GOAL),
         "observations": result.observations.tolist(),
         "plans": result.records,
@@ -272,9 +274,44 @@ def write_gif(path: Path, result: EpisodeResult, size: int = 256) -> None:
     frames[0].save(path, save_all=True, append_images=frames[1:], duration=100, loop=0)
 
 
+@dataclass(frozen=True)
+class Figures:
+    """What a set of episodes achieved: the figures of ``summary.md`` and of the benchmark.
+
+    Attributes
+    ----------
+    episodes, solved : int
+    mean_max_coverage : float
+    median_steps, p90_steps : float
+        Environment steps to success, over the solved episodes (NaN if none).
+    median_plan_wall_s, median_wall_s : float
+        Per episode, planning and in all [s].
+    """
+
+    episodes: int
+    solved: int
+    mean_max_coverage: float
+    median_steps: float
+    p90_steps: float
+    median_plan_wall_s: float
+    median_wall_s: float
+
+    @classmethod
+    def of(cls, results: Sequence[EpisodeResult]) -> Figures:
+        steps = np.array([r.steps for r in results if r.success], dtype=float)
+        return cls(
+            episodes=len(results),
+            solved=sum(r.success for r in results),
+            mean_max_coverage=float(np.mean([r.max_coverage for r in results])),
+            median_steps=float(np.median(steps)) if steps.size else math.nan,
+            p90_steps=float(np.percentile(steps, 90)) if steps.size else math.nan,
+            median_plan_wall_s=float(np.median([r.plan_wall_s for r in results])),
+            median_wall_s=float(np.median([r.wall_s for r in results])),
+        )
+
+
 def _summary(results: Sequence[EpisodeResult], seeds: str) -> str:
-    steps = np.array([r.steps for r in results if r.success])
-    success = sum(r.success for r in results)
+    f = Figures.of(results)
     lines = [
         "# flatpush on Push-T",
         "",
@@ -282,11 +319,8 @@ def _summary(results: Sequence[EpisodeResult], seeds: str) -> str:
         "",
         "| method | success | mean max coverage | median steps to success | p90 steps | median planning per episode |",
         "|---|---|---|---|---|---|",
-        f"| flatpush (this run) | {success}/{len(results)} ({100 * success / len(results):.1f}%) "
-        f"| {np.mean([r.max_coverage for r in results]):.4f} "
-        f"| {np.median(steps) if steps.size else float('nan'):.0f} "
-        f"| {np.percentile(steps, 90) if steps.size else float('nan'):.0f} "
-        f"| {np.median([r.plan_wall_s for r in results]):.2f} s |",
+        f"| flatpush (this run) | {f.solved}/{f.episodes} ({100 * f.solved / f.episodes:.1f}%) "
+        f"| {f.mean_max_coverage:.4f} | {f.median_steps:.0f} | {f.p90_steps:.0f} | {f.median_plan_wall_s:.2f} s |",
     ]
     for name, rate, coverage, _ in PUBLISHED:
         lines.append(f"| {name} | {rate} | {coverage} | - | - | - |")
@@ -294,6 +328,15 @@ def _summary(results: Sequence[EpisodeResult], seeds: str) -> str:
     lines += [f"- {name}: {source}." for name, _, _, source in PUBLISHED]
     lines += ["", "Seeds changed between gym-pusht releases: compare rates, not episodes.", ""]
     return "\n".join(lines)
+
+
+def require_extras(workers: bool) -> None:
+    """Raise ImportError unless the ``pusht`` extra (and, for ``workers``, the ``batch`` extra) imports."""
+    require_extra()
+    if workers:
+        from ..batching.runner import require_extra as require_batch
+
+        require_batch()
 
 
 def run_seeds(
@@ -327,11 +370,7 @@ def run_seeds(
         Before anything is written, where the ``pusht`` extra (or, with ``workers``, the
         ``batch`` extra) is missing.
     """
-    require_extra()
-    if workers is not None:
-        from ..batching.runner import require_extra as require_batch
-
-        require_batch()
+    require_extras(workers is not None)
     seeds = list(seeds)
     output = Path(output)
     output.mkdir(parents=True, exist_ok=True)

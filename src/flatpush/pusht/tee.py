@@ -15,6 +15,7 @@ The agent is a kinematic disk driven towards the action by a PD law over 10 subs
 from __future__ import annotations
 
 import math
+from functools import cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -22,6 +23,7 @@ from shapely.affinity import affine_transform
 from shapely.geometry import Polygon
 
 from ..outline import Outline, outline_from_parts
+from .pushes import body_to_world
 
 __all__ = [
     "ACTION_BOX",
@@ -63,27 +65,26 @@ ACTION_BOX = (0.0, 0.0, 512.0, 512.0)
 WALL_BOX = (7.0, 7.0, 504.0, 504.0)
 
 
+@cache
 def tee_outline() -> Outline:
     """The T as an :class:`~flatpush.outline.Outline`, centred at its centre of gravity."""
     return outline_from_parts([list(p) for p in PARTS], center=CENTER)
 
 
+def _moved(pose: NDArray[np.float64], by: tuple[float, float]) -> NDArray[np.float64]:
+    """The pose of the body point ``by`` (in the body frame) of a body at ``pose``."""
+    q = np.asarray(pose, dtype=np.float64)
+    return np.concatenate([body_to_world(q, np.array(by)), q[..., 2:3]], axis=-1)
+
+
 def center_pose(origin: NDArray[np.float64]) -> NDArray[np.float64]:
     """The centre's pose ``(x, y, theta)`` from the body origin's, shape (..., 3)."""
-    o = np.asarray(origin, dtype=np.float64)
-    c, s = np.cos(o[..., 2]), np.sin(o[..., 2])
-    x = o[..., 0] + c * CENTER[0] - s * CENTER[1]
-    y = o[..., 1] + s * CENTER[0] + c * CENTER[1]
-    return np.stack([x, y, o[..., 2]], axis=-1)
+    return _moved(origin, CENTER)
 
 
 def origin_pose(center: NDArray[np.float64]) -> NDArray[np.float64]:
     """The body origin's pose from the centre's, shape (..., 3): the inverse of :func:`center_pose`."""
-    q = np.asarray(center, dtype=np.float64)
-    c, s = np.cos(q[..., 2]), np.sin(q[..., 2])
-    x = q[..., 0] - (c * CENTER[0] - s * CENTER[1])
-    y = q[..., 1] - (s * CENTER[0] + c * CENTER[1])
-    return np.stack([x, y, q[..., 2]], axis=-1)
+    return _moved(center, (-CENTER[0], -CENTER[1]))
 
 
 def world_polygon(origin: NDArray[np.float64]) -> Polygon:
@@ -93,7 +94,12 @@ def world_polygon(origin: NDArray[np.float64]) -> Polygon:
     return affine_transform(tee_outline().polygon, [c, -s, s, c, x, y])
 
 
+@cache
+def _goal_polygon() -> Polygon:
+    return world_polygon(np.array(GOAL))
+
+
 def coverage(origin: NDArray[np.float64]) -> float:
     """The share of the goal T's area covered by the block at the body origin's pose."""
-    goal = world_polygon(np.array(GOAL))
+    goal = _goal_polygon()
     return float(goal.intersection(world_polygon(origin)).area / goal.area)

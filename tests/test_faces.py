@@ -64,8 +64,8 @@ def turned() -> fp.Plan:
 @pytest.mark.parametrize(
     ("polygon", "message"),
     [
-        ([[-1, -1], [1, -1], [0, 0], [1, 1], [-1, 1]], "expected a convex polygon"),
-        ([[0, 0], [1, 0], [0, 1]], "got a centroid at (0.333, 0.333)"),
+        ([[-1, -1], [1, 1], [1, -1], [-1, 1]], "self-intersecting"),
+        ([[0, 0], [1, 0], [2, 0], [1, 1]], "lies on a straight line"),
         ([[0, 0], [1, 1], [2, 2]], "degenerate polygon"),
         ([[-1, -1], [-1, 1], [1, 1], [1, -1]], "counter-clockwise"),
     ],
@@ -80,7 +80,7 @@ def test_bad_polygons_exit_2(tmp_path: Path, polygon: list[list[float]], message
 
 def test_polygon_and_width_exclude_each_other() -> None:
     with pytest.raises(
-        InvalidInputError, match=r"slider\.width: expected either width and length or a polygon"
+        InvalidInputError, match=r"slider\.width: expected either width and length, a polygon or parts"
     ):
         parse_scenario(_scenario(slider={"polygon": BOX, "width": 1.0}))
     with pytest.raises(InvalidInputError, match=r"pusher_start\.heading: missing required key"):
@@ -360,3 +360,94 @@ def test_dubins_never_longer_than_a_path_that_reaches_the_goal(rng: np.random.Ge
     assert math.isclose(float(dubins_length([0, 0, 0], [3, 0, 0], radius).length), 3.0)
     half = dubins_length([0, 0, 0], [0, 2 * radius, math.pi], radius)
     assert math.isclose(float(half.length), math.pi * radius) and math.isclose(float(half.turning), math.pi)
+
+
+# -- non-convex sliders, their centre and their body origin ----------------------------------
+TEE = EXAMPLES / "tee-around-block.yaml"
+TEE_PARTS = [
+    [[-0.3, 0.0], [0.3, 0.0], [0.3, 0.15], [-0.3, 0.15]],
+    [[-0.075, 0.15], [0.075, 0.15], [0.075, 0.6], [-0.075, 0.6]],
+]
+
+
+@pytest.fixture(scope="module")
+def tee_plan() -> fp.Plan:
+    """The T pushed around a block, from the example."""
+    plan = fp.plan(fp.load_scenario(TEE))
+    assert plan.success, plan.message
+    return plan
+
+
+def test_tee_poses_are_the_body_origin_and_the_plan_the_centre() -> None:
+    s = fp.load_scenario(TEE)
+    assert s.slider.offset.tolist() == [0.0, 0.225]
+    # start: origin (0, 0) at heading 0; goal: origin (3, 2.5) at heading pi/2 turns the
+    # centre's offset (0, 0.225) to (-0.225, 0)
+    assert (s.start.x, s.start.y, s.start.heading) == (0.0, 0.225, 0.0)
+    assert s.goal.x == pytest.approx(3.0 - 0.225, abs=1e-9) and s.goal.y == pytest.approx(2.5, abs=1e-7)
+    back = parse_scenario(s.to_dict())
+    assert back.to_dict()["start"] == s.to_dict()["start"] == {"x": 0.0, "y": 0.0, "heading": 0.0}
+    assert math.hypot(back.goal.x - s.goal.x, back.goal.y - s.goal.y) < 1e-12
+
+
+def test_tee_plan_keeps_its_true_outline_clear(tee_plan: fp.Plan, tmp_path: Path) -> None:
+    _check_plan(tee_plan)
+    model = tee_plan.scenario.body_model()
+    # the collision rows stand for the T by its two parts, whose union is the T itself
+    from flatpush.planning.path.footprint import body_parts
+
+    parts = shapely.union_all([shapely.Polygon(p) for p in body_parts(model)])
+    assert parts.symmetric_difference(shapely.Polygon(model.vertices)).area < 1e-12
+    # trajectory.csv: x_s, y_s the centre, x_o, y_o the body origin, from the file's start to its goal
+    tee_plan.save(tmp_path)
+    with open(tmp_path / "trajectory.csv", encoding="utf-8") as fh:
+        header = fh.readline().strip().split(",")
+    table = np.loadtxt(tmp_path / "trajectory.csv", delimiter=",", skiprows=1)
+    col = {name: table[:, header.index(name)] for name in header}
+    assert header[-2:] == ["x_o", "y_o"]
+    th = col["theta_s"]
+    np.testing.assert_allclose(col["x_o"], col["x_s"] + 0.225 * np.sin(th), atol=1e-8)
+    np.testing.assert_allclose(col["y_o"], col["y_s"] - 0.225 * np.cos(th), atol=1e-8)
+    assert np.allclose([col["x_o"][0], col["y_o"][0]], [0.0, 0.0], atol=1e-8)
+    assert np.allclose([col["x_o"][-1], col["y_o"][-1]], [3.0, 2.5], atol=1e-6)
+    assert Trajectory.from_csv(tmp_path / "trajectory.csv").t.size == table.shape[0]
+
+
+@pytest.mark.parametrize(
+    ("slider", "goal", "message"),
+    [
+        ({"polygon": [[0, 0], [2, 0], [0, 1], [2, 1]]}, None, "slider.polygon: polygon is self-intersecting"),
+        ({"parts": [TEE_PARTS[0], [[5, 5], [6, 5], [6, 6]]]}, None, "slider.parts: expected parts that join"),
+        ({"parts": TEE_PARTS, "center": [0, 0.225]}, None, "slider.beta: expected a number where slider.center"),
+        ({"parts": TEE_PARTS, "center": [0.2, 0.4], "beta": 0.3}, None, "slider.center: expected a point inside"),
+        ({"parts": TEE_PARTS, "center": [0, 0.225], "beta": 0.3}, {"x": 1, "y": 1}, "goal.heading: expected a heading"),
+        ({"width": 1, "length": 1, "center": [0, 0]}, None, "slider.center: expected a polygon"),
+        ({"polygon": BOX, "parts": TEE_PARTS}, None, "slider.parts: expected either"),
+    ],
+)
+def test_bad_non_convex_sliders_exit_2(
+    tmp_path: Path, slider: dict[str, object], goal: dict[str, object] | None, message: str
+) -> None:
+    data = _scenario(slider=slider, **({} if goal is None else {"goal": goal}))
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(data), encoding="utf-8")
+    code, _, err = _run(["plan", str(path), "-o", str(tmp_path / "out")])
+    assert code == 2 and message in err and "Traceback" not in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_tee_faces_in_the_model_simulator() -> None:
+    """The execution's model simulator pushes the T's faces over their contact ranges."""
+    from flatpush.execution.base import _faces_of
+
+    s = fp.load_scenario(TEE)
+    faces = {f.index: f for f in _faces_of(s.body_model())}
+    shape = s.slider.shape
+    for k, f in faces.items():
+        ranged = shape.face(k, s.pusher.radius)
+        assert (f.c_min, f.c_max) == (ranged.c_min, ranged.c_max)
+    # beside the stem the bar's inner faces stop the disk's radius short of it
+    inner = [f for f in faces.values() if abs(f.normal[1] - 1.0) < 1e-12 and abs(f.foot[1] + 0.075) < 1e-9]
+    assert len(inner) == 2
+    for f in inner:
+        assert min(abs(f.c_min), abs(f.c_max)) == pytest.approx(0.075 + 0.075, abs=1e-6)

@@ -7,6 +7,7 @@ import pytest
 from shapely.geometry import LineString, Point, Polygon
 
 from flatpush.errors import InvalidInputError
+from flatpush.scenario import SliderSpec
 from flatpush.outline import Outline, outline_from_parts
 from flatpush.polygon import ConvexPolygon
 
@@ -33,13 +34,13 @@ def test_the_tee_is_one_outline_of_eight_edges_with_every_edge_a_face() -> None:
     tee = _tee()
     assert tee.n_faces == 8
     assert Polygon(tee.vertices).area == pytest.approx(120 * 30 + 30 * 90)
-    assert len(tee.faces(R)) == 8
+    assert len(tee.contact_faces(R)) == 8
 
 
 @pytest.mark.parametrize("k", range(8))
 def test_over_each_face_s_range_the_disk_touches_that_edge_and_nothing_else(k: int) -> None:
     tee = _tee()
-    face = next(f for f in tee.faces(R) if f.index == k)
+    face = next(f for f in tee.contact_faces(R) if f.index == k)
     polygon = tee.polygon
     for c in np.linspace(face.c_min, face.c_max, 25):
         on_edge, rest = _disk_touches(tee, face, c)
@@ -50,7 +51,7 @@ def test_over_each_face_s_range_the_disk_touches_that_edge_and_nothing_else(k: i
 
 def test_under_the_bar_beside_the_stem_the_range_stops_a_radius_short_of_the_stem() -> None:
     tee = _tee()
-    for face in tee.faces(R):
+    for face in tee.contact_faces(R):
         a, b = tee.edge(face.index)
         if not (a[1] == b[1] == 30):  # the bar's top, on either side of the stem
             continue
@@ -70,7 +71,7 @@ def test_under_the_bar_beside_the_stem_the_range_stops_a_radius_short_of_the_ste
 
 def test_the_stem_s_sides_start_a_radius_above_the_bar() -> None:
     tee = _tee()
-    for face in tee.faces(R):
+    for face in tee.contact_faces(R):
         a, b = tee.edge(face.index)
         if a[0] == b[0] and abs(a[0]) == 15:
             ys = sorted((tee.center + face.contact_point(c))[1] for c in (face.c_min, face.c_max))
@@ -80,7 +81,7 @@ def test_the_stem_s_sides_start_a_radius_above_the_bar() -> None:
 def test_a_convex_polygon_gets_the_faces_of_convex_polygon() -> None:
     square = ConvexPolygon.rectangle(0.1, 0.06)
     outline = Outline(square.vertices)
-    for face in outline.faces(0.01):
+    for face in outline.contact_faces(0.01):
         ref = square.face(face.index)
         assert face.distance == pytest.approx(ref.distance)
         assert (face.c_min, face.c_max) == pytest.approx((ref.c_min, ref.c_max))
@@ -88,7 +89,7 @@ def test_a_convex_polygon_gets_the_faces_of_convex_polygon() -> None:
 
 
 def test_the_centre_may_lie_beyond_a_face_s_line() -> None:
-    faces = {f.index: f for f in _tee().faces(R)}
+    faces = {f.index: f for f in _tee().contact_faces(R)}
     # the bar's top beside the stem lies 15 px below the centre of gravity (0, 45)
     assert sorted(f.distance for f in faces.values())[:2] == pytest.approx([-15.0, -15.0])
 
@@ -112,5 +113,5 @@ def test_bad_outlines_are_refused_naming_the_problem(vertices, words: str) -> No
 def test_parts_that_do_not_join_and_a_centre_outside_are_refused() -> None:
     with pytest.raises(InvalidInputError, match="one polygon"):
         outline_from_parts([BAR, [(100, 100), (110, 100), (110, 110)]])
-    with pytest.raises(InvalidInputError, match=r"slider\.center"):
-        outline_from_parts([BAR, STEM], center=(50, 100))
+    with pytest.raises(InvalidInputError, match=r"slider\.center: expected a point inside the outline"):
+        SliderSpec(1.0, 1.0, 54.77, parts=(BAR, STEM), center=(50.0, 100.0))

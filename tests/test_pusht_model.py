@@ -46,7 +46,7 @@ def _quasi_static(
 
 @pytest.mark.parametrize("face_index", range(8))
 def test_a_push_at_a_fixed_offset_follows_the_limit_surface_model(face_index: int) -> None:
-    face = next(f for f in tee.tee_outline().faces(tee.AGENT_RADIUS) if f.index == face_index)
+    face = next(f for f in tee.tee_outline().contact_faces(tee.AGENT_RADIUS) if f.index == face_index)
     start = np.array([250.0, 240.0, 0.7])
     for c in np.linspace(face.c_min, face.c_max, 3):
         point = face.contact_point(c)
@@ -80,7 +80,7 @@ def test_a_transit_keeps_the_agent_clear_of_the_tee(seed: int) -> None:
     clearance = tee.AGENT_RADIUS + 8.0
     transit = TransitMap(world, clearance, (1.0, 1.0, 511.0, 511.0))
     pose = tee.center_pose(origin)
-    faces = tee.tee_outline().faces(tee.AGENT_RADIUS)
+    faces = tee.tee_outline().contact_faces(tee.AGENT_RADIUS)
     start = rng.uniform(20, 490, 2)
     while world.distance(Point(start)) < clearance:
         start = rng.uniform(20, 490, 2)
@@ -120,7 +120,7 @@ def test_plans_keep_the_tee_inside_the_walls_and_reach_the_goal_in_the_model(see
         for push in plan.pushes:
             j = int(np.flatnonzero((contacts.face == push.face) & (contacts.offset == push.offset))[0])
             started_inside = walls.contains(tee.world_polygon(tee.origin_pose(pose)))
-            face = next(f for f in outline.faces(tee.AGENT_RADIUS) if f.index == push.face)
+            face = next(f for f in outline.contact_faces(tee.AGENT_RADIUS) if f.index == push.face)
             for s in np.linspace(0.0, push.travel, 12):
                 q = arc_poses(pose, face.normal, np.array(push.offset / tee.BETA**2), np.array(s))
                 t = tee.world_polygon(tee.origin_pose(q))

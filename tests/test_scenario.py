@@ -463,7 +463,7 @@ def test_missing_section(section: str) -> None:
 @pytest.mark.parametrize("section", ["slider", "pusher", "start", "goal", "workspace"])
 def test_section_not_a_mapping(section: str) -> None:
     keys = {
-        "slider": "width, length, polygon, beta",
+        "slider": "width, length, polygon, parts, center, beta",
         "pusher": PUSHER_KEYS,
         "start": "x, y, heading",
         "goal": "x, y, heading",

@@ -13,7 +13,7 @@ The pusher is a disk of radius r driven as a unicycle along its own body y-axis:
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -117,6 +117,9 @@ class SliderPusher:
         ``'uniform'``, ``'limit_surface'`` or ``'given'``.
     outline : tuple of (x, y)
         The slider's vertices in its frame [m], counter-clockwise.
+    parts : tuple of tuple of (x, y)
+        Convex parts whose union is the outline, in the same frame [m]: the outline itself
+        where it is convex.
     contact_range : tuple of 2 floats
         The contact offsets ``(c_min, c_max)`` that keep contact [m]: ``(-a/2, a/2)``.
     face_distance : float
@@ -135,6 +138,7 @@ class SliderPusher:
     beta: float
     beta_model: BetaModel
     outline: tuple[tuple[float, float], ...]
+    parts: tuple[tuple[tuple[float, float], ...], ...]
     contact_range: tuple[float, float]
     face_distance: float
 
@@ -164,6 +168,7 @@ class SliderPusher:
         object.__setattr__(
             self, "outline", ((-a / 2, -b / 2), (a / 2, -b / 2), (a / 2, b / 2), (-a / 2, b / 2))
         )
+        object.__setattr__(self, "parts", (self.outline,))
         object.__setattr__(self, "contact_range", (-a / 2, a / 2))
         object.__setattr__(self, "face_distance", b / 2)
 
@@ -175,8 +180,9 @@ class SliderPusher:
         pusher_radius: float,
         beta: float,
         beta_model: BetaModel = "given",
+        parts: Sequence[npt.ArrayLike] | None = None,
     ) -> SliderPusher:
-        """A convex slider pushed on the face ``y = -h`` of its frame.
+        """A polygon slider pushed on the face ``y = -h`` of its frame.
 
         Parameters
         ----------
@@ -191,6 +197,9 @@ class SliderPusher:
             The geometric factor [m], computed for the polygon.
         beta_model : str
             How beta was computed, for the records.
+        parts : sequence of array_like, optional
+            Convex parts of a non-convex outline, in the same frame [m]; the outline itself
+            by default.
 
         Notes
         -----
@@ -204,6 +213,8 @@ class SliderPusher:
         out = cls(float(np.ptp(q[:, 0])), float(np.ptp(q[:, 1])), pusher_radius, check_positive("beta", beta))
         object.__setattr__(out, "beta_model", beta_model)
         object.__setattr__(out, "outline", tuple((float(x), float(y)) for x, y in q))
+        pieces = [q] if parts is None else [np.asarray(p, dtype=np.float64) for p in parts]
+        object.__setattr__(out, "parts", tuple(tuple((float(x), float(y)) for x, y in p) for p in pieces))
         object.__setattr__(out, "contact_range", (lo, hi))
         object.__setattr__(out, "face_distance", float(-q[:, 1].min()))
         return out

@@ -27,11 +27,13 @@ import shapely
 from numpy.typing import NDArray
 from shapely.geometry import Polygon
 
-from ._validate import check_array, check_positive
+from ._validate import check_array, check_int, check_positive
 from .errors import InvalidInputError
-from .polygon import Face
+from .geometry import body_points_at, rotation_matrix
+from .model import BetaModel, SliderPusher
+from .polygon import CENTROID_TOLERANCE, Face, fan_quadrature
 
-__all__ = ["Outline", "outline_from_parts"]
+__all__ = ["Outline", "convex_pieces", "outline_from_parts"]
 
 #: Relative tolerance [share of the outline's size] of the geometric tests.
 _TOL = 1e-9
@@ -121,6 +123,54 @@ def _check_simple(vertices: NDArray[np.float64], name: str) -> NDArray[np.float6
     return vertices
 
 
+def _ccw(vertices: NDArray[np.float64]) -> NDArray[np.float64]:
+    x, y = vertices[:, 0], vertices[:, 1]
+    area2 = np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)
+    return vertices if area2 > 0 else vertices[::-1]
+
+
+def _is_convex(poly: Polygon) -> bool:
+    return bool(abs(poly.convex_hull.area - poly.area) <= 1e-9 * max(poly.area, 1e-12))
+
+
+def convex_pieces(vertices: npt.ArrayLike) -> list[NDArray[np.float64]]:
+    """Split a simple polygon into few convex polygons.
+
+    Constrained Delaunay triangles (shapely), greedily merged while the union stays convex.
+
+    Parameters
+    ----------
+    vertices : array_like, shape (m, 2)
+
+    Returns
+    -------
+    list of ndarray, shape (k_i, 2)
+        Counter-clockwise vertices of each convex piece.
+    """
+    poly = Polygon(np.asarray(vertices, dtype=np.float64))
+    if _is_convex(poly):
+        return [_ccw(np.asarray(poly.exterior.coords)[:-1])]
+    tris = list(shapely.get_parts(shapely.constrained_delaunay_triangles(poly)))
+    pieces: list[Polygon] = [t for t in tris if t.area > 1e-12]
+    merged = True
+    while merged:
+        merged = False
+        for i in range(len(pieces)):
+            for j in range(i + 1, len(pieces)):
+                shared = pieces[i].intersection(pieces[j])
+                if shared.length <= 1e-12:
+                    continue
+                union = shapely.union(pieces[i], pieces[j]).simplify(1e-12)
+                if isinstance(union, Polygon) and _is_convex(union):
+                    pieces[i] = union
+                    del pieces[j]
+                    merged = True
+                    break
+            if merged:
+                break
+    return [_ccw(np.asarray(p.exterior.coords)[:-1]) for p in pieces]
+
+
 @dataclass(frozen=True, eq=False)
 class Outline:
     """A simple polygon slider, convex or not, with the centre of its limit surface.
@@ -133,28 +183,40 @@ class Outline:
     center : array_like, shape (2,), optional
         The centre of the limit surface (the flat output) in the body frame [m]; the area
         centroid when omitted.
+    parts : sequence of array_like, optional
+        Convex parts [m] whose union is the outline (:func:`outline_from_parts`); split
+        from the outline by :func:`convex_pieces` when omitted.
 
     Raises
     ------
     InvalidInputError
         If the outline is degenerate, intersects itself or runs clockwise.
+
+    Examples
+    --------
+    >>> tee = Outline([[-2, 0], [2, 0], [2, 1], [0.5, 1], [0.5, 3], [-0.5, 3], [-0.5, 1], [-2, 1]])
+    >>> len(tee.parts), round(float(tee.center[1]), 4)
+    (2, 1.0)
     """
 
     vertices: NDArray[np.float64]
     center: NDArray[np.float64]
+    parts: tuple[NDArray[np.float64], ...]
 
-    def __init__(self, vertices: Any, center: Any = None) -> None:
-        v = _check_simple(check_array("slider.polygon", vertices, last_dim=2, min_rows=3), "slider.polygon")
+    def __init__(self, vertices: Any, center: Any = None, parts: Any = None) -> None:
+        v = _check_simple(check_array("slider.polygon", vertices, last_dim=2, min_rows=3), "slider.polygon").copy()
+        v.setflags(write=False)
         object.__setattr__(self, "vertices", v)
         if center is None:
             c = np.array(Polygon(v).centroid.coords[0])
         else:
-            c = check_array("slider.center", center, last_dim=2)
-            if not Polygon(v).buffer(_TOL * self.size).contains(shapely.Point(c)):
-                raise InvalidInputError(
-                    f"slider.center: expected a point inside the outline, got {c.tolist()}"
-                )
+            c = check_array("slider.center", center).copy()
+            if c.shape != (2,):
+                raise InvalidInputError(f"slider.center: expected [x, y], got shape {c.shape}")
+        c.setflags(write=False)
         object.__setattr__(self, "center", c)
+        pieces = convex_pieces(v) if parts is None else [np.asarray(q, dtype=np.float64) for q in parts]
+        object.__setattr__(self, "parts", tuple(pieces))
 
     @property
     def size(self) -> float:
@@ -170,6 +232,25 @@ class Outline:
     def n_faces(self) -> int:
         """The number of edges, each a face."""
         return len(self.vertices)
+
+    @property
+    def is_convex(self) -> bool:
+        """Whether the outline turns left at every vertex."""
+        e = np.roll(self.vertices, -1, axis=0) - self.vertices
+        f = np.roll(e, -1, axis=0)
+        return bool(np.all(e[:, 0] * f[:, 1] - e[:, 1] * f[:, 0] > 0.0))
+
+    @property
+    def centroid(self) -> NDArray[np.float64]:
+        """The area centroid in the body frame [m], shape (2,)."""
+        return np.array(self.polygon.centroid.coords[0])
+
+    @property
+    def centered(self) -> bool:
+        """Whether the centre lies at the area centroid (within
+        :data:`flatpush.polygon.CENTROID_TOLERANCE` of the size): where uniform pressure
+        puts it."""
+        return math.hypot(*(self.centroid - self.center)) <= CENTROID_TOLERANCE * self.size
 
     def edge(self, k: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Face k's end points ``v_k``, ``v_{k+1}`` in the body frame [m]."""
@@ -205,34 +286,91 @@ class Outline:
                 blocked.append(hit)
         return _free_pieces(length, blocked)
 
-    def faces(self, radius: float) -> list[Face]:
-        """The pushable faces for a disk of ``radius`` [m], with their contact ranges.
-
-        Each :class:`~flatpush.polygon.Face` is in a frame at the centre of the limit
-        surface; ``c_min``, ``c_max`` bound the longest piece of :meth:`contact_pieces`.
-        Faces on which the disk cannot rest alone are left out.
-        """
-        out = []
-        for k in range(self.n_faces):
+    def face(self, k: int, radius: float | None = None) -> Face:
+        """Face ``k`` about the centre: the whole edge, or with ``radius`` [m] the longest
+        piece of :meth:`contact_pieces` (an empty range, ``c_min = c_max``, where the disk
+        cannot rest on it alone)."""
+        k = check_int("face", k, 0)
+        if k >= self.n_faces:
+            raise InvalidInputError(f"face: expected an index below {self.n_faces}, got {k}")
+        length, e, n = self._frame(k)
+        lo, hi = 0.0, length
+        if radius is not None:
             pieces = self.contact_pieces(k, radius)
-            if not pieces:
-                continue
-            lo, hi = max(pieces, key=lambda p: p[1] - p[0])
-            _, e, n = self._frame(k)
-            a = self.vertices[k] - self.center
-            h, start = float(n @ a), float(e @ a)
-            out.append(
-                Face(
-                    index=k,
-                    direction=e,
-                    normal=n,
-                    distance=h,
-                    psi=math.atan2(n[0], -n[1]),
-                    c_min=start + lo,
-                    c_max=start + hi,
+            lo, hi = max(pieces, key=lambda p: p[1] - p[0]) if pieces else (0.0, 0.0)
+        a = self.vertices[k] - self.center
+        h, start = float(n @ a), float(e @ a)
+        e.setflags(write=False)
+        n.setflags(write=False)
+        return Face(k, e, n, h, math.atan2(n[0], -n[1]), start + lo, start + hi)
+
+    def contact_faces(self, radius: float) -> list[Face]:
+        """The faces a disk of ``radius`` [m] can rest on alone, with their contact ranges
+        (:meth:`face`)."""
+        return [f for f in (self.face(k, radius) for k in range(self.n_faces)) if f.c_max > f.c_min]
+
+    def pushable(self, k: int, pusher_radius: float) -> bool:
+        """Whether face ``k``'s contact range for the disk holds its foot, with a tenth of
+        the range to spare on either side, and the centre lies inside the face's line: a
+        push on it can go straight."""
+        f = self.face(k, pusher_radius)
+        spare = 0.1 * (f.c_max - f.c_min)
+        return f.distance > 0.0 and f.c_min < -spare and f.c_max > spare
+
+    @property
+    def about_center(self) -> NDArray[np.float64]:
+        """The vertices relative to the centre [m], shape (n, 2)."""
+        return np.asarray(self.vertices - self.center)
+
+    def beta(self, beta: str | float) -> tuple[float, BetaModel]:
+        """The geometric factor [m] of a scenario's ``beta`` option about the centre, and
+        its model name: ``'uniform'`` (the radius of gyration), ``'limit_surface'`` (the
+        mean distance) or a number. The first two assume uniform pressure, so they need the
+        centre at the centroid (:attr:`centered`)."""
+        if isinstance(beta, str):
+            if beta not in ("uniform", "limit_surface"):
+                raise InvalidInputError(
+                    f"beta: expected 'uniform', 'limit_surface' or a number > 0, got {beta!r}"
                 )
-            )
-        return out
+            if not self.centered:
+                raise InvalidInputError(
+                    f"slider.beta: expected a number where slider.center is off the area centroid "
+                    f"(uniform pressure puts the centre at the centroid), got {beta!r}"
+                )
+            q, w = fan_quadrature(self.about_center)
+            r2 = np.einsum("ij,ij->i", q, q)
+            if beta == "uniform":
+                return math.sqrt(float(w @ r2 / w.sum())), "uniform"
+            return float(w @ np.sqrt(r2) / w.sum()), "limit_surface"
+        return check_positive("beta", beta), "given"
+
+    def pushed_on(self, k: int, pusher_radius: float, beta: str | float = "uniform") -> SliderPusher:
+        """The model of pushing face ``k``: eq. (dk) in the face frame, as
+        :meth:`flatpush.polygon.ConvexPolygon.pushed_on`, with the contact range of the disk
+        (:meth:`face`) and the convex parts turned with the outline.
+
+        Raises
+        ------
+        InvalidInputError
+            Where the face's contact range does not contain its foot.
+        """
+        face = self.face(k, pusher_radius)
+        value, model = self.beta(beta)
+        turn = rotation_matrix(-face.psi).T
+        outline = np.roll(self.about_center @ turn, -k, axis=0)
+        parts = [(p - self.center) @ turn for p in self.parts]
+        return SliderPusher.from_outline(
+            outline, (face.c_min, face.c_max), pusher_radius, value, model, parts=parts
+        )
+
+    def outline(self, x_s: Any, y_s: Any, theta_s: Any) -> NDArray[np.float64]:
+        """World coordinates of the vertices at poses of the centre, shape ``(..., n, 2)``."""
+        return body_points_at(x_s, y_s, theta_s, self.about_center)
+
+    def origin_at(self, x_s: Any, y_s: Any, theta_s: Any) -> NDArray[np.float64]:
+        """World coordinates of the body origin at poses of the centre, shape ``(..., 2)``:
+        ``p_s - R(theta_s) center``."""
+        return body_points_at(x_s, y_s, theta_s, -self.center[None, :])[..., 0, :]
 
 
 def outline_from_parts(parts: Any, center: Any = None) -> Outline:
@@ -264,4 +402,4 @@ def outline_from_parts(parts: Any, center: Any = None) -> Outline:
     ring = np.asarray(union.exterior.coords)[:-1]
     if not shapely.LinearRing(ring).is_ccw:
         ring = ring[::-1]
-    return Outline(ring, center=center)
+    return Outline(ring, center=center, parts=[np.asarray(p.exterior.coords)[:-1] for p in polygons])

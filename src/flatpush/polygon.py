@@ -48,7 +48,7 @@ from .geometry import body_points_at, rotation_matrix
 from .model import BetaModel, SliderPusher, dk_rates
 from .pressure import BetaKind, beta_from_points
 
-__all__ = ["CENTROID_TOLERANCE", "ConvexPolygon", "Face", "FaceModel"]
+__all__ = ["CENTROID_TOLERANCE", "ConvexPolygon", "Face", "FaceModel", "fan_quadrature"]
 
 #: A polygon whose centroid lies farther than this share of its size (the largest distance
 #: between two vertices) from the body frame's origin is refused.
@@ -115,6 +115,40 @@ def _polar_moment(h: float, c: float) -> float:
 def _distance_moment(h: float, c: float) -> float:
     """``int r dA`` over the same triangle."""
     return h * (c * math.hypot(h, c) + h * h * math.asinh(c / h)) / 6.0
+
+
+def fan_quadrature(vertices: npt.ArrayLike, n: int = 24) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Quadrature nodes and weights on a simple polygon, by its fan of triangles from the
+    origin: each triangle ``(0, v_k, v_{k+1})`` mapped from the unit square with ``n``
+    Gauss-Legendre nodes per axis and collapsed at the origin, so that integrands with a
+    kink there (``||q||``) converge. A triangle turning clockwise about the origin (a
+    non-convex outline, or an origin outside it) carries negative weights; the signed fan
+    still integrates over the polygon exactly as its winding number counts.
+
+    Parameters
+    ----------
+    vertices : array_like, shape (m, 2)
+        Counter-clockwise vertices [m].
+    n : int
+        Nodes per axis, >= 2.
+
+    Returns
+    -------
+    points : ndarray, shape (m n^2, 2)
+        Coordinates [m].
+    weights : ndarray, shape (m n^2,)
+        Signed area weights [m^2]; they sum to the area.
+    """
+    n = check_int("n", n, 2)
+    x, w = np.polynomial.legendre.leggauss(n)
+    u, wu = 0.5 * (x + 1.0), 0.5 * w
+    v = np.asarray(vertices, dtype=np.float64)
+    nxt = np.roll(v, -1, axis=0)
+    det = _cross(v, nxt)  # twice each triangle's signed area
+    along = v[:, None, :] + u[None, :, None] * (nxt - v)[:, None, :]  # (faces, n, 2) on the face
+    points = u[None, :, None, None] * along[:, None, :, :]  # (faces, n radial, n along, 2)
+    weights = det[:, None, None] * (u * wu)[None, :, None] * wu[None, None, :]
+    return points.reshape(-1, 2), weights.ravel()
 
 
 @dataclass(frozen=True, eq=False)
@@ -210,6 +244,12 @@ class ConvexPolygon:
         return float(np.sqrt(np.max(np.einsum("ijk,ijk->ij", d, d))))
 
     @property
+    def parts(self) -> tuple[NDArray[np.float64], ...]:
+        """The convex parts of the slider: the polygon itself (as
+        :attr:`flatpush.outline.Outline.parts`)."""
+        return (self.vertices,)
+
+    @property
     def area(self) -> float:
         """Signed area [m^2] (positive counter-clockwise), by the shoelace formula."""
         v = self.vertices
@@ -233,8 +273,10 @@ class ConvexPolygon:
         n.setflags(write=False)
         return Face(k, e, n, h, psi, float((v0 - foot) @ e), float((v1 - foot) @ e))
 
-    def face(self, k: int) -> Face:
-        """Face ``k`` (0 to n-1)."""
+    def face(self, k: int, pusher_radius: float | None = None) -> Face:
+        """Face ``k`` (0 to n-1). On a convex polygon a disk of any radius rests on the
+        whole edge, so ``pusher_radius`` changes nothing (:meth:`flatpush.outline.Outline.face`
+        takes it too)."""
         k = check_int("face", k, 0)
         if k >= len(self.faces):
             raise InvalidInputError(f"face: expected an index below {len(self.faces)}, got {k}")
@@ -271,15 +313,7 @@ class ConvexPolygon:
         weights : ndarray, shape (n_faces n^2,)
             Area weights [m^2]; they sum to the area.
         """
-        n = check_int("n", n, 2)
-        x, w = np.polynomial.legendre.leggauss(n)
-        u, wu = 0.5 * (x + 1.0), 0.5 * w
-        v, nxt = self.vertices, np.roll(self.vertices, -1, axis=0)
-        det = _cross(v, nxt)  # twice each triangle's area
-        along = v[:, None, :] + u[None, :, None] * (nxt - v)[:, None, :]  # (faces, n, 2) on the face
-        points = u[None, :, None, None] * along[:, None, :, :]  # (faces, n radial, n along, 2)
-        weights = det[:, None, None] * (u * wu)[None, :, None] * wu[None, None, :]
-        return points.reshape(-1, 2), weights.ravel()
+        return fan_quadrature(self.vertices, n)
 
     def beta_from_pressure(
         self,
@@ -344,9 +378,10 @@ class ConvexPolygon:
             np.roll(outline, -k, axis=0), (face.c_min, face.c_max), pusher_radius, value, model
         )
 
-    def pushable(self, k: int) -> bool:
+    def pushable(self, k: int, pusher_radius: float | None = None) -> bool:
         """Whether face ``k``'s contact range contains its foot, with a tenth of the face to
-        spare on either side: a push on it can go straight."""
+        spare on either side: a push on it can go straight. On a convex polygon the range is
+        the whole edge for any disk, so ``pusher_radius`` is not needed."""
         f = self.face(k)
         spare = 0.1 * (f.c_max - f.c_min)
         return f.c_min < -spare and f.c_max > spare

@@ -17,10 +17,15 @@ from .paths import FlatPath
 from .replay import MAX_ROWS, MIN_ROWS, ReplayError, replay_error, rows_for
 from .timing import PiecewiseZTimeLaw, TimeLaw
 
-__all__ = ["CSV_COLUMNS", "Sampling", "Trajectory", "ramp_ends", "sampled_push", "trajectory_from_path"]
+__all__ = [
+    "ORIGIN_COLUMNS","CSV_COLUMNS", "Sampling", "Trajectory", "ramp_ends", "sampled_push", "trajectory_from_path"]
 
 CSV_COLUMNS = ("t", *STATE_NAMES, *INPUT_NAMES, "face")
 """The columns of ``trajectory.csv``: time, states, inputs and the face in contact."""
+
+ORIGIN_COLUMNS = ("x_o", "y_o")
+"""The columns ``trajectory.csv`` adds where the slider's body origin is not the centre of
+its limit surface (whose position ``x_s, y_s`` are): the body origin's position [m]."""
 
 #: The face column's value during a transit, when the pusher touches no face.
 TRANSIT_FACE = -1
@@ -154,11 +159,22 @@ class Trajectory:
         """All columns of :data:`CSV_COLUMNS`, shape (n, 13)."""
         return np.column_stack([self.t, self.states, self.inputs, self.faces])
 
-    def to_csv(self, path: str | FilePath) -> None:
-        """Write the trajectory as CSV with the header :data:`CSV_COLUMNS`, one row per sample."""
-        np.savetxt(
-            path, self.as_array(), delimiter=",", header=",".join(CSV_COLUMNS), comments="", fmt="%.10g"
-        )
+    def to_csv(self, path: str | FilePath, origin: npt.ArrayLike | None = None) -> None:
+        """Write the trajectory as CSV with the header :data:`CSV_COLUMNS`, one row per sample.
+
+        Parameters
+        ----------
+        path : str or path
+        origin : array_like, shape (n, 2), optional
+            The body origin's position at each sample [m]
+            (:meth:`flatpush.scenario.SliderSpec.origin_at`), written as the columns
+            :data:`ORIGIN_COLUMNS` after the others.
+        """
+        table, header = self.as_array(), CSV_COLUMNS
+        if origin is not None:
+            table = np.column_stack([table, np.asarray(origin, dtype=np.float64).reshape(-1, 2)])
+            header = (*header, *ORIGIN_COLUMNS)
+        np.savetxt(path, table, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
 
     @classmethod
     def from_csv(cls, path: str | FilePath) -> Trajectory:
@@ -177,7 +193,7 @@ class Trajectory:
             raise InvalidInputError(f"{path}: expected a readable trajectory CSV, got {exc}") from exc
         if header == ",".join(CSV_COLUMNS[:-1]):  # written before the face column
             return cls(data[:, 0], data[:, 1:8], data[:, 8:12])
-        if header != ",".join(CSV_COLUMNS):
+        if header not in (",".join(CSV_COLUMNS), ",".join((*CSV_COLUMNS, *ORIGIN_COLUMNS))):
             raise InvalidInputError(f"{path}: expected the header {','.join(CSV_COLUMNS)!r}, got {header!r}")
         return cls(data[:, 0], data[:, 1:8], data[:, 8:12], face=data[:, 12].astype(np.int64))
 

@@ -32,6 +32,7 @@ a noisy forward speed at rest, are then recoverable, as on a real robot.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
@@ -44,7 +45,8 @@ from .._validate import check_array, check_finite, check_positive
 from ..errors import InvalidInputError
 from ..geometry import body_points_at
 from ..model import SliderPusher, dk_rates
-from ..polygon import ConvexPolygon
+from ..outline import Outline
+from ..polygon import ConvexPolygon, Face
 
 __all__ = [
     "ModelSimulator",
@@ -169,11 +171,14 @@ class _FaceGeometry:
 
 def _faces_of(model: SliderPusher) -> tuple[_FaceGeometry, ...]:
     """Every face of the model's outline (its body frame: the pushed face is face 0)."""
-    shape = ConvexPolygon(model.vertices)
     r = model.pusher_radius
+    if len(model.parts) == 1:
+        faces: Sequence[Face] = ConvexPolygon(model.vertices).faces
+    else:  # each face as far as the disk touches it alone
+        faces = Outline(model.vertices, center=np.zeros(2), parts=model.parts).contact_faces(r)
     return tuple(
         _FaceGeometry(f.index, f.psi, f.distance + r, f.c_min, f.c_max, f.foot, f.direction, f.normal)
-        for f in shape.faces
+        for f in faces
     )
 
 

@@ -50,6 +50,7 @@ from numpy.typing import NDArray
 from .._validate import check_int, check_positive
 from ..errors import InvalidInputError
 from ..model import SliderPusher
+from ..outline import convex_pieces
 
 if TYPE_CHECKING:
     pass
@@ -208,12 +209,6 @@ def _yaw(quat: NDArray[np.float64]) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-def _convex_pieces(poly: NDArray[np.float64]) -> list[NDArray[np.float64]]:
-    from ..planning.obstacles import convex_pieces
-
-    return convex_pieces(poly)
-
-
 def _is_box(model: SliderPusher) -> bool:
     """Whether the model's outline is its centred width x length rectangle."""
     a, b = 0.5 * model.width, 0.5 * model.length
@@ -262,7 +257,18 @@ def build_xml(
     settings: MujocoSettings,
     extent: tuple[float, float, float, float],
 ) -> str:
-    """The MJCF text of the slider-pusher world (see :class:`MujocoSimulator`)."""
+    """The MJCF text of the slider-pusher world (see :class:`MujocoSimulator`).
+
+    Raises
+    ------
+    InvalidInputError
+        For a non-convex slider: its mesh would be its convex hull.
+    """
+    if len(model.parts) > 1:
+        raise InvalidInputError(
+            "slider.polygon: expected a convex slider for MuJoCo execution (a mesh collides as its "
+            "convex hull); plan and execute a non-convex slider in the model instead"
+        )
     s = settings
     a, b = model.width, model.length
     h = s.height if s.height is not None else 0.02 * min(a, b)
@@ -383,7 +389,7 @@ def _obstacles_xml(
     meshes: list[str] = []
     geoms: list[str] = []
     for i, poly in enumerate(obstacles):
-        for j, piece in enumerate(_convex_pieces(np.asarray(poly, dtype=np.float64))):
+        for j, piece in enumerate(convex_pieces(np.asarray(poly, dtype=np.float64))):
             verts = np.vstack(
                 [
                     np.column_stack([piece, np.zeros(len(piece))]),

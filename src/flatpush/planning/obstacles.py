@@ -11,6 +11,8 @@ import shapely
 from numpy.typing import NDArray
 from shapely.geometry import Polygon
 
+from ..outline import convex_pieces
+
 __all__ = ["ConvexPiece", "Obstacles", "convex_pieces", "polygon_array"]
 
 
@@ -28,54 +30,6 @@ class ConvexPiece:
 
     owner: int
     vertices: NDArray[np.float64]
-
-
-def _ccw(vertices: NDArray[np.float64]) -> NDArray[np.float64]:
-    x, y = vertices[:, 0], vertices[:, 1]
-    area2 = np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)
-    return vertices if area2 > 0 else vertices[::-1]
-
-
-def _is_convex(poly: Polygon) -> bool:
-    return bool(abs(poly.convex_hull.area - poly.area) <= 1e-9 * max(poly.area, 1e-12))
-
-
-def convex_pieces(vertices: npt.ArrayLike) -> list[NDArray[np.float64]]:
-    """Split a simple polygon into few convex polygons.
-
-    Constrained Delaunay triangles (shapely), greedily merged while the union stays convex.
-
-    Parameters
-    ----------
-    vertices : array_like, shape (m, 2)
-
-    Returns
-    -------
-    list of ndarray, shape (k_i, 2)
-        Counter-clockwise vertices of each convex piece.
-    """
-    poly = Polygon(np.asarray(vertices, dtype=np.float64))
-    if _is_convex(poly):
-        return [_ccw(np.asarray(poly.exterior.coords)[:-1])]
-    tris = list(shapely.get_parts(shapely.constrained_delaunay_triangles(poly)))
-    pieces: list[Polygon] = [t for t in tris if t.area > 1e-12]
-    merged = True
-    while merged:
-        merged = False
-        for i in range(len(pieces)):
-            for j in range(i + 1, len(pieces)):
-                shared = pieces[i].intersection(pieces[j])
-                if shared.length <= 1e-12:
-                    continue
-                union = shapely.union(pieces[i], pieces[j]).simplify(1e-12)
-                if isinstance(union, Polygon) and _is_convex(union):
-                    pieces[i] = union
-                    del pieces[j]
-                    merged = True
-                    break
-            if merged:
-                break
-    return [_ccw(np.asarray(p.exterior.coords)[:-1]) for p in pieces]
 
 
 @dataclass(frozen=True, eq=False)

@@ -43,11 +43,7 @@ FADE = 0.3
 def moved_start(scenario: Scenario, start: Pose) -> Scenario:
     """``scenario`` with another start pose (its record too)."""
     raw = dict(scenario.raw)
-    raw["start"] = {
-        "x": start.x,
-        "y": start.y,
-        **({} if start.heading is None else {"heading": start.heading}),
-    }
+    raw["start"] = scenario.file_pose(start)
     return replace(scenario, start=start, raw=raw)
 
 

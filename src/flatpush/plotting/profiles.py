@@ -24,6 +24,17 @@ from .primitives import _LIMIT_GID, LIMIT_COLOR, QUANTITY_LABELS, LimitSpec, new
 __all__ = ["plot_plan_profiles", "plot_profiles", "profile_axes"]
 
 
+
+def _rate(values: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Finite-difference rate of ``values`` over times ``t`` [per s], taken piece by piece
+    between repeated times (where one segment of a plan ends and the next begins)."""
+    out = np.zeros_like(values)
+    cuts = np.flatnonzero(np.diff(t) <= 0.0) + 1
+    for lo, hi in zip(np.r_[0, cuts], np.r_[cuts, t.size], strict=True):
+        if hi - lo >= 2:
+            out[lo:hi] = np.gradient(values[lo:hi], t[lo:hi])
+    return out
+
 def _limit_bounds(name: str, spec: LimitSpec) -> tuple[float | None, float | None]:
     if spec is None:
         return None, None
@@ -322,10 +333,10 @@ def plot_plan_profiles(plan: Plan, fig: Figure | None = None) -> Figure:
         right.suptitle("pusher accelerations (finite differences)")
         t = traj.t
         for ax, values, bound, text, unit in (
-            (ax_dv, np.gradient(traj.v_p, t), lim.max_accel, r"$\dot v_p$", "m/s²"),
+            (ax_dv, _rate(traj.v_p, t), lim.max_accel, r"$\dot v_p$", "m/s²"),
             (
                 ax_dw,
-                np.gradient(traj.omega_p, t),
+                _rate(traj.omega_p, t),
                 lim.max_angular_accel,
                 r"$\dot\omega_p$",
                 "rad/s²",

@@ -205,7 +205,7 @@ class PushPlanner:
         st = self.settings
         self.beta = beta
         self.contacts = Contacts.on_faces(
-            outline.faces(radius), st.offsets_per_face, st.contact_margin, radius, beta
+            outline.contact_faces(radius), st.offsets_per_face, st.contact_margin, radius, beta
         )
         self.speed_ratio = self.contacts.pusher_speed_ratio()
         self.vertices = outline.vertices - outline.center

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -13,17 +15,20 @@ from numpy.typing import NDArray
 
 from .._validate import _is_real_scalar
 from ..errors import InvalidInputError
-from ..polygon import ConvexPolygon
+from ..outline import Outline, outline_from_parts
+from ..polygon import CENTROID_TOLERANCE, ConvexPolygon
 
 __all__ = [
     "BETA_NAMES",
+    "SliderGeometry",
     "beta_value",
-    "convex_polygon",
+    "cached_slider_shape",
     "number",
     "optional_positive",
     "section",
     "show_value",
     "simple_polygon",
+    "slider_shape",
 ]
 
 BETA_NAMES = ("uniform", "limit_surface")
@@ -144,12 +149,73 @@ def simple_polygon(path: str, value: object) -> NDArray[np.float64]:
     return verts
 
 
-def convex_polygon(path: str, value: object) -> ConvexPolygon:
-    """The slider's polygon: a simple polygon (:func:`simple_polygon`) that is convex,
-    counter-clockwise and centred on its centroid (:class:`ConvexPolygon`)."""
-    verts = simple_polygon(path, value)
-    try:
-        return ConvexPolygon(np.array(verts))
-    except InvalidInputError as exc:
-        text = str(exc)
-        raise InvalidInputError(text if text.startswith(path) else f"{path}: {text}") from None
+@dataclass(frozen=True, eq=False)
+class SliderGeometry:
+    """A polygon slider as checked.
+
+    Attributes
+    ----------
+    shape : ConvexPolygon or Outline
+        The slider about its centre of the limit surface (the origin of its vertices).
+    ring : ndarray, shape (n, 2)
+        The outline in the body frame [m], counter-clockwise.
+    offset : ndarray, shape (2,)
+        The centre in the body frame [m]: zero where the body origin is the centre.
+    """
+
+    shape: ConvexPolygon | Outline
+    ring: NDArray[np.float64]
+    offset: NDArray[np.float64]
+
+
+def _turns(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    e = np.roll(v, -1, axis=0) - v
+    f = np.roll(e, -1, axis=0)
+    return np.asarray(e[:, 0] * f[:, 1] - e[:, 1] * f[:, 0])
+
+
+def slider_shape(polygon: object, center: object = None, parts: object = None) -> SliderGeometry:
+    """Check a polygon slider: its ``polygon`` (:func:`simple_polygon`), or the convex
+    ``parts`` it is the union of (:func:`flatpush.outline.outline_from_parts`), and its
+    ``center``.
+
+    A convex polygon without a centre, its centroid at the origin (within
+    :data:`flatpush.polygon.CENTROID_TOLERANCE` of its size), is a
+    :class:`~flatpush.polygon.ConvexPolygon` about the origin. Any other is an
+    :class:`~flatpush.outline.Outline` moved so that its centre (by default the area
+    centroid) is the origin, with ``offset`` the move.
+    """
+    if parts is not None:
+        outline = outline_from_parts(parts, center)
+    else:
+        verts = simple_polygon("slider.polygon", polygon)
+        turns = _turns(verts)
+        if center is None and (np.all(turns > 0.0) or np.all(turns < 0.0)):
+            size = float(np.max(np.linalg.norm(verts[:, None] - verts[None], axis=-1)))
+            if np.hypot(*shapely.Polygon(verts).centroid.coords[0]) <= CENTROID_TOLERANCE * size:
+                try:
+                    shape = ConvexPolygon(np.array(verts))
+                except InvalidInputError as exc:
+                    text = str(exc)
+                    raise InvalidInputError(text if text.startswith("slider.polygon") else f"slider.polygon: {text}") from None
+                return SliderGeometry(shape, shape.vertices, np.zeros(2))
+        outline = Outline(verts, center)
+    if center is not None and not outline.polygon.buffer(1e-9 * outline.size).contains(
+        shapely.Point(outline.center)
+    ):
+        raise InvalidInputError(
+            f"slider.center: expected a point inside the outline, got {outline.center.tolist()}"
+        )
+    c = outline.center
+    centred = Outline(outline.vertices - c, center=np.zeros(2), parts=[p - c for p in outline.parts])
+    return SliderGeometry(centred, outline.vertices, c.copy())
+
+
+@lru_cache(maxsize=256)
+def cached_slider_shape(
+    polygon: tuple[tuple[float, float], ...],
+    center: tuple[float, float] | None,
+    parts: tuple[tuple[tuple[float, float], ...], ...] | None,
+) -> SliderGeometry:
+    """:func:`slider_shape` of checked, hashable values, computed once."""
+    return slider_shape(polygon, center, parts)

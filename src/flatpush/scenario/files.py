@@ -16,7 +16,7 @@ import yaml
 from .._validate import _is_real_scalar
 from ..errors import InvalidInputError
 from ..limits import Limits
-from .checks import convex_polygon, number, optional_positive, section, show_value
+from .checks import number, optional_positive, section, show_value
 from .spec import DEFAULT_CLEARANCE, Margins, Pose, PusherSpec, PusherStart, Scenario, SliderSpec, Workspace
 
 __all__ = ["default_scenario", "load_scenario", "parse_scenario"]
@@ -26,7 +26,7 @@ _DEFAULT_SOURCE = "<scenario>"
 
 _TOP_REQUIRED = ("slider", "pusher", "start", "goal")
 _TOP_OPTIONAL = ("clearance", "obstacles", "workspace", "margins", "pusher_start")
-_SLIDER_KEYS = ((), ("width", "length", "polygon", "beta"))
+_SLIDER_KEYS = ((), ("width", "length", "polygon", "parts", "center", "beta"))
 _PUSHER_START_KEYS = (("x", "y", "heading"), ())
 _PUSHER_KEYS = (("radius", "max_speed", "max_turn_rate"), ("max_accel", "max_angular_accel"))
 _POSE_KEYS = (("x", "y"), ("heading",))
@@ -76,17 +76,44 @@ def _slider(value: object) -> SliderSpec:
     sec = section("slider", value, _SLIDER_KEYS)
     beta = sec.get("beta")
     beta = "uniform" if beta is None else beta
-    if "polygon" in sec:
-        for key in ("width", "length"):
-            if key in sec:
+    shapes = [key for key in ("polygon", "parts") if key in sec]
+    if shapes:
+        for key in ("width", "length", "parts"):
+            if key in sec and key != shapes[0]:
                 raise InvalidInputError(
-                    f"slider.{key}: expected either width and length or a polygon, not both"
+                    f"slider.{key}: expected either width and length, a polygon or parts, not both"
                 )
-        return SliderSpec.of_polygon(convex_polygon("slider.polygon", sec["polygon"]).vertices, beta)
+        center = sec.get("center")
+        if center is not None:
+            center = _center(center)
+        if "parts" in sec:
+            return SliderSpec(1.0, 1.0, beta, center=center, parts=sec["parts"])
+        return SliderSpec.of_polygon(sec["polygon"], beta, center=center)
     for key in ("width", "length"):
         if key not in sec:
             raise InvalidInputError(f"slider.{key}: missing required key")
+    if sec.get("center") is not None:
+        raise InvalidInputError("slider.center: expected a polygon or parts with it (a rectangle's centre is its middle)")
     return SliderSpec(sec["width"], sec["length"], beta)
+
+
+def _center(value: object) -> tuple[float, float]:
+    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence) or len(value) != 2:
+        raise InvalidInputError(f"slider.center: expected [x, y], got {show_value(value)}")
+    return number("slider.center[0]", value[0]), number("slider.center[1]", value[1])
+
+
+def _centre_pose(slider: SliderSpec, path: str, pose: Pose) -> Pose:
+    """The centre's pose of a body origin's ``pose`` (the file's), where they differ."""
+    if slider.origin_is_center:
+        return pose
+    if pose.heading is None:
+        raise InvalidInputError(
+            f"{path}.heading: expected a heading where slider.center is off the body origin "
+            "(the centre's position depends on it)"
+        )
+    x, y = slider.center_at(pose.x, pose.y, pose.heading)
+    return Pose(float(x), float(y), pose.heading)
 
 
 def _build(data: object) -> Scenario:
@@ -106,8 +133,9 @@ def _build(data: object) -> Scenario:
     slider_spec = _slider(data["slider"])
     pusher = section("pusher", data["pusher"], _PUSHER_KEYS)
     pusher_limits = _pusher(pusher)
-    start = _pose("start", data["start"])
-    goal = _pose("goal", data["goal"], at=start)
+    origin = _pose("start", data["start"])
+    start = _centre_pose(slider_spec, "start", origin)
+    goal = _centre_pose(slider_spec, "goal", _pose("goal", data["goal"], at=origin))
     pusher_start = data.get("pusher_start")
     if pusher_start is not None:
         ps = section("pusher_start", pusher_start, _PUSHER_START_KEYS)

@@ -10,15 +10,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InvalidInputError
+from ..geometry import body_points_at
 from ..limits import Limits
 from ..model import SliderPusher, wrap_angle
+from ..outline import Outline
 from ..polygon import ConvexPolygon
 from .checks import (
     beta_value,
-    convex_polygon,
     number,
     show_value,
+    cached_slider_shape,
     simple_polygon,
+    slider_shape,
 )
 
 __all__ = [
@@ -57,17 +60,24 @@ class SliderSpec:
         Geometric factor (see :class:`flatpush.model.SliderPusher`), default ``'uniform'``,
         computed for the polygon where one is given.
     polygon : tuple of (x, y), optional
-        Convex polygon vertices [m], counter-clockwise about the centre of mass
-        (:class:`flatpush.polygon.ConvexPolygon`); ``width`` and ``length`` then follow
-        from it (build one with :meth:`of_polygon`).
+        Polygon vertices [m] in the body frame, counter-clockwise, convex or not
+        (:class:`flatpush.outline.Outline`); ``width`` and ``length`` then follow from it
+        (build one with :meth:`of_polygon`).
     face : int
         The face :meth:`Scenario.model` pushes, 0 by default (the planner's face search
         sets it for each push).
+    center : (x, y), optional
+        The centre of the limit surface (the flat output) in the body frame [m]; by default
+        the area centroid, or the origin itself where the centroid lies within
+        :data:`flatpush.polygon.CENTROID_TOLERANCE` of it.
+    parts : tuple of polygons, optional
+        Convex parts whose union is the polygon (:func:`flatpush.outline.outline_from_parts`),
+        as given; ``polygon`` is then their outline.
 
     Examples
     --------
     >>> SliderSpec(1, 1)
-    SliderSpec(width=1.0, length=1.0, beta='uniform', polygon=None, face=0)
+    SliderSpec(width=1.0, length=1.0, beta='uniform', polygon=None, face=0, center=None, parts=None)
     >>> SliderSpec.of_polygon([[-1, -1], [2, -1], [-1, 2]]).width
     3.0
     """
@@ -77,14 +87,22 @@ class SliderSpec:
     beta: str | float = "uniform"
     polygon: tuple[tuple[float, float], ...] | None = None
     face: int = 0
+    center: tuple[float, float] | None = None
+    parts: tuple[tuple[tuple[float, float], ...], ...] | None = None
 
     def __post_init__(self) -> None:
-        if self.polygon is not None:
-            shape = convex_polygon("slider.polygon", self.polygon)
-            extent = np.ptp(shape.vertices, axis=0)
-            object.__setattr__(self, "polygon", tuple((float(x), float(y)) for x, y in shape.vertices))
+        if self.polygon is not None or self.parts is not None:
+            ring = slider_shape(self.polygon, self.center, self.parts).ring
+            extent = np.ptp(ring, axis=0)
+            object.__setattr__(self, "polygon", _points(ring))
+            if self.parts is not None:
+                object.__setattr__(self, "parts", tuple(_points(p) for p in self.parts))
+            if self.center is not None:
+                object.__setattr__(self, "center", tuple(float(v) for v in np.asarray(self.center)))
             object.__setattr__(self, "width", float(extent[0]))
             object.__setattr__(self, "length", float(extent[1]))
+        elif self.center is not None:
+            raise InvalidInputError("slider.center: expected a polygon slider (a rectangle's centre is its middle)")
         object.__setattr__(self, "width", number("slider.width", self.width, "> 0"))
         object.__setattr__(self, "length", number("slider.length", self.length, "> 0"))
         object.__setattr__(self, "beta", beta_value("slider.beta", self.beta))
@@ -92,28 +110,58 @@ class SliderSpec:
             raise InvalidInputError(
                 f"slider.face: expected a face index of the slider, got {show_value(self.face)}"
             )
+        self.shape.beta(self.beta)  # refuses uniform pressure about a centre off the centroid
 
     @classmethod
-    def of_polygon(cls, vertices: Any, beta: str | float = "uniform") -> SliderSpec:
-        """The slider of a convex polygon's vertices [m]."""
-        return cls(1.0, 1.0, beta, polygon=vertices)
+    def of_polygon(cls, vertices: Any, beta: str | float = "uniform", center: Any = None) -> SliderSpec:
+        """The slider of a polygon's vertices [m] (and its centre)."""
+        return cls(1.0, 1.0, beta, polygon=vertices, center=center)
 
     @property
-    def shape(self) -> ConvexPolygon:
-        """The slider as a :class:`~flatpush.polygon.ConvexPolygon` (a rectangle's four
-        corners where no polygon is given)."""
+    def shape(self) -> ConvexPolygon | Outline:
+        """The slider about its centre: a :class:`~flatpush.polygon.ConvexPolygon` (a
+        rectangle's four corners where no polygon is given) when it is convex with its
+        centre at the origin, else an :class:`~flatpush.outline.Outline` with the centre
+        at the origin."""
         if self.polygon is None:
             return ConvexPolygon.rectangle(self.width, self.length)
-        return ConvexPolygon(np.array(self.polygon))
+        return cached_slider_shape(self.polygon, self.center, self.parts).shape
 
     @property
     def is_polygon(self) -> bool:
         """Whether the slider was given as a polygon."""
         return self.polygon is not None
 
+    @property
+    def offset(self) -> NDArray[np.float64]:
+        """The centre of the limit surface in the body frame [m], shape (2,): zero where the
+        body origin is the centre."""
+        if self.polygon is None:
+            return np.zeros(2)
+        return cached_slider_shape(self.polygon, self.center, self.parts).offset
+
+    @property
+    def origin_is_center(self) -> bool:
+        """Whether the body origin is the centre of the limit surface."""
+        return not np.any(self.offset)
+
+    def origin_at(self, x_s: Any, y_s: Any, theta_s: Any) -> NDArray[np.float64]:
+        """The body origin's position at poses of the centre [m], shape ``(..., 2)``:
+        ``p_s - R(theta_s) offset``."""
+        return body_points_at(x_s, y_s, theta_s, -self.offset[None, :])[..., 0, :]
+
+    def center_at(self, x_o: Any, y_o: Any, theta: Any) -> NDArray[np.float64]:
+        """The centre's position at poses of the body origin [m], shape ``(..., 2)``:
+        ``p_o + R(theta) offset``."""
+        return body_points_at(x_o, y_o, theta, self.offset[None, :])[..., 0, :]
+
     def on_face(self, k: int) -> SliderSpec:
         """The same slider, pushed on face ``k``."""
         return replace(self, face=k)
+
+
+def _points(vertices: Any) -> tuple[tuple[float, float], ...]:
+    return tuple((float(x), float(y)) for x, y in np.asarray(vertices, dtype=np.float64))
 
 
 @dataclass(frozen=True)
@@ -301,7 +349,10 @@ class Scenario:
     pusher : PusherSpec
         Pusher radius and motion limits.
     start, goal : Pose
-        Slider positions [m] and optional headings [rad] (body y-axis, as in the paper).
+        Slider positions [m] and optional headings [rad] (body y-axis, as in the paper):
+        the positions of the centre of the limit surface, the flat output. A scenario file
+        gives those of the body origin; :func:`parse_scenario` converts them
+        (:meth:`SliderSpec.center_at`) and :meth:`to_dict` back (:meth:`file_pose`).
     obstacles : tuple of ndarray, each of shape (n_i, 2)
         Polygon vertices [m] as given (closing duplicate dropped), read-only, n_i >= 3.
     clearance : float
@@ -444,7 +495,7 @@ class Scenario:
 
     def body_model(self) -> SliderPusher:
         """The slider in its body frame, the frame of a plan's headings: :meth:`model` for
-        a rectangle; for a polygon, its vertices as given, with face 0's contact range
+        a rectangle; for a polygon, its vertices about the centre of the limit surface, with face 0's contact range
         where it contains the foot (its outline is what drawings and geometry use)."""
         if not self.slider.is_polygon:
             return replace(self, slider=self.slider.on_face(0)).model()
@@ -452,7 +503,7 @@ class Scenario:
         f = shape.face(0)
         contact = (f.c_min, f.c_max) if f.c_min < 0.0 < f.c_max else (-shape.size, shape.size)
         beta, kind = shape.beta(self.slider.beta)
-        return SliderPusher.from_outline(shape.vertices, contact, self.pusher.radius, beta, kind)
+        return SliderPusher.from_outline(shape.vertices, contact, self.pusher.radius, beta, kind, shape.parts)
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-serialisable mapping in the scenario schema; parsing it gives an equal scenario.
@@ -470,11 +521,7 @@ class Scenario:
         True
         """
 
-        def pose(p: Pose) -> dict[str, float]:
-            out = {"x": p.x, "y": p.y}
-            if p.heading is not None:
-                out["heading"] = p.heading
-            return out
+        pose = self.file_pose
 
         pusher: dict[str, float] = {
             "radius": self.pusher.radius,
@@ -486,12 +533,16 @@ class Scenario:
             pusher["max_accel"] = limits.max_accel
         if limits.max_angular_accel is not None:
             pusher["max_angular_accel"] = limits.max_angular_accel
+        spec = self.slider
+        slider: dict[str, Any] = {"width": spec.width, "length": spec.length}
+        if spec.parts is not None:
+            slider = {"parts": [[list(v) for v in part] for part in spec.parts]}
+        elif spec.polygon is not None:
+            slider = {"polygon": [list(v) for v in spec.polygon]}
+        if spec.center is not None:
+            slider["center"] = list(spec.center)
         out: dict[str, Any] = {
-            "slider": (
-                {"polygon": [list(v) for v in self.slider.polygon], "beta": self.slider.beta}
-                if self.slider.polygon is not None
-                else {"width": self.slider.width, "length": self.slider.length, "beta": self.slider.beta}
-            ),
+            "slider": {**slider, "beta": spec.beta},
             "pusher": pusher,
             "start": pose(self.start),
             "goal": pose(self.goal),
@@ -506,6 +557,17 @@ class Scenario:
         if self.pusher_start is not None:
             p = self.pusher_start
             out["pusher_start"] = {"x": p.x, "y": p.y, "heading": p.heading}
+        return out
+
+    def file_pose(self, pose: Pose) -> dict[str, float]:
+        """A pose of the centre as a scenario file gives it: the body origin's position
+        (:meth:`SliderSpec.origin_at`) and the heading where there is one."""
+        x, y = pose.x, pose.y
+        if not self.slider.origin_is_center and pose.heading is not None:
+            x, y = (float(v) for v in self.slider.origin_at(x, y, pose.heading))
+        out = {"x": x, "y": y}
+        if pose.heading is not None:
+            out["heading"] = pose.heading
         return out
 
     def with_margins(self, margins: Margins) -> Scenario:

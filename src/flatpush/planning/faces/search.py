@@ -105,8 +105,8 @@ class _Search:
     ) -> None:
         self.scenario, self.options, self.plan_push, self.deadline = scenario, options, plan_push, deadline
         self.shape = scenario.slider.shape
-        self.faces = [k for k in range(len(self.shape.vertices)) if self.shape.pushable(k)]
         r = scenario.pusher.radius
+        self.faces = [k for k in range(len(self.shape.vertices)) if self.shape.pushable(k, r)]
         self.face_models: dict[int, SliderPusher] = {
             k: self.shape.pushed_on(k, r, scenario.slider.beta) for k in self.faces
         }
@@ -294,7 +294,7 @@ class _Search:
             if ps is not None:
                 pusher = np.array([ps.x, ps.y, ps.heading])
             else:  # on face 0, at its foot where the face holds it, pushing along its normal
-                f0 = self.shape.face(0)
+                f0 = self.shape.face(0, self.scenario.pusher.radius)
                 centre = f0.pusher_centre(min(max(0.0, f0.c_min), f0.c_max), self.scenario.pusher.radius)
                 xy = body_points_at(s0[0], s0[1], s0[2], [centre])[0]
                 pusher = np.array([xy[0], xy[1], s0[2] + f0.psi])
@@ -330,7 +330,7 @@ def _worst(name: str, values: NDArray[np.float64], t: NDArray[np.float64], limit
 
 def _push_checks(shape: Any, seg: Segment, traj: Trajectory, radius: float, tol: float) -> list[Check]:
     """The disk touches face ``seg.face`` within its ends, from the sampled poses alone."""
-    f = shape.face(seg.face)
+    f = shape.face(seg.face, radius)
     x, t = traj.states, traj.t
     th = x[:, 2]
     rel = x[:, 4:6] - x[:, :2]

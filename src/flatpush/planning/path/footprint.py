@@ -2,7 +2,7 @@
 
 At a path point with derivatives ``zeta, zeta', zeta''`` the slider's heading follows from
 the tangent (``cos theta = y'/|zeta'|``, ``sin theta = -x'/|zeta'|``), the contact offset
-from the curvature (``c = beta^2 kappa``), and with them the slider's four corners and the
+from the curvature (``c = beta^2 kappa``), and with them the slider's corners and the
 pusher's centre ``p_s + R(theta) (c, -alpha)``. :func:`footprint_expressions` writes this
 once for numpy arrays and CasADi symbols: the sequential convex programs evaluate it, with
 its derivatives, as a compiled CasADi Function (:mod:`flatpush.planning.path.rows`).
@@ -18,13 +18,23 @@ from numpy.typing import NDArray
 
 from ...model import SliderPusher
 
-__all__ = ["Footprint", "body_corners", "footprint_expressions"]
+__all__ = ["Footprint", "body_corners", "body_parts", "footprint_expressions"]
+
+
+def body_parts(model: SliderPusher) -> list[NDArray[np.float64]]:
+    """The convex bodies that stand for the slider in the collision rows, in its frame [m],
+    each of shape (m_i, 2): the bounding box of a convex outline
+    (:attr:`flatpush.model.SliderPusher.box_corners`), and each convex part of a non-convex
+    one (:attr:`~flatpush.model.SliderPusher.parts`), whose bounding box would cover the
+    gaps between its arms."""
+    if len(model.parts) == 1:
+        return [model.box_corners]
+    return [np.array(p, dtype=np.float64) for p in model.parts]
 
 
 def body_corners(model: SliderPusher) -> NDArray[np.float64]:
-    """The slider's corners in its body frame, shape (4, 2) [m], counter-clockwise: its
-    bounding box (:attr:`flatpush.model.SliderPusher.box_corners`)."""
-    return model.box_corners
+    """The corners of every part of :func:`body_parts`, in order, shape (K, 2) [m]."""
+    return np.vstack(body_parts(model))
 
 
 @dataclass(frozen=True, eq=False)
@@ -33,7 +43,7 @@ class Footprint:
 
     Attributes
     ----------
-    corners_x, corners_y : list of 4
+    corners_x, corners_y : list of K
         The corners' coordinates [m], in the order of :func:`body_corners`.
     pusher_x, pusher_y
         The pusher's centre [m].
@@ -61,7 +71,7 @@ def footprint_expressions(derivs: Any, beta: Any, alpha: Any, corners: Any, ops:
     beta, alpha : float or symbol
         The model's :attr:`~flatpush.model.SliderPusher.beta` and
         :attr:`~flatpush.model.SliderPusher.alpha` [m].
-    corners : sequence of 4 pairs
+    corners : sequence of K pairs
         The corners in the body frame [m] (:func:`body_corners`), numbers or symbols.
     ops : module
         Provides ``sqrt`` (numpy, casadi or :data:`flatpush._forward.ops`).

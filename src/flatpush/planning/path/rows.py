@@ -32,10 +32,10 @@ import shapely
 from numpy.typing import NDArray
 
 from ..._forward import Dual2, ops2, seeded2
-from .footprint import body_corners, footprint_expressions
+from .footprint import body_parts, footprint_expressions
 from .problem import GeometricProblem, basis_matrices
 
-__all__ = ["KIND", "ControlPointMap", "FootprintModel", "PathConstraints", "Rows"]
+__all__ = ["KIND", "ControlPointMap", "FootprintModel", "PathConstraints", "Rows", "footprint_outputs"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -172,10 +172,10 @@ class Terms:
     coef: NDArray[np.float64]
 
 
-#: The outputs of the footprint: x, y of the four corners and of the pusher's centre,
-#: then c and |zeta'|^2.
-FOOTPRINT_OUTPUTS = (*(f"{xy}{k}" for k in range(5) for xy in "xy"), "c", "speed2")
-_C, _SPEED2 = 10, 11
+def footprint_outputs(n_corners: int) -> tuple[str, ...]:
+    """The outputs of a footprint with ``n_corners`` slider corners: x, y of each corner and
+    of the pusher's centre, then c and |zeta'|^2."""
+    return (*(f"{xy}{k}" for k in range(n_corners + 1) for xy in "xy"), "c", "speed2")
 
 
 @dataclass(frozen=True, eq=False)
@@ -188,7 +188,7 @@ class FootprintModel:
     derivs : ndarray, shape (orders, N, 2)
         zeta and its tau-derivatives on the grid.
     outputs : PointOutputs
-        The outputs of :data:`FOOTPRINT_OUTPUTS` on the grid.
+        The outputs of :func:`footprint_outputs` on the grid.
     """
 
     control_points: NDArray[np.float64]
@@ -196,33 +196,44 @@ class FootprintModel:
     outputs: PointOutputs
 
     @property
+    def n_points(self) -> int:
+        """K + 1: the slider's corners and the pusher's centre."""
+        return (self.outputs.values.shape[0] - 2) // 2
+
+    @property
+    def c_output(self) -> int:
+        """The index of ``c`` among the outputs (``|zeta'|^2`` follows it)."""
+        return 2 * self.n_points
+
+    @property
     def points(self) -> NDArray[np.float64]:
-        """The four corners and the pusher's centre at each grid point, (N, 5, 2) [m]."""
-        return self.outputs.values[:10].T.reshape(-1, 5, 2)
+        """The corners and the pusher's centre at each grid point, (N, K + 1, 2) [m]."""
+        k = self.n_points
+        return self.outputs.values[: 2 * k].T.reshape(-1, k, 2)
 
     @property
     def points_jac(self) -> NDArray[np.float64]:
-        """Their Jacobian, (N, 5, 2, m)."""
-        jac = self.outputs.jacobian
-        return jac[:10].transpose(1, 0, 2).reshape(jac.shape[1], 5, 2, jac.shape[2])
+        """Their Jacobian, (N, K + 1, 2, m)."""
+        jac, k = self.outputs.jacobian, self.n_points
+        return jac[: 2 * k].transpose(1, 0, 2).reshape(jac.shape[1], k, 2, jac.shape[2])
 
     @property
     def c(self) -> NDArray[np.float64]:
         """The contact offset (N,) [m]."""
-        return self.outputs.values[_C]
+        return self.outputs.values[self.c_output]
 
     @property
     def c_jac(self) -> NDArray[np.float64]:
-        return self.outputs.jacobian[_C]
+        return self.outputs.jacobian[self.c_output]
 
     @property
     def speed2(self) -> NDArray[np.float64]:
         """``|zeta'|^2`` (N,)."""
-        return self.outputs.values[_SPEED2]
+        return self.outputs.values[self.c_output + 1]
 
     @property
     def speed2_jac(self) -> NDArray[np.float64]:
-        return self.outputs.jacobian[_SPEED2]
+        return self.outputs.jacobian[self.c_output + 1]
 
 
 #: Row keys of each kind of constraint lie in ``kind * KIND + [0, KIND)``.
@@ -345,7 +356,11 @@ class PathConstraints:
         self.piece_bounds = shapely.bounds(self.pieces).reshape(-1, 4)  # xmin, ymin, xmax, ymax
         self.gap = problem.separation_gap
         self.activation = problem.options.activation_distance
-        self.corners = [(float(x), float(y)) for x, y in body_corners(problem.model)]
+        parts = body_parts(problem.model)
+        self.corners = [(float(x), float(y)) for p in parts for x, y in p]
+        ends = np.cumsum([0] + [len(p) for p in parts])
+        #: the corners of each part, as indices into :attr:`corners`
+        self.part_corners = [np.arange(a, b) for a, b in zip(ends[:-1], ends[1:], strict=True)]
 
     def derivatives(self, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Control points (n, 2) and the path's derivatives on the grid (orders, N, 2)."""
@@ -375,7 +390,7 @@ class PathConstraints:
         their bounds), with their curvature terms."""
         n = fp.outputs.values.shape[1]
         at = np.tile(np.arange(n), len(signs))
-        coef = np.zeros((at.size, len(FOOTPRINT_OUTPUTS)))
+        coef = np.zeros((at.size, fp.outputs.values.shape[0]))
         coef[:, output] = np.repeat(signs, n)
         values = np.concatenate([sg * fp.outputs.values[output] for sg in signs])
         jac = np.vstack([sg * fp.outputs.jacobian[output] for sg in signs])
@@ -385,7 +400,7 @@ class PathConstraints:
 
     def contact_rows(self, fp: FootprintModel) -> Rows:
         """``c_min (1 - contact margin) <= c <= c_max (1 - contact margin)`` [m]."""
-        rows = self._pointwise(fp, _C, [1.0, -1.0])
+        rows = self._pointwise(fp, fp.c_output, [1.0, -1.0])
         n = rows.values.size // 2
         lo, hi = self.c_bounds
         return Rows.of(1, rows.values - np.repeat([hi, -lo], n), rows.jacobian, rows.terms)
@@ -395,7 +410,7 @@ class PathConstraints:
         lo, hi = self.speed2_bounds
         s_lo, s_hi = 2.0 * np.sqrt(lo), 2.0 * np.sqrt(hi)
         n = fp.speed2.size
-        rows = self._pointwise(fp, _SPEED2, [-1.0, 1.0])
+        rows = self._pointwise(fp, fp.c_output + 1, [-1.0, 1.0])
         scale = np.repeat([1.0 / s_lo, 1.0 / s_hi], n)
         shift = np.repeat([lo / s_lo, -hi / s_hi], n)
         terms = tuple(Terms(t.outputs, t.row, t.at, scale[t.row, None] * t.coef) for t in rows.terms)
@@ -413,24 +428,27 @@ class PathConstraints:
         if ws is None:
             return Rows.empty(self.m)
         margin = self.problem.clearance + self.problem.options.clearance_margin
-        extra = np.array([0.0, 0.0, 0.0, 0.0, self.problem.model.pusher_radius])
+        k_pts = fp.n_points
+        extra = np.zeros(k_pts)
+        extra[-1] = self.problem.model.pusher_radius
         n = fp.outputs.values.shape[1]
         values, jacs, coefs = [], [], []
         for k, bound in enumerate(ws):
             axis, sign = k // 2, (1.0 if k % 2 == 0 else -1.0)  # a lower or an upper side
             values.append(sign * (bound - fp.points[:, :, axis]) + margin + extra[None, :])
             jacs.append(-sign * fp.points_jac[:, :, axis, :])
-            coef = np.zeros((n, 5, len(FOOTPRINT_OUTPUTS)))
-            coef[:, np.arange(5), 2 * np.arange(5) + axis] = -sign
+            coef = np.zeros((n, k_pts, fp.outputs.values.shape[0]))
+            coef[:, np.arange(k_pts), 2 * np.arange(k_pts) + axis] = -sign
             coefs.append(coef)
-        at = np.tile(np.repeat(np.arange(n), 5), len(ws))
+        at = np.tile(np.repeat(np.arange(n), k_pts), len(ws))
         terms = (Terms(fp.outputs, np.arange(at.size), at, np.concatenate(coefs).reshape(at.size, -1)),)
         return Rows.of(5, np.concatenate(values).ravel(), np.concatenate(jacs).reshape(-1, self.m), terms)
 
     def collision_rows(self, fp: FootprintModel) -> Rows:
         """Rows ``n . w + gap - h <= 0`` [m] (``h``: the piece's least ``n . v``) for every
-        grid cell near a piece: one line for the slider's corners at both ends of the cell,
-        one for the pusher's two centres, ``r`` further.
+        grid cell near a piece: one line for each convex part's corners at both ends of the
+        cell (:func:`~flatpush.planning.path.footprint.body_parts`), one for the pusher's two
+        centres, ``r`` further.
 
         A cell and a piece are near where they come within the activation distance: their
         bounding boxes first (numpy), then the line of largest margin (shapely).
@@ -438,22 +456,34 @@ class PathConstraints:
         if not self.pieces.size:
             return Rows.empty(self.m)
         pts, jac = fp.points, fp.points_jac
-        corners = np.concatenate([pts[:-1, :4], pts[1:, :4]], axis=1)  # (N - 1, 8, 2)
-        centres = np.stack([pts[:-1, 4], pts[1:, 4]], axis=1)  # (N - 1, 2, 2)
-        corner_jac = np.concatenate([jac[:-1, :4], jac[1:, :4]], axis=1)
-        centre_jac = np.stack([jac[:-1, 4], jac[1:, 4]], axis=1)
-        # which footprint point each row constrains: its grid point (the cell's first or
-        # second) and its outputs' x index
-        corner_at, corner_out = np.repeat([0, 1], 4), np.tile(2 * np.arange(4), 2)
-        centre_at, centre_out = np.array([0, 1]), np.array([8, 8])
         r = self.problem.model.pusher_radius
-        values, jacs, keys, ats, coefs, pairs = [], [], [], [], [], 0
-        for body, (points, points_jac, radius, shift, out) in enumerate(
+        pusher = fp.n_points - 1
+        # each body: its points at both ends of every cell, their Jacobian, its radius, and
+        # which footprint point each row constrains (the cell's first or second grid point,
+        # and its outputs' x index)
+        bodies = [
             (
-                (corners, corner_jac, 0.0, corner_at, corner_out),
-                (centres, centre_jac, r, centre_at, centre_out),
+                np.concatenate([pts[:-1, idx], pts[1:, idx]], axis=1),
+                np.concatenate([jac[:-1, idx], jac[1:, idx]], axis=1),
+                0.0,
+                np.repeat([0, 1], idx.size),
+                np.tile(2 * idx, 2),
             )
-        ):
+            for idx in self.part_corners
+        ]
+        bodies.append(
+            (
+                np.stack([pts[:-1, pusher], pts[1:, pusher]], axis=1),
+                np.stack([jac[:-1, pusher], jac[1:, pusher]], axis=1),
+                r,
+                np.array([0, 1]),
+                np.array([2 * pusher, 2 * pusher]),
+            )
+        )
+        stride = max(8, 2 * max(idx.size for idx in self.part_corners))  # rows per pair at most
+        n_out = fp.outputs.values.shape[0]
+        values, jacs, keys, ats, coefs, pairs = [], [], [], [], [], 0
+        for body, (points, points_jac, radius, shift, out) in enumerate(bodies):
             reach = radius + self.activation
             lo, hi = points.min(axis=1) - reach, points.max(axis=1) + reach
             b = self.piece_bounds
@@ -467,7 +497,7 @@ class PathConstraints:
             if cell.size == 0:
                 continue
             used, index = np.unique(cell, return_inverse=True)
-            if body == 0:
+            if body < len(bodies) - 1:
                 shapes = shapely.convex_hull(shapely.multipoints(points[used]))
             else:
                 shapes = shapely.linestrings(points[used])
@@ -481,14 +511,14 @@ class PathConstraints:
             w = np.einsum("pkd,pd->pk", points[cell], normal)
             values.append((w + radius + self.gap - support[:, None]).ravel())
             jacs.append(np.einsum("pkdm,pd->pkm", points_jac[cell], normal).reshape(-1, self.m))
-            pair = (cell.astype(np.int64) * self.pieces.size + piece) * 2 + body
-            keys.append((6 * KIND + pair[:, None] * 8 + np.arange(w.shape[1])).ravel())
+            pair = (cell.astype(np.int64) * self.pieces.size + piece) * len(bodies) + body
+            keys.append((6 * KIND + pair[:, None] * stride + np.arange(w.shape[1])).ravel())
             ats.append((cell[:, None] + shift[None, :]).ravel())
-            coef = np.zeros((cell.size, shift.size, len(FOOTPRINT_OUTPUTS)))
+            coef = np.zeros((cell.size, shift.size, n_out))
             k = np.arange(shift.size)
             coef[:, k, out] = normal[:, 0:1]
             coef[:, k, out + 1] = normal[:, 1:2]
-            coefs.append(coef.reshape(-1, len(FOOTPRINT_OUTPUTS)))
+            coefs.append(coef.reshape(-1, n_out))
         if not values:
             return Rows.empty(self.m)
         at = np.concatenate(ats)

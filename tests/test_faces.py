@@ -418,9 +418,21 @@ def test_tee_plan_keeps_its_true_outline_clear(tee_plan: fp.Plan, tmp_path: Path
     [
         ({"polygon": [[0, 0], [2, 0], [0, 1], [2, 1]]}, None, "slider.polygon: polygon is self-intersecting"),
         ({"parts": [TEE_PARTS[0], [[5, 5], [6, 5], [6, 6]]]}, None, "slider.parts: expected parts that join"),
-        ({"parts": TEE_PARTS, "center": [0, 0.225]}, None, "slider.beta: expected a number where slider.center"),
-        ({"parts": TEE_PARTS, "center": [0.2, 0.4], "beta": 0.3}, None, "slider.center: expected a point inside"),
-        ({"parts": TEE_PARTS, "center": [0, 0.225], "beta": 0.3}, {"x": 1, "y": 1}, "goal.heading: expected a heading"),
+        (
+            {"parts": TEE_PARTS, "center": [0, 0.225]},
+            None,
+            "slider.beta: expected a number where slider.center",
+        ),
+        (
+            {"parts": TEE_PARTS, "center": [0.2, 0.4], "beta": 0.3},
+            None,
+            "slider.center: expected a point inside",
+        ),
+        (
+            {"parts": TEE_PARTS, "center": [0, 0.225], "beta": 0.3},
+            {"x": 1, "y": 1},
+            "goal.heading: expected a heading",
+        ),
         ({"width": 1, "length": 1, "center": [0, 0]}, None, "slider.center: expected a polygon"),
         ({"polygon": BOX, "parts": TEE_PARTS}, None, "slider.parts: expected either"),
     ],

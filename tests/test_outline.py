@@ -7,9 +7,9 @@ import pytest
 from shapely.geometry import LineString, Point, Polygon
 
 from flatpush.errors import InvalidInputError
-from flatpush.scenario import SliderSpec
 from flatpush.outline import Outline, outline_from_parts
 from flatpush.polygon import ConvexPolygon
+from flatpush.scenario import SliderSpec
 
 BAR = [(-60, 0), (60, 0), (60, 30), (-60, 30)]
 STEM = [(-15, 30), (15, 30), (15, 120), (-15, 120)]
@@ -114,4 +114,5 @@ def test_parts_that_do_not_join_and_a_centre_outside_are_refused() -> None:
     with pytest.raises(InvalidInputError, match="one polygon"):
         outline_from_parts([BAR, [(100, 100), (110, 100), (110, 110)]])
     with pytest.raises(InvalidInputError, match=r"slider\.center: expected a point inside the outline"):
-        SliderSpec(1.0, 1.0, 54.77, parts=(BAR, STEM), center=(50.0, 100.0))
+        parts = tuple(tuple((float(x), float(y)) for x, y in p) for p in (BAR, STEM))
+        SliderSpec(1.0, 1.0, 54.77, parts=parts, center=(50.0, 100.0))

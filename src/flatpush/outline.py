@@ -133,7 +133,7 @@ def _is_convex(poly: Polygon) -> bool:
     return bool(abs(poly.convex_hull.area - poly.area) <= 1e-9 * max(poly.area, 1e-12))
 
 
-def convex_pieces(vertices: npt.ArrayLike) -> list[NDArray[np.float64]]:
+def convex_pieces(vertices: Any) -> list[NDArray[np.float64]]:
     """Split a simple polygon into few convex polygons.
 
     Constrained Delaunay triangles (shapely), greedily merged while the union stays convex.
@@ -204,7 +204,9 @@ class Outline:
     parts: tuple[NDArray[np.float64], ...]
 
     def __init__(self, vertices: Any, center: Any = None, parts: Any = None) -> None:
-        v = _check_simple(check_array("slider.polygon", vertices, last_dim=2, min_rows=3), "slider.polygon").copy()
+        v = _check_simple(
+            check_array("slider.polygon", vertices, last_dim=2, min_rows=3), "slider.polygon"
+        ).copy()
         v.setflags(write=False)
         object.__setattr__(self, "vertices", v)
         if center is None:

@@ -18,7 +18,14 @@ from .replay import MAX_ROWS, MIN_ROWS, ReplayError, replay_error, rows_for
 from .timing import PiecewiseZTimeLaw, TimeLaw
 
 __all__ = [
-    "ORIGIN_COLUMNS","CSV_COLUMNS", "Sampling", "Trajectory", "ramp_ends", "sampled_push", "trajectory_from_path"]
+    "CSV_COLUMNS",
+    "ORIGIN_COLUMNS",
+    "Sampling",
+    "Trajectory",
+    "ramp_ends",
+    "sampled_push",
+    "trajectory_from_path",
+]
 
 CSV_COLUMNS = ("t", *STATE_NAMES, *INPUT_NAMES, "face")
 """The columns of ``trajectory.csv``: time, states, inputs and the face in contact."""
@@ -170,7 +177,7 @@ class Trajectory:
             (:meth:`flatpush.scenario.SliderSpec.origin_at`), written as the columns
             :data:`ORIGIN_COLUMNS` after the others.
         """
-        table, header = self.as_array(), CSV_COLUMNS
+        table, header = self.as_array(), tuple[str, ...](CSV_COLUMNS)
         if origin is not None:
             table = np.column_stack([table, np.asarray(origin, dtype=np.float64).reshape(-1, 2)])
             header = (*header, *ORIGIN_COLUMNS)

@@ -308,7 +308,9 @@ class Plan:
         out.mkdir(parents=True, exist_ok=True)
         written = [out / PLAN_FILES[0], out / PLAN_FILES[1]]
         slider, states = self.scenario.slider, self.trajectory.states
-        origin = None if slider.origin_is_center else slider.origin_at(states[:, 0], states[:, 1], states[:, 2])
+        origin = (
+            None if slider.origin_is_center else slider.origin_at(states[:, 0], states[:, 1], states[:, 2])
+        )
         self.trajectory.to_csv(written[0], origin)
         with open(written[1], "w", encoding="utf-8") as fh:
             json.dump(self.to_dict(), fh, indent=2)

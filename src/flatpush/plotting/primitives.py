@@ -15,6 +15,7 @@ from .._validate import check_int
 from ..errors import InvalidInputError
 from ..flatness import STATE_NAMES
 from ..model import SliderPusher
+from ..outline import Outline
 from ..polygon import ConvexPolygon
 
 if TYPE_CHECKING:
@@ -342,7 +343,7 @@ def draw_pusher(
 
 
 def draw_faces(
-    shape: ConvexPolygon,
+    shape: ConvexPolygon | Outline,
     poses: npt.ArrayLike,
     faces: npt.ArrayLike,
     ax: Axes | None = None,
@@ -356,7 +357,8 @@ def draw_faces(
 
     Parameters
     ----------
-    shape : ConvexPolygon
+    shape : ConvexPolygon or Outline
+        The slider about its centre (:attr:`flatpush.scenario.SliderSpec.shape`).
     poses : array_like, shape (n, >= 3)
         ``(x_s, y_s, theta_s)`` [m, m, rad].
     faces : array_like of int, shape (n,)

@@ -24,7 +24,6 @@ from .primitives import _LIMIT_GID, LIMIT_COLOR, QUANTITY_LABELS, LimitSpec, new
 __all__ = ["plot_plan_profiles", "plot_profiles", "profile_axes"]
 
 
-
 def _rate(values: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:
     """Finite-difference rate of ``values`` over times ``t`` [per s], taken piece by piece
     between repeated times (where one segment of a plan ends and the next begins)."""
@@ -34,6 +33,7 @@ def _rate(values: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.flo
         if hi - lo >= 2:
             out[lo:hi] = np.gradient(values[lo:hi], t[lo:hi])
     return out
+
 
 def _limit_bounds(name: str, spec: LimitSpec) -> tuple[float | None, float | None]:
     if spec is None:

@@ -197,7 +197,9 @@ def slider_shape(polygon: object, center: object = None, parts: object = None) -
                     shape = ConvexPolygon(np.array(verts))
                 except InvalidInputError as exc:
                     text = str(exc)
-                    raise InvalidInputError(text if text.startswith("slider.polygon") else f"slider.polygon: {text}") from None
+                    raise InvalidInputError(
+                        text if text.startswith("slider.polygon") else f"slider.polygon: {text}"
+                    ) from None
                 return SliderGeometry(shape, shape.vertices, np.zeros(2))
         outline = Outline(verts, center)
     if center is not None and not outline.polygon.buffer(1e-9 * outline.size).contains(

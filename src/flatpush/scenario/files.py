@@ -93,7 +93,9 @@ def _slider(value: object) -> SliderSpec:
         if key not in sec:
             raise InvalidInputError(f"slider.{key}: missing required key")
     if sec.get("center") is not None:
-        raise InvalidInputError("slider.center: expected a polygon or parts with it (a rectangle's centre is its middle)")
+        raise InvalidInputError(
+            "slider.center: expected a polygon or parts with it (a rectangle's centre is its middle)"
+        )
     return SliderSpec(sec["width"], sec["length"], beta)
 
 

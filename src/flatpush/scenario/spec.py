@@ -17,9 +17,9 @@ from ..outline import Outline
 from ..polygon import ConvexPolygon
 from .checks import (
     beta_value,
+    cached_slider_shape,
     number,
     show_value,
-    cached_slider_shape,
     simple_polygon,
     slider_shape,
 )
@@ -102,7 +102,9 @@ class SliderSpec:
             object.__setattr__(self, "width", float(extent[0]))
             object.__setattr__(self, "length", float(extent[1]))
         elif self.center is not None:
-            raise InvalidInputError("slider.center: expected a polygon slider (a rectangle's centre is its middle)")
+            raise InvalidInputError(
+                "slider.center: expected a polygon slider (a rectangle's centre is its middle)"
+            )
         object.__setattr__(self, "width", number("slider.width", self.width, "> 0"))
         object.__setattr__(self, "length", number("slider.length", self.length, "> 0"))
         object.__setattr__(self, "beta", beta_value("slider.beta", self.beta))

@@ -26,6 +26,7 @@ where they come within the activation distance, afresh at every point.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 import shapely
@@ -360,7 +361,7 @@ class PathConstraints:
         self.corners = [(float(x), float(y)) for p in parts for x, y in p]
         ends = np.cumsum([0] + [len(p) for p in parts])
         #: the corners of each part, as indices into :attr:`corners`
-        self.part_corners = [np.arange(a, b) for a, b in zip(ends[:-1], ends[1:], strict=True)]
+        self.part_corners = [np.arange(a, b) for a, b in pairwise(ends)]
 
     def derivatives(self, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Control points (n, 2) and the path's derivatives on the grid (orders, N, 2)."""

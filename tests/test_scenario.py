@@ -444,7 +444,7 @@ def test_source_prefix() -> None:
 # --------------------------------------------------------------------------------------
 
 TOP_KEYS = "slider, pusher, start, goal, clearance, obstacles, workspace, margins, pusher_start"
-PUSHER_KEYS = "radius, max_speed, max_turn_rate, max_accel, max_angular_accel"
+PUSHER_KEYS = "radius, max_speed, max_turn_rate, max_accel, max_angular_accel, drive"
 
 
 def test_top_level_not_a_mapping() -> None:

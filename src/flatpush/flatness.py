@@ -31,6 +31,7 @@ __all__ = [
     "flat_expressions",
     "flat_from_states",
     "input_expressions",
+    "pusher_velocity",
     "states_inputs_along_path",
     "states_inputs_from_flat",
     "tau_derivatives_from_z",
@@ -95,6 +96,26 @@ def input_expressions(derivs: Any, beta: Any, alpha: float, ops: ModuleType | An
         "kappa": kappa,
         "thetadot_s": thetadot,
     }
+
+
+def pusher_velocity(v_p: npt.ArrayLike, theta_p: npt.ArrayLike) -> NDArray[np.float64]:
+    """The pusher's velocity in the world [m/s], shape ``(..., 2)``: its speed ``v_p`` along
+    its heading ``theta_p`` (the direction of its y-axis, as for the slider),
+    ``v_p (-sin theta_p, cos theta_p)``.
+
+    A unicycle drives along its heading; a holonomic pusher has none, and ``theta_p`` and
+    ``omega_p`` of the flat maps are then the direction of its velocity and the rate at which
+    that turns. Its acceleration is the rate of this vector, of length
+    ``sqrt((d v_p / dt)^2 + (v_p omega_p)^2)``.
+
+    Examples
+    --------
+    >>> pusher_velocity(2.0, 0.0).tolist()
+    [-0.0, 2.0]
+    """
+    v = np.asarray(v_p, dtype=np.float64)
+    th = np.asarray(theta_p, dtype=np.float64)
+    return np.stack([-v * np.sin(th), v * np.cos(th)], axis=-1)
 
 
 def flat_expressions(derivs: Any, beta: Any, alpha: float, ops: ModuleType | Any = np) -> dict[str, Any]:

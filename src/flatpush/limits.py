@@ -2,15 +2,23 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
 from ._validate import check_array, check_positive
+from .errors import InvalidInputError
 
-__all__ = ["Limits"]
+__all__ = ["DRIVES", "Drive", "Limits"]
+
+Drive = Literal["unicycle", "holonomic"]
+#: How the pusher moves: a unicycle drives along its heading and turns at a bounded rate; a
+#: holonomic disk moves in any direction, with no heading.
+DRIVES: tuple[Drive, ...] = ("unicycle", "holonomic")
 
 
 @dataclass(frozen=True)
@@ -22,6 +30,11 @@ class Limits:
     A scenario's :attr:`PusherSpec.limits <flatpush.scenario.PusherSpec.limits>`
     gives them.
 
+    A holonomic pusher (:meth:`holonomic`) has no heading: its velocity ``(xdot_p, ydot_p)``
+    may turn at any rate, so ``max_turn_rate`` is infinite, and ``max_accel`` bounds its
+    whole acceleration vector, ``sqrt((d v_p / dt)^2 + (v_p omega_p)^2)``, with ``v_p``
+    its speed and ``omega_p`` the turn rate of its velocity.
+
     Parameters
     ----------
     max_speed : float
@@ -32,6 +45,8 @@ class Limits:
         ``|d v_p / dt| <= max_accel`` [m/s^2], > 0; None for no limit.
     max_angular_accel : float, optional
         ``|d omega_p / dt| <= max_angular_accel`` [rad/s^2], > 0; None for no limit.
+    drive : {'unicycle', 'holonomic'}
+        How the pusher moves (:data:`DRIVES`).
 
     Examples
     --------
@@ -42,20 +57,43 @@ class Limits:
     True
     >>> lim.saturate([3.0, -2.0], previous=[0.5, 0.0], dt=0.1).tolist()
     [0.6, -1.0]
+    >>> Limits.holonomic(2.0, 4.0).max_turn_rate
+    inf
     """
 
     max_speed: float
     max_turn_rate: float
     max_accel: float | None = None
     max_angular_accel: float | None = None
+    drive: Drive = "unicycle"
 
     def __post_init__(self) -> None:
+        if self.drive not in DRIVES:
+            raise InvalidInputError(f"drive: expected 'unicycle' or 'holonomic', got {self.drive!r}")
         object.__setattr__(self, "max_speed", check_positive("max_speed", self.max_speed))
-        object.__setattr__(self, "max_turn_rate", check_positive("max_turn_rate", self.max_turn_rate))
+        if self.is_holonomic:
+            if self.max_turn_rate != math.inf or self.max_angular_accel is not None:
+                raise InvalidInputError(
+                    "max_turn_rate: expected none for a holonomic pusher (it has no heading), "
+                    f"got {self.max_turn_rate!r}"
+                )
+        else:
+            object.__setattr__(self, "max_turn_rate", check_positive("max_turn_rate", self.max_turn_rate))
         for name in ("max_accel", "max_angular_accel"):
             value = getattr(self, name)
             if value is not None:
                 object.__setattr__(self, name, check_positive(name, value))
+
+    @classmethod
+    def holonomic(cls, max_speed: float, max_accel: float | None = None) -> Limits:
+        """The limits of a holonomic disk: its speed [m/s] and the length of its
+        acceleration vector [m/s^2] (None for no limit)."""
+        return cls(max_speed, math.inf, max_accel, None, "holonomic")
+
+    @property
+    def is_holonomic(self) -> bool:
+        """Whether the pusher is a holonomic disk."""
+        return self.drive == "holonomic"
 
     def scaled(self, factor: float) -> Limits:
         """The limits with every bound multiplied by ``factor`` > 0."""
@@ -68,6 +106,7 @@ class Limits:
             factor * self.max_turn_rate,
             times(self.max_accel),
             times(self.max_angular_accel),
+            self.drive,
         )
 
     @property

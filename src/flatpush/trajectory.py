@@ -166,7 +166,9 @@ class Trajectory:
         """All columns of :data:`CSV_COLUMNS`, shape (n, 13)."""
         return np.column_stack([self.t, self.states, self.inputs, self.faces])
 
-    def to_csv(self, path: str | FilePath, origin: npt.ArrayLike | None = None) -> None:
+    def to_csv(
+        self, path: str | FilePath, origin: npt.ArrayLike | None = None, headless: bool = False
+    ) -> None:
         """Write the trajectory as CSV with the header :data:`CSV_COLUMNS`, one row per sample.
 
         Parameters
@@ -176,8 +178,13 @@ class Trajectory:
             The body origin's position at each sample [m]
             (:meth:`flatpush.scenario.SliderSpec.origin_at`), written as the columns
             :data:`ORIGIN_COLUMNS` after the others.
+        headless : bool
+            The pusher has no heading (a holonomic disk): ``theta_p`` and ``omega_p`` are
+            written as NaN.
         """
         table, header = self.as_array(), tuple[str, ...](CSV_COLUMNS)
+        if headless:
+            table[:, [CSV_COLUMNS.index("theta_p"), CSV_COLUMNS.index("omega_p")]] = np.nan
         if origin is not None:
             table = np.column_stack([table, np.asarray(origin, dtype=np.float64).reshape(-1, 2)])
             header = (*header, *ORIGIN_COLUMNS)

@@ -595,6 +595,11 @@ def execute(
     elif isinstance(plan, Plan):
         if not plan.success or plan.trajectory is None:
             raise InvalidInputError(f"plan: expected a successful plan, got status '{plan.status}'")
+        if plan.scenario.pusher.limits.is_holonomic:
+            raise InvalidInputError(
+                "pusher.drive: expected 'unicycle' for execution (the controllers command a "
+                "unicycle's speed and turn rate), got 'holonomic'"
+            )
         reference, whole = None, plan
     else:
         raise InvalidInputError(f"plan: expected a Plan or a Reference, got {plan!r}")

@@ -311,7 +311,7 @@ class Plan:
         origin = (
             None if slider.origin_is_center else slider.origin_at(states[:, 0], states[:, 1], states[:, 2])
         )
-        self.trajectory.to_csv(written[0], origin)
+        self.trajectory.to_csv(written[0], origin, headless=self.scenario.pusher.limits.is_holonomic)
         with open(written[1], "w", encoding="utf-8") as fh:
             json.dump(self.to_dict(), fh, indent=2)
         return written

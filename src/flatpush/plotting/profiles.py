@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InvalidInputError
-from ..flatness import INPUT_NAMES
+from ..flatness import INPUT_NAMES, pusher_velocity
 from ..model import SliderPusher
 
 if TYPE_CHECKING:
@@ -303,11 +303,9 @@ def plot_plan_profiles(plan: Plan, fig: Figure | None = None) -> Figure:
         axes = profile_axes(left, states, inputs)
     else:
         axes = profile_axes(fig, states, inputs)
-    limits: dict[str, LimitSpec] = {
-        "v_p": lim.max_speed,
-        "omega_p": lim.max_turn_rate,
-        "v_n": (0.0, None),
-    }
+    holonomic = lim.is_holonomic  # no heading: theta_p, omega_p are its velocity's direction and turn
+    turn_bound = None if holonomic else lim.max_turn_rate
+    limits: dict[str, LimitSpec] = {"v_p": lim.max_speed, "omega_p": turn_bound, "v_n": (0.0, None)}
     if plan.segments:  # each push's own face range, drawn over its span below
         limits["c"] = None
     plot_profiles(traj, model, limits, axes, states=states, inputs=inputs, color="C0")
@@ -320,7 +318,7 @@ def plot_plan_profiles(plan: Plan, fig: Figure | None = None) -> Figure:
     else:
         _peak_note(axes["c"], _contact_peak(traj.c, model.contact_range))
     _peak_note(axes["v_p"], _abs_peak("v_p", "m/s", traj.v_p, lim.max_speed))
-    _peak_note(axes["omega_p"], _abs_peak("ω_p", "rad/s", traj.omega_p, lim.max_turn_rate))
+    _peak_note(axes["omega_p"], _abs_peak("ω_p", "rad/s", traj.omega_p, turn_bound))
     _peak_note(axes["v_n"], f"min v_n = {float(np.min(traj.v_n)):.3g} m/s (limit ≥ 0)")
     span = (float(traj.t[0]), float(traj.t[-1]))
     for ax in axes.values():
@@ -332,31 +330,32 @@ def plot_plan_profiles(plan: Plan, fig: Figure | None = None) -> Figure:
         ax_dw = right.add_subplot(grid[1, 0], sharex=ax_dv)
         right.suptitle("pusher accelerations (finite differences)")
         t = traj.t
-        for ax, values, bound, text, unit in (
-            (ax_dv, _rate(traj.v_p, t), lim.max_accel, r"$\dot v_p$", "m/s²"),
-            (
-                ax_dw,
-                _rate(traj.omega_p, t),
-                lim.max_angular_accel,
-                r"$\dot\omega_p$",
-                "rad/s²",
-            ),
-        ):
+        panels = [
+            (ax_dv, _rate(traj.v_p, t), lim.max_accel, r"$\dot v_p$", "m/s²", "dv_p/dt"),
+            (ax_dw, _rate(traj.omega_p, t), lim.max_angular_accel, r"$\dot\omega_p$", "rad/s²", "dω_p/dt"),
+        ]
+        if holonomic:  # the whole acceleration vector is limited, its tangential part shown below
+            velocity = pusher_velocity(traj.v_p, traj.states[:, 6])
+            vector = np.hypot(_rate(velocity[:, 0], t), _rate(velocity[:, 1], t))
+            panels = [
+                (ax_dv, vector, lim.max_accel, r"$|a_p|$", "m/s²", "|a_p|"),
+                (ax_dw, _rate(traj.v_p, t), None, r"$\dot v_p$", "m/s²", "dv_p/dt"),
+            ]
+        for ax, values, bound, text, unit, name in panels:
             ax.plot(t, values, color="C0", linewidth=1.4)
             ax.set_ylabel(f"{text} [{unit}]")
             ax.grid(True, alpha=0.3)
             ax.set_xlim(*span)
             if bound is not None:
-                for level in (-bound, bound):
+                for level in (bound,) if holonomic else (-bound, bound):
                     ax.axhline(level, color=LIMIT_COLOR, linestyle="--", linewidth=1.0, gid=_LIMIT_GID)
-            name = "dv_p/dt" if ax is ax_dv else "dω_p/dt"
             _peak_note(ax, _abs_peak(name, unit, values, bound))
         ax_dv.tick_params(labelbottom=False)
         ax_dw.set_xlabel("t [s]")
         right.text(
             0.08,
             0.42,
-            f"Finite differences (numpy.gradient) of v_p and ω_p\n"
+            f"Finite differences (numpy.gradient) of {'the velocity and v_p' if holonomic else 'v_p and ω_p'}\n"
             f"at the {t.size} samples of the trajectory (Δt = {traj.T / max(t.size - 1, 1):.3g} s).\n"
             "The planner bounds them on its timing grid;\n"
             "jumps mark switches between active limits.",
@@ -364,14 +363,11 @@ def plot_plan_profiles(plan: Plan, fig: Figure | None = None) -> Figure:
             va="top",
             color="0.25",
         )
-    bounds = [
-        f"|v_p| ≤ {lim.max_speed:g} m/s",
-        f"|ω_p| ≤ {lim.max_turn_rate:g} rad/s",
-        contact,
-        "v_n ≥ 0",
-    ]
+    bounds = [f"|v_p| ≤ {lim.max_speed:g} m/s", contact, "v_n ≥ 0"]
+    if not holonomic:
+        bounds.insert(1, f"|ω_p| ≤ {lim.max_turn_rate:g} rad/s")
     if lim.max_accel is not None:
-        bounds.append(f"|dv_p/dt| ≤ {lim.max_accel:g} m/s²")
+        bounds.append(f"|a_p| ≤ {lim.max_accel:g} m/s²" if holonomic else f"|dv_p/dt| ≤ {lim.max_accel:g} m/s²")
     if lim.max_angular_accel is not None:
         bounds.append(f"|dω_p/dt| ≤ {lim.max_angular_accel:g} rad/s²")
     status = "" if plan.success else f" [{plan.status}]"

@@ -15,7 +15,7 @@ import yaml
 
 from .._validate import _is_real_scalar
 from ..errors import InvalidInputError
-from ..limits import Limits
+from ..limits import DRIVES, Limits
 from .checks import number, optional_positive, section, show_value
 from .spec import DEFAULT_CLEARANCE, Margins, Pose, PusherSpec, PusherStart, Scenario, SliderSpec, Workspace
 
@@ -27,8 +27,8 @@ _DEFAULT_SOURCE = "<scenario>"
 _TOP_REQUIRED = ("slider", "pusher", "start", "goal")
 _TOP_OPTIONAL = ("clearance", "obstacles", "workspace", "margins", "pusher_start")
 _SLIDER_KEYS = ((), ("width", "length", "polygon", "parts", "center", "beta"))
-_PUSHER_START_KEYS = (("x", "y", "heading"), ())
-_PUSHER_KEYS = (("radius", "max_speed", "max_turn_rate"), ("max_accel", "max_angular_accel"))
+_PUSHER_START_KEYS = (("x", "y"), ("heading",))
+_PUSHER_KEYS = (("radius", "max_speed"), ("max_turn_rate", "max_accel", "max_angular_accel", "drive"))
 _POSE_KEYS = (("x", "y"), ("heading",))
 _MARGIN_KEYS = ((), ("contact", "limits"))
 _WORKSPACE_KEYS = (("xmin", "xmax", "ymin", "ymax"), ())
@@ -63,10 +63,26 @@ def _pose(path: str, value: object, at: Pose | None = None) -> Pose:
 def _pusher(keys: Mapping[str, Any]) -> PusherSpec:
     """The pusher of a scenario file's ``pusher`` section, each value checked under its
     ``pusher.`` name."""
+    drive = keys.get("drive")
+    drive = "unicycle" if drive is None else drive
+    if drive not in DRIVES:
+        raise InvalidInputError(f"pusher.drive: expected 'unicycle' or 'holonomic', got {show_value(drive)}")
+    speed = number("pusher.max_speed", keys["max_speed"], "> 0")
+    accel = optional_positive("pusher.max_accel", keys.get("max_accel"))
+    if drive == "holonomic":
+        for key in ("max_turn_rate", "max_angular_accel"):
+            if keys.get(key) is not None:
+                raise InvalidInputError(
+                    f"pusher.{key}: expected none for a holonomic pusher (it has no heading; "
+                    "max_accel bounds its whole acceleration)"
+                )
+        return PusherSpec(keys["radius"], Limits.holonomic(speed, accel))
+    if "max_turn_rate" not in keys:
+        raise InvalidInputError("pusher.max_turn_rate: missing required key")
     limits = Limits(
-        number("pusher.max_speed", keys["max_speed"], "> 0"),
+        speed,
         number("pusher.max_turn_rate", keys["max_turn_rate"], "> 0"),
-        optional_positive("pusher.max_accel", keys.get("max_accel")),
+        accel,
         optional_positive("pusher.max_angular_accel", keys.get("max_angular_accel")),
     )
     return PusherSpec(keys["radius"], limits)
@@ -141,7 +157,12 @@ def _build(data: object) -> Scenario:
     pusher_start = data.get("pusher_start")
     if pusher_start is not None:
         ps = section("pusher_start", pusher_start, _PUSHER_START_KEYS)
-        pusher_start = PusherStart(ps["x"], ps["y"], ps["heading"])
+        heading = ps.get("heading")
+        if heading is None:  # a holonomic pusher has none
+            if not pusher_limits.limits.is_holonomic:
+                raise InvalidInputError("pusher_start.heading: missing required key")
+            heading = 0.0
+        pusher_start = PusherStart(ps["x"], ps["y"], heading)
     clearance = data.get("clearance")
     clearance = DEFAULT_CLEARANCE if clearance is None else clearance
     obstacles = data.get("obstacles")

@@ -168,7 +168,7 @@ def _points(vertices: Any) -> tuple[tuple[float, float], ...]:
 
 @dataclass(frozen=True)
 class PusherSpec:
-    """The pusher disk and the limits on its unicycle motion.
+    """The pusher disk and the limits on its motion, as a unicycle or a holonomic disk.
 
     Parameters
     ----------
@@ -180,7 +180,7 @@ class PusherSpec:
     Examples
     --------
     >>> PusherSpec(0.2, Limits(20, 5)).limits
-    Limits(max_speed=20.0, max_turn_rate=5.0, max_accel=None, max_angular_accel=None)
+    Limits(max_speed=20.0, max_turn_rate=5.0, max_accel=None, max_angular_accel=None, drive='unicycle')
     """
 
     radius: float
@@ -525,12 +525,12 @@ class Scenario:
 
         pose = self.file_pose
 
-        pusher: dict[str, float] = {
-            "radius": self.pusher.radius,
-            "max_speed": self.pusher.limits.max_speed,
-            "max_turn_rate": self.pusher.limits.max_turn_rate,
-        }
         limits = self.pusher.limits
+        pusher: dict[str, Any] = {"radius": self.pusher.radius, "max_speed": limits.max_speed}
+        if limits.is_holonomic:
+            pusher["drive"] = limits.drive
+        else:
+            pusher["max_turn_rate"] = limits.max_turn_rate
         if limits.max_accel is not None:
             pusher["max_accel"] = limits.max_accel
         if limits.max_angular_accel is not None:

@@ -30,6 +30,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
+from ...flatness import pusher_velocity
 from ...geometry import body_points_at
 from ...model import SliderPusher
 from ...scenario import Pose, Scenario
@@ -355,6 +356,12 @@ def _transit_checks(seg: Segment, traj: Trajectory, lim: Any, tol: float) -> lis
     checks = [_worst(f"{name}: slider at rest", moved, traj.t, 0.0, tol)]
     step = np.diff(traj.t)
     keep = step > 0.0
+    if lim.is_holonomic:
+        if lim.max_accel is not None and np.any(keep):
+            velocity = pusher_velocity(traj.inputs[:, 2], traj.states[:, 6])
+            rate = np.linalg.norm(np.diff(velocity, axis=0), axis=1)[keep] / step[keep]
+            checks.append(_worst(f"{name}: |a_p|", rate, traj.t[1:][keep], lim.max_accel, 1e-6 * lim.max_accel))
+        return checks
     for label, column, bound in (("dv_p/dt", 2, lim.max_accel), ("domega_p/dt", 3, lim.max_angular_accel)):
         if bound is not None and np.any(keep):
             rate = np.abs(np.diff(traj.inputs[:, column]))[keep] / step[keep]
@@ -409,10 +416,10 @@ def verify_segments(
         else:
             checks += _transit_checks(seg, part, scenario.pusher.limits, tol)
     lim = scenario.pusher.limits
-    for name, column, bound in (
-        ("speed |v_p|", 2, lim.max_speed),
-        ("turn rate |omega_p|", 3, lim.max_turn_rate),
-    ):
+    limited = [("speed |v_p|", 2, lim.max_speed)]
+    if not lim.is_holonomic:
+        limited.append(("turn rate |omega_p|", 3, lim.max_turn_rate))
+    for name, column, bound in limited:
         checks.append(_worst(name, np.abs(trajectory.inputs[:, column]), t, bound, 1e-6 * bound))
     for p in pushes:
         assert p.verification is not None

@@ -170,10 +170,10 @@ class _Joint:
         """``w_k (|u_geo| / limit - s_k) <= 0`` [s] at the slowness nodes."""
         w, n, m, nodes = self.weights, self.n_s, self.m, self.at
         values, jacs, ats, coefs = [], [], [], []
-        for output, limit, signs in (
-            (_V_P, self.limits.max_speed, (1.0,)),
-            (_OMEGA_P, self.limits.max_turn_rate, (1.0, -1.0)),
-        ):
+        limited = [(_V_P, self.limits.max_speed, (1.0,))]
+        if not self.limits.is_holonomic:  # a holonomic pusher's velocity turns at any rate
+            limited.append((_OMEGA_P, self.limits.max_turn_rate, (1.0, -1.0)))
+        for output, limit, signs in limited:
             g, gj = inputs.values[output, nodes], inputs.jacobian[output, nodes]
             for sign in signs:
                 scale = w * sign / limit
@@ -192,7 +192,11 @@ class _Joint:
 
     def acceleration_rows(self, s: NDArray[np.float64], inputs: PointOutputs) -> Rows:
         """``|du/dt| <= limit`` on every cell [s], from rest: the interior cells' rows
-        times ``s_m^2 / limit`` and the end cells' times ``s / (2 limit)``."""
+        times ``s_m^2 / limit`` and the end cells' times ``s / (2 limit)``.
+
+        For a holonomic pusher they bound the tangential part of its acceleration, the
+        speed's rate, alone: the stage's paths are timed again by step 2, which holds the
+        whole vector to its limit."""
         lim, n, m, h = self.limits, self.n_s, self.m, self.h
         values: list[NDArray[np.float64]] = []
         jacs: list[NDArray[np.float64]] = []
@@ -340,7 +344,7 @@ def solve_joint(
     s_scale = law.T / max(path.length, 1e-300)
     # the path's shape under the velocity limits first, the ratios' integral on nodes
     # refined where the limits rise between them
-    velocity = Limits(limits.max_speed, limits.max_turn_rate)
+    velocity = replace(limits, max_accel=None, max_angular_accel=None)
     nodes = timing_nodes(problem.tau, per_cell)
     iterations = 0
     radius = np.full(q.size, START_RADIUS * size)

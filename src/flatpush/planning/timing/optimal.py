@@ -65,6 +65,7 @@ from .reachability import (
     OMEGA_P,
     V_P,
     Scheme,
+    acceleration_ratio,
     acceleration_rows,
     barrier,
     fifth_from_left,
@@ -217,11 +218,18 @@ def _active_labels(
         z * geo[:, OMEGA_P] ** 2 / limits.max_turn_rate**2,
     ]
     names = ["speed", "turn_rate"]
+    if limits.is_holonomic and limits.max_accel is not None:
+        right = np.zeros(n)
+        left = np.zeros(n)
+        right[:-1] = acceleration_ratio(limits, geo[:-1], rate_right[:-1], z[:-1], u)
+        left[1:] = acceleration_ratio(limits, geo[1:], rate_left[1:], z[1:], u)
+        ratios.append(np.maximum(right, left))
+        names.append("accel")
     for index, lim, name in (
         (V_P, limits.max_accel, "accel"),
         (OMEGA_P, limits.max_angular_accel, "angular_accel"),
     ):
-        if lim is None:
+        if lim is None or limits.is_holonomic:
             continue
         right = np.zeros(n)
         left = np.zeros(n)

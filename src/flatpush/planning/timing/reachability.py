@@ -23,7 +23,7 @@ from ...model import SliderPusher
 from ...paths import BSplinePath, FlatPath
 from ...timing import cell_durations
 
-__all__ = ["unit_rate_inputs"]
+__all__ = ["HOLONOMIC_SIDES", "acceleration_ratio", "unit_rate_inputs"]
 
 Scheme = Literal["interpolation", "collocation"]
 
@@ -137,6 +137,48 @@ def unit_rate_inputs(
     return stack_inputs(unit_expressions(model, derivs)), input_rates(model, derivs)
 
 
+#: A holonomic pusher's acceleration vector is held inside the disk ``|a| <= a_max`` by the
+#: regular polygon with this many sides inscribed in it: one row per pair of opposite sides.
+HOLONOMIC_SIDES = 16
+
+
+def _row_columns(
+    limits: Limits,
+    geo: NDArray[np.float64],
+    rate_right: NDArray[np.float64],
+    rate_left: NDArray[np.float64],
+) -> list[tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], float]]:
+    """The acceleration limits as rows ``|u g + x g'| <= limit`` at the nodes: ``g`` the
+    coefficient of ``u = tau_ddot``, ``g'`` that of ``x = tau_dot^2`` (right and left).
+
+    A unicycle has one row per limited rate, ``d v_p / dt`` and ``d omega_p / dt``. A
+    holonomic pusher's acceleration has the tangential part ``u v + x v'`` and the normal
+    part ``x v omega`` (``v = v_p,geo``, ``omega = omega_p,geo``); each side of the inscribed
+    polygon of :data:`HOLONOMIC_SIDES` bounds its projection on the side's normal ``(cos phi,
+    sin phi)`` by the polygon's apothem, so that the vector stays within the limit.
+    """
+    if limits.is_holonomic:
+        if limits.max_accel is None:
+            return []
+        v, w = geo[:, V_P], geo[:, OMEGA_P]
+        normal = v * w
+        apothem = limits.max_accel * math.cos(math.pi / HOLONOMIC_SIDES)
+        half = HOLONOMIC_SIDES // 2
+        out = []
+        for j in range(half):
+            phi = math.pi * (j + 0.5) / half
+            c, sn = math.cos(phi), math.sin(phi)
+            out.append(
+                (c * v, c * rate_right[:, V_P] + sn * normal, c * rate_left[:, V_P] + sn * normal, apothem)
+            )
+        return out
+    return [
+        (geo[:, index], rate_right[:, index], rate_left[:, index], lim)
+        for index, lim in ((V_P, limits.max_accel), (OMEGA_P, limits.max_angular_accel))
+        if lim is not None
+    ]
+
+
 def acceleration_rows(
     limits: Limits,
     geo: NDArray[np.float64],
@@ -151,10 +193,7 @@ def acceleration_rows(
     same ``u_k``: ``u g_{k+1} + (x + 2 h u) g'_{k+1}``.
     """
     cols: list[tuple[NDArray[np.float64], NDArray[np.float64], float]] = []
-    for index, lim in ((V_P, limits.max_accel), (OMEGA_P, limits.max_angular_accel)):
-        if lim is None:
-            continue
-        g, dg_r, dg_l = geo[:, index], rate_right[:, index], rate_left[:, index]
+    for g, dg_r, dg_l, lim in _row_columns(limits, geo, rate_right, rate_left):
         cols.append((g[:-1], dg_r[:-1], lim))
         if scheme == "interpolation":
             cols.append((g[1:] + 2.0 * h * dg_l[1:], dg_l[1:], lim))
@@ -163,6 +202,38 @@ def acceleration_rows(
     lim_arr = np.broadcast_to(np.array([c[2] for c in cols]), a.shape).copy()
     sign = np.where(a < 0.0, -1.0, 1.0)
     return a * sign, b * sign, lim_arr
+
+
+def acceleration_ratio(
+    limits: Limits,
+    geo: NDArray[np.float64],
+    rate: NDArray[np.float64],
+    z: NDArray[np.float64],
+    u: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """The largest acceleration at the nodes as a share of its limit (0 without limits):
+    ``|u g + z g'| / limit`` for each limited rate of a unicycle; the length of the
+    acceleration vector over ``max_accel`` for a holonomic pusher.
+
+    Parameters
+    ----------
+    limits : Limits
+    geo, rate : ndarray, shape (n, 4)
+        Unit-rate inputs and their tau-derivatives (one side).
+    z, u : ndarray, shape (n,)
+        ``tau_dot^2`` and ``tau_ddot`` at the nodes.
+    """
+    if limits.is_holonomic:
+        if limits.max_accel is None:
+            return np.zeros(z.shape)
+        tangential = u * geo[:, V_P] + z * rate[:, V_P]
+        normal = z * geo[:, V_P] * geo[:, OMEGA_P]
+        return np.asarray(np.hypot(tangential, normal) / limits.max_accel)
+    out = np.zeros(z.shape)
+    for index, lim in ((V_P, limits.max_accel), (OMEGA_P, limits.max_angular_accel)):
+        if lim is not None:
+            out = np.maximum(out, np.abs(u * geo[:, index] + z * rate[:, index]) / lim)
+    return out
 
 
 def reachability(
@@ -219,31 +290,41 @@ def reachability(
         f = np.where(upper, 1.0 - h2 * b / a, 0.0)
         g = np.where(upper, h2 * lim / a, np.inf)
 
-    # the passes are sequential: plain float loops over rows padded to _ROWS columns
-    pad = ((0, 0), (0, _ROWS - m))
-    p = np.pad(p, pad, constant_values=np.inf)
-    q = np.pad(q, pad)
-    f = np.pad(f, pad)
-    g = np.pad(g, pad, constant_values=np.inf)
     x_top = [0.0] * (n_cells + 1)
-    top = 0.0  # K_K = {0}: at rest at the end
-    back = zip(
-        range(n_cells - 1, -1, -1),
-        static[::-1].tolist(),
-        *p[::-1].T.tolist(),
-        *q[::-1].T.tolist(),
-        strict=False,
-    )
-    for k, s, p0, p1, p2, p3, q0, q1, q2, q3 in back:
-        top = min(s, p0 + q0 * top, p1 + q1 * top, p2 + q2 * top, p3 + q3 * top)
-        x_top[k] = top
-
     x = [0.0] * (n_cells + 1)
-    cur = 0.0  # at rest at the start
-    ahead = zip(range(1, n_cells + 1), x_top[1:], *f.T.tolist(), *g.T.tolist(), strict=False)
-    for k, nxt, f0, f1, f2, f3, g0, g1, g2, g3 in ahead:
-        cur = max(0.0, min(nxt, f0 * cur + g0, f1 * cur + g1, f2 * cur + g2, f3 * cur + g3))
-        x[k] = cur
+    if m <= _ROWS:
+        # the passes are sequential: plain float loops over rows padded to _ROWS columns
+        pad = ((0, 0), (0, _ROWS - m))
+        p = np.pad(p, pad, constant_values=np.inf)
+        q = np.pad(q, pad)
+        f = np.pad(f, pad)
+        g = np.pad(g, pad, constant_values=np.inf)
+        top = 0.0  # K_K = {0}: at rest at the end
+        back = zip(
+            range(n_cells - 1, -1, -1),
+            static[::-1].tolist(),
+            *p[::-1].T.tolist(),
+            *q[::-1].T.tolist(),
+            strict=False,
+        )
+        for k, s, p0, p1, p2, p3, q0, q1, q2, q3 in back:
+            top = min(s, p0 + q0 * top, p1 + q1 * top, p2 + q2 * top, p3 + q3 * top)
+            x_top[k] = top
+        cur = 0.0  # at rest at the start
+        ahead = zip(range(1, n_cells + 1), x_top[1:], *f.T.tolist(), *g.T.tolist(), strict=False)
+        for k, nxt, f0, f1, f2, f3, g0, g1, g2, g3 in ahead:
+            cur = max(0.0, min(nxt, f0 * cur + g0, f1 * cur + g1, f2 * cur + g2, f3 * cur + g3))
+            x[k] = cur
+    else:  # the same passes over any number of rows
+        top, cur = 0.0, 0.0
+        for k, s, pk, qk in zip(
+            range(n_cells - 1, -1, -1), static[::-1].tolist(), p[::-1].tolist(), q[::-1].tolist(), strict=True
+        ):
+            top = min(s, *(pr + qr * top for pr, qr in zip(pk, qk, strict=True)))
+            x_top[k] = top
+        for k, nxt, fk, gk in zip(range(1, n_cells + 1), x_top[1:], f.tolist(), g.tolist(), strict=True):
+            cur = max(0.0, min(nxt, *(fr * cur + gr for fr, gr in zip(fk, gk, strict=True))))
+            x[k] = cur
     x[-1] = 0.0
     tops, xs = np.array(x_top), np.array(x)
     # certificate: the best next state is nondecreasing in the current one at every step, so

@@ -17,7 +17,7 @@ import numpy.typing as npt
 import shapely
 from numpy.typing import NDArray
 
-from ...flatness import INPUT_NAMES, states_inputs_along_path
+from ...flatness import INPUT_NAMES, STATE_NAMES, pusher_velocity, states_inputs_along_path
 from ...model import SliderPusher, wrap_angle
 from ...paths import FlatPath
 from ...replay import ReplayError
@@ -416,18 +416,27 @@ def timing_checks(
     """
     t = np.linspace(0.0, law.T, n)
     tau = law.tau(t)
-    _, inputs = states_inputs_along_path(model, path.derivatives(tau), law.tau_dot(t))
+    states, inputs = states_inputs_along_path(model, path.derivatives(tau), law.tau_dot(t))
     lim = scenario.pusher.limits
     v_p, w_p, v_n = (inputs[:, INPUT_NAMES.index(k)] for k in ("v_p", "omega_p", "v_n"))
     checks = [
         _check("pusher speed |v_p|", np.abs(v_p), t, lim.max_speed, "max", lim.max_speed),
-        _check("pusher turn rate |omega_p|", np.abs(w_p), t, lim.max_turn_rate, "max", lim.max_turn_rate),
         _check("pushing v_n >= 0", v_n, t, 0.0, "min", lim.max_speed),
         _check("at rest at the start", np.abs(v_p[:1]), t[:1], 0.0, "max", lim.max_speed),
         _check("at rest at the end", np.abs(v_p[-1:]), t[-1:], 0.0, "max", lim.max_speed),
     ]
+    if not lim.is_holonomic:
+        checks.insert(
+            1, _check("pusher turn rate |omega_p|", np.abs(w_p), t, lim.max_turn_rate, "max", lim.max_turn_rate)
+        )
     mid = 0.5 * (t[1:] + t[:-1])
-    if lim.max_accel is not None:
+    if lim.is_holonomic and lim.max_accel is not None:
+        # the velocity vector's mean rate over each step, whose length never exceeds the
+        # largest acceleration within it
+        velocity = pusher_velocity(v_p, states[:, STATE_NAMES.index("theta_p")])
+        acc = np.linalg.norm(np.diff(velocity, axis=0), axis=1) / np.diff(t)
+        checks.append(_check("pusher acceleration |a_p|", acc, mid, lim.max_accel, "max", lim.max_accel))
+    elif lim.max_accel is not None:
         acc = np.abs(np.diff(v_p) / np.diff(t))
         checks.append(_check("pusher acceleration |dv_p/dt|", acc, mid, lim.max_accel, "max", lim.max_accel))
     if lim.max_angular_accel is not None:

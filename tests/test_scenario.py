@@ -39,6 +39,7 @@ VALID_EXAMPLES = [
     "slalom.yaml",
     "tabletop.yaml",
     "triangle-around-block.yaml",
+    "tee-around-block.yaml",
     "two-blocks.yaml",
     "u-turn.yaml",
 ]

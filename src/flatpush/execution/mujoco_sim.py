@@ -27,7 +27,7 @@ from ..pressure import BetaKind, beta_from_points
 
 if TYPE_CHECKING:
     from ..scenario import Scenario
-from .mujoco_world import MujocoSettings, _mujoco, _quat_z, _yaw, build_xml, support_points
+from .mujoco_world import MujocoSettings, _mujoco, _quat_z, _yaw, build_xml, slider_geom_name, support_points
 
 __all__ = ["MujocoSimulator", "unicycle_step"]
 
@@ -143,7 +143,9 @@ class MujocoSimulator:
         self.mj_model = mj.MjModel.from_xml_string(self.xml)
         self.mj_data = mj.MjData(self.mj_model)
         self._slider_body = self.mj_model.body("slider").id
-        self._slider_geom = self.mj_model.geom("slider").id
+        self._slider_geoms = np.array(
+            [self.mj_model.geom(slider_geom_name(i)).id for i in range(len(model.parts))]
+        )
         self._pusher_geom = self.mj_model.geom("pusher").id
         self._obstacle_geoms = np.array(
             [
@@ -304,8 +306,9 @@ class MujocoSimulator:
         if d.ncon == 0:
             return None
         geom = d.contact.geom
-        pair = ((geom[:, 0] == self._slider_geom) & (geom[:, 1] == self._pusher_geom)) | (
-            (geom[:, 0] == self._pusher_geom) & (geom[:, 1] == self._slider_geom)
+        slider = np.isin(geom, self._slider_geoms)
+        pair = (slider[:, 0] & (geom[:, 1] == self._pusher_geom)) | (
+            (geom[:, 0] == self._pusher_geom) & slider[:, 1]
         )
         if not np.any(pair):  # MuJoCo lists the pair only within TOUCH_MARGIN
             return None

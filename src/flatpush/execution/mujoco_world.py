@@ -259,16 +259,9 @@ def build_xml(
 ) -> str:
     """The MJCF text of the slider-pusher world (see :class:`MujocoSimulator`).
 
-    Raises
-    ------
-    InvalidInputError
-        For a non-convex slider: its mesh would be its convex hull.
+    A non-convex slider is one geom per convex part (:attr:`SliderPusher.parts`): MuJoCo
+    collides a mesh as its convex hull.
     """
-    if len(model.parts) > 1:
-        raise InvalidInputError(
-            "slider.polygon: expected a convex slider for MuJoCo execution (a mesh collides as its "
-            "convex hull); plan and execute a non-convex slider in the model instead"
-        )
     s = settings
     a, b = model.width, model.length
     h = s.height if s.height is not None else 0.02 * min(a, b)
@@ -278,13 +271,24 @@ def build_xml(
     solimp = "0.99 0.999 0.001 0.5 2"
     zc = rf + 0.5 * h  # height of the box centre above the floor at first touch
     m, mu = s.mass, s.floor_friction
-    inertia, slider_shape, slider_mesh = _slider_xml(model, m, h)
+    inertia, slider_shapes, slider_meshes = _slider_xml(model, m, h)
     xmin, xmax, ymin, ymax = extent
     cx, cy = 0.5 * (xmin + xmax), 0.5 * (ymin + ymax)
     half = 0.5 * max(xmax - xmin, ymax - ymin) + 10.0 * max(a, b)  # rendering only: planes are infinite
     feet = _feet_xml(s, support_points(model, s.grid), h, rf)
     meshes, obstacle_geoms = _obstacles_xml(obstacles, _OBSTACLE_HEIGHT_FACTOR * (h + rf), mu)
-    asset_meshes = "\n".join([*meshes, slider_mesh] if slider_mesh else meshes)
+    asset_meshes = "\n".join([*meshes, *slider_meshes])
+    names = [slider_geom_name(i) for i in range(len(slider_shapes))]
+    slider_geoms = "\n".join(
+        f'      <geom name="{name}" {shape} contype="4"\n'
+        f'            conaffinity="0" condim="3" friction="{mu:.6g} 0 0" rgba="0.95 0.65 0.2 1"/>'
+        for name, shape in zip(names, slider_shapes, strict=True)
+    )
+    pairs = "\n".join(
+        f'    <pair geom1="{name}" geom2="pusher" condim="1" solref="{solref}" solimp="{solimp}"\n'
+        f'          margin="{TOUCH_MARGIN:.6g}" gap="{TOUCH_MARGIN:.6g}"/>'
+        for name in names
+    )
     pusher_body = _pusher_xml(s, model.pusher_radius, b, h, zc)
     return f"""<mujoco model="flatpush">
   <compiler angle="radian" autolimits="true"/>
@@ -318,8 +322,7 @@ def build_xml(
     <body name="slider" pos="0 0 {zc:.6g}">
       <freejoint name="slider"/>
       <inertial pos="0 0 0" mass="{m:.6g}" diaginertia="{_fmt(inertia)}"/>
-      <geom name="slider" {slider_shape} contype="4"
-            conaffinity="0" condim="3" friction="{mu:.6g} 0 0" rgba="0.95 0.65 0.2 1"/>
+{slider_geoms}
       <site name="face" pos="0 {-model.face_distance:.6g} 0" size="{0.2 * h:.6g}" rgba="0.8 0.1 0.1 1"/>
 {feet}
     </body>
@@ -327,16 +330,23 @@ def build_xml(
   </worldbody>
   <contact>
     <exclude body1="slider" body2="pusher"/>
-    <pair geom1="slider" geom2="pusher" condim="1" solref="{solref}" solimp="{solimp}"
-          margin="{TOUCH_MARGIN:.6g}" gap="{TOUCH_MARGIN:.6g}"/>
+{pairs}
   </contact>
 </mujoco>
 """
 
 
-def _slider_xml(model: SliderPusher, mass: float, h: float) -> tuple[tuple[float, float, float], str, str]:
-    """The slider's diagonal inertia [kg m^2], its geom's shape attributes, and its mesh
-    asset (empty for a box): a box, or a prism of the polygon of height ``h`` [m]."""
+def slider_geom_name(i: int) -> str:
+    """The name of the slider's geom of convex part ``i``: ``slider``, then ``slider1``, ..."""
+    return "slider" if i == 0 else f"slider{i}"
+
+
+def _slider_xml(
+    model: SliderPusher, mass: float, h: float
+) -> tuple[tuple[float, float, float], list[str], list[str]]:
+    """The slider's diagonal inertia [kg m^2], each geom's shape attributes, and the mesh
+    assets (none for a box): a box, or a prism of height ``h`` [m] of the polygon or of
+    each of its convex parts."""
     a, b = model.width, model.length
     if _is_box(model):
         inertia = (
@@ -344,13 +354,17 @@ def _slider_xml(model: SliderPusher, mass: float, h: float) -> tuple[tuple[float
             mass * (a * a + h * h) / 12.0,
             mass * (a * a + b * b) / 12.0,
         )
-        return inertia, f'type="box" size="{0.5 * a:.6g} {0.5 * b:.6g} {0.5 * h:.6g}"', ""
-    q = model.vertices  # the mesh in the body frame
-    prism = np.vstack(
-        [np.column_stack([q, np.full(len(q), -0.5 * h)]), np.column_stack([q, np.full(len(q), 0.5 * h)])]
-    )
-    mesh = f'    <mesh name="slider" vertex="{_fmt(prism.ravel())}"/>'
-    return _polygon_inertia(q, mass, h), 'type="mesh" mesh="slider"', mesh
+        return inertia, [f'type="box" size="{0.5 * a:.6g} {0.5 * b:.6g} {0.5 * h:.6g}"'], []
+    parts = [model.vertices] if len(model.parts) == 1 else [np.array(p) for p in model.parts]
+    shapes, meshes = [], []
+    for i, q in enumerate(parts):  # each mesh in the body frame
+        prism = np.vstack(
+            [np.column_stack([q, np.full(len(q), -0.5 * h)]), np.column_stack([q, np.full(len(q), 0.5 * h)])]
+        )
+        name = slider_geom_name(i)
+        meshes.append(f'    <mesh name="{name}" vertex="{_fmt(prism.ravel())}"/>')
+        shapes.append(f'type="mesh" mesh="{name}"')
+    return _polygon_inertia(model.vertices, mass, h), shapes, meshes
 
 
 def _feet_xml(s: MujocoSettings, points: NDArray[np.float64], h: float, rf: float) -> str:

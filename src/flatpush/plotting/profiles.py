@@ -338,7 +338,7 @@ def plot_plan_profiles(plan: Plan, fig: Figure | None = None) -> Figure:
             velocity = pusher_velocity(traj.v_p, traj.states[:, 6])
             vector = np.hypot(_rate(velocity[:, 0], t), _rate(velocity[:, 1], t))
             panels = [
-                (ax_dv, vector, lim.max_accel, r"$|a_p|$", "m/s²", "|a_p|"),
+                (ax_dv, vector, lim.max_accel, r"$|a_p|$", "m/s²", "a_p"),
                 (ax_dw, _rate(traj.v_p, t), None, r"$\dot v_p$", "m/s²", "dv_p/dt"),
             ]
         for ax, values, bound, text, unit, name in panels:
@@ -367,7 +367,9 @@ def plot_plan_profiles(plan: Plan, fig: Figure | None = None) -> Figure:
     if not holonomic:
         bounds.insert(1, f"|ω_p| ≤ {lim.max_turn_rate:g} rad/s")
     if lim.max_accel is not None:
-        bounds.append(f"|a_p| ≤ {lim.max_accel:g} m/s²" if holonomic else f"|dv_p/dt| ≤ {lim.max_accel:g} m/s²")
+        bounds.append(
+            f"|a_p| ≤ {lim.max_accel:g} m/s²" if holonomic else f"|dv_p/dt| ≤ {lim.max_accel:g} m/s²"
+        )
     if lim.max_angular_accel is not None:
         bounds.append(f"|dω_p/dt| ≤ {lim.max_angular_accel:g} rad/s²")
     status = "" if plan.success else f" [{plan.status}]"

@@ -145,8 +145,10 @@ class _Search:
         return np.asarray(t)
 
     def _lead_estimate(self, k: int) -> float:
-        """The transit before a first push on face k [s]: none where the pusher is on it."""
-        if self.scenario.pusher_start is None:
+        """The transit before a first push on face k [s]: none where the pusher is on it.
+        From a given pusher start, or from a face 0 that no push can use, half the longest
+        switch between faces."""
+        if self.scenario.pusher_start is None and 0 in self.faces:
             return 0.0 if k == 0 else self.switch_cost.get((0, k), math.inf)
         return 0.5 * max(self.switch_cost.values(), default=0.0)
 
@@ -360,7 +362,9 @@ def _transit_checks(seg: Segment, traj: Trajectory, lim: Any, tol: float) -> lis
         if lim.max_accel is not None and np.any(keep):
             velocity = pusher_velocity(traj.inputs[:, 2], traj.states[:, 6])
             rate = np.linalg.norm(np.diff(velocity, axis=0), axis=1)[keep] / step[keep]
-            checks.append(_worst(f"{name}: |a_p|", rate, traj.t[1:][keep], lim.max_accel, 1e-6 * lim.max_accel))
+            checks.append(
+                _worst(f"{name}: |a_p|", rate, traj.t[1:][keep], lim.max_accel, 1e-6 * lim.max_accel)
+            )
         return checks
     for label, column, bound in (("dv_p/dt", 2, lim.max_accel), ("domega_p/dt", 3, lim.max_angular_accel)):
         if bound is not None and np.any(keep):

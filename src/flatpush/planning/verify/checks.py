@@ -427,7 +427,8 @@ def timing_checks(
     ]
     if not lim.is_holonomic:
         checks.insert(
-            1, _check("pusher turn rate |omega_p|", np.abs(w_p), t, lim.max_turn_rate, "max", lim.max_turn_rate)
+            1,
+            _check("pusher turn rate |omega_p|", np.abs(w_p), t, lim.max_turn_rate, "max", lim.max_turn_rate),
         )
     mid = 0.5 * (t[1:] + t[:-1])
     if lim.is_holonomic and lim.max_accel is not None:

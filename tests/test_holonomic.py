@@ -161,5 +161,5 @@ def test_holonomic_plan_against_model_obstacles_and_limits(holonomic_plan: fp.Pl
 def test_holonomic_plans_are_not_executed(holonomic_plan: fp.Plan) -> None:
     from flatpush.execution import execute
 
-    with pytest.raises(fp.InvalidInputError, match="pusher.drive: expected 'unicycle' for execution"):
+    with pytest.raises(fp.InvalidInputError, match=r"pusher\.drive: expected 'unicycle' for execution"):
         execute(holonomic_plan)

@@ -170,7 +170,7 @@ class _Joint:
         """``w_k (|u_geo| / limit - s_k) <= 0`` [s] at the slowness nodes."""
         w, n, m, nodes = self.weights, self.n_s, self.m, self.at
         values, jacs, ats, coefs = [], [], [], []
-        limited = [(_V_P, self.limits.max_speed, (1.0,))]
+        limited: list[tuple[int, float, tuple[float, ...]]] = [(_V_P, self.limits.max_speed, (1.0,))]
         if not self.limits.is_holonomic:  # a holonomic pusher's velocity turns at any rate
             limited.append((_OMEGA_P, self.limits.max_turn_rate, (1.0, -1.0)))
         for output, limit, signs in limited:

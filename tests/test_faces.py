@@ -12,6 +12,7 @@ import io
 import itertools
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -463,3 +464,24 @@ def test_tee_faces_in_the_model_simulator() -> None:
     assert len(inner) == 2
     for f in inner:
         assert min(abs(f.c_min), abs(f.c_max)) == pytest.approx(0.075 + 0.075, abs=1e-6)
+
+
+@pytest.mark.parametrize(
+    "name", ["pentagon-half-turn.yaml", "triangle-around-block.yaml", "box-into-slot.yaml", "two-blocks.yaml"]
+)
+def test_convex_sliders_keep_their_frame_and_rows(name: str) -> None:
+    """A convex slider centred on its centroid is planned as before: about its origin, its
+    collision rows from its bounding box (``bench/examples_digest.py`` compares the plans
+    themselves with another revision's)."""
+    from flatpush.planning.path.footprint import body_parts
+
+    s = fp.load_scenario(EXAMPLES / name)
+    assert isinstance(s.slider.shape, ConvexPolygon) and s.slider.origin_is_center
+    for k in range(len(s.slider.shape.vertices)):
+        model = s.slider.on_face(k)
+        m = replace(s, slider=model).model() if s.slider.shape.pushable(k) else None
+        if m is None:
+            continue
+        (box,) = body_parts(m)
+        np.testing.assert_array_equal(box, m.box_corners)
+        assert m.parts == (m.outline,)

@@ -116,3 +116,24 @@ def test_parts_that_do_not_join_and_a_centre_outside_are_refused() -> None:
     with pytest.raises(InvalidInputError, match=r"slider\.center: expected a point inside the outline"):
         parts = tuple(tuple((float(x), float(y)) for x, y in p) for p in (BAR, STEM))
         SliderSpec(1.0, 1.0, 54.77, parts=parts, center=(50.0, 100.0))
+
+
+def test_beta_of_an_outline_against_closed_forms() -> None:
+    """The signed fan's quadrature: a convex polygon's closed forms, and the T's radius of
+    gyration from its two rectangles (parallel axes)."""
+    pentagon = np.array([[np.cos(a), np.sin(a)] for a in np.linspace(0, 2 * np.pi, 6)[:-1] - np.pi / 2])
+    convex = ConvexPolygon(pentagon)
+    shape = Outline(pentagon)
+    assert shape.beta("uniform")[0] == pytest.approx(convex.beta_uniform(), rel=1e-12)
+    assert shape.beta("limit_surface")[0] == pytest.approx(convex.beta_limit_surface(), rel=1e-9)
+    tee = outline_from_parts([BAR, STEM])
+    centred = Outline(tee.vertices - tee.center, center=np.zeros(2))
+    polar, area = 0.0, 0.0
+    for (x0, y0), (x1, y1) in (((-60, 0), (60, 30)), ((-15, 30), (15, 120))):
+        a, b = x1 - x0, y1 - y0
+        d2 = (0.5 * (x0 + x1) - tee.center[0]) ** 2 + (0.5 * (y0 + y1) - tee.center[1]) ** 2
+        polar += a * b * ((a * a + b * b) / 12.0 + d2)
+        area += a * b
+    assert centred.beta("uniform")[0] == pytest.approx(np.sqrt(polar / area), rel=1e-12)
+    with pytest.raises(InvalidInputError, match=r"slider\.beta: expected a number where slider\.center"):
+        Outline(tee.vertices, center=(0.0, 45.0)).beta("uniform")

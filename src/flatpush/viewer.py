@@ -125,7 +125,8 @@ def _contact_range(plan: Plan) -> list[float]:
     if not plan.segments:
         return list(plan.scenario.body_model().contact_range)
     shape = plan.scenario.slider.shape
-    faces = [shape.face(seg.face) for seg in plan.segments if seg.kind == "push"]
+    r = plan.scenario.pusher.radius
+    faces = [shape.face(seg.face, r) for seg in plan.segments if seg.kind == "push"]
     return [min(f.c_min for f in faces), max(f.c_max for f in faces)]
 
 
@@ -134,7 +135,7 @@ def _limits(plan: Plan) -> dict[str, Any]:
     return {
         "c": _contact_range(plan),
         "v_p": limits.max_speed,
-        "omega_p": limits.max_turn_rate,
+        "omega_p": None if limits.is_holonomic else limits.max_turn_rate,
         "max_accel": limits.max_accel,
         "max_angular_accel": limits.max_angular_accel,
     }

@@ -98,7 +98,10 @@ def test_holonomic_scenario_round_trip_and_limits() -> None:
     assert Limits.holonomic(0.5, 1.0).scaled(0.5) == Limits.holonomic(0.25, 0.5)
     # a holonomic pusher's start needs no heading
     started = parse_scenario({**HOLONOMIC, "pusher_start": {"x": 0.0, "y": -0.5}})
-    assert started.pusher_start is not None and (started.pusher_start.x, started.pusher_start.y) == (0.0, -0.5)
+    assert started.pusher_start is not None and (started.pusher_start.x, started.pusher_start.y) == (
+        0.0,
+        -0.5,
+    )
 
 
 @pytest.mark.parametrize(

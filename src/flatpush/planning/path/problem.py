@@ -10,7 +10,9 @@ Collision avoidance uses one separating line per (grid point, convex obstacle pi
 ``n . v >= b`` for the piece's vertices, ``n . w <= b - clearance`` for the slider's corners
 and ``n . p <= b - r - clearance`` for the pusher centre, at the grid point and at the next
 one (so the hull of two consecutive poses is separated, not only the samples), with
-``||n|| <= 1`` (the gap is then at least the clearance). Only pairs near the path are
+``||n|| <= 1`` (the gap is then at least the clearance). For a non-convex slider the line
+separates the hull of all its parts' corners: conservative, where the sequential convex
+programs of :mod:`flatpush.planning.path.rows` keep a line per part. Only pairs near the path are
 constrained; :mod:`flatpush.planning.verify.checks` re-checks every obstacle afterwards and the
 planner adds pairs where needed. The workspace's sides are handled alike: the footprint is
 kept inside them only at grid points near them. ``|c| <= a/2`` is the curvature bound of
@@ -201,7 +203,8 @@ class GeometricProblem:
     def footprint(
         self, control_points: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Slider corners (N+1, 4, 2) and pusher centres (N+1, 2) on the grid."""
+        """Slider corners (N+1, K, 2) (:func:`~flatpush.planning.path.footprint.body_corners`) and
+        pusher centres (N+1, 2) on the grid."""
         z, d1, d2 = (m @ control_points for m in self.basis)
         s = np.hypot(d1[:, 0], d1[:, 1])
         cos_t, sin_t = d1[:, 1] / s, -d1[:, 0] / s

@@ -10,7 +10,8 @@ as the IPOPT formulation of :class:`~flatpush.planning.path.problem.GeometricPro
 * the slider's corners and the pusher's disk inside the workspace;
 * clearance to every obstacle piece, between the grid points too: for every grid cell
   near a piece, the slider's corners at both ends of the cell lie beyond the line of
-  largest margin between the convex hull of the two rectangles and the piece, and the
+  largest margin between the convex hull of the two rectangles and the piece (for a
+  non-convex slider, each convex part's corners beyond a line of their own), and the
   pusher's two centres ``r`` beyond the line of largest margin between the segment
   joining them and the piece (shapely, at the current point). At a solution these are
   separating lines of each body and the piece, which the verification then checks on a

@@ -16,6 +16,7 @@ from .execution.verdict import Verdict as Verdict
 from .flatness import INPUT_NAMES as INPUT_NAMES
 from .flatness import STATE_NAMES as STATE_NAMES
 from .flatness import flat_from_states as flat_from_states
+from .flatness import pusher_velocity as pusher_velocity
 from .flatness import states_inputs_along_path as states_inputs_along_path
 from .flatness import states_inputs_from_flat as states_inputs_from_flat
 from .geometry import beta_limit_surface as beta_limit_surface

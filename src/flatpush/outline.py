@@ -236,13 +236,6 @@ class Outline:
         return len(self.vertices)
 
     @property
-    def is_convex(self) -> bool:
-        """Whether the outline turns left at every vertex."""
-        e = np.roll(self.vertices, -1, axis=0) - self.vertices
-        f = np.roll(e, -1, axis=0)
-        return bool(np.all(e[:, 0] * f[:, 1] - e[:, 1] * f[:, 0] > 0.0))
-
-    @property
     def centroid(self) -> NDArray[np.float64]:
         """The area centroid in the body frame [m], shape (2,)."""
         return np.array(self.polygon.centroid.coords[0])
@@ -368,11 +361,6 @@ class Outline:
     def outline(self, x_s: Any, y_s: Any, theta_s: Any) -> NDArray[np.float64]:
         """World coordinates of the vertices at poses of the centre, shape ``(..., n, 2)``."""
         return body_points_at(x_s, y_s, theta_s, self.about_center)
-
-    def origin_at(self, x_s: Any, y_s: Any, theta_s: Any) -> NDArray[np.float64]:
-        """World coordinates of the body origin at poses of the centre, shape ``(..., 2)``:
-        ``p_s - R(theta_s) center``."""
-        return body_points_at(x_s, y_s, theta_s, -self.center[None, :])[..., 0, :]
 
 
 def outline_from_parts(parts: Any, center: Any = None) -> Outline:

@@ -3,9 +3,13 @@
 A scenario is a YAML (or JSON) mapping::
 
     slider: {width: 1.0, length: 1.0, beta: uniform}   # beta: uniform | limit_surface | number > 0
-    # or a convex polygon, vertices counter-clockwise about its centre of mass:
+    # or any simple polygon, vertices counter-clockwise, or convex parts that share edges,
+    # optionally with the centre of the limit surface [m] (then beta a number):
     # slider: {polygon: [[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]], beta: uniform}
+    # slider: {parts: [[[-3, 0], [3, 0], [3, 1], [-3, 1]], [[-1, 1], [1, 1], [1, 4], [-1, 4]]],
+    #          center: [0, 1.5], beta: 1.4}
     pusher: {radius: 0.2, max_speed: 20.0, max_turn_rate: 5.0}  # optional: max_accel, max_angular_accel
+    # or a holonomic disk, with no heading: {drive: holonomic, radius, max_speed, max_accel}
     start: {x: 0.0, y: 0.0}            # optional: heading [rad]
     goal: {x: 8.0, y: 8.0, heading: 0.0}   # or only a heading: turned where it starts
     pusher_start: {x: 0.0, y: -0.7, heading: 0.0}   # optional: by default in contact with face 0
@@ -25,8 +29,11 @@ planner.
 A rectangle of width a and length b is the polygon ``(-a/2, -b/2), (a/2, -b/2), (a/2, b/2),
 (-a/2, b/2)``; face k runs from vertex k to vertex k + 1, and face 0 is the one pushed
 without face switching. A polygon slider's heading is its body frame's rotation
-(the same as a rectangle's for face 0). Its centroid must lie within
-:data:`flatpush.polygon.CENTROID_TOLERANCE` of its size from the origin.
+(the same as a rectangle's for face 0). Its centre of the limit surface (the flat output)
+is ``center``, by default the area centroid, or the origin itself where the centroid lies
+within :data:`flatpush.polygon.CENTROID_TOLERANCE` of its size from it. Where the centre is
+off the body origin, ``start`` and ``goal`` are the body origin's poses and need headings;
+:class:`Scenario` holds the centre's.
 
 ``margins`` reserves a share of the contact offset's range ``|c| <= a/2`` and of every
 pusher limit for feedback: the plan keeps ``|c| <= (1 - contact) a/2`` and its inputs

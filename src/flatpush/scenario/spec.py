@@ -497,8 +497,9 @@ class Scenario:
 
     def body_model(self) -> SliderPusher:
         """The slider in its body frame, the frame of a plan's headings: :meth:`model` for
-        a rectangle; for a polygon, its vertices about the centre of the limit surface, with face 0's contact range
-        where it contains the foot (its outline is what drawings and geometry use)."""
+        a rectangle; for a polygon, its vertices and convex parts about the centre of the
+        limit surface, with face 0's contact range where it contains the foot (its outline
+        is what drawings and geometry use)."""
         if not self.slider.is_polygon:
             return replace(self, slider=self.slider.on_face(0)).model()
         shape = self.slider.shape
@@ -523,8 +524,6 @@ class Scenario:
         True
         """
 
-        pose = self.file_pose
-
         limits = self.pusher.limits
         pusher: dict[str, Any] = {"radius": self.pusher.radius, "max_speed": limits.max_speed}
         if limits.is_holonomic:
@@ -546,8 +545,8 @@ class Scenario:
         out: dict[str, Any] = {
             "slider": {**slider, "beta": spec.beta},
             "pusher": pusher,
-            "start": pose(self.start),
-            "goal": pose(self.goal),
+            "start": self.file_pose(self.start),
+            "goal": self.file_pose(self.goal),
             "clearance": self.clearance,
             "obstacles": [poly.tolist() for poly in self.obstacles],
         }

@@ -1,0 +1,111 @@
+"""Friction at the contact: the motion cone against the limit surface, the modes, mu = 0."""
+
+from __future__ import annotations
+
+import types
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from flatpush.friction import MODES, SLIDE_DOWN, SLIDE_UP, STICK, cone_edges, contact_mode, friction_rates
+from flatpush.model import dk_rates
+
+CASADI_OPS = types.SimpleNamespace(sin=ca.sin, cos=ca.cos, where=ca.if_else)
+
+
+def _twist_of_force(fx: float, fy: float, c: float, h: float, beta: float) -> np.ndarray:
+    """The body twist (v_x, v_y, omega) of a force at the contact point (c, -h), from the
+    gradient of the ellipsoidal limit surface ``f_x^2 + f_y^2 + (m / beta)^2 = const``."""
+    m = c * fy - (-h) * fx  # p x f
+    return np.array([fx, fy, m / beta**2])
+
+
+def _contact_velocity(twist: np.ndarray, c: float, h: float) -> np.ndarray:
+    """The slider's material point at (c, -h) under a body twist."""
+    vx, vy, w = twist
+    return np.array([vx - w * (-h), vy + w * c])
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_cone_edges_against_the_limit_surface(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    for _ in range(20):
+        c, h = rng.uniform(-0.4, 0.4), rng.uniform(0.05, 0.5)
+        beta, mu = rng.uniform(0.1, 0.6), rng.uniform(0.0, 0.9)
+        top, bottom = cone_edges(c, h, beta, mu)
+        for sign, gamma in ((1.0, top), (-1.0, bottom)):
+            u = _contact_velocity(_twist_of_force(sign * mu, 1.0, c, h, beta), c, h)
+            assert u[0] / u[1] == pytest.approx(gamma, rel=1e-12, abs=1e-12)
+        assert bottom <= top
+
+
+def test_modes_hold_their_conditions() -> None:
+    """Sticking moves the slider's contact point with the pusher's, by a force inside the
+    cone; sliding puts the force on the edge of its slip's side and lets the pusher slip."""
+    rng = np.random.default_rng(7)
+    beta, h, r, mu = 0.3, 0.2, 0.05, 0.4
+    n = 400
+    theta, c = rng.uniform(-np.pi, np.pi, n), rng.uniform(-0.25, 0.25, n)
+    v_n, v_t, spin = rng.uniform(0.05, 1.0, n), rng.uniform(-1.5, 1.5, n), rng.uniform(-2.0, 2.0, n)
+    xdot, ydot, omega, cdot = friction_rates(theta, c, v_t, v_n, spin, beta, h, r, mu)
+    # the body twist, and the force it is parallel to (the limit surface's gradient)
+    vx = np.cos(theta) * xdot + np.sin(theta) * ydot
+    vy = -np.sin(theta) * xdot + np.cos(theta) * ydot
+    np.testing.assert_allclose(omega * beta**2, c * vy + h * vx, atol=1e-12)  # omega beta^2 = p x v
+    w_t = v_t - r * spin
+    top, bottom = cone_edges(c, h, beta, mu)
+    mode = contact_mode(w_t, v_n, top, bottom)
+    assert {MODES[k] for k in np.unique(mode)} == set(MODES)
+    u_t, u_n = vx + omega * h, vy + omega * c
+    np.testing.assert_allclose(u_n, v_n, atol=1e-12)  # contact kept in every mode
+    stick = mode == STICK
+    np.testing.assert_allclose(u_t[stick], w_t[stick], atol=1e-12)
+    assert np.all(np.abs(vx[stick]) <= mu * vy[stick] * (1 + 1e-12))
+    for code, sign in ((SLIDE_UP, 1.0), (SLIDE_DOWN, -1.0)):
+        on = mode == code
+        np.testing.assert_allclose(vx[on], sign * mu * vy[on], atol=1e-12)
+        assert np.all(sign * (w_t[on] - u_t[on]) > 0.0)  # the pusher slips on the edge's side
+    # the offset follows the pusher's centre along the face, in the slider's frame
+    np.testing.assert_allclose(cdot, v_t - vx - (h + r) * omega, atol=1e-12)
+
+
+def test_modes_join_continuously_at_the_cone() -> None:
+    beta, h, r, mu, c, v_n = 0.3, 0.2, 0.05, 0.4, 0.1, 0.7
+    for edge in cone_edges(c, h, beta, mu):
+        below, above = (
+            np.array(friction_rates(0.3, c, edge * v_n + d, v_n, 0.0, beta, h, r, mu))
+            for d in (-1e-12, 1e-12)
+        )
+        np.testing.assert_allclose(below, above, atol=1e-10)
+
+
+def test_zero_friction_is_eq_dk_bit_for_bit() -> None:
+    rng = np.random.default_rng(3)
+    theta, c, v_t, v_n = (rng.uniform(-1, 1, 50) for _ in range(4))
+    got = friction_rates(theta, c, v_t, v_n, rng.uniform(-1, 1, 50), 0.3, 0.2, 0.05, 0.0)
+    want = dk_rates(theta, c, v_t, v_n, 0.3, 0.25)
+    for a, b in zip(got, want, strict=True):
+        assert np.array_equal(a, b)
+
+
+def test_numpy_and_casadi_agree() -> None:
+    x = ca.SX.sym("x", 5)
+    rates = friction_rates(x[0], x[1], x[2], x[3], x[4], 0.3, 0.2, 0.05, 0.4, ops=CASADI_OPS)
+    f = ca.Function("f", [x], [ca.vertcat(*rates)])
+    rng = np.random.default_rng(11)
+    for _ in range(50):
+        v = np.array(
+            [
+                rng.uniform(-3, 3),
+                rng.uniform(-0.25, 0.25),
+                rng.uniform(-1.5, 1.5),
+                rng.uniform(0.05, 1),
+                rng.uniform(-2, 2),
+            ]
+        )
+        np.testing.assert_allclose(
+            np.asarray(f(v)).ravel(),
+            friction_rates(v[0], v[1], v[2], v[3], v[4], 0.3, 0.2, 0.05, 0.4),
+            atol=1e-12,
+        )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import types
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -109,3 +110,74 @@ def test_numpy_and_casadi_agree() -> None:
             friction_rates(v[0], v[1], v[2], v[3], v[4], 0.3, 0.2, 0.05, 0.4),
             atol=1e-12,
         )
+
+
+@pytest.mark.parametrize(
+    ("heading", "mode"), [(0.15, STICK), (-0.15, STICK), (1.0, SLIDE_DOWN), (-1.0, SLIDE_UP)]
+)
+def test_model_simulator_sticks_inside_the_cone_and_slides_outside(heading: float, mode: int) -> None:
+    """The execution's simulator under friction: a push within the motion cone keeps the
+    contact points together (the disk rolls along the face as the slider turns, since it
+    does not spin), one beyond it slips on the side of its mode."""
+    from flatpush.execution import ModelSimulator
+    from flatpush.model import SliderPusher
+
+    model = SliderPusher(0.6, 0.4, 0.05)
+    sim = ModelSimulator(model, friction=0.4)
+    sim.reset([0.0, 0.0, 0.0, 0.0], [0.0, -model.alpha, heading])
+    dt, c, theta = 0.005, [0.0], [0.0]
+    for _ in range(20):
+        sim.step(0.2, 0.0, dt)
+        contact = sim.contact()
+        assert contact is not None
+        c.append(contact)
+        theta.append(float(sim.slider_pose()[2]))
+    slip = np.diff(c) / dt + model.pusher_radius * np.diff(theta) / dt  # cdot + r (thetadot - omega_p)
+    if mode == STICK:
+        assert np.max(np.abs(slip)) < 1e-6
+    else:
+        sign = 1.0 if mode == SLIDE_UP else -1.0
+        assert np.min(sign * slip) > 1e-3
+    # and without friction the same push slides freely, whatever its angle
+    free = ModelSimulator(model)
+    free.reset([0.0, 0.0, 0.0, 0.0], [0.0, -model.alpha, heading])
+    free.step(0.2, 0.0, 20 * dt)
+    assert abs(free.contact() - c[-1]) > 1e-3  # type: ignore[operator]
+
+
+def test_execute_against_friction_records_it(tmp_path: Path) -> None:
+    import contextlib
+    import io
+    import json
+
+    from flatpush.cli import main
+
+    examples = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(
+            [
+                "execute",
+                str(examples / "two-blocks.yaml"),
+                "--true-friction",
+                "0.5",
+                "-o",
+                str(tmp_path / "run"),
+            ]
+        )
+    assert code in (0, 4), err.getvalue()
+    record = json.loads((tmp_path / "run" / "execution.json").read_text(encoding="utf-8"))
+    assert record["settings"]["friction_true"] == 0.5
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        bad = main(
+            [
+                "execute",
+                str(examples / "two-blocks.yaml"),
+                "--true-friction",
+                "-1",
+                "-o",
+                str(tmp_path / "bad"),
+            ]
+        )
+    assert bad == 2 and "--true-friction: expected a finite number >= 0" in err.getvalue()
+    assert not (tmp_path / "bad").exists()

@@ -493,6 +493,7 @@ def cmd_execute(args: argparse.Namespace) -> int:
         time_scale=time_scale,
         tolerance=tolerance,
         true_beta=args.true_beta,
+        true_friction=args.true_friction,
     )
     session = execute_plan(result, scenario, settings)
     runs, verdict = session.runs, session.verdict
@@ -617,6 +618,14 @@ def _add_execute(subparsers: argparse._SubParsersAction[_Parser]) -> None:
         ),
         default=None,
         help="beta of the simulated slider (uniform, limit_surface or a number; default: the plan's)",
+    )
+    parser.add_argument(
+        "--true-friction",
+        metavar="MU",
+        type=_number("a finite number >= 0", closed=True),
+        default=0.0,
+        help="friction coefficient of the simulated pusher-slider contact, in either simulator "
+        "(default: 0, the frictionless contact the plan assumes)",
     )
     parser.set_defaults(func=cmd_execute)
 

@@ -28,17 +28,31 @@ normal alone and the rates are eq. (dk)'s (:func:`flatpush.model.dk_rates`, whic
 
 from __future__ import annotations
 
+import math
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 
 from .model import dk_rates
 
-__all__ = ["MODES", "SLIDE_DOWN", "SLIDE_UP", "STICK", "cone_edges", "contact_mode", "friction_rates"]
+__all__ = [
+    "MODES",
+    "SCALAR_OPS",
+    "SLIDE_DOWN",
+    "SLIDE_UP",
+    "STICK",
+    "cone_edges",
+    "contact_mode",
+    "friction_rates",
+]
 
 #: The contact modes, by their codes.
 STICK, SLIDE_UP, SLIDE_DOWN = 0, 1, 2
 MODES = ("stick", "slide_up", "slide_down")
+
+#: :func:`friction_rates`' operations on Python floats (an integrator's right-hand side).
+SCALAR_OPS = SimpleNamespace(sin=math.sin, cos=math.cos, where=lambda cond, a, b: a if cond else b)
 
 
 def cone_edges(c: Any, h: Any, beta: Any, mu: Any) -> tuple[Any, Any]:

@@ -14,6 +14,7 @@ from scipy.integrate import solve_ivp
 
 from ._validate import check_array, check_int, check_nonnegative
 from .errors import InvalidInputError
+from .friction import SCALAR_OPS, friction_rates
 from .model import SliderPusher
 from .trajectory import Trajectory
 
@@ -301,12 +302,15 @@ def simulate_pusher(
     breaks: npt.ArrayLike | None = None,
     rtol: float = 1e-10,
     atol: float = 1e-12,
+    friction: float = 0.0,
 ) -> SimulationResult:
     """Integrate eq. (dk) driven by the pusher's unicycle inputs ``(v_p, omega_p)``.
 
     The state is extended by the pusher heading: ``(x_s, y_s, theta_s, c, theta_p)``, with
     ``v_t = -v_p sin(theta_p - theta_s)``, ``v_n = v_p cos(theta_p - theta_s)``.
-    Parameters as :func:`simulate`; ``theta_p0`` is the initial pusher heading [rad].
+    Parameters as :func:`simulate`; ``theta_p0`` is the initial pusher heading [rad]. With
+    ``friction`` mu > 0 the contact sticks or slides (:func:`flatpush.friction.friction_rates`,
+    the turn rate ``omega_p`` spinning the disk against the face).
     """
     x = check_array("x0", x0)
     if x.shape != (4,):
@@ -318,8 +322,16 @@ def simulate_pusher(
     signal, jumps = _signal(pusher_inputs, span, noise_sigma, noise_intervals, seed, breaks)
     lo, hi = model.contact_range
 
+    mu = check_nonnegative("friction", friction)
+
     def rhs(t: float, y: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
-        return model.pusher_driven_dynamics(y, u)
+        if mu == 0.0:
+            return model.pusher_driven_dynamics(y, u)
+        phi = y[4] - y[2]
+        v_t, v_n = -u[0] * np.sin(phi), u[0] * np.cos(phi)
+        h, r = model.face_distance, model.pusher_radius
+        rates = friction_rates(y[2], y[3], v_t, v_n, u[1], model.beta, h, r, mu, SCALAR_OPS)
+        return np.array([*rates, u[1]])
 
     events = [
         lambda t, y: min(y[3] - lo, hi - y[3]),

@@ -41,8 +41,9 @@ import numpy.typing as npt
 from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
-from .._validate import check_array, check_finite, check_positive
+from .._validate import check_array, check_finite, check_nonnegative, check_positive
 from ..errors import InvalidInputError
+from ..friction import SCALAR_OPS, friction_rates
 from ..geometry import body_points_at
 from ..model import SliderPusher, dk_rates
 from ..outline import Outline
@@ -202,6 +203,10 @@ class ModelSimulator:
         (see the module docstring).
     rtol, atol : float
         Tolerances of the DOP853 integrator.
+    friction : float
+        Friction coefficient mu at the contact, >= 0: the contact sticks or slides
+        (:func:`flatpush.friction.friction_rates`, with the unicycle's turn rate as the
+        disk's spin); 0 for the frictionless eq. (dk).
 
     Attributes
     ----------
@@ -225,12 +230,14 @@ class ModelSimulator:
     reattach: bool = True
     rtol: float = 1e-9
     atol: float = 1e-11
+    friction: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.model, SliderPusher):
             raise InvalidInputError(f"model: expected a SliderPusher, got {self.model!r}")
         self.rtol = check_positive("rtol", self.rtol)
         self.atol = check_positive("atol", self.atol)
+        self.friction = check_nonnegative("friction", self.friction)
         self._faces = _faces_of(self.model)
         self._slider = np.zeros(4)  # x_s, y_s, theta_s, c (c along the face in contact)
         self._pusher = np.array([0.0, -self.model.alpha, 0.0])
@@ -316,14 +323,17 @@ class ModelSimulator:
             return 0.0
 
         beta, alpha, psi, v_p, omega_p = self.model.beta, face.alpha, face.psi, float(u[0]), float(u[1])
+        r, mu = self.model.pusher_radius, self.friction
 
         def rhs(t: float, y: NDArray[np.float64]) -> NDArray[np.float64]:
             # SliderPusher.pusher_driven_dynamics in the face frame, without its per-call checks
             theta_f = y[2] + psi
             phi = y[4] - theta_f
-            rates = dk_rates(
-                theta_f, y[3], -v_p * math.sin(phi), v_p * math.cos(phi), beta, alpha, math.sin, math.cos
-            )
+            v_t, v_n = -v_p * math.sin(phi), v_p * math.cos(phi)
+            if mu > 0.0:
+                rates = friction_rates(theta_f, y[3], v_t, v_n, omega_p, beta, alpha - r, r, mu, SCALAR_OPS)
+            else:
+                rates = dk_rates(theta_f, y[3], v_t, v_n, beta, alpha, math.sin, math.cos)
             return np.array([*rates, omega_p])
 
         def edge(t: float, y: NDArray[np.float64]) -> float:

@@ -47,7 +47,7 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from .._validate import check_int, check_positive
+from .._validate import check_int, check_nonnegative, check_positive
 from ..errors import InvalidInputError
 from ..model import SliderPusher
 from ..outline import convex_pieces
@@ -141,6 +141,10 @@ class MujocoSettings:
         height. Smaller is stiffer: the load shifts by ``k * travel`` per metre of tilt.
     foot_mass : float
         Mass of each leg [kg] (``'sprung'``).
+    contact_friction : float
+        Friction coefficient mu of the pusher-slider contact, >= 0: 0 keeps the contact
+        frictionless (``condim="1"``); above, the pair has tangential friction (``condim="3"``,
+        with the world's ``cone``).
     """
 
     grid: int | tuple[int, int] = 7
@@ -160,6 +164,7 @@ class MujocoSettings:
     support: Support = "sprung"
     leg_travel: float | None = None
     foot_mass: float = 1e-3
+    contact_friction: float = 0.0
 
     def __post_init__(self) -> None:
         g = self.grid
@@ -194,6 +199,7 @@ class MujocoSettings:
             raise InvalidInputError(f"pusher: expected 'joint' or 'mocap', got {self.pusher!r}")
         if self.support not in ("sprung", "rigid"):
             raise InvalidInputError(f"support: expected 'sprung' or 'rigid', got {self.support!r}")
+        object.__setattr__(self, "contact_friction", check_nonnegative("contact_friction", self.contact_friction))
 
 
 def _fmt(values: Sequence[float] | NDArray[np.float64]) -> str:
@@ -284,8 +290,11 @@ def build_xml(
         f'            conaffinity="0" condim="3" friction="{mu:.6g} 0 0" rgba="0.95 0.65 0.2 1"/>'
         for name, shape in zip(names, slider_shapes, strict=True)
     )
+    touch = 'condim="1"'
+    if s.contact_friction > 0.0:  # sliding friction only: no torsional or rolling resistance
+        touch = f'condim="3" friction="{s.contact_friction:.6g} {s.contact_friction:.6g} 0 0 0"'
     pairs = "\n".join(
-        f'    <pair geom1="{name}" geom2="pusher" condim="1" solref="{solref}" solimp="{solimp}"\n'
+        f'    <pair geom1="{name}" geom2="pusher" {touch} solref="{solref}" solimp="{solimp}"\n'
         f'          margin="{TOUCH_MARGIN:.6g}" gap="{TOUCH_MARGIN:.6g}"/>'
         for name in names
     )

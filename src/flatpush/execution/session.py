@@ -55,6 +55,9 @@ class ExecutionSettings:
         What counts as reaching the goal.
     true_beta : str, float or None
         Geometric factor of the simulated slider (model simulator only); None for the plan's.
+    true_friction : float
+        Friction coefficient mu of the simulated pusher-slider contact, in either simulator;
+        0 for the frictionless contact that plans assume.
     """
 
     controller: str = DEFAULT_CONTROLLER
@@ -65,6 +68,7 @@ class ExecutionSettings:
     time_scale: float = 1.0
     tolerance: GoalTolerance = field(default_factory=GoalTolerance)
     true_beta: str | float | None = None
+    true_friction: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -104,7 +108,9 @@ def _with_beta(scenario: Scenario, beta: str | float) -> SliderPusher:
     if not scenario.slider.is_polygon:
         return SliderPusher(body.width, body.length, body.pusher_radius, beta)
     value, kind = scenario.slider.shape.beta(beta)
-    return SliderPusher.from_outline(body.vertices, body.contact_range, body.pusher_radius, value, kind)
+    return SliderPusher.from_outline(
+        body.vertices, body.contact_range, body.pusher_radius, value, kind, body.parts
+    )
 
 
 def execute_plan(plan: Plan | Reference, scenario: Scenario, settings: ExecutionSettings) -> ExecutionSession:
@@ -136,14 +142,14 @@ def execute_plan(plan: Plan | Reference, scenario: Scenario, settings: Execution
         from .mujoco_sim import MujocoSimulator
 
         def simulator() -> PushSimulator:
-            made.append(MujocoSimulator(scenario))
+            made.append(MujocoSimulator(scenario, contact_friction=settings.true_friction))
             return made[-1]
     else:
         if settings.true_beta is not None:
             true_model = _with_beta(scenario, settings.true_beta)
 
         def simulator() -> PushSimulator:
-            return ModelSimulator(true_model)
+            return ModelSimulator(true_model, friction=settings.true_friction)
 
     common: dict[str, Any] = {
         "rate": settings.rate,
@@ -169,6 +175,7 @@ def execute_plan(plan: Plan | Reference, scenario: Scenario, settings: Execution
             "margins": {"contact": scenario.margins.contact, "limits": scenario.margins.limits},
             "beta_plan": body.beta,
             "beta_true": None if settings.simulator != "model" else true_model.beta,
+            "friction_true": settings.true_friction,
         },
     }
     if len(runs) == 2:

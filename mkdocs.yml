@@ -24,6 +24,7 @@ nav:
   - Execution and physics checks: execution.md
   - Many scenarios (batch): batch.md
   - Push-T from the model: pusht.md
+  - Friction at the contact: friction.md
   - Corrections to the paper: corrections.md
   - Benchmarks: benchmarks.md
   - API reference: api.md

@@ -199,7 +199,9 @@ class MujocoSettings:
             raise InvalidInputError(f"pusher: expected 'joint' or 'mocap', got {self.pusher!r}")
         if self.support not in ("sprung", "rigid"):
             raise InvalidInputError(f"support: expected 'sprung' or 'rigid', got {self.support!r}")
-        object.__setattr__(self, "contact_friction", check_nonnegative("contact_friction", self.contact_friction))
+        object.__setattr__(
+            self, "contact_friction", check_nonnegative("contact_friction", self.contact_friction)
+        )
 
 
 def _fmt(values: Sequence[float] | NDArray[np.float64]) -> str:

@@ -9,7 +9,8 @@ capped at MuJoCo's quasi-static speed), for the frictionless contact the planner
 Each plan then runs open loop and under the default receding-horizon controller in the
 model simulator (:class:`flatpush.execution.ModelSimulator`) whose contact has friction mu
 in :data:`FRICTIONS` (:func:`flatpush.friction.friction_rates`; mu = 0 is the plan's own
-model), and with ``--mujoco`` in MuJoCo with that friction on the pusher-slider pair. Each
+model), and with ``--mujoco`` in MuJoCo with that friction on the pusher-slider pair (the
+default controller only). Each
 run is judged as the CLI judges it: reached within 5% of the slider's smaller side and
 0.05 rad where the goal gives a heading.
 
@@ -56,7 +57,7 @@ def _runs(job: tuple[str, bool]) -> list[dict[str, Any]]:
         return [{"scenario": name, "status": f"no plan ({plan.status})"}]
     rows = []
     for mu in FRICTIONS:
-        for controller in CONTROLLERS:
+        for controller in CONTROLLERS if not mujoco else CONTROLLERS[-1:]:
             if mujoco:
                 from flatpush.execution.mujoco_sim import MujocoSimulator
 
@@ -82,6 +83,7 @@ def _runs(job: tuple[str, bool]) -> list[dict[str, Any]]:
 
 
 def _table(rows: list[dict[str, Any]], simulator: str) -> list[str]:
+    controllers = [c for c in CONTROLLERS if any(r.get("controller") == c for r in rows)]
     head = "| example | controller | " + " | ".join(f"mu = {mu:g}" for mu in FRICTIONS) + " |"
     out = [head, "|---|---|" + "---|" * len(FRICTIONS)]
     names = sorted({r["scenario"] for r in rows})
@@ -90,7 +92,7 @@ def _table(rows: list[dict[str, Any]], simulator: str) -> list[str]:
         if mine[0]["status"] != "ok":
             out.append(f"| {name} | {mine[0]['status']} |" + " |" * len(FRICTIONS))
             continue
-        for controller in CONTROLLERS:
+        for controller in controllers:
             cells = []
             for mu in FRICTIONS:
                 (r,) = [x for x in mine if x["mu"] == mu and x["controller"] == controller]
@@ -102,13 +104,13 @@ def _table(rows: list[dict[str, Any]], simulator: str) -> list[str]:
             r.get("mu") == mu and r.get("controller") == c and r["verdict"] == "reached" for r in rows
         )
         for mu in FRICTIONS
-        for c in CONTROLLERS
+        for c in controllers
     }
     planned = len({r["scenario"] for r in rows if r["status"] == "ok"})
     out += ["", f"Reached in the {simulator}, of {planned} planned examples:", ""]
     out += ["| controller | " + " | ".join(f"mu = {mu:g}" for mu in FRICTIONS) + " |"]
     out += ["|---|" + "---|" * len(FRICTIONS)]
-    for c in CONTROLLERS:
+    for c in controllers:
         out.append(f"| {c} | " + " | ".join(str(reached[(mu, c)]) for mu in FRICTIONS) + " |")
     return out
 

@@ -37,7 +37,7 @@ from ..._forward import Dual2, ops2, seeded2
 from .footprint import body_parts, footprint_expressions
 from .problem import GeometricProblem, basis_matrices
 
-__all__ = ["KIND", "ControlPointMap", "FootprintModel", "PathConstraints", "Rows", "footprint_outputs"]
+__all__ = ["KIND", "ControlPointMap", "FootprintModel", "PathConstraints", "Rows"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -174,12 +174,6 @@ class Terms:
     coef: NDArray[np.float64]
 
 
-def footprint_outputs(n_corners: int) -> tuple[str, ...]:
-    """The outputs of a footprint with ``n_corners`` slider corners: x, y of each corner and
-    of the pusher's centre, then c and |zeta'|^2."""
-    return (*(f"{xy}{k}" for k in range(n_corners + 1) for xy in "xy"), "c", "speed2")
-
-
 @dataclass(frozen=True, eq=False)
 class FootprintModel:
     """The path and its footprint on the grid, with derivatives in the unknowns (m of them).
@@ -190,7 +184,8 @@ class FootprintModel:
     derivs : ndarray, shape (orders, N, 2)
         zeta and its tau-derivatives on the grid.
     outputs : PointOutputs
-        The outputs of :func:`footprint_outputs` on the grid.
+        On the grid: x, y of each of the K slider corners and of the pusher's centre, then
+        c and |zeta'|^2.
     """
 
     control_points: NDArray[np.float64]

@@ -266,8 +266,8 @@ def reachability(
     x_top : ndarray, shape (K + 1,)
     x : ndarray, shape (K + 1,)
     certified : ndarray of bool, shape (K,)
-    f, g : ndarray, shape (K, 4)
-        The rows of ``R_k(x) = min(f x + g)`` (padded), for :func:`reachable_bound`.
+    f, g : ndarray, shape (K, max(m, 4))
+        The rows of ``R_k(x) = min(f x + g)`` (padded to 4 rows), for :func:`reachable_bound`.
     """
     n_cells, m = a.shape
     h2 = 2.0 * h[:, None]

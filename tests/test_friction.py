@@ -8,6 +8,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 
 from flatpush.friction import MODES, SLIDE_DOWN, SLIDE_UP, STICK, cone_edges, contact_mode, friction_rates
 from flatpush.model import dk_rates
@@ -181,3 +182,60 @@ def test_execute_against_friction_records_it(tmp_path: Path) -> None:
         )
     assert bad == 2 and "--true-friction: expected a finite number >= 0" in err.getvalue()
     assert not (tmp_path / "bad").exists()
+
+
+def _spiral_derivatives(t: np.ndarray) -> np.ndarray:
+    """zeta and four time derivatives, (5, n, 2), of an interpolating spline through a
+    spiral whose curvature grows steadily (heading a t^2 at unit speed)."""
+    from scipy.interpolate import make_interp_spline
+
+    fine = np.linspace(t[0], t[-1], 801)
+    heading = 0.4 * fine**2
+    direction = np.column_stack([-np.sin(heading), np.cos(heading)])
+    steps = 0.5 * (direction[1:] + direction[:-1]) * np.diff(fine)[:, None]
+    points = np.vstack([[0.0, 0.0], np.cumsum(steps, axis=0)])
+    spline = make_interp_spline(fine, points, k=7)
+    return np.stack([spline(t, nu=k) for k in range(5)])
+
+
+@pytest.mark.parametrize("mu", [0.2, 0.5])
+def test_sliding_flat_map_against_simulation(mu: float) -> None:
+    """A push that slides up all along: the flat map with the tilted force gives the inputs,
+    and the frictional model driven by them (the disk not spinning) follows the map's states."""
+    from scipy.interpolate import CubicSpline
+
+    from flatpush.flatness import SlideMap, flat_expressions
+
+    beta, h, r = 0.3, 0.2, 0.05
+    slide = SlideMap(mu, 1, h)
+    t = np.linspace(0.1, 2.0, 2001)
+    derivs = _spiral_derivatives(t)
+    expr = flat_expressions([(d[:, 0], d[:, 1]) for d in derivs], beta, h + r, slide=slide)
+    theta, c = expr["theta_s"], expr["c"]
+    # the mode holds: the pusher slips towards +x, and the contact point's velocity lies
+    # beyond the motion cone's upper edge
+    slip = np.gradient(c, t) + r * np.gradient(theta, t)
+    assert np.min(slip[2:-2]) > 0.0
+    top, _ = cone_edges(c, h, beta, mu)
+    assert np.all(expr["v_t"] > top * expr["v_n"])
+    v_t, v_n = CubicSpline(t, expr["v_t"]), CubicSpline(t, expr["v_n"])
+
+    def rhs(tt: float, y: np.ndarray) -> list[float]:
+        return list(friction_rates(y[2], y[3], v_t(tt), v_n(tt), 0.0, beta, h, r, mu))
+
+    y0 = [expr["x_s"][0], expr["y_s"][0], theta[0], c[0]]
+    sim = solve_ivp(rhs, (t[0], t[-1]), y0, t_eval=t, rtol=1e-10, atol=1e-12)
+    want = np.column_stack([expr["x_s"], expr["y_s"], np.unwrap(theta), c])
+    np.testing.assert_allclose(sim.y.T, want, atol=1e-6)
+
+
+def test_sliding_flat_map_at_zero_friction_is_the_frictionless_map() -> None:
+    from flatpush.flatness import SlideMap, flat_expressions
+
+    t = np.linspace(0.1, 2.0, 101)
+    pairs = [(d[:, 0], d[:, 1]) for d in _spiral_derivatives(t)]
+    today = flat_expressions(pairs, 0.3, 0.25)
+    for sign in (1, -1):
+        sliding = flat_expressions(pairs, 0.3, 0.25, slide=SlideMap(0.0, sign, 0.2))
+        for key in ("theta_s", "c", "x_p", "y_p", "v_t", "v_n", "v_p", "omega_p"):
+            np.testing.assert_allclose(sliding[key], today[key], rtol=1e-12, atol=1e-12)

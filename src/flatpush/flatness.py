@@ -14,6 +14,8 @@ alone (Theorem 2) and every input equals ``tau_dot`` times its value at unit rat
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from types import ModuleType
 from typing import Any
 
@@ -28,6 +30,7 @@ from .model import SliderPusher, dk_rates
 __all__ = [
     "INPUT_NAMES",
     "STATE_NAMES",
+    "SlideMap",
     "flat_expressions",
     "flat_from_states",
     "input_expressions",
@@ -46,7 +49,51 @@ INPUT_NAMES = ("v_t", "v_n", "v_p", "omega_p")
 (dk) [m/s], the pusher's speed [m/s] and its turn rate [rad/s]."""
 
 
-def input_expressions(derivs: Any, beta: Any, alpha: float, ops: ModuleType | Any = np) -> dict[str, Any]:
+@dataclass(frozen=True)
+class SlideMap:
+    """The flat maps of a push that slides one way along the face, with friction ``mu``.
+
+    The force on the slider is body-fixed: the face's normal tilted by ``phi = sign
+    atan(mu)`` towards the slip (``sign`` +1 sliding up, along +x, or -1 down). Under the
+    ellipsoidal limit surface the centre's velocity is parallel to it, so the centre stays
+    a flat output with the heading ``theta = atan2(-xdot, ydot) + phi``, the offset ``c =
+    beta^2 kappa / cos(phi) - sign mu h`` and the centre's body velocity ``|zeta dot| (sin
+    phi, cos phi)``. ``mu = 0`` is the frictionless map.
+
+    Attributes
+    ----------
+    mu : float
+        Friction coefficient, >= 0.
+    sign : {1, -1}
+        The slip's direction along the face.
+    h : float
+        The face's distance from the centre [m].
+
+    Examples
+    --------
+    >>> m = SlideMap(0.5, -1, 0.2)
+    >>> round(m.tilt, 6), round(m.shift, 6)
+    (-0.463648, -0.1)
+    """
+
+    mu: float
+    sign: int
+    h: float
+
+    @property
+    def tilt(self) -> float:
+        """``phi = sign atan(mu)`` [rad]."""
+        return self.sign * math.atan(self.mu)
+
+    @property
+    def shift(self) -> float:
+        """``sign mu h`` [m]: the offset of the force's line at the centre."""
+        return self.sign * self.mu * self.h
+
+
+def input_expressions(
+    derivs: Any, beta: Any, alpha: float, ops: ModuleType | Any = np, slide: SlideMap | None = None
+) -> dict[str, Any]:
     """The inputs and the contact offset as functions of zeta's derivatives, for any backend.
 
     Parameters
@@ -57,6 +104,8 @@ def input_expressions(derivs: Any, beta: Any, alpha: float, ops: ModuleType | An
     beta, alpha : float
     ops : module
         Provides ``sqrt`` (numpy, casadi or :data:`flatpush._forward.ops`).
+    slide : SlideMap, optional
+        A push that slides one way with friction; None for the frictionless contact.
 
     Returns
     -------
@@ -81,13 +130,27 @@ def input_expressions(derivs: Any, beta: Any, alpha: float, ops: ModuleType | An
     kappa = n0 / q32
     kappa1 = n1 / q32 - 3.0 * n0 * p0 / q52
     kappa2 = n2 / q32 - 3.0 * (2.0 * n1 * p0 + n0 * p1) / q52 + 15.0 * n0 * p0 * p0 / q72
-    v_n = (1.0 + b2 * kappa * kappa) * s
-    v_n_dot = 2.0 * b2 * kappa * kappa1 * s + (1.0 + b2 * kappa * kappa) * p0 / s
-    v_t = b2 * kappa1 + alpha * thetadot
-    v_t_dot = b2 * kappa2 + alpha * thetaddot
+    if slide is None:
+        c = b2 * kappa
+        v_n = (1.0 + b2 * kappa * kappa) * s
+        v_n_dot = 2.0 * b2 * kappa * kappa1 * s + (1.0 + b2 * kappa * kappa) * p0 / s
+        v_t = b2 * kappa1 + alpha * thetadot
+        v_t_dot = b2 * kappa2 + alpha * thetaddot
+    else:
+        # the pusher's centre (c, -alpha) in the body frame: the centre's body velocity
+        # s (sin phi, cos phi) plus thetadot (alpha, c) plus (cdot, 0)
+        sin_f, cos_f = math.sin(slide.tilt), math.cos(slide.tilt)
+        g = b2 / cos_f
+        c = g * kappa - slide.shift
+        c1, c2 = g * kappa1, g * kappa2
+        s1 = p0 / s
+        v_t = s * sin_f + alpha * thetadot + c1
+        v_t_dot = s1 * sin_f + alpha * thetaddot + c2
+        v_n = s * cos_f + c * thetadot
+        v_n_dot = s1 * cos_f + c1 * thetadot + c * thetaddot
     speed2 = v_t * v_t + v_n * v_n
     return {
-        "c": b2 * kappa,
+        "c": c,
         "v_t": v_t,
         "v_n": v_n,
         "v_p": ops.sqrt(speed2),
@@ -118,7 +181,9 @@ def pusher_velocity(v_p: npt.ArrayLike, theta_p: npt.ArrayLike) -> NDArray[np.fl
     return np.stack([-v * np.sin(th), v * np.cos(th)], axis=-1)
 
 
-def flat_expressions(derivs: Any, beta: Any, alpha: float, ops: ModuleType | Any = np) -> dict[str, Any]:
+def flat_expressions(
+    derivs: Any, beta: Any, alpha: float, ops: ModuleType | Any = np, slide: SlideMap | None = None
+) -> dict[str, Any]:
     """States and inputs as functions of zeta and its derivatives, for any backend.
 
     Parameters
@@ -131,6 +196,9 @@ def flat_expressions(derivs: Any, beta: Any, alpha: float, ops: ModuleType | Any
         The model's geometric factor and ``b/2 + r`` [m]; beta may be a CasADi symbol.
     ops : module
         Provides ``sqrt``, ``arctan2`` or ``atan2``, ``sin`` and ``cos`` (numpy or casadi).
+    slide : SlideMap, optional
+        A push that slides one way with friction (:class:`SlideMap`); None for the
+        frictionless contact.
 
     Returns
     -------
@@ -141,9 +209,9 @@ def flat_expressions(derivs: Any, beta: Any, alpha: float, ops: ModuleType | Any
     """
     atan2 = getattr(ops, "arctan2", None) or ops.atan2
     (x, y), (x1, y1) = derivs[:2]
-    out = input_expressions(derivs, beta, alpha, ops)
+    out = input_expressions(derivs, beta, alpha, ops, slide)
     c = out["c"]
-    theta = atan2(-x1, y1)
+    theta = atan2(-x1, y1) if slide is None else atan2(-x1, y1) + slide.tilt
     sin_th, cos_th = ops.sin(theta), ops.cos(theta)
     return {
         "x_s": x,

@@ -107,7 +107,7 @@ def _table(rows: list[dict[str, Any]], simulator: str) -> list[str]:
         for c in controllers
     }
     planned = len({r["scenario"] for r in rows if r["status"] == "ok"})
-    out += ["", f"Reached in the {simulator}, of {planned} planned examples:", ""]
+    out += ["", f"Reached in {simulator}, of {planned} planned examples:", ""]
     out += ["| controller | " + " | ".join(f"mu = {mu:g}" for mu in FRICTIONS) + " |"]
     out += ["|---|" + "---|" * len(FRICTIONS)]
     for c in controllers:
@@ -123,13 +123,13 @@ def main(argv: list[str] | None = None) -> int:
     jobs = [(str(p), args.mujoco) for p in sorted(EXAMPLES.glob("*.yaml"))]
     with ProcessPoolExecutor(args.workers) as pool:
         rows = [row for part in pool.map(_runs, jobs) for row in part]
-    simulator = "MuJoCo" if args.mujoco else "model simulator"
+    simulator = "MuJoCo" if args.mujoco else "the model simulator"
     command = "python -m bench.friction_study" + (" --mujoco" if args.mujoco else "")
     text = "\n".join(
         [
             measured_by(command),
             "",
-            f"# Frictionless plans against friction at the contact, in the {simulator}",
+            f"# Frictionless plans against friction at the contact, in {simulator}",
             "",
             "Each cell: the verdict and the final position (and heading) error of the run.",
             "",

@@ -485,3 +485,17 @@ def test_convex_sliders_keep_their_frame_and_rows(name: str) -> None:
         (box,) = body_parts(m)
         np.testing.assert_array_equal(box, m.box_corners)
         assert m.parts == (m.outline,)
+
+
+def test_a_centre_near_the_origin_is_the_origin_convex_or_not() -> None:
+    """Without ``center``, any polygon whose centroid lies within CENTROID_TOLERANCE of the
+    origin has its centre there; one farther off has it at its centroid, and its poses are
+    the body origin's."""
+    arrow = [[-1.0, -1.0], [1.0, -1.0], [0.2, 0.0], [1.0, 1.0], [-1.0, 1.0]]  # not convex
+    centroid = np.array(shapely.Polygon(arrow).centroid.coords[0])
+    moved = (np.array(arrow) - centroid + [1e-4, 0.0]).tolist()  # within 1e-3 of the size
+    near = parse_scenario(_scenario(slider={"polygon": moved}))
+    assert near.slider.origin_is_center and (near.start.x, near.start.y) == (0.0, 0.0)
+    far = parse_scenario(_scenario(slider={"polygon": arrow}))
+    np.testing.assert_allclose(far.slider.offset, centroid, atol=1e-12)
+    np.testing.assert_allclose([far.start.x, far.start.y], centroid, atol=1e-12)  # heading 0

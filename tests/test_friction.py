@@ -153,34 +153,20 @@ def test_execute_against_friction_records_it(tmp_path: Path) -> None:
 
     from flatpush.cli import main
 
-    examples = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = main(
-            [
-                "execute",
-                str(examples / "two-blocks.yaml"),
-                "--true-friction",
-                "0.5",
-                "-o",
-                str(tmp_path / "run"),
-            ]
-        )
-    assert code in (0, 4), err.getvalue()
+    scenario = str(Path(__file__).resolve().parents[1] / "examples" / "scenarios" / "two-blocks.yaml")
+
+    def run(mu: str, folder: str) -> tuple[int, str]:
+        err = io.StringIO()
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
+            code = main(["execute", scenario, "--true-friction", mu, "-o", str(tmp_path / folder)])
+        return code, err.getvalue()
+
+    code, err = run("0.5", "run")
+    assert code in (0, 4), err
     record = json.loads((tmp_path / "run" / "execution.json").read_text(encoding="utf-8"))
     assert record["settings"]["friction_true"] == 0.5
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        bad = main(
-            [
-                "execute",
-                str(examples / "two-blocks.yaml"),
-                "--true-friction",
-                "-1",
-                "-o",
-                str(tmp_path / "bad"),
-            ]
-        )
-    assert bad == 2 and "--true-friction: expected a finite number >= 0" in err.getvalue()
+    code, err = run("-1", "bad")
+    assert code == 2 and "--true-friction: expected a finite number >= 0" in err
     assert not (tmp_path / "bad").exists()
 
 

@@ -96,6 +96,12 @@ def test_holonomic_scenario_round_trip_and_limits() -> None:
     assert d["pusher"] == {"radius": 0.03, "max_speed": 0.5, "drive": "holonomic", "max_accel": 1.0}
     assert parse_scenario(d) == s
     assert Limits.holonomic(0.5, 1.0).scaled(0.5) == Limits.holonomic(0.25, 0.5)
+    with pytest.raises(fp.InvalidInputError, match=r"^max_turn_rate: expected none for a holonomic pusher"):
+        Limits(0.5, 3.0, drive="holonomic")
+    with pytest.raises(
+        fp.InvalidInputError, match=r"^max_angular_accel: expected none for a holonomic pusher"
+    ):
+        Limits(0.5, math.inf, None, 2.0, drive="holonomic")
     # a holonomic pusher's start needs no heading
     started = parse_scenario({**HOLONOMIC, "pusher_start": {"x": 0.0, "y": -0.5}})
     assert started.pusher_start is not None and (started.pusher_start.x, started.pusher_start.y) == (

@@ -34,6 +34,7 @@ __all__ = [
     "flat_expressions",
     "flat_from_states",
     "input_expressions",
+    "mean_accelerations",
     "pusher_velocity",
     "states_inputs_along_path",
     "states_inputs_from_flat",
@@ -47,6 +48,23 @@ contact offset [m], pusher position [m] and heading [rad]."""
 INPUT_NAMES = ("v_t", "v_n", "v_p", "omega_p")
 """The inputs, in the order of every input array: the tangential and normal inputs of eq.
 (dk) [m/s], the pusher's speed [m/s] and its turn rate [rad/s]."""
+
+
+def mean_accelerations(t: npt.ArrayLike, v_p: npt.ArrayLike, theta_p: npt.ArrayLike) -> NDArray[np.float64]:
+    """The length of the pusher's mean acceleration over each step between samples
+    [m/s^2], shape (n - 1,): ``|Delta (xdot_p, ydot_p)| / Delta t`` of :func:`pusher_velocity`,
+    0 over steps of no length. It never exceeds the largest acceleration within the step,
+    so it checks a bound on the acceleration vector from samples alone.
+
+    Examples
+    --------
+    >>> mean_accelerations([0.0, 1.0, 1.0, 2.0], [0.0, 1.0, 1.0, 1.0], [0.0, 0.0, 1.0, 1.0]).tolist()
+    [1.0, 0.0, 0.0]
+    """
+    step = np.diff(np.asarray(t, dtype=np.float64))
+    change = np.linalg.norm(np.diff(pusher_velocity(v_p, theta_p), axis=0), axis=-1)
+    moved = step > 0.0
+    return np.asarray(np.where(moved, change / np.where(moved, step, 1.0), 0.0))
 
 
 @dataclass(frozen=True)
@@ -211,7 +229,9 @@ def flat_expressions(
     (x, y), (x1, y1) = derivs[:2]
     out = input_expressions(derivs, beta, alpha, ops, slide)
     c = out["c"]
-    theta = atan2(-x1, y1) if slide is None else atan2(-x1, y1) + slide.tilt
+    theta = atan2(-x1, y1)
+    if slide is not None:
+        theta = theta + slide.tilt
     sin_th, cos_th = ops.sin(theta), ops.cos(theta)
     return {
         "x_s": x,

@@ -72,11 +72,14 @@ class Limits:
             raise InvalidInputError(f"drive: expected 'unicycle' or 'holonomic', got {self.drive!r}")
         object.__setattr__(self, "max_speed", check_positive("max_speed", self.max_speed))
         if self.is_holonomic:
-            if self.max_turn_rate != math.inf or self.max_angular_accel is not None:
-                raise InvalidInputError(
-                    "max_turn_rate: expected none for a holonomic pusher (it has no heading), "
-                    f"got {self.max_turn_rate!r}"
-                )
+            for name, value, free in (
+                ("max_turn_rate", self.max_turn_rate, math.inf),
+                ("max_angular_accel", self.max_angular_accel, None),
+            ):
+                if value != free:
+                    raise InvalidInputError(
+                        f"{name}: expected none for a holonomic pusher (it has no heading), got {value!r}"
+                    )
         else:
             object.__setattr__(self, "max_turn_rate", check_positive("max_turn_rate", self.max_turn_rate))
         for name in ("max_accel", "max_angular_accel"):

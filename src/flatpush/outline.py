@@ -33,7 +33,7 @@ from .geometry import body_points_at, rotation_matrix
 from .model import BetaModel, SliderPusher
 from .polygon import CENTROID_TOLERANCE, Face, fan_quadrature
 
-__all__ = ["Outline", "convex_pieces", "outline_from_parts"]
+__all__ = ["Outline", "convex_pieces", "outline_from_parts", "vertex_turns"]
 
 #: Relative tolerance [share of the outline's size] of the geometric tests.
 _TOL = 1e-9
@@ -94,6 +94,14 @@ def _free_pieces(length: float, blocked: list[tuple[float, float]]) -> list[tupl
     return [(lo, hi) for lo, hi in pieces if hi > lo]
 
 
+def vertex_turns(vertices: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The cross product of the edges into and out of each next vertex, shape (n,): positive
+    where a counter-clockwise outline turns left (at vertex k + 1 for edge k)."""
+    e = np.roll(vertices, -1, axis=0) - vertices
+    f = np.roll(e, -1, axis=0)
+    return np.asarray(e[:, 0] * f[:, 1] - e[:, 1] * f[:, 0])
+
+
 def _check_simple(vertices: NDArray[np.float64], name: str) -> NDArray[np.float64]:
     """Refuse a degenerate or self-intersecting ring; return it counter-clockwise."""
     if len(vertices) < 3:
@@ -112,7 +120,7 @@ def _check_simple(vertices: NDArray[np.float64], name: str) -> NDArray[np.float6
     polygon = Polygon(vertices)
     if polygon.area <= _TOL * size * size:
         raise InvalidInputError(f"{name}: the outline encloses no area")
-    turns = edges[:, 0] * np.roll(edges, -1, axis=0)[:, 1] - edges[:, 1] * np.roll(edges, -1, axis=0)[:, 0]
+    turns = vertex_turns(vertices)
     if np.any(np.abs(turns) <= _TOL * size * size):
         k = int(np.flatnonzero(np.abs(turns) <= _TOL * size * size)[0])
         raise InvalidInputError(
@@ -222,8 +230,10 @@ class Outline:
 
     @property
     def size(self) -> float:
-        """The outline's extent [m]: the larger side of its bounding box."""
-        return float(np.max(np.ptp(self.vertices, axis=0)))
+        """The largest distance between two vertices [m], as
+        :attr:`flatpush.polygon.ConvexPolygon.size`."""
+        d = self.vertices[:, None, :] - self.vertices[None, :, :]
+        return float(np.sqrt(np.max(np.einsum("ijk,ijk->ij", d, d))))
 
     @property
     def polygon(self) -> Polygon:
@@ -309,8 +319,7 @@ class Outline:
         the range to spare on either side, and the centre lies inside the face's line: a
         push on it can go straight."""
         f = self.face(k, pusher_radius)
-        spare = 0.1 * (f.c_max - f.c_min)
-        return f.distance > 0.0 and f.c_min < -spare and f.c_max > spare
+        return f.distance > 0.0 and f.holds_foot
 
     @property
     def about_center(self) -> NDArray[np.float64]:

@@ -102,6 +102,13 @@ class Face:
         """The pusher's centre ``f_k + c e_k + r n_k`` in the body frame [m]."""
         return self.contact_point(c) + check_positive("pusher_radius", pusher_radius) * self.normal
 
+    @property
+    def holds_foot(self) -> bool:
+        """Whether the contact range contains the foot, with a tenth of the range to spare
+        on either side: a push on the face can go straight."""
+        spare = 0.1 * (self.c_max - self.c_min)
+        return self.c_min < -spare and self.c_max > spare
+
 
 def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.asarray(a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0])
@@ -382,9 +389,7 @@ class ConvexPolygon:
         """Whether face ``k``'s contact range contains its foot, with a tenth of the face to
         spare on either side: a push on it can go straight. On a convex polygon the range is
         the whole edge for any disk, so ``pusher_radius`` is not needed."""
-        f = self.face(k)
-        spare = 0.1 * (f.c_max - f.c_min)
-        return f.c_min < -spare and f.c_max > spare
+        return self.face(k).holds_foot
 
     def outline(self, x_s: npt.ArrayLike, y_s: npt.ArrayLike, theta_s: npt.ArrayLike) -> NDArray[np.float64]:
         """World coordinates of the vertices at slider poses, shape ``(..., n, 2)``."""

@@ -323,13 +323,13 @@ def simulate_pusher(
     lo, hi = model.contact_range
 
     mu = check_nonnegative("friction", friction)
+    h, r = model.face_distance, model.pusher_radius
 
     def rhs(t: float, y: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
         if mu == 0.0:
             return model.pusher_driven_dynamics(y, u)
         phi = y[4] - y[2]
         v_t, v_n = -u[0] * np.sin(phi), u[0] * np.cos(phi)
-        h, r = model.face_distance, model.pusher_radius
         rates = friction_rates(y[2], y[3], v_t, v_n, u[1], model.beta, h, r, mu, SCALAR_OPS)
         return np.array([*rates, u[1]])
 

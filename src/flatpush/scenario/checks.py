@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from .._validate import _is_real_scalar
 from ..errors import InvalidInputError
-from ..outline import Outline, outline_from_parts
+from ..outline import Outline, outline_from_parts, vertex_turns
 from ..polygon import CENTROID_TOLERANCE, ConvexPolygon
 
 __all__ = [
@@ -168,10 +168,11 @@ class SliderGeometry:
     offset: NDArray[np.float64]
 
 
-def _turns(v: NDArray[np.float64]) -> NDArray[np.float64]:
-    e = np.roll(v, -1, axis=0) - v
-    f = np.roll(e, -1, axis=0)
-    return np.asarray(e[:, 0] * f[:, 1] - e[:, 1] * f[:, 0])
+def _centred(vertices: NDArray[np.float64]) -> bool:
+    """Whether the area centroid lies at the origin, within
+    :data:`flatpush.polygon.CENTROID_TOLERANCE` of the largest distance between vertices."""
+    size = float(np.max(np.linalg.norm(vertices[:, None] - vertices[None], axis=-1)))
+    return bool(np.hypot(*shapely.Polygon(vertices).centroid.coords[0]) <= CENTROID_TOLERANCE * size)
 
 
 def slider_shape(polygon: object, center: object = None, parts: object = None) -> SliderGeometry:
@@ -179,9 +180,9 @@ def slider_shape(polygon: object, center: object = None, parts: object = None) -
     ``parts`` it is the union of (:func:`flatpush.outline.outline_from_parts`), and its
     ``center``.
 
-    A convex polygon without a centre, its centroid at the origin (within
-    :data:`flatpush.polygon.CENTROID_TOLERANCE` of its size), is a
-    :class:`~flatpush.polygon.ConvexPolygon` about the origin. Any other is an
+    Without a centre, a polygon whose centroid lies at the origin (within
+    :data:`flatpush.polygon.CENTROID_TOLERANCE` of its size) has its centre there: a convex
+    one is then a :class:`~flatpush.polygon.ConvexPolygon` about the origin. Any other is an
     :class:`~flatpush.outline.Outline` moved so that its centre (by default the area
     centroid) is the origin, with ``offset`` the move.
     """
@@ -189,19 +190,19 @@ def slider_shape(polygon: object, center: object = None, parts: object = None) -
         outline = outline_from_parts(parts, center)
     else:
         verts = simple_polygon("slider.polygon", polygon)
-        turns = _turns(verts)
-        if center is None and (np.all(turns > 0.0) or np.all(turns < 0.0)):
-            size = float(np.max(np.linalg.norm(verts[:, None] - verts[None], axis=-1)))
-            if np.hypot(*shapely.Polygon(verts).centroid.coords[0]) <= CENTROID_TOLERANCE * size:
-                try:
-                    shape = ConvexPolygon(np.array(verts))
-                except InvalidInputError as exc:
-                    text = str(exc)
-                    raise InvalidInputError(
-                        text if text.startswith("slider.polygon") else f"slider.polygon: {text}"
-                    ) from None
-                return SliderGeometry(shape, shape.vertices, np.zeros(2))
+        turns = vertex_turns(verts)
+        if center is None and (np.all(turns > 0.0) or np.all(turns < 0.0)) and _centred(verts):
+            try:
+                shape = ConvexPolygon(np.array(verts))
+            except InvalidInputError as exc:
+                text = str(exc)
+                raise InvalidInputError(
+                    text if text.startswith("slider.polygon") else f"slider.polygon: {text}"
+                ) from None
+            return SliderGeometry(shape, shape.vertices, np.zeros(2))
         outline = Outline(verts, center)
+    if center is None and _centred(outline.vertices):
+        outline = Outline(outline.vertices, np.zeros(2), outline.parts)
     if center is not None and not outline.polygon.buffer(1e-9 * outline.size).contains(
         shapely.Point(outline.center)
     ):

@@ -30,7 +30,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from ...flatness import pusher_velocity
+from ...flatness import mean_accelerations
 from ...geometry import body_points_at
 from ...model import SliderPusher
 from ...scenario import Pose, Scenario
@@ -360,8 +360,7 @@ def _transit_checks(seg: Segment, traj: Trajectory, lim: Any, tol: float) -> lis
     keep = step > 0.0
     if lim.is_holonomic:
         if lim.max_accel is not None and np.any(keep):
-            velocity = pusher_velocity(traj.inputs[:, 2], traj.states[:, 6])
-            rate = np.linalg.norm(np.diff(velocity, axis=0), axis=1)[keep] / step[keep]
+            rate = mean_accelerations(traj.t, traj.inputs[:, 2], traj.states[:, 6])[keep]
             checks.append(
                 _worst(f"{name}: |a_p|", rate, traj.t[1:][keep], lim.max_accel, 1e-6 * lim.max_accel)
             )

@@ -21,7 +21,7 @@ from .optimal import TimingResult
 from .reachability import (
     OMEGA_P,
     V_P,
-    acceleration_ratio,
+    acceleration_ratios,
     fifth_from_left,
     input_rates,
     speed_problem,
@@ -99,8 +99,8 @@ def limit_ratios(
     if limits.has_accel_limits:
         k = np.clip(np.searchsorted(grid, tau, side="right") - 1, 0, grid.size - 2)
         tau_ddot = 0.5 * (z[k + 1] - z[k]) / (grid[k + 1] - grid[k])
-        ratio = acceleration_ratio(limits, u, du, zt, tau_ddot)
-        ratios.append(np.sqrt(ratio) if stretch else ratio)
+        for ratio in acceleration_ratios(limits, u, du, zt, tau_ddot).values():
+            ratios.append(np.sqrt(ratio) if stretch else ratio)
     return np.max(ratios, axis=0)
 
 
@@ -379,16 +379,7 @@ def check_timing(
     if limits.has_accel_limits:
         rates = input_rates(model, derivs).reshape(*shape, 4)
         u = (0.5 * np.diff(z_nodes) / h)[:, None]
-        if limits.is_holonomic:
-            u_all = np.broadcast_to(u, shape).ravel()
-            accel = acceleration_ratio(limits, geo.reshape(-1, 4), rates.reshape(-1, 4), z.ravel(), u_all)
-            ratios["accel"] = accel.reshape(shape)
-        for index, lim, name in (
-            (V_P, limits.max_accel, "accel"),
-            (OMEGA_P, limits.max_angular_accel, "angular_accel"),
-        ):
-            if lim is not None and not limits.is_holonomic:
-                ratios[name] = np.abs(u * geo[..., index] + z * rates[..., index]) / lim
+        ratios.update(acceleration_ratios(limits, geo, rates, z, u))
     worst = np.max(np.stack(list(ratios.values())), axis=(0, 2))
     cells = np.flatnonzero(worst > 1.0 + rtol)
     return TimingCheck(

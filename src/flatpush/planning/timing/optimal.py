@@ -65,7 +65,7 @@ from .reachability import (
     OMEGA_P,
     V_P,
     Scheme,
-    acceleration_ratio,
+    acceleration_ratios,
     acceleration_rows,
     barrier,
     fifth_from_left,
@@ -218,24 +218,12 @@ def _active_labels(
         z * geo[:, OMEGA_P] ** 2 / limits.max_turn_rate**2,
     ]
     names = ["speed", "turn_rate"]
-    if limits.is_holonomic and limits.max_accel is not None:
-        right = np.zeros(n)
-        left = np.zeros(n)
-        right[:-1] = acceleration_ratio(limits, geo[:-1], rate_right[:-1], z[:-1], u)
-        left[1:] = acceleration_ratio(limits, geo[1:], rate_left[1:], z[1:], u)
-        ratios.append(np.maximum(right, left))
-        names.append("accel")
-    for index, lim, name in (
-        (V_P, limits.max_accel, "accel"),
-        (OMEGA_P, limits.max_angular_accel, "angular_accel"),
-    ):
-        if lim is None or limits.is_holonomic:
-            continue
-        right = np.zeros(n)
-        left = np.zeros(n)
-        right[:-1] = np.abs(u * geo[:-1, index] + z[:-1] * rate_right[:-1, index]) / lim
-        left[1:] = np.abs(u * geo[1:, index] + z[1:] * rate_left[1:, index]) / lim
-        ratios.append(np.maximum(right, left))
+    right = acceleration_ratios(limits, geo[:-1], rate_right[:-1], z[:-1], u)
+    left = acceleration_ratios(limits, geo[1:], rate_left[1:], z[1:], u)
+    for name in right:
+        both = np.zeros((2, n))
+        both[0, :-1], both[1, 1:] = right[name], left[name]
+        ratios.append(np.maximum(both[0], both[1]))
         names.append(name)
     stacked = np.stack(ratios)
     best = np.argmax(stacked, axis=0)

@@ -23,7 +23,7 @@ from ...model import SliderPusher
 from ...paths import BSplinePath, FlatPath
 from ...timing import cell_durations
 
-__all__ = ["HOLONOMIC_SIDES", "acceleration_ratio", "unit_rate_inputs"]
+__all__ = ["HOLONOMIC_SIDES", "acceleration_ratios", "unit_rate_inputs"]
 
 Scheme = Literal["interpolation", "collocation"]
 
@@ -204,36 +204,40 @@ def acceleration_rows(
     return a * sign, b * sign, lim_arr
 
 
-def acceleration_ratio(
+def acceleration_ratios(
     limits: Limits,
     geo: NDArray[np.float64],
     rate: NDArray[np.float64],
     z: NDArray[np.float64],
     u: NDArray[np.float64],
-) -> NDArray[np.float64]:
-    """The largest acceleration at the nodes as a share of its limit (0 without limits):
-    ``|u g + z g'| / limit`` for each limited rate of a unicycle; the length of the
-    acceleration vector over ``max_accel`` for a holonomic pusher.
+) -> dict[str, NDArray[np.float64]]:
+    """Each limited acceleration as a share of its limit, by name: ``'accel'`` and
+    ``'angular_accel'`` for a unicycle, ``|u g + z g'| / limit`` of ``v_p`` and ``omega_p``;
+    ``'accel'`` for a holonomic pusher, the length of its acceleration vector (tangential
+    ``u v + z v'``, normal ``z v omega``) over ``max_accel``.
 
     Parameters
     ----------
     limits : Limits
-    geo, rate : ndarray, shape (n, 4)
+    geo, rate : ndarray, shape (..., 4)
         Unit-rate inputs and their tau-derivatives (one side).
-    z, u : ndarray, shape (n,)
-        ``tau_dot^2`` and ``tau_ddot`` at the nodes.
+    z, u : ndarray, broadcastable to ``geo.shape[:-1]``
+        ``tau_dot^2`` and ``tau_ddot``.
     """
     if limits.is_holonomic:
         if limits.max_accel is None:
-            return np.zeros(z.shape)
-        tangential = u * geo[:, V_P] + z * rate[:, V_P]
-        normal = z * geo[:, V_P] * geo[:, OMEGA_P]
-        return np.asarray(np.hypot(tangential, normal) / limits.max_accel)
-    out = np.zeros(z.shape)
-    for index, lim in ((V_P, limits.max_accel), (OMEGA_P, limits.max_angular_accel)):
-        if lim is not None:
-            out = np.maximum(out, np.abs(u * geo[:, index] + z * rate[:, index]) / lim)
-    return out
+            return {}
+        tangential = u * geo[..., V_P] + z * rate[..., V_P]
+        normal = z * geo[..., V_P] * geo[..., OMEGA_P]
+        return {"accel": np.asarray(np.hypot(tangential, normal) / limits.max_accel)}
+    return {
+        name: np.abs(u * geo[..., index] + z * rate[..., index]) / lim
+        for index, lim, name in (
+            (V_P, limits.max_accel, "accel"),
+            (OMEGA_P, limits.max_angular_accel, "angular_accel"),
+        )
+        if lim is not None
+    }
 
 
 def reachability(

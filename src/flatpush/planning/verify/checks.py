@@ -17,7 +17,7 @@ import numpy.typing as npt
 import shapely
 from numpy.typing import NDArray
 
-from ...flatness import INPUT_NAMES, STATE_NAMES, pusher_velocity, states_inputs_along_path
+from ...flatness import INPUT_NAMES, STATE_NAMES, mean_accelerations, states_inputs_along_path
 from ...model import SliderPusher, wrap_angle
 from ...paths import FlatPath
 from ...replay import ReplayError
@@ -432,10 +432,7 @@ def timing_checks(
         )
     mid = 0.5 * (t[1:] + t[:-1])
     if lim.is_holonomic and lim.max_accel is not None:
-        # the velocity vector's mean rate over each step, whose length never exceeds the
-        # largest acceleration within it
-        velocity = pusher_velocity(v_p, states[:, STATE_NAMES.index("theta_p")])
-        acc = np.linalg.norm(np.diff(velocity, axis=0), axis=1) / np.diff(t)
+        acc = mean_accelerations(t, v_p, states[:, STATE_NAMES.index("theta_p")])
         checks.append(_check("pusher acceleration |a_p|", acc, mid, lim.max_accel, "max", lim.max_accel))
     elif lim.max_accel is not None:
         acc = np.abs(np.diff(v_p) / np.diff(t))
